@@ -1,0 +1,1 @@
+# Benchmarks (built when TOONKIT_BENCH is on).

@@ -1,0 +1,18 @@
+# libtoonkit: every .cpp under src/ (one file per part: see the headers).
+file(GLOB TOONKIT_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(toonkit SHARED ${TOONKIT_CORE_SOURCES})
+add_library(toonkit::toonkit ALIAS toonkit)
+target_include_directories(toonkit PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(toonkit
+  PUBLIC glm::glm
+  PRIVATE OpenImageIO::OpenImageIO TBB::tbb TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json
+          Threads::Threads ${CMAKE_DL_LIBS})
+target_compile_definitions(toonkit PUBLIC GLM_FORCE_XYZW_ONLY)
+set_target_properties(toonkit PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
+  EXPORT_NAME toonkit)
+install(TARGETS toonkit EXPORT toonkitTargets
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY include/toonkit DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

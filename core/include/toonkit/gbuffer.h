@@ -1,0 +1,54 @@
+// toonkit/gbuffer.h: the rasterizer's output, one Plane per channel.
+//
+// Channel names are EXR layer-style (DESIGN.md): Z, N.X N.Y N.Z, Nv.X Nv.Y
+// Nv.Z, albedo.R albedo.G albedo.B, uv.U uv.V, id.object, id.material, A.
+// Plugins ask for channel *groups* ("Z", "N", "Nv", "albedo", "uv", "id", "A");
+// a group stands for all of its channels. Ids are stored as floats holding
+// exact integers (exact up to 2^24).
+#pragma once
+
+#include "toonkit/image.h"
+
+#include <map>
+#include <set>
+#include <string>
+#include <vector>
+
+namespace toonkit {
+
+// The channel groups the rasterizer can write, in output order.
+const std::vector<std::string>& channel_groups();
+// "N" -> {"N.X", "N.Y", "N.Z"}; throws toonkit::Error for an unknown group.
+const std::vector<std::string>& channels_of(const std::string& group);
+// True when `name` is a group name.
+bool is_channel_group(const std::string& name);
+
+using ChannelSet = std::set<std::string>;  // of group names
+
+class GBuffer {
+public:
+    GBuffer() = default;
+    GBuffer(int width, int height) : m_width(width), m_height(height) {}
+
+    int width() const { return m_width; }
+    int height() const { return m_height; }
+
+    // Allocates every channel of `group` (filled with its background value).
+    void add_group(const std::string& group);
+    bool has(const std::string& channel) const { return m_planes.count(channel) != 0; }
+    bool has_group(const std::string& group) const;
+    Plane& plane(const std::string& channel);              // throws when absent
+    const Plane& plane(const std::string& channel) const;  // throws when absent
+    const std::map<std::string, Plane>& planes() const { return m_planes; }
+    std::map<std::string, Plane>& planes() { return m_planes; }
+
+    // Background value of a channel: 0 for all but Z, which is +inf (no
+    // surface). Filters must treat Z = inf as "background", never subtract it.
+    static float background_value(const std::string& channel);
+
+private:
+    int m_width = 0, m_height = 0;
+    std::map<std::string, Plane> m_planes;
+};
+
+}  // namespace toonkit

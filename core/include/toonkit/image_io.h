@@ -1,0 +1,44 @@
+// toonkit/image_io.h: reading and writing images (OpenImageIO).
+//
+// Display images (PNG, TIFF, JPEG) are written sRGB-encoded from linear RGBA;
+// EXR gets float channels as they are, ZIP-compressed, with DESIGN.md's names.
+// Every write goes to a temporary file in the destination's folder and is
+// renamed into place, so a reader sees the old file or the whole new one.
+#pragma once
+
+#include "toonkit/gbuffer.h"
+#include "toonkit/image.h"
+
+#include <map>
+#include <string>
+#include <vector>
+
+namespace toonkit {
+
+struct WriteOptions {
+    int bits = 8;                 // PNG and TIFF: 8 or 16
+    int png_compression = 6;      // zlib level 0..9
+    int jpeg_quality = 95;
+};
+
+// Linear RGBA to a display file chosen by extension (.png .tif .tiff .jpg .jpeg)
+// or to .exr (linear float R G B A).
+void write_image(const std::string& path, const ImageRGBA& image, const WriteOptions& options = {});
+
+// Named float planes (all the same size) to an EXR; channels are written in
+// the order given.
+void write_exr(const std::string& path, const std::vector<std::pair<std::string, const Plane*>>& channels);
+
+// Any image OpenImageIO reads, as named float planes: display files are
+// decoded to linear (sRGB), EXR channels keep their names (R G B A, Depth.V,
+// Normal.X, ...).
+std::map<std::string, Plane> read_image_planes(const std::string& path);
+// Convenience: an image as linear RGBA (grey replicated, alpha 1 when absent).
+ImageRGBA read_image_rgba(const std::string& path);
+
+// Writes `bytes` through a temporary sibling file and an atomic rename.
+void write_file_atomic(const std::string& path, const std::string& bytes);
+// Throws toonkit::Error when `output` names the same file as any of `inputs`.
+void refuse_overwriting_inputs(const std::string& output, const std::vector<std::string>& inputs);
+
+}  // namespace toonkit

@@ -1,0 +1,53 @@
+// toonkit/pipeline.h: scene + style -> frame.
+//
+// The pipeline is a small pull graph: the outputs pull from the shader and
+// the edge detectors, which pull channel groups from the rasterizer. Only
+// what is reachable is computed: the rasterizer is asked for the union of the
+// groups the active plugins read; tiles with no geometry skip shading and
+// filtering; a detector whose source cannot vary is skipped. Every skip is in
+// Frame::stats with its reason.
+#pragma once
+
+#include "toonkit/gbuffer.h"
+#include "toonkit/image.h"
+#include "toonkit/lines.h"
+#include "toonkit/scene.h"
+#include "toonkit/stats.h"
+#include "toonkit/style.h"
+
+#include <string>
+#include <vector>
+
+namespace toonkit {
+
+class Registry;
+
+struct RenderOptions {
+    int width = 640, height = 480;
+    int ssaa = 1;         // supersampling factor per axis, 1..8
+    std::string camera;   // name; empty: the scene's first camera (or a framing one)
+    int threads = 0;      // 0: all cores
+    // Extra channel groups to rasterize even if no plugin reads them (for AOV output).
+    ChannelSet extra_groups;
+};
+
+struct Frame {
+    ImageRGBA image;   // linear RGBA, output resolution
+    GBuffer aovs;      // resolved channels at output resolution, plus "edges.<n>" planes
+    std::vector<Polyline> lines;  // object-space lines, output pixel coordinates
+    Stats stats;
+};
+
+// Throws toonkit::Error (bad options, unknown camera, a failing plugin named).
+Frame render(const Scene& scene, const Style& style, const RenderOptions& options,
+             Registry& registry);
+
+// The camera a render uses: by name, else the first, else a framing camera.
+Camera choose_camera(const Scene& scene, const std::string& name, float aspect);
+
+// Largest accepted image side and pixel count (buffers beyond these would not
+// fit in memory); checked before anything is allocated.
+constexpr int kMaxImageSide = 32768;
+constexpr int64_t kMaxWorkingPixels = int64_t(1) << 28;
+
+}  // namespace toonkit

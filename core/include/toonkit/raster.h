@@ -1,0 +1,63 @@
+// toonkit/raster.h: the G-buffer rasterizer.
+//
+// A tiled scanline rasterizer: triangles are transformed to camera space,
+// clipped against the near plane in homogeneous space (a triangle crossing it
+// is clipped, never dropped or wrapped behind the camera), binned into tiles,
+// and rasterized with a top-left fill rule (a mesh that shares edges covers
+// every pixel exactly once) and perspective-correct interpolation. The depth
+// test is on linear view depth. Tiles run in parallel (TBB), each tile writing
+// only its own pixels, so the output is identical for any thread count.
+#pragma once
+
+#include "toonkit/gbuffer.h"
+#include "toonkit/scene.h"
+
+#include <cstdint>
+#include <vector>
+
+namespace toonkit {
+
+constexpr int kTileSize = 32;
+
+struct RasterOptions {
+    int width = 640, height = 480;   // of the G-buffer (already multiplied by ssaa)
+    ChannelSet groups;               // channel groups to write; "A" and "Z" always come
+    int threads = 0;                 // 0: TBB's default
+};
+
+struct RasterStats {
+    size_t triangles_in = 0;         // after instancing
+    size_t triangles_culled = 0;     // back-facing on single-sided materials
+    size_t triangles_clipped = 0;    // crossing the near plane
+    size_t triangles_outside = 0;    // entirely off screen or behind the camera
+    size_t pixels_covered = 0;
+    size_t tiles_total = 0;
+    size_t tiles_empty = 0;          // no geometry: later stages skip them
+    std::vector<uint8_t> tile_has_geometry;  // one per tile, row-major
+    int tiles_x = 0, tiles_y = 0;
+};
+
+// Projection matrix used by the rasterizer and by object-space line plugins,
+// mapping camera space to clip space for an image of the given aspect.
+Mat4 projection_matrix(const Camera& camera, float aspect);
+
+// Pixel-space position (x right, y down, pixel centres at +0.5) of a world
+// point; w <= 0 means behind the camera.
+Vec4 project_to_pixel(const Camera& camera, int width, int height, const Vec3& world);
+
+// World-space point seen at pixel position (px, py) (pixel centres at +0.5)
+// at view depth z; and the unit direction from the surface towards the eye.
+Vec3 unproject_pixel(const Camera& camera, int width, int height, float px, float py, float z);
+Vec3 eye_direction(const Camera& camera, int width, int height, float px, float py, const Vec3& world);
+
+GBuffer rasterize_gbuffer(const Scene& scene, const Camera& camera, const RasterOptions& options,
+                          RasterStats* stats = nullptr);
+
+// Supersampling resolve: filters an (N*W) x (N*H) G-buffer down to W x H.
+// A: mean coverage. Z: minimum over covered samples (the nearest surface in
+// the pixel; inf where none). N, Nv: mean of covered samples, renormalized.
+// albedo, uv: coverage-weighted mean. id: the most frequent covered sample's id
+// (ties: the smallest id), 0 where nothing is covered.
+GBuffer resolve_gbuffer(const GBuffer& big, int factor);
+
+}  // namespace toonkit

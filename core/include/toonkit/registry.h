@@ -1,0 +1,86 @@
+// toonkit/registry.h: finding, loading and instantiating plugins.
+//
+// Discovery (OpenImageIO-style, but loud): the built-in plugin folder (next to
+// libtoonkit, `<libdir>/toonkit/plugins`), then each folder of
+// TOONKIT_PLUGIN_PATH (colon-separated), each file named `toonkit_*.so`; or a
+// path given to load_path(). Before calling anything, the ABI version symbol
+// is checked. Refusals name the file: wrong ABI version (found and expected),
+// not a toonkit plugin, a missing entry point (with dlerror()), two plugins of
+// one name (both paths).
+#pragma once
+
+#include "toonkit/plugin.h"
+
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+namespace toonkit {
+
+// A plugin instance as the host sees it: wraps a loaded library's entry
+// table (or a Python callable) and turns failures into toonkit::Error naming
+// the plugin.
+class PluginInstance {
+public:
+    virtual ~PluginInstance() = default;
+    virtual void prepare(const RenderContext& ctx) = 0;
+    virtual std::optional<std::string> skip_reason(const RenderContext& ctx) = 0;
+    virtual void shade(const RenderContext& ctx, const Rect& tile, ImageRGBA& out) = 0;
+    virtual void detect(const RenderContext& ctx, const Rect& tile, Plane& out) = 0;
+    virtual void lines(const RenderContext& ctx, std::vector<Polyline>& out) = 0;
+};
+
+// One known plugin: its description and how to make instances.
+class PluginHandle {
+public:
+    virtual ~PluginHandle() = default;
+    virtual const PluginInfo& info() const = 0;
+    virtual const std::string& path() const = 0;  // library path, or "<python>"
+    virtual ChannelSet reads(const Params& params) const = 0;
+    virtual std::unique_ptr<PluginInstance> create(const Params& params) const = 0;
+};
+
+class Registry {
+public:
+    // The process-wide registry, scanned on first use.
+    static Registry& global();
+
+    Registry() = default;
+    Registry(const Registry&) = delete;
+    Registry& operator=(const Registry&) = delete;
+
+    // Scans the built-in folder and TOONKIT_PLUGIN_PATH (once; rescan() again).
+    void scan();
+    void rescan();
+    // Loads one library; throws toonkit::Error with the refusal.
+    const PluginHandle& load_path(const std::string& path);
+    // Adds a plugin made in-process (Python); its name must be new.
+    const PluginHandle& add(std::shared_ptr<PluginHandle> handle);
+    // By name; nullptr when unknown.
+    const PluginHandle* find(const std::string& name);
+    // Throws toonkit::Error "unknown plugin 'x' (did you mean 'y'?); known: ...".
+    const PluginHandle& get(const std::string& name, const std::string& place = "");
+    std::vector<const PluginHandle*> list();
+    // Problems met while scanning (refused files); they do not stop a scan.
+    std::vector<std::string> scan_errors();
+
+    // The folder holding the built-in plugins.
+    static std::string builtin_folder();
+
+private:
+    void scan_locked();
+    const PluginHandle& insert_locked(std::shared_ptr<PluginHandle> handle);
+
+    std::recursive_mutex m_mutex;
+    bool m_scanned = false;
+    std::map<std::string, std::shared_ptr<PluginHandle>> m_plugins;
+    std::vector<std::string> m_scan_errors;
+};
+
+// Names within edit distance 2 of `word`, closest first: for "did you mean".
+std::vector<std::string> close_matches(const std::string& word, const std::vector<std::string>& candidates);
+
+}  // namespace toonkit

@@ -1,0 +1,134 @@
+// toonkit/scene.h: the scene model every loader fills and the rasterizer and
+// plugins read.
+//
+// Conventions (glTF's): right-handed, Y up, a camera looks down its local -Z,
+// a directional light shines along its node's local -Z. Units are whatever the
+// file uses; nothing in toonkit depends on the scene's scale.
+#pragma once
+
+#include "toonkit/image.h"
+#include "toonkit/math.h"
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace toonkit {
+
+struct Mesh {
+    std::string name;
+    std::vector<Vec3> positions;
+    std::vector<Vec3> normals;    // one per position; filled by finalize() when absent
+    std::vector<Vec2> uvs;        // one per position, or empty
+    std::vector<uint32_t> indices;  // three per triangle
+    // Per-triangle material slot (index into Scene::materials); empty means
+    // every triangle uses Instance::material.
+    std::vector<uint32_t> triangle_materials;
+
+    size_t triangle_count() const { return indices.size() / 3; }
+};
+
+// Cleans a mesh as the rest of toonkit expects it, and says what it did:
+// drops triangles with an index out of range, a non-finite corner or zero
+// area; computes angle-weighted normals when there are none; renormalizes
+// non-unit normals and replaces zero or non-finite ones by the computed ones.
+struct MeshCleanup {
+    size_t dropped_out_of_range = 0;
+    size_t dropped_degenerate = 0;
+    size_t normals_computed = 0;    // vertices whose normal was computed
+    size_t normals_repaired = 0;    // zero, non-finite or non-unit normals fixed
+};
+MeshCleanup finalize_mesh(Mesh& mesh);
+// Angle-weighted vertex normals of the mesh's triangles.
+std::vector<Vec3> angle_weighted_normals(const std::vector<Vec3>& positions,
+                                         const std::vector<uint32_t>& indices);
+
+enum class Wrap { Repeat, ClampToEdge, MirroredRepeat };
+enum class Filter { Linear, Nearest };
+
+struct Texture {
+    std::string name;  // file name or "<gltf image N>", for messages
+    int width = 0, height = 0;
+    std::vector<float> rgba;  // linear, interleaved RGBA
+    Wrap wrap_s = Wrap::Repeat, wrap_t = Wrap::Repeat;
+    Filter filter = Filter::Linear;
+    // Bilinear (or nearest) lookup with the texture's wrap modes; (0, 0) is the
+    // top-left of the image, as in glTF.
+    Vec4 sample(Vec2 uv) const;
+};
+
+struct Material {
+    std::string name;
+    Vec4 base_color{1.0f, 1.0f, 1.0f, 1.0f};  // linear
+    int base_color_texture = -1;             // index into Scene::textures
+    bool double_sided = false;               // false: back faces are culled
+    Vec3 specular_color{1.0f, 1.0f, 1.0f};
+};
+
+struct Camera {
+    enum class Type { Perspective, Orthographic };
+    std::string name;
+    Type type = Type::Perspective;
+    Mat4 camera_to_world{1.0f};  // columns: right, up, back (+Z), position
+    float yfov = 0.6911f;        // radians, perspective
+    float ymag = 1.0f;           // half height of the view, orthographic
+    std::optional<float> aspect;  // from the file; the image size wins when it differs
+    float znear = 0.01f;
+    float zfar = 0.0f;  // 0: infinite
+
+    Vec3 position() const { return Vec3(camera_to_world[3]); }
+    Vec3 forward() const { return -glm::normalize(Vec3(camera_to_world[2])); }
+    Mat4 world_to_camera() const { return glm::inverse(camera_to_world); }
+};
+
+struct Light {
+    enum class Type { Directional, Point };
+    std::string name;
+    Type type = Type::Directional;
+    Vec3 color{1.0f, 1.0f, 1.0f};
+    float intensity = 1.0f;
+    Vec3 position{0.0f};                    // world, point lights
+    Vec3 direction{0.0f, 0.0f, -1.0f};      // world, the way the light travels
+    // Unit vector from a surface point towards the light.
+    Vec3 to_light(const Vec3& p) const {
+        return type == Type::Directional ? -direction : glm::normalize(position - p);
+    }
+};
+
+struct Instance {
+    std::string name;
+    uint32_t mesh = 0;            // index into Scene::meshes
+    uint32_t material = 0;        // index into Scene::materials
+    Mat4 object_to_world{1.0f};
+    uint32_t object_id = 1;       // 0 is the background
+};
+
+struct Scene {
+    std::string source;  // file it came from, or "<teapot>"
+    std::vector<Mesh> meshes;
+    std::vector<Instance> instances;
+    std::vector<Material> materials;
+    std::vector<Texture> textures;
+    std::vector<Camera> cameras;
+    std::vector<Light> lights;
+
+    size_t triangle_count() const;
+    // World-space bounds of every instance; (inf, -inf) when empty.
+    void bounds(Vec3& lo, Vec3& hi) const;
+    bool has_textures() const;
+    // A camera that frames the bounding box (used for bare meshes), looking
+    // from the front and a little above, with the given aspect.
+    Camera framing_camera(float aspect = 4.0f / 3.0f) const;
+    // The light used when a file brings none: a directional key light from the
+    // upper left front of the framing camera.
+    Light default_light() const;
+    // Throws toonkit::Error naming `source` when the scene has nothing to draw.
+    void check_renderable() const;
+};
+
+// Material ids are Scene::materials index + 1 (0 is background).
+inline uint32_t material_id(uint32_t material_index) { return material_index + 1; }
+
+}  // namespace toonkit

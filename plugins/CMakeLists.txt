@@ -1,0 +1,2 @@
+add_subdirectory(shaders)
+add_subdirectory(edges)
