@@ -1,0 +1,37 @@
+// toonkit/compositor.h: lines over fill over background.
+//
+// All buffers are at the working (supersampled) resolution; the pipeline
+// filters the result down afterwards, which is what anti-aliases the fill's
+// silhouette. Lines are anti-aliased here (coverage of a disc of the line
+// width, unless LineStyle::antialias is false).
+#pragma once
+
+#include "toonkit/image.h"
+#include "toonkit/lines.h"
+#include "toonkit/style.h"
+
+#include <vector>
+
+namespace toonkit {
+
+struct CompositeInput {
+    const ImageRGBA* fill = nullptr;          // shader output (RGB), working resolution
+    const Plane* coverage = nullptr;          // G-buffer A
+    std::vector<const Plane*> edge_masks;     // image-space edge strengths in [0, 1]
+    const std::vector<Polyline>* lines = nullptr;  // object-space lines, working pixels
+    LineStyle line_style;
+    Vec4 background{1.0f, 1.0f, 1.0f, 1.0f};
+    float line_width_px = 1.0f;               // in working pixels
+};
+
+// The combined line coverage in [0, 1] (image-space masks combined by max,
+// widened to the line width, polylines drawn with the same width).
+Plane line_coverage(const CompositeInput& input);
+
+// out = lines over (fill over background); out alpha = max(coverage, line).
+ImageRGBA composite(const CompositeInput& input);
+
+// Box-filters a working-resolution image down by `factor` per axis.
+ImageRGBA downsample(const ImageRGBA& big, int factor);
+
+}  // namespace toonkit

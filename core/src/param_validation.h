@@ -1,0 +1,25 @@
+// Internal: validation of a JSON object against a plugin's parameter table.
+// Shared by the style parser and the Python bindings (which hand dicts over
+// as JSON), so both give the same messages.
+#pragma once
+
+#include "toonkit/params.h"
+
+#include <nlohmann/json.hpp>
+
+#include <set>
+#include <string>
+#include <vector>
+
+namespace toonkit {
+
+// Returns the validated Params (defaults filled in). Each problem is appended
+// to `problems` as "<path>.<key>: <what is wrong>"; unknown keys are reported
+// all at once, with a "did you mean" when one is close.
+Params validate_params(const std::vector<ParamSpec>& specs, const nlohmann::json& object, const std::string& path,
+                       std::vector<std::string>& problems, const std::set<std::string>& ignore_keys = {"plugin"});
+
+// "a", "b" and "c" -> "'a', 'b', 'c'".
+std::string quoted_list(const std::vector<std::string>& words);
+
+}  // namespace toonkit

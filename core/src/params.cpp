@@ -1,0 +1,174 @@
+// Typed plugin parameters: builders, getters, defaults, formatting.
+// Validation of a style's JSON against the specs lives in param_validation.cpp.
+#include "toonkit/params.h"
+
+#include "toonkit/error.h"
+
+#include <sstream>
+
+namespace toonkit {
+
+const char* to_string(ParamType type) {
+    switch (type) {
+        case ParamType::Bool: return "bool";
+        case ParamType::Int: return "int";
+        case ParamType::Float: return "float";
+        case ParamType::String: return "string";
+        case ParamType::Enum: return "enum";
+        case ParamType::Color: return "color";
+        case ParamType::FloatList: return "float list";
+        case ParamType::Ramp: return "ramp";
+    }
+    return "?";
+}
+
+ParamSpec param_bool(std::string name, bool def, std::string doc) {
+    ParamSpec s;
+    s.name = std::move(name);
+    s.type = ParamType::Bool;
+    s.default_value = def;
+    s.doc = std::move(doc);
+    return s;
+}
+
+ParamSpec param_int(std::string name, int64_t def, int64_t lo, int64_t hi, std::string doc) {
+    ParamSpec s;
+    s.name = std::move(name);
+    s.type = ParamType::Int;
+    s.default_value = def;
+    s.min = double(lo);
+    s.max = double(hi);
+    s.doc = std::move(doc);
+    return s;
+}
+
+ParamSpec param_float(std::string name, double def, double lo, double hi, std::string doc, bool lo_exclusive) {
+    ParamSpec s;
+    s.name = std::move(name);
+    s.type = ParamType::Float;
+    s.default_value = def;
+    s.min = lo;
+    s.max = hi;
+    s.min_exclusive = lo_exclusive;
+    s.doc = std::move(doc);
+    return s;
+}
+
+ParamSpec param_string(std::string name, std::string def, std::string doc) {
+    ParamSpec s;
+    s.name = std::move(name);
+    s.type = ParamType::String;
+    s.default_value = std::move(def);
+    s.doc = std::move(doc);
+    return s;
+}
+
+ParamSpec param_enum(std::string name, std::string def, std::vector<std::string> choices, std::string doc) {
+    ParamSpec s;
+    s.name = std::move(name);
+    s.type = ParamType::Enum;
+    s.default_value = std::move(def);
+    s.choices = std::move(choices);
+    s.doc = std::move(doc);
+    return s;
+}
+
+ParamSpec param_color(std::string name, Vec3 def, std::string doc) {
+    ParamSpec s;
+    s.name = std::move(name);
+    s.type = ParamType::Color;
+    s.default_value = std::vector<double>{def.x, def.y, def.z};
+    s.min = 0.0;
+    s.doc = std::move(doc);
+    return s;
+}
+
+ParamSpec param_ramp(std::string name, RampSteps def, std::string doc) {
+    ParamSpec s;
+    s.name = std::move(name);
+    s.type = ParamType::Ramp;
+    s.default_value = std::move(def);
+    s.min = 0.0;
+    s.doc = std::move(doc);
+    return s;
+}
+
+ParamSpec param_float_list(std::string name, std::vector<double> def, double lo, double hi, std::string doc) {
+    ParamSpec s;
+    s.name = std::move(name);
+    s.type = ParamType::FloatList;
+    s.default_value = std::move(def);
+    s.min = lo;
+    s.max = hi;
+    s.doc = std::move(doc);
+    return s;
+}
+
+namespace {
+
+template <typename T>
+const T& typed(const std::map<std::string, ParamValue>& values, const std::string& name, const char* wanted) {
+    auto it = values.find(name);
+    if (it == values.end()) throw Error("parameter '" + name + "' was not declared or has no value");
+    if (const T* v = std::get_if<T>(&it->second)) return *v;
+    throw Error("parameter '" + name + "' is not of type " + wanted);
+}
+
+}  // namespace
+
+bool Params::get_bool(const std::string& name) const { return typed<bool>(m_values, name, "bool"); }
+int64_t Params::get_int(const std::string& name) const { return typed<int64_t>(m_values, name, "int"); }
+double Params::get_float(const std::string& name) const {
+    auto it = m_values.find(name);
+    if (it != m_values.end())
+        if (const int64_t* i = std::get_if<int64_t>(&it->second)) return double(*i);
+    return typed<double>(m_values, name, "float");
+}
+const std::string& Params::get_string(const std::string& name) const {
+    return typed<std::string>(m_values, name, "string");
+}
+Vec3 Params::get_color(const std::string& name) const {
+    const auto& c = typed<std::vector<double>>(m_values, name, "color");
+    if (c.size() != 3) throw Error("parameter '" + name + "' is not a colour of 3 values");
+    return Vec3(float(c[0]), float(c[1]), float(c[2]));
+}
+const std::vector<double>& Params::get_float_list(const std::string& name) const {
+    return typed<std::vector<double>>(m_values, name, "float list");
+}
+const RampSteps& Params::get_ramp(const std::string& name) const {
+    return typed<RampSteps>(m_values, name, "ramp");
+}
+
+Params default_params(const std::vector<ParamSpec>& specs) {
+    Params p;
+    for (const auto& s : specs)
+        if (!s.required) p.set(s.name, s.default_value);
+    return p;
+}
+
+std::string format_value(const ParamValue& value) {
+    std::ostringstream out;
+    std::visit(
+        [&](const auto& v) {
+            using T = std::decay_t<decltype(v)>;
+            if constexpr (std::is_same_v<T, bool>) {
+                out << (v ? "true" : "false");
+            } else if constexpr (std::is_same_v<T, int64_t> || std::is_same_v<T, double>) {
+                out << v;
+            } else if constexpr (std::is_same_v<T, std::string>) {
+                out << '"' << v << '"';
+            } else if constexpr (std::is_same_v<T, std::vector<double>>) {
+                out << '[';
+                for (size_t i = 0; i < v.size(); ++i) out << (i ? ", " : "") << v[i];
+                out << ']';
+            } else {
+                out << '[';
+                for (size_t i = 0; i < v.size(); ++i) out << (i ? ", " : "") << '[' << v[i][0] << ", " << v[i][1] << ']';
+                out << ']';
+            }
+        },
+        value);
+    return out.str();
+}
+
+}  // namespace toonkit

@@ -1,0 +1,283 @@
+// Plugin discovery and loading (dlopen), and the host side of the boundary.
+#include "toonkit/registry.h"
+
+#include "toonkit/error.h"
+
+#include <dlfcn.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <sstream>
+
+namespace fs = std::filesystem;
+
+namespace toonkit {
+
+const char* to_string(PluginKind kind) { return kind == PluginKind::Shader ? "shader" : "edge"; }
+
+namespace {
+
+// A plugin instance living in a loaded library; every call goes through the
+// entry table, whose functions never throw, and failures become an Error
+// naming the plugin.
+class LibraryInstance final : public PluginInstance {
+public:
+    LibraryInstance(const PluginEntry* entry, void* object, std::string name)
+        : m_entry(entry), m_object(object), m_name(std::move(name)) {}
+    ~LibraryInstance() override { m_entry->destroy(m_object); }
+
+    void prepare(const RenderContext& ctx) override {
+        std::string error;
+        if (!m_entry->prepare(m_object, ctx, error)) fail("prepare", error);
+    }
+    std::optional<std::string> skip_reason(const RenderContext& ctx) override {
+        std::string reason, error;
+        if (!m_entry->skip_reason(m_object, ctx, reason, error)) fail("skip_reason", error);
+        if (reason.empty()) return std::nullopt;
+        return reason;
+    }
+    void shade(const RenderContext& ctx, const Rect& tile, ImageRGBA& out) override {
+        std::string error;
+        if (!m_entry->shade(m_object, ctx, tile, out, error)) fail("shade", error);
+    }
+    void detect(const RenderContext& ctx, const Rect& tile, Plane& out) override {
+        std::string error;
+        if (!m_entry->detect(m_object, ctx, tile, out, error)) fail("detect", error);
+    }
+    void lines(const RenderContext& ctx, std::vector<Polyline>& out) override {
+        std::string error;
+        if (!m_entry->lines(m_object, ctx, out, error)) fail("lines", error);
+    }
+
+private:
+    [[noreturn]] void fail(const char* what, const std::string& error) const {
+        throw Error("plugin '" + m_name + "': " + what + " failed: " + error);
+    }
+    const PluginEntry* m_entry;
+    void* m_object;
+    std::string m_name;
+};
+
+class LibraryHandle final : public PluginHandle {
+public:
+    LibraryHandle(std::string path, const PluginEntry* entry, PluginInfo info)
+        : m_path(std::move(path)), m_entry(entry), m_info(std::move(info)) {}
+
+    const PluginInfo& info() const override { return m_info; }
+    const std::string& path() const override { return m_path; }
+    ChannelSet reads(const Params& params) const override {
+        ChannelSet out;
+        std::string error;
+        if (!m_entry->reads(params, out, error))
+            throw Error("plugin '" + m_info.name + "': reads failed: " + error);
+        for (const auto& group : out)
+            if (!is_channel_group(group))
+                throw Error("plugin '" + m_info.name + "' (" + m_path + ") reads unknown channel group '" +
+                            group + "'");
+        return out;
+    }
+    std::unique_ptr<PluginInstance> create(const Params& params) const override {
+        std::string error;
+        void* object = m_entry->create(params, error);
+        if (!object) throw Error("plugin '" + m_info.name + "': create failed: " + error);
+        return std::make_unique<LibraryInstance>(m_entry, object, m_info.name);
+    }
+
+private:
+    std::string m_path;
+    const PluginEntry* m_entry;
+    PluginInfo m_info;
+};
+
+bool looks_like_plugin_file(const fs::path& p) {
+    const std::string name = p.filename().string();
+    return name.rfind("toonkit_", 0) == 0 && p.extension() == ".so";
+}
+
+std::shared_ptr<PluginHandle> open_library(const std::string& path) {
+    if (!fs::exists(path)) throw Error(path + ": no such plugin file");
+    // RTLD_LOCAL keeps each plugin's symbols to itself, so two plugins'
+    // entry points never collide.
+    void* lib = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+    if (!lib) throw Error(path + ": not a loadable library: " + dlerror());
+    dlerror();
+    using AbiFn = uint32_t (*)();
+    auto abi = reinterpret_cast<AbiFn>(dlsym(lib, "toonkit_plugin_abi_version"));
+    if (const char* err = dlerror(); err || !abi) {
+        std::string message = path + ": not a toonkit plugin (no toonkit_plugin_abi_version symbol: " +
+                              std::string(err ? err : "null") + ")";
+        dlclose(lib);
+        throw Error(message);
+    }
+    const uint32_t found = abi();
+    if (found != kPluginAbiVersion) {
+        dlclose(lib);
+        throw Error(path + ": plugin ABI version " + std::to_string(found) + ", expected " +
+                    std::to_string(kPluginAbiVersion) + " (rebuild the plugin against this toonkit)");
+    }
+    using EntryFn = const PluginEntry* (*)();
+    auto entry_fn = reinterpret_cast<EntryFn>(dlsym(lib, "toonkit_plugin_entry"));
+    if (const char* err = dlerror(); err || !entry_fn) {
+        std::string message = path + ": missing entry point toonkit_plugin_entry: " + std::string(err ? err : "null");
+        dlclose(lib);
+        throw Error(message);
+    }
+    const PluginEntry* entry = entry_fn();
+    if (!entry || entry->abi_version != kPluginAbiVersion) {
+        dlclose(lib);
+        throw Error(path + ": plugin entry table has ABI version " +
+                    std::to_string(entry ? entry->abi_version : 0) + ", expected " +
+                    std::to_string(kPluginAbiVersion));
+    }
+    PluginInfo info;
+    std::string error;
+    if (!entry->info(info, error)) throw Error(path + ": plugin failed to describe itself: " + error);
+    if (info.name.empty()) throw Error(path + ": plugin has an empty name");
+    // The library stays loaded for the life of the process: instances and
+    // PluginInfo strings may outlive any handle.
+    return std::make_shared<LibraryHandle>(path, entry, std::move(info));
+}
+
+size_t edit_distance(const std::string& a, const std::string& b) {
+    std::vector<size_t> prev(b.size() + 1), cur(b.size() + 1);
+    for (size_t j = 0; j <= b.size(); ++j) prev[j] = j;
+    for (size_t i = 1; i <= a.size(); ++i) {
+        cur[0] = i;
+        for (size_t j = 1; j <= b.size(); ++j)
+            cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
+        std::swap(prev, cur);
+    }
+    return prev[b.size()];
+}
+
+}  // namespace
+
+std::vector<std::string> close_matches(const std::string& word, const std::vector<std::string>& candidates) {
+    std::vector<std::pair<size_t, std::string>> scored;
+    for (const auto& c : candidates) {
+        size_t d = edit_distance(word, c);
+        if (d <= 2 && d < std::max(word.size(), c.size())) scored.push_back({d, c});
+    }
+    std::stable_sort(scored.begin(), scored.end(), [](auto& x, auto& y) { return x.first < y.first; });
+    std::vector<std::string> out;
+    for (auto& s : scored) out.push_back(s.second);
+    return out;
+}
+
+Registry& Registry::global() {
+    static Registry registry;
+    return registry;
+}
+
+std::string Registry::builtin_folder() {
+    // The build tree mirrors the install tree: <libdir>/libtoonkit.so and
+    // <libdir>/toonkit/plugins/.
+    Dl_info info{};
+    if (dladdr(reinterpret_cast<void*>(&Registry::builtin_folder), &info) && info.dli_fname)
+        return (fs::path(info.dli_fname).parent_path() / "toonkit" / "plugins").string();
+    return "";
+}
+
+void Registry::scan() {
+    std::lock_guard<std::recursive_mutex> lock(m_mutex);
+    if (!m_scanned) scan_locked();
+}
+
+void Registry::rescan() {
+    std::lock_guard<std::recursive_mutex> lock(m_mutex);
+    scan_locked();
+}
+
+void Registry::scan_locked() {
+    m_scanned = true;
+    m_scan_errors.clear();
+    std::vector<std::string> folders{builtin_folder()};
+    if (const char* env = std::getenv("TOONKIT_PLUGIN_PATH")) {
+        std::stringstream ss(env);
+        std::string item;
+        while (std::getline(ss, item, ':'))
+            if (!item.empty()) folders.push_back(item);
+    }
+    for (const auto& folder : folders) {
+        std::error_code ec;
+        if (folder.empty() || !fs::is_directory(folder, ec)) continue;
+        std::vector<fs::path> files;
+        for (const auto& e : fs::directory_iterator(folder, ec))
+            if (e.is_regular_file() && looks_like_plugin_file(e.path())) files.push_back(e.path());
+        std::sort(files.begin(), files.end());  // a stable order, so "first one wins" is predictable
+        for (const auto& f : files) {
+            const std::string path = fs::weakly_canonical(f).string();
+            bool known = false;
+            for (const auto& [name, handle] : m_plugins) known = known || handle->path() == path;
+            if (known) continue;
+            try {
+                insert_locked(open_library(path));
+            } catch (const Error& e) {
+                m_scan_errors.push_back(e.what());
+            }
+        }
+    }
+}
+
+const PluginHandle& Registry::insert_locked(std::shared_ptr<PluginHandle> handle) {
+    const std::string& name = handle->info().name;
+    auto it = m_plugins.find(name);
+    if (it != m_plugins.end())
+        throw Error("two plugins named '" + name + "': " + it->second->path() + " and " + handle->path());
+    return *(m_plugins[name] = std::move(handle));
+}
+
+const PluginHandle& Registry::load_path(const std::string& path) {
+    std::lock_guard<std::recursive_mutex> lock(m_mutex);
+    scan();
+    const std::string canonical = fs::weakly_canonical(path).string();
+    for (const auto& [name, handle] : m_plugins)
+        if (handle->path() == canonical) return *handle;
+    return insert_locked(open_library(canonical));
+}
+
+const PluginHandle& Registry::add(std::shared_ptr<PluginHandle> handle) {
+    std::lock_guard<std::recursive_mutex> lock(m_mutex);
+    scan();
+    return insert_locked(std::move(handle));
+}
+
+const PluginHandle* Registry::find(const std::string& name) {
+    std::lock_guard<std::recursive_mutex> lock(m_mutex);
+    scan();
+    auto it = m_plugins.find(name);
+    return it == m_plugins.end() ? nullptr : it->second.get();
+}
+
+const PluginHandle& Registry::get(const std::string& name, const std::string& place) {
+    if (const PluginHandle* h = find(name)) return *h;
+    std::vector<std::string> names;
+    {
+        std::lock_guard<std::recursive_mutex> lock(m_mutex);
+        for (const auto& [n, h] : m_plugins) names.push_back(n);
+    }
+    std::string msg = (place.empty() ? "" : place + ": ") + "unknown plugin '" + name + "'";
+    auto close = close_matches(name, names);
+    if (!close.empty()) msg += " (did you mean '" + close.front() + "'?)";
+    std::string known;
+    for (size_t i = 0; i < names.size(); ++i) known += (i ? ", " : "") + names[i];
+    msg += "; known: " + (known.empty() ? std::string("none (no plugin folder found: ") + builtin_folder() + ")" : known);
+    throw Error(msg);
+}
+
+std::vector<const PluginHandle*> Registry::list() {
+    std::lock_guard<std::recursive_mutex> lock(m_mutex);
+    scan();
+    std::vector<const PluginHandle*> out;
+    for (const auto& [n, h] : m_plugins) out.push_back(h.get());
+    return out;
+}
+
+std::vector<std::string> Registry::scan_errors() {
+    std::lock_guard<std::recursive_mutex> lock(m_mutex);
+    scan();
+    return m_scan_errors;
+}
+
+}  // namespace toonkit
