@@ -3,6 +3,7 @@
 
 #include "toonkit/registry.h"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -70,8 +71,11 @@ Params validate_params(const std::vector<ParamSpec>& specs, const json& object, 
         problems.push_back(path + ": expected an object, got " + json_type_name(object));
         return params;
     }
-    std::vector<std::string> names;
-    for (const auto& s : specs) names.push_back(s.name);
+    std::vector<std::string> names;  // top-level keys: "specular.power" shows as "specular"
+    for (const auto& s : specs) {
+        std::string top = s.name.substr(0, s.name.find('.'));
+        if (std::find(names.begin(), names.end(), top) == names.end()) names.push_back(top);
+    }
 
     std::vector<std::string> unknown;
     for (auto it = object.begin(); it != object.end(); ++it) {
@@ -80,11 +84,28 @@ Params validate_params(const std::vector<ParamSpec>& specs, const json& object, 
         const ParamSpec* spec = nullptr;
         for (const auto& s : specs)
             if (s.name == key) spec = &s;
+        const json& v = it.value();
+        const bool is_group = v.is_object() && std::any_of(specs.begin(), specs.end(), [&](const ParamSpec& s) {
+                                  return s.name.rfind(key + ".", 0) == 0;
+                              });
+        if (is_group) {
+            // Validate the group's keys against the "<group>.<key>" specs,
+            // then move the values back under their dotted names.
+            std::vector<ParamSpec> inner;
+            for (const auto& s : specs)
+                if (s.name.rfind(key + ".", 0) == 0) {
+                    inner.push_back(s);
+                    inner.back().name = s.name.substr(key.size() + 1);
+                }
+            Params group = validate_params(inner, v, path + "." + key, problems, {});
+            for (const auto& [name, value] : group.values()) params.set(key + "." + name, value);
+            if (spec && spec->type == ParamType::Bool) params.set(key, true);
+            continue;
+        }
         if (!spec) {
             unknown.push_back(key);
             continue;
         }
-        const json& v = it.value();
         const std::string where = path + "." + key;
         switch (spec->type) {
             case ParamType::Bool:

@@ -1,0 +1,30 @@
+// The subcommands of the `toonkit` command, one file each.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace toonkit::cli {
+
+struct RenderArgs {
+    std::string scene, style, output = "toonkit.png", camera, aovs, svg;
+    int width = 640, height = 480, ssaa = 1, threads = 0, png_bits = 8;
+    std::vector<std::string> plugins;
+    bool stats = false, explain = false, stats_json = false;
+};
+int run_render(const RenderArgs& args);
+
+struct PluginsArgs {
+    bool json = false;
+    std::vector<std::string> plugins;
+};
+int run_plugins(const PluginsArgs& args);
+
+struct CompareArgs {
+    std::string a, b, mode = "fill", report;
+    bool json = false;
+    double tolerance = 1.5;
+};
+int run_compare(const CompareArgs& args);
+
+}  // namespace toonkit::cli

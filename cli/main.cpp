@@ -1,0 +1,72 @@
+// The `toonkit` command: render, plugins, compare.
+//
+// Every failure is one line (or, for a style with several problems, one line
+// per problem) on stderr, naming the file and the place in it, and exit
+// code 1; usage errors exit 2. Outputs are written atomically, after the
+// whole frame has rendered, so a failed run leaves no half-written file.
+#include "commands.h"
+
+#include "toonkit/error.h"
+
+#include <CLI/CLI.hpp>
+
+#include <iostream>
+
+int main(int argc, char** argv) {
+    CLI::App app{"toonkit: cel-shaded (toon) rendering of 3D scenes"};
+    app.require_subcommand(1);
+    app.set_version_flag("--version", std::string("toonkit ") + TOONKIT_VERSION_STRING);
+
+    toonkit::cli::RenderArgs render;
+    CLI::App* r = app.add_subcommand("render", "Render a scene (the built-in teapot when none is given)");
+    r->add_option("scene", render.scene, "Scene file: .gltf .glb .ply .obj .stl (default: the built-in teapot)");
+    r->add_option("--style", render.style, "Style file (JSON); default: the built-in cel style");
+    r->add_option("-o,--output", render.output, "Image to write: .png .tif .jpg .exr")->capture_default_str();
+    r->add_option("--width", render.width, "Image width in pixels")->capture_default_str();
+    r->add_option("--height", render.height, "Image height in pixels")->capture_default_str();
+    r->add_option("--ssaa", render.ssaa, "Supersampling factor per axis, 1..8")->capture_default_str();
+    r->add_option("--camera", render.camera, "Camera name (default: the scene's first camera)");
+    r->add_option("--aovs", render.aovs, "Also write every G-buffer channel and edge mask to this EXR");
+    r->add_option("--svg", render.svg, "Also write the object-space lines as SVG polylines");
+    r->add_option("--threads", render.threads, "Worker threads (0: all cores)")->capture_default_str();
+    r->add_option("--plugin", render.plugins, "Load a plugin library by path (repeatable)");
+    r->add_option("--png-bits", render.png_bits, "PNG/TIFF bit depth, 8 or 16")->capture_default_str();
+    r->add_flag("--stats", render.stats, "Print the time of each stage, counters and skips");
+    r->add_flag("--explain", render.explain, "Print the pass graph that ran and why passes were skipped");
+    r->add_flag("--stats-json", render.stats_json, "Print the statistics as JSON");
+
+    toonkit::cli::PluginsArgs plugins;
+    CLI::App* p = app.add_subcommand("plugins", "List the plugins found, with their parameters");
+    p->add_flag("--json", plugins.json, "Machine-readable output");
+    p->add_option("--plugin", plugins.plugins, "Load a plugin library by path (repeatable)");
+
+    toonkit::cli::CompareArgs compare;
+    CLI::App* c = app.add_subcommand("compare", "Compare an image with a reference (metrics of DESIGN.md)");
+    c->add_option("a", compare.a, "Our image (PNG or EXR)")->required();
+    c->add_option("b", compare.b, "Reference image (PNG or EXR)")->required();
+    c->add_option("--mode", compare.mode, "fill | lines | normals | depth")
+        ->check(CLI::IsMember({"fill", "lines", "normals", "depth"}))
+        ->capture_default_str();
+    c->add_flag("--json", compare.json, "Machine-readable output");
+    c->add_option("--report", compare.report, "Write a page with both images and their difference here");
+    c->add_option("--tolerance", compare.tolerance, "Lines: distance in pixels that still counts as a match")
+        ->capture_default_str();
+
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        return app.exit(e);
+    }
+    try {
+        if (*r) return toonkit::cli::run_render(render);
+        if (*p) return toonkit::cli::run_plugins(plugins);
+        if (*c) return toonkit::cli::run_compare(compare);
+    } catch (const toonkit::Error& e) {
+        std::cerr << "toonkit: " << e.what() << "\n";
+        return 1;
+    } catch (const std::exception& e) {
+        std::cerr << "toonkit: internal error: " << e.what() << "\n";
+        return 1;
+    }
+    return 0;
+}

@@ -1,0 +1,69 @@
+// `toonkit render`.
+#include "commands.h"
+
+#include "toonkit/error.h"
+#include "toonkit/image_io.h"
+#include "toonkit/loaders.h"
+#include "toonkit/pipeline.h"
+#include "toonkit/registry.h"
+#include "toonkit/svg.h"
+
+#include <chrono>
+#include <iostream>
+
+namespace toonkit::cli {
+
+int run_render(const RenderArgs& args) {
+    using Clock = std::chrono::steady_clock;
+    Registry& registry = Registry::global();
+    for (const auto& p : args.plugins) registry.load_path(p);
+
+    // Refuse before any work: an output must never replace an input.
+    std::vector<std::string> inputs;
+    if (!args.scene.empty()) inputs.push_back(args.scene);
+    if (!args.style.empty()) inputs.push_back(args.style);
+    for (const auto& out : {args.output, args.aovs, args.svg})
+        if (!out.empty()) refuse_overwriting_inputs(out, inputs);
+    if (args.png_bits != 8 && args.png_bits != 16)
+        throw Error("--png-bits: " + std::to_string(args.png_bits) + " must be 8 or 16");
+
+    auto t0 = Clock::now();
+    Scene scene = args.scene.empty() ? make_teapot_scene() : load_scene(args.scene);
+    const double load_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    Style style = args.style.empty() ? Style::default_style(registry) : Style::load(args.style, registry);
+
+    RenderOptions options;
+    options.width = args.width;
+    options.height = args.height;
+    options.ssaa = args.ssaa;
+    options.camera = args.camera;
+    options.threads = args.threads;
+    if (!args.aovs.empty())
+        for (const auto& g : channel_groups()) options.extra_groups.insert(g);
+
+    Frame frame = render(scene, style, options, registry);
+    frame.stats.stage_ms.insert(frame.stats.stage_ms.begin(), {"load", load_ms});
+
+    t0 = Clock::now();
+    WriteOptions wo;
+    wo.bits = args.png_bits;
+    write_image(args.output, frame.image, wo);
+    if (!args.aovs.empty()) {
+        std::vector<std::pair<std::string, const Plane*>> channels;
+        for (const auto& g : channel_groups())
+            for (const auto& c : channels_of(g))
+                if (frame.aovs.has(c)) channels.push_back({c, &frame.aovs.plane(c)});
+        for (const auto& [name, plane] : frame.aovs.planes())
+            if (name.rfind("edges.", 0) == 0) channels.push_back({name, &plane});
+        write_exr(args.aovs, channels);
+    }
+    if (!args.svg.empty()) write_svg(args.svg, frame.lines, args.width, args.height, style.lines);
+    frame.stats.add_time("write", std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+
+    if (args.stats) std::cout << frame.stats.format_table();
+    if (args.explain) std::cout << frame.stats.format_graph();
+    if (args.stats_json) std::cout << frame.stats.to_json() << "\n";
+    return 0;
+}
+
+}  // namespace toonkit::cli

@@ -1,0 +1,117 @@
+// toonkit/shading.h: the shading kernels that more than one part needs, kept
+// here once: the paper's 1D ramp lookup (toon shader), the clamped cosines
+// every light model starts from (toon, phong), the paper's all-or-nothing
+// specular test, the lights a scene is shaded with, and the paper's
+// light-based normal map (normal_map shader, and the edge detectors' source
+// "normal_map").
+//
+// Every kernel is total: a NaN or zero normal, an index past 1 from rounding,
+// a ramp of one step or a texture one texel wide give a finite answer.
+#pragma once
+
+#include "toonkit/math.h"
+#include "toonkit/params.h"
+#include "toonkit/scene.h"
+
+#include <string>
+#include <vector>
+
+namespace toonkit {
+
+// ---- the ramp -------------------------------------------------------------
+
+enum class RampInterpolation {
+    Constant,  // the paper's (and Blender's ColorRamp "Constant"): sharp bands
+    Linear,    // Blender's ColorRamp "Linear": shades blend between steps
+};
+// "constant" | "linear"; throws toonkit::Error naming `place` otherwise.
+RampInterpolation parse_ramp_interpolation(const std::string& name, const std::string& place = "");
+
+// The paper's texture lookup: a shade in [0, 1] for an index N.L.
+//
+// The index is clamped to [0, 1] first (N.L slightly above 1 from rounding
+// reads as 1, a negative or NaN one as 0).
+// From steps [[index, shade], ...] (increasing indices):
+//   constant: the shade of the last step whose index is <= the index; below
+//             the first step's index, the first step's shade (Blender's
+//             ColorRamp does the same);
+//   linear:   the shades of the two steps around the index blended linearly;
+//             below the first step the first shade, above the last the last.
+// From a texture of W texels (a 1D greyscale image):
+//   constant: texel floor(index * W), clamped to W - 1 (so index 1 reads the
+//             last texel, never one past the end);
+//   linear:   texels are samples at their centres (k + 0.5) / W, blended
+//             linearly between the two around index * W - 0.5, clamped to the
+//             end texels (a texture's clamp-to-edge filtering).
+class Ramp {
+public:
+    // Throws toonkit::Error when `steps` is empty.
+    static Ramp from_steps(const RampSteps& steps, RampInterpolation interpolation);
+    // Throws toonkit::Error when `texels` is empty.
+    static Ramp from_texels(std::vector<float> texels, RampInterpolation interpolation);
+    // Reads the image with read_image_rgba (image_io.h); the shade of a texel
+    // is the paper's greyscale (luma) of its linear RGB; an image more than
+    // one row high uses its top row. Errors name the file.
+    static Ramp from_texture(const std::string& path, RampInterpolation interpolation);
+
+    float lookup(float index) const;
+    // The lowest step: lookup(0), the shade a pixel in cast shadow takes.
+    float lowest() const { return lookup(0.0f); }
+
+    RampInterpolation interpolation() const { return m_interpolation; }
+    bool is_texture() const { return m_is_texture; }
+
+private:
+    RampInterpolation m_interpolation = RampInterpolation::Constant;
+    bool m_is_texture = false;
+    std::vector<float> m_index;  // steps: their indices (increasing)
+    std::vector<float> m_shade;  // steps: their shades; texture: its texels
+};
+
+// ---- light ----------------------------------------------------------------
+
+// dot(a, b) clamped to [0, 1]; 0 when it is NaN (a zero or NaN normal).
+// This is max(N.L, 0) and max(N.E, 0) for every light model here.
+float clamped_cosine(const Vec3& a, const Vec3& b);
+
+// A G-buffer normal as the shaders use it: the stored vector, or zero when a
+// component is not finite (a zero normal then lights nothing: N.L = 0).
+Vec3 sanitize_normal(const Vec3& n);
+
+// The paper's all-or-nothing highlight: (N.E)^power > threshold, with N.E
+// clamped to [0, 1] and a surface turned from the eye (N.E <= 0) never lit.
+// Evaluated as power * ln(N.E) > ln(threshold), so it does not underflow:
+// power 0 lights every pixel facing the eye when threshold < 1, threshold 0
+// every pixel facing the eye, and threshold 1 none (N.E <= 1).
+bool toon_specular(float n_dot_e, float power, float threshold);
+// True when no N.E can pass toon_specular (threshold 1).
+bool toon_specular_impossible(float threshold);
+
+// The lights a scene is shaded with: its own, or Scene::default_light() when
+// it brings none (a bare PLY/OBJ/STL mesh).
+std::vector<Light> shading_lights(const Scene& scene);
+bool has_point_light(const std::vector<Light>& lights);
+
+// ---- the light-based normal map -------------------------------------------
+
+enum class NormalMapMode {
+    TwoPass,         // I1 - I2: positive lights, then the same on the negative axes
+    OnePass,         // all six positive lights at once
+    NegativeLights,  // positive lights on +X +Y +Z, negative ones from -X -Y -Z
+};
+// "two_pass" | "one_pass" | "negative_lights"; throws toonkit::Error naming
+// `place` otherwise.
+NormalMapMode parse_normal_map_mode(const std::string& name, const std::string& place = "");
+const std::vector<std::string>& normal_map_mode_names();
+
+// The colour the paper's light set gives a surface of normal n (kd = 1,
+// ka = ks = 0, red/green/blue lights along X/Y/Z), per component c of n:
+//   I1 = max(c, 0), I2 = max(-c, 0);
+//   two_pass        = I1 - I2 = c                (the normal itself, signed)
+//   one_pass        = I1 + I2 = |c|              (the sign is lost)
+//   negative_lights = I1 + (-1) * I2 = c         (two_pass's result in one pass)
+// A non-finite component gives 0. The result is signed; a display writer maps
+// it (0.5 + 0.5 N for PNG, DESIGN.md).
+Vec3 light_normal_map(Vec3 n, NormalMapMode mode);
+
+}  // namespace toonkit

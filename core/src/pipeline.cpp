@@ -1,0 +1,286 @@
+// The render pipeline: a pull graph from the outputs back to the rasterizer.
+//
+//   outputs <- composite <- shader fill, edge masks, object-space lines
+//   shader / edges <- G-buffer channel groups <- rasterizer
+//
+// The rasterizer is asked for the union of the groups the active plugins
+// read (plus the ones asked for as AOVs); shading and image-space filtering
+// run only on tiles with geometry (for filters: geometry within their radius).
+#include "toonkit/pipeline.h"
+
+#include "toonkit/compositor.h"
+#include "toonkit/error.h"
+#include "toonkit/raster.h"
+#include "toonkit/registry.h"
+
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <memory>
+
+namespace toonkit {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point start) {
+    return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+void check_options(const RenderOptions& o) {
+    auto bad = [](const std::string& what) { throw Error("render options: " + what); };
+    if (o.width <= 0 || o.height <= 0)
+        bad("image size " + std::to_string(o.width) + "x" + std::to_string(o.height) + " must be positive");
+    if (o.width > kMaxImageSide || o.height > kMaxImageSide)
+        bad("image size " + std::to_string(o.width) + "x" + std::to_string(o.height) + " exceeds the largest side " +
+            std::to_string(kMaxImageSide));
+    if (o.ssaa < 1 || o.ssaa > 8) bad("ssaa " + std::to_string(o.ssaa) + " must be in [1, 8]");
+    const int64_t working = int64_t(o.width) * o.ssaa * int64_t(o.height) * o.ssaa;
+    if (working > kMaxWorkingPixels)
+        bad("image " + std::to_string(o.width) + "x" + std::to_string(o.height) + " at ssaa " + std::to_string(o.ssaa) +
+            " needs " + std::to_string(working) + " working pixels, more than the " +
+            std::to_string(kMaxWorkingPixels) + " whose buffers fit in memory");
+    if (o.threads < 0) bad("threads must be >= 0");
+    for (const auto& g : o.extra_groups)
+        if (!is_channel_group(g)) bad("unknown channel group '" + g + "'");
+}
+
+// Tiles of a working image, with a flag saying whether each has geometry
+// within `radius` pixels.
+std::vector<Rect> tiles_near_geometry(const RasterStats& raster, int width, int height, int radius,
+                                      size_t& skipped) {
+    std::vector<Rect> out;
+    skipped = 0;
+    const int reach = (radius + kTileSize - 1) / kTileSize;  // neighbouring tiles a radius can touch
+    for (int ty = 0; ty < raster.tiles_y; ++ty)
+        for (int tx = 0; tx < raster.tiles_x; ++tx) {
+            bool near = false;
+            for (int dy = -reach; dy <= reach && !near; ++dy)
+                for (int dx = -reach; dx <= reach && !near; ++dx) {
+                    const int x = tx + dx, y = ty + dy;
+                    if (x >= 0 && y >= 0 && x < raster.tiles_x && y < raster.tiles_y)
+                        near = raster.tile_has_geometry[size_t(y) * raster.tiles_x + x] != 0;
+                }
+            if (!near) {
+                ++skipped;
+                continue;
+            }
+            out.push_back(Rect{tx * kTileSize, ty * kTileSize, std::min(width, (tx + 1) * kTileSize),
+                               std::min(height, (ty + 1) * kTileSize)});
+        }
+    return out;
+}
+
+// Runs `f(tile)` over tiles in parallel; exceptions are carried to the caller
+// (the first one wins).
+template <typename F>
+void for_each_tile(const std::vector<Rect>& tiles, F&& f) {
+    tbb::parallel_for(size_t(0), tiles.size(), [&](size_t i) { f(tiles[i]); });
+}
+
+std::vector<std::string> sorted_groups(const ChannelSet& s) {
+    std::vector<std::string> out;
+    for (const auto& g : channel_groups())
+        if (s.count(g)) out.push_back(g);
+    return out;
+}
+
+Plane downsample_plane(const Plane& big, int factor) {
+    if (factor == 1) return big;
+    Plane out(big.width() / factor, big.height() / factor);
+    const float norm = 1.0f / float(factor * factor);
+    for (int y = 0; y < out.height(); ++y)
+        for (int x = 0; x < out.width(); ++x) {
+            float sum = 0.0f;
+            for (int j = 0; j < factor; ++j)
+                for (int i = 0; i < factor; ++i) sum += big.at(x * factor + i, y * factor + j);
+            out.at(x, y) = sum * norm;
+        }
+    return out;
+}
+
+Frame render_in_arena(const Scene& scene, const Style& style, const RenderOptions& options, Registry& registry) {
+    Frame frame;
+    Stats& stats = frame.stats;
+    const int W = options.width * options.ssaa, H = options.height * options.ssaa;
+    const Camera camera = choose_camera(scene, options.camera, float(options.width) / float(options.height));
+
+    // Instantiate the plugins and pull their channel groups.
+    auto t0 = Clock::now();
+    const PluginHandle& shader_handle = registry.get(style.shader.plugin, style.source + ": shader.plugin");
+    auto shader = shader_handle.create(style.shader.params);
+    ChannelSet shader_reads = shader_handle.reads(style.shader.params);
+
+    struct ActiveEdge {
+        const PluginHandle* handle;
+        std::unique_ptr<PluginInstance> instance;
+        ChannelSet reads;
+        std::string label;
+    };
+    std::vector<ActiveEdge> edges;
+    for (size_t i = 0; i < style.edges.size(); ++i) {
+        const PluginUse& use = style.edges[i];
+        const PluginHandle& h = registry.get(use.plugin, style.source + ": " + use.path + ".plugin");
+        edges.push_back({&h, h.create(use.params), h.reads(use.params),
+                         "edge[" + std::to_string(i) + "]:" + use.plugin});
+    }
+    ChannelSet groups = shader_reads;
+    for (const auto& e : edges) groups.insert(e.reads.begin(), e.reads.end());
+    groups.insert(options.extra_groups.begin(), options.extra_groups.end());
+    groups.insert("A");
+    groups.insert("Z");
+    for (const auto& g : channel_groups())
+        if (!groups.count(g)) stats.skips.push_back({"raster: " + g, "no active plugin or output reads it"});
+    stats.add_time("setup", ms_since(t0));
+
+    // Rasterize.
+    t0 = Clock::now();
+    RasterOptions ro;
+    ro.width = W;
+    ro.height = H;
+    ro.groups = groups;
+    RasterStats raster;
+    GBuffer gbuffer = rasterize_gbuffer(scene, camera, ro, &raster);
+    stats.add_time("raster", ms_since(t0));
+    stats.add_counter("triangles", int64_t(raster.triangles_in));
+    stats.add_counter("triangles_culled", int64_t(raster.triangles_culled));
+    stats.add_counter("triangles_clipped", int64_t(raster.triangles_clipped));
+    stats.add_counter("pixels_covered", int64_t(raster.pixels_covered));
+    stats.add_counter("tiles_total", int64_t(raster.tiles_total));
+    stats.add_counter("tiles_empty", int64_t(raster.tiles_empty));
+    int64_t channels_written = 0;
+    for (const auto& g : groups) channels_written += int64_t(channels_of(g).size());
+    stats.add_counter("channels_written", channels_written);
+    stats.graph.push_back({"raster", {"scene", "camera"}, sorted_groups(groups), true, ""});
+
+    PassReport report;
+    RenderContext ctx{scene, camera, gbuffer, raster, W, H, options.ssaa, &report};
+
+    // Shade.
+    t0 = Clock::now();
+    ImageRGBA fill(W, H);
+    {
+        shader->prepare(ctx);
+        size_t skipped = 0;
+        std::vector<Rect> tiles;
+        if (shader_handle.info().tiled) {
+            tiles = tiles_near_geometry(raster, W, H, 0, skipped);
+            for_each_tile(tiles, [&](const Rect& tile) { shader->shade(ctx, tile, fill); });
+        } else {
+            tiles.push_back(Rect{0, 0, W, H});
+            shader->shade(ctx, tiles.front(), fill);
+        }
+        stats.add_counter("shader_tiles_run", int64_t(tiles.size()));
+        stats.add_counter("shader_tiles_skipped", int64_t(skipped));
+        if (skipped) stats.skips.push_back({"shader: " + std::to_string(skipped) + " tiles", "no geometry"});
+        stats.add_counter("pixels_shaded", int64_t(raster.pixels_covered));
+    }
+    stats.graph.push_back({"shader:" + style.shader.plugin, sorted_groups(shader_reads), {"fill"}, true, ""});
+    stats.add_time("shade", ms_since(t0));
+
+    // Edges.
+    t0 = Clock::now();
+    std::vector<Plane> masks;
+    std::vector<std::string> mask_names;
+    std::vector<Polyline> lines;
+    for (auto& e : edges) {
+        const PluginInfo& info = e.handle->info();
+        if (auto why = e.instance->skip_reason(ctx)) {
+            stats.skips.push_back({e.label, *why});
+            stats.graph.push_back({e.label, sorted_groups(e.reads), {}, false, *why});
+            continue;
+        }
+        e.instance->prepare(ctx);
+        if (info.output == EdgeOutput::Lines) {
+            std::vector<Polyline> mine;
+            e.instance->lines(ctx, mine);
+            stats.add_counter(e.label + ".polylines", int64_t(mine.size()));
+            lines.insert(lines.end(), std::make_move_iterator(mine.begin()), std::make_move_iterator(mine.end()));
+            stats.graph.push_back({e.label, sorted_groups(e.reads), {"lines"}, true, ""});
+            continue;
+        }
+        Plane mask(W, H, 0.0f);
+        size_t skipped = 0;
+        if (info.tiled) {
+            auto tiles = tiles_near_geometry(raster, W, H, std::max(info.radius, 0), skipped);
+            for_each_tile(tiles, [&](const Rect& tile) { e.instance->detect(ctx, tile, mask); });
+            stats.add_counter(e.label + ".tiles_run", int64_t(tiles.size()));
+        } else {
+            e.instance->detect(ctx, Rect{0, 0, W, H}, mask);
+            stats.add_counter(e.label + ".tiles_run", 1);
+        }
+        stats.add_counter(e.label + ".tiles_skipped", int64_t(skipped));
+        const std::string name = "edges." + std::to_string(masks.size()) + "_" + info.name;
+        stats.graph.push_back({e.label, sorted_groups(e.reads), {name}, true, ""});
+        masks.push_back(std::move(mask));
+        mask_names.push_back(name);
+    }
+    stats.add_time("edges", ms_since(t0));
+
+    // Composite and filter down.
+    t0 = Clock::now();
+    CompositeInput ci;
+    ci.fill = &fill;
+    ci.coverage = &gbuffer.plane("A");
+    for (const auto& m : masks) ci.edge_masks.push_back(&m);
+    ci.lines = &lines;
+    ci.line_style = style.lines;
+    ci.background = style.background;
+    ci.line_width_px = style.lines.width_pixels(options.height) * float(options.ssaa);
+    ImageRGBA working = composite(ci);
+    frame.image = downsample(working, options.ssaa);
+    std::vector<std::string> composite_reads{"fill", "A"};
+    composite_reads.insert(composite_reads.end(), mask_names.begin(), mask_names.end());
+    if (!lines.empty()) composite_reads.push_back("lines");
+    stats.graph.push_back({"composite", composite_reads, {"image"}, true, ""});
+    stats.add_time("composite", ms_since(t0));
+
+    // AOVs at output resolution.
+    t0 = Clock::now();
+    frame.aovs = options.ssaa > 1 ? resolve_gbuffer(gbuffer, options.ssaa) : std::move(gbuffer);
+    for (size_t i = 0; i < masks.size(); ++i) frame.aovs.planes()[mask_names[i]] = downsample_plane(masks[i], options.ssaa);
+    const float inv = 1.0f / float(options.ssaa);
+    for (auto& l : lines) {
+        for (auto& p : l.points) p *= inv;
+        frame.lines.push_back(std::move(l));
+    }
+    stats.add_time("resolve", ms_since(t0));
+
+    for (const auto& [what, why] : report.skips()) stats.skips.push_back({what, why});
+    for (const auto& [name, value] : report.counters()) stats.add_counter(name, value);
+    return frame;
+}
+
+}  // namespace
+
+Camera choose_camera(const Scene& scene, const std::string& name, float aspect) {
+    if (!name.empty()) {
+        std::string names;
+        for (const auto& c : scene.cameras) {
+            if (c.name == name) return c;
+            names += (names.empty() ? "'" : ", '") + c.name + "'";
+        }
+        throw Error(scene.source + ": no camera named '" + name + "' (cameras: " +
+                    (names.empty() ? std::string("none") : names) + ")");
+    }
+    if (!scene.cameras.empty()) return scene.cameras.front();
+    return scene.framing_camera(aspect);
+}
+
+Frame render(const Scene& scene, const Style& style, const RenderOptions& options, Registry& registry) {
+    check_options(options);
+    scene.check_renderable();
+    if (options.threads > 0) {
+        tbb::task_arena arena(options.threads);
+        Frame frame;
+        arena.execute([&] { frame = render_in_arena(scene, style, options, registry); });
+        return frame;
+    }
+    return render_in_arena(scene, style, options, registry);
+}
+
+}  // namespace toonkit
