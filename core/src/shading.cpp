@@ -102,6 +102,22 @@ bool has_point_light(const std::vector<Light>& lights) {
     return std::any_of(lights.begin(), lights.end(), [](const Light& l) { return l.type == Light::Type::Point; });
 }
 
+SurfaceSample surface_at(const Camera& camera, int width, int height, int x, int y, float z) {
+    SurfaceSample s;
+    if (!std::isfinite(z)) return s;
+    const float px = float(x) + 0.5f, py = float(y) + 0.5f;
+    s.position = unproject_pixel(camera, width, height, px, py, z);
+    s.eye = eye_direction(camera, width, height, px, py, s.position);
+    s.valid = is_finite(s.position) && is_finite(s.eye);
+    return s;
+}
+
+Vec3 specular_color_of(const Scene& scene, float material_id) {
+    const double id = double(material_id);
+    if (!(id >= 1.0) || id > double(scene.materials.size())) return Vec3(1.0f);
+    return scene.materials[size_t(id) - 1].specular_color;
+}
+
 const std::vector<std::string>& normal_map_mode_names() {
     static const std::vector<std::string> names{"two_pass", "one_pass", "negative_lights"};
     return names;

@@ -11,6 +11,7 @@
 
 #include "toonkit/math.h"
 #include "toonkit/params.h"
+#include "toonkit/raster.h"
 #include "toonkit/scene.h"
 
 #include <string>
@@ -91,6 +92,22 @@ bool toon_specular_impossible(float threshold);
 // it brings none (a bare PLY/OBJ/STL mesh).
 std::vector<Light> shading_lights(const Scene& scene);
 bool has_point_light(const std::vector<Light>& lights);
+
+// What a light model needs of a G-buffer pixel besides its normal: the world
+// point seen at the centre of pixel (x, y) at view depth z, and the unit
+// direction from it towards the eye (unproject_pixel, eye_direction of
+// raster.h). `valid` is false when z is not finite (no surface): the position
+// is then not usable and the eye direction is zero.
+struct SurfaceSample {
+    Vec3 position{0.0f};
+    Vec3 eye{0.0f};
+    bool valid = false;
+};
+SurfaceSample surface_at(const Camera& camera, int width, int height, int x, int y, float z);
+
+// The specular colour of the material a G-buffer id.material value names
+// (material_id: index + 1); white for the background or an unknown id.
+Vec3 specular_color_of(const Scene& scene, float material_id);
 
 // ---- the light-based normal map -------------------------------------------
 
