@@ -1,0 +1,124 @@
+// mesh.cpp: mesh cleanup (dropping what cannot be rasterized) and
+// angle-weighted vertex normals.
+#include "toonkit/error.h"
+#include "toonkit/scene.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace toonkit {
+namespace {
+
+// A triangle whose height is below this fraction of its longest edge is a line
+// for any renderer; its face normal is float noise, and letting it vote on the
+// vertex normals (with its corner angle of nearly pi) would tilt them at random.
+constexpr float kDegenerateRatio = 1e-6f;
+
+bool is_degenerate(const Vec3& a, const Vec3& b, const Vec3& c) {
+    const Vec3 ab = b - a, ac = c - a, bc = c - b;
+    const float longest2 = std::max({glm::dot(ab, ab), glm::dot(ac, ac), glm::dot(bc, bc)});
+    const float twice_area = glm::length(glm::cross(ab, ac));
+    // twice_area / longest is the height on the longest edge.
+    return !(twice_area > kDegenerateRatio * longest2);
+}
+
+// Angle between two edge vectors, accurate near 0 and pi (acos of a dot is not).
+float corner_angle(const Vec3& e1, const Vec3& e2) {
+    return std::atan2(glm::length(glm::cross(e1, e2)), glm::dot(e1, e2));
+}
+
+}  // namespace
+
+std::vector<Vec3> angle_weighted_normals(const std::vector<Vec3>& positions,
+                                         const std::vector<uint32_t>& indices) {
+    std::vector<Vec3> sum(positions.size(), Vec3(0.0f));
+    const size_t n = positions.size();
+    for (size_t t = 0; t + 2 < indices.size(); t += 3) {
+        const uint32_t i[3] = {indices[t], indices[t + 1], indices[t + 2]};
+        if (i[0] >= n || i[1] >= n || i[2] >= n) continue;
+        const Vec3 p[3] = {positions[i[0]], positions[i[1]], positions[i[2]]};
+        if (!is_finite(p[0]) || !is_finite(p[1]) || !is_finite(p[2])) continue;
+        if (is_degenerate(p[0], p[1], p[2])) continue;
+        const Vec3 face = glm::normalize(glm::cross(p[1] - p[0], p[2] - p[0]));
+        for (int k = 0; k < 3; ++k) {
+            const Vec3& here = p[k];
+            const float angle = corner_angle(p[(k + 1) % 3] - here, p[(k + 2) % 3] - here);
+            sum[i[k]] += angle * face;
+        }
+    }
+    for (Vec3& v : sum) {
+        const float len = glm::length(v);
+        v = len > 0.0f && std::isfinite(len) ? v / len : Vec3(0.0f);
+    }
+    return sum;
+}
+
+MeshCleanup finalize_mesh(Mesh& mesh) {
+    MeshCleanup report;
+    const size_t n = mesh.positions.size();
+    if (!mesh.normals.empty() && mesh.normals.size() != n)
+        throw Error(located(mesh.name, "", std::to_string(mesh.normals.size()) + " normals for " +
+                                               std::to_string(n) + " positions"));
+    if (!mesh.uvs.empty() && mesh.uvs.size() != n)
+        throw Error(located(mesh.name, "", std::to_string(mesh.uvs.size()) + " uvs for " +
+                                               std::to_string(n) + " positions"));
+    if (mesh.indices.size() % 3 != 0)
+        throw Error(located(mesh.name, "", std::to_string(mesh.indices.size()) +
+                                               " indices is not a whole number of triangles"));
+    const bool per_triangle_materials = !mesh.triangle_materials.empty();
+    if (per_triangle_materials && mesh.triangle_materials.size() != mesh.triangle_count())
+        throw Error(located(mesh.name, "", std::to_string(mesh.triangle_materials.size()) +
+                                               " triangle materials for " +
+                                               std::to_string(mesh.triangle_count()) + " triangles"));
+
+    // Compact the triangles in place, keeping the per-triangle materials in step.
+    size_t kept = 0;
+    for (size_t t = 0; t < mesh.triangle_count(); ++t) {
+        const uint32_t a = mesh.indices[3 * t], b = mesh.indices[3 * t + 1], c = mesh.indices[3 * t + 2];
+        if (a >= n || b >= n || c >= n) {
+            ++report.dropped_out_of_range;
+            continue;
+        }
+        const Vec3 &pa = mesh.positions[a], &pb = mesh.positions[b], &pc = mesh.positions[c];
+        if (!is_finite(pa) || !is_finite(pb) || !is_finite(pc) || is_degenerate(pa, pb, pc)) {
+            ++report.dropped_degenerate;
+            continue;
+        }
+        mesh.indices[3 * kept] = a;
+        mesh.indices[3 * kept + 1] = b;
+        mesh.indices[3 * kept + 2] = c;
+        if (per_triangle_materials) mesh.triangle_materials[kept] = mesh.triangle_materials[t];
+        ++kept;
+    }
+    mesh.indices.resize(3 * kept);
+    if (per_triangle_materials) mesh.triangle_materials.resize(kept);
+
+    std::vector<Vec3> computed;
+    auto computed_normal = [&](size_t v) {
+        if (computed.empty()) computed = angle_weighted_normals(mesh.positions, mesh.indices);
+        // A vertex no kept triangle uses, or whose faces cancel out (two sides of
+        // a sheet), still needs a unit normal; +Y is as good as any.
+        const Vec3& c = computed[v];
+        return c == Vec3(0.0f) ? Vec3(0.0f, 1.0f, 0.0f) : c;
+    };
+    if (mesh.normals.empty()) {
+        mesh.normals.resize(n);
+        for (size_t v = 0; v < n; ++v) mesh.normals[v] = computed_normal(v);
+        report.normals_computed = n;
+        return report;
+    }
+    for (size_t v = 0; v < n; ++v) {
+        Vec3& normal = mesh.normals[v];
+        const float len = glm::length(normal);
+        if (!std::isfinite(len) || !(len > 1e-12f)) {
+            normal = computed_normal(v);
+            ++report.normals_repaired;
+        } else if (std::abs(len - 1.0f) > 1e-4f) {
+            normal /= len;
+            ++report.normals_repaired;
+        }
+    }
+    return report;
+}
+
+}  // namespace toonkit

@@ -1,0 +1,113 @@
+// scene.cpp: what every consumer asks of a Scene (size, bounds, a default
+// view and light), and the framing helpers the built-in scenes share.
+#include "toonkit/error.h"
+#include "toonkit/scene.h"
+
+#include "framing.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace toonkit {
+
+Camera frame_bounds(const Vec3& lo, const Vec3& hi, const Vec3& from, float aspect) {
+    const Vec3 centre = 0.5f * (lo + hi);
+    float radius = 0.5f * glm::length(hi - lo);
+    if (!(radius > 0.0f) || !std::isfinite(radius)) radius = 1.0f;  // a point or nothing
+    Camera camera;
+    camera.name = "framing";
+    camera.aspect = aspect;
+    const float half_y = 0.5f * camera.yfov;
+    const float half_x = std::atan(aspect * std::tan(half_y));
+    const float distance = radius / std::sin(std::min(half_x, half_y));
+    const Vec3 back = glm::normalize(from);
+    const Vec3 eye = (std::isfinite(centre.x) ? centre : Vec3(0.0f)) + distance * back;
+    // Any up that is not parallel to the view; world Y unless looking straight down.
+    const Vec3 world_up = std::abs(back.y) > 0.999f ? Vec3(0.0f, 0.0f, -1.0f) : Vec3(0.0f, 1.0f, 0.0f);
+    const Vec3 right = glm::normalize(glm::cross(world_up, back));
+    const Vec3 up = glm::cross(back, right);
+    camera.camera_to_world = Mat4(Vec4(right, 0.0f), Vec4(up, 0.0f), Vec4(back, 0.0f), Vec4(eye, 1.0f));
+    camera.znear = std::max(0.5f * (distance - radius), 1e-3f * radius);
+    camera.zfar = distance + 2.0f * radius;
+    return camera;
+}
+
+Light key_light_for(const Camera& camera) {
+    Light light;
+    light.name = "key";
+    light.type = Light::Type::Directional;
+    // Upper left front in camera space: -X left, +Y up, +Z towards the viewer.
+    const Vec3 to_light_camera = glm::normalize(Vec3(-1.0f, 1.0f, 1.0f));
+    const Vec3 to_light = glm::normalize(Vec3(camera.camera_to_world * Vec4(to_light_camera, 0.0f)));
+    light.direction = -to_light;
+    return light;
+}
+
+size_t Scene::triangle_count() const {
+    size_t total = 0;
+    for (const Instance& instance : instances)
+        if (instance.mesh < meshes.size()) total += meshes[instance.mesh].triangle_count();
+    return total;
+}
+
+void Scene::bounds(Vec3& lo, Vec3& hi) const {
+    constexpr float inf = std::numeric_limits<float>::infinity();
+    lo = Vec3(inf);
+    hi = Vec3(-inf);
+    for (const Instance& instance : instances) {
+        if (instance.mesh >= meshes.size()) continue;
+        const Mesh& mesh = meshes[instance.mesh];
+        // Only vertices that a triangle uses count: stray points are not drawn.
+        for (uint32_t index : mesh.indices) {
+            if (index >= mesh.positions.size()) continue;
+            const Vec3 p = Vec3(instance.object_to_world * Vec4(mesh.positions[index], 1.0f));
+            lo = glm::min(lo, p);
+            hi = glm::max(hi, p);
+        }
+    }
+}
+
+bool Scene::has_textures() const {
+    auto textured = [&](uint32_t material) {
+        return material < materials.size() && materials[material].base_color_texture >= 0 &&
+               size_t(materials[material].base_color_texture) < textures.size();
+    };
+    for (const Instance& instance : instances) {
+        if (instance.mesh >= meshes.size()) continue;
+        const Mesh& mesh = meshes[instance.mesh];
+        if (mesh.uvs.empty()) continue;  // nothing to look the texture up with
+        if (mesh.triangle_materials.empty() ? textured(instance.material)
+                                            : std::any_of(mesh.triangle_materials.begin(),
+                                                          mesh.triangle_materials.end(), textured))
+            return true;
+    }
+    return false;
+}
+
+Camera Scene::framing_camera(float aspect) const {
+    Vec3 lo, hi;
+    bounds(lo, hi);
+    // From the front (+Z) and a little above, so the top of the object shows.
+    return frame_bounds(lo, hi, Vec3(0.0f, 0.35f, 1.0f), aspect);
+}
+
+Light Scene::default_light() const { return key_light_for(framing_camera()); }
+
+void Scene::check_renderable() const {
+    for (size_t i = 0; i < instances.size(); ++i) {
+        if (instances[i].mesh >= meshes.size())
+            throw Error(located(source, "instance " + std::to_string(i),
+                                "mesh " + std::to_string(instances[i].mesh) + " out of range (" +
+                                    std::to_string(meshes.size()) + " meshes)"));
+        if (instances[i].material >= materials.size())
+            throw Error(located(source, "instance " + std::to_string(i),
+                                "material " + std::to_string(instances[i].material) + " out of range (" +
+                                    std::to_string(materials.size()) + " materials)"));
+    }
+    if (triangle_count() == 0)
+        throw Error(located(source, "", instances.empty() ? "nothing to draw: the scene has no meshes"
+                                                          : "nothing to draw: the scene has no triangles"));
+}
+
+}  // namespace toonkit
