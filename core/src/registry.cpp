@@ -192,6 +192,7 @@ void Registry::rescan() {
 void Registry::scan_locked() {
     m_scanned = true;
     m_scan_errors.clear();
+    if (!m_discover) return;
     std::vector<std::string> folders{builtin_folder()};
     if (const char* env = std::getenv("TOONKIT_PLUGIN_PATH")) {
         std::stringstream ss(env);

@@ -16,6 +16,8 @@ using nlohmann::json;
 
 namespace {
 
+std::string a_kind(PluginKind kind) { return kind == PluginKind::Shader ? "a shader" : "an edge"; }
+
 const std::vector<std::string> kTopKeys{"shader", "edges", "lines", "background"};
 const std::vector<std::string> kLineKeys{"color", "width", "width_unit", "antialias"};
 
@@ -63,7 +65,7 @@ PluginUse parse_plugin_use(const json& v, const std::string& path, PluginKind ki
         return use;
     }
     if (!v.contains("plugin") || !v["plugin"].is_string()) {
-        problems.push_back(path + ".plugin: missing (the name of a " + std::string(to_string(kind)) + " plugin)");
+        problems.push_back(path + ".plugin: missing (the name of " + a_kind(kind) + " plugin)");
         return use;
     }
     use.plugin = v["plugin"].get<std::string>();
@@ -75,8 +77,8 @@ PluginUse parse_plugin_use(const json& v, const std::string& path, PluginKind ki
         return use;
     }
     if (handle->info().kind != kind) {
-        problems.push_back(path + ".plugin: '" + use.plugin + "' is a " + to_string(handle->info().kind) +
-                           " plugin, expected a " + to_string(kind) + " plugin");
+        problems.push_back(path + ".plugin: '" + use.plugin + "' is " + a_kind(handle->info().kind) +
+                           " plugin, expected " + a_kind(kind) + " plugin");
         return use;
     }
     use.params = validate_params(handle->info().params, v, path, problems);

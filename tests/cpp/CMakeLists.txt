@@ -14,3 +14,23 @@ foreach(source ${TOONKIT_TEST_SOURCES})
     TOONKIT_BINARY_DIR="${PROJECT_BINARY_DIR}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "TOONKIT_PLUGIN_PATH=")
 endforeach()
+
+# Test plugins for the registry's refusals, each in its own folder so a test
+# points TOONKIT_PLUGIN_PATH (or load_path) at exactly what it needs.
+set(TOONKIT_TEST_PLUGIN_DIR ${PROJECT_BINARY_DIR}/test_plugins)
+foreach(name wrong_abi not_a_plugin missing_entry throwing_edge duplicate_a)
+  add_library(test_plugin_${name} MODULE plugins/${name}.cpp)
+  target_link_libraries(test_plugin_${name} PRIVATE toonkit)
+  set_target_properties(test_plugin_${name} PROPERTIES PREFIX "" OUTPUT_NAME toonkit_${name}
+    LIBRARY_OUTPUT_DIRECTORY ${TOONKIT_TEST_PLUGIN_DIR}/${name} CXX_VISIBILITY_PRESET hidden)
+endforeach()
+# The same source again under another file name, in another folder.
+add_library(test_plugin_duplicate_b MODULE plugins/duplicate_a.cpp)
+target_link_libraries(test_plugin_duplicate_b PRIVATE toonkit)
+set_target_properties(test_plugin_duplicate_b PROPERTIES PREFIX "" OUTPUT_NAME toonkit_duplicate_b
+  LIBRARY_OUTPUT_DIRECTORY ${TOONKIT_TEST_PLUGIN_DIR}/duplicate_b CXX_VISIBILITY_PRESET hidden)
+if(TARGET test_registry)
+  add_dependencies(test_registry test_plugin_wrong_abi test_plugin_not_a_plugin test_plugin_missing_entry
+                   test_plugin_throwing_edge test_plugin_duplicate_a test_plugin_duplicate_b)
+  target_compile_definitions(test_registry PRIVATE TOONKIT_TEST_PLUGIN_DIR="${TOONKIT_TEST_PLUGIN_DIR}")
+endif()

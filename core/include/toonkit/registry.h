@@ -48,7 +48,9 @@ public:
     // The process-wide registry, scanned on first use.
     static Registry& global();
 
-    Registry() = default;
+    // discover = false: a registry that never scans folders, holding only what
+    // is loaded by path or added (for tests and embedding).
+    explicit Registry(bool discover = true) : m_discover(discover) {}
     Registry(const Registry&) = delete;
     Registry& operator=(const Registry&) = delete;
 
@@ -75,6 +77,7 @@ private:
     const PluginHandle& insert_locked(std::shared_ptr<PluginHandle> handle);
 
     std::recursive_mutex m_mutex;
+    bool m_discover = true;
     bool m_scanned = false;
     std::map<std::string, std::shared_ptr<PluginHandle>> m_plugins;
     std::vector<std::string> m_scan_errors;
