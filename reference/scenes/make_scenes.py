@@ -224,8 +224,40 @@ def make_ply(obj, meshes):
     bmesh.ops.dissolve_degenerate(bm, edges=bm.edges, dist=1e-9)
     bm.to_mesh(ob.data)
     bm.free()
+    if obj.get("shading", "smooth") == "smooth":
+        set_angle_weighted_normals(ob.data)
     ob.data.update()
     return ob
+
+
+def set_angle_weighted_normals(mesh):
+    """Vertex normals as the sum of the adjacent triangles' unit normals weighted by their corner
+    angles, set as custom normals. Blender computes the same weighting itself, but in parallel
+    threads whose summation order changes the last bit from run to run; this is deterministic,
+    so the exported scene.bin is the same on every run."""
+    mesh.calc_loop_triangles()
+    n_tri = len(mesh.loop_triangles)
+    tri = np.empty(3 * n_tri, dtype=np.int64)
+    mesh.loop_triangles.foreach_get("vertices", tri)
+    tri = tri.reshape(-1, 3)
+    co = np.empty(3 * len(mesh.vertices))
+    mesh.vertices.foreach_get("co", co)
+    co = co.reshape(-1, 3)
+    p = co[tri]                                      # (T, 3 corners, xyz)
+    face_n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    face_n /= np.maximum(np.linalg.norm(face_n, axis=1, keepdims=True), 1e-300)
+    normals = np.zeros_like(co)
+    for k in range(3):
+        e1 = p[:, (k + 1) % 3] - p[:, k]
+        e2 = p[:, (k + 2) % 3] - p[:, k]
+        cos = (e1 * e2).sum(1) / np.maximum(np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1), 1e-300)
+        angle = np.arccos(np.clip(cos, -1, 1))
+        np.add.at(normals, tri[:, k], face_n * angle[:, None])
+    length = np.linalg.norm(normals, axis=1, keepdims=True)
+    normals = np.where(length > 0, normals / np.maximum(length, 1e-300), [0, 0, 1])
+    mesh.use_auto_smooth = True
+    mesh.auto_smooth_angle = math.pi
+    mesh.normals_split_custom_set_from_vertices([tuple(n) for n in normals])
 
 
 def make_material(obj, scene_dir):

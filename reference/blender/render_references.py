@@ -1,0 +1,352 @@
+"""Renders one reference scene with Blender 3.4: one pass per run.
+
+  blender -b --factory-startup -noaudio --python reference/blender/render_references.py -- \
+          SCENE_DIR OUT_DIR PASS
+  (the `toon` pass uses Eevee, which needs a display: run it under `xvfb-run -a`)
+
+SCENE_DIR holds scene.gltf, style.json and settings.json (reference/scenes/<name>/); the
+camera and the sun come from the glTF, the ramp, the specular and the lines from style.json,
+the image size, the crease angle and the sampling from settings.json: the numbers toonkit
+and POV-Ray use too. PASS is one of
+  fill      Cycles, 1 sample, box filter 0.01 px (no anti-aliasing), Standard view transform,
+            transparent film; every material becomes an emission of
+            ColorRamp(CONSTANT, style ramp)(dot(Geometry.Normal, L)) * base colour (or texture),
+            white where max(dot(N, E), 0)^power > threshold if the style has a specular
+            (E = Geometry.Incoming, toward the camera; L toward the sun)         -> fill.png
+  toon      Eevee: Diffuse BSDF (white) -> Shader to RGB -> ColorRamp (CONSTANT, style ramp)
+            * base colour, as users build a toon look; sun shadows as settings.json says
+                                                                                 -> toon_eevee.png
+  lines     Freestyle alone (silhouette, border, crease; style line width and colour) as a
+            separate render pass over a transparent film, RGBA                   -> lines.png
+  channels  Cycles Depth and Normal passes and the coverage alpha, through a compositor File
+            Output node into a 32-bit float multilayer EXR: Depth.V (planar depth, the distance
+            from the camera plane; 1e10 on background), Normal.X/Y/Z (world space, Blender's
+            Z-up axes: Blender (x, y, z) = glTF (x, -z, y)), Alpha.V              -> channels.exr
+"""
+import json
+import math
+import os
+import shutil
+import sys
+import tempfile
+
+# Blender 3.4's glTF importer uses np.bool, which numpy 1.24 (Debian 12) removed
+import numpy
+numpy.bool = bool
+
+import bpy
+import mathutils
+
+PASSES = ("fill", "toon", "lines", "channels")
+
+
+class RenderError(Exception):
+    pass
+
+
+def load_json(path):
+    try:
+        with open(path) as f:
+            return json.load(f)
+    except OSError as e:
+        raise RenderError(f"{path}: {e.strerror}")
+    except json.JSONDecodeError as e:
+        raise RenderError(f"{path}: line {e.lineno}: {e.msg}")
+
+
+def ramp_steps(style, path):
+    try:
+        steps = style["shader"]["ramp"]
+    except KeyError:
+        raise RenderError(f"{path}: shader.ramp: missing (the reference needs a toon ramp)")
+    for k, step in enumerate(steps):
+        if len(step) != 2 or not 0 <= step[0] <= 1 or not 0 <= step[1] <= 1:
+            raise RenderError(f"{path}: shader.ramp[{k}]: expected [index, shade] in 0..1")
+    if [s[0] for s in steps] != sorted(s[0] for s in steps):
+        raise RenderError(f"{path}: shader.ramp: indices must increase")
+    return steps
+
+
+def import_scene(scene_dir, settings):
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    path = os.path.join(scene_dir, "scene.gltf")
+    if not os.path.isfile(path):
+        raise RenderError(f"{path}: not found (run reference/scenes/make_scenes.py)")
+    # import_shading NORMALS keeps the file's normals as custom split normals, which Cycles and
+    # Eevee interpolate as the shading normal (Geometry.Normal)
+    bpy.ops.import_scene.gltf(filepath=path, import_shading="NORMALS")
+    scene = bpy.context.scene
+    cams = [o for o in scene.objects if o.type == "CAMERA"]
+    suns = [o for o in scene.objects if o.type == "LIGHT" and o.data.type == "SUN"]
+    if len(cams) != 1 or len(suns) != 1:
+        raise RenderError(f"{path}: expected one camera and one directional light, found {len(cams)} and {len(suns)}")
+    scene.camera = cams[0]
+    scene.render.resolution_x = settings["image"]["width"]
+    scene.render.resolution_y = settings["image"]["height"]
+    scene.render.resolution_percentage = 100
+    scene.render.film_transparent = True
+    scene.render.dither_intensity = 0.0  # no noise added to 8-bit outputs
+    vs = scene.view_settings
+    vs.view_transform, vs.look, vs.exposure, vs.gamma = "Standard", "None", 0.0, 1.0
+    scene.display_settings.display_device = "sRGB"
+    world = bpy.data.worlds.new("black")
+    world.use_nodes = False
+    world.color = (0, 0, 0)
+    scene.world = world
+    # a sun shines along its local -Z; L points toward it
+    toward_light = (suns[0].matrix_world.to_3x3() @ mathutils.Vector((0, 0, 1))).normalized()
+    return scene, suns[0], toward_light
+
+
+def base_colour_socket(tree, mat):
+    """The socket or value feeding the Principled BSDF's Base Color (the glTF importer's layout)."""
+    bsdf = next((n for n in tree.nodes if n.type == "BSDF_PRINCIPLED"), None)
+    if bsdf is None:
+        raise RenderError(f"material '{mat.name}': no Principled BSDF (not a glTF material)")
+    sock = bsdf.inputs["Base Color"]
+    if sock.is_linked:
+        return sock.links[0].from_socket, None
+    return None, tuple(sock.default_value)
+
+
+def add_ramp(tree, steps, fac_socket):
+    ramp = tree.nodes.new("ShaderNodeValToRGB")
+    ramp.color_ramp.interpolation = "CONSTANT"
+    els = ramp.color_ramp.elements
+    while len(els) > 1:
+        els.remove(els[-1])
+    els[0].position = steps[0][0]
+    els[0].color = (steps[0][1],) * 3 + (1,)
+    for index, shade in steps[1:]:
+        e = els.new(index)
+        e.color = (shade, shade, shade, 1)
+    tree.links.new(fac_socket, ramp.inputs["Fac"])
+    return ramp
+
+
+def multiply_by_base(tree, colour_socket, base_link, base_value):
+    mul = tree.nodes.new("ShaderNodeMixRGB")
+    mul.blend_type = "MULTIPLY"
+    mul.inputs["Fac"].default_value = 1.0
+    tree.links.new(colour_socket, mul.inputs[1])
+    if base_link is not None:
+        tree.links.new(base_link, mul.inputs[2])
+    else:
+        mul.inputs[2].default_value = base_value
+    return mul
+
+
+def emit(tree, colour_socket):
+    em = tree.nodes.new("ShaderNodeEmission")
+    em.inputs["Strength"].default_value = 1.0
+    tree.links.new(colour_socket, em.inputs["Color"])
+    out = next(n for n in tree.nodes if n.type == "OUTPUT_MATERIAL" and n.is_active_output)
+    tree.links.new(em.outputs["Emission"], out.inputs["Surface"])
+
+
+def fill_materials(steps, specular, toward_light):
+    for mat in bpy.data.materials:
+        if not mat.use_nodes:
+            continue
+        tree = mat.node_tree
+        base_link, base_value = base_colour_socket(tree, mat)
+        geo = tree.nodes.new("ShaderNodeNewGeometry")
+        ndotl = tree.nodes.new("ShaderNodeVectorMath")
+        ndotl.operation = "DOT_PRODUCT"
+        tree.links.new(geo.outputs["Normal"], ndotl.inputs[0])
+        ndotl.inputs[1].default_value = toward_light
+        # ColorRamp clamps its factor to 0..1: the ramp of max(N.L, 0), as the style defines it
+        ramp = add_ramp(tree, steps, ndotl.outputs["Value"])
+        colour = multiply_by_base(tree, ramp.outputs["Color"], base_link, base_value).outputs["Color"]
+        if specular is not None:
+            ndote = tree.nodes.new("ShaderNodeVectorMath")
+            ndote.operation = "DOT_PRODUCT"
+            tree.links.new(geo.outputs["Normal"], ndote.inputs[0])
+            tree.links.new(geo.outputs["Incoming"], ndote.inputs[1])
+            clamp = tree.nodes.new("ShaderNodeMath")
+            clamp.operation = "MAXIMUM"
+            tree.links.new(ndote.outputs["Value"], clamp.inputs[0])
+            clamp.inputs[1].default_value = 0.0
+            power = tree.nodes.new("ShaderNodeMath")
+            power.operation = "POWER"
+            tree.links.new(clamp.outputs["Value"], power.inputs[0])
+            power.inputs[1].default_value = specular["power"]
+            above = tree.nodes.new("ShaderNodeMath")
+            above.operation = "GREATER_THAN"
+            tree.links.new(power.outputs["Value"], above.inputs[0])
+            above.inputs[1].default_value = specular["threshold"]
+            mix = tree.nodes.new("ShaderNodeMixRGB")
+            mix.blend_type = "MIX"
+            tree.links.new(above.outputs["Value"], mix.inputs["Fac"])
+            tree.links.new(colour, mix.inputs[1])
+            mix.inputs[2].default_value = (1, 1, 1, 1)
+            colour = mix.outputs["Color"]
+        emit(tree, colour)
+
+
+def toon_materials(steps):
+    for mat in bpy.data.materials:
+        if not mat.use_nodes:
+            continue
+        tree = mat.node_tree
+        base_link, base_value = base_colour_socket(tree, mat)
+        diffuse = tree.nodes.new("ShaderNodeBsdfDiffuse")
+        diffuse.inputs["Color"].default_value = (1, 1, 1, 1)
+        diffuse.inputs["Roughness"].default_value = 0.0
+        to_rgb = tree.nodes.new("ShaderNodeShaderToRGB")
+        tree.links.new(diffuse.outputs["BSDF"], to_rgb.inputs["Shader"])
+        ramp = add_ramp(tree, steps, to_rgb.outputs["Color"])
+        emit(tree, multiply_by_base(tree, ramp.outputs["Color"], base_link, base_value).outputs["Color"])
+
+
+def setup_cycles(scene, settings):
+    c = settings["cycles"]
+    scene.render.engine = "CYCLES"
+    scene.cycles.device = c["device"]
+    scene.cycles.samples = c["samples"]
+    scene.cycles.use_adaptive_sampling = False
+    scene.cycles.use_denoising = False
+    scene.cycles.seed = c["seed"]
+    scene.cycles.use_animated_seed = False
+    scene.cycles.pixel_filter_type = "BOX"
+    scene.cycles.filter_width = c["filter_width_px"]
+    scene.render.threads_mode = "FIXED"
+    scene.render.threads = c["threads"]
+
+
+def setup_freestyle(scene, style, settings):
+    fs_s = settings["freestyle"]
+    lines = style.get("lines", {})
+    scene.render.use_freestyle = True
+    scene.render.line_thickness_mode = "ABSOLUTE"
+    scene.render.line_thickness = 1.0
+    vl = scene.view_layers[0]
+    vl.use_freestyle = True
+    fs = vl.freestyle_settings
+    fs.mode = "EDITOR"
+    fs.as_render_pass = True
+    fs.crease_angle = math.radians(fs_s["crease_angle_degrees"])
+    fs.use_culling = False
+    fs.use_smoothness = False
+    for ls in list(fs.linesets):
+        fs.linesets.remove(ls)
+    ls = fs.linesets.new("reference")
+    ls.select_by_visibility = True
+    ls.visibility = fs_s["visibility"].upper()
+    ls.select_by_edge_types = True
+    ls.select_by_face_marks = ls.select_by_collection = ls.select_by_image_border = False
+    wanted = set(fs_s["edge_types"])
+    for kind in ("silhouette", "border", "crease", "ridge_valley", "suggestive_contour",
+                 "material_boundary", "contour", "external_contour", "edge_mark"):
+        setattr(ls, "select_" + kind, kind in wanted)
+    style_ = ls.linestyle
+    style_.color = tuple(lines.get("color", (0, 0, 0)))
+    style_.thickness = lines.get("width", 1.0)
+    style_.thickness_position = fs_s["thickness_position"].upper()
+    style_.chaining = "PLAIN"
+    style_.caps = "BUTT"
+
+
+def compositor_output(scene, slots, fmt, depth, base):
+    """A File Output node writing the Render Layers sockets in slots {name: socket name}."""
+    scene.use_nodes = True
+    tree = scene.node_tree
+    tree.nodes.clear()
+    rl = tree.nodes.new("CompositorNodeRLayers")
+    comp = tree.nodes.new("CompositorNodeComposite")
+    tree.links.new(rl.outputs["Image"], comp.inputs["Image"])
+    out = tree.nodes.new("CompositorNodeOutputFile")
+    out.base_path = base
+    out.format.file_format = fmt
+    out.format.color_depth = depth
+    if fmt == "OPEN_EXR_MULTILAYER":
+        out.format.exr_codec = "ZIP"
+        out.layer_slots.clear()
+        for name, socket in slots.items():
+            out.layer_slots.new(name)
+            tree.links.new(rl.outputs[socket], out.inputs[name])
+    else:
+        out.format.color_mode = "RGBA"
+        out.file_slots.clear()
+        for name, socket in slots.items():
+            out.file_slots.new(name)
+            tree.links.new(rl.outputs[socket], out.inputs[name])
+    return out
+
+
+def render_still(scene, path):
+    scene.render.image_settings.file_format = "PNG"
+    scene.render.image_settings.color_mode = "RGBA"
+    scene.render.image_settings.color_depth = "8"
+    scene.render.image_settings.compression = 90
+    scene.render.filepath = path
+    bpy.ops.render.render(write_still=True)
+
+
+def render_via_compositor(scene, out_path, slots, fmt, depth):
+    tmp = tempfile.mkdtemp(prefix="toonkit_ref_")
+    try:
+        # a multilayer node writes base_path + frame number; a plain one base_path/slot + frame
+        base = os.path.join(tmp, "out_") if fmt == "OPEN_EXR_MULTILAYER" else tmp + os.sep
+        compositor_output(scene, slots, fmt, depth, base)
+        scene.frame_set(1)
+        bpy.ops.render.render(write_still=False)
+        written = [os.path.join(tmp, f) for f in os.listdir(tmp)]
+        if len(written) != 1:
+            raise RenderError(f"compositor wrote {len(written)} files, expected one: {written}")
+        shutil.move(written[0], out_path)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def main():
+    args = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+    if len(args) != 3 or args[2] not in PASSES:
+        raise RenderError("usage: render_references.py -- SCENE_DIR OUT_DIR " + "|".join(PASSES))
+    scene_dir, out_dir, which = args
+    style_path = os.path.join(scene_dir, "style.json")
+    style = load_json(style_path)
+    settings = load_json(os.path.join(scene_dir, "settings.json"))
+    steps = ramp_steps(style, style_path)
+    os.makedirs(out_dir, exist_ok=True)
+    out_dir = os.path.abspath(out_dir)
+    scene, sun, toward_light = import_scene(scene_dir, settings)
+    print(f"render_references.py: {which}: L (Blender axes) = {tuple(round(x, 6) for x in toward_light)}")
+
+    if which == "fill":
+        setup_cycles(scene, settings)
+        fill_materials(steps, style["shader"].get("specular"), toward_light)
+        render_still(scene, os.path.join(out_dir, "fill.png"))
+    elif which == "toon":
+        scene.render.engine = "BLENDER_EEVEE"
+        ev = settings["eevee"]
+        scene.eevee.taa_render_samples = ev["taa_render_samples"]
+        # Blender's Diffuse BSDF reflects albedo * E * cos / pi: a sun of strength pi makes
+        # Shader to RGB of a white surface equal to N.L, the ramp's input in the style
+        sun.data.energy = math.pi * settings["sun"]["strength"]
+        sun.data.use_shadow = ev["sun_shadows"]
+        sun.data.specular_factor = 0.0
+        toon_materials(steps)
+        render_still(scene, os.path.join(out_dir, "toon_eevee.png"))
+    elif which == "lines":
+        setup_cycles(scene, settings)
+        fill_materials(steps, None, toward_light)  # cheap surfaces: only the lines are kept
+        setup_freestyle(scene, style, settings)
+        render_via_compositor(scene, os.path.join(out_dir, "lines.png"), {"lines": "Freestyle"}, "PNG", "8")
+    elif which == "channels":
+        setup_cycles(scene, settings)
+        vl = scene.view_layers[0]
+        vl.use_pass_z = True
+        vl.use_pass_normal = True
+        fill_materials(steps, None, toward_light)
+        render_via_compositor(scene, os.path.join(out_dir, "channels.exr"),
+                              {"Depth": "Depth", "Normal": "Normal", "Alpha": "Alpha"},
+                              "OPEN_EXR_MULTILAYER", "32")
+    print(f"render_references.py: {which}: wrote {out_dir}")
+
+
+try:
+    main()
+except RenderError as e:
+    print(f"render_references.py: error: {e}", file=sys.stderr)
+    sys.exit(1)
