@@ -3,7 +3,6 @@
 #include "toonkit/shading.h"
 
 #include "toonkit/error.h"
-#include "toonkit/image_io.h"
 
 #include <algorithm>
 #include <cmath>
@@ -38,8 +37,7 @@ Ramp Ramp::from_texels(std::vector<float> texels, RampInterpolation interpolatio
     return ramp;
 }
 
-Ramp Ramp::from_texture(const std::string& path, RampInterpolation interpolation) {
-    const ImageRGBA image = read_image_rgba(path);
+Ramp Ramp::from_image(const ImageRGBA& image, const std::string& path, RampInterpolation interpolation) {
     if (image.empty() || image.width() <= 0 || image.height() <= 0)
         throw Error(located(path, "", "ramp texture has no pixels"));
     std::vector<float> texels(size_t(image.width()));

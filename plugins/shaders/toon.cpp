@@ -39,6 +39,7 @@
 // the surface point as well: they use Z, which the rasterizer always writes
 // (raster.h), since reads() sees only the parameters, not the scene.
 #include "toonkit/error.h"
+#include "toonkit/image_io.h"
 #include "toonkit/plugin.h"
 #include "toonkit/shading.h"
 
@@ -163,7 +164,7 @@ public:
         const RampInterpolation interpolation = parse_ramp_interpolation(p.get_string("interpolation"), "interpolation");
         const std::string& texture = p.get_string("ramp_texture");
         Ramp ramp = texture.empty() ? Ramp::from_steps(p.get_ramp("ramp"), interpolation)
-                                    : Ramp::from_texture(texture, interpolation);
+                                    : Ramp::from_image(read_image_rgba(texture), texture, interpolation);
         return std::make_unique<ToonShader>(std::move(ramp), p.get_bool("specular"), float(p.get_float("specular_power")),
                                             float(p.get_float("specular_threshold")), p.get_bool("shadows"),
                                             float(p.get_float("shadow_bias")));

@@ -9,6 +9,7 @@
 // a ramp of one step or a texture one texel wide give a finite answer.
 #pragma once
 
+#include "toonkit/image.h"
 #include "toonkit/math.h"
 #include "toonkit/params.h"
 #include "toonkit/raster.h"
@@ -50,10 +51,11 @@ public:
     static Ramp from_steps(const RampSteps& steps, RampInterpolation interpolation);
     // Throws toonkit::Error when `texels` is empty.
     static Ramp from_texels(std::vector<float> texels, RampInterpolation interpolation);
-    // Reads the image with read_image_rgba (image_io.h); the shade of a texel
-    // is the paper's greyscale (luma) of its linear RGB; an image more than
-    // one row high uses its top row. Errors name the file.
-    static Ramp from_texture(const std::string& path, RampInterpolation interpolation);
+    // A 1D greyscale image (as read_image_rgba of image_io.h gives it): the
+    // shade of a texel is the paper's greyscale (luma) of its linear RGB; an
+    // image more than one row high uses its top row. Errors name `source`
+    // (the file).
+    static Ramp from_image(const ImageRGBA& image, const std::string& source, RampInterpolation interpolation);
 
     float lookup(float index) const;
     // The lowest step: lookup(0), the shade a pixel in cast shadow takes.
