@@ -1,0 +1,94 @@
+// contour: the Decaudin/Saito contour detection filter, exactly as the paper
+// gives it (Phase 2, "Contour Detection Filter"; filters.h):
+//
+//     g = 0.125 (|A-x| + 2|B-x| + |C-x| + 2|D-x| + 2|E-x| + |F-x| + 2|G-x| + |H-x|)
+//     p = ((gmax - gmin) / kp)^2   over the 3x3 neighbourhood of g, clamped to [0, 1]
+//
+// p is the edge strength: no further threshold, kp is the detection
+// threshold (the paper's 0.2 for its normal map). A three-channel source
+// (normals, the normal map, albedo) is filtered as its greyscale
+// 0.3 R + 0.59 G + 0.11 B, as the paper says; uv (two channels) gives the
+// largest p of its two channels. Sources are read as edge_source.h says: Z as
+// ln Z, so g is a relative depth difference and the lines do not depend on the
+// scene's scale; the output is 0 on the background, so a silhouette is drawn
+// once, on the object's side.
+//
+// | name | type | default | meaning |
+// |------|------|---------|---------|
+// | kp | float | 0.2 | detection threshold, in (0, 1] |
+// | source | enum | normal_map | Z, Nv, N, albedo, uv, normal_map (the paper's light normal map of N) |
+// | normal_map_mode | enum | two_pass | light set of the normal_map source (shading.h) |
+//
+// Reads Z and the source's group (N for normal_map). Skipped when the source
+// cannot vary over the scene (edge_source_constant_reason).
+#include "toonkit/edge_source.h"
+#include "toonkit/filters.h"
+#include "toonkit/plugin.h"
+
+#include <algorithm>
+#include <vector>
+
+namespace {
+
+using namespace toonkit;
+
+class ContourEdges final : public EdgeDetector {
+public:
+    static PluginInfo info() {
+        PluginInfo i;
+        i.name = "contour";
+        i.output = EdgeOutput::Image;
+        i.doc = "the Decaudin/Saito contour filter: g, then p = ((gmax - gmin) / kp)^2";
+        i.params = {
+            param_float("kp", 0.2, 0.0, 1.0, "detection threshold (the paper's 0.2)", true),
+            param_enum("source", "normal_map", edge_source_names(), "the G-buffer source filtered"),
+            param_enum("normal_map_mode", "two_pass", normal_map_mode_names(),
+                       "light set of the normal_map source"),
+        };
+        i.radius = 2;  // p reads g one pixel around, g the source one more
+        return i;
+    }
+
+    static ChannelSet reads(const Params& p) { return edge_source_groups(parse_edge_source(p.get_string("source"))); }
+
+    static std::unique_ptr<ContourEdges> create(const Params& p) {
+        EdgeSourceOptions source;
+        source.source = parse_edge_source(p.get_string("source"), "contour: source");
+        source.grey = true;
+        source.normal_map_mode = parse_normal_map_mode(p.get_string("normal_map_mode"), "contour: normal_map_mode");
+        return std::make_unique<ContourEdges>(source, float(p.get_float("kp")));
+    }
+
+    ContourEdges(EdgeSourceOptions source, float kp) : m_source(source), m_kp(kp) {}
+
+    std::optional<std::string> skip_reason(const RenderContext& ctx) const override {
+        return edge_source_constant_reason(m_source.source, ctx.scene);
+    }
+
+    void detect(const RenderContext& ctx, const Rect& tile, Plane& out) const override {
+        const EdgeWindow window = make_edge_window(ctx.gbuffer, m_source, tile, 2);
+        float* response = out.row(tile.y0) + tile.x0;
+        const ptrdiff_t stride = out.width();
+        contour(window.planes[0], window.tile, m_kp, response, stride);
+        if (window.planes.size() > 1) {
+            std::vector<float> channel(size_t(tile.width()) * tile.height());
+            for (size_t c = 1; c < window.planes.size(); ++c) {
+                contour(window.planes[c], window.tile, m_kp, channel.data(), tile.width());
+                for (int y = 0; y < tile.height(); ++y) {
+                    float* o = response + y * stride;
+                    const float* v = channel.data() + size_t(y) * tile.width();
+                    for (int x = 0; x < tile.width(); ++x) o[x] = std::max(o[x], v[x]);
+                }
+            }
+        }
+        mask_background(ctx.gbuffer, tile, out);
+    }
+
+private:
+    EdgeSourceOptions m_source;
+    float m_kp;
+};
+
+}  // namespace
+
+TOONKIT_EXPORT_PLUGIN(ContourEdges)

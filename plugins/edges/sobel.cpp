@@ -1,0 +1,126 @@
+// sobel: the paper's Sobel operator (Phase 2, "Sobel Operator") on a G-buffer
+// source, thresholded into an edge mask.
+//
+// The kernels are toonkit::sobel (filters.h): the paper's 3x3 kernel, or the
+// 5x5 binomial one normalized to the same unit-step response. The strength of
+// a pixel is the magnitude divided by that response (kSobelUnitStep = 4), so a
+// step of height h across an axis-aligned edge has strength h whatever the
+// size, and `threshold` is a step height in the source's units:
+//
+//     strength = G / 4,   edge = 1 where strength >= threshold, else 0
+//
+// (hard: the compositor's widening and the supersampling resolve give the
+// line its soft rim). How a source is read (edge_source.h): Z as ln Z, so a
+// depth step is a relative one (0.1 ~ a 10% jump in depth) and the lines do
+// not depend on the scene's scale; normals and the light normal map with a
+// zero background; albedo and uv with the background filled from the nearest
+// surface, so they give texture discontinuities and no silhouettes. On a
+// multi-channel source the strength is the largest over the channels (a step
+// in one channel counts fully, whatever the others do), unless `luma` first
+// turns it into the paper's greyscale 0.3 R + 0.59 G + 0.11 B. The output is
+// 0 on background pixels: a silhouette is drawn once, on the object's side.
+//
+// | name | type | default | meaning |
+// |------|------|---------|---------|
+// | size | int | 3 | kernel size, 3 (the paper's first) or 5 (its less noisy one) |
+// | source | enum | Nv | Z, Nv, N, albedo, uv, normal_map (the paper's light normal map of N) |
+// | magnitude | enum | l1 | l1: \|Gx\| + \|Gy\| (the paper's); l2: sqrt(Gx^2 + Gy^2) |
+// | luma | bool | false | greyscale a three-channel source first (the paper's texture edges) |
+// | threshold | float | 0.25 | step height that makes an edge, in (0, 100] |
+// | normal_map_mode | enum | two_pass | light set of the normal_map source (shading.h) |
+//
+// Reads Z and the source's group (N for normal_map). Skipped when the source
+// cannot vary over the scene (edge_source_constant_reason).
+#include "toonkit/edge_source.h"
+#include "toonkit/error.h"
+#include "toonkit/filters.h"
+#include "toonkit/plugin.h"
+
+#include <algorithm>
+#include <vector>
+
+namespace {
+
+using namespace toonkit;
+
+class SobelEdges final : public EdgeDetector {
+public:
+    static PluginInfo info() {
+        PluginInfo i;
+        i.name = "sobel";
+        i.output = EdgeOutput::Image;
+        i.doc = "the paper's Sobel operator (3x3 or 5x5) on depth, normals, albedo, uv or the normal map";
+        i.params = {
+            param_int("size", 3, 3, 5, "kernel size: 3 or 5"),
+            param_enum("source", "Nv", edge_source_names(), "the G-buffer source filtered"),
+            param_enum("magnitude", "l1", {"l1", "l2"}, "l1: |Gx| + |Gy| (the paper's); l2: Euclidean"),
+            param_bool("luma", false, "greyscale a three-channel source first (0.3 R + 0.59 G + 0.11 B)"),
+            param_float("threshold", 0.25, 0.0, 100.0, "step height in the source's units that makes an edge",
+                        true),
+            param_enum("normal_map_mode", "two_pass", normal_map_mode_names(),
+                       "light set of the normal_map source"),
+        };
+        i.radius = 2;
+        return i;
+    }
+
+    static ChannelSet reads(const Params& p) { return edge_source_groups(parse_edge_source(p.get_string("source"))); }
+
+    static std::unique_ptr<SobelEdges> create(const Params& p) {
+        const int64_t size = p.get_int("size");
+        if (size != 3 && size != 5) throw Error(located("sobel", "size", "must be 3 or 5, got " + std::to_string(size)));
+        EdgeSourceOptions source;
+        source.source = parse_edge_source(p.get_string("source"), "sobel: source");
+        source.grey = p.get_bool("luma");
+        if (source.grey && edge_source_channel_count(source.source) != 3)
+            throw Error(located("sobel", "luma",
+                                "needs a three-channel source (Nv, N, albedo, normal_map), not '" +
+                                    p.get_string("source") + "'"));
+        source.normal_map_mode = parse_normal_map_mode(p.get_string("normal_map_mode"), "sobel: normal_map_mode");
+        const GradientMagnitude magnitude =
+            p.get_string("magnitude") == "l2" ? GradientMagnitude::L2 : GradientMagnitude::L1;
+        return std::make_unique<SobelEdges>(int(size), source, magnitude, float(p.get_float("threshold")));
+    }
+
+    SobelEdges(int size, EdgeSourceOptions source, GradientMagnitude magnitude, float threshold)
+        : m_size(size), m_source(source), m_magnitude(magnitude), m_threshold(threshold) {}
+
+    std::optional<std::string> skip_reason(const RenderContext& ctx) const override {
+        return edge_source_constant_reason(m_source.source, ctx.scene);
+    }
+
+    void detect(const RenderContext& ctx, const Rect& tile, Plane& out) const override {
+        const EdgeWindow window = make_edge_window(ctx.gbuffer, m_source, tile, m_size / 2);
+        float* strength = out.row(tile.y0) + tile.x0;
+        const ptrdiff_t stride = out.width();
+        sobel(window.planes[0], window.tile, m_size, m_magnitude, strength, stride);
+        if (window.planes.size() > 1) {
+            std::vector<float> channel(size_t(tile.width()) * tile.height());
+            for (size_t c = 1; c < window.planes.size(); ++c) {
+                sobel(window.planes[c], window.tile, m_size, m_magnitude, channel.data(), tile.width());
+                for (int y = 0; y < tile.height(); ++y) {
+                    float* o = strength + y * stride;
+                    const float* v = channel.data() + size_t(y) * tile.width();
+                    for (int x = 0; x < tile.width(); ++x) o[x] = std::max(o[x], v[x]);
+                }
+            }
+        }
+        // G >= threshold * 4 is G / 4 >= threshold without a division.
+        const float limit = m_threshold * kSobelUnitStep;
+        for (int y = 0; y < tile.height(); ++y) {
+            float* o = strength + y * stride;
+            for (int x = 0; x < tile.width(); ++x) o[x] = o[x] >= limit ? 1.0f : 0.0f;
+        }
+        mask_background(ctx.gbuffer, tile, out);
+    }
+
+private:
+    int m_size;
+    EdgeSourceOptions m_source;
+    GradientMagnitude m_magnitude;
+    float m_threshold;
+};
+
+}  // namespace
+
+TOONKIT_EXPORT_PLUGIN(SobelEdges)
