@@ -42,7 +42,8 @@ struct RasterStats {
 Mat4 projection_matrix(const Camera& camera, float aspect);
 
 // Pixel-space position (x right, y down, pixel centres at +0.5) of a world
-// point; w <= 0 means behind the camera.
+// point in x, y; z is its NDC depth under projection_matrix, w its view depth
+// Z (w <= 0 means behind the camera).
 Vec4 project_to_pixel(const Camera& camera, int width, int height, const Vec3& world);
 
 // World-space point seen at pixel position (px, py) (pixel centres at +0.5)

@@ -1,0 +1,784 @@
+// raster.cpp: the tiled G-buffer rasterizer (design in toonkit/raster.h).
+//
+// Four passes, each parallel and each independent of the thread count:
+//   1. vertices: every instance's vertices to clip space, once per instance;
+//   2. setup: triangles in fixed chunks -> clipped, culled, snapped screen
+//      triangles (24.8 fixed point), kept in submission order per chunk;
+//   3. binning: counted per (chunk, tile), then written at prefix-sum offsets,
+//      so every tile's list is in submission order;
+//   4. tiles: coverage and depth into a tile-local visibility buffer (which
+//      triangle, which perspective-correct barycentrics), then the requested
+//      channels are computed once per covered pixel, never for hidden surfaces.
+#include "toonkit/raster.h"
+
+#include "toonkit/error.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/concurrent_vector.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+
+namespace toonkit {
+
+namespace {
+
+constexpr int kSubpixelBits = 8;
+constexpr int64_t kSubpixel = 1 << kSubpixelBits;
+constexpr int64_t kHalfSubpixel = kSubpixel / 2;
+constexpr size_t kChunkTriangles = 8192;
+
+// Outcode bits of a clip-space vertex. The frustum bits reject whole
+// triangles; near, far and the guard band are the planes that are clipped.
+enum : uint32_t {
+    kOutNear = 1u << 0,
+    kOutFar = 1u << 1,
+    kOutRight = 1u << 2,
+    kOutLeft = 1u << 3,
+    kOutTop = 1u << 4,
+    kOutBottom = 1u << 5,
+    kOutGuard = 1u << 6,     // outside the guard band on any side
+    kOutInvalid = 1u << 7,   // non-finite position
+    kRejectMask = kOutNear | kOutFar | kOutRight | kOutLeft | kOutTop | kOutBottom | kOutInvalid,
+    kClipMask = kOutNear | kOutFar | kOutGuard,
+};
+
+// What the rasterizer and the public projection helpers share about a camera
+// and an image size.
+struct View {
+    bool perspective = true;
+    double width = 0, height = 0;
+    double sx = 1, sy = 1;   // camera x, y to clip x, y
+    double znear = 0, zfar = 0;
+    DMat4 world_to_camera{1.0};
+    glm::mat3 camera_normal{1.0f};  // world normal to camera normal
+
+    View(const Camera& camera, int w, int h) {
+        perspective = camera.type == Camera::Type::Perspective;
+        width = w;
+        height = h;
+        const double aspect = double(w) / double(h);
+        if (perspective) {
+            const double t = std::tan(0.5 * double(camera.yfov));
+            sx = 1.0 / (aspect * t);
+            sy = 1.0 / t;
+        } else {
+            sx = 1.0 / (aspect * double(camera.ymag));
+            sy = 1.0 / double(camera.ymag);
+        }
+        znear = camera.znear;
+        zfar = camera.zfar;
+        world_to_camera = glm::inverse(DMat4(camera.camera_to_world));
+        // Normals are covectors: the inverse transpose of world_to_camera's
+        // upper 3x3 is the transpose of camera_to_world's.
+        camera_normal = glm::transpose(glm::mat3(camera.camera_to_world));
+    }
+
+    // Camera-space point to (clip x, clip y, view depth, clip w).
+    glm::dvec4 clip(const DVec3& c) const {
+        const double depth = -c.z;
+        return {sx * c.x, sy * c.y, depth, perspective ? depth : 1.0};
+    }
+    double pixel_x(double cx, double cw) const { return (0.5 + 0.5 * cx / cw) * width; }
+    double pixel_y(double cy, double cw) const { return (0.5 - 0.5 * cy / cw) * height; }
+};
+
+void check_camera(const Scene& scene, const Camera& camera) {
+    const std::string place = "camera '" + camera.name + "'";
+    if (camera.type == Camera::Type::Perspective) {
+        if (!(camera.yfov > 0.0f && camera.yfov < 3.14159f))
+            throw Error(located(scene.source, place, "yfov must be in (0, pi), got " + std::to_string(camera.yfov)));
+        if (!(camera.znear > 0.0f) || !std::isfinite(camera.znear))
+            throw Error(located(scene.source, place, "znear must be positive, got " + std::to_string(camera.znear)));
+    } else {
+        if (!(camera.ymag > 0.0f) || !std::isfinite(camera.ymag))
+            throw Error(located(scene.source, place, "ymag must be positive, got " + std::to_string(camera.ymag)));
+        if (!(camera.znear >= 0.0f) || !std::isfinite(camera.znear))
+            throw Error(located(scene.source, place, "znear must not be negative, got " + std::to_string(camera.znear)));
+    }
+    if (!(camera.zfar == 0.0f || camera.zfar > camera.znear) || !std::isfinite(camera.zfar))
+        throw Error(located(scene.source, place, "zfar must be 0 (infinite) or beyond znear, got " +
+                                                     std::to_string(camera.zfar)));
+    if (!std::isfinite(glm::determinant(camera.camera_to_world)) || glm::determinant(camera.camera_to_world) == 0.0f)
+        throw Error(located(scene.source, place, "camera transform is singular"));
+}
+
+struct ClipVertex {
+    double x, y, d, w;  // clip x, clip y, view depth, clip w
+    int32_t fx, fy;     // snapped pixel position, valid when code has no clip bits
+    float zw;           // perspective: 1/depth; orthographic: depth
+    uint32_t code;
+};
+
+// One instance, as the passes need it.
+struct InstanceSetup {
+    const Instance* instance = nullptr;
+    const Mesh* mesh = nullptr;
+    size_t first_triangle = 0;  // global triangle index of its first triangle
+    size_t first_vertex = 0;    // into the clip vertex array
+    bool mirrored = false;      // negative determinant: winding is reversed
+    glm::mat3 normal_to_world{1.0f};
+};
+
+// A triangle ready for the tile loop: snapped corners, counter-clockwise in
+// pixel space (positive edge functions inside).
+struct ScreenTriangle {
+    int32_t x[3], y[3];
+    float zw[3];
+    uint32_t instance;
+    uint32_t triangle;  // in its mesh
+    int32_t corners;    // index into the clipped-corner table, -1 when unclipped
+    uint8_t flip;       // back face of a double-sided material: negate the normal
+    uint8_t swapped;    // unclipped: corners 1 and 2 are the mesh's 2 and 1
+};
+
+using CornerTable = tbb::concurrent_vector<std::array<Vec3, 3>>;
+
+struct PixelBox {
+    int x0, y0, x1, y1;  // inclusive pixel range whose centres may be inside
+};
+
+PixelBox pixel_box(const ScreenTriangle& t) {
+    const int32_t min_x = std::min({t.x[0], t.x[1], t.x[2]}), max_x = std::max({t.x[0], t.x[1], t.x[2]});
+    const int32_t min_y = std::min({t.y[0], t.y[1], t.y[2]}), max_y = std::max({t.y[0], t.y[1], t.y[2]});
+    // Pixel x's centre is x * 256 + 128; >> is a floor division for negatives.
+    return {int((min_x - kHalfSubpixel + kSubpixel - 1) >> kSubpixelBits),
+            int((min_y - kHalfSubpixel + kSubpixel - 1) >> kSubpixelBits),
+            int((max_x - kHalfSubpixel) >> kSubpixelBits), int((max_y - kHalfSubpixel) >> kSubpixelBits)};
+}
+
+int32_t snap(double pixel) { return int32_t(std::llround(pixel * double(kSubpixel))); }
+
+struct ChunkResult {
+    std::vector<ScreenTriangle> triangles;
+    size_t culled = 0, clipped = 0, outside = 0;
+};
+
+// The planes a tile writes, null where the group was not requested.
+struct Outputs {
+    float* z = nullptr;
+    float* a = nullptr;
+    float* n[3] = {};
+    float* nv[3] = {};
+    float* albedo[3] = {};
+    float* uv[2] = {};
+    float* id[2] = {};
+};
+
+Outputs outputs_of(GBuffer& g) {
+    Outputs o;
+    auto get = [&](const char* name) { return g.has(name) ? g.plane(name).data() : nullptr; };
+    o.z = get("Z");
+    o.a = get("A");
+    const char* n[] = {"N.X", "N.Y", "N.Z"};
+    const char* nv[] = {"Nv.X", "Nv.Y", "Nv.Z"};
+    const char* al[] = {"albedo.R", "albedo.G", "albedo.B"};
+    for (int k = 0; k < 3; ++k) {
+        o.n[k] = get(n[k]);
+        o.nv[k] = get(nv[k]);
+        o.albedo[k] = get(al[k]);
+    }
+    o.uv[0] = get("uv.U");
+    o.uv[1] = get("uv.V");
+    o.id[0] = get("id.object");
+    o.id[1] = get("id.material");
+    return o;
+}
+
+// The per-frame state shared by the passes.
+class Rasterizer {
+public:
+    Rasterizer(const Scene& scene, const Camera& camera, const RasterOptions& options)
+        : m_scene(scene), m_options(options), m_view(camera, options.width, options.height) {
+        m_tiles_x = (options.width + kTileSize - 1) / kTileSize;
+        m_tiles_y = (options.height + kTileSize - 1) / kTileSize;
+        // The guard band keeps snapped coordinates below 2^27 subpixels, so
+        // edge functions fit easily in 64 bits.
+        m_guard = double(1 << 18) / double(std::max(options.width, options.height));
+    }
+
+    GBuffer run(RasterStats* stats);
+
+private:
+    void prepare_instances();
+    void transform_vertices();
+    void setup_chunk(size_t chunk, ChunkResult& out);
+    void setup_triangle(const InstanceSetup& inst, uint32_t instance_index, uint32_t triangle, ChunkResult& out);
+    void emit(const InstanceSetup& inst, uint32_t instance_index, uint32_t triangle, const ClipVertex* v[3],
+              ChunkResult& out, bool& culled);
+    void clip_and_emit(const InstanceSetup& inst, uint32_t instance_index, uint32_t triangle, const ClipVertex* v[3],
+                       ChunkResult& out, bool& culled);
+    void emit_polygon(const InstanceSetup& inst, uint32_t instance_index, uint32_t triangle, int count,
+                      const glm::dvec4* clip, const DVec3* bary, ChunkResult& out, bool& culled);
+    bool add_triangle(const InstanceSetup& inst, ScreenTriangle t, bool clipped, const std::array<Vec3, 3>* bary,
+                      ChunkResult& out);
+    void bin();
+    template <bool kPerspective>
+    void rasterize_tile(int tile, size_t& covered);
+    uint32_t material_of(const InstanceSetup& inst, uint32_t triangle) const {
+        const Mesh& mesh = *inst.mesh;
+        return mesh.triangle_materials.empty() ? inst.instance->material : mesh.triangle_materials[triangle];
+    }
+
+    const Scene& m_scene;
+    const RasterOptions& m_options;
+    View m_view;
+    int m_tiles_x = 0, m_tiles_y = 0;
+    double m_guard = 1;
+    std::vector<InstanceSetup> m_instances;
+    size_t m_triangle_count = 0;
+    std::vector<ClipVertex> m_vertices;
+    std::vector<ChunkResult> m_chunks;
+    CornerTable m_corners;
+    std::vector<const ScreenTriangle*> m_bins;   // every tile's triangles, tile after tile
+    std::vector<size_t> m_bin_start;             // tiles + 1 offsets into m_bins
+    Outputs m_out;
+};
+
+void Rasterizer::prepare_instances() {
+    const std::string& src = m_scene.source;
+    size_t vertices = 0;
+    for (size_t i = 0; i < m_scene.instances.size(); ++i) {
+        const Instance& instance = m_scene.instances[i];
+        const std::string place = "instance '" + instance.name + "'";
+        if (instance.mesh >= m_scene.meshes.size())
+            throw Error(located(src, place, "mesh index " + std::to_string(instance.mesh) + " out of range (" +
+                                                std::to_string(m_scene.meshes.size()) + " meshes)"));
+        const Mesh& mesh = m_scene.meshes[instance.mesh];
+        auto check_material = [&](uint32_t m) {
+            if (m >= m_scene.materials.size())
+                throw Error(located(src, place, "material index " + std::to_string(m) + " out of range (" +
+                                                    std::to_string(m_scene.materials.size()) + " materials)"));
+            const int texture = m_scene.materials[m].base_color_texture;
+            if (texture >= int(m_scene.textures.size()))
+                throw Error(located(src, "material '" + m_scene.materials[m].name + "'",
+                                    "texture index " + std::to_string(texture) + " out of range"));
+        };
+        if (mesh.triangle_materials.empty()) {
+            check_material(instance.material);
+        } else {
+            if (mesh.triangle_materials.size() != mesh.triangle_count())
+                throw Error(located(src, "mesh '" + mesh.name + "'", "triangle_materials has " +
+                                                                         std::to_string(mesh.triangle_materials.size()) +
+                                                                         " entries for " +
+                                                                         std::to_string(mesh.triangle_count()) +
+                                                                         " triangles"));
+            for (uint32_t m : mesh.triangle_materials) check_material(m);
+        }
+        for (uint32_t index : mesh.indices) {
+            if (index >= mesh.positions.size())
+                throw Error(located(src, "mesh '" + mesh.name + "'", "index " + std::to_string(index) +
+                                                                         " out of range (run finalize_mesh)"));
+        }
+        InstanceSetup setup;
+        setup.instance = &instance;
+        setup.mesh = &mesh;
+        setup.first_triangle = m_triangle_count;
+        setup.first_vertex = vertices;
+        const glm::mat3 linear(instance.object_to_world);
+        setup.mirrored = glm::determinant(linear) < 0.0f;
+        setup.normal_to_world = glm::transpose(glm::inverse(linear));
+        m_instances.push_back(setup);
+        m_triangle_count += mesh.triangle_count();
+        vertices += mesh.positions.size();
+    }
+    m_vertices.resize(vertices);
+}
+
+void Rasterizer::transform_vertices() {
+    for (const InstanceSetup& inst : m_instances) {
+        const DMat4 object_to_camera = m_view.world_to_camera * DMat4(inst.instance->object_to_world);
+        const std::vector<Vec3>& positions = inst.mesh->positions;
+        ClipVertex* out = m_vertices.data() + inst.first_vertex;
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, positions.size(), 4096), [&](const tbb::blocked_range<size_t>& r) {
+            for (size_t i = r.begin(); i != r.end(); ++i) {
+                const DVec3 c(object_to_camera * glm::dvec4(DVec3(positions[i]), 1.0));
+                const glm::dvec4 p = m_view.clip(c);
+                ClipVertex& v = out[i];
+                v.x = p.x;
+                v.y = p.y;
+                v.d = p.z;
+                v.w = p.w;
+                uint32_t code = 0;
+                if (!(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z))) code |= kOutInvalid;
+                if (!(p.z >= m_view.znear)) code |= kOutNear;
+                if (m_view.zfar > 0 && p.z > m_view.zfar) code |= kOutFar;
+                if (p.x > p.w) code |= kOutRight;
+                if (p.x < -p.w) code |= kOutLeft;
+                if (p.y > p.w) code |= kOutTop;
+                if (p.y < -p.w) code |= kOutBottom;
+                if (std::abs(p.x) > m_guard * p.w || std::abs(p.y) > m_guard * p.w) code |= kOutGuard;
+                v.code = code;
+                v.fx = v.fy = 0;
+                v.zw = 0;
+                if ((code & (kClipMask | kOutInvalid)) == 0) {
+                    v.fx = snap(m_view.pixel_x(p.x, p.w));
+                    v.fy = snap(m_view.pixel_y(p.y, p.w));
+                    v.zw = m_view.perspective ? float(1.0 / p.z) : float(p.z);
+                }
+            }
+        });
+    }
+}
+
+// Keeps a snapped triangle that covers some pixel centre: decides facing,
+// culls, orients it counter-clockwise. Returns false when it was culled.
+bool Rasterizer::add_triangle(const InstanceSetup& inst, ScreenTriangle t, bool clipped,
+                              const std::array<Vec3, 3>* bary, ChunkResult& out) {
+    const int64_t area = int64_t(t.x[1] - t.x[0]) * (t.y[2] - t.y[0]) - int64_t(t.y[1] - t.y[0]) * (t.x[2] - t.x[0]);
+    if (area == 0) return true;
+    // glTF front faces are counter-clockwise in NDC (y up), which is a
+    // negative area in pixel space (y down); a mirroring transform reverses it.
+    const bool front = (area < 0) != inst.mirrored;
+    if (!front && !m_scene.materials[material_of(inst, t.triangle)].double_sided) return false;
+    std::array<Vec3, 3> corners = bary ? *bary : std::array<Vec3, 3>{};
+    if (area < 0) {
+        std::swap(t.x[1], t.x[2]);
+        std::swap(t.y[1], t.y[2]);
+        std::swap(t.zw[1], t.zw[2]);
+        std::swap(corners[1], corners[2]);
+        t.swapped = 1;
+    }
+    t.flip = front ? 0 : 1;
+    const PixelBox box = pixel_box(t);
+    if (box.x0 > box.x1 || box.y0 > box.y1) return true;  // between pixel centres
+    if (box.x1 < 0 || box.y1 < 0 || box.x0 >= m_options.width || box.y0 >= m_options.height) return true;
+    t.corners = clipped ? int32_t(m_corners.push_back(corners) - m_corners.begin()) : -1;
+    out.triangles.push_back(t);
+    return true;
+}
+
+void Rasterizer::setup_triangle(const InstanceSetup& inst, uint32_t instance_index, uint32_t triangle,
+                                ChunkResult& out) {
+    const uint32_t* idx = inst.mesh->indices.data() + size_t(triangle) * 3;
+    const ClipVertex* v[3] = {&m_vertices[inst.first_vertex + idx[0]], &m_vertices[inst.first_vertex + idx[1]],
+                              &m_vertices[inst.first_vertex + idx[2]]};
+    const uint32_t any = v[0]->code | v[1]->code | v[2]->code;
+    if (any & kOutInvalid) return;
+    if (v[0]->code & v[1]->code & v[2]->code & kRejectMask) {
+        ++out.outside;
+        return;
+    }
+    bool culled = false;
+    if ((any & kClipMask) == 0) {
+        ScreenTriangle t{};
+        for (int k = 0; k < 3; ++k) {
+            t.x[k] = v[k]->fx;
+            t.y[k] = v[k]->fy;
+            t.zw[k] = v[k]->zw;
+        }
+        t.instance = instance_index;
+        t.triangle = triangle;
+        culled = !add_triangle(inst, t, false, nullptr, out);
+    } else {
+        if (any & kOutNear) ++out.clipped;
+        clip_and_emit(inst, instance_index, triangle, v, out, culled);
+    }
+    if (culled) ++out.culled;
+}
+
+// Sutherland-Hodgman against near, far and the guard band in clip space
+// (every plane is linear in the homogeneous vertex, so clipping there is
+// exact). Intersections are always computed from the inside end of an edge,
+// so two triangles sharing the edge get bit-identical new vertices.
+void Rasterizer::clip_and_emit(const InstanceSetup& inst, uint32_t instance_index, uint32_t triangle,
+                               const ClipVertex* v[3], ChunkResult& out, bool& culled) {
+    constexpr int kMax = 12;
+    glm::dvec4 clip[2][kMax];
+    DVec3 bary[2][kMax];
+    int count = 3;
+    for (int k = 0; k < 3; ++k) {
+        clip[0][k] = {v[k]->x, v[k]->y, v[k]->d, v[k]->w};
+        bary[0][k] = DVec3(k == 0, k == 1, k == 2);
+    }
+    const double g = m_guard, n = m_view.znear, f = m_view.zfar;
+    auto plane = [&](int which, const glm::dvec4& p) {
+        switch (which) {
+            case 0: return p.z - n;
+            case 1: return f - p.z;
+            case 2: return g * p.w - p.x;
+            case 3: return g * p.w + p.x;
+            case 4: return g * p.w - p.y;
+            default: return g * p.w + p.y;
+        }
+    };
+    int src = 0;
+    for (int which = 0; which < 6 && count > 0; ++which) {
+        if (which == 1 && !(f > 0)) continue;
+        const int dst = 1 - src;
+        int written = 0;
+        for (int i = 0; i < count; ++i) {
+            const int j = (i + 1) % count;
+            const double di = plane(which, clip[src][i]), dj = plane(which, clip[src][j]);
+            const bool in_i = di >= 0, in_j = dj >= 0;
+            if (in_i) {
+                clip[dst][written] = clip[src][i];
+                bary[dst][written++] = bary[src][i];
+            }
+            if (in_i != in_j) {
+                const int a = in_i ? i : j, b = in_i ? j : i;  // a inside
+                const double da = in_i ? di : dj, db = in_i ? dj : di;
+                const double t = da / (da - db);
+                clip[dst][written] = clip[src][a] + t * (clip[src][b] - clip[src][a]);
+                bary[dst][written++] = bary[src][a] + t * (bary[src][b] - bary[src][a]);
+            }
+        }
+        count = written;
+        src = dst;
+    }
+    if (count >= 3) emit_polygon(inst, instance_index, triangle, count, clip[src], bary[src], out, culled);
+}
+
+void Rasterizer::emit_polygon(const InstanceSetup& inst, uint32_t instance_index, uint32_t triangle, int count,
+                              const glm::dvec4* clip, const DVec3* bary, ChunkResult& out, bool& culled) {
+    int32_t fx[12], fy[12];
+    float zw[12];
+    for (int k = 0; k < count; ++k) {
+        const glm::dvec4& p = clip[k];
+        fx[k] = snap(m_view.pixel_x(p.x, p.w));
+        fy[k] = snap(m_view.pixel_y(p.y, p.w));
+        zw[k] = m_view.perspective ? float(1.0 / p.z) : float(p.z);
+    }
+    for (int k = 1; k + 1 < count; ++k) {
+        const int c[3] = {0, k, k + 1};
+        ScreenTriangle t{};
+        std::array<Vec3, 3> corners;
+        for (int m = 0; m < 3; ++m) {
+            t.x[m] = fx[c[m]];
+            t.y[m] = fy[c[m]];
+            t.zw[m] = zw[c[m]];
+            corners[m] = Vec3(bary[c[m]]);
+        }
+        t.instance = instance_index;
+        t.triangle = triangle;
+        if (!add_triangle(inst, t, true, &corners, out)) culled = true;
+    }
+}
+
+void Rasterizer::setup_chunk(size_t chunk, ChunkResult& out) {
+    const size_t begin = chunk * kChunkTriangles, end = std::min(begin + kChunkTriangles, m_triangle_count);
+    out.triangles.reserve(end - begin);
+    // The instance holding `begin`: the last one starting at or before it.
+    size_t i = size_t(std::upper_bound(m_instances.begin(), m_instances.end(), begin,
+                                       [](size_t g, const InstanceSetup& s) { return g < s.first_triangle; }) -
+                      m_instances.begin()) - 1;
+    for (size_t g = begin; g < end; ++g) {
+        while (g >= m_instances[i].first_triangle + m_instances[i].mesh->triangle_count()) ++i;
+        setup_triangle(m_instances[i], uint32_t(i), uint32_t(g - m_instances[i].first_triangle), out);
+    }
+}
+
+void Rasterizer::bin() {
+    const size_t tiles = size_t(m_tiles_x) * m_tiles_y, chunks = m_chunks.size();
+    std::vector<size_t> cursor(chunks * tiles, 0);
+    auto for_each_tile = [&](const ScreenTriangle& t, auto&& fn) {
+        const PixelBox b = pixel_box(t);
+        const int tx0 = std::max(b.x0, 0) / kTileSize, tx1 = std::min(b.x1, m_options.width - 1) / kTileSize;
+        const int ty0 = std::max(b.y0, 0) / kTileSize, ty1 = std::min(b.y1, m_options.height - 1) / kTileSize;
+        for (int ty = ty0; ty <= ty1; ++ty)
+            for (int tx = tx0; tx <= tx1; ++tx) fn(size_t(ty) * m_tiles_x + tx);
+    };
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, chunks, 1), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t c = r.begin(); c != r.end(); ++c) {
+            size_t* counts = cursor.data() + c * tiles;
+            for (const ScreenTriangle& t : m_chunks[c].triangles) for_each_tile(t, [&](size_t tile) { ++counts[tile]; });
+        }
+    });
+    m_bin_start.assign(tiles + 1, 0);
+    size_t running = 0;
+    for (size_t tile = 0; tile < tiles; ++tile) {
+        m_bin_start[tile] = running;
+        for (size_t c = 0; c < chunks; ++c) {
+            const size_t n = cursor[c * tiles + tile];
+            cursor[c * tiles + tile] = running;
+            running += n;
+        }
+    }
+    m_bin_start[tiles] = running;
+    m_bins.resize(running);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, chunks, 1), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t c = r.begin(); c != r.end(); ++c) {
+            size_t* at = cursor.data() + c * tiles;
+            for (const ScreenTriangle& t : m_chunks[c].triangles)
+                for_each_tile(t, [&](size_t tile) { m_bins[at[tile]++] = &t; });
+        }
+    });
+}
+
+template <bool kPerspective>
+void Rasterizer::rasterize_tile(int tile, size_t& covered) {
+    const int tx = tile % m_tiles_x, ty = tile / m_tiles_x;
+    const int x0 = tx * kTileSize, y0 = ty * kTileSize;
+    const int x1 = std::min(x0 + kTileSize, m_options.width) - 1, y1 = std::min(y0 + kTileSize, m_options.height) - 1;
+    float depth[kTileSize * kTileSize];
+    const ScreenTriangle* visible[kTileSize * kTileSize];
+    float u1[kTileSize * kTileSize], u2[kTileSize * kTileSize];
+    std::fill(std::begin(depth), std::end(depth), std::numeric_limits<float>::infinity());
+    std::fill(std::begin(visible), std::end(visible), nullptr);
+
+    for (size_t k = m_bin_start[tile]; k < m_bin_start[tile + 1]; ++k) {
+        const ScreenTriangle& t = *m_bins[k];
+        const PixelBox b = pixel_box(t);
+        const int bx0 = std::max(b.x0, x0), bx1 = std::min(b.x1, x1);
+        const int by0 = std::max(b.y0, y0), by1 = std::min(b.y1, y1);
+        if (bx0 > bx1 || by0 > by1) continue;
+        // Edge i runs from corner i+1 to corner i+2 and is positive inside.
+        // Top-left rule: a centre exactly on an edge belongs to the triangle
+        // only for top edges (horizontal, interior below) and left edges
+        // (going up in y-down space); the others need a strictly positive value.
+        int64_t dx[3], dy[3], row[3], bias[3];
+        const int64_t px = int64_t(bx0) * kSubpixel + kHalfSubpixel, py = int64_t(by0) * kSubpixel + kHalfSubpixel;
+        for (int e = 0; e < 3; ++e) {
+            const int a = (e + 1) % 3, c = (e + 2) % 3;
+            dx[e] = int64_t(t.x[c]) - t.x[a];
+            dy[e] = int64_t(t.y[c]) - t.y[a];
+            const bool top_left = dy[e] < 0 || (dy[e] == 0 && dx[e] > 0);
+            bias[e] = top_left ? 0 : 1;
+            row[e] = dx[e] * (py - t.y[a]) - dy[e] * (px - t.x[a]) - bias[e];
+        }
+        const double area = double(int64_t(t.x[1] - t.x[0]) * (t.y[2] - t.y[0]) -
+                                   int64_t(t.y[1] - t.y[0]) * (t.x[2] - t.x[0]));
+        const double inv_area = 1.0 / area;
+        const double zw0 = t.zw[0], zw1 = t.zw[1], zw2 = t.zw[2];
+        for (int y = by0; y <= by1; ++y) {
+            int64_t e0 = row[0], e1 = row[1], e2 = row[2];
+            const int base = (y - y0) * kTileSize - x0;
+            for (int x = bx0; x <= bx1; ++x) {
+                if ((e0 | e1 | e2) >= 0) {
+                    const double l0 = double(e0 + bias[0]), l1 = double(e1 + bias[1]), l2 = double(e2 + bias[2]);
+                    double z, b1, b2;
+                    if constexpr (kPerspective) {
+                        // 1/Z is affine in screen space; the corner weights
+                        // l_i / w_i give the perspective-correct barycentrics.
+                        const double q0 = l0 * zw0, q1 = l1 * zw1, q2 = l2 * zw2;
+                        const double s = 1.0 / (q0 + q1 + q2);
+                        z = area * s;
+                        b1 = q1 * s;
+                        b2 = q2 * s;
+                    } else {
+                        z = (l0 * zw0 + l1 * zw1 + l2 * zw2) * inv_area;
+                        b1 = l1 * inv_area;
+                        b2 = l2 * inv_area;
+                    }
+                    const float zf = float(z);
+                    const int p = base + x;
+                    if (zf < depth[p]) {  // strict: the first triangle submitted wins a tie
+                        depth[p] = zf;
+                        visible[p] = &t;
+                        u1[p] = float(b1);
+                        u2[p] = float(b2);
+                    }
+                }
+                e0 -= dy[0] * kSubpixel;
+                e1 -= dy[1] * kSubpixel;
+                e2 -= dy[2] * kSubpixel;
+            }
+            row[0] += dx[0] * kSubpixel;
+            row[1] += dx[1] * kSubpixel;
+            row[2] += dx[2] * kSubpixel;
+        }
+    }
+
+    // Channels, once per covered pixel.
+    const Outputs& o = m_out;
+    const size_t stride = size_t(m_options.width);
+    const bool want_normal = o.n[0] || o.nv[0];
+    for (int y = y0; y <= y1; ++y) {
+        for (int x = x0; x <= x1; ++x) {
+            const int p = (y - y0) * kTileSize + (x - x0);
+            const ScreenTriangle* t = visible[p];
+            if (!t) continue;
+            ++covered;
+            const size_t out = size_t(y) * stride + size_t(x);
+            o.z[out] = depth[p];
+            o.a[out] = 1.0f;
+            // Barycentrics with respect to the mesh triangle's own corners.
+            const float s1 = u1[p], s2 = u2[p], s0 = 1.0f - s1 - s2;
+            Vec3 bary;
+            if (t->corners >= 0) {
+                const std::array<Vec3, 3>& c = m_corners[size_t(t->corners)];
+                bary = s0 * c[0] + s1 * c[1] + s2 * c[2];
+            } else {
+                bary = t->swapped ? Vec3(s0, s2, s1) : Vec3(s0, s1, s2);
+            }
+            const InstanceSetup& inst = m_instances[t->instance];
+            const Mesh& mesh = *inst.mesh;
+            const uint32_t* idx = mesh.indices.data() + size_t(t->triangle) * 3;
+            if (want_normal) {
+                Vec3 n(0.0f);
+                if (mesh.normals.size() == mesh.positions.size())
+                    n = inst.normal_to_world *
+                        (bary.x * mesh.normals[idx[0]] + bary.y * mesh.normals[idx[1]] + bary.z * mesh.normals[idx[2]]);
+                float len = glm::length(n);
+                if (!(len > 1e-20f) || !std::isfinite(len)) {
+                    // Opposite corner normals cancelled (or none given): the
+                    // face normal is the only honest answer.
+                    const Vec3& p0 = mesh.positions[idx[0]];
+                    n = inst.normal_to_world * glm::cross(mesh.positions[idx[1]] - p0, mesh.positions[idx[2]] - p0);
+                    len = glm::length(n);
+                }
+                n = len > 0.0f ? n / len : Vec3(0.0f, 0.0f, 1.0f);
+                if (t->flip) n = -n;
+                if (o.n[0]) {
+                    o.n[0][out] = n.x;
+                    o.n[1][out] = n.y;
+                    o.n[2][out] = n.z;
+                }
+                if (o.nv[0]) {
+                    const Vec3 nv = glm::normalize(m_view.camera_normal * n);
+                    o.nv[0][out] = nv.x;
+                    o.nv[1][out] = nv.y;
+                    o.nv[2][out] = nv.z;
+                }
+            }
+            const uint32_t material = material_of(inst, t->triangle);
+            Vec2 uv(0.0f);
+            const bool has_uv = mesh.uvs.size() == mesh.positions.size();
+            if (has_uv && (o.uv[0] || o.albedo[0]))
+                uv = bary.x * mesh.uvs[idx[0]] + bary.y * mesh.uvs[idx[1]] + bary.z * mesh.uvs[idx[2]];
+            if (o.uv[0]) {
+                o.uv[0][out] = uv.x;
+                o.uv[1][out] = uv.y;
+            }
+            if (o.albedo[0]) {
+                const Material& m = m_scene.materials[material];
+                Vec3 color(m.base_color);
+                if (m.base_color_texture >= 0) color *= Vec3(m_scene.textures[size_t(m.base_color_texture)].sample(uv));
+                o.albedo[0][out] = color.x;
+                o.albedo[1][out] = color.y;
+                o.albedo[2][out] = color.z;
+            }
+            if (o.id[0]) {
+                o.id[0][out] = float(inst.instance->object_id);
+                o.id[1][out] = float(material_id(material));
+            }
+        }
+    }
+}
+
+GBuffer Rasterizer::run(RasterStats* stats) {
+    GBuffer gbuffer(m_options.width, m_options.height);
+    for (const std::string& group : channel_groups()) {
+        if (group == "A" || group == "Z" || m_options.groups.count(group)) gbuffer.add_group(group);
+    }
+    for (const std::string& group : m_options.groups) channels_of(group);  // unknown names throw
+    m_out = outputs_of(gbuffer);
+
+    prepare_instances();
+    transform_vertices();
+    m_chunks.resize((m_triangle_count + kChunkTriangles - 1) / kChunkTriangles);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, m_chunks.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t c = r.begin(); c != r.end(); ++c) setup_chunk(c, m_chunks[c]);
+    });
+    bin();
+
+    const int tiles = m_tiles_x * m_tiles_y;
+    std::vector<size_t> covered(size_t(tiles), 0);
+    tbb::parallel_for(tbb::blocked_range<int>(0, tiles, 1), [&](const tbb::blocked_range<int>& r) {
+        for (int tile = r.begin(); tile != r.end(); ++tile) {
+            if (m_view.perspective)
+                rasterize_tile<true>(tile, covered[size_t(tile)]);
+            else
+                rasterize_tile<false>(tile, covered[size_t(tile)]);
+        }
+    });
+
+    if (stats) {
+        *stats = RasterStats{};
+        stats->triangles_in = m_triangle_count;
+        for (const ChunkResult& c : m_chunks) {
+            stats->triangles_culled += c.culled;
+            stats->triangles_clipped += c.clipped;
+            stats->triangles_outside += c.outside;
+        }
+        stats->tiles_x = m_tiles_x;
+        stats->tiles_y = m_tiles_y;
+        stats->tiles_total = size_t(tiles);
+        stats->tile_has_geometry.resize(size_t(tiles));
+        for (int tile = 0; tile < tiles; ++tile) {
+            const size_t n = covered[size_t(tile)];
+            stats->pixels_covered += n;
+            stats->tile_has_geometry[size_t(tile)] = n > 0 ? 1 : 0;
+            if (n == 0) ++stats->tiles_empty;
+        }
+    }
+    return gbuffer;
+}
+
+}  // namespace
+
+Mat4 projection_matrix(const Camera& camera, float aspect) {
+    // glTF's camera matrices (column-major: m[column][row]).
+    Mat4 m(0.0f);
+    const float n = camera.znear, f = camera.zfar;
+    if (camera.type == Camera::Type::Perspective) {
+        const float t = std::tan(0.5f * camera.yfov);
+        m[0][0] = 1.0f / (aspect * t);
+        m[1][1] = 1.0f / t;
+        m[2][3] = -1.0f;
+        if (f > 0.0f) {
+            m[2][2] = (f + n) / (n - f);
+            m[3][2] = 2.0f * f * n / (n - f);
+        } else {
+            m[2][2] = -1.0f;
+            m[3][2] = -2.0f * n;
+        }
+    } else {
+        // glTF requires zfar for orthographic cameras; without one, a far
+        // plane a million units beyond the near one keeps z_ndc usable.
+        const float far = f > 0.0f ? f : n + 1.0e6f;
+        m[0][0] = 1.0f / (aspect * camera.ymag);
+        m[1][1] = 1.0f / camera.ymag;
+        m[2][2] = 2.0f / (n - far);
+        m[3][2] = (far + n) / (n - far);
+        m[3][3] = 1.0f;
+    }
+    return m;
+}
+
+Vec4 project_to_pixel(const Camera& camera, int width, int height, const Vec3& world) {
+    const View view(camera, width, height);
+    const DVec3 c(view.world_to_camera * glm::dvec4(DVec3(world), 1.0));
+    const glm::dvec4 p = view.clip(c);
+    const Vec4 ndc = projection_matrix(camera, float(width) / float(height)) * Vec4(Vec3(c), 1.0f);
+    return Vec4(float(view.pixel_x(p.x, p.w)), float(view.pixel_y(p.y, p.w)), ndc.z / ndc.w, float(p.z));
+}
+
+Vec3 unproject_pixel(const Camera& camera, int width, int height, float px, float py, float z) {
+    const View view(camera, width, height);
+    const double nx = 2.0 * double(px) / width - 1.0, ny = 1.0 - 2.0 * double(py) / height;
+    const double w = view.perspective ? double(z) : 1.0;
+    const DVec3 c(nx * w / view.sx, ny * w / view.sy, -double(z));
+    return Vec3(DMat4(camera.camera_to_world) * glm::dvec4(c, 1.0));
+}
+
+Vec3 eye_direction(const Camera& camera, int width, int height, float px, float py, const Vec3& world) {
+    if (camera.type == Camera::Type::Orthographic) return glm::normalize(Vec3(camera.camera_to_world[2]));
+    // Perspective: the pixel's ray runs through `world` and the eye point, so
+    // the world point alone fixes the direction.
+    (void)width, (void)height, (void)px, (void)py;
+    return glm::normalize(camera.position() - world);
+}
+
+GBuffer rasterize_gbuffer(const Scene& scene, const Camera& camera, const RasterOptions& options,
+                          RasterStats* stats) {
+    if (options.width <= 0 || options.height <= 0)
+        throw Error(located(scene.source, "raster", "image size must be positive, got " +
+                                                        std::to_string(options.width) + "x" +
+                                                        std::to_string(options.height)));
+    if (options.width > (1 << 16) || options.height > (1 << 16))
+        throw Error(located(scene.source, "raster", "image size above 65536 pixels a side"));
+    check_camera(scene, camera);
+    Rasterizer rasterizer(scene, camera, options);
+    if (options.threads > 0) {
+        tbb::task_arena arena(options.threads);
+        return arena.execute([&] { return rasterizer.run(stats); });
+    }
+    return rasterizer.run(stats);
+}
+
+}  // namespace toonkit
