@@ -28,10 +28,12 @@ struct CompositeInput {
 // widened to the line width, polylines drawn with the same width).
 Plane line_coverage(const CompositeInput& input);
 
-// out = lines over (fill over background); out alpha = max(coverage, line).
+// out = lines over (fill over background), straight (not premultiplied)
+// RGBA; alpha = line + (coverage + bg.a (1 - coverage)) (1 - line).
 ImageRGBA composite(const CompositeInput& input);
 
-// Box-filters a working-resolution image down by `factor` per axis.
+// Box-filters a working-resolution image down by `factor` per axis
+// (averaging premultiplied colour).
 ImageRGBA downsample(const ImageRGBA& big, int factor);
 
 }  // namespace toonkit

@@ -1,0 +1,23 @@
+// toonkit/svg.h: object-space lines as an SVG drawing (`--svg OUT.svg`).
+//
+// One <polyline> per Polyline, in the image's pixel coordinates (x right, y
+// down: SVG's own), grouped by kind (<g id="silhouette">, ...), stroked with
+// the style's colour (sRGB-encoded, as a display image) and width, with round
+// caps and joins: the same capsules the compositor draws.
+#pragma once
+
+#include "toonkit/lines.h"
+#include "toonkit/style.h"
+
+#include <string>
+#include <vector>
+
+namespace toonkit {
+
+// The SVG text of `lines` on a width x height canvas.
+std::string svg_text(const std::vector<Polyline>& lines, int width, int height, const LineStyle& style);
+// Writes svg_text() atomically (write_file_atomic); errors name the path.
+void write_svg(const std::string& path, const std::vector<Polyline>& lines, int width, int height,
+               const LineStyle& style);
+
+}  // namespace toonkit
