@@ -1,0 +1,40 @@
+// compare_internal.h: what compare.cpp hands compare_report.cpp besides the
+// numbers: the three pictures of a comparison (ours, the reference, the
+// amplified difference), drawn from the very masks and per-pixel errors the
+// metrics were computed on, so the page shows what was measured.
+#pragma once
+
+#include "toonkit/compare.h"
+
+#include <string>
+#include <vector>
+
+namespace toonkit::compare_detail {
+
+// A binary mask, one byte per pixel, row-major like a Plane.
+using Mask = std::vector<uint8_t>;
+
+// Euclidean distance from every pixel centre to the nearest pixel set in
+// `sites` (exact: Felzenszwalb and Huttenlocher's 1D squared-distance
+// transform, along rows, then along columns). +inf everywhere when `sites`
+// is empty.
+Plane distance_to(const Mask& sites, int width, int height);
+
+// The pictures are display-referred values in [0, 1] (what the PNG shows);
+// compare_report.cpp turns them back into linear for write_image.
+struct ComparisonPictures {
+    ImageRGBA ours, reference, difference;
+    std::string legend;  // one sentence: how to read `difference`
+};
+
+struct Comparison {
+    Metrics metrics;
+    ComparisonPictures pictures;  // empty unless asked for
+};
+
+// compare_images with names for the messages ("<name>: no channel ...") and,
+// when `with_pictures`, the pictures.
+Comparison compare_named(const PlaneSet& ours, const std::string& ours_name, const PlaneSet& reference,
+                         const std::string& reference_name, const CompareOptions& options, bool with_pictures);
+
+}  // namespace toonkit::compare_detail
