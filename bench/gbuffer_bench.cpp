@@ -1,0 +1,172 @@
+// bench_gbuffer: scene-load time and G-buffer time (every channel group, or
+// the ones asked for), as medians over several runs, for the figures of
+// issue 2 and the scaling slopes of issue 8.
+//
+//   bench_gbuffer [--scene teapot|PATH]... [--size WxH]... [--runs N] [--load-runs N]
+//                 [--groups G,G,...] [--threads N] [--json OUT]
+//
+// For each scene it also prints the camera the frame is seen through (the
+// one `toonkit render` would choose, as a row-major camera-to-world matrix)
+// and the light, so that bench/blender_frame.py renders the same view, and
+// the bytes the mesh arrays and the G-buffer planes take.
+#include "bench_util.h"
+
+#include "toonkit/gbuffer.h"
+#include "toonkit/loaders.h"
+#include "toonkit/pipeline.h"
+#include "toonkit/raster.h"
+
+#include <tbb/info.h>
+
+#include <cstdio>
+#include <sstream>
+
+using namespace toonkit;
+using namespace toonkit::bench;
+
+namespace {
+
+Scene load(const std::string& spec) { return spec == "teapot" ? make_teapot_scene() : load_scene(spec); }
+
+Json camera_json(const Camera& c) {
+    Json j;
+    j["type"] = c.type == Camera::Type::Perspective ? "perspective" : "orthographic";
+    Json rows = Json::array();
+    for (int r = 0; r < 4; ++r) {
+        Json row = Json::array();
+        for (int col = 0; col < 4; ++col) row.push_back(c.camera_to_world[col][r]);  // glm is column-major
+        rows.push_back(row);
+    }
+    j["camera_to_world"] = rows;
+    j["yfov"] = c.yfov;
+    j["ymag"] = c.ymag;
+    j["znear"] = c.znear;
+    j["zfar"] = c.zfar;
+    return j;
+}
+
+Json light_json(const Scene& scene) {
+    const Light light = scene.lights.empty() ? scene.default_light() : scene.lights.front();
+    const Vec3 l = light.to_light(Vec3(0.0f));
+    Json j;
+    j["type"] = light.type == Light::Type::Directional ? "directional" : "point";
+    j["toward_light"] = {l.x, l.y, l.z};
+    return j;
+}
+
+Json mesh_bytes(const Scene& scene) {
+    size_t positions = 0, normals = 0, uvs = 0, indices = 0, materials = 0;
+    for (const auto& m : scene.meshes) {
+        positions += m.positions.capacity() * sizeof(Vec3);
+        normals += m.normals.capacity() * sizeof(Vec3);
+        uvs += m.uvs.capacity() * sizeof(Vec2);
+        indices += m.indices.capacity() * sizeof(uint32_t);
+        materials += m.triangle_materials.capacity() * sizeof(uint32_t);
+    }
+    Json j;
+    j["positions"] = positions;
+    j["normals"] = normals;
+    j["uvs"] = uvs;
+    j["indices"] = indices;
+    j["triangle_materials"] = materials;
+    j["total"] = positions + normals + uvs + indices + materials;
+    return j;
+}
+
+void parse_size(Args& args, const std::string& text, int& w, int& h) {
+    char x = 0;
+    std::istringstream in(text);
+    if (!(in >> w >> x >> h) || x != 'x' || w <= 0 || h <= 0) args.fail("--size: '" + text + "' is not WxH");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    Args args(argc, argv,
+              "bench_gbuffer [--scene teapot|PATH]... [--size WxH]... [--runs N] [--load-runs N] "
+              "[--groups G,G,...] [--threads N] [--json OUT]");
+    std::vector<std::string> scenes = args.values("--scene");
+    std::vector<std::string> sizes = args.values("--size");
+    const int runs = args.integer("--runs", 7);
+    const int load_runs = args.integer("--load-runs", 5);
+    const int threads = args.integer("--threads", 0);
+    const std::string groups_text = args.value("--groups", "");
+    const std::string out_path = args.value("--json", "");
+    args.finish();
+    if (scenes.empty()) scenes.push_back("teapot");
+    if (sizes.empty()) sizes.push_back("1920x1080");
+
+    ChannelSet groups;
+    if (groups_text.empty()) {
+        for (const auto& g : channel_groups()) groups.insert(g);
+    } else {
+        std::istringstream in(groups_text);
+        for (std::string g; std::getline(in, g, ',');) {
+            if (!is_channel_group(g)) args.fail("--groups: unknown channel group '" + g + "'");
+            groups.insert(g);
+        }
+    }
+
+    Json result;
+    result["benchmark"] = "gbuffer";
+    result["load_1min_at_start"] = load_average_1min();
+    result["threads"] = threads > 0 ? threads : tbb::info::default_concurrency();
+    result["groups"] = std::vector<std::string>(groups.begin(), groups.end());
+    Json rows = Json::array();
+
+    try {
+        for (const auto& spec : scenes) {
+            std::vector<double> load_ms;
+            for (int i = 0; i < load_runs; ++i) {
+                const auto t0 = Clock::now();
+                Scene s = load(spec);
+                load_ms.push_back(ms_since(t0));
+            }
+            const Scene scene = load(spec);
+            for (const auto& size : sizes) {
+                int w = 0, h = 0;
+                parse_size(args, size, w, h);
+                const Camera camera = choose_camera(scene, "", float(w) / float(h));
+                RasterOptions ro;
+                ro.width = w;
+                ro.height = h;
+                ro.groups = groups;
+                ro.threads = threads;
+                RasterStats stats;
+                size_t gbuffer_bytes = 0, planes = 0;
+                const auto raster_ms = time_runs(runs, 1, [&] {
+                    GBuffer g = rasterize_gbuffer(scene, camera, ro, &stats);
+                    gbuffer_bytes = 0;
+                    planes = g.planes().size();
+                    for (const auto& [name, plane] : g.planes()) gbuffer_bytes += plane.size() * sizeof(float);
+                });
+                Json row;
+                row["scene"] = spec;
+                row["triangles"] = scene.triangle_count();
+                row["width"] = w;
+                row["height"] = h;
+                row["megapixels"] = double(w) * h / 1e6;
+                row["load"] = summary(load_ms);
+                row["raster"] = summary(raster_ms);
+                row["pixels_covered"] = stats.pixels_covered;
+                row["tiles_empty"] = stats.tiles_empty;
+                row["tiles_total"] = stats.tiles_total;
+                row["bytes"] = {{"mesh", mesh_bytes(scene)}, {"gbuffer_planes", planes},
+                                {"gbuffer", gbuffer_bytes}};
+                row["camera"] = camera_json(camera);
+                row["light"] = light_json(scene);
+                rows.push_back(row);
+                std::fprintf(stderr, "%-40s %9zu tris %5dx%-5d load %8.2f ms  gbuffer %8.2f ms (median of %d)\n",
+                             spec.c_str(), scene.triangle_count(), w, h, median(load_ms), median(raster_ms), runs);
+            }
+        }
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "bench_gbuffer: %s\n", e.what());
+        return 1;
+    }
+    result["rows"] = rows;
+    result["peak_rss_bytes"] = peak_rss_bytes();
+    result["load_1min_at_end"] = load_average_1min();
+    emit(result, out_path);
+    return 0;
+}
