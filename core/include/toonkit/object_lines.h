@@ -1,0 +1,54 @@
+// toonkit/object_lines.h: object-space lines (the edges Blender's Freestyle
+// draws), shared by the silhouette, crease and border plugins.
+//
+// Each instance's mesh is welded by position (a cube with split normals is
+// still one closed surface) and its edges are classified in camera space:
+//   silhouette  an edge of two faces, one front-facing and one back-facing
+//               from the camera (the eye point; the view axis when
+//               orthographic);
+//   crease      an edge of two faces meeting at a dihedral angle below
+//               `crease_angle_deg` (180 is flat; Freestyle's default 134.43,
+//               so a cube's 90-degree edges are creases);
+//   border      an edge of one face (an open mesh's rim), and, with
+//               `material_boundaries`, an edge between faces of two materials.
+// Selected edges are clipped to the near plane, projected to working pixels,
+// and kept where visible: the edge is sampled every half pixel and a sample
+// is visible when its view depth z satisfies
+//     z <= (1 + depth_tolerance) * max(Z over the 3x3 pixels around it),
+// the farthest G-buffer depth nearby, so an edge on a silhouette (background
+// or a farther surface next to it) and an edge in a concave crease (where the
+// faces around it come nearer by their slope) are not dashed; the tolerance
+// is relative, so it does not depend on the scene's scale. Visible runs are
+// chained into polylines through shared (welded) vertices.
+#pragma once
+
+#include "toonkit/gbuffer.h"
+#include "toonkit/lines.h"
+#include "toonkit/scene.h"
+
+#include <vector>
+
+namespace toonkit {
+
+enum class ObjectEdgeKind { Silhouette, Crease, Border };
+const char* to_string(ObjectEdgeKind kind);  // "silhouette", "crease", "border"
+
+struct ObjectLineOptions {
+    float crease_angle_deg = 134.43f;
+    bool material_boundaries = true;
+    float depth_tolerance = 0.01f;
+};
+
+struct ObjectLineStats {
+    size_t edges = 0;          // welded edges of all instances
+    size_t selected = 0;       // of the kind asked for
+    size_t segments_visible = 0;  // visible runs before chaining
+};
+
+// Polylines in working pixel coordinates of `gbuffer` (its Z is the depth
+// test). Throws toonkit::Error when the G-buffer has no Z.
+std::vector<Polyline> object_lines(const Scene& scene, const Camera& camera, const GBuffer& gbuffer,
+                                   ObjectEdgeKind kind, const ObjectLineOptions& options,
+                                   ObjectLineStats* stats = nullptr);
+
+}  // namespace toonkit

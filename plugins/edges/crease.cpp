@@ -1,0 +1,54 @@
+// crease: object-space crease lines, the mesh edges whose two faces meet at a
+// dihedral angle below `angle` (180 degrees is flat; Freestyle's default
+// 134.43, so a cube's edges are creases and a finely tessellated sphere has
+// none), visible parts only, chained into polylines (object_lines.h).
+//
+// | name | type | default | meaning |
+// |------|------|---------|---------|
+// | angle | float | 134.43 | dihedral angle in degrees below which an edge is a crease, in (0, 180] |
+// | depth_tolerance | float | 0.01 | relative depth margin of the visibility test, in [0, 1] |
+//
+// Reads Z (the visibility test).
+#include "toonkit/object_lines.h"
+#include "toonkit/plugin.h"
+
+namespace {
+
+using namespace toonkit;
+
+class CreaseLines final : public EdgeDetector {
+public:
+    static PluginInfo info() {
+        PluginInfo i;
+        i.name = "crease";
+        i.output = EdgeOutput::Lines;
+        i.doc = "object-space creases: edges whose faces meet below a dihedral angle, visible parts";
+        i.params = {
+            param_float("angle", 134.43, 0.0, 180.0, "dihedral angle (degrees) below which an edge is a crease",
+                        true),
+            param_float("depth_tolerance", 0.01, 0.0, 1.0, "relative depth margin of the visibility test"),
+        };
+        return i;
+    }
+    static ChannelSet reads(const Params&) { return {"Z"}; }
+    static std::unique_ptr<CreaseLines> create(const Params& p) {
+        ObjectLineOptions options;
+        options.crease_angle_deg = float(p.get_float("angle"));
+        options.depth_tolerance = float(p.get_float("depth_tolerance"));
+        return std::make_unique<CreaseLines>(options);
+    }
+    explicit CreaseLines(ObjectLineOptions options) : m_options(options) {}
+
+    void lines(const RenderContext& ctx, std::vector<Polyline>& out) const override {
+        ObjectLineStats stats;
+        out = object_lines(ctx.scene, ctx.camera, ctx.gbuffer, ObjectEdgeKind::Crease, m_options, &stats);
+        if (ctx.report) ctx.report->count("crease edges", int64_t(stats.selected));
+    }
+
+private:
+    ObjectLineOptions m_options;
+};
+
+}  // namespace
+
+TOONKIT_EXPORT_PLUGIN(CreaseLines)
