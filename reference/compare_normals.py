@@ -8,6 +8,8 @@ pixels (covered in every image, and not within 1 px of the coverage edge or of a
 of more than 1 % between neighbours):
   - POV-Ray's two-pass normal map N = I1 - I2 against Blender's Normal pass (converted from
     Blender's Z-up world to glTF's: glTF (x, y, z) = Blender (x, z, -y));
+    (also on the pixels where Blender's normal faces the camera: POV-Ray turns every normal
+    toward the viewer, Blender does not);
   - POV-Ray's one-pass map against |N| and the negative-lights map against N, per channel;
   - when settings.json describes the scene analytically (sphere_plane: a uv_sphere and a
     plane), both normal references and Blender's Depth pass against the exact values of the
@@ -152,6 +154,13 @@ def main():
               "pov_one_pass_vs_abs_blender_normal_abs": float(np.abs(one[..., :3] - np.abs(blender_n))[interior].mean()),
               "pov_negative_lights_vs_blender_normal_abs": float(np.abs(neg - blender_n)[interior].mean()),
               "pov_two_pass_unit_length_error": float(np.abs(np.linalg.norm(pov_n, axis=-1) - 1)[interior].mean())}
+    # POV-Ray turns every normal toward the viewer; Blender keeps an interpolated normal that
+    # faces away (N.V < 0, on bumpy meshes near silhouettes): there the two are opposite
+    _, d, _ = pixel_rays(gltf, width, height)
+    facing_away = (blender_n * d).sum(-1) > 0
+    front = interior & ~facing_away
+    result["blender_normal_facing_away_interior_pixels"] = int((interior & facing_away).sum())
+    result["pov_two_pass_vs_blender_normal_deg_facing_camera"] = stats(angles(pov_n, blender_n)[front])
     exact = analytic(settings, gltf, width, height)
     if exact is not None:
         normal, zexact, obj = exact
