@@ -56,7 +56,7 @@ public:
     }
 
     // Resolves one index of a face corner: 1-based, or negative from the end.
-    int index(std::string_view text, size_t available, const char* kind) const {
+    int index(std::string_view text, size_t available, const char* kind, const char* plural) const {
         int value = 0;
         const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
         if (ec != std::errc() || end != text.data() + text.size())
@@ -64,7 +64,7 @@ public:
         const long long resolved = value < 0 ? (long long)available + value : (long long)value - 1;
         if (value == 0 || resolved < 0 || resolved >= (long long)available)
             fail(std::string(kind) + " index " + std::to_string(value) + " out of range (" +
-                 std::to_string(available) + " " + kind + "s)");
+                 std::to_string(available) + " " + plural + ")");
         return int(resolved);
     }
 
@@ -111,14 +111,14 @@ Scene load_obj(const std::string& path) {
             for (std::string_view w = parser.word(); !w.empty(); w = parser.word()) {
                 Corner corner;
                 const size_t slash1 = w.find('/');
-                corner.position = parser.index(w.substr(0, slash1), positions.size(), "vertex");
+                corner.position = parser.index(w.substr(0, slash1), positions.size(), "vertex", "vertices");
                 if (slash1 != std::string_view::npos) {
                     const std::string_view rest = w.substr(slash1 + 1);
                     const size_t slash2 = rest.find('/');
                     const std::string_view uv_text = rest.substr(0, slash2);
-                    if (!uv_text.empty()) corner.uv = parser.index(uv_text, uvs.size(), "texture coordinate");
+                    if (!uv_text.empty()) corner.uv = parser.index(uv_text, uvs.size(), "texture coordinate", "texture coordinates");
                     if (slash2 != std::string_view::npos)
-                        corner.normal = parser.index(rest.substr(slash2 + 1), normals.size(), "normal");
+                        corner.normal = parser.index(rest.substr(slash2 + 1), normals.size(), "normal", "normals");
                 }
                 // A vertex is split wherever its uv or normal differs between faces.
                 auto [it, inserted] = corner_index.try_emplace(corner, uint32_t(corners.size()));
