@@ -1,7 +1,7 @@
 // compare.cpp: the metrics of DESIGN.md ("Metrics"), declared in
 // toonkit/compare.h. What the definitions leave open is fixed here, once:
 //
-// - Covered: alpha `A` over 0.5. An image without `A` counts as covered
+// - Covered: alpha (`A`, or Blender's `Alpha.V`) over 0.5. An image without `A` counts as covered
 //   wherever its compared channel holds a value: everywhere for colours, where
 //   the normal has a length in [0.5, 1.5] (a background of 0, or a black or
 //   white background of a PNG normal map, has not), where the depth is finite,
@@ -27,11 +27,14 @@
 //   empty line sets agree perfectly; the distance to an empty set is the
 //   image diagonal (a finite stand-in for "no match anywhere").
 // - Normals: `N.*` (world, Y up), `Normal.*` (Blender's world, Z up, turned
-//   into Y up: (x, y, z) -> (x, z, -y)), `Nv.*` (camera), or R G B decoded as
-//   n = 2c - 1 from the linear values read (a normal map written as
-//   0.5 + 0.5 n). Both are normalised; the angle is atan2(|a x b|, a . b) in
-//   double (acos near 1 loses hundredths of a degree, the size of the bound).
-//   The 99th percentile is the nearest-rank one.
+//   into Y up: (x, y, z) -> (x, z, -y)), `Nv.*` (camera), or R G B: a normal
+//   map, signed as it is in an EXR (and in memory), encoded 0.5 + 0.5 n in a
+//   display image (decoded n = 2c - 1 from the linear values read). The
+//   component MAE is the mean over the pixels and X Y Z of |ours - reference|
+//   of the vectors as decoded (normal_map against POV-Ray's I1 - I2). Both are
+//   then normalised; the angle is atan2(|a x b|, a . b) in double (acos near 1
+//   loses hundredths of a degree, the size of the bound). The 99th percentile
+//   is the nearest-rank one.
 // - Depth: `Z` or `Depth.V`; relative error |ours - reference| / reference.
 #include "compare_internal.h"
 
@@ -40,7 +43,9 @@
 #include "toonkit/math.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <filesystem>
 #include <limits>
 
 namespace toonkit {
@@ -127,6 +132,7 @@ namespace {
 struct Side {
     const PlaneSet& planes;
     const std::string& name;
+    bool display;  // read from a display file (PNG ...): R G B normals are encoded
 
     const Plane* find(const std::string& channel) const {
         auto it = planes.find(channel);
@@ -139,6 +145,10 @@ struct Side {
     }
     [[noreturn]] void missing(const std::string& what) const {
         throw Error(located(name, "", "no " + what + " (channels found: " + channel_list() + ")"));
+    }
+    const Plane* alpha() const {
+        const Plane* a = find("A");
+        return a ? a : find("Alpha.V");
     }
     // The planes R G B; false when any is absent.
     bool rgb(const Plane*& r, const Plane*& g, const Plane*& b) const {
@@ -165,7 +175,7 @@ void check_sizes(const Side& ours, const Side& ref) {
 
 // A covered where alpha is over 0.5, or everywhere when there is no alpha.
 Mask alpha_coverage(const Side& s, size_t n) {
-    const Plane* a = s.find("A");
+    const Plane* a = s.alpha();
     Mask m(n, 1);
     if (a)
         for (size_t i = 0; i < n; ++i) m[i] = a->data()[i] > 0.5f;
@@ -268,7 +278,7 @@ Comparison compare_fill(const Side& ours, const Side& ref, bool with_pictures) {
     if (with_pictures) {
         for (int s = 0; s < 2; ++s) {
             ImageRGBA img(w, h);
-            const Plane* a = (s == 0 ? ours : ref).find("A");
+            const Plane* a = (s == 0 ? ours : ref).alpha();
             for (size_t i = 0; i < n; ++i)
                 set_pixel(img, i, float(encoded(r[s]->data()[i])), float(encoded(g[s]->data()[i])),
                           float(encoded(b[s]->data()[i])), a ? std::clamp(a->data()[i], 0.0f, 1.0f) : 1.0f);
@@ -293,7 +303,7 @@ Plane line_strength(const Side& s, int w, int h) {
     }
     if (from_edges) return out;
     const Plane *r, *g, *b;
-    const Plane* a = s.find("A");
+    const Plane* a = s.alpha();
     if (s.rgb(r, g, b)) {
         for (size_t i = 0; i < n; ++i) {
             const float y = 0.2126f * r->data()[i] + 0.7152f * g->data()[i] + 0.0722f * b->data()[i];
@@ -377,6 +387,7 @@ Comparison compare_lines(const Side& ours, const Side& ref, double tolerance, bo
 enum class NormalSpace { World, Camera, Encoded };
 
 struct NormalField {
+    std::vector<DVec3> raw;  // as decoded, before normalising
     std::vector<DVec3> n;
     Mask valid;
     NormalSpace space;
@@ -401,15 +412,17 @@ NormalField normals_of(const Side& s, size_t n, bool convert_blender_axes) {
     if (!(x && y && z)) {
         if (!s.rgb(x, y, z)) s.missing("normal channels (N.*, Normal.*, Nv.* or an R G B normal map)");
         f.space = NormalSpace::Encoded;
-        encoded_rgb = true;
+        encoded_rgb = s.display;
     }
     const Mask covered = alpha_coverage(s, n);
+    f.raw.resize(n);
     f.n.resize(n);
     f.valid.resize(n);
     for (size_t i = 0; i < n; ++i) {
         DVec3 v(x->data()[i], y->data()[i], z->data()[i]);
         if (encoded_rgb) v = 2.0 * v - 1.0;
         if (blender && convert_blender_axes) v = DVec3(v.x, v.z, -v.y);
+        f.raw[i] = v;
         const double len = glm::length(v);
         f.valid[i] = covered[i] && std::isfinite(len) && len >= 0.5 && len <= 1.5;
         f.n[i] = f.valid[i] ? v / len : DVec3(0.0);
@@ -438,6 +451,7 @@ Comparison compare_normals(const Side& ours, const Side& ref, const CompareOptio
                                                " space but " + ref.name + "'s are not: compare N with N, Nv with Nv"));
     const Mask interior = interior_of(both(a.valid, b.valid), w, h);
     std::vector<double> angles;
+    double component_sum = 0.0;
     Comparison c;
     if (with_pictures) c.pictures.difference = ImageRGBA(w, h);
     for (size_t i = 0; i < n; ++i) {
@@ -447,6 +461,8 @@ Comparison compare_normals(const Side& ours, const Side& ref, const CompareOptio
         }
         const double angle = glm::degrees(std::atan2(glm::length(glm::cross(a.n[i], b.n[i])), glm::dot(a.n[i], b.n[i])));
         angles.push_back(angle);
+        const DVec3 d = glm::abs(a.raw[i] - b.raw[i]);
+        component_sum += d.x + d.y + d.z;
         if (with_pictures) {
             const float grey = float(std::min(1.0, angle / 4.0));
             set_pixel(c.pictures.difference, i, grey, grey, grey);
@@ -463,6 +479,7 @@ Comparison compare_normals(const Side& ours, const Side& ref, const CompareOptio
     c.metrics["angle_mean_deg"] = sum / double(angles.size());
     c.metrics["angle_p99_deg"] = nearest_rank(angles, 0.99);
     c.metrics["angle_max_deg"] = largest;
+    c.metrics["component_mae"] = component_sum / (3.0 * double(angles.size()));
     c.metrics["pixels"] = double(angles.size());
     if (with_pictures) {
         for (int s = 0; s < 2; ++s) {
@@ -555,9 +572,16 @@ Comparison compare_depth(const Side& ours, const Side& ref, bool with_pictures) 
 
 }  // namespace
 
-Comparison compare_named(const PlaneSet& ours, const std::string& ours_name, const PlaneSet& reference,
-                         const std::string& reference_name, const CompareOptions& options, bool with_pictures) {
-    const Side a{ours, ours_name}, b{reference, reference_name};
+bool is_display_file(const std::string& path) {
+    std::string ext = std::filesystem::path(path).extension().string();
+    for (char& ch : ext) ch = char(std::tolower(static_cast<unsigned char>(ch)));
+    return ext != ".exr" && !ext.empty();
+}
+
+Comparison compare_named(const PlaneSet& ours, const std::string& ours_name, bool ours_display,
+                         const PlaneSet& reference, const std::string& reference_name, bool reference_display,
+                         const CompareOptions& options, bool with_pictures) {
+    const Side a{ours, ours_name, ours_display}, b{reference, reference_name, reference_display};
     check_sizes(a, b);
     switch (options.mode) {
     case CompareMode::Fill: return compare_fill(a, b, with_pictures);
@@ -571,12 +595,14 @@ Comparison compare_named(const PlaneSet& ours, const std::string& ours_name, con
 }  // namespace compare_detail
 
 Metrics compare_images(const PlaneSet& ours, const PlaneSet& reference, const CompareOptions& options) {
-    return compare_detail::compare_named(ours, "ours", reference, "reference", options, false).metrics;
+    return compare_detail::compare_named(ours, "ours", false, reference, "reference", false, options, false).metrics;
 }
 
 Metrics compare_files(const std::string& ours, const std::string& reference, const CompareOptions& options) {
-    return compare_detail::compare_named(read_image_planes(ours), ours, read_image_planes(reference), reference,
-                                         options, false)
+    using compare_detail::is_display_file;
+    return compare_detail::compare_named(read_image_planes(ours), ours, is_display_file(ours),
+                                         read_image_planes(reference), reference, is_display_file(reference), options,
+                                         false)
         .metrics;
 }
 

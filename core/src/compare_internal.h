@@ -32,9 +32,14 @@ struct Comparison {
     ComparisonPictures pictures;  // empty unless asked for
 };
 
-// compare_images with names for the messages ("<name>: no channel ...") and,
-// when `with_pictures`, the pictures.
-Comparison compare_named(const PlaneSet& ours, const std::string& ours_name, const PlaneSet& reference,
-                         const std::string& reference_name, const CompareOptions& options, bool with_pictures);
+// True unless the file is an EXR: its R G B normals are encoded 0.5 + 0.5 n.
+bool is_display_file(const std::string& path);
+
+// compare_images with names for the messages ("<name>: no channel ..."),
+// whether each side was read from a display file, and, when
+// `with_pictures`, the pictures.
+Comparison compare_named(const PlaneSet& ours, const std::string& ours_name, bool ours_display,
+                         const PlaneSet& reference, const std::string& reference_name, bool reference_display,
+                         const CompareOptions& options, bool with_pictures);
 
 }  // namespace toonkit::compare_detail

@@ -59,8 +59,10 @@ void write_display_png(const std::string& path, const ImageRGBA& display) {
 
 void write_compare_report(const std::string& dir, const std::string& ours, const std::string& reference,
                           const CompareOptions& options, const Metrics& metrics) {
-    const compare_detail::Comparison c = compare_detail::compare_named(
-        read_image_planes(ours), ours, read_image_planes(reference), reference, options, true);
+    using compare_detail::is_display_file;
+    const compare_detail::Comparison c =
+        compare_detail::compare_named(read_image_planes(ours), ours, is_display_file(ours), read_image_planes(reference),
+                                      reference, is_display_file(reference), options, true);
     std::error_code ec;
     std::filesystem::create_directories(dir, ec);
     if (ec) throw Error(located(dir, "", "cannot create the report folder: " + ec.message()));

@@ -243,6 +243,12 @@ TEST(CompareFill, CoverageIsAlphaOverOneHalf) {
     EXPECT_DOUBLE_EQ(compare_images(ours, ref, mode(CompareMode::Fill)).at("coverage_iou"), 15.0 / 16.0);
     ours.at("A").at(0, 0) = 0.51f;
     EXPECT_DOUBLE_EQ(compare_images(ours, ref, mode(CompareMode::Fill)).at("coverage_iou"), 1.0);
+    // Blender's EXR names alpha Alpha.V.
+    PlaneSet blender = solid_levels(4, 4, 200);
+    blender.erase("A");
+    blender["Alpha.V"] = Plane(4, 4, 1.0f);
+    blender.at("Alpha.V").at(3, 3) = 0.0f;
+    EXPECT_DOUBLE_EQ(compare_images(ref, blender, mode(CompareMode::Fill)).at("coverage_iou"), 15.0 / 16.0);
 }
 
 TEST(CompareFill, BandDisagreementOnAKnownSet) {
@@ -294,6 +300,9 @@ TEST(CompareNormals, AngleOfKnownVectors) {
     EXPECT_NEAR(m.at("angle_mean_deg"), 10.0, 1e-4);
     EXPECT_NEAR(m.at("angle_p99_deg"), 10.0, 1e-4);
     EXPECT_NEAR(m.at("angle_max_deg"), 10.0, 1e-4);
+    // Component MAE: (0 + sin 10 + (1 - cos 10)) / 3.
+    const double r = glm::radians(10.0);
+    EXPECT_NEAR(m.at("component_mae"), (std::sin(r) + 1.0 - std::cos(r)) / 3.0, 1e-6);
     EXPECT_DOUBLE_EQ(m.at("pixels"), 36.0);
 }
 
@@ -341,13 +350,25 @@ TEST(CompareNormals, BlenderZUpIsTurnedIntoYUp) {
     EXPECT_NEAR(compare_images(ours, blender, raw).at("angle_mean_deg"), 90.0, 1e-4);
 }
 
-TEST(CompareNormals, EncodedNormalMapIsDecoded) {
-    // An R G B normal map stores 0.5 + 0.5 n: n = (0.6, 0, 0.8) is (0.8, 0.5, 0.9).
+TEST(CompareNormals, DisplayNormalMapIsDecodedAndExrIsSigned) {
+    // A display normal map stores 0.5 + 0.5 n: n = (0.6, 0, 0.8) is (0.8, 0.5, 0.9).
     const PlaneSet map{{"R", Plane(4, 4, 0.8f)}, {"G", Plane(4, 4, 0.5f)}, {"B", Plane(4, 4, 0.9f)}};
-    const Metrics m =
-        compare_images(normals("Nv.", 4, 4, DVec3(0.6, 0.0, 0.8)), map, mode(CompareMode::Normals));
+    const PlaneSet nv = normals("Nv.", 4, 4, DVec3(0.6, 0.0, 0.8));
+    const Metrics m = compare_detail::compare_named(nv, "ours.exr", false, map, "map.png", true,
+                                                    mode(CompareMode::Normals), false)
+                          .metrics;
     EXPECT_NEAR(m.at("angle_max_deg"), 0.0, 1e-4);
+    EXPECT_NEAR(m.at("component_mae"), 0.0, 1e-6);
     EXPECT_DOUBLE_EQ(m.at("pixels"), 16.0);
+    // In an EXR (or in memory) R G B hold n itself: (0.6, -0.2, 0.77) against
+    // (0.6, 0, 0.8) differs by (0, 0.2, 0.03): component MAE 0.23 / 3.
+    const PlaneSet signed_map{{"R", Plane(4, 4, 0.6f)}, {"G", Plane(4, 4, -0.2f)}, {"B", Plane(4, 4, 0.77f)}};
+    const Metrics s = compare_images(nv, signed_map, mode(CompareMode::Normals));
+    EXPECT_NEAR(s.at("component_mae"), 0.23 / 3.0, 1e-6);
+    const double expected = glm::degrees(std::acos(glm::dot(glm::normalize(DVec3(0.6, -0.2, 0.77)), DVec3(0.6, 0, 0.8))));
+    EXPECT_NEAR(s.at("angle_mean_deg"), expected, 1e-3);
+    EXPECT_TRUE(compare_detail::is_display_file("a/b.PNG"));
+    EXPECT_FALSE(compare_detail::is_display_file("a/b.exr"));
 }
 
 TEST(CompareNormals, WorldAgainstCameraIsRefused) {
