@@ -11,3 +11,12 @@ endfunction()
 toonkit_add_bench(gbuffer gbuffer_bench.cpp)
 toonkit_add_bench(pipeline pipeline_bench.cpp)
 toonkit_add_bench(kernels kernels_bench.cpp)
+# Compiles the sobel plugin's class in (TOONKIT_PLUGIN_STATIC) and loads the
+# built plugin too, to time the boundary between them.
+toonkit_add_bench(plugin_boundary plugin_boundary_bench.cpp)
+add_dependencies(bench_plugin_boundary toonkit_plugin_sobel)
+
+# The edge kernels on one float plane, for bench/sobel_vs_opencv.py (which
+# times OpenCV's cv2.Sobel on the same buffer in the same run).
+add_executable(filter_timing filter_timing.cpp)
+target_link_libraries(filter_timing PRIVATE toonkit)
