@@ -18,5 +18,5 @@ add_dependencies(bench_plugin_boundary toonkit_plugin_sobel)
 
 # The edge kernels on one float plane, for bench/sobel_vs_opencv.py (which
 # times OpenCV's cv2.Sobel on the same buffer in the same run).
-add_executable(filter_timing filter_timing.cpp)
-target_link_libraries(filter_timing PRIVATE toonkit)
+toonkit_add_bench(filter_timing filter_timing.cpp)
+toonkit_add_bench(error_frames error_frames.cpp)

@@ -1,9 +1,9 @@
-// filter_timing: times the edge kernels of filters.h on one float plane read
+// bench_filter_timing: times the edge kernels of filters.h on one float plane read
 // from a raw file (row-major float32), and writes each result next to it, so
 // sobel_vs_opencv.py can time OpenCV on the same buffer in the same run and
 // compare the outputs.
 //
-//   filter_timing IN.f32 WIDTH HEIGHT REPEATS OUT_PREFIX
+//   bench_filter_timing IN.f32 WIDTH HEIGHT REPEATS OUT_PREFIX
 //
 // Prints one line per kernel: "<name> <median ms> <min ms>"; single thread.
 #include "toonkit/filters.h"

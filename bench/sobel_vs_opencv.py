@@ -64,7 +64,7 @@ def main():
     ap.add_argument("--width", type=int, default=1920)
     ap.add_argument("--height", type=int, default=1080)
     args = ap.parse_args()
-    exe = os.path.join(args.build_dir, "bin", "filter_timing")
+    exe = os.path.join(args.build_dir, "bin", "bench_filter_timing")
     rng = np.random.default_rng(1)
     img = rng.random((args.height, args.width), dtype=np.float32)
     with tempfile.TemporaryDirectory() as tmp:
