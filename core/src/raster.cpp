@@ -151,7 +151,12 @@ PixelBox pixel_box(const ScreenTriangle& t) {
             int((max_x - kHalfSubpixel) >> kSubpixelBits), int((max_y - kHalfSubpixel) >> kSubpixelBits)};
 }
 
-int32_t snap(double pixel) { return int32_t(std::llround(pixel * double(kSubpixel))); }
+// Rounds half away from zero, like llround, without the libm call (the
+// guard band keeps the value far inside the int32 range).
+int32_t snap(double pixel) {
+    const double s = pixel * double(kSubpixel);
+    return int32_t(s >= 0.0 ? s + 0.5 : s - 0.5);
+}
 
 struct ChunkResult {
     std::vector<ScreenTriangle> triangles;
@@ -269,11 +274,6 @@ void Rasterizer::prepare_instances() {
                                                                          " triangles"));
             for (uint32_t m : mesh.triangle_materials) check_material(m);
         }
-        for (uint32_t index : mesh.indices) {
-            if (index >= mesh.positions.size())
-                throw Error(located(src, "mesh '" + mesh.name + "'", "index " + std::to_string(index) +
-                                                                         " out of range (run finalize_mesh)"));
-        }
         InstanceSetup setup;
         setup.instance = &instance;
         setup.mesh = &mesh;
@@ -355,6 +355,9 @@ bool Rasterizer::add_triangle(const InstanceSetup& inst, ScreenTriangle t, bool 
 void Rasterizer::setup_triangle(const InstanceSetup& inst, uint32_t instance_index, uint32_t triangle,
                                 ChunkResult& out) {
     const uint32_t* idx = inst.mesh->indices.data() + size_t(triangle) * 3;
+    // finalize_mesh drops these; a mesh that skipped it must still not crash.
+    const size_t n = inst.mesh->positions.size();
+    if (idx[0] >= n || idx[1] >= n || idx[2] >= n) return;
     const ClipVertex* v[3] = {&m_vertices[inst.first_vertex + idx[0]], &m_vertices[inst.first_vertex + idx[1]],
                               &m_vertices[inst.first_vertex + idx[2]]};
     const uint32_t any = v[0]->code | v[1]->code | v[2]->code;

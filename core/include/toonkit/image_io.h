@@ -25,8 +25,9 @@ struct WriteOptions {
 // or to .exr (linear float R G B A).
 void write_image(const std::string& path, const ImageRGBA& image, const WriteOptions& options = {});
 
-// Named float planes (all the same size) to an EXR; channels are written in
-// the order given.
+// Named float planes (all the same size) to an EXR. The order in the file is
+// OpenEXR's (OpenImageIO lists A and Z first, then the others by name), not
+// the order given: readers find channels by name.
 void write_exr(const std::string& path, const std::vector<std::pair<std::string, const Plane*>>& channels);
 
 // Any image OpenImageIO reads, as named float planes: display files are

@@ -1,0 +1,254 @@
+// image_io.cpp: images in and out through OpenImageIO, always via a temporary
+// sibling file and an atomic rename (toonkit/image_io.h).
+#include "toonkit/image_io.h"
+
+#include "toonkit/error.h"
+#include "toonkit/math.h"
+
+#include <OpenImageIO/imageio.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cctype>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <set>
+
+#include <unistd.h>
+
+namespace fs = std::filesystem;
+
+namespace toonkit {
+
+namespace {
+
+std::string lower_extension(const std::string& path) {
+    std::string ext = fs::path(path).extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    return ext;
+}
+
+// A name no other writer (thread or process) picks, in the destination's
+// folder so the rename stays on one file system; the extension is kept
+// because OpenImageIO chooses the format by it.
+std::string temporary_sibling(const std::string& path) {
+    static std::atomic<unsigned> counter{0};
+    const fs::path p(path);
+    std::string name(1, '.');
+    name += p.stem().string();
+    name += ".tmp-" + std::to_string(getpid()) + "-" + std::to_string(counter++);
+    name += p.extension().string();
+    return (p.parent_path() / name).string();
+}
+
+// Runs `write` on a temporary path, then renames it onto `path`; the
+// temporary is removed whatever fails.
+void write_atomically(const std::string& path, const std::function<void(const std::string&)>& write) {
+    const std::string tmp = temporary_sibling(path);
+    try {
+        write(tmp);
+        std::error_code ec;
+        fs::rename(tmp, path, ec);
+        if (ec) throw Error(located(path, "", "cannot move the finished file into place: " + ec.message()));
+    } catch (...) {
+        std::error_code ignored;
+        fs::remove(tmp, ignored);
+        throw;
+    }
+}
+
+void write_oiio(const std::string& path, const std::string& tmp, const OIIO::ImageSpec& spec, OIIO::TypeDesc type,
+                const void* pixels) {
+    auto out = OIIO::ImageOutput::create(tmp);
+    if (!out) throw Error(located(path, "", "cannot write: " + OIIO::geterror()));
+    if (!out->open(tmp, spec)) throw Error(located(path, "", "cannot write: " + out->geterror()));
+    const bool wrote = out->write_image(type, pixels);
+    std::string message = wrote ? "" : out->geterror();
+    if (!out->close() && message.empty()) message = out->geterror();
+    if (!wrote || !message.empty()) throw Error(located(path, "", "cannot write: " + message));
+}
+
+template <typename T>
+std::vector<T> quantize(const ImageRGBA& image, int channels, bool srgb) {
+    const double scale = double(std::numeric_limits<T>::max());
+    std::vector<T> out(size_t(image.width()) * image.height() * channels);
+    const float* src = image.data();
+    for (size_t p = 0, n = size_t(image.width()) * image.height(); p < n; ++p) {
+        for (int c = 0; c < channels; ++c) {
+            float v = src[p * 4 + c];
+            // Colour is display-encoded; alpha is a coverage, never encoded.
+            v = (c < 3 && srgb) ? linear_to_srgb(v) : (v > 0.0f ? std::min(v, 1.0f) : 0.0f);
+            out[p * channels + c] = T(std::lround(v * scale));
+        }
+    }
+    return out;
+}
+
+// A path as a comparison key: canonical as far as it exists.
+fs::path comparable(const std::string& path) {
+    std::error_code ec;
+    fs::path p = fs::weakly_canonical(path, ec);
+    return ec ? fs::absolute(path).lexically_normal() : p;
+}
+
+}  // namespace
+
+void write_image(const std::string& path, const ImageRGBA& image, const WriteOptions& options) {
+    if (image.empty()) throw Error(located(path, "", "nothing to write: the image is empty"));
+    const std::string ext = lower_extension(path);
+    const bool png = ext == ".png", tiff = ext == ".tif" || ext == ".tiff", jpeg = ext == ".jpg" || ext == ".jpeg";
+    const bool exr = ext == ".exr";
+    if (!png && !tiff && !jpeg && !exr)
+        throw Error(located(path, "", "unknown image extension '" + ext + "' (use .png, .tif, .tiff, .jpg, .jpeg or .exr)"));
+    if (exr) {
+        write_atomically(path, [&](const std::string& tmp) {
+            OIIO::ImageSpec spec(image.width(), image.height(), 4, OIIO::TypeDesc::FLOAT);
+            spec.attribute("compression", "zip");
+            write_oiio(path, tmp, spec, OIIO::TypeDesc::FLOAT, image.data());
+        });
+        return;
+    }
+    const int bits = jpeg ? 8 : options.bits;
+    if (bits != 8 && bits != 16) throw Error(located(path, "", "bits must be 8 or 16, got " + std::to_string(bits)));
+    if (options.png_compression < 0 || options.png_compression > 9)
+        throw Error(located(path, "", "png_compression must be in 0..9, got " + std::to_string(options.png_compression)));
+    if (options.jpeg_quality < 1 || options.jpeg_quality > 100)
+        throw Error(located(path, "", "jpeg_quality must be in 1..100, got " + std::to_string(options.jpeg_quality)));
+    const int channels = jpeg ? 3 : 4;
+    const OIIO::TypeDesc type = bits == 8 ? OIIO::TypeDesc::UINT8 : OIIO::TypeDesc::UINT16;
+    OIIO::ImageSpec spec(image.width(), image.height(), channels, type);
+    spec.attribute("oiio:ColorSpace", "sRGB");
+    // Our alpha is straight: OpenImageIO must not divide the colour by it.
+    if (channels == 4) spec.attribute("oiio:UnassociatedAlpha", 1);
+    if (png) spec.attribute("png:compressionLevel", options.png_compression);
+    if (jpeg) spec.attribute("CompressionQuality", options.jpeg_quality);
+    if (tiff) spec.attribute("compression", "zip");
+    write_atomically(path, [&](const std::string& tmp) {
+        if (bits == 8) {
+            const std::vector<uint8_t> pixels = quantize<uint8_t>(image, channels, true);
+            write_oiio(path, tmp, spec, type, pixels.data());
+        } else {
+            const std::vector<uint16_t> pixels = quantize<uint16_t>(image, channels, true);
+            write_oiio(path, tmp, spec, type, pixels.data());
+        }
+    });
+}
+
+void write_exr(const std::string& path, const std::vector<std::pair<std::string, const Plane*>>& channels) {
+    if (channels.empty()) throw Error(located(path, "", "no channels to write"));
+    const int w = channels[0].second->width(), h = channels[0].second->height();
+    std::set<std::string> seen;
+    for (const auto& [name, plane] : channels) {
+        if (!plane || plane->empty()) throw Error(located(path, "channel '" + name + "'", "is empty"));
+        if (plane->width() != w || plane->height() != h)
+            throw Error(located(path, "channel '" + name + "'",
+                                "is " + std::to_string(plane->width()) + "x" + std::to_string(plane->height()) +
+                                    ", the others " + std::to_string(w) + "x" + std::to_string(h)));
+        if (!seen.insert(name).second) throw Error(located(path, "channel '" + name + "'", "appears twice"));
+    }
+    const int n = int(channels.size());
+    OIIO::ImageSpec spec(w, h, n, OIIO::TypeDesc::FLOAT);
+    spec.channelnames.clear();
+    spec.alpha_channel = -1;
+    spec.z_channel = -1;
+    for (int c = 0; c < n; ++c) {
+        spec.channelnames.push_back(channels[size_t(c)].first);
+        if (channels[size_t(c)].first == "A") spec.alpha_channel = c;
+        if (channels[size_t(c)].first == "Z") spec.z_channel = c;
+    }
+    spec.attribute("compression", "zip");
+    std::vector<float> pixels(size_t(w) * h * n);
+    for (int c = 0; c < n; ++c) {
+        const float* src = channels[size_t(c)].second->data();
+        for (size_t p = 0, count = size_t(w) * h; p < count; ++p) pixels[p * n + c] = src[p];
+    }
+    write_atomically(path, [&](const std::string& tmp) { write_oiio(path, tmp, spec, OIIO::TypeDesc::FLOAT, pixels.data()); });
+}
+
+std::map<std::string, Plane> read_image_planes(const std::string& path) {
+    OIIO::ImageSpec config;
+    config.attribute("oiio:UnassociatedAlpha", 1);  // keep straight alpha as stored
+    auto in = OIIO::ImageInput::open(path, &config);
+    if (!in) throw Error(located(path, "", "cannot read: " + OIIO::geterror()));
+    const OIIO::ImageSpec spec = in->spec();
+    const int w = spec.width, h = spec.height, n = spec.nchannels;
+    std::vector<float> pixels(size_t(w) * h * n);
+    if (!in->read_image(0, 0, 0, n, OIIO::TypeDesc::FLOAT, pixels.data()))
+        throw Error(located(path, "", "cannot read: " + in->geterror()));
+    in->close();
+    // Integer display files hold sRGB-encoded colour; float files are linear.
+    const bool encoded = (spec.format == OIIO::TypeDesc::UINT8 || spec.format == OIIO::TypeDesc::UINT16) &&
+                         std::string(in->format_name()) != "openexr";
+    std::map<std::string, Plane> planes;
+    for (int c = 0; c < n; ++c) {
+        std::string name(spec.channel_name(c));
+        if (name.empty()) name = "channel" + std::to_string(c);
+        if (planes.count(name)) throw Error(located(path, "channel '" + name + "'", "appears twice"));
+        const bool alpha = c == spec.alpha_channel || name == "A";
+        Plane plane(w, h);
+        float* dst = plane.data();
+        for (size_t p = 0, count = size_t(w) * h; p < count; ++p) {
+            const float v = pixels[p * n + c];
+            dst[p] = encoded && !alpha ? srgb_to_linear(v) : v;
+        }
+        planes.emplace(name, std::move(plane));
+    }
+    return planes;
+}
+
+ImageRGBA read_image_rgba(const std::string& path) {
+    const std::map<std::string, Plane> planes = read_image_planes(path);
+    const Plane* rgb[3] = {nullptr, nullptr, nullptr};
+    if (planes.count("R") && planes.count("G") && planes.count("B")) {
+        rgb[0] = &planes.at("R");
+        rgb[1] = &planes.at("G");
+        rgb[2] = &planes.at("B");
+    } else {
+        // Grey: OpenImageIO names it Y; an EXR of one other channel reads as grey too.
+        const Plane* grey = planes.count("Y") ? &planes.at("Y") : nullptr;
+        if (!grey) {
+            for (const auto& [name, plane] : planes)
+                if (name != "A") {
+                    if (grey) throw Error(located(path, "", "no R G B channels and more than one other channel"));
+                    grey = &plane;
+                }
+        }
+        if (!grey) throw Error(located(path, "", "no colour channel"));
+        rgb[0] = rgb[1] = rgb[2] = grey;
+    }
+    const Plane* alpha = planes.count("A") ? &planes.at("A") : nullptr;
+    ImageRGBA image(rgb[0]->width(), rgb[0]->height());
+    float* dst = image.data();
+    for (size_t p = 0, n = rgb[0]->size(); p < n; ++p) {
+        for (int c = 0; c < 3; ++c) dst[p * 4 + c] = rgb[c]->data()[p];
+        dst[p * 4 + 3] = alpha ? alpha->data()[p] : 1.0f;
+    }
+    return image;
+}
+
+void write_file_atomic(const std::string& path, const std::string& bytes) {
+    write_atomically(path, [&](const std::string& tmp) {
+        std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+        if (!out) throw Error(located(path, "", "cannot open for writing"));
+        out.write(bytes.data(), std::streamsize(bytes.size()));
+        out.close();
+        if (!out) throw Error(located(path, "", "write failed"));
+    });
+}
+
+void refuse_overwriting_inputs(const std::string& output, const std::vector<std::string>& inputs) {
+    for (const std::string& input : inputs) {
+        std::error_code ec;
+        bool same;
+        if (fs::exists(output, ec) && fs::exists(input, ec)) {
+            same = fs::equivalent(output, input, ec);  // hard links and symlinks too
+        } else {
+            same = comparable(output) == comparable(input);
+        }
+        if (same) throw Error(located(output, "", "refusing to overwrite the input file '" + input + "'"));
+    }
+}
+
+}  // namespace toonkit

@@ -1,0 +1,250 @@
+// test_image_io.cpp: round trips through every format, the EXR channel names
+// as OpenImageIO's own tool reads them, atomic writes, refusal to overwrite
+// an input.
+#include "toonkit/error.h"
+#include "toonkit/image_io.h"
+#include "toonkit/math.h"
+
+#include <OpenImageIO/imageio.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+using namespace toonkit;
+namespace fs = std::filesystem;
+
+namespace {
+
+// A fresh, empty folder per test.
+fs::path scratch(const std::string& name) {
+    const fs::path dir = fs::temp_directory_path() / ("toonkit_test_image_io_" + name);
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    return dir;
+}
+
+std::vector<std::string> listing(const fs::path& dir) {
+    std::vector<std::string> names;
+    for (const auto& e : fs::directory_iterator(dir)) names.push_back(e.path().filename().string());
+    std::sort(names.begin(), names.end());
+    return names;
+}
+
+// A ramp through every value, alpha too, so quantization is exercised everywhere.
+ImageRGBA ramp(int w, int h) {
+    ImageRGBA image(w, h);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            float* p = image.pixel(x, y);
+            p[0] = float(x) / (w - 1);
+            p[1] = float(y) / (h - 1);
+            p[2] = 0.5f * float(x + y) / (w + h - 2);
+            p[3] = 1.0f - float(x) / (w - 1) * 0.75f;
+        }
+    return image;
+}
+
+std::string run(const std::string& command) {
+    std::string out;
+    FILE* pipe = popen(command.c_str(), "r");
+    if (!pipe) return out;
+    char buf[4096];
+    while (size_t n = fread(buf, 1, sizeof buf, pipe)) out.append(buf, n);
+    pclose(pipe);
+    return out;
+}
+
+// The largest error of one sRGB-encoded value after quantization to `levels`
+// steps, measured in linear units: half a step, through the steepest part of
+// the decoding curve around v (slope bounded by the derivative at v + step).
+double srgb_quantization_bound(float linear, int levels) {
+    const double step = 0.5 / levels;
+    const double v = linear_to_srgb(linear);
+    return std::abs(double(srgb_to_linear(float(std::min(1.0, v + step)))) - linear) +
+           std::abs(double(srgb_to_linear(float(std::max(0.0, v - step)))) - linear) + 1e-6;
+}
+
+void expect_display_round_trip(const std::string& ext, int bits) {
+    const fs::path dir = scratch("rt" + ext.substr(1) + std::to_string(bits));
+    const std::string path = (dir / ("out" + ext)).string();
+    const ImageRGBA image = ramp(67, 41);
+    WriteOptions options;
+    options.bits = bits;
+    write_image(path, image, options);
+    const std::map<std::string, Plane> planes = read_image_planes(path);
+    ASSERT_EQ(planes.size(), 4u);
+    const char* names[] = {"R", "G", "B", "A"};
+    const int levels = bits == 8 ? 255 : 65535;
+    for (int y = 0; y < 41; ++y)
+        for (int x = 0; x < 67; ++x)
+            for (int c = 0; c < 4; ++c) {
+                const float want = image.pixel(x, y)[c];
+                // Alpha is stored linearly: half a step.
+                const double tol = c == 3 ? 0.5 / levels + 1e-7 : srgb_quantization_bound(want, levels);
+                ASSERT_NEAR(planes.at(names[c]).at(x, y), want, tol) << ext << bits << " " << names[c] << " at " << x << "," << y;
+            }
+    EXPECT_EQ(listing(dir), std::vector<std::string>{"out" + ext});  // no temporary left
+}
+
+}  // namespace
+
+TEST(ImageIO, Png8RoundTripsWithinQuantization) { expect_display_round_trip(".png", 8); }
+TEST(ImageIO, Png16RoundTripsWithinQuantization) { expect_display_round_trip(".png", 16); }
+TEST(ImageIO, Tiff16RoundTripsWithinQuantization) { expect_display_round_trip(".tif", 16); }
+
+TEST(ImageIO, PngStoresSrgbCodeValues) {
+    // Linear 0.5 is sRGB 0.7354 -> code 188 (IEC 61966-2-1); alpha 0.5 -> 128.
+    const fs::path dir = scratch("codes");
+    ImageRGBA image(1, 1);
+    float* p = image.pixel(0, 0);
+    p[0] = 0.5f;
+    p[1] = 0.0f;
+    p[2] = 1.0f;
+    p[3] = 0.5f;
+    const std::string path = (dir / "one.png").string();
+    write_image(path, image);
+    // Read the stored codes as they are (OpenImageIO would premultiply otherwise).
+    OIIO::ImageSpec config;
+    config.attribute("oiio:UnassociatedAlpha", 1);
+    auto in = OIIO::ImageInput::open(path, &config);
+    ASSERT_TRUE(in);
+    unsigned char code[4];
+    ASSERT_TRUE(in->read_image(0, 0, 0, 4, OIIO::TypeDesc::UINT8, code));
+    EXPECT_EQ(int(code[0]), 188);
+    EXPECT_EQ(int(code[1]), 0);
+    EXPECT_EQ(int(code[2]), 255);
+    EXPECT_EQ(int(code[3]), 128);
+}
+
+TEST(ImageIO, JpegHasNoAlphaAndKeepsColour) {
+    const fs::path dir = scratch("jpeg");
+    ImageRGBA image(16, 16);
+    for (int i = 0; i < 256; ++i) {
+        image.data()[i * 4 + 0] = 0.2f;
+        image.data()[i * 4 + 1] = 0.5f;
+        image.data()[i * 4 + 2] = 0.8f;
+        image.data()[i * 4 + 3] = 0.3f;
+    }
+    const std::string path = (dir / "flat.jpg").string();
+    write_image(path, image);
+    const std::map<std::string, Plane> planes = read_image_planes(path);
+    EXPECT_EQ(planes.size(), 3u);
+    EXPECT_FALSE(planes.count("A"));
+    // A flat colour survives JPEG to within a couple of code values.
+    EXPECT_NEAR(linear_to_srgb(planes.at("G").at(8, 8)), linear_to_srgb(0.5f), 2.0 / 255);
+    EXPECT_EQ(read_image_rgba(path).pixel(3, 3)[3], 1.0f);  // alpha 1 when absent
+}
+
+TEST(ImageIO, ExrKeepsFloatsAndChannelNamesExactly) {
+    const fs::path dir = scratch("exr");
+    const std::string path = (dir / "aovs.exr").string();
+    Plane z(5, 3), nx(5, 3), a(5, 3), id(5, 3);
+    for (int i = 0; i < 15; ++i) {
+        z.data()[i] = i == 7 ? std::numeric_limits<float>::infinity() : 1.0f / 3.0f + float(i) * 1e-7f;
+        nx.data()[i] = -0.123456789f * float(i);
+        a.data()[i] = float(i % 2);
+        id.data()[i] = float(16777215 - i);  // the largest exact integers
+    }
+    write_exr(path, {{"Z", &z}, {"N.X", &nx}, {"id.object", &id}, {"A", &a}});
+    const std::map<std::string, Plane> planes = read_image_planes(path);
+    ASSERT_EQ(planes.size(), 4u);
+    for (int i = 0; i < 15; ++i) {
+        EXPECT_EQ(planes.at("Z").data()[i], z.data()[i]);
+        EXPECT_EQ(planes.at("N.X").data()[i], nx.data()[i]);
+        EXPECT_EQ(planes.at("id.object").data()[i], id.data()[i]);
+        EXPECT_EQ(planes.at("A").data()[i], a.data()[i]);
+    }
+    // OpenImageIO's own tool sees the names, float type and ZIP compression.
+    const std::string info = run("oiiotool --info -v '" + path + "' 2>&1");
+    for (const char* name : {"Z", "N.X", "id.object", "A"})
+        EXPECT_NE(info.find(name), std::string::npos) << name << " missing in:\n" << info;
+    EXPECT_NE(info.find("float"), std::string::npos) << info;
+    EXPECT_NE(info.find("zip"), std::string::npos) << info;
+    EXPECT_EQ(listing(dir), std::vector<std::string>{"aovs.exr"});
+
+    // write_image to .exr: linear R G B A as they are.
+    const ImageRGBA image = ramp(9, 4);
+    write_image((dir / "rgba.exr").string(), image);
+    const ImageRGBA back = read_image_rgba((dir / "rgba.exr").string());
+    for (int i = 0; i < 9 * 4 * 4; ++i) ASSERT_EQ(back.data()[i], image.data()[i]);
+}
+
+TEST(ImageIO, ExrRejectsMismatchedPlanes) {
+    const fs::path dir = scratch("exrbad");
+    Plane a(4, 4), b(4, 5);
+    EXPECT_THROW(write_exr((dir / "x.exr").string(), {{"A", &a}, {"Z", &b}}), Error);
+    EXPECT_THROW(write_exr((dir / "x.exr").string(), {{"A", &a}, {"A", &a}}), Error);
+    EXPECT_TRUE(listing(dir).empty());
+}
+
+TEST(ImageIO, FailedWritesLeaveNothingBehind) {
+    const fs::path dir = scratch("fail");
+    const ImageRGBA image = ramp(4, 4);
+    // Into a folder that does not exist: an error naming the file.
+    const std::string missing = (dir / "no" / "such" / "out.png").string();
+    try {
+        write_image(missing, image);
+        FAIL() << "no error";
+    } catch (const Error& e) {
+        EXPECT_EQ(std::string(e.what()).rfind(missing + ": ", 0), 0u) << e.what();
+    }
+    EXPECT_THROW(write_file_atomic(missing, "bytes"), Error);
+    // Onto a folder: the temporary is written, the rename fails, and the
+    // temporary must go.
+    fs::create_directory(dir / "taken.png");
+    EXPECT_THROW(write_image((dir / "taken.png").string(), image), Error);
+    EXPECT_THROW(write_file_atomic((dir / "taken.png").string(), "bytes"), Error);
+    EXPECT_EQ(listing(dir), std::vector<std::string>{"taken.png"});
+    EXPECT_TRUE(fs::is_directory(dir / "taken.png"));
+    // Unknown extension and bad options.
+    EXPECT_THROW(write_image((dir / "x.bmp").string(), image), Error);
+    WriteOptions twelve;
+    twelve.bits = 12;
+    EXPECT_THROW(write_image((dir / "x.png").string(), image, twelve), Error);
+    EXPECT_EQ(listing(dir), std::vector<std::string>{"taken.png"});
+}
+
+TEST(ImageIO, AtomicWriteReplacesTheWholeFile) {
+    const fs::path dir = scratch("atomic");
+    const std::string path = (dir / "style.json").string();
+    write_file_atomic(path, "first version, longer than the second");
+    write_file_atomic(path, "second");
+    std::ifstream in(path, std::ios::binary);
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_EQ(text, "second");
+    EXPECT_EQ(listing(dir), std::vector<std::string>{"style.json"});
+}
+
+TEST(ImageIO, RefusesToOverwriteAnInput) {
+    const fs::path dir = scratch("refuse");
+    const std::string scene = (dir / "scene.gltf").string();
+    write_file_atomic(scene, "{}");
+    // The same file under another spelling, and through a symlink.
+    const std::string other = (dir / "." / "sub" / ".." / "scene.gltf").string();
+    fs::create_directory(dir / "sub");
+    fs::create_symlink(scene, dir / "link.gltf");
+    try {
+        refuse_overwriting_inputs(other, {"style.json", scene});
+        FAIL() << "no error";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find(scene), std::string::npos) << e.what();
+    }
+    EXPECT_THROW(refuse_overwriting_inputs((dir / "link.gltf").string(), {scene}), Error);
+    // An output that does not exist yet, spelled differently from an input that does not either.
+    EXPECT_THROW(refuse_overwriting_inputs((dir / "sub" / ".." / "new.png").string(), {(dir / "new.png").string()}), Error);
+    EXPECT_NO_THROW(refuse_overwriting_inputs((dir / "out.png").string(), {scene, (dir / "style.json").string()}));
+}
+
+TEST(ImageIO, ReadErrorsNameTheFile) {
+    const fs::path dir = scratch("read");
+    const std::string path = (dir / "missing.png").string();
+    try {
+        read_image_planes(path);
+        FAIL() << "no error";
+    } catch (const Error& e) {
+        EXPECT_EQ(std::string(e.what()).rfind(path + ": cannot read: ", 0), 0u) << e.what();
+    }
+}
