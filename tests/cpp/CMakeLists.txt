@@ -34,3 +34,8 @@ if(TARGET test_registry)
                    test_plugin_throwing_edge test_plugin_duplicate_a test_plugin_duplicate_b)
   target_compile_definitions(test_registry PRIVATE TOONKIT_TEST_PLUGIN_DIR="${TOONKIT_TEST_PLUGIN_DIR}")
 endif()
+# test_shaders builds the toon plugin's source in, with its Embree shadow rays.
+if(TARGET test_shaders)
+  find_package(embree 3 REQUIRED)
+  target_link_libraries(test_shaders PRIVATE embree)
+endif()
