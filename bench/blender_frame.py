@@ -1,0 +1,203 @@
+"""Blender 3.4's side of the benchmarks: one frame of a mesh or a glTF scene, timed from inside.
+
+  blender -b --factory-startup -noaudio --python bench/blender_frame.py -- \
+      (--ply MESH.ply --view VIEW.json | --gltf SCENE.gltf) [--width W] [--height H]
+      [--samples N] [--freestyle] [--crease-degrees A] [--out IMAGE.png] [--json OUT.json]
+
+--view is a JSON object {"camera": {...}, "light": {...}} as bench_gbuffer prints them for
+each row: the camera `toonkit render` uses for the mesh (a row-major camera-to-world matrix,
+yfov, znear, zfar) and the direction toward its light. Blender 3.4's PLY importer keeps the
+file's coordinates as they are, so the camera goes in as it is: both programs then see the same
+numbers through the same camera, Blender's axis names notwithstanding. A glTF brings its own
+camera and sun (the importer turns Y-up into Z-up, both alike).
+
+The frame is Cycles on the CPU at N samples (1 by default), every material an emission of the
+seed's toon ramp of dot(N, L) (the reference suite's fill material: no light sampling), a box
+pixel filter, a black transparent world; --freestyle adds Freestyle lines (silhouette, border,
+crease; 1 px, black) to the same render.
+
+Times (time.perf_counter, seconds) are printed as one JSON line `blender_frame.py: {...}` and
+written to --json: import (the importer call alone), smooth (PLY only: shade smooth, as toonkit
+interpolates vertex normals), setup, render (bpy.ops.render.render alone: scene sync, BVH,
+sampling, Freestyle, compositing) and write (saving the image, when --out is given).
+"""
+import argparse
+import json
+import math
+import sys
+import time
+
+import bpy
+import mathutils
+
+# Blender 3.4's glTF importer uses np.bool, which numpy 1.24 (Debian 12) removed
+import numpy
+numpy.bool = bool
+
+RAMP = [(0.0, 0.3), (0.35, 0.6), (0.75, 1.0)]  # toonkit's default style ramp
+
+
+def parse_args():
+    argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+    p = argparse.ArgumentParser(prog="blender_frame.py")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--ply")
+    src.add_argument("--gltf")
+    p.add_argument("--view", help="camera and light JSON (with --ply)")
+    p.add_argument("--width", type=int, default=1920)
+    p.add_argument("--height", type=int, default=1080)
+    p.add_argument("--samples", type=int, default=1)
+    p.add_argument("--freestyle", action="store_true")
+    p.add_argument("--crease-degrees", type=float, default=134.43)
+    p.add_argument("--threads", type=int, default=0, help="0: all cores")
+    p.add_argument("--out")
+    p.add_argument("--json")
+    a = p.parse_args(argv)
+    if a.ply and not a.view:
+        p.error("--ply needs --view")
+    return a
+
+
+def toon_emission_material(toward_light):
+    mat = bpy.data.materials.new("toon")
+    mat.use_nodes = True
+    tree = mat.node_tree
+    tree.nodes.clear()
+    geo = tree.nodes.new("ShaderNodeNewGeometry")
+    dot = tree.nodes.new("ShaderNodeVectorMath")
+    dot.operation = "DOT_PRODUCT"
+    tree.links.new(geo.outputs["Normal"], dot.inputs[0])
+    dot.inputs[1].default_value = toward_light
+    ramp = tree.nodes.new("ShaderNodeValToRGB")
+    ramp.color_ramp.interpolation = "CONSTANT"
+    els = ramp.color_ramp.elements
+    while len(els) > 1:
+        els.remove(els[-1])
+    els[0].position, els[0].color = RAMP[0][0], (RAMP[0][1],) * 3 + (1,)
+    for index, shade in RAMP[1:]:
+        els.new(index).color = (shade,) * 3 + (1,)
+    tree.links.new(dot.outputs["Value"], ramp.inputs["Fac"])
+    em = tree.nodes.new("ShaderNodeEmission")
+    tree.links.new(ramp.outputs["Color"], em.inputs["Color"])
+    out = tree.nodes.new("ShaderNodeOutputMaterial")
+    tree.links.new(em.outputs["Emission"], out.inputs["Surface"])
+    return mat
+
+
+def setup_render(scene, a):
+    scene.render.engine = "CYCLES"
+    scene.cycles.device = "CPU"
+    scene.cycles.samples = a.samples
+    scene.cycles.use_adaptive_sampling = False
+    scene.cycles.use_denoising = False
+    scene.cycles.pixel_filter_type = "BOX"
+    scene.cycles.filter_width = 0.01
+    scene.render.threads_mode = "FIXED" if a.threads > 0 else "AUTO"
+    if a.threads > 0:
+        scene.render.threads = a.threads
+    scene.render.resolution_x, scene.render.resolution_y = a.width, a.height
+    scene.render.resolution_percentage = 100
+    scene.render.film_transparent = True
+    world = bpy.data.worlds.new("black")
+    world.use_nodes = False
+    world.color = (0, 0, 0)
+    scene.world = world
+    scene.view_settings.view_transform = "Standard"
+    if a.freestyle:
+        scene.render.use_freestyle = True
+        scene.render.line_thickness_mode = "ABSOLUTE"
+        scene.render.line_thickness = 1.0
+        fs = scene.view_layers[0].freestyle_settings
+        fs.mode = "EDITOR"
+        fs.crease_angle = math.radians(a.crease_degrees)
+        for ls in list(fs.linesets):
+            fs.linesets.remove(ls)
+        ls = fs.linesets.new("bench")
+        ls.select_by_visibility = True
+        ls.visibility = "VISIBLE"
+        ls.select_by_edge_types = True
+        for kind in ("silhouette", "border", "crease"):
+            setattr(ls, "select_" + kind, True)
+        ls.linestyle.color = (0, 0, 0)
+        ls.linestyle.thickness = 1.0
+
+
+def main():
+    a = parse_args()
+    times, mesh_info = {}, None
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    if a.ply:
+        with open(a.view) as f:
+            view = json.load(f)
+        t0 = time.perf_counter()
+        bpy.ops.import_mesh.ply(filepath=a.ply)
+        times["import"] = time.perf_counter() - t0
+        obj = bpy.context.selected_objects[0]
+        t0 = time.perf_counter()
+        for poly in obj.data.polygons:
+            poly.use_smooth = True
+        times["smooth"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        cam = view["camera"]
+        data = bpy.data.cameras.new("toonkit")
+        if cam["type"] == "perspective":
+            data.type = "PERSP"
+            data.sensor_fit = "VERTICAL"
+            data.angle_y = cam["yfov"]
+        else:
+            data.type = "ORTHO"
+            data.sensor_fit = "VERTICAL"
+            data.ortho_scale = 2.0 * cam["ymag"]
+        data.clip_start = cam["znear"]
+        data.clip_end = cam["zfar"] if cam["zfar"] > 0 else 1e6
+        cam_obj = bpy.data.objects.new("toonkit", data)
+        cam_obj.matrix_world = mathutils.Matrix(cam["camera_to_world"])
+        scene.collection.objects.link(cam_obj)
+        scene.camera = cam_obj
+        toward_light = tuple(view["light"]["toward_light"])
+        obj.data.materials.clear()
+        obj.data.materials.append(toon_emission_material(toward_light))
+        co = numpy.empty(len(obj.data.vertices) * 3, dtype=numpy.float32)
+        obj.data.vertices.foreach_get("co", co)
+        co = co.reshape(-1, 3)
+        mesh_info = {"lo": co.min(axis=0).tolist(), "hi": co.max(axis=0).tolist(),
+                     "faces": len(obj.data.polygons)}
+    else:
+        t0 = time.perf_counter()
+        bpy.ops.import_scene.gltf(filepath=a.gltf, import_shading="NORMALS")
+        times["import"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        cams = [o for o in scene.objects if o.type == "CAMERA"]
+        suns = [o for o in scene.objects if o.type == "LIGHT" and o.data.type == "SUN"]
+        if not cams or not suns:
+            raise SystemExit(f"blender_frame.py: {a.gltf}: needs a camera and a sun")
+        scene.camera = cams[0]
+        toward_light = tuple((suns[0].matrix_world.to_3x3() @ mathutils.Vector((0, 0, 1))).normalized())
+        mat = toon_emission_material(toward_light)
+        for o in scene.objects:
+            if o.type == "MESH":
+                o.data.materials.clear()
+                o.data.materials.append(mat)
+    setup_render(scene, a)
+    times["setup"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    bpy.ops.render.render()
+    times["render"] = time.perf_counter() - t0
+    if a.out:
+        t0 = time.perf_counter()
+        scene.render.image_settings.file_format = "PNG"
+        scene.render.image_settings.color_mode = "RGBA"
+        bpy.data.images["Render Result"].save_render(a.out)
+        times["write"] = time.perf_counter() - t0
+    result = {"times_s": times, "width": a.width, "height": a.height, "samples": a.samples,
+              "freestyle": a.freestyle, "source": a.ply or a.gltf, "mesh": mesh_info, "threads": scene.render.threads,
+              "blender": bpy.app.version_string}
+    print("blender_frame.py: " + json.dumps(result), flush=True)
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump(result, f, indent=2)
+
+
+main()
