@@ -92,7 +92,11 @@ public:
             if (visible && run_start < 0) run_start = i;
             if (!visible && run_start >= 0) {
                 const int run_end = i - 1;
-                if (run_end > run_start) {
+                // A run shorter than 2 px that is not the whole edge is the
+                // 3x3 test seeing past an occluder's rim (a hidden edge
+                // leaving a silhouette corner), not a visible piece.
+                const bool whole = run_start == 0 && run_end == n;
+                if (run_end > run_start && (whole || run_end - run_start >= 4)) {
                     Piece piece;
                     piece.node[0] = run_start == 0 ? n0 : fresh_node();
                     piece.node[1] = run_end == n ? n1 : fresh_node();

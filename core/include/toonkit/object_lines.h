@@ -18,8 +18,10 @@
 // the farthest G-buffer depth nearby, so an edge on a silhouette (background
 // or a farther surface next to it) and an edge in a concave crease (where the
 // faces around it come nearer by their slope) are not dashed; the tolerance
-// is relative, so it does not depend on the scene's scale. Visible runs are
-// chained into polylines through shared (welded) vertices.
+// is relative, so it does not depend on the scene's scale. Visible runs
+// shorter than 2 px that are not a whole edge are dropped (the 3x3 test sees
+// past an occluder's rim for about a pixel). Visible runs are chained
+// into polylines through shared (welded) vertices.
 #pragma once
 
 #include "toonkit/gbuffer.h"

@@ -1,0 +1,194 @@
+// Object-space lines (object_lines.h, and the silhouette, crease and border
+// plugins) on a cube in front of a plane whose top border runs behind the
+// cube: hidden parts are not drawn, visible ones are not dashed.
+#define TOONKIT_PLUGIN_STATIC
+#include "plugins/edges/border.cpp"
+#include "plugins/edges/crease.cpp"
+#include "plugins/edges/silhouette.cpp"
+
+#include "toonkit/loaders.h"
+#include "toonkit/object_lines.h"
+#include "toonkit/raster.h"
+
+#include <gtest/gtest.h>
+
+#include <glm/gtc/matrix_transform.hpp>
+
+#include <cmath>
+
+using namespace toonkit;
+
+namespace {
+
+constexpr int W = 320, H = 240;
+
+// Cube (size 2, turned 30 degrees about Y and 20 about X so three faces show)
+// at the origin; plane 6 x 6 at z = -3 whose top border is at y = 0.5,
+// behind the cube. Camera on +Z looking at the origin; everything multiplied
+// by `scale` and moved by `offset` (the lines must not change).
+Scene cube_and_plane(double scale = 1.0, Vec3 offset = Vec3(0.0f)) {
+    Scene scene;
+    scene.source = "<cube and plane>";
+    scene.meshes.push_back(make_cube_mesh(2.0f));
+    scene.meshes.push_back(make_plane_mesh(6.0f, 1));
+    scene.materials.push_back(Material{});
+    const Mat4 s = glm::scale(Mat4(1.0f), Vec3(float(scale)));
+    const Mat4 t = glm::translate(Mat4(1.0f), offset);
+    Instance cube;
+    cube.mesh = 0;
+    cube.object_id = 1;
+    cube.object_to_world = t * s * glm::rotate(Mat4(1.0f), glm::radians(20.0f), Vec3(1, 0, 0)) *
+                           glm::rotate(Mat4(1.0f), glm::radians(30.0f), Vec3(0, 1, 0));
+    Instance plane;
+    plane.mesh = 1;
+    plane.object_id = 2;
+    plane.object_to_world = t * s * glm::translate(Mat4(1.0f), Vec3(0.0f, -2.5f, -3.0f));
+    scene.instances = {cube, plane};
+    Camera camera;
+    camera.yfov = 0.9f;
+    camera.znear = 0.1f * float(scale);
+    camera.camera_to_world = t * s * glm::translate(Mat4(1.0f), Vec3(0.0f, 0.0f, 10.0f));
+    camera.camera_to_world[0] = Vec4(1, 0, 0, 0);  // no scale in the camera's axes
+    camera.camera_to_world[1] = Vec4(0, 1, 0, 0);
+    camera.camera_to_world[2] = Vec4(0, 0, 1, 0);
+    scene.cameras.push_back(camera);
+    return scene;
+}
+
+GBuffer render_depth(const Scene& scene) {
+    RasterOptions options;
+    options.width = W;
+    options.height = H;
+    options.groups = {"Z", "id"};
+    return rasterize_gbuffer(scene, scene.cameras[0], options);
+}
+
+double length(const Polyline& line) {
+    double sum = 0;
+    for (size_t i = 1; i < line.points.size(); ++i) sum += glm::length(line.points[i] - line.points[i - 1]);
+    return sum;
+}
+
+double total_length(const std::vector<Polyline>& lines) {
+    double sum = 0;
+    for (const Polyline& l : lines) sum += length(l);
+    return sum;
+}
+
+// True when every pixel within `margin` of (x, y) shows object `id`.
+bool deep_inside(const GBuffer& g, Vec2 p, float id, int margin) {
+    const int x = int(std::floor(p.x)), y = int(std::floor(p.y));
+    for (int dy = -margin; dy <= margin; ++dy)
+        for (int dx = -margin; dx <= margin; ++dx)
+            if (g.plane("id.object").clamped(x + dx, y + dy) != id) return false;
+    return true;
+}
+
+// Cube corners projected, and the projected length of the edges that touch
+// a front-facing face (the visible ones of a convex solid).
+double visible_cube_edge_length(const Scene& scene) {
+    const Camera& camera = scene.cameras[0];
+    const Mat4& m = scene.instances[0].object_to_world;
+    double sum = 0;
+    for (int axis = 0; axis < 3; ++axis)
+        for (int a = -1; a <= 1; a += 2)
+            for (int b = -1; b <= 1; b += 2) {
+                Vec3 p0(0.0f), p1(0.0f), n1(0.0f), n2(0.0f);
+                const int u = (axis + 1) % 3, v = (axis + 2) % 3;
+                p0[axis] = -1;
+                p1[axis] = 1;
+                p0[u] = p1[u] = float(a);
+                p0[v] = p1[v] = float(b);
+                n1[u] = float(a);
+                n2[v] = float(b);
+                const Vec3 w0 = Vec3(m * Vec4(p0, 1)), w1 = Vec3(m * Vec4(p1, 1));
+                const Vec3 mid = 0.5f * (w0 + w1);
+                auto faces_eye = [&](Vec3 n) {
+                    return glm::dot(Vec3(m * Vec4(n, 0)), camera.position() - mid) > 0.0f;
+                };
+                if (!faces_eye(n1) && !faces_eye(n2)) continue;
+                const Vec4 q0 = project_to_pixel(camera, W, H, w0), q1 = project_to_pixel(camera, W, H, w1);
+                sum += glm::length(Vec2(q1) - Vec2(q0));
+            }
+    return sum;
+}
+
+}  // namespace
+
+TEST(ObjectLines, test01_cube_silhouette_is_one_closed_visible_loop) {
+    const Scene scene = cube_and_plane();
+    const GBuffer g = render_depth(scene);
+    ObjectLineStats stats;
+    const auto lines = object_lines(scene, scene.cameras[0], g, ObjectEdgeKind::Silhouette, {}, &stats);
+    ASSERT_EQ(lines.size(), 1u);
+    EXPECT_EQ(lines[0].kind, "silhouette");
+    // Six silhouette edges of a cube seen with three faces, chained closed.
+    EXPECT_EQ(stats.selected, 6u);
+    ASSERT_GE(lines[0].points.size(), 7u);
+    EXPECT_LT(glm::length(lines[0].points.front() - lines[0].points.back()), 1e-3f);
+}
+
+TEST(ObjectLines, test02_cube_creases_visible_edges_only) {
+    const Scene scene = cube_and_plane();
+    const GBuffer g = render_depth(scene);
+    ObjectLineStats stats;
+    const auto lines = object_lines(scene, scene.cameras[0], g, ObjectEdgeKind::Crease, {}, &stats);
+    EXPECT_EQ(stats.selected, 12u);  // every cube edge is 90 degrees; the plane has none
+    // The nine visible edges, whole: the half-pixel sampling may shorten each
+    // end by up to half a pixel.
+    const double expected = visible_cube_edge_length(scene);
+    EXPECT_NEAR(total_length(lines), expected, 9.0) << expected;
+    EXPECT_LT(total_length(lines), expected + 1e-3);
+    // Chains break at the four corners where three visible edges meet: the
+    // three inner edges alone, the outline in three two-edge pieces.
+    EXPECT_EQ(lines.size(), 6u);
+}
+
+TEST(ObjectLines, test03_plane_border_hidden_behind_the_cube_not_dashed) {
+    const Scene scene = cube_and_plane();
+    const GBuffer g = render_depth(scene);
+    const auto lines = object_lines(scene, scene.cameras[0], g, ObjectEdgeKind::Border, {}, nullptr);
+    // The rim is one loop broken once by the cube: one open chain.
+    ASSERT_EQ(lines.size(), 1u);
+    EXPECT_GT(glm::length(lines[0].points.front() - lines[0].points.back()), 10.0f);
+    for (const Polyline& l : lines)
+        for (size_t i = 1; i < l.points.size(); ++i)
+            for (int k = 0; k <= 8; ++k) {
+                const Vec2 p = glm::mix(l.points[i - 1], l.points[i], float(k) / 8.0f);
+                EXPECT_FALSE(deep_inside(g, p, 1.0f, 2)) << "border drawn over the cube at " << p.x << "," << p.y;
+            }
+}
+
+TEST(ObjectLines, test04_lines_do_not_depend_on_scale_or_position) {
+    const Scene base = cube_and_plane();
+    const auto reference = object_lines(base, base.cameras[0], render_depth(base), ObjectEdgeKind::Border, {});
+    for (auto [scale, offset] : {std::pair{1e-3, Vec3(0.0f)}, std::pair{1e4, Vec3(0.0f)},
+                                 std::pair{1.0, Vec3(1e5f, 0.0f, 0.0f)}}) {
+        const Scene scene = cube_and_plane(scale, offset);
+        const auto lines = object_lines(scene, scene.cameras[0], render_depth(scene), ObjectEdgeKind::Border, {});
+        ASSERT_EQ(lines.size(), reference.size()) << scale;
+        EXPECT_NEAR(total_length(lines), total_length(reference), 1.0) << scale;
+    }
+}
+
+TEST(ObjectLines, test05_plugins_emit_their_kind) {
+    const Scene scene = cube_and_plane();
+    const GBuffer g = render_depth(scene);
+    RasterStats raster;
+    PassReport report;
+    RenderContext ctx{scene, scene.cameras[0], g, raster, W, H, 1, &report};
+    std::vector<Polyline> out;
+    SilhouetteLines::create(default_params(SilhouetteLines::info().params))->lines(ctx, out);
+    ASSERT_FALSE(out.empty());
+    EXPECT_EQ(out[0].kind, "silhouette");
+    CreaseLines::create(default_params(CreaseLines::info().params))->lines(ctx, out);
+    EXPECT_EQ(out[0].kind, "crease");
+    // angle 80: the cube's 90-degree edges are no longer creases.
+    Params sharp = default_params(CreaseLines::info().params);
+    sharp.set("angle", 80.0);
+    CreaseLines::create(sharp)->lines(ctx, out);
+    EXPECT_TRUE(out.empty());
+    BorderLines::create(default_params(BorderLines::info().params))->lines(ctx, out);
+    EXPECT_EQ(out.size(), 1u);
+    EXPECT_EQ(BorderLines::info().output, EdgeOutput::Lines);
+}
