@@ -5,8 +5,9 @@
 
 BUFFER.f32 is what `bench_kernels --dump` wrote (raw float32, row-major). The work is
 toonkit::sobel's with GradientMagnitude::L1: Gx and Gy (cv2.Sobel, float32 out, border
-replicated like toonkit's clamped reads) and |Gx| + |Gy|, for ksize 3 and 5, with OpenCV's
-own threads (all cores) and on one thread. Times are medians over the runs, in ms, measured
+replicated like toonkit's clamped reads) and |Gx| + |Gy| -- sobel_vs_opencv.py's cv_sobel,
+which also checks the outputs agree --, for ksize 3 and 5, with OpenCV's own threads (all
+cores) and on one thread. Times are medians over the runs, in ms, measured
 with time.perf_counter around the calls alone (the arrays are allocated once, outside).
 """
 import argparse
@@ -17,6 +18,8 @@ import time
 
 import cv2
 import numpy as np
+
+from sobel_vs_opencv import cv_sobel
 
 
 def time_runs(fn, runs, warmup=2):
@@ -47,16 +50,11 @@ def main():
     if src.size != a.width * a.height:
         sys.exit(f"opencv_sobel.py: {a.buffer}: {src.size} floats, expected {a.width}x{a.height}")
     src = src.reshape(a.height, a.width)
-    gx = np.empty_like(src)
-    gy = np.empty_like(src)
-    mag = np.empty_like(src)
     result = {"opencv": cv2.__version__, "width": a.width, "height": a.height, "sobel": {}}
     default_threads = cv2.getNumThreads()
     for k in (3, 5):
         def l1():
-            cv2.Sobel(src, cv2.CV_32F, 1, 0, dst=gx, ksize=k, borderType=cv2.BORDER_REPLICATE)
-            cv2.Sobel(src, cv2.CV_32F, 0, 1, dst=gy, ksize=k, borderType=cv2.BORDER_REPLICATE)
-            cv2.add(cv2.absdiff(gx, 0, dst=gx), cv2.absdiff(gy, 0, dst=gy), dst=mag)
+            cv_sobel(src, k)
         sides = {}
         for name, threads in (("all_threads", default_threads), ("one_thread", 1)):
             cv2.setNumThreads(threads)
