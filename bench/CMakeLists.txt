@@ -20,3 +20,11 @@ add_dependencies(bench_plugin_boundary toonkit_plugin_sobel)
 # times OpenCV's cv2.Sobel on the same buffer in the same run).
 toonkit_add_bench(filter_timing filter_timing.cpp)
 toonkit_add_bench(error_frames error_frames.cpp)
+
+# Each shader plugin's class compiled in, on a real 1920x1080 G-buffer
+# (toon's shadows need Embree).
+toonkit_add_bench(shaders shaders_bench.cpp)
+find_package(embree 3 REQUIRED)
+target_link_libraries(bench_shaders PRIVATE embree)
+target_include_directories(bench_shaders PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(bench_shaders PRIVATE TOONKIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
