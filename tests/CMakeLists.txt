@@ -4,3 +4,17 @@ add_subdirectory(cpp)
 # installed command.
 add_test(NAME out_of_tree_plugin
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/test_out_of_tree_plugin.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+
+# Reference tests: each tests/render/<case>/case.json is one ctest (label
+# "render"), toonkit's render held against Blender's or POV-Ray's by
+# run_render_tests.py; a failure leaves the images and the compare page in
+# <build>/tests/render/<case>/. Needs the toonkit command and the plugins built.
+file(GLOB TOONKIT_RENDER_CASES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/render/*/case.json)
+foreach(case_json ${TOONKIT_RENDER_CASES})
+  get_filename_component(case_dir ${case_json} DIRECTORY)
+  get_filename_component(case ${case_dir} NAME)
+  add_test(NAME render.${case}
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/render/run_render_tests.py
+                   --toonkit $<TARGET_FILE:toonkit_cli> --out ${CMAKE_CURRENT_BINARY_DIR}/render --case ${case})
+  set_tests_properties(render.${case} PROPERTIES LABELS render TIMEOUT 600 ENVIRONMENT "TOONKIT_PLUGIN_PATH=")
+endforeach()
