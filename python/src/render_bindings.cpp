@@ -1,0 +1,222 @@
+// toonkit.render() and toonkit.Frame.
+//
+// render() releases the GIL for the whole render, so Python threads render
+// at the same time; a Python plugin takes the GIL back only while its own
+// function runs. A frame's image and channels are numpy views of its buffers.
+#include "bindings.h"
+
+#include "toonkit/image_io.h"
+#include "toonkit/pipeline.h"
+#include "toonkit/registry.h"
+
+#include <cstdio>
+
+namespace toonkit::python {
+
+namespace {
+
+using FramePtr = std::shared_ptr<Frame>;
+
+py::object stats_dict(const Stats& stats) {
+    // The same document as `toonkit render --stats-json`.
+    return py::module_::import("json").attr("loads")(stats.to_json());
+}
+
+std::string channel_list(const Frame& frame) {
+    std::string names;
+    for (const auto& [name, plane] : frame.aovs.planes()) names += (names.empty() ? "" : ", ") + name;
+    return names;
+}
+
+py::array aov_view(const Frame& frame, const std::string& name) {
+    if (!frame.aovs.has(name)) {
+        std::string hint;
+        if (is_channel_group(name)) {
+            hint = " ('" + name + "' is a group; its channels are";
+            for (const auto& c : channels_of(name)) hint += " " + c;
+            hint += ")";
+        }
+        throw py::key_error("no channel '" + name + "' in this frame" + hint + "; channels: " + channel_list(frame) +
+                            " (render(..., aovs=True) rasterizes every channel)");
+    }
+    return plane_view(frame.aovs.plane(name), true);
+}
+
+ChannelSet aov_groups(const py::object& aovs) {
+    ChannelSet groups;
+    if (aovs.is_none() || (py::isinstance<py::bool_>(aovs) && !aovs.cast<bool>())) return groups;
+    if ((py::isinstance<py::bool_>(aovs) && aovs.cast<bool>()) ||
+        (py::isinstance<py::str>(aovs) && aovs.cast<std::string>() == "all")) {
+        for (const auto& g : channel_groups()) groups.insert(g);
+        return groups;
+    }
+    if (py::isinstance<py::str>(aovs))
+        throw py::value_error("aovs: expected True, 'all' or a list of channel groups, got '" +
+                              aovs.cast<std::string>() + "'");
+    for (const auto& g : aovs.cast<std::vector<std::string>>()) groups.insert(g);
+    return groups;
+}
+
+std::string camera_name(const Scene& scene, const py::object& camera) {
+    if (camera.is_none()) return "";
+    if (py::isinstance<py::str>(camera)) return camera.cast<std::string>();
+    if (!py::isinstance(camera, py::module_::import("toonkit._toonkit").attr("Camera")))
+        throw py::type_error("camera: expected a camera name or a toonkit.Camera, got " + describe_object(camera));
+    const std::string name = camera.attr("name").cast<std::string>();
+    size_t same = 0;
+    for (const auto& c : scene.cameras) same += c.name == name ? 1 : 0;
+    if (same != 1)
+        throw py::value_error("camera: the scene has " + std::to_string(same) + " cameras named '" + name +
+                              "'; render picks cameras by name, so give this one a unique name");
+    return name;
+}
+
+void bind_frame(py::module_& m) {
+    py::class_<Frame, FramePtr> f(m, "Frame",
+                                  "The result of render(): the image, the G-buffer channels (AOVs), the\n"
+                                  "object-space lines and the statistics. `image` and `aov()` are numpy views\n"
+                                  "of the frame's buffers: no copy, and writing to them changes the frame.");
+    f.def_property_readonly("width", [](const Frame& fr) { return fr.image.width(); }, "Width in pixels.");
+    f.def_property_readonly("height", [](const Frame& fr) { return fr.image.height(); }, "Height in pixels.");
+    f.def_property_readonly(
+        "image", [](const Frame& fr) { return image_view(fr.image, true); },
+        "(H, W, 4) float32 linear RGBA, a view of the frame's image (no copy).");
+    f.def("aov", &aov_view, py::arg("name"),
+          "aov(name) -> (H, W) float32 view of one channel: 'Z', 'N.X', 'albedo.R', 'id.object',\n"
+          "'A', 'edges.0_sobel', ... (see `channels`). Raises KeyError for a channel the\n"
+          "frame does not have.");
+    f.def_property_readonly(
+        "channels",
+        [](const Frame& fr) {
+            std::vector<std::string> names;
+            for (const auto& [name, plane] : fr.aovs.planes()) names.push_back(name);
+            return names;
+        },
+        "Names of the channels this frame holds (only what the style read, plus the\n"
+        "groups asked for with render(aovs=...)), and the edge masks 'edges.<i>_<plugin>'.");
+    f.def_property_readonly(
+        "aovs",
+        [](const Frame& fr) {
+            py::dict out;
+            for (const auto& [name, plane] : fr.aovs.planes()) out[py::str(name)] = plane_view(plane, true);
+            return out;
+        },
+        "Every channel as a dict of (H, W) views.");
+    f.def_property_readonly(
+        "lines",
+        [](const Frame& fr) {
+            py::list out;
+            for (const auto& l : fr.lines) {
+                py::array_t<float> pts({py::ssize_t(l.points.size()), py::ssize_t(2)});
+                auto w = pts.mutable_unchecked<2>();
+                for (size_t i = 0; i < l.points.size(); ++i) {
+                    w(py::ssize_t(i), 0) = l.points[i].x;
+                    w(py::ssize_t(i), 1) = l.points[i].y;
+                }
+                py::dict d;
+                d["kind"] = l.kind;
+                d["points"] = pts;
+                out.append(d);
+            }
+            return out;
+        },
+        "Object-space lines: a list of {'kind': 'silhouette'|..., 'points': (N, 2) array}\n"
+        "in output pixel coordinates (x right, y down, pixel centres at +0.5).");
+    f.def_property_readonly(
+        "stats", [](const Frame& fr) { return stats_dict(fr.stats); },
+        "What the render did, as `toonkit render --stats-json` prints it: {'stage_ms': {stage:\n"
+        "ms}, 'counters': {name: n}, 'skips': [{'what', 'why'}], 'graph': [{'name', 'reads',\n"
+        "'writes', 'ran', 'skipped_because'}]}.");
+    f.def(
+        "write",
+        [](const Frame& fr, const std::string& path, int bits, int png_compression, int jpeg_quality) {
+            if (bits != 8 && bits != 16) throw py::value_error("bits: expected 8 or 16, got " + std::to_string(bits));
+            if (png_compression < 0 || png_compression > 9)
+                throw py::value_error("png_compression: expected 0..9, got " + std::to_string(png_compression));
+            if (jpeg_quality < 1 || jpeg_quality > 100)
+                throw py::value_error("jpeg_quality: expected 1..100, got " + std::to_string(jpeg_quality));
+            WriteOptions options;
+            options.bits = bits;
+            options.png_compression = png_compression;
+            options.jpeg_quality = jpeg_quality;
+            py::gil_scoped_release release;
+            write_image(path, fr.image, options);
+        },
+        py::arg("path"), py::arg("bits") = 8, py::arg("png_compression") = 6, py::arg("jpeg_quality") = 95,
+        "Writes the image: .png .tif .jpg (sRGB-encoded) or .exr (linear float), atomically.");
+    f.def(
+        "write_aovs",
+        [](const Frame& fr, const std::string& path, const py::object& channels) {
+            std::vector<std::pair<std::string, const Plane*>> out;
+            if (channels.is_none()) {
+                // The command line's order (--aovs): groups in output order, then the edge masks.
+                for (const auto& g : channel_groups())
+                    for (const auto& c : channels_of(g))
+                        if (fr.aovs.has(c)) out.push_back({c, &fr.aovs.plane(c)});
+                for (const auto& [name, plane] : fr.aovs.planes())
+                    if (name.rfind("edges.", 0) == 0) out.push_back({name, &plane});
+            } else {
+                for (const auto& name : channels.cast<std::vector<std::string>>()) {
+                    aov_view(fr, name);  // raises KeyError naming the channels there are
+                    out.push_back({name, &fr.aovs.plane(name)});
+                }
+            }
+            py::gil_scoped_release release;
+            write_exr(path, out);
+        },
+        py::arg("path"), py::arg("channels") = py::none(),
+        "Writes channels to a float EXR (all of them, as `toonkit render --aovs` does, or the\n"
+        "names given).");
+    f.def("__repr__", [](const Frame& fr) {
+        double total = 0.0;
+        for (const auto& s : fr.stats.stage_ms) total += s.second;
+        char ms[32];
+        std::snprintf(ms, sizeof ms, "%.1f ms", total);
+        return "<toonkit.Frame " + std::to_string(fr.image.width()) + "x" + std::to_string(fr.image.height()) +
+               ", channels: " + channel_list(fr) + ", " + std::to_string(fr.lines.size()) + " lines, " + ms + ">";
+    });
+}
+
+}  // namespace
+
+void bind_render(py::module_& m) {
+    bind_frame(m);
+    m.def(
+        "render",
+        [](const std::shared_ptr<Scene>& scene, const std::shared_ptr<Style>& style, int width, int height, int ssaa,
+            const py::object& camera, int threads, const py::object& aovs) {
+            if (!scene) throw py::type_error("render: scene is None");
+            Registry& registry = Registry::global();
+            RenderOptions options;
+            options.width = width;
+            options.height = height;
+            options.ssaa = ssaa;
+            options.camera = camera_name(*scene, camera);
+            options.threads = threads;
+            options.extra_groups = aov_groups(aovs);
+            std::shared_ptr<Style> used = style ? style : std::make_shared<Style>(Style::default_style(registry));
+            try {
+                py::gil_scoped_release release;
+                return std::make_shared<Frame>(render(*scene, *used, options, registry));
+            } catch (const PythonPluginFailure& failure) {
+                raise_stashed(failure);  // the GIL is back: `release` is gone
+            }
+        },
+        py::arg("scene"), py::arg("style") = py::none(), py::arg("width") = 640, py::arg("height") = 480,
+        py::arg("ssaa") = 1, py::arg("camera") = py::none(), py::arg("threads") = 0, py::arg("aovs") = py::none(),
+        "render(scene, style=None, width=640, height=480, ssaa=1, camera=None, threads=0, aovs=None) -> Frame\n\n"
+        "Renders `scene` with `style` (None: the default cel style) to a width x height frame.\n\n"
+        "  ssaa     supersampling factor per axis, 1..8 (plugins run at the supersampled size)\n"
+        "  camera   a camera name or a toonkit.Camera of the scene; None: its first camera\n"
+        "           (or one framing the scene)\n"
+        "  threads  worker threads; 0: all cores\n"
+        "  aovs     extra channel groups to rasterize for Frame.aov(): True or 'all' for every\n"
+        "           group, or a list such as ['N', 'uv']; by default only what the style reads\n\n"
+        "The GIL is released while rendering, so several threads can render at once.\n"
+        "Raises toonkit.Error with the command line's message (bad options, unknown camera,\n"
+        "a failing plugin named); toonkit.PluginError when a Python plugin's function\n"
+        "raised (the original exception is its __cause__); ValueError when a Python plugin\n"
+        "returned a wrong array.");
+}
+
+}  // namespace toonkit::python
