@@ -11,11 +11,11 @@
 // | ramp               | ramp   | [[0, 0.3], [0.35, 0.6], [0.75, 1]]    | [index, shade] steps: the shade of the last step whose index is <= max(N.L, 0); below the first step, the first shade |
 // | ramp_texture       | string | ""                                    | a 1D greyscale image used instead of `ramp` when set: index i reads texel floor(i W), clamped to W - 1; the shade is the texel's luma; an image taller than one row uses its top row |
 // | interpolation      | enum   | constant                              | constant (the paper's sharp bands) or linear (shades blend between steps / texel centres) |
-// | specular           | bool   | false                                 | the paper's highlight |
-// | specular_power     | float  | 40                                    | exponent of N.E, in [0, 1e6] |
-// | specular_threshold | float  | 0.9                                   | (N.E)^power above this shows the highlight, in [0, 1]; 1 can never be exceeded (reported as a skip) |
-// | shadows            | bool   | false                                 | cast shadows as a band of their own: a pixel another surface hides from a light takes the ramp's lowest step for that light (Embree ray queries) |
-// | shadow_bias        | float  | 1e-4                                  | shadow-ray start offset along the normal, as a fraction of the scene's bounding-box diagonal, in [0, 0.1] |
+// | specular           | bool   | false                                 | the paper's highlight; an object {"power": .., "threshold": ..} turns it on and sets the two below |
+// | specular.power     | float  | 40                                    | exponent of N.E, in [0, 1e6] |
+// | specular.threshold | float  | 0.9                                   | (N.E)^power above this shows the highlight, in [0, 1]; 1 can never be exceeded (reported as a skip) |
+// | shadows            | bool   | false                                 | cast shadows as a band of their own: a pixel another surface hides from a light takes the ramp's lowest step for that light (Embree ray queries); an object {"bias": ..} turns them on |
+// | shadows.bias       | float  | 1e-4                                  | shadow-ray start offset along the normal, as a fraction of the scene's bounding-box diagonal, in [0, 0.1] |
 //
 // Several lights (Scene::lights, or Scene::default_light() when the scene has
 // none): light k gives the tinted shade c_k * s_k, with s_k = ramp(max(N.L_k,
@@ -144,10 +144,10 @@ public:
             param_enum("interpolation", "constant", {"constant", "linear"},
                        "constant: sharp bands (the paper's); linear: shades blend between steps"),
             param_bool("specular", false, "the paper's all-or-nothing highlight (N.E)^power > threshold"),
-            param_float("specular_power", 40.0, 0.0, 1e6, "exponent of N.E"),
-            param_float("specular_threshold", 0.9, 0.0, 1.0, "(N.E)^power above this shows the highlight"),
+            param_float("specular.power", 40.0, 0.0, 1e6, "exponent of N.E"),
+            param_float("specular.threshold", 0.9, 0.0, 1.0, "(N.E)^power above this shows the highlight"),
             param_bool("shadows", false, "cast shadows: a hidden pixel takes the ramp's lowest step for that light"),
-            param_float("shadow_bias", 1e-4, 0.0, 0.1,
+            param_float("shadows.bias", 1e-4, 0.0, 0.1,
                         "shadow-ray offset along the normal, as a fraction of the scene's diagonal"),
         };
         return i;
@@ -165,9 +165,9 @@ public:
         const std::string& texture = p.get_string("ramp_texture");
         Ramp ramp = texture.empty() ? Ramp::from_steps(p.get_ramp("ramp"), interpolation)
                                     : Ramp::from_image(read_image_rgba(texture), texture, interpolation);
-        return std::make_unique<ToonShader>(std::move(ramp), p.get_bool("specular"), float(p.get_float("specular_power")),
-                                            float(p.get_float("specular_threshold")), p.get_bool("shadows"),
-                                            float(p.get_float("shadow_bias")));
+        return std::make_unique<ToonShader>(std::move(ramp), p.get_bool("specular"), float(p.get_float("specular.power")),
+                                            float(p.get_float("specular.threshold")), p.get_bool("shadows"),
+                                            float(p.get_float("shadows.bias")));
     }
 
     ToonShader(Ramp ramp, bool specular, float specular_power, float specular_threshold, bool shadows,

@@ -50,8 +50,8 @@ TEST(Toon, test01_CreateWithDefaults) {
     EXPECT_EQ(info.name, "toon");
     std::vector<std::string> names;
     for (const auto& s : info.params) names.push_back(s.name);
-    EXPECT_EQ(names, (std::vector<std::string>{"ramp", "ramp_texture", "interpolation", "specular", "specular_power",
-                                               "specular_threshold", "shadows", "shadow_bias"}));
+    EXPECT_EQ(names, (std::vector<std::string>{"ramp", "ramp_texture", "interpolation", "specular", "specular.power",
+                                               "specular.threshold", "shadows", "shadows.bias"}));
     EXPECT_NE(ToonShader::create(default_params(info.params)), nullptr);
 }
 
@@ -63,6 +63,9 @@ TEST(Toon, test02_ReadsOnlyWhatItsParametersNeed) {
     };
     EXPECT_EQ(reads("{}"), (ChannelSet{"A", "N", "albedo"}));
     EXPECT_EQ(reads(R"({"specular": true})"), (ChannelSet{"A", "N", "Z", "albedo", "id"}));
+    // DESIGN.md's form: an object turns the highlight on.
+    EXPECT_EQ(reads(R"({"specular": {"power": 40, "threshold": 0.9}})"), (ChannelSet{"A", "N", "Z", "albedo", "id"}));
+    EXPECT_EQ(reads(R"({"specular": false})"), (ChannelSet{"A", "N", "albedo"}));
     EXPECT_EQ(reads(R"({"shadows": true})"), (ChannelSet{"A", "N", "Z", "albedo"}));
 }
 
@@ -79,13 +82,13 @@ TEST(Toon, test03_EveryParameterOutOfRangeIsRejected) {
         {R"({"ramp_texture": 3})", "shader.ramp_texture: expected a string, got an integer"},
         {R"({"interpolation": "cubic"})", "shader.interpolation: 'cubic' is not one of 'constant', 'linear'"},
         {R"({"specular": 1})", "shader.specular: expected true or false, got an integer"},
-        {R"({"specular_power": -1})", "shader.specular_power: -1 is out of range [0, 1e+06]"},
-        {R"({"specular_power": 2e6})", "shader.specular_power: 2e+06 is out of range [0, 1e+06]"},
-        {R"({"specular_threshold": -0.1})", "shader.specular_threshold: -0.1 is out of range [0, 1]"},
-        {R"({"specular_threshold": 1.1})", "shader.specular_threshold: 1.1 is out of range [0, 1]"},
+        {R"({"specular": {"power": -1}})", "shader.specular.power: -1 is out of range [0, 1e+06]"},
+        {R"({"specular": {"power": 2e6}})", "shader.specular.power: 2e+06 is out of range [0, 1e+06]"},
+        {R"({"specular": {"threshold": -0.1}})", "shader.specular.threshold: -0.1 is out of range [0, 1]"},
+        {R"({"specular": {"threshold": 1.1}})", "shader.specular.threshold: 1.1 is out of range [0, 1]"},
         {R"({"shadows": "yes"})", "shader.shadows: expected true or false, got a string"},
-        {R"({"shadow_bias": -1e-3})", "shader.shadow_bias: -0.001 is out of range [0, 0.1]"},
-        {R"({"shadow_bias": 0.2})", "shader.shadow_bias: 0.2 is out of range [0, 0.1]"},
+        {R"({"shadows": {"bias": -1e-3}})", "shader.shadows.bias: -0.001 is out of range [0, 0.1]"},
+        {R"({"shadows": {"bias": 0.2}})", "shader.shadows.bias: 0.2 is out of range [0, 0.1]"},
     };
     for (const auto& [json_text, message] : cases) {
         const auto problems = problems_for(specs, json_text);
@@ -140,7 +143,7 @@ TEST(Toon, test08_ZeroOrNaNNormalGivesTheLowestBandNotNaN) {
     f.cover(1, 0, Vec3(nan, nan, nan), kAlbedo);
     f.cover(2, 0, Vec3(0.0f, nan, 1.0f), kAlbedo);
     f.add_directional_light(Vec3(0, 0, 1));
-    auto toon = make_toon(R"({"specular": true, "specular_threshold": 0})");
+    auto toon = make_toon(R"({"specular": {"threshold": 0}})");
     const ImageRGBA out = shade_frame(*toon, f);
     EXPECT_TRUE(all_finite(out));
     for (int x = 0; x < 3; ++x) expect_rgb(rgb(out, x, 0), kAlbedo * 0.3f, "no normal: N.L = N.E = 0");
@@ -211,7 +214,7 @@ TEST(Toon, test12_SpecularAllOrNothing) {
     // Eye along +Z (orthographic camera); light along +Z too.
     // N.E = 1: 1^40 > 0.9; 0.998^40 = 0.923 > 0.9; 0.99^40 = 0.669; N.E < 0.
     ShaderFrame f = frame_of_cosines({1.0f, 0.998f, 0.99f, -0.5f});
-    auto toon = make_toon(R"({"specular": true, "specular_power": 40, "specular_threshold": 0.9})");
+    auto toon = make_toon(R"({"specular": {"power": 40, "threshold": 0.9}})");
     const ImageRGBA out = shade_frame(*toon, f);
     expect_rgb(rgb(out, 0, 0), Vec3(1.0f), "white: min(albedo + 1, 1)");
     expect_rgb(rgb(out, 1, 0), Vec3(1.0f), "0.923 > 0.9");
@@ -226,18 +229,18 @@ TEST(Toon, test12_SpecularAllOrNothing) {
 TEST(Toon, test13_SpecularPowerZeroOneAndHuge) {
     ShaderFrame f = frame_of_cosines({0.05f, 0.95f, 0.85f, -0.2f});
     // Power 0: (N.E)^0 = 1 > 0.5 wherever N.E > 0.
-    auto p0 = make_toon(R"({"specular": true, "specular_power": 0, "specular_threshold": 0.5})");
+    auto p0 = make_toon(R"({"specular": {"power": 0, "threshold": 0.5}})");
     ImageRGBA out = shade_frame(*p0, f);
     expect_rgb(rgb(out, 0, 0), Vec3(1.0f), "power 0");
     expect_rgb(rgb(out, 3, 0), kAlbedo * 0.3f, "power 0, N.E < 0: nothing");
     // Power 1: N.E > 0.9.
-    auto p1 = make_toon(R"({"specular": true, "specular_power": 1, "specular_threshold": 0.9})");
+    auto p1 = make_toon(R"({"specular": {"power": 1, "threshold": 0.9}})");
     out = shade_frame(*p1, f);
     expect_rgb(rgb(out, 1, 0), Vec3(1.0f), "0.95 > 0.9");
     expect_rgb(rgb(out, 2, 0), kAlbedo * 1.0f, "0.85 < 0.9");
     // Power 1e4: 0.95^1e4 = e^-513, far below 0.5 (and below the smallest
     // float: the test's log form does not underflow into a NaN).
-    auto p4 = make_toon(R"({"specular": true, "specular_power": 1e4, "specular_threshold": 0.5})");
+    auto p4 = make_toon(R"({"specular": {"power": 1e4, "threshold": 0.5}})");
     out = shade_frame(*p4, f);
     EXPECT_TRUE(all_finite(out));
     expect_rgb(rgb(out, 1, 0), kAlbedo * 1.0f, "0.95^1e4 ~ 0");
@@ -245,12 +248,12 @@ TEST(Toon, test13_SpecularPowerZeroOneAndHuge) {
 
 TEST(Toon, test14_SpecularThresholdZeroAndOne) {
     ShaderFrame f = frame_of_cosines({0.01f, 1.0f});
-    auto t0 = make_toon(R"({"specular": true, "specular_power": 1e4, "specular_threshold": 0})");
+    auto t0 = make_toon(R"({"specular": {"power": 1e4, "threshold": 0}})");
     ImageRGBA out = shade_frame(*t0, f);
     expect_rgb(rgb(out, 0, 0), Vec3(1.0f), "threshold 0: every pixel facing the eye");
     expect_rgb(rgb(out, 1, 0), Vec3(1.0f), "threshold 0");
 
-    auto t1 = make_toon(R"({"specular": true, "specular_threshold": 1})");
+    auto t1 = make_toon(R"({"specular": {"threshold": 1}})");
     out = shade_frame(*t1, f);
     expect_rgb(rgb(out, 1, 0), kAlbedo, "threshold 1 is never exceeded");
     const auto skips = f.report->skips();
