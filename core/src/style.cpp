@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 
@@ -144,8 +145,13 @@ Style Style::parse(const std::string& text, const std::string& source, Registry&
                 const json& w = lines["width"];
                 const double hi = style.lines.unit == LineStyle::Unit::Pixels ? 64.0 : 0.1;
                 if (!w.is_number() || !(w.get<double>() > 0.0) || w.get<double>() > hi)
-                    problems.push_back("lines.width: expected a number in (0, " + std::to_string(int(hi * 10) / 10.0).substr(0, 4) +
-                                       "] (" + (style.lines.unit == LineStyle::Unit::Pixels ? "pixels" : "of the image height") + ")");
+                {
+                    char range[64];
+                    std::snprintf(range, sizeof range, "(0, %g]", hi);
+                    problems.push_back(std::string("lines.width: expected a number in ") + range + " (" +
+                                       (style.lines.unit == LineStyle::Unit::Pixels ? "pixels" : "of the image height") +
+                                       ")");
+                }
                 else
                     style.lines.width = w.get<float>();
             }
