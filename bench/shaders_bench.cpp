@@ -69,7 +69,7 @@ std::vector<Rect> tiles_of(int w, int h) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+int main(int argc, char** argv) try {
     Args args(argc, argv, "bench_shaders [--scene teapot|PATH]... [--size WxH] [--runs N] [--json OUT]");
     std::vector<std::string> scenes = args.values("--scene");
     if (scenes.empty()) scenes = {"teapot", std::string(TOONKIT_SOURCE_DIR) + "/reference/meshes/dragon_871k.ply"};
@@ -126,15 +126,23 @@ int main(int argc, char** argv) {
             j["shade_all_threads"] = summary(parallel_ms);
             j["one_thread_ms_per_megapixel"] = median(serial_ms) / megapixels;
             j["all_threads_ms_per_megapixel"] = median(parallel_ms) / megapixels;
+            // Shaders work on covered pixels only, so this is the cost a
+            // frame full of geometry would see.
+            j["one_thread_ms_per_covered_megapixel"] =
+                raster.pixels_covered ? median(serial_ms) / (double(raster.pixels_covered) / 1e6) : 0.0;
             const double frame_part = median(prepare_ms) + median(parallel_ms);
             if (frame_part > slowest_ms) {
                 slowest_ms = frame_part;
                 slowest = c.name;
             }
             shaders[c.name] = j;
-            std::fprintf(stderr, "%-40s %-14s prepare %8.2f ms  shade %8.2f ms (1 thread, %7.2f ms/MP)  %8.2f ms (%d threads)\n",
-                         spec.c_str(), c.name.c_str(), median(prepare_ms), median(serial_ms),
-                         median(serial_ms) / megapixels, median(parallel_ms), tbb::info::default_concurrency());
+            std::fprintf(stderr,
+                         "%-12s %-14s prepare %7.2f ms  shade %7.2f ms on 1 thread (%6.2f ms/MP, %6.2f ms/covered MP)"
+                         "  %7.2f ms on %d threads\n",
+                         spec.substr(spec.find_last_of('/') + 1).c_str(), c.name.c_str(), median(prepare_ms),
+                         median(serial_ms), median(serial_ms) / megapixels,
+                         j["one_thread_ms_per_covered_megapixel"].get<double>(), median(parallel_ms),
+                         tbb::info::default_concurrency());
         }
         s["shaders"] = shaders;
         // The slowest plugin's share of a whole frame: the pipeline rendering
@@ -150,8 +158,14 @@ int main(int argc, char** argv) {
             s["slowest_shader"] = slowest;
             s["slowest_shader_ms"] = slowest_ms;
             s["slowest_share_of_default_frame"] = slowest_ms / median(frame_ms);
-            std::fprintf(stderr, "%-40s default-style frame %8.2f ms; slowest shader %s %.2f ms = %.1f%% of it\n",
-                         spec.c_str(), median(frame_ms), slowest.c_str(), slowest_ms,
+            // The default style's own shader is toon+specular.
+            for (auto& [name, j] : shaders.items())
+                j["share_of_default_frame"] =
+                    (j["prepare"]["median_ms"].get<double>() + j["shade_all_threads"]["median_ms"].get<double>()) /
+                    median(frame_ms);
+            s["shaders"] = shaders;
+            std::fprintf(stderr, "%-12s default-style frame %8.2f ms; slowest shader %s %.2f ms = %.1f%% of it\n",
+                         spec.substr(spec.find_last_of('/') + 1).c_str(), median(frame_ms), slowest.c_str(), slowest_ms,
                          100.0 * slowest_ms / median(frame_ms));
         } catch (const std::exception& e) {
             s["default_style_frame_error"] = e.what();
@@ -162,4 +176,7 @@ int main(int argc, char** argv) {
     result["scenes"] = per_scene;
     emit(result, json_out);
     return 0;
+} catch (const std::exception& e) {
+    std::fprintf(stderr, "bench_shaders: %s\n", e.what());
+    return 1;
 }
