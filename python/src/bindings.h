@@ -9,6 +9,7 @@
 //     (m[row, col], translation in the last column) and come in the same way;
 //   - buffers owned by toonkit (Plane, ImageRGBA) go out as numpy views
 //     without a copy, whose base keeps the storage alive;
+//   - file paths are taken as str or os.PathLike (std::filesystem::path);
 //   - arrays coming in are checked (dtype, shape, C contiguity) and refused
 //     with a ValueError that says what was expected.
 #pragma once
@@ -21,6 +22,7 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
+#include <pybind11/stl/filesystem.h>
 
 #include <cmath>
 #include <string>

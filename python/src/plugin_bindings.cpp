@@ -347,7 +347,8 @@ void bind_plugins(py::module_& m) {
     m.def("plugin_scan_errors", [] { return Registry::global().scan_errors(); },
           "Plugin files refused while scanning the plugin folders, with the reasons.");
     m.def(
-        "load_plugin", [](const std::string& path) { return plugin_dict(Registry::global().load_path(path)); },
+        "load_plugin",
+        [](const std::filesystem::path& path) { return plugin_dict(Registry::global().load_path(path.string())); },
         py::arg("path"),
         "Loads a plugin library by path and returns its description. Raises toonkit.Error\n"
         "naming the file for anything that is not a loadable toonkit plugin of this ABI version.");

@@ -129,7 +129,7 @@ void bind_frame(py::module_& m) {
         "'writes', 'ran', 'skipped_because'}]}.");
     f.def(
         "write",
-        [](const Frame& fr, const std::string& path, int bits, int png_compression, int jpeg_quality) {
+        [](const Frame& fr, const std::filesystem::path& path, int bits, int png_compression, int jpeg_quality) {
             if (bits != 8 && bits != 16) throw py::value_error("bits: expected 8 or 16, got " + std::to_string(bits));
             if (png_compression < 0 || png_compression > 9)
                 throw py::value_error("png_compression: expected 0..9, got " + std::to_string(png_compression));
@@ -140,13 +140,13 @@ void bind_frame(py::module_& m) {
             options.png_compression = png_compression;
             options.jpeg_quality = jpeg_quality;
             py::gil_scoped_release release;
-            write_image(path, fr.image, options);
+            write_image(path.string(), fr.image, options);
         },
         py::arg("path"), py::arg("bits") = 8, py::arg("png_compression") = 6, py::arg("jpeg_quality") = 95,
         "Writes the image: .png .tif .jpg (sRGB-encoded) or .exr (linear float), atomically.");
     f.def(
         "write_aovs",
-        [](const Frame& fr, const std::string& path, const py::object& channels) {
+        [](const Frame& fr, const std::filesystem::path& path, const py::object& channels) {
             std::vector<std::pair<std::string, const Plane*>> out;
             if (channels.is_none()) {
                 // The command line's order (--aovs): groups in output order, then the edge masks.
@@ -162,7 +162,7 @@ void bind_frame(py::module_& m) {
                 }
             }
             py::gil_scoped_release release;
-            write_exr(path, out);
+            write_exr(path.string(), out);
         },
         py::arg("path"), py::arg("channels") = py::none(),
         "Writes channels to a float EXR (all of them, as `toonkit render --aovs` does, or the\n"

@@ -402,9 +402,9 @@ void bind_scene(py::module_& m) {
                                   "materials, ...) are references: edit them and render again.");
     s.def_static(
         "load",
-        [](const std::string& path) {
+        [](const std::filesystem::path& path) {
             py::gil_scoped_release release;
-            return std::make_shared<Scene>(load_scene(path));
+            return std::make_shared<Scene>(load_scene(path.string()));
         },
         py::arg("path"),
         "Loads a scene file: .gltf .glb .ply .obj .stl. Bare meshes get a framing camera\n"

@@ -57,7 +57,10 @@ void bind_style(py::module_& m) {
           "Style(spec=None, source='<style dict>'): the default style, or one from a dict;\n"
           "`source` names it in messages.");
     s.def_static(
-        "load", [](const std::string& path) { return std::make_shared<Style>(Style::load(path, Registry::global())); },
+        "load",
+        [](const std::filesystem::path& path) {
+            return std::make_shared<Style>(Style::load(path.string(), Registry::global()));
+        },
         py::arg("path"), "Reads a style file (JSON).");
     s.def_static(
         "parse",
@@ -78,7 +81,11 @@ void bind_style(py::module_& m) {
         },
         "The edge detectors, a list of dicts like `shader`.");
     s.def_property_readonly(
-        "lines", [](const Style& st) { return json_loads(st.to_json())["lines"]; },
+        "lines",
+        [](const Style& st) {
+            py::object doc = json_loads(st.to_json());
+            return py::object(doc["lines"]);
+        },
         "The line look: {'color', 'width', 'width_unit', 'antialias'}.");
     s.def_property_readonly("background", [](const Style& st) { return st.background; }, "Linear RGBA background.");
     s.def("to_json", &Style::to_json, "The style as JSON text, every parameter written out.");

@@ -83,7 +83,7 @@ def load_plugin(path):
     """Loads a plugin library (toonkit_NAME.so) by path and returns its
     PluginInfo. Raises toonkit.Error naming the file when it is not a loadable
     toonkit plugin of this ABI version, or when its name is taken."""
-    return PluginInfo(_toonkit.load_plugin(str(path)))
+    return PluginInfo(_toonkit.load_plugin(path))
 
 
 _TYPE_NAMES = ("bool", "int", "float", "string", "enum", "color", "float list", "ramp")
