@@ -172,13 +172,15 @@ void call_python(const std::string& plugin, const char* step, F&& body) {
 
 class PythonInstance final : public PluginInstance {
 public:
-    PythonInstance(const PluginInfo& info, py::object fn, py::dict params, ChannelSet reads)
+    PythonInstance(const PluginInfo& info, py::object fn, py::object params, ChannelSet reads)
         : m_name(info.name), m_fn(std::move(fn)), m_params(std::move(params)),
           m_reads(std::move(reads)) {}
     ~PythonInstance() override {
+        // Let go of the Python objects now, with the GIL; the members'
+        // destructors run after this body, without it, on null handles.
         py::gil_scoped_acquire gil;
         m_fn = py::object();
-        m_params = py::dict();
+        m_params = py::object();
     }
 
     void prepare(const RenderContext&) override {}
@@ -234,7 +236,7 @@ private:
 
     std::string m_name;
     py::object m_fn;
-    py::dict m_params;
+    py::object m_params;  // a dict
     ChannelSet m_reads;
 };
 
