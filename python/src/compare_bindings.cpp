@@ -63,7 +63,9 @@ PlaneSet planes_from(const py::handle& object, CompareMode mode, const std::stri
         PlaneSet out;
         const char* const rgba[] = {"R", "G", "B", "A"};
         for (int k = 0; k < 4; ++k) out[rgba[k]] = plane_from(img.data(), img.width(), img.height(), 4, k);
-        for (const auto& [name, plane] : frame.aovs.planes()) out[name] = plane;
+        // The image's alpha (coverage and lines) is "A" here, as in the
+        // written file; the G-buffer's A (coverage alone) does not replace it.
+        for (const auto& [name, plane] : frame.aovs.planes()) out.emplace(name, plane);
         return out;
     }
     if (py::isinstance<py::dict>(object)) {
@@ -109,7 +111,8 @@ void bind_compare(py::module_& m) {
         py::arg("blender_axes") = true,
         "compare(a, b, mode='fill', tolerance=1.5, blender_axes=True) -> dict of metrics\n\n"
         "The metrics of `toonkit compare` (DESIGN.md, 'Metrics') between `a` (ours) and `b`\n"
-        "(the reference). Each is a file path (PNG, EXR, ...), a toonkit.Frame, a C-contiguous\n"
+        "(the reference). Each is a file path (PNG, EXR, ...), a toonkit.Frame (its image and\n"
+        "channels, like an AOV EXR: in 'lines' mode its edges.* masks give the line pixels), a C-contiguous\n"
         "float32 numpy array ((H, W, 4) or (H, W, 3) linear colour, normals for mode='normals';\n"
         "(H, W): depth for mode='depth', grey otherwise) or a dict of named (H, W) planes\n"
         "('R', 'Z', 'N.X', 'Depth.V', ...).\n\n"

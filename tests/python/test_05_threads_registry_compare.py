@@ -1,0 +1,144 @@
+"""The GIL during rendering, concurrent renders, the plugin registry as the
+command line sees it, and compare()."""
+
+import json
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import toonkit
+from conftest import cli_error, write_json
+
+STYLE = {"shader": {"plugin": "toon"},
+         "edges": [{"plugin": "sobel", "source": "Nv", "size": 5, "threshold": 0.4},
+                   {"plugin": "contour", "source": "Z", "kp": 0.2}]}
+
+
+def test01_the_gil_is_released_while_rendering(teapot):
+    """While one thread renders, another keeps running Python. With the GIL
+    held through the render, the other thread would stall for the whole
+    render: its longest pause would be about the render's duration."""
+    style = toonkit.Style(STYLE)
+    inside = threading.Event()
+    done = threading.Event()
+    duration = {}
+
+    def render():
+        inside.set()
+        start = time.perf_counter()
+        toonkit.render(teapot, style, width=1280, height=960)
+        duration["render"] = time.perf_counter() - start
+        done.set()
+
+    worker = threading.Thread(target=render)
+    worker.start()
+    inside.wait()
+    stamps = [time.perf_counter()]
+    while not done.is_set():
+        stamps.append(time.perf_counter())
+    worker.join()
+    longest_pause = max(np.diff(stamps))
+    assert duration["render"] > 0.05  # long enough to tell the two cases apart
+    assert longest_pause < duration["render"] / 2, (longest_pause, duration["render"])
+
+
+def test02_two_threads_render_at_once_and_agree_with_one(teapot):
+    style = toonkit.Style(STYLE)
+    other = teapot.copy()
+    other.cameras[0].position = np.array(other.cameras[0].position) * 1.3
+    expected = [toonkit.render(s, style, width=160, height=120).image.copy() for s in (teapot, other)]
+    results = [None, None]
+    errors = []
+
+    def work(i, scene):
+        try:
+            for _ in range(3):
+                results[i] = toonkit.render(scene, style, width=160, height=120).image.copy()
+        except Exception as e:  # reported below: a thread's exception would be lost
+            errors.append(e)
+
+    threads = [threading.Thread(target=work, args=(i, s)) for i, s in enumerate((teapot, other))]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors
+    assert np.array_equal(results[0], expected[0]) and np.array_equal(results[1], expected[1])
+
+
+def test03_two_threads_with_a_python_plugin(teapot):
+    calls = []
+
+    def fn(channels, params):
+        calls.append(threading.get_ident())
+        return np.zeros(channels["Z"].shape, np.float32)
+
+    toonkit.register_edge("threads_probe", reads=["Z"], fn=fn)
+    style = toonkit.Style({"shader": {"plugin": "toon"}, "edges": [{"plugin": "threads_probe"}]})
+    threads = [threading.Thread(target=toonkit.render, args=(teapot, style), kwargs=dict(width=64, height=48))
+               for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(calls) == 4
+
+
+def test04_plugins_are_the_command_lines(cli):
+    listed = {p.name: p for p in toonkit.plugins()}
+    from_cli = json.loads(cli("plugins", "--json", check=True).stdout)
+    for entry in from_cli:
+        ours = listed[entry["name"]]
+        assert ours.kind == entry["kind"] and ours.path == entry["path"] and ours.doc == entry["doc"]
+        assert [p["name"] for p in ours.parameters] == [p["name"] for p in entry["parameters"]]
+        assert [p["type"] for p in ours.parameters] == [p["type"] for p in entry["parameters"]]
+    assert {"toon", "sobel", "contour"} <= set(listed)
+    assert set(e["name"] for e in from_cli) == {n for n, p in listed.items() if p.path != "<python>"}
+
+
+def test05_load_plugin(cli, tmp_path):
+    sobel = toonkit.plugin("sobel")
+    assert toonkit.load_plugin(sobel.path) == sobel  # already known: the same plugin
+    fake = tmp_path / "toonkit_fake.so"
+    fake.write_text("not a library")
+    with pytest.raises(toonkit.Error) as info:
+        toonkit.load_plugin(fake)
+    assert str(info.value) == cli_error(cli("plugins", "--plugin", fake))
+    assert str(fake) in str(info.value)
+
+
+def test06_compare_frames_and_arrays(teapot):
+    frame = toonkit.render(teapot, toonkit.Style(STYLE), width=96, height=72, aovs=["N"])
+    same = toonkit.compare(frame, frame, mode="fill")
+    assert same["mae_8bit"] == 0.0 and same["coverage_iou"] == 1.0 and same["pixels"] > 0
+    # A frame brings its edges.* masks (as an AOV EXR does), and compare()
+    # takes line pixels from them; a bare image, from its darkness.
+    lines = toonkit.compare(frame, frame, mode="lines")
+    assert lines["f1"] == 1.0 and lines["chamfer_px"] == 0.0
+    assert lines["our_line_pixels"] == np.count_nonzero(np.maximum(frame.aov("edges.0_sobel"),
+                                                                   frame.aov("edges.1_contour")) > 0.5)
+    image = frame.image.copy()
+    assert toonkit.compare(image, image, mode="lines")["f1"] == 1.0
+    normals = np.ascontiguousarray(np.stack([frame.aov(f"N.{c}") for c in "XYZ"], axis=-1))
+    assert toonkit.compare(frame, normals, mode="normals")["angle_max_deg"] == 0.0
+    with pytest.raises(ValueError, match=r"compare: b: expected a C-contiguous float32 array of shape \(H, W\) or "
+                                         r"\(H, W, 3\) or \(H, W, 4\), got a float64 array"):
+        toonkit.compare(frame, frame.image.astype(np.float64))
+    with pytest.raises(toonkit.Error, match="unknown"):
+        toonkit.compare(frame, frame, mode="colour")
+
+
+def test07_compare_files_is_the_command_lines(cli, teapot, tmp_path):
+    a = toonkit.render(teapot, toonkit.Style(STYLE), width=96, height=72)
+    teapot.cameras[0].position = np.array(teapot.cameras[0].position) * 1.05
+    b = toonkit.render(teapot, toonkit.Style(STYLE), width=96, height=72)
+    a.write(tmp_path / "a.png")
+    b.write(tmp_path / "b.png")
+    for mode in ("fill", "lines"):
+        ours = toonkit.compare(tmp_path / "a.png", str(tmp_path / "b.png"), mode=mode)
+        theirs = json.loads(cli("compare", tmp_path / "a.png", tmp_path / "b.png", "--mode", mode, "--json",
+                                check=True).stdout)["metrics"]
+        assert ours == pytest.approx(theirs, rel=1e-12)
+    assert toonkit.compare(tmp_path / "a.png", tmp_path / "b.png", mode="lines")["f1"] < 1.0
