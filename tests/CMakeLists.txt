@@ -18,3 +18,12 @@ foreach(case_json ${TOONKIT_RENDER_CASES})
                    --toonkit $<TARGET_FILE:toonkit_cli> --out ${CMAKE_CURRENT_BINARY_DIR}/render --case ${case})
   set_tests_properties(render.${case} PROPERTIES LABELS render TIMEOUT 600 ENVIRONMENT "TOONKIT_PLUGIN_PATH=")
 endforeach()
+
+# The Python tests (pytest) against the built tree: the build puts the
+# package, extension included, in <build>/python/toonkit. Needs the module,
+# the toonkit command and the plugins built.
+if(TOONKIT_PYTHON)
+  add_test(NAME python_tests COMMAND /usr/bin/python3 -m pytest -q ${PROJECT_SOURCE_DIR}/tests/python)
+  set_tests_properties(python_tests PROPERTIES TIMEOUT 1200 ENVIRONMENT
+    "PYTHONPATH=${PROJECT_BINARY_DIR}/python;TOONKIT_CLI=$<TARGET_FILE:toonkit_cli>;TOONKIT_BUILD_DIR=${PROJECT_BINARY_DIR};TOONKIT_PLUGIN_PATH=")
+endif()
