@@ -2,8 +2,10 @@
 # Regenerates the reference images in one command: fetch the npm meshes, build the scenes in
 # Blender, render every pass with Blender 3.4 and POV-Ray 3.7, measure the normal agreement,
 # write the manifest.
-#   reference/regenerate.sh [--output DIR] [--keep-scenes] [SCENE ...]
+#   reference/regenerate.sh [--output DIR] [--keep-scenes] [--passes LIST] [SCENE ...]
 #     SCENE ...      only these scenes (default: every folder of reference/scenes with settings.json)
+#     --passes LIST  only these passes, comma-separated, of fill, channels, lines, toon, povray
+#                    (default: all); the manifest keeps the other images' records
 #     --output DIR   write the images to DIR/<scene>/ (default reference/images), DIR/manifest.json
 #     --keep-scenes  render the committed scene.gltf files as they are (no mesh fetch, no Blender
 #                    scene export): what check_reproducible.sh does
@@ -11,11 +13,14 @@ set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 out=$here/images
 keep=0
+all_passes="fill channels lines toon povray"
+passes=$all_passes
 scenes=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --output) out=$2; shift 2 ;;
     --keep-scenes) keep=1; shift ;;
+    --passes) passes=${2//,/ }; shift 2 ;;
     -*) echo "regenerate.sh: unknown option '$1'" >&2; exit 2 ;;
     *) scenes+=("$1"); shift ;;
   esac
@@ -26,6 +31,10 @@ fi
 for s in "${scenes[@]}"; do
   [ -f "$here/scenes/$s/settings.json" ] || { echo "regenerate.sh: no scene '$s' in $here/scenes" >&2; exit 2; }
 done
+for p in $passes; do
+  [[ " $all_passes " == *" $p "* ]] || { echo "regenerate.sh: unknown pass '$p' (one of: $all_passes)" >&2; exit 2; }
+done
+wanted() { [[ " $passes " == *" $1 "* ]]; }
 for tool in blender povray xvfb-run; do
   command -v $tool >/dev/null || { echo "regenerate.sh: '$tool' not found (scripts/setup.sh --references)" >&2; exit 1; }
 done
@@ -58,13 +67,15 @@ for s in "${scenes[@]}"; do
   echo "regenerate.sh: rendering $s"
   sd=$here/scenes/$s; od=$out/$s
   mkdir -p "$od"
-  run "$s" fill.png blender "${blender[@]}" "$script" -- "$sd" "$od" fill
-  run "$s" channels.exr blender "${blender[@]}" "$script" -- "$sd" "$od" channels
-  run "$s" lines.png blender "${blender[@]}" "$script" -- "$sd" "$od" lines
-  run "$s" toon_eevee.png blender xvfb-run -a "${blender[@]}" "$script" -- "$sd" "$od" toon
-  run "$s" "pov_I1.png pov_I2.png pov_one_pass.png pov_negative_lights.exr" povray \
+  wanted fill && run "$s" fill.png blender "${blender[@]}" "$script" -- "$sd" "$od" fill
+  wanted channels && run "$s" channels.exr blender "${blender[@]}" "$script" -- "$sd" "$od" channels
+  wanted lines && run "$s" lines.png blender "${blender[@]}" "$script" -- "$sd" "$od" lines
+  wanted toon && run "$s" toon_eevee.png blender xvfb-run -a "${blender[@]}" "$script" -- "$sd" "$od" toon
+  wanted povray && run "$s" "pov_I1.png pov_I2.png pov_one_pass.png pov_negative_lights.exr" povray \
       "$here/povray/render_normal_maps.sh" "$sd" "$od"
-  /usr/bin/python3 "$here/compare_normals.py" "$sd" "$od" --json "$od/normals_agreement.json" >/dev/null
+  if wanted channels || wanted povray; then
+    /usr/bin/python3 "$here/compare_normals.py" "$sd" "$od" --json "$od/normals_agreement.json" >/dev/null
+  fi
 done
 # the POV-Ray record covers four images: one manifest line each
 awk -F'\t' 'BEGIN{OFS="\t"} { n = split($2, f, " "); for (i = 1; i <= n; i++) { $2 = f[i]; print } }' \

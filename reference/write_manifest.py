@@ -7,7 +7,9 @@ RECORDS_FILE has one tab-separated line per image: scene, image file, program (b
 povray), ISO date, command. The manifest gives, per scene, the settings and style used (their
 content, so the numbers are in the manifest itself), the glTF's SHA-256, and per image the
 program and its exact version, the command, the date and the image's SHA-256. Scenes already
-in an existing manifest and not regenerated now are kept as they were.
+in an existing manifest and not regenerated now are kept as they were; so are the records of a
+regenerated scene's images that were not made again (regenerate.sh --passes), provided its
+scene.gltf and scene.bin are the ones they were made from.
 """
 import hashlib
 import json
@@ -58,6 +60,13 @@ def main():
         entry = {"scene_gltf_sha256": sha256(os.path.join(sdir, "scene.gltf")),
                  "scene_bin_sha256": sha256(os.path.join(sdir, "scene.bin")),
                  "style": style, "settings": settings, "images": {}}
+        old = manifest["scenes"].get(scene, {})
+        kept = {k: v for k, v in old.get("images", {}).items() if k not in {i[0] for i in images}}
+        if kept:
+            if any(old.get(k) != entry[k] for k in ("scene_gltf_sha256", "scene_bin_sha256")):
+                sys.exit(f"write_manifest.py: {scene}: the scene changed since {', '.join(sorted(kept))} "
+                         "were made: regenerate every pass of it")
+            entry["images"].update(kept)
         for image, program, date, command in images:
             entry["images"][image] = {"program": program, "version": versions[program], "command": command,
                                       "date": date, "sha256": sha256(os.path.join(out, scene, image))}

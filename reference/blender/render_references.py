@@ -10,7 +10,9 @@ the image size, the crease angle and the sampling from settings.json: the number
 and POV-Ray use too. PASS is one of
   fill      Cycles, 1 sample, box filter 0.01 px (no anti-aliasing), Standard view transform,
             transparent film; every material becomes an emission of
-            ColorRamp(CONSTANT, style ramp)(dot(Geometry.Normal, L)) * base colour (or texture),
+            ramp(max(dot(Geometry.Normal, L), 0)) * base colour (or texture), the constant
+            ramp built exactly from Math LESS_THAN and Mix nodes (not a ColorRamp, whose
+            256-entry table shifts the band edges by up to 1/255),
             white where max(dot(N, E), 0)^power > threshold if the style has a specular
             (E = Geometry.Incoming, toward the camera; L toward the sun)         -> fill.png
   toon      Eevee: Diffuse BSDF (white) -> Shader to RGB -> ColorRamp (CONSTANT, style ramp)
@@ -65,6 +67,20 @@ def ramp_steps(style, path):
     if [s[0] for s in steps] != sorted(s[0] for s in steps):
         raise RenderError(f"{path}: shader.ramp: indices must increase")
     return steps
+
+
+def specular_settings(style, path):
+    """The style's highlight as {"power", "threshold"}, or None when it has none.
+
+    toon takes `"specular": false`, or the object form with both numbers; the reference
+    needs the numbers written, so `true` (toon's defaults) is refused rather than copied here.
+    """
+    spec = style["shader"].get("specular", False)
+    if spec is False:
+        return None
+    if not isinstance(spec, dict) or set(spec) != {"power", "threshold"}:
+        raise RenderError(f"{path}: shader.specular: the reference needs {{\"power\": P, \"threshold\": T}} or false")
+    return spec
 
 
 def import_scene(scene_dir, settings):
@@ -124,6 +140,48 @@ def add_ramp(tree, steps, fac_socket):
     return ramp
 
 
+def add_exact_ramp(tree, steps, fac_socket):
+    """The constant ramp of max(fac, 0) built from comparisons, exact at every step.
+
+    Cycles evaluates a ColorRamp node through a 256-entry table (a CONSTANT ramp reads entry
+    floor(255 f)), which puts a factor up to 1/255 above a step into the band below it. Here
+    each step k > 0 is a Mix between the shade so far and s_k, its factor [f >= i_k] =
+    1 - [f < i_k] (Math LESS_THAN, exact in float): the shade of the last step whose index is
+    at most f, the first shade below the first step, as the style (and toonkit's Ramp) define
+    it. A factor of exactly 0 or 1 makes each Mix return one of its colours unchanged.
+    """
+    clamp = tree.nodes.new("ShaderNodeMath")
+    clamp.operation = "MAXIMUM"
+    tree.links.new(fac_socket, clamp.inputs[0])
+    clamp.inputs[1].default_value = 0.0
+    colour = None
+    first = steps[0][1]
+    for index, shade in steps[1:]:
+        below = tree.nodes.new("ShaderNodeMath")
+        below.operation = "LESS_THAN"
+        tree.links.new(clamp.outputs["Value"], below.inputs[0])
+        below.inputs[1].default_value = index
+        at_or_above = tree.nodes.new("ShaderNodeMath")
+        at_or_above.operation = "SUBTRACT"
+        at_or_above.inputs[0].default_value = 1.0
+        tree.links.new(below.outputs["Value"], at_or_above.inputs[1])
+        mix = tree.nodes.new("ShaderNodeMixRGB")
+        mix.blend_type = "MIX"
+        mix.use_clamp = False
+        tree.links.new(at_or_above.outputs["Value"], mix.inputs["Fac"])
+        if colour is None:
+            mix.inputs[1].default_value = (first, first, first, 1)
+        else:
+            tree.links.new(colour, mix.inputs[1])
+        mix.inputs[2].default_value = (shade, shade, shade, 1)
+        colour = mix.outputs["Color"]
+    if colour is None:  # a single step: one shade everywhere
+        rgb = tree.nodes.new("ShaderNodeRGB")
+        rgb.outputs["Color"].default_value = (first, first, first, 1)
+        colour = rgb.outputs["Color"]
+    return colour
+
+
 def multiply_by_base(tree, colour_socket, base_link, base_value):
     mul = tree.nodes.new("ShaderNodeMixRGB")
     mul.blend_type = "MULTIPLY"
@@ -155,9 +213,9 @@ def fill_materials(steps, specular, toward_light):
         ndotl.operation = "DOT_PRODUCT"
         tree.links.new(geo.outputs["Normal"], ndotl.inputs[0])
         ndotl.inputs[1].default_value = toward_light
-        # ColorRamp clamps its factor to 0..1: the ramp of max(N.L, 0), as the style defines it
-        ramp = add_ramp(tree, steps, ndotl.outputs["Value"])
-        colour = multiply_by_base(tree, ramp.outputs["Color"], base_link, base_value).outputs["Color"]
+        # not a ColorRamp: its 256-entry table moves the band edges by up to 1/255 in N.L
+        shade = add_exact_ramp(tree, steps, ndotl.outputs["Value"])
+        colour = multiply_by_base(tree, shade, base_link, base_value).outputs["Color"]
         if specular is not None:
             ndote = tree.nodes.new("ShaderNodeVectorMath")
             ndote.operation = "DOT_PRODUCT"
@@ -315,7 +373,7 @@ def main():
 
     if which == "fill":
         setup_cycles(scene, settings)
-        fill_materials(steps, style["shader"].get("specular"), toward_light)
+        fill_materials(steps, specular_settings(style, style_path), toward_light)
         render_still(scene, os.path.join(out_dir, "fill.png"))
     elif which == "toon":
         scene.render.engine = "BLENDER_EEVEE"
