@@ -6,9 +6,12 @@
 
 namespace toonkit {
 
+// Share of each half field of view the framed box may fill.
+constexpr float kFramingMargin = 0.9f;
+
 // A perspective camera looking at the centre of [lo, hi] from direction
-// `from` (towards the camera, need not be unit), at the distance where the
-// bounding sphere just fits the narrower of the two fields of view.
+// `from` (towards the camera, need not be unit), at the nearest distance where
+// every corner of the box projects inside kFramingMargin of the image.
 Camera frame_bounds(const Vec3& lo, const Vec3& hi, const Vec3& from, float aspect);
 
 // A white directional light coming from the upper left front of `camera`.

@@ -12,21 +12,34 @@
 namespace toonkit {
 
 Camera frame_bounds(const Vec3& lo, const Vec3& hi, const Vec3& from, float aspect) {
-    const Vec3 centre = 0.5f * (lo + hi);
-    float radius = 0.5f * glm::length(hi - lo);
+    const bool finite = std::isfinite(lo.x) && std::isfinite(hi.x) && glm::all(glm::lessThanEqual(lo, hi));
+    const Vec3 centre = finite ? 0.5f * (lo + hi) : Vec3(0.0f);
+    float radius = finite ? 0.5f * glm::length(hi - lo) : 0.0f;
     if (!(radius > 0.0f) || !std::isfinite(radius)) radius = 1.0f;  // a point or nothing
     Camera camera;
     camera.name = "framing";
     camera.aspect = aspect;
-    const float half_y = 0.5f * camera.yfov;
-    const float half_x = std::atan(aspect * std::tan(half_y));
-    const float distance = radius / std::sin(std::min(half_x, half_y));
     const Vec3 back = glm::normalize(from);
-    const Vec3 eye = (std::isfinite(centre.x) ? centre : Vec3(0.0f)) + distance * back;
     // Any up that is not parallel to the view; world Y unless looking straight down.
     const Vec3 world_up = std::abs(back.y) > 0.999f ? Vec3(0.0f, 0.0f, -1.0f) : Vec3(0.0f, 1.0f, 0.0f);
     const Vec3 right = glm::normalize(glm::cross(world_up, back));
     const Vec3 up = glm::cross(back, right);
+    // The nearest distance at which all eight corners of the box project
+    // inside the image with kFramingMargin of each half-extent to spare: a
+    // corner at (x, y, z) in the camera's basis (z towards the camera) sits at
+    // depth d - z and fits when |x| <= (d - z) tan(half_x) m, likewise for y.
+    const float tan_y = std::tan(0.5f * camera.yfov) * kFramingMargin;
+    const float tan_x = aspect * std::tan(0.5f * camera.yfov) * kFramingMargin;
+    float distance = 0.0f;
+    const Vec3 half = finite ? 0.5f * (hi - lo) : Vec3(radius);
+    for (int corner = 0; corner < 8; ++corner) {
+        const Vec3 offset((corner & 1) ? half.x : -half.x, (corner & 2) ? half.y : -half.y,
+                          (corner & 4) ? half.z : -half.z);
+        const float x = glm::dot(offset, right), y = glm::dot(offset, up), z = glm::dot(offset, back);
+        distance = std::max({distance, z + std::abs(x) / tan_x, z + std::abs(y) / tan_y});
+    }
+    distance = std::max(distance, 1.01f * radius);  // never inside the bounding sphere
+    const Vec3 eye = centre + distance * back;
     camera.camera_to_world = Mat4(Vec4(right, 0.0f), Vec4(up, 0.0f), Vec4(back, 0.0f), Vec4(eye, 1.0f));
     camera.znear = std::max(0.5f * (distance - radius), 1e-3f * radius);
     camera.zfar = distance + 2.0f * radius;

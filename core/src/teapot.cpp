@@ -288,6 +288,9 @@ Scene make_teapot_scene(int divisions) {
     scene.source = "<teapot>";
     Material material;
     material.name = "teapot";
+    // A warm glaze (linear RGB), so the ramp's bands read as shades of one
+    // colour, as in a cel-painted frame.
+    material.base_color = Vec4(0.85f, 0.42f, 0.22f, 1.0f);
     scene.materials.push_back(material);
     Instance instance;
     instance.name = "teapot";

@@ -237,26 +237,35 @@ TEST(SceneQueries, CountsBoundsTexturesAndRenderability) {
     }
 }
 
-TEST(SceneQueries, FramingCameraFitsTheBoundingSphere) {
+TEST(SceneQueries, FramingCameraFitsTheBoxTightly) {
     const Scene scene = make_single_mesh_scene(make_cube_mesh(2.0f), "cube");
-    const Camera c = scene.framing_camera(1.0f);
-    // The cube's bounding sphere has radius sqrt(3); with a square image both
-    // half fields of view are yfov/2, so the distance is sqrt(3) / sin(yfov/2).
-    const float expected = std::sqrt(3.0f) / std::sin(0.5f * c.yfov);
-    EXPECT_NEAR(glm::length(c.position()), expected, 1e-4f);
-    expect_vec3_near(c.forward(), -glm::normalize(c.position()), 1e-5f);  // looks at the centre
-    EXPECT_GT(c.position().z, 0.0f);                                         // from the front
-    EXPECT_GT(c.position().y, 0.0f);                                         // and above
-    EXPECT_NEAR(c.position().x, 0.0f, 1e-5f);
-    // A wide image: the vertical field is the narrower one, same distance.
-    EXPECT_NEAR(glm::length(scene.framing_camera(2.0f).position()), expected, 1e-4f);
-    // A tall image: the horizontal half field atan(0.5 tan(yfov/2)) decides.
-    const float half_x = std::atan(0.5f * std::tan(0.5f * c.yfov));
-    EXPECT_NEAR(glm::length(scene.framing_camera(0.5f).position()), std::sqrt(3.0f) / std::sin(half_x), 1e-3f);
-    // The camera frame is orthonormal.
-    const Mat4& m = c.camera_to_world;
-    EXPECT_NEAR(glm::dot(Vec3(m[0]), Vec3(m[1])), 0.0f, 1e-6f);
-    EXPECT_NEAR(glm::length(Vec3(m[2])), 1.0f, 1e-6f);
+    for (float aspect : {1.0f, 2.0f, 0.5f}) {
+        const Camera c = scene.framing_camera(aspect);
+        expect_vec3_near(c.forward(), -glm::normalize(c.position()), 1e-5f);  // looks at the centre
+        EXPECT_GT(c.position().z, 0.0f);                                         // from the front
+        EXPECT_GT(c.position().y, 0.0f);                                         // and above
+        EXPECT_NEAR(c.position().x, 0.0f, 1e-5f);
+        // Every corner of the cube projects within 90% of each half-extent,
+        // and the tightest one sits exactly at 90% (the camera is no farther
+        // than it needs to be).
+        const Mat4 view = c.world_to_camera();
+        const float tan_y = std::tan(0.5f * c.yfov), tan_x = aspect * tan_y;
+        float largest = 0.0f;
+        for (int corner = 0; corner < 8; ++corner) {
+            const Vec3 p((corner & 1) ? 1.0f : -1.0f, (corner & 2) ? 1.0f : -1.0f, (corner & 4) ? 1.0f : -1.0f);
+            const Vec3 v = Vec3(view * Vec4(p, 1.0f));
+            ASSERT_LT(v.z, 0.0f);
+            const float sx = std::abs(v.x) / (-v.z * tan_x), sy = std::abs(v.y) / (-v.z * tan_y);
+            EXPECT_LE(sx, 0.9f + 1e-5f);
+            EXPECT_LE(sy, 0.9f + 1e-5f);
+            largest = std::max({largest, sx, sy});
+        }
+        EXPECT_NEAR(largest, 0.9f, 1e-4f) << "aspect " << aspect;
+        // The camera frame is orthonormal.
+        const Mat4& m = c.camera_to_world;
+        EXPECT_NEAR(glm::dot(Vec3(m[0]), Vec3(m[1])), 0.0f, 1e-6f);
+        EXPECT_NEAR(glm::length(Vec3(m[2])), 1.0f, 1e-6f);
+    }
 }
 
 TEST(SceneQueries, DefaultLightComesFromUpperLeftFront) {
