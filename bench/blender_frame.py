@@ -12,7 +12,8 @@ numbers through the same camera, Blender's axis names notwithstanding. A glTF br
 camera and sun (the importer turns Y-up into Z-up, both alike).
 
 The frame is Cycles on the CPU at N samples (1 by default), every material an emission of the
-seed's toon ramp of dot(N, L) (the reference suite's fill material: no light sampling), a box
+seed's toon ramp of dot(N, L) times its base colour factor (the reference suite's fill
+material, textures left out: no light sampling), a box
 pixel filter, a black transparent world; --freestyle adds Freestyle lines (silhouette, border,
 crease; 1 px, black) to the same render.
 
@@ -58,7 +59,8 @@ def parse_args():
     return a
 
 
-def toon_emission_material(toward_light):
+def toon_emission_material(toward_light, base=(1.0, 1.0, 1.0)):
+    """Emission of ColorRamp(CONSTANT)(dot(N, L)) times the base colour (folded into the ramp)."""
     mat = bpy.data.materials.new("toon")
     mat.use_nodes = True
     tree = mat.node_tree
@@ -73,9 +75,9 @@ def toon_emission_material(toward_light):
     els = ramp.color_ramp.elements
     while len(els) > 1:
         els.remove(els[-1])
-    els[0].position, els[0].color = RAMP[0][0], (RAMP[0][1],) * 3 + (1,)
+    els[0].position, els[0].color = RAMP[0][0], tuple(RAMP[0][1] * c for c in base) + (1,)
     for index, shade in RAMP[1:]:
-        els.new(index).color = (shade,) * 3 + (1,)
+        els.new(index).color = tuple(shade * c for c in base) + (1,)
     tree.links.new(dot.outputs["Value"], ramp.inputs["Fac"])
     em = tree.nodes.new("ShaderNodeEmission")
     tree.links.new(ramp.outputs["Color"], em.inputs["Color"])
@@ -174,11 +176,15 @@ def main():
             raise SystemExit(f"blender_frame.py: {a.gltf}: needs a camera and a sun")
         scene.camera = cams[0]
         toward_light = tuple((suns[0].matrix_world.to_3x3() @ mathutils.Vector((0, 0, 1))).normalized())
-        mat = toon_emission_material(toward_light)
-        for o in scene.objects:
-            if o.type == "MESH":
-                o.data.materials.clear()
-                o.data.materials.append(mat)
+        for mat in list(bpy.data.materials):
+            bsdf = next((n for n in mat.node_tree.nodes if n.type == "BSDF_PRINCIPLED"), None) if mat.use_nodes else None
+            base = tuple(bsdf.inputs["Base Color"].default_value)[:3] if bsdf else (1.0, 1.0, 1.0)
+            toon = toon_emission_material(toward_light, base)
+            for o in scene.objects:
+                if o.type == "MESH":
+                    for slot in o.material_slots:
+                        if slot.material == mat:
+                            slot.material = toon
     setup_render(scene, a)
     times["setup"] = time.perf_counter() - t0
 
