@@ -18,6 +18,7 @@ foreach(case_json ${TOONKIT_RENDER_CASES})
                    --toonkit $<TARGET_FILE:toonkit_cli> --out ${CMAKE_CURRENT_BINARY_DIR}/render --case ${case})
   set_tests_properties(render.${case} PROPERTIES LABELS render TIMEOUT 600 ENVIRONMENT "TOONKIT_PLUGIN_PATH=")
 endforeach()
+add_subdirectory(stress)
 
 # The Python tests (pytest) against the built tree: the build puts the
 # package, extension included, in <build>/python/toonkit. Needs the module,

@@ -643,6 +643,9 @@ void Rasterizer::rasterize_tile(int tile, size_t& covered) {
             const bool has_uv = mesh.uvs.size() == mesh.positions.size();
             if (has_uv && (o.uv[0] || o.albedo[0]))
                 uv = bary.x * mesh.uvs[idx[0]] + bary.y * mesh.uvs[idx[1]] + bary.z * mesh.uvs[idx[2]];
+            // A NaN or infinite UV in the mesh must not reach the G-buffer
+            // (or the EXR); the texture lookup reads it as 0 too.
+            if (!std::isfinite(uv.x) || !std::isfinite(uv.y)) uv = Vec2(0.0f);
             if (o.uv[0]) {
                 o.uv[0][out] = uv.x;
                 o.uv[1][out] = uv.y;
