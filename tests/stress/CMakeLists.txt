@@ -26,3 +26,41 @@ add_test(NAME stress.malformed_inputs
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/make_malformed.py check
                  ${CMAKE_CURRENT_BINARY_DIR}/malformed $<TARGET_FILE:toonkit_cli>)
 set_tests_properties(stress.malformed_inputs PROPERTIES LABELS stress TIMEOUT 3600 ENVIRONMENT "TOONKIT_PLUGIN_PATH=")
+
+# libFuzzer targets (fuzz/): the style parser, parameter validation, and the
+# glTF, PLY and OBJ loaders. scripts/fuzz.sh builds them with clang,
+# TOONKIT_FUZZ=ON and CMAKE_CXX_FLAGS="-fsanitize=fuzzer-no-link,address,undefined".
+# In an ordinary build the same sources are replay programs, and ctest runs
+# each over its seeds and over every input a fuzzer ever crashed on
+# (fuzz/regressions/<target>/), so a fixed crash stays fixed.
+option(TOONKIT_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
+set(TOONKIT_FUZZ_WORK ${CMAKE_CURRENT_BINARY_DIR}/fuzz_work)
+file(MAKE_DIRECTORY ${TOONKIT_FUZZ_WORK})
+# A glTF seed names its buffer and texture: they sit in the work folder.
+file(COPY ${PROJECT_SOURCE_DIR}/tests/data/scene.bin ${PROJECT_SOURCE_DIR}/tests/data/checker.png
+     ${PROJECT_SOURCE_DIR}/tests/data/blender/blender_scene.bin
+     DESTINATION ${TOONKIT_FUZZ_WORK})
+function(toonkit_fuzz_target name source extension)
+  add_executable(${name} fuzz/${source})
+  target_link_libraries(${name} PRIVATE toonkit nlohmann_json::nlohmann_json)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
+  target_compile_definitions(${name} PRIVATE TOONKIT_FUZZ_EXTENSION="${extension}")
+  foreach(plugin toon flat phong depth_map normal_map sobel contour id_boundary silhouette crease border)
+    add_dependencies(${name} toonkit_plugin_${plugin})
+  endforeach()
+  if(TOONKIT_FUZZ)
+    target_compile_definitions(${name} PRIVATE TOONKIT_LIBFUZZER)
+    target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+  else()
+    file(GLOB seeds CONFIGURE_DEPENDS ${ARGN} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/regressions/${name}/*)
+    add_test(NAME stress.fuzz_replay.${name} COMMAND ${name} ${seeds})
+    set_tests_properties(stress.fuzz_replay.${name} PROPERTIES LABELS stress
+      ENVIRONMENT "TOONKIT_PLUGIN_PATH=;TOONKIT_FUZZ_WORK=${TOONKIT_FUZZ_WORK}")
+  endif()
+endfunction()
+set(data ${PROJECT_SOURCE_DIR}/tests/data)
+toonkit_fuzz_target(fuzz_style fuzz_style.cpp "" ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/seeds/style/*)
+toonkit_fuzz_target(fuzz_params fuzz_params.cpp "" ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/seeds/params/*)
+toonkit_fuzz_target(fuzz_gltf fuzz_loader.cpp ".gltf" ${data}/*.gltf ${data}/blender/*.gltf)
+toonkit_fuzz_target(fuzz_ply fuzz_loader.cpp ".ply" ${data}/*.ply)
+toonkit_fuzz_target(fuzz_obj fuzz_loader.cpp ".obj" ${data}/*.obj)
