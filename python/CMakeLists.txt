@@ -63,7 +63,7 @@ set_target_properties(toonkit_python PROPERTIES INSTALL_RPATH "$ORIGIN/${module_
 install(TARGETS toonkit_python LIBRARY DESTINATION ${install_package_dir})
 install(FILES ${TOONKIT_PYTHON_FILES} DESTINATION ${install_package_dir})
 
-# The C++ twin of the Python timing in tests/python/measure_overhead.py: the
+# The C++ twin of the Python timing in bench/measure_overhead.py: the
 # same render, timed from C++ (built on request only).
 add_executable(toonkit_python_timing EXCLUDE_FROM_ALL bench/render_timing.cpp)
 target_link_libraries(toonkit_python_timing PRIVATE toonkit)

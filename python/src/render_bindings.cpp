@@ -79,6 +79,10 @@ void bind_frame(py::module_& m) {
     f.def_property_readonly("width", [](const Frame& fr) { return fr.image.width(); }, "Width in pixels.");
     f.def_property_readonly("height", [](const Frame& fr) { return fr.image.height(); }, "Height in pixels.");
     f.def_property_readonly(
+        "signed_fill", [](const Frame& fr) { return fr.signed_fill; },
+        "True when the shader's fill is signed (a normal map in [-1, 1]): write() then stores\n"
+        "0.5 + 0.5 v in a PNG, as the command line does.");
+    f.def_property_readonly(
         "image", [](const Frame& fr) { return image_view(fr.image, true); },
         "(H, W, 4) float32 linear RGBA, a view of the frame's image (no copy).");
     f.def("aov", &aov_view, py::arg("name"),
@@ -139,11 +143,13 @@ void bind_frame(py::module_& m) {
             options.bits = bits;
             options.png_compression = png_compression;
             options.jpeg_quality = jpeg_quality;
+            options.signed_values = fr.signed_fill;  // as `toonkit render -o` writes it
             py::gil_scoped_release release;
             write_image(path.string(), fr.image, options);
         },
         py::arg("path"), py::arg("bits") = 8, py::arg("png_compression") = 6, py::arg("jpeg_quality") = 95,
-        "Writes the image: .png .tif .jpg (sRGB-encoded) or .exr (linear float), atomically.");
+        "Writes the image: .png .tif .jpg (sRGB-encoded) or .exr (linear float), atomically;\n"
+        "a signed fill (see `signed_fill`) as the command line writes it.");
     f.def(
         "write_aovs",
         [](const Frame& fr, const std::filesystem::path& path, const py::object& channels) {

@@ -1,0 +1,49 @@
+"""`cmake --install` puts a package Debian's /usr/bin/python3 imports, with
+an RPATH to the installed libtoonkit and its plugins."""
+
+import os
+import pathlib
+import re
+import subprocess
+
+import pytest
+
+BUILD_DIR = os.environ.get("TOONKIT_BUILD_DIR")
+pytestmark = pytest.mark.skipif(not BUILD_DIR, reason="TOONKIT_BUILD_DIR names the build tree (set by ctest)")
+
+
+def cache_value(name):
+    text = (pathlib.Path(BUILD_DIR) / "CMakeCache.txt").read_text()
+    return re.search(rf"^{name}:[A-Z]+=(.*)$", text, re.M).group(1)
+
+
+def test01_default_destination_is_on_the_interpreters_path():
+    prefix = cache_value("CMAKE_INSTALL_PREFIX")
+    package_dir = os.path.join(prefix, cache_value("TOONKIT_PYTHON_INSTALL_DIR"))
+    path = subprocess.run(["/usr/bin/python3", "-c", "import sys; print('\\n'.join(sys.path))"],
+                          capture_output=True, text=True, check=True, env={}).stdout.split()
+    assert package_dir in path
+
+
+def test02_installed_package_imports_and_renders(tmp_path):
+    prefix = tmp_path / "prefix"
+    subprocess.run(["cmake", "--install", BUILD_DIR, "--prefix", str(prefix)], check=True, capture_output=True)
+    package_dir = prefix / cache_value("TOONKIT_PYTHON_INSTALL_DIR")
+    module = next((package_dir / "toonkit").glob("_toonkit*.so"))
+    runpath = subprocess.run(["readelf", "-d", str(module)], capture_output=True, text=True, check=True).stdout
+    assert "$ORIGIN/" in runpath
+    script = (
+        "import toonkit\n"
+        "print(toonkit.__file__)\n"
+        "print(toonkit.plugin('flat').path)\n"
+        "s = toonkit.Style({'shader': {'plugin': 'flat'}, 'edges': [{'plugin': 'sobel'}]})\n"
+        "print(toonkit.render(toonkit.Scene.teapot(4), s, width=32, height=24).image.shape)\n"
+    )
+    # A clean environment, run away from the build tree: only the install is found.
+    done = subprocess.run(["/usr/bin/python3", "-c", script], cwd=tmp_path, capture_output=True, text=True,
+                          env={"PYTHONPATH": str(package_dir), "TOONKIT_PLUGIN_PATH": ""})
+    assert done.returncode == 0, done.stderr
+    file, plugin, shape = done.stdout.split("\n")[:3]
+    assert file.startswith(str(package_dir))
+    assert plugin.startswith(str(prefix)) and "/toonkit/plugins/toonkit_flat.so" in plugin
+    assert shape == "(24, 32, 4)"
