@@ -19,6 +19,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <memory>
 
 namespace toonkit {
@@ -80,6 +81,23 @@ std::vector<Rect> tiles_near_geometry(const RasterStats& raster, int width, int 
 template <typename F>
 void for_each_tile(const std::vector<Rect>& tiles, F&& f) {
     tbb::parallel_for(size_t(0), tiles.size(), [&](size_t i) { f(tiles[i]); });
+}
+
+// Plugin outputs are checked at the boundary, like its exceptions: a NaN or
+// an infinity a shader or an edge detector wrote would otherwise reach the
+// image and the EXR silently. Over the tiles the plugin ran on; the error
+// names the plugin, the pixel and the value.
+void check_plugin_output(const float* data, int width, int channels, const std::vector<Rect>& tiles,
+                         const std::string& plugin, const char* what) {
+    for (const Rect& r : tiles)
+        for (int y = r.y0; y < r.y1; ++y)
+            for (int x = r.x0; x < r.x1; ++x)
+                for (int c = 0; c < channels; ++c) {
+                    const float v = data[(size_t(y) * size_t(width) + size_t(x)) * size_t(channels) + size_t(c)];
+                    if (!std::isfinite(v))
+                        throw Error("plugin '" + plugin + "': " + what + " wrote " + std::to_string(v) +
+                                    " at pixel (" + std::to_string(x) + ", " + std::to_string(y) + ")");
+                }
 }
 
 std::vector<std::string> sorted_groups(const ChannelSet& s) {
@@ -174,6 +192,7 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
             tiles.push_back(Rect{0, 0, W, H});
             shader->shade(ctx, tiles.front(), fill);
         }
+        check_plugin_output(fill.data(), W, 4, tiles, style.shader.plugin, "shade");
         stats.add_counter("shader_tiles_run", int64_t(tiles.size()));
         stats.add_counter("shader_tiles_skipped", int64_t(skipped));
         if (skipped) stats.skips.push_back({"shader: " + std::to_string(skipped) + " tiles", "no geometry"});
@@ -208,9 +227,11 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
         if (info.tiled) {
             auto tiles = tiles_near_geometry(raster, W, H, std::max(info.radius, 0), skipped);
             for_each_tile(tiles, [&](const Rect& tile) { e.instance->detect(ctx, tile, mask); });
+            check_plugin_output(mask.data(), W, 1, tiles, info.name, "detect");
             stats.add_counter(e.label + ".tiles_run", int64_t(tiles.size()));
         } else {
             e.instance->detect(ctx, Rect{0, 0, W, H}, mask);
+            check_plugin_output(mask.data(), W, 1, {Rect{0, 0, W, H}}, info.name, "detect");
             stats.add_counter(e.label + ".tiles_run", 1);
         }
         stats.add_counter(e.label + ".tiles_skipped", int64_t(skipped));

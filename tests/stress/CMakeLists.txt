@@ -64,3 +64,17 @@ toonkit_fuzz_target(fuzz_params fuzz_params.cpp "" ${CMAKE_CURRENT_SOURCE_DIR}/f
 toonkit_fuzz_target(fuzz_gltf fuzz_loader.cpp ".gltf" ${data}/*.gltf ${data}/blender/*.gltf)
 toonkit_fuzz_target(fuzz_ply fuzz_loader.cpp ".ply" ${data}/*.ply)
 toonkit_fuzz_target(fuzz_obj fuzz_loader.cpp ".obj" ${data}/*.obj)
+
+# Misbehaving test plugins for test_stress_plugin_boundary, each in its own folder.
+set(TOONKIT_STRESS_PLUGIN_DIR ${PROJECT_BINARY_DIR}/stress_plugins)
+set(kind 0)
+foreach(name nan_shader inf_edge throw_edge)
+  add_library(stress_plugin_${name} MODULE plugins/bad_output.cpp)
+  target_link_libraries(stress_plugin_${name} PRIVATE toonkit)
+  target_compile_definitions(stress_plugin_${name} PRIVATE TOONKIT_BAD_KIND=${kind})
+  set_target_properties(stress_plugin_${name} PROPERTIES PREFIX "" OUTPUT_NAME toonkit_test_${name}
+    LIBRARY_OUTPUT_DIRECTORY ${TOONKIT_STRESS_PLUGIN_DIR}/${name} CXX_VISIBILITY_PRESET hidden)
+  add_dependencies(test_stress_plugin_boundary stress_plugin_${name})
+  math(EXPR kind "${kind} + 1")
+endforeach()
+target_compile_definitions(test_stress_plugin_boundary PRIVATE TOONKIT_STRESS_PLUGIN_DIR="${TOONKIT_STRESS_PLUGIN_DIR}")

@@ -370,10 +370,9 @@ def check(out, toonkit):
         shutil.rmtree(work, ignore_errors=True)
         if problem:
             failures.append(f"{case['name']}: {problem}")
+            print("  FAIL " + failures[-1], flush=True)
     print(f"make_malformed: {len(cases)} inputs, {counts['error']} refused with a clean error, "
           f"{counts['rendered']} still valid and rendered, {len(failures)} failures")
-    for f in failures:
-        print("  " + f)
     return 1 if failures else 0
 
 
