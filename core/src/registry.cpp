@@ -254,16 +254,24 @@ const PluginHandle* Registry::find(const std::string& name) {
 const PluginHandle& Registry::get(const std::string& name, const std::string& place) {
     if (const PluginHandle* h = find(name)) return *h;
     std::vector<std::string> names;
+    size_t refused = 0;
     {
         std::lock_guard<std::recursive_mutex> lock(m_mutex);
         for (const auto& [n, h] : m_plugins) names.push_back(n);
+        refused = m_scan_errors.size();
     }
     std::string msg = (place.empty() ? "" : place + ": ") + "unknown plugin '" + name + "'";
     auto close = close_matches(name, names);
     if (!close.empty()) msg += " (did you mean '" + close.front() + "'?)";
     std::string known;
     for (size_t i = 0; i < names.size(); ++i) known += (i ? ", " : "") + names[i];
-    msg += "; known: " + (known.empty() ? std::string("none (no plugin folder found: ") + builtin_folder() + ")" : known);
+    if (known.empty()) known = "none";
+    msg += "; known: " + known;
+    if (refused)
+        msg += " (" + std::to_string(refused) + " plugin file" + (refused > 1 ? "s were" : " was") +
+               " refused: `toonkit plugins` says why)";
+    else if (names.empty())
+        msg += " (no plugin in " + builtin_folder() + " nor on TOONKIT_PLUGIN_PATH)";
     throw Error(msg);
 }
 

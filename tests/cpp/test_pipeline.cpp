@@ -5,6 +5,8 @@
 #include "toonkit/pipeline.h"
 #include "toonkit/registry.h"
 
+#include "test_util.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -12,6 +14,7 @@
 #include <cstring>
 
 using namespace toonkit;
+using toonkit::testing::error_of;
 
 namespace {
 
@@ -21,15 +24,6 @@ bool has_skip(const Stats& s, const std::string& what_prefix, const std::string&
     return std::any_of(s.skips.begin(), s.skips.end(), [&](const auto& k) {
         return k.first.rfind(what_prefix, 0) == 0 && k.second.find(why_part) != std::string::npos;
     });
-}
-
-std::string error_of(const std::function<void()>& f) {
-    try {
-        f();
-    } catch (const Error& e) {
-        return e.what();
-    }
-    return "(no error)";
 }
 
 const Scene& teapot() {

@@ -4,6 +4,8 @@
 #include "toonkit/error.h"
 #include "toonkit/registry.h"
 
+#include "test_util.h"
+
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -12,20 +14,12 @@
 
 namespace fs = std::filesystem;
 using namespace toonkit;
+using toonkit::testing::error_of;
 
 namespace {
 
 std::string plugin_file(const std::string& name) {
     return fs::weakly_canonical(fs::path(TOONKIT_TEST_PLUGIN_DIR) / name / ("toonkit_" + name + ".so")).string();
-}
-
-std::string error_of(const std::function<void()>& f) {
-    try {
-        f();
-    } catch (const Error& e) {
-        return e.what();
-    }
-    return "(no error)";
 }
 
 struct EnvGuard {
