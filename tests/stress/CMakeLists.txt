@@ -78,3 +78,10 @@ foreach(name nan_shader inf_edge throw_edge)
   math(EXPR kind "${kind} + 1")
 endforeach()
 target_compile_definitions(test_stress_plugin_boundary PRIVATE TOONKIT_STRESS_PLUGIN_DIR="${TOONKIT_STRESS_PLUGIN_DIR}")
+
+# Atomic writes: the toonkit command killed at random moments while it
+# overwrites a PNG and an EXR, 200 times each (kill_writer.py).
+add_test(NAME stress.atomic_writes
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/kill_writer.py $<TARGET_FILE:toonkit_cli>
+                 ${CMAKE_CURRENT_BINARY_DIR}/kill_writer 200)
+set_tests_properties(stress.atomic_writes PROPERTIES LABELS stress TIMEOUT 3600 ENVIRONMENT "TOONKIT_PLUGIN_PATH=")

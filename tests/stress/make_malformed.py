@@ -115,11 +115,14 @@ def gltf_cases(corpus, rng):
         for stride in (1, 3, 7, 255, 256, 1 << 20, -4):
             def m(d, a=a, stride=stride):
                 d["bufferViews"][d["accessors"][a]["bufferView"]]["byteStride"] = stride
-            variant(f"gltf_acc{a}_stride{stride}.gltf", m)
+            # tinygltf reads a negative value of an unsigned property as
+            # absent (0, the default), so toonkit never sees it: the file
+            # then loads as if the key were not there.
+            variant(f"gltf_acc{a}_stride{stride}.gltf", m, "either" if stride < 0 else "error")
         for offset in (1, 3, 160, 10**9, -8):
             def m(d, a=a, offset=offset):
                 d["accessors"][a]["byteOffset"] = offset
-            variant(f"gltf_acc{a}_offset{offset}.gltf", m, "either" if offset == 1 and a == 4 else "error")
+            variant(f"gltf_acc{a}_offset{offset}.gltf", m, "either" if (offset == 1 and a == 4) or offset < 0 else "error")
         for ctype in (5120, 5122, 5124, 5130, 0, 9999):
             def m(d, a=a, ctype=ctype):
                 d["accessors"][a]["componentType"] = ctype
