@@ -6,6 +6,7 @@
 #include "toonkit/math.h"
 
 #include <OpenImageIO/imageio.h>
+#include <OpenImageIO/strutil.h>
 
 #include <algorithm>
 #include <atomic>
@@ -70,16 +71,20 @@ void write_oiio(const std::string& path, const std::string& tmp, const OIIO::Ima
     if (!wrote || !message.empty()) throw Error(located(path, "", "cannot write: " + message));
 }
 
+float clamp01(float v) { return v > 0.0f ? std::min(v, 1.0f) : 0.0f; }
+
+// Colour is display-encoded (sRGB), or a signed value v stored as
+// 0.5 + 0.5 v; alpha is a coverage, never encoded.
 template <typename T>
-std::vector<T> quantize(const ImageRGBA& image, int channels, bool srgb) {
+std::vector<T> quantize(const ImageRGBA& image, int channels, bool signed_values) {
     const double scale = double(std::numeric_limits<T>::max());
     std::vector<T> out(size_t(image.width()) * image.height() * channels);
     const float* src = image.data();
     for (size_t p = 0, n = size_t(image.width()) * image.height(); p < n; ++p) {
         for (int c = 0; c < channels; ++c) {
             float v = src[p * 4 + c];
-            // Colour is display-encoded; alpha is a coverage, never encoded.
-            v = (c < 3 && srgb) ? linear_to_srgb(v) : (v > 0.0f ? std::min(v, 1.0f) : 0.0f);
+            if (c == 3) v = clamp01(v);
+            else v = signed_values ? clamp01(0.5f + 0.5f * v) : linear_to_srgb(v);
             out[p * channels + c] = T(std::lround(v * scale));
         }
     }
@@ -91,6 +96,34 @@ fs::path comparable(const std::string& path) {
     std::error_code ec;
     fs::path p = fs::weakly_canonical(path, ec);
     return ec ? fs::absolute(path).lexically_normal() : p;
+}
+
+// How an integer file's colour channels are encoded, from what OpenImageIO
+// found in it: a PNG's gAMA chunk becomes oiio:ColorSpace "linear" (gamma 1,
+// what POV-Ray writes with File_Gamma=1.0) or "GammaG" with oiio:Gamma G
+// (stored = linear^(1/G)); an sRGB chunk, or nothing, is sRGB, the display
+// files' default (DESIGN.md).
+struct Transfer {
+    enum class Kind { Linear, Power, Srgb } kind = Kind::Srgb;
+    float gamma = 1.0f;
+};
+
+Transfer integer_transfer(const OIIO::ImageSpec& spec) {
+    const std::string space = spec.get_string_attribute("oiio:ColorSpace");
+    const float gamma = spec.get_float_attribute("oiio:Gamma", 0.0f);
+    if (OIIO::Strutil::iequals(space, "linear")) return {Transfer::Kind::Linear, 1.0f};
+    if (OIIO::Strutil::istarts_with(space, "Gamma") && gamma > 0.0f)
+        return gamma == 1.0f ? Transfer{Transfer::Kind::Linear, 1.0f} : Transfer{Transfer::Kind::Power, gamma};
+    return {};
+}
+
+float decode(float v, const Transfer& t) {
+    switch (t.kind) {
+        case Transfer::Kind::Linear: return v;
+        case Transfer::Kind::Power: return std::pow(v, t.gamma);
+        case Transfer::Kind::Srgb: break;
+    }
+    return srgb_to_linear(v);
 }
 
 }  // namespace
@@ -110,6 +143,9 @@ void write_image(const std::string& path, const ImageRGBA& image, const WriteOpt
         });
         return;
     }
+    if (options.signed_values && !png)
+        throw Error(located(path, "", "a signed image (a normal map) is written to .png (0.5 + 0.5 v, linear) or .exr "
+                                      "(as it is), not to '" + ext + "'"));
     const int bits = jpeg ? 8 : options.bits;
     if (bits != 8 && bits != 16) throw Error(located(path, "", "bits must be 8 or 16, got " + std::to_string(bits)));
     if (options.png_compression < 0 || options.png_compression > 9)
@@ -119,7 +155,8 @@ void write_image(const std::string& path, const ImageRGBA& image, const WriteOpt
     const int channels = jpeg ? 3 : 4;
     const OIIO::TypeDesc type = bits == 8 ? OIIO::TypeDesc::UINT8 : OIIO::TypeDesc::UINT16;
     OIIO::ImageSpec spec(image.width(), image.height(), channels, type);
-    spec.attribute("oiio:ColorSpace", "sRGB");
+    // OpenImageIO's PNG writer turns "linear" into gAMA 1.0, "sRGB" into an sRGB chunk.
+    spec.attribute("oiio:ColorSpace", options.signed_values ? "linear" : "sRGB");
     // Our alpha is straight: OpenImageIO must not divide the colour by it.
     if (channels == 4) spec.attribute("oiio:UnassociatedAlpha", 1);
     if (png) spec.attribute("png:compressionLevel", options.png_compression);
@@ -127,10 +164,10 @@ void write_image(const std::string& path, const ImageRGBA& image, const WriteOpt
     if (tiff) spec.attribute("compression", "zip");
     write_atomically(path, [&](const std::string& tmp) {
         if (bits == 8) {
-            const std::vector<uint8_t> pixels = quantize<uint8_t>(image, channels, true);
+            const std::vector<uint8_t> pixels = quantize<uint8_t>(image, channels, options.signed_values);
             write_oiio(path, tmp, spec, type, pixels.data());
         } else {
-            const std::vector<uint16_t> pixels = quantize<uint16_t>(image, channels, true);
+            const std::vector<uint16_t> pixels = quantize<uint16_t>(image, channels, options.signed_values);
             write_oiio(path, tmp, spec, type, pixels.data());
         }
     });
@@ -178,9 +215,11 @@ std::map<std::string, Plane> read_image_planes(const std::string& path) {
     if (!in->read_image(0, 0, 0, n, OIIO::TypeDesc::FLOAT, pixels.data()))
         throw Error(located(path, "", "cannot read: " + in->geterror()));
     in->close();
-    // Integer display files hold sRGB-encoded colour; float files are linear.
+    // Integer display files hold encoded colour (sRGB unless the file says
+    // otherwise); float files are linear.
     const bool encoded = (spec.format == OIIO::TypeDesc::UINT8 || spec.format == OIIO::TypeDesc::UINT16) &&
                          std::string(in->format_name()) != "openexr";
+    const Transfer transfer = integer_transfer(spec);
     std::map<std::string, Plane> planes;
     for (int c = 0; c < n; ++c) {
         std::string name(spec.channel_name(c));
@@ -191,7 +230,7 @@ std::map<std::string, Plane> read_image_planes(const std::string& path) {
         float* dst = plane.data();
         for (size_t p = 0, count = size_t(w) * h; p < count; ++p) {
             const float v = pixels[p * n + c];
-            dst[p] = encoded && !alpha ? srgb_to_linear(v) : v;
+            dst[p] = encoded && !alpha ? decode(v, transfer) : v;
         }
         planes.emplace(name, std::move(plane));
     }

@@ -8,10 +8,12 @@
 #include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 
 using namespace toonkit;
 namespace fs = std::filesystem;
@@ -117,6 +119,103 @@ TEST(ImageIO, PngStoresSrgbCodeValues) {
     EXPECT_EQ(int(code[1]), 0);
     EXPECT_EQ(int(code[2]), 255);
     EXPECT_EQ(int(code[3]), 128);
+}
+
+namespace {
+
+// A 1x2 16-bit RGBA PNG of raw codes, with OpenImageIO's colour-space tag
+// (its PNG writer turns "linear" into gAMA 1.0 and "GammaG" into gAMA 1/G);
+// returns the gAMA chunk's value (gamma x 100000), 0 when there is none.
+long write_tagged_png16(const std::string& path, const std::string& space, float gamma) {
+    OIIO::ImageSpec spec(2, 1, 4, OIIO::TypeDesc::UINT16);
+    spec.attribute("oiio:ColorSpace", space);
+    if (gamma > 0.0f) spec.attribute("oiio:Gamma", gamma);
+    spec.attribute("oiio:UnassociatedAlpha", 1);
+    const uint16_t codes[8] = {32768, 0, 65535, 16384, 6554, 65535, 0, 65535};
+    auto out = OIIO::ImageOutput::create(path);
+    if (!out || !out->open(path, spec) || !out->write_image(OIIO::TypeDesc::UINT16, codes) || !out->close()) return -1;
+    std::ifstream in(path, std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const size_t at = bytes.find("gAMA");
+    if (at == std::string::npos || at + 8 > bytes.size()) return 0;
+    long value = 0;
+    for (size_t i = at + 4; i < at + 8; ++i) value = value * 256 + (unsigned char)bytes[i];
+    return value;
+}
+
+}  // namespace
+
+TEST(ImageIO, LinearPngIsReadAsLinear) {
+    // POV-Ray with File_Gamma=1.0 writes 16-bit PNGs with gAMA 1.0: their
+    // codes are linear values, read as they are (code / 65535).
+    const fs::path dir = scratch("linear_png");
+    const std::string path = (dir / "linear.png").string();
+    ASSERT_EQ(write_tagged_png16(path, "linear", 0.0f), 100000);
+    const std::map<std::string, Plane> planes = read_image_planes(path);
+    EXPECT_FLOAT_EQ(planes.at("R").at(0, 0), 32768.0f / 65535.0f);  // sRGB would give 0.2140
+    EXPECT_FLOAT_EQ(planes.at("G").at(0, 0), 0.0f);
+    EXPECT_FLOAT_EQ(planes.at("B").at(0, 0), 1.0f);
+    EXPECT_FLOAT_EQ(planes.at("A").at(0, 0), 16384.0f / 65535.0f);
+    EXPECT_FLOAT_EQ(planes.at("R").at(1, 0), 6554.0f / 65535.0f);
+    EXPECT_FLOAT_EQ(read_image_rgba(path).pixel(0, 0)[0], 32768.0f / 65535.0f);
+}
+
+TEST(ImageIO, GammaPngIsDecodedWithItsGamma) {
+    // gAMA 1/2.2 (45455): stored = linear^(1/2.2), so linear = stored^2.2.
+    // Alpha is a coverage and stays as stored.
+    const fs::path dir = scratch("gamma_png");
+    const std::string path = (dir / "gamma22.png").string();
+    ASSERT_EQ(write_tagged_png16(path, "Gamma2.2", 2.2f), 45455);
+    const std::map<std::string, Plane> planes = read_image_planes(path);
+    EXPECT_NEAR(planes.at("R").at(0, 0), std::pow(32768.0 / 65535.0, 2.2), 1e-6);  // 0.21765
+    EXPECT_NEAR(planes.at("R").at(1, 0), std::pow(6554.0 / 65535.0, 2.2), 1e-7);   // 0.006311
+    EXPECT_FLOAT_EQ(planes.at("B").at(0, 0), 1.0f);
+    EXPECT_FLOAT_EQ(planes.at("A").at(0, 0), 16384.0f / 65535.0f);
+}
+
+TEST(ImageIO, SrgbTaggedPngStaysSrgb) {
+    // OpenImageIO writes an sRGB chunk (and gAMA 1/2.2 beside it, as PNG
+    // asks): the sRGB curve wins, not the power law.
+    const fs::path dir = scratch("srgb_png");
+    const std::string path = (dir / "srgb.png").string();
+    ASSERT_EQ(write_tagged_png16(path, "sRGB", 0.0f), 45455);
+    const std::map<std::string, Plane> planes = read_image_planes(path);
+    EXPECT_NEAR(planes.at("R").at(0, 0), srgb_to_linear(32768.0f / 65535.0f), 1e-7);  // 0.21404
+    EXPECT_NEAR(planes.at("R").at(0, 0), 0.21404, 1e-5);
+    EXPECT_FLOAT_EQ(planes.at("A").at(0, 0), 16384.0f / 65535.0f);
+}
+
+TEST(ImageIO, SignedPngStoresHalfPlusHalfVAsLinearCodes) {
+    // v = -1, -0.5, 0, 1 -> 0.5 + 0.5 v = 0, 0.25, 0.5, 1 -> 16-bit codes
+    // 0, 16384 (16383.75), 32768 (32767.5 rounds up), 65535; alpha 0.5 -> 32768
+    // as always; the file says gAMA 1.0, so it reads back as the codes / 65535.
+    const fs::path dir = scratch("signed");
+    ImageRGBA image(2, 1);
+    const float values[8] = {-1.0f, -0.5f, 0.0f, 0.5f, 1.0f, -2.0f, 0.0f, 1.0f};
+    std::copy(values, values + 8, image.data());
+    const std::string path = (dir / "n.png").string();
+    WriteOptions options;
+    options.bits = 16;
+    options.signed_values = true;
+    write_image(path, image, options);
+    OIIO::ImageSpec config;
+    config.attribute("oiio:UnassociatedAlpha", 1);
+    auto in = OIIO::ImageInput::open(path, &config);
+    ASSERT_TRUE(in);
+    EXPECT_EQ(in->spec().get_string_attribute("oiio:ColorSpace"), "linear");
+    uint16_t code[8];
+    ASSERT_TRUE(in->read_image(0, 0, 0, 4, OIIO::TypeDesc::UINT16, code));
+    in->close();
+    EXPECT_EQ(int(code[0]), 0);
+    EXPECT_EQ(int(code[1]), 16384);
+    EXPECT_EQ(int(code[2]), 32768);
+    EXPECT_EQ(int(code[3]), 32768);  // alpha 0.5, not encoded
+    EXPECT_EQ(int(code[4]), 65535);
+    EXPECT_EQ(int(code[5]), 0);  // -2 is clamped to -1
+    EXPECT_EQ(int(code[6]), 32768);
+    const std::map<std::string, Plane> planes = read_image_planes(path);
+    EXPECT_FLOAT_EQ(planes.at("G").at(0, 0), 16384.0f / 65535.0f);
+    EXPECT_FLOAT_EQ(planes.at("B").at(0, 0), 32768.0f / 65535.0f);
 }
 
 TEST(ImageIO, JpegHasNoAlphaAndKeepsColour) {

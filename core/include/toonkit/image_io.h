@@ -19,6 +19,12 @@ struct WriteOptions {
     int bits = 8;                 // PNG and TIFF: 8 or 16
     int png_compression = 6;      // zlib level 0..9
     int jpeg_quality = 95;
+    // The colour is signed, in [-1, 1] (a normal map, Frame::signed_fill): a
+    // PNG stores 0.5 + 0.5 v as linear codes tagged gAMA 1.0 (a normal map's
+    // usual encoding, which read_image_planes reads back as linear); EXR keeps
+    // the values as they are; TIFF and JPEG are refused (they carry no tag
+    // that says the codes are linear).
+    bool signed_values = false;
 };
 
 // Linear RGBA to a display file chosen by extension (.png .tif .tiff .jpg .jpeg)
@@ -30,9 +36,10 @@ void write_image(const std::string& path, const ImageRGBA& image, const WriteOpt
 // the order given: readers find channels by name.
 void write_exr(const std::string& path, const std::vector<std::pair<std::string, const Plane*>>& channels);
 
-// Any image OpenImageIO reads, as named float planes: display files are
-// decoded to linear (sRGB), EXR channels keep their names (R G B A, Depth.V,
-// Normal.X, ...).
+// Any image OpenImageIO reads, as named float planes: 8/16-bit display files
+// are decoded to linear (sRGB, unless the file says it is linear or another
+// gamma, as a PNG's gAMA chunk does; alpha is never decoded), EXR channels
+// keep their names (R G B A, Depth.V, Normal.X, ...).
 std::map<std::string, Plane> read_image_planes(const std::string& path);
 // Convenience: an image as linear RGBA (grey replicated, alpha 1 when absent).
 ImageRGBA read_image_rgba(const std::string& path);
