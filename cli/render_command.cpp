@@ -47,6 +47,7 @@ int run_render(const RenderArgs& args) {
     t0 = Clock::now();
     WriteOptions wo;
     wo.bits = args.png_bits;
+    wo.signed_values = frame.signed_fill;
     write_image(args.output, frame.image, wo);
     if (!args.aovs.empty()) {
         std::vector<std::pair<std::string, const Plane*>> channels;

@@ -271,6 +271,7 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
     }
     stats.add_time("resolve", ms_since(t0));
 
+    frame.signed_fill = report.signed_fill();
     for (const auto& [what, why] : report.skips()) stats.skips.push_back({what, why});
     for (const auto& [name, value] : report.counters()) stats.add_counter(name, value);
     return frame;

@@ -14,9 +14,11 @@
 // componentwise. The kernel is light_normal_map() in toonkit/shading.h, which
 // the edge detectors' source "normal_map" uses too.
 //
-// The result is signed (in [-1, 1]) and written as it is: an EXR keeps it, and
-// a display image maps it to 0.5 + 0.5 N (DESIGN.md); that mapping belongs to
-// the image writer, not here. A zero or non-finite normal gives 0.
+// two_pass and negative_lights are signed (in [-1, 1]): prepare() says so
+// (PassReport::set_signed_fill), and the image writer keeps the values in an
+// EXR and stores 0.5 + 0.5 N in a PNG (DESIGN.md); that mapping belongs to
+// the writer, not here. one_pass's |N| is in [0, 1] and written like any
+// fill. A zero or non-finite normal gives 0.
 //
 // | name  | type | default  | meaning |
 // |-------|------|----------|---------|
@@ -53,6 +55,10 @@ public:
     }
 
     NormalMapShader(NormalMapMode mode, std::string normal_group) : m_mode(mode), m_group(std::move(normal_group)) {}
+
+    void prepare(const RenderContext& ctx) override {
+        if (m_mode != NormalMapMode::OnePass) ctx.report->set_signed_fill();
+    }
 
     void shade(const RenderContext& ctx, const Rect& tile, ImageRGBA& out) const override {
         const GBuffer& g = ctx.gbuffer;

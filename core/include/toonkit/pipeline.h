@@ -36,6 +36,9 @@ struct Frame {
     GBuffer aovs;      // resolved channels at output resolution, plus "edges.<n>" planes
     std::vector<Polyline> lines;  // object-space lines, output pixel coordinates
     Stats stats;
+    // The shader's fill is signed (PassReport::set_signed_fill): `image` holds
+    // values in [-1, 1]; write it with WriteOptions::signed_values.
+    bool signed_fill = false;
 };
 
 // Throws toonkit::Error (bad options, unknown camera, a failing plugin named).

@@ -39,8 +39,8 @@
 namespace toonkit {
 
 // Bumped whenever anything a plugin sees changes layout: the types in this
-// header and the ones it includes.
-constexpr uint32_t kPluginAbiVersion = 1;
+// header and the ones it includes. 2: PassReport carries signed_fill.
+constexpr uint32_t kPluginAbiVersion = 2;
 
 enum class PluginKind { Shader, Edge };
 const char* to_string(PluginKind kind);
@@ -87,8 +87,15 @@ public:
         std::lock_guard<std::mutex> lock(m_mutex);
         return m_counters;
     }
+    // A shader whose fill holds signed values (a normal map in [-1, 1]) says
+    // so in prepare(): the frame is then written as 0.5 + 0.5 v to a display
+    // file (Frame::signed_fill), as it is to EXR. It depends on the
+    // parameters (one_pass's |N| is not signed), hence not in PluginInfo.
+    void set_signed_fill() { m_signed_fill = true; }
+    bool signed_fill() const { return m_signed_fill; }
 
 private:
+    std::atomic<bool> m_signed_fill{false};
     mutable std::mutex m_mutex;
     std::vector<std::pair<std::string, std::string>> m_skips;
     std::vector<std::pair<std::string, int64_t>> m_counters;
