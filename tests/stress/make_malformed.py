@@ -104,6 +104,9 @@ def gltf_cases(corpus, rng):
     # Bit flips in the JSON text: mostly broken JSON, sometimes a changed
     # number or name that still loads.
     bit_flips(corpus, "gltf", "gltf", text.encode(), 60, rng)
+    # Accessors no primitive reads may hold anything: a loader never looks.
+    used = {v for mesh in doc["meshes"] for p in mesh["primitives"]
+            for v in list(p["attributes"].values()) + [p.get("indices")] if v is not None}
     for a in range(len(doc["accessors"])):
         for count in (0, 1, 5, 7, 1000, 2**31 - 1, 2**32 + 3, -1, -2**31):
             def m(d, a=a, count=count):
@@ -111,18 +114,19 @@ def gltf_cases(corpus, rng):
             # A smaller count can still be valid (fewer vertices or indices
             # that stay in range); any other must be refused.
             small_ok = count in (1, 5) and a != 0
-            variant(f"gltf_acc{a}_count{count}.gltf", m, "either" if small_ok or count == 0 else "error")
+            variant(f"gltf_acc{a}_count{count}.gltf", m,
+                    "either" if small_ok or count == 0 or a not in used else "error")
         for stride in (1, 3, 7, 255, 256, 1 << 20, -4):
             def m(d, a=a, stride=stride):
                 d["bufferViews"][d["accessors"][a]["bufferView"]]["byteStride"] = stride
             # tinygltf reads a negative value of an unsigned property as
             # absent (0, the default), so toonkit never sees it: the file
             # then loads as if the key were not there.
-            variant(f"gltf_acc{a}_stride{stride}.gltf", m, "either" if stride < 0 else "error")
+            variant(f"gltf_acc{a}_stride{stride}.gltf", m, "either" if stride < 0 or a not in used else "error")
         for offset in (1, 3, 160, 10**9, -8):
             def m(d, a=a, offset=offset):
                 d["accessors"][a]["byteOffset"] = offset
-            variant(f"gltf_acc{a}_offset{offset}.gltf", m, "either" if (offset == 1 and a == 4) or offset < 0 else "error")
+            variant(f"gltf_acc{a}_offset{offset}.gltf", m, "either" if (offset == 1 and a == 4) or offset < 0 or a not in used else "error")
         for ctype in (5120, 5122, 5124, 5130, 0, 9999):
             def m(d, a=a, ctype=ctype):
                 d["accessors"][a]["componentType"] = ctype
