@@ -13,7 +13,17 @@ Each folder tests/render/<case>/ holds a case.json:
                "reference" (a path from the repository root, or {"subtract": [A, B]}: A - B
                in R G B with A's alpha, made with oiiotool), "bounds" (each a metric, "min"
                or "max", and the "reason" for the number; "aim_min"/"aim_max" are reported,
-               not enforced) and "report" (further metrics to print)
+               not enforced), "report" (further metrics to print) and "only_facing_camera"
+               (see below)
+
+Facing the camera only: with "only_facing_camera": {"reason": ...} (the case renders "aovs"),
+a comparison measures only the pixels whose shading normal faces the camera, Nv . E > 0 with
+E the direction from the surface toward the eye through the pixel centre (the scene's
+perspective camera). POV-Ray turns a normal that faces away from the ray toward it before
+shading, so there its normal map is -N by its own convention (reference/README.md). The other
+pixels get alpha 0 in a copy of ours (DIR/<case>/facing_<n>.exr), which the compare leaves
+out with their 1 px neighbourhood, like any coverage edge; the metric
+"excluded_facing_away" reports how many covered pixels the rule removed.
 
 Lines alone: a toonkit PNG has the lines over the fill, and a dark fill is not a line. With
 "lines_only", the style is rendered twice to EXR, with black and with white lines; the
@@ -119,6 +129,42 @@ def reference_path(spec, out_dir, index, where, log):
     raise CaseError(f"{where}: reference: a path or {{\"subtract\": [A, B]}}")
 
 
+def perspective_camera(scene_gltf, where):
+    """tan(yfov / 2) of the glTF's first camera, the one toonkit renders with."""
+    with open(scene_gltf) as f:
+        cameras = json.load(f).get("cameras", [])
+    if not cameras or cameras[0].get("type") != "perspective":
+        raise CaseError(f"{where}: only_facing_camera needs a perspective camera first in {scene_gltf}")
+    return float(np.tan(0.5 * cameras[0]["perspective"]["yfov"]))
+
+
+def facing_camera_only(mine, aovs, tan_half_fov, out_dir, index):
+    """A copy of `mine` with alpha 0 where toonkit's Nv faces away from the eye; the count removed."""
+    planes = {}
+    buf = oiio.ImageBuf(aovs)
+    pixels = buf.get_pixels(oiio.FLOAT)
+    names = list(buf.spec().channelnames)
+    for c in ("Nv.X", "Nv.Y", "Nv.Z", "A"):
+        if c not in names:
+            raise CaseError(f"{aovs}: no channel {c} (only_facing_camera reads Nv and A)")
+        planes[c] = pixels[..., names.index(c)]
+    h, w = planes["A"].shape
+    aspect = w / h
+    # camera space: the ray through a pixel centre is d = (sx t a, sy t, -1), E = -d
+    sx = (2.0 * (np.arange(w) + 0.5) / w - 1.0)[None, :] * tan_half_fov * aspect
+    sy = (1.0 - 2.0 * (np.arange(h) + 0.5) / h)[:, None] * tan_half_fov
+    facing = planes["Nv.Z"] - planes["Nv.X"] * sx - planes["Nv.Y"] * sy > 0.0
+    image = read_rgba(mine)
+    covered = image[..., 3] > 0.5
+    image[..., 3] = np.where(facing, image[..., 3], 0.0)
+    path = os.path.join(out_dir, f"facing_{index}.exr")
+    spec = oiio.ImageSpec(w, h, 4, oiio.FLOAT)
+    out = oiio.ImageOutput.create(path)
+    if not out or not out.open(path, spec) or not out.write_image(image) or not out.close():
+        raise CaseError(f"{path}: cannot write: {oiio.geterror()}")
+    return path, int((covered & ~facing).sum())
+
+
 def is_toonkit_reference(case_dir, path):
     return os.path.realpath(path).startswith(os.path.realpath(os.path.join(case_dir, "ref")) + os.sep)
 
@@ -197,6 +243,14 @@ def run_case(name, args, update):
             log.write(f"updated {reference}\n")
         elif update:
             log.write(f"not updated: {reference} is made by the reference scripts (reference/regenerate.sh)\n")
+        excluded = None
+        if "only_facing_camera" in comparison:
+            if not comparison["only_facing_camera"].get("reason"):
+                raise CaseError(f"{cwhere}: only_facing_camera gives no reason")
+            if "aovs" not in ours or not scene:
+                raise CaseError(f"{cwhere}: only_facing_camera needs a scene and render.aovs")
+            tan_half_fov = perspective_camera(scene_args[0], cwhere)
+            mine, excluded = facing_camera_only(mine, ours["aovs"], tan_half_fov, out_dir, index)
         cmd = [args.toonkit, "compare", mine, reference, "--mode", comparison["mode"], "--json"]
         if "tolerance" in comparison:
             cmd += ["--tolerance", str(comparison["tolerance"])]
@@ -206,6 +260,9 @@ def run_case(name, args, update):
             if extra not in metrics:
                 raise CaseError(f"{cwhere}: report: metric '{extra}' is not one of {sorted(metrics)}")
             checks.append({"metric": extra, "value": metrics[extra], "bound": "", "held": True, "enforced": False})
+        if excluded is not None:
+            checks.append({"metric": "excluded_facing_away", "value": excluded, "bound": "", "held": True,
+                           "enforced": False})
         this_failed = any(c["enforced"] and not c["held"] for c in checks)
         if this_failed or args.reports:
             report_dir = os.path.join(out_dir, f"report_{index}")
