@@ -55,7 +55,9 @@ int main(int argc, char** argv) {
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
-        return app.exit(e);
+        // --help and --version are "errors" that exit 0; every real usage
+        // error exits 2, whatever CLI11's own code for it.
+        return app.exit(e) == 0 ? 0 : 2;
     }
     try {
         if (*r) return toonkit::cli::run_render(render);

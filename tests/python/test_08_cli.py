@@ -1,0 +1,106 @@
+"""The `toonkit` command: its default output, its bad-input messages and exit
+codes, and that a failed run leaves no file behind."""
+
+import json
+import pathlib
+
+import numpy as np
+import OpenImageIO as oiio
+import pytest
+
+from conftest import DATA_DIR
+
+
+def read_rgba(path):
+    buf = oiio.ImageBuf(str(path))
+    assert not buf.has_error, buf.geterror()
+    return buf.get_pixels(oiio.FLOAT)
+
+
+def test01_no_arguments_renders_the_cel_shaded_teapot(cli, tmp_path):
+    out = tmp_path / "toonkit.png"
+    result = cli("render", "-o", out, "--width", 320, "--height", 240)
+    assert result.returncode == 0, result.stderr
+    px = read_rgba(out)
+    assert px.shape == (240, 320, 4)
+    covered = px[..., 3] > 0.99
+    background = np.all(px[..., :3] > 0.99, axis=2)
+    dark = np.max(px[..., :3], axis=2) < 0.1
+    assert covered.mean() > 0.1                     # the teapot fills a good part of the frame
+    assert background.mean() > 0.3                  # on the style's white background
+    assert dark.sum() > 300                         # with outlines
+    # The fill is banded: on covered, non-line pixels only a few distinct
+    # colours (the ramp's steps times one glaze, plus the white highlight).
+    fill = px[covered & ~dark][:, :3]
+    levels = np.unique(np.round(fill * 255).astype(int), axis=0)
+    counts = [(np.all(np.round(fill * 255).astype(int) == lv, axis=1)).sum() for lv in levels]
+    major = sum(1 for c in counts if c > 0.02 * len(fill))
+    assert 3 <= major <= 5, levels
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["render", "/no/such/scene.gltf"], "/no/such/scene.gltf"),
+        (["render", "--width", "0"], "render options: image size 0x480 must be positive"),
+        (["render", "--width", "40000"], "exceeds the largest side"),
+        (["render", "--ssaa", "9"], "render options: ssaa 9 must be in [1, 8]"),
+        (["render", "--camera", "nope"], "<teapot>: no camera named 'nope'"),
+        (["render", "--style", "/no/such/style.json"], "/no/such/style.json: cannot open style file"),
+        (["render", str(DATA_DIR / "scene.unknown")], "scene.unknown"),
+    ],
+)
+def test02_bad_input_is_one_line_naming_the_file_and_exit_1(cli, tmp_path, args, message):
+    out = tmp_path / "out.png"
+    result = cli(*args, "-o", out)
+    assert result.returncode == 1, (result.returncode, result.stderr)
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
+    assert lines[0].startswith("toonkit: ")
+    assert message in lines[0], lines[0]
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == []           # no temporary file left either
+
+
+def test03_a_style_error_names_the_json_path(cli, tmp_path):
+    style = tmp_path / "style.json"
+    style.write_text(json.dumps({"edges": [{"plugin": "contour", "kp": 0}]}))
+    result = cli("render", "--style", style, "-o", tmp_path / "out.png")
+    assert result.returncode == 1
+    assert result.stderr.strip() == f"toonkit: {style}: edges[0].kp: 0 is out of range (0, 1]"
+
+
+def test04_a_scene_with_no_geometry_is_refused(cli, tmp_path):
+    scene = tmp_path / "empty.gltf"
+    scene.write_text(json.dumps({"asset": {"version": "2.0"}, "scenes": [{"nodes": []}], "scene": 0}))
+    result = cli("render", scene, "-o", tmp_path / "out.png")
+    assert result.returncode == 1
+    assert str(scene) in result.stderr and "nothing to draw" in result.stderr, result.stderr
+
+
+def test05_an_output_naming_an_input_is_refused_and_the_input_kept(cli, tmp_path):
+    style = tmp_path / "style.json"
+    text = json.dumps({"shader": {"plugin": "flat"}})
+    style.write_text(text)
+    result = cli("render", "--style", style, "-o", style)
+    assert result.returncode == 1
+    assert "style.json" in result.stderr
+    assert style.read_text() == text
+
+
+def test06_usage_errors_exit_2(cli):
+    assert cli("render", "--no-such-flag").returncode == 2
+    assert cli().returncode == 2
+
+
+def test07_aovs_and_stats(cli, tmp_path):
+    exr = tmp_path / "aovs.exr"
+    result = cli("render", "-o", tmp_path / "out.png", "--aovs", exr, "--width", 64, "--height", 48,
+                 "--stats-json")
+    assert result.returncode == 0, result.stderr
+    stats = json.loads(result.stdout)
+    assert set(stats["stage_ms"]) >= {"load", "raster", "shade", "edges", "composite", "write"}
+    spec = oiio.ImageInput.open(str(exr)).spec()
+    names = set(spec.channelnames)
+    assert {"Z", "N.X", "N.Y", "N.Z", "Nv.X", "albedo.R", "uv.U", "id.object", "id.material", "A"} <= names
+    assert any(n.startswith("edges.") for n in names)
