@@ -100,7 +100,7 @@ def gltf_cases(corpus, rng):
         mutate(d)
         corpus.add(name, json.dumps(d, indent=1), expect, extra=extra)
 
-    truncations(corpus, "gltf", "gltf", text.encode(), 60)
+    truncations(corpus, "gltf", "gltf", text.encode(), 80)
     # Bit flips in the JSON text: mostly broken JSON, sometimes a changed
     # number or name that still loads.
     bit_flips(corpus, "gltf", "gltf", text.encode(), 60, rng)
