@@ -28,3 +28,13 @@ if(TOONKIT_PYTHON)
   set_tests_properties(python_tests PROPERTIES TIMEOUT 1200 ENVIRONMENT
     "PYTHONPATH=${PROJECT_BINARY_DIR}/python;TOONKIT_CLI=$<TARGET_FILE:toonkit_cli>;TOONKIT_BUILD_DIR=${PROJECT_BINARY_DIR};TOONKIT_PLUGIN_PATH=")
 endif()
+
+# Blender opens the AOV EXR (Blender comes with `scripts/setup.sh --references`).
+find_program(TOONKIT_BLENDER blender)
+if(TOONKIT_BLENDER)
+  add_test(NAME exr_in_blender
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/test_exr_in_blender.sh $<TARGET_FILE:toonkit_cli> ${TOONKIT_BLENDER})
+  set_tests_properties(exr_in_blender PROPERTIES TIMEOUT 300 ENVIRONMENT "TOONKIT_PLUGIN_PATH=")
+else()
+  message(WARNING "blender not found: the exr_in_blender test is not registered (scripts/setup.sh --references installs it)")
+endif()

@@ -25,6 +25,26 @@ namespace toonkit {
 
 namespace {
 
+// Blender's multilayer EXR reader takes the last dot-separated token of a
+// channel name as its channel and gives up on the whole file when that token
+// is longer than one letter ("id.object", "edges.0_sobel"). Such channels are
+// stored with a ".V" channel token, as Blender names its own one-value passes
+// (Depth.V); reading strips it again, so toonkit's names survive a round trip.
+std::string exr_channel_name(const std::string& name) {
+    const size_t dot = name.rfind('.');
+    if (dot == std::string::npos || name.size() - dot - 1 <= 1) return name;
+    return name + ".V";
+}
+
+std::string toonkit_channel_name(const std::string& name) {
+    // Only names our writer extended: a layer, a multi-letter pass, then ".V".
+    if (name.size() > 2 && name.compare(name.size() - 2, 2, ".V") == 0) {
+        const std::string base = name.substr(0, name.size() - 2);
+        if (base.find('.') != std::string::npos && exr_channel_name(base) == name) return base;
+    }
+    return name;
+}
+
 std::string lower_extension(const std::string& path) {
     std::string ext = fs::path(path).extension().string();
     std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
@@ -191,7 +211,7 @@ void write_exr(const std::string& path, const std::vector<std::pair<std::string,
     spec.alpha_channel = -1;
     spec.z_channel = -1;
     for (int c = 0; c < n; ++c) {
-        spec.channelnames.push_back(channels[size_t(c)].first);
+        spec.channelnames.push_back(exr_channel_name(channels[size_t(c)].first));
         if (channels[size_t(c)].first == "A") spec.alpha_channel = c;
         if (channels[size_t(c)].first == "Z") spec.z_channel = c;
     }
@@ -222,7 +242,7 @@ std::map<std::string, Plane> read_image_planes(const std::string& path) {
     const Transfer transfer = integer_transfer(spec);
     std::map<std::string, Plane> planes;
     for (int c = 0; c < n; ++c) {
-        std::string name(spec.channel_name(c));
+        std::string name = toonkit_channel_name(spec.channel_name(c));
         if (name.empty()) name = "channel" + std::to_string(c);
         if (planes.count(name)) throw Error(located(path, "channel '" + name + "'", "appears twice"));
         const bool alpha = c == spec.alpha_channel || name == "A";

@@ -263,6 +263,11 @@ TEST(ImageIO, ExrKeepsFloatsAndChannelNamesExactly) {
     EXPECT_NE(info.find("float"), std::string::npos) << info;
     EXPECT_NE(info.find("zip"), std::string::npos) << info;
     EXPECT_EQ(listing(dir), std::vector<std::string>{"aovs.exr"});
+    // In the file a multi-letter last token gets Blender's ".V" channel
+    // token (Blender refuses the whole file otherwise); reading strips it.
+    EXPECT_NE(info.find("id.object.V"), std::string::npos) << info;
+    EXPECT_EQ(info.find("N.X.V"), std::string::npos) << info;
+    EXPECT_EQ(info.find("Z.V"), std::string::npos) << info;
 
     // write_image to .exr: linear R G B A as they are.
     const ImageRGBA image = ramp(9, 4);

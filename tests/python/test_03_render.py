@@ -116,8 +116,12 @@ def test10_write_aovs(teapot, tmp_path):
     frame = toonkit.render(teapot, toonkit.Style(STYLE), width=W, height=H, aovs=True)
     frame.write_aovs(tmp_path / "all.exr")
     spec = oiio.ImageInput.open(str(tmp_path / "all.exr")).spec()
-    # (OpenEXR stores channels sorted by name, whatever order they are given in.)
-    assert sorted(spec.channelnames) == sorted(frame.channels)
+    # (OpenEXR stores channels sorted by name, whatever order they are given in;
+    # a multi-letter last token such as id.object is stored as id.object.V,
+    # which Blender's reader needs, and read back without it.)
+    stored = [n[:-2] if n.count(".") == 2 and n.endswith(".V") else n for n in spec.channelnames]
+    assert sorted(stored) == sorted(frame.channels)
+    assert "id.object.V" in spec.channelnames
     frame.write_aovs(tmp_path / "two.exr", channels=["Z", "A"])
     buf = oiio.ImageBuf(str(tmp_path / "two.exr"))
     names = list(buf.spec().channelnames)

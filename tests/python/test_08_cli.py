@@ -102,5 +102,6 @@ def test07_aovs_and_stats(cli, tmp_path):
     assert set(stats["stage_ms"]) >= {"load", "raster", "shade", "edges", "composite", "write"}
     spec = oiio.ImageInput.open(str(exr)).spec()
     names = set(spec.channelnames)
-    assert {"Z", "N.X", "N.Y", "N.Z", "Nv.X", "albedo.R", "uv.U", "id.object", "id.material", "A"} <= names
-    assert any(n.startswith("edges.") for n in names)
+    # Multi-letter last tokens carry Blender's ".V" channel token in the file.
+    assert {"Z", "N.X", "N.Y", "N.Z", "Nv.X", "albedo.R", "uv.U", "id.object.V", "id.material.V", "A"} <= names
+    assert any(n.startswith("edges.") and n.endswith(".V") for n in names)
