@@ -153,6 +153,9 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
     groups.insert("Z");
     for (const auto& g : channel_groups())
         if (!groups.count(g)) stats.skips.push_back({"raster: " + g, "no active plugin or output reads it"});
+    // The rasterizer samples a texture only for materials that have one.
+    if (groups.count("albedo") && !scene.has_textures())
+        stats.skips.push_back({"raster: texture sampling", "no material in the scene has a texture"});
     stats.add_time("setup", ms_since(t0));
 
     // Rasterize.

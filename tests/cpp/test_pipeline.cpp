@@ -54,6 +54,8 @@ TEST(Pipeline, test01_depth_only_style_rasterizes_only_depth_and_coverage) {
     EXPECT_TRUE(has_skip(f.stats, "raster: Nv", "no active plugin"));
     // Z (1) + A (1) + albedo (3) channels.
     EXPECT_EQ(f.stats.counter("channels_written"), 5);
+    // The teapot has no texture: albedo is the material factor alone.
+    EXPECT_TRUE(has_skip(f.stats, "raster: texture sampling", "no material in the scene has a texture"));
 }
 
 TEST(Pipeline, test02_empty_tiles_skip_shading_and_filters) {
