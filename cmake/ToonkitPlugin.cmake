@@ -5,6 +5,8 @@
 function(toonkit_add_plugin name source)
   set(target toonkit_plugin_${name})
   add_library(${target} MODULE ${source})
+  # Tests that render through the registry depend on every plugin target.
+  set_property(GLOBAL APPEND PROPERTY TOONKIT_PLUGIN_TARGETS ${target})
   if(TARGET toonkit::toonkit)
     target_link_libraries(${target} PRIVATE toonkit::toonkit)
   else()

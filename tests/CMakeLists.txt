@@ -1,3 +1,26 @@
+find_package(GTest CONFIG REQUIRED)
+include(GoogleTest)
+
+# toonkit_add_gtest(SOURCE LABEL): one GoogleTest binary per test file, so a
+# part can be built and run alone (cmake --build B --target test_raster),
+# with the repository and core/src on its include path and the built-in
+# plugins built first (tests render through the registry).
+function(toonkit_add_gtest source label)
+  get_filename_component(name ${source} NAME_WE)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE toonkit GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json
+                        OpenImageIO::OpenImageIO TBB::tbb)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/core/src)
+  target_compile_definitions(${name} PRIVATE
+    TOONKIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    TOONKIT_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  get_property(plugins GLOBAL PROPERTY TOONKIT_PLUGIN_TARGETS)
+  if(plugins)
+    add_dependencies(${name} ${plugins})
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${label} ENVIRONMENT "TOONKIT_PLUGIN_PATH=")
+endfunction()
+
 add_subdirectory(cpp)
 
 # An example plugin built against the installed package and loaded by the

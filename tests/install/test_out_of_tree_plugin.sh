@@ -15,10 +15,15 @@ lib=$work/plugin/toonkit_depth_step.so
 test -f "$lib"
 toonkit=$prefix/bin/toonkit
 
-"$toonkit" plugins --plugin "$lib" | grep -q "^depth_step (edge, image)"
-TOONKIT_PLUGIN_PATH=$work/plugin "$toonkit" plugins --json | grep -q '"name": "depth_step"'
-"$toonkit" render --plugin "$lib" --style "$src/examples/plugin/style.json" --width 160 --height 120 \
-  -o "$work/out.png" --stats | grep -q "edges"
+# (Output is captured before grep: `grep -q` would stop reading early and,
+# under pipefail, the writer's SIGPIPE would fail the test.)
+listing=$("$toonkit" plugins --plugin "$lib")
+grep -q "^depth_step (edge, image)" <<<"$listing"
+listing=$(TOONKIT_PLUGIN_PATH=$work/plugin "$toonkit" plugins --json)
+grep -q '"name": "depth_step"' <<<"$listing"
+stats=$("$toonkit" render --plugin "$lib" --style "$src/examples/plugin/style.json" --width 160 --height 120 \
+  -o "$work/out.png" --stats)
+grep -q "edge\[0\]:depth_step" <<<"$stats"
 test -s "$work/out.png"
 # The plugin drew lines: some pixels are darker than the flat fill.
 /usr/bin/python3 - "$work/out.png" <<'PY'
