@@ -26,10 +26,10 @@ bool shape_matches(const py::array& a, const std::vector<py::ssize_t>& shape) {
 
 }  // namespace
 
-py::array float_view(std::shared_ptr<std::vector<float>> storage, float* data, std::vector<py::ssize_t> shape,
+py::array float_view(std::shared_ptr<PixelStorage> storage, float* data, std::vector<py::ssize_t> shape,
                      bool writable) {
-    auto* holder = new std::shared_ptr<std::vector<float>>(std::move(storage));
-    py::capsule base(holder, [](void* p) { delete static_cast<std::shared_ptr<std::vector<float>>*>(p); });
+    auto* holder = new std::shared_ptr<PixelStorage>(std::move(storage));
+    py::capsule base(holder, [](void* p) { delete static_cast<std::shared_ptr<PixelStorage>*>(p); });
     py::array out(py::dtype::of<float>(), std::move(shape), data, base);
     if (!writable) py::detail::array_proxy(out.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
     return out;

@@ -93,7 +93,7 @@ namespace toonkit::python {
 
 // A numpy view of `data` with the given shape (C order, float32) whose base
 // holds `storage`, so the array outlives whatever owned the buffer.
-py::array float_view(std::shared_ptr<std::vector<float>> storage, float* data, std::vector<py::ssize_t> shape,
+py::array float_view(std::shared_ptr<toonkit::PixelStorage> storage, float* data, std::vector<py::ssize_t> shape,
                      bool writable);
 // Views of toonkit's buffers: (H, W) and (H, W, 4).
 py::array plane_view(const Plane& plane, bool writable);

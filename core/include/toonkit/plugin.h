@@ -40,7 +40,7 @@ namespace toonkit {
 
 // Bumped whenever anything a plugin sees changes layout: the types in this
 // header and the ones it includes. 2: PassReport carries signed_fill.
-constexpr uint32_t kPluginAbiVersion = 2;
+constexpr uint32_t kPluginAbiVersion = 3;
 
 enum class PluginKind { Shader, Edge };
 const char* to_string(PluginKind kind);
