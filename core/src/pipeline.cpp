@@ -121,6 +121,18 @@ Plane downsample_plane(const Plane& big, int factor) {
     return out;
 }
 
+// A plugin may refuse values its parameter table allows (a ramp texture
+// that cannot be read, a size the schema cannot express): its message then
+// names the style file and the JSON path, like the parser's.
+std::unique_ptr<PluginInstance> create_named(const PluginHandle& handle, const PluginUse& use,
+                                             const std::string& source) {
+    try {
+        return handle.create(use.params);
+    } catch (const Error& e) {
+        throw Error(source + ": " + use.path + ": " + e.what());
+    }
+}
+
 Frame render_in_arena(const Scene& scene, const Style& style, const RenderOptions& options, Registry& registry) {
     Frame frame;
     Stats& stats = frame.stats;
@@ -130,7 +142,7 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
     // Instantiate the plugins and pull their channel groups.
     auto t0 = Clock::now();
     const PluginHandle& shader_handle = registry.get(style.shader.plugin, style.source + ": shader.plugin");
-    auto shader = shader_handle.create(style.shader.params);
+    auto shader = create_named(shader_handle, style.shader, style.source);
     ChannelSet shader_reads = shader_handle.reads(style.shader.params);
 
     struct ActiveEdge {
@@ -143,7 +155,7 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
     for (size_t i = 0; i < style.edges.size(); ++i) {
         const PluginUse& use = style.edges[i];
         const PluginHandle& h = registry.get(use.plugin, style.source + ": " + use.path + ".plugin");
-        edges.push_back({&h, h.create(use.params), h.reads(use.params),
+        edges.push_back({&h, create_named(h, use, style.source), h.reads(use.params),
                          "edge[" + std::to_string(i) + "]:" + use.plugin});
     }
     ChannelSet groups = shader_reads;

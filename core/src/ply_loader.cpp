@@ -5,6 +5,8 @@
 
 #include "file_bytes.h"
 
+#include <algorithm>
+#include <cstdlib>
 #include <bit>
 #include <cmath>
 #include <cstring>
@@ -184,8 +186,12 @@ Scene load_ply(const std::string& path) {
         } else if (keyword == "element") {
             Element element;
             long long count = -1;
-            words >> element.name >> count;
-            if (element.name.empty() || !words || count < 0)
+            std::string count_text, rest;
+            words >> element.name >> count_text;
+            char* stop = nullptr;
+            count = std::strtoll(count_text.c_str(), &stop, 10);
+            // The whole word must be the count: "1e3" or "5x" are not counts.
+            if (element.name.empty() || count_text.empty() || *stop != '\0' || count < 0 || (words >> rest))
                 throw header_error("expected 'element <name> <count>'");
             element.count = size_t(count);
             elements.push_back(element);
@@ -235,6 +241,21 @@ Scene load_ply(const std::string& path) {
         }
     }
     const size_t vertex_count = vertex_element->count;
+    // Every property of every item takes at least one byte (a uchar, or a
+    // digit in ASCII): a count the rest of the file cannot hold is corrupt,
+    // and is refused before anything is allocated for it.
+    {
+        const double available = double(bytes.size() - pos);
+        double needed = 0.0;
+        for (const Element& e : elements) {
+            needed += double(e.count) * double(std::max<size_t>(e.properties.size(), 1));
+            if (needed > available)
+                throw Error(located(path, "header",
+                                    "element " + e.name + " " + std::to_string(e.count) +
+                                        ": more items than the file's remaining " +
+                                        std::to_string(bytes.size() - pos) + " bytes can hold"));
+        }
+    }
 
     Mesh mesh;
     mesh.name = path;

@@ -48,8 +48,8 @@ bool read_color(const json& v, size_t n, const std::string& path, std::vector<st
         return false;
     }
     for (size_t i = 0; i < n; ++i) {
-        if (!v[i].is_number() || !(v[i].get<double>() >= 0.0) || v[i].get<double>() > 1e6) {
-            problems.push_back(path + "[" + std::to_string(i) + "]: expected a number >= 0");
+        if (!v[i].is_number() || !(v[i].get<double>() >= 0.0) || v[i].get<double>() > 1.0) {
+            problems.push_back(path + "[" + std::to_string(i) + "]: expected a number in [0, 1]");
             return false;
         }
         out[i] = v[i].get<float>();

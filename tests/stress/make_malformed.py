@@ -225,8 +225,10 @@ def ply_cases(corpus, rng):
         for element in ("vertex", "face"):
             for count in ("-1", "0", "2147483648", "99999999999", "1e3", "x", "5"):
                 new = re.sub(rf"element {element} \d+", f"element {element} {count}", text)
+                # The same count as the seed's is the seed itself: valid.
+                unchanged = new == text
                 corpus.add(f"{stem}_{element}count_{count}.ply", new.encode("latin-1") + body,
-                           "either" if count == "0" and element == "face" else "error")
+                           "either" if (count == "0" and element == "face") or unchanged else "error")
         for old, new in (("property float x", "property int128 x"), ("format", "fromat"),
                          ("property list uchar uint", "property list float uint"),
                          ("property list uchar uint", "property list uchar"), ("ply\n", "plx\n")):
@@ -255,7 +257,9 @@ def obj_cases(corpus, rng):
                               "f -2147483649 1 2", "f 1e5 2 3"]):
         corpus.add(f"cube_face{k}.obj", text + face + "\n", "error")
     for k, vertex in enumerate(["v 1 2", "v x y z", "v 1e999 0 0", "v nan 0 0", "vn 0 0", "vt", "v 1 2 3 4 5 6 7 8"]):
-        expect = "either" if vertex in ("v 1 2 3 4 5 6 7 8",) else "error"
+        # A NaN position is a hard value, not a malformed file: finalize_mesh
+        # drops the triangles that use it (issue 9's hard values), and the rest renders.
+        expect = "either" if vertex in ("v 1 2 3 4 5 6 7 8", "v nan 0 0") else "error"
         corpus.add(f"cube_vertex{k}.obj", text.replace("v 1 -1 -1", vertex, 1), expect)
     corpus.add("empty.obj", "", "error")
     corpus.add("only_vertices.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n", "error")
@@ -301,7 +305,7 @@ def style_cases(corpus, rng):
                   ("edges.1.kp", 0), ("edges.1.kp", -1e-9), ("edges.1.kp", 1.5), ("edges.1.kp", None),
                   ("edges.0.plugin", None), ("lines.color", [0, 0]), ("lines.color", "black"),
                   ("lines.width", -1), ("lines.width", "1"), ("lines.width_unit", "inch"),
-                  ("background", [1, 1, 1]), ("background", [2, 1, 1, 1]), ("edges", {}), ("edges", [5]),
+                  ("background", [1, 1]), ("background", [2, 1, 1, 1]), ("edges", {}), ("edges", [5]),
                   ("shader", []), ("typo_key", 1), ("shader.ramp_texture", "missing.png")]
     for k, (path, value) in enumerate(bad_values):
         def m(d, path=path, value=value):
