@@ -4,6 +4,7 @@
 // comparison of two display images as 8-bit values.
 #pragma once
 
+#include "tests/cpp/test_util.h"
 #include "toonkit/error.h"
 #include "toonkit/loaders.h"
 #include "toonkit/pipeline.h"
@@ -33,14 +34,7 @@ inline RenderOptions size_of(int w, int h, int ssaa = 1) {
     return o;
 }
 
-inline std::string error_of(const std::function<void()>& f) {
-    try {
-        f();
-    } catch (const Error& e) {
-        return e.what();
-    }
-    return "(no error)";
-}
+using toonkit::testing::error_of;
 
 // Colours may exceed 1 by the rounding of compositing's divide by alpha
 // (colour / alpha with both in [0, 1]): a few ulps of 1.
