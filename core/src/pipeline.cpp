@@ -267,8 +267,9 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
     ci.line_style = style.lines;
     ci.background = style.background;
     ci.line_width_px = style.lines.width_pixels(options.height) * float(options.ssaa);
-    ImageRGBA working = composite(ci);
-    frame.image = downsample(working, options.ssaa);
+    // In place: the fill is not read after this.
+    composite(ci, fill);
+    frame.image = downsample(std::move(fill), options.ssaa);
     std::vector<std::string> composite_reads{"fill", "A"};
     composite_reads.insert(composite_reads.end(), mask_names.begin(), mask_names.end());
     if (!lines.empty()) composite_reads.push_back("lines");

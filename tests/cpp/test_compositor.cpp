@@ -5,9 +5,14 @@
 #include "toonkit/svg.h"
 
 #include <gtest/gtest.h>
+#include <tbb/task_arena.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
+#include <random>
 #include <sstream>
 
 using namespace toonkit;
@@ -20,6 +25,83 @@ double column_width(const Plane& p, int x) {
     for (int y = 0; y < p.height(); ++y) sum += p.at(x, y);
     return sum;
 }
+
+// The compositor as its comment states it, written the plain way: masks
+// combined into a plane, each mask pixel's disc scattered, each segment's
+// capsule drawn over the whole image, then the colour per pixel. The banded,
+// parallel compositor must give these values to the bit.
+Plane reference_coverage(const CompositeInput& in, int w, int h) {
+    const float width = std::max(in.line_width_px, 0.0f);
+    const bool aa = in.line_style.antialias;
+    auto hard_or_soft = [&](float c) { return aa ? c : (c >= 0.5f ? 1.0f : 0.0f); };
+    Plane out(w, h, 0.0f);
+    if (!(width > 0.0f)) return out;
+    const float thin = std::min(width, 1.0f);
+    Plane combined(w, h, 0.0f);
+    for (const Plane* m : in.edge_masks)
+        if (m)
+            for (size_t i = 0; i < combined.size(); ++i)
+                combined.data()[i] = std::max(combined.data()[i], m->data()[i]);
+    const float radius = (std::max(width, 1.0f) - 1.0f) * 0.5f;
+    const int k = int(std::ceil(radius));
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const float m = hard_or_soft(std::clamp(combined.at(x, y), 0.0f, 1.0f));
+            if (!(m > 0.0f)) continue;
+            for (int dy = -k; dy <= k; ++dy)
+                for (int dx = -k; dx <= k; ++dx) {
+                    const float weight =
+                        hard_or_soft(thin * std::clamp(radius + 1.0f - std::hypot(float(dx), float(dy)), 0.0f, 1.0f));
+                    const int sx = x + dx, sy = y + dy;
+                    if (!(weight > 0.0f) || sx < 0 || sy < 0 || sx >= w || sy >= h) continue;
+                    out.at(sx, sy) = std::max(out.at(sx, sy), m * weight);
+                }
+        }
+    const float reach = std::max(width, 1.0f) * 0.5f + 0.5f;
+    auto segment = [&](Vec2 a, Vec2 b) {
+        if (!is_finite(Vec3(a, 0.0f)) || !is_finite(Vec3(b, 0.0f))) return;
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                const Vec2 p(float(x) + 0.5f, float(y) + 0.5f), ab = b - a;
+                const float len2 = glm::dot(ab, ab);
+                const float t = len2 > 0.0f ? std::clamp(glm::dot(p - a, ab) / len2, 0.0f, 1.0f) : 0.0f;
+                const float d = glm::length(p - (a + t * ab));
+                out.at(x, y) = std::max(out.at(x, y), hard_or_soft(thin * std::clamp(reach - d, 0.0f, 1.0f)));
+            }
+    };
+    if (in.lines)
+        for (const Polyline& l : *in.lines) {
+            if (l.points.size() == 1) segment(l.points[0], l.points[0]);
+            for (size_t i = 1; i < l.points.size(); ++i) segment(l.points[i - 1], l.points[i]);
+        }
+    return out;
+}
+
+ImageRGBA reference_composite(const CompositeInput& in, int w, int h) {
+    const Plane lines = reference_coverage(in, w, h);
+    const Vec4 bg = in.background;
+    ImageRGBA out(w, h);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const float a = in.coverage ? std::clamp(in.coverage->at(x, y), 0.0f, 1.0f) : (in.fill ? 1.0f : 0.0f);
+            const float* f = in.fill ? in.fill->pixel(x, y) : nullptr;
+            const Vec3 fill = f ? Vec3(f[0], f[1], f[2]) : Vec3(0.0f);
+            const Vec3 base = fill * a + Vec3(bg) * bg.w * (1.0f - a);
+            const float base_alpha = a + bg.w * (1.0f - a);
+            const float l = lines.at(x, y);
+            const Vec3 colour = in.line_style.color * l + base * (1.0f - l);
+            const float alpha = l + base_alpha * (1.0f - l);
+            const Vec3 straight = alpha > 0.0f ? colour / alpha : Vec3(0.0f);
+            float* o = out.pixel(x, y);
+            o[0] = straight.x;
+            o[1] = straight.y;
+            o[2] = straight.z;
+            o[3] = alpha;
+        }
+    return out;
+}
+
+bool same_bits(const float* a, const float* b, size_t n) { return std::memcmp(a, b, n * sizeof(float)) == 0; }
 
 }  // namespace
 
@@ -107,6 +189,80 @@ TEST(Compositor, test04_downsample_averages_premultiplied) {
     EXPECT_FLOAT_EQ(small.pixel(0, 0)[0], 1.0f);
     EXPECT_FLOAT_EQ(small.pixel(0, 0)[3], 0.25f);
     EXPECT_THROW(downsample(big, 3), Error);
+}
+
+TEST(Compositor, test05_bands_and_threads_give_the_plain_form_to_the_bit) {
+    // An image of several bands (16 rows each) with sparse masks, a NaN, a
+    // mask value above 1, polylines crossing bands, leaving the image and
+    // with a non-finite point; every width model, hard and soft, with and
+    // without fill or coverage; one thread and all of them.
+    std::mt19937 rng(21);
+    std::uniform_real_distribution<float> u01(0.0f, 1.0f);
+    const int W = 77, H = 61;
+    ImageRGBA fill(W, H);
+    for (size_t i = 0; i < size_t(W) * H * 4; ++i) fill.data()[i] = u01(rng);
+    Plane cover(W, H), m1(W, H), m2(W, H);
+    for (size_t i = 0; i < cover.size(); ++i) {
+        cover.data()[i] = u01(rng) * 1.2f - 0.1f;
+        if (rng() % 9 == 0) m1.data()[i] = u01(rng) * 1.3f;
+        if (rng() % 13 == 0) m2.data()[i] = u01(rng);
+    }
+    m1.at(5, 17) = NAN;
+    std::vector<Polyline> lines(4);
+    lines[0].points = {Vec2(-3.0f, 2.5f), Vec2(40.2f, 33.7f), Vec2(70.0f, 12.0f), Vec2(80.0f, 70.0f)};
+    lines[1].points = {Vec2(30.5f, 30.5f)};
+    lines[2].points = {Vec2(10.0f, 15.9f), Vec2(10.0f, 16.1f), Vec2(NAN, 3.0f), Vec2(60.0f, 47.5f)};
+    lines[3].points = {Vec2(3.0f, 60.0f), Vec2(74.0f, 1.0f)};
+    for (float width : {0.0f, 0.6f, 1.0f, 1.5f, 4.5f, 9.0f})
+        for (bool antialias : {true, false})
+            for (int inputs = 0; inputs < 3; ++inputs) {
+                CompositeInput in;
+                in.fill = inputs == 2 ? nullptr : &fill;
+                in.coverage = inputs == 1 ? nullptr : &cover;
+                in.edge_masks = {&m1, nullptr, &m2};
+                in.lines = &lines;
+                in.line_style.antialias = antialias;
+                in.line_style.color = Vec3(0.2f, 0.5f, 0.9f);
+                in.background = Vec4(0.9f, 0.8f, 0.3f, 0.4f);
+                in.line_width_px = width;
+                const Plane ref_lines = reference_coverage(in, W, H);
+                const ImageRGBA ref = reference_composite(in, W, H);
+                for (int threads : {1, 2, 3}) {
+                    tbb::task_arena arena(threads);
+                    arena.execute([&] {
+                        const Plane got_lines = line_coverage(in);
+                        EXPECT_TRUE(same_bits(got_lines.data(), ref_lines.data(), ref_lines.size()))
+                            << "width " << width << " antialias " << antialias << " threads " << threads;
+                        const ImageRGBA got = composite(in);
+                        EXPECT_TRUE(same_bits(got.data(), ref.data(), size_t(W) * H * 4))
+                            << "width " << width << " antialias " << antialias << " inputs " << inputs;
+                        if (in.fill) {  // in place over a copy of the fill
+                            ImageRGBA inplace(W, H);
+                            std::copy_n(fill.data(), size_t(W) * H * 4, inplace.data());
+                            CompositeInput own = in;
+                            own.fill = &inplace;
+                            composite(own, inplace);
+                            EXPECT_TRUE(same_bits(inplace.data(), ref.data(), size_t(W) * H * 4))
+                                << "in place, width " << width;
+                        }
+                    });
+                }
+            }
+    ImageRGBA wrong(W, H + 1);
+    CompositeInput in;
+    in.fill = &fill;
+    EXPECT_THROW(composite(in, wrong), Error);
+}
+
+TEST(Compositor, test06_downsample_by_one_is_the_image) {
+    ImageRGBA big(3, 2);
+    for (int i = 0; i < 24; ++i) big.data()[i] = 0.1f * float(i % 7);
+    const ImageRGBA copy = downsample(big, 1);
+    EXPECT_TRUE(same_bits(copy.data(), big.data(), 24));
+    EXPECT_NE(copy.data(), big.data());
+    const float* storage = big.data();
+    const ImageRGBA moved = downsample(std::move(big), 1);
+    EXPECT_EQ(moved.data(), storage);  // no copy
 }
 
 TEST(Svg, test01_polylines_written_with_style) {

@@ -31,9 +31,15 @@ Plane line_coverage(const CompositeInput& input);
 // out = lines over (fill over background), straight (not premultiplied)
 // RGBA; alpha = line + (coverage + bg.a (1 - coverage)) (1 - line).
 ImageRGBA composite(const CompositeInput& input);
+// The same into `out`, which has the image's size and may be *input.fill
+// itself (composited in place, without a new image). Throws toonkit::Error
+// for another size.
+void composite(const CompositeInput& input, ImageRGBA& out);
 
 // Box-filters a working-resolution image down by `factor` per axis
-// (averaging premultiplied colour).
+// (averaging premultiplied colour). Factor 1 gives the image as it is (the
+// rvalue overload then returns it without a copy).
 ImageRGBA downsample(const ImageRGBA& big, int factor);
+ImageRGBA downsample(ImageRGBA&& big, int factor);
 
 }  // namespace toonkit
