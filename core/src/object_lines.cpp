@@ -1,14 +1,31 @@
 // Object-space lines (object_lines.h): welded edge adjacency, classification,
 // near-plane clipping, visibility against the G-buffer depth, chaining.
+//
+// The adjacency (welded vertices, each edge with its faces) depends only on
+// the mesh's positions and indices, so it is built once per mesh content and
+// kept in a process-wide cache keyed on a fingerprint of those arrays: every
+// way of editing a mesh (C++, Python) changes the fingerprint, so no edit can
+// reuse a stale entry. The per-frame work (points to camera space, faces'
+// facing and normals, classification, visibility sampling) runs in parallel
+// over fixed blocks whose results are joined in block order, so the output is
+// the same for any thread count; chaining is serial.
 #include "toonkit/object_lines.h"
 
 #include "toonkit/error.h"
+#include "toonkit/image.h"
 #include "toonkit/raster.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_sort.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <unordered_map>
+#include <list>
+#include <map>
+#include <memory>
+#include <mutex>
 
 namespace toonkit {
 
@@ -23,6 +40,347 @@ const char* to_string(ObjectEdgeKind kind) {
 
 namespace {
 
+// ---------------------------------------------------------------------------
+// Mesh topology, cached by content.
+
+// Arrays of a mesh's size, on huge pages where large: first touches of fresh
+// 4 KiB pages cost more than the work on them here (image.h's PixelAllocator).
+template <typename T>
+using MeshArray = std::vector<T, PixelAllocator<T>>;
+
+// What a mesh's positions and indices hash to, with their sizes.
+struct MeshKey {
+    uint64_t fingerprint = 0;
+    size_t positions = 0, indices = 0;
+    bool operator==(const MeshKey&) const = default;
+};
+
+constexpr uint64_t kMul1 = 0x9E3779B97F4A7C15ull, kMul2 = 0xC2B2AE3D27D4EB4Full;
+
+uint64_t mix64(uint64_t h) {
+    h ^= h >> 33;
+    h *= kMul2;
+    h ^= h >> 29;
+    return h;
+}
+
+// 64-bit hash of a byte range. Each 8-byte word goes through a bijective step
+// of one of four lanes, so changing one word always changes its lane; the
+// range is split into fixed chunks hashed in parallel and joined in order
+// (the same value for any thread count).
+uint64_t hash_bytes(const void* data, size_t size) {
+    constexpr size_t kChunk = size_t(1) << 20;
+    const auto* bytes = static_cast<const unsigned char*>(data);
+    const size_t chunks = (size + kChunk - 1) / kChunk;
+    std::vector<uint64_t> chunk_hash(chunks);
+    tbb::parallel_for(size_t(0), chunks, [&](size_t c) {
+        const unsigned char* p = bytes + c * kChunk;
+        const size_t n = std::min(kChunk, size - c * kChunk);
+        uint64_t lane[4] = {kMul1, kMul2, ~kMul1, ~kMul2};
+        size_t i = 0;
+        for (; i + 32 <= n; i += 32)
+            for (int k = 0; k < 4; ++k) {
+                uint64_t w;
+                std::memcpy(&w, p + i + 8 * k, 8);
+                lane[k] = mix64((lane[k] ^ w) * kMul1);
+            }
+        for (int k = 0; i < n; i += 8, k = (k + 1) % 4) {
+            uint64_t w = 0;
+            std::memcpy(&w, p + i, std::min<size_t>(8, n - i));
+            lane[k] = mix64((lane[k] ^ w) * kMul1);
+        }
+        uint64_t h = n;
+        for (uint64_t l : lane) h = mix64((h ^ l) * kMul2);
+        chunk_hash[c] = h;
+    });
+    uint64_t h = size;
+    for (uint64_t c : chunk_hash) h = mix64((h ^ c) * kMul1);
+    return h;
+}
+
+MeshKey key_of(const Mesh& mesh) {
+    MeshKey key;
+    key.positions = mesh.positions.size();
+    key.indices = mesh.indices.size();
+    key.fingerprint = mix64(hash_bytes(mesh.positions.data(), mesh.positions.size() * sizeof(Vec3)) * kMul1 ^
+                            hash_bytes(mesh.indices.data(), mesh.indices.size() * sizeof(uint32_t)));
+    return key;
+}
+
+// Per-triangle flags of one view.
+constexpr uint8_t kFaceValid = 1;  // has edges and a nonzero camera-space normal
+constexpr uint8_t kFaceFront = 2;  // faces the camera
+
+// One instance of a mesh seen from one camera: its welded points in camera
+// space and its faces' flags and unit normals (normals only once a crease
+// call asked for them). A pure function of the mesh's content and the view,
+// so the three kinds of a frame compute it once and share it.
+struct ViewGeometry {
+    bool valid = false;
+    DMat4 to_camera{1.0};
+    bool perspective = true;
+    bool has_normals = false;
+    MeshArray<DVec3> points;  // welded vertex -> camera space
+    MeshArray<uint8_t> face;  // kFaceValid | kFaceFront
+    MeshArray<DVec3> normal;  // per triangle, when has_normals
+
+    bool shows(const DMat4& m, bool persp) const { return valid && persp == perspective && m == to_camera; }
+    size_t bytes() const {
+        return (points.capacity() + normal.capacity()) * sizeof(DVec3) + face.capacity();
+    }
+};
+
+// The view geometries of one mesh kept for reuse (their memory too, so a
+// frame does not page-fault fresh buffers in). A caller takes one for itself
+// and gives it back, so concurrent calls never share one.
+class ViewPool {
+public:
+    std::unique_ptr<ViewGeometry> take(const DMat4& to_camera, bool perspective) {
+        std::lock_guard<std::mutex> lock(m_mutex);
+        if (m_views.empty()) return std::make_unique<ViewGeometry>();
+        auto it = std::find_if(m_views.begin(), m_views.end(),
+                               [&](const auto& v) { return v->shows(to_camera, perspective); });
+        if (it == m_views.end()) it = m_views.end() - 1;  // the least recently used, to refill
+        std::unique_ptr<ViewGeometry> view = std::move(*it);
+        m_views.erase(it);
+        return view;
+    }
+
+    void give_back(std::unique_ptr<ViewGeometry> view) {
+        std::lock_guard<std::mutex> lock(m_mutex);
+        m_views.insert(m_views.begin(), std::move(view));
+        // Keep a few views (several instances of one mesh), at least one.
+        size_t bytes = 0, keep = 0;
+        while (keep < m_views.size() && keep < kMaxViews && (keep == 0 || bytes + m_views[keep]->bytes() <= kMaxBytes))
+            bytes += m_views[keep++]->bytes();
+        m_views.erase(m_views.begin() + std::ptrdiff_t(keep), m_views.end());
+    }
+
+private:
+    static constexpr size_t kMaxViews = 4, kMaxBytes = size_t(128) << 20;
+    std::mutex m_mutex;
+    std::vector<std::unique_ptr<ViewGeometry>> m_views;  // most recently given back first
+};
+
+// A mesh welded by position (bit-identical coordinates are one vertex, so a
+// cube with split normals is one closed surface) and its edges, each with the
+// triangles that use it.
+struct MeshTopology {
+    // position -> welded vertex; welded vertices are numbered in the order of
+    // their first position, as a map filled in position order would number them
+    MeshArray<uint32_t> welded;
+    MeshArray<uint32_t> first_position;  // welded vertex -> its first position
+    // Edges between welded vertices a < b as (a << 32) | b, ascending; the
+    // triangles of edge e are edge_faces[edge_face_begin[e] .. edge_face_begin[e + 1]),
+    // ascending. Triangles with an index out of range or two corners welded
+    // together have no edges.
+    MeshArray<uint64_t> edges;
+    MeshArray<uint32_t> edge_face_begin;
+    MeshArray<uint32_t> edge_faces;
+    // Views of this mesh kept for the next call (not counted in bytes()).
+    mutable ViewPool views;
+
+    size_t bytes() const {
+        return (welded.size() + first_position.size() + edge_face_begin.size() + edge_faces.size()) *
+                   sizeof(uint32_t) +
+               edges.size() * sizeof(uint64_t);
+    }
+};
+
+void weld(const Mesh& mesh, MeshTopology& topology) {
+    const size_t n = mesh.positions.size();
+    struct Entry {
+        uint32_t bits[3];
+        uint32_t position;
+        bool operator<(const Entry& o) const {
+            for (int k = 0; k < 3; ++k)
+                if (bits[k] != o.bits[k]) return bits[k] < o.bits[k];
+            return position < o.position;
+        }
+    };
+    MeshArray<Entry> sorted(n);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, n), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t i = r.begin(); i != r.end(); ++i) {
+            std::memcpy(sorted[i].bits, &mesh.positions[i], sizeof sorted[i].bits);
+            sorted[i].position = uint32_t(i);
+        }
+    });
+    // Entries are unique (the position breaks ties), so the order is too.
+    tbb::parallel_sort(sorted.begin(), sorted.end());
+    auto same_point = [&](size_t i, size_t j) {
+        return std::memcmp(sorted[i].bits, sorted[j].bits, sizeof sorted[i].bits) == 0;
+    };
+    // Each group of equal points starts with its first position; number the
+    // groups by that position.
+    MeshArray<uint8_t> is_first(n, 0);
+    for (size_t i = 0; i < n; ++i)
+        if (i == 0 || !same_point(i, i - 1)) is_first[sorted[i].position] = 1;
+    MeshArray<uint32_t> id_of_first(n, 0);
+    uint32_t count = 0;
+    for (size_t p = 0; p < n; ++p)
+        if (is_first[p]) id_of_first[p] = count++;
+    topology.welded.resize(n);
+    topology.first_position.resize(count);
+    uint32_t id = 0;
+    for (size_t i = 0; i < n; ++i) {
+        if (i == 0 || !same_point(i, i - 1)) {
+            id = id_of_first[sorted[i].position];
+            topology.first_position[id] = sorted[i].position;
+        }
+        topology.welded[sorted[i].position] = id;
+    }
+}
+
+// The welded corners of triangle t, or false when it has no edges.
+bool welded_corners(const Mesh& mesh, const MeshArray<uint32_t>& welded, size_t t, uint32_t v[3]) {
+    for (int k = 0; k < 3; ++k) {
+        const uint32_t index = mesh.indices[3 * t + k];
+        if (index >= welded.size()) return false;
+        v[k] = welded[index];
+    }
+    return v[0] != v[1] && v[1] != v[2] && v[2] != v[0];
+}
+
+void build_edges(const Mesh& mesh, MeshTopology& topology) {
+    const size_t vertices = topology.first_position.size(), triangles = mesh.triangle_count();
+    // Half-edges bucketed by their lower vertex (a counting sort, in triangle
+    // order), each entry (b << 32) | t; then each bucket sorted by (b, t).
+    MeshArray<uint32_t> bucket(vertices + 1, 0);
+    for (size_t t = 0; t < triangles; ++t) {
+        uint32_t v[3];
+        if (!welded_corners(mesh, topology.welded, t, v)) continue;
+        for (int k = 0; k < 3; ++k) ++bucket[std::min(v[k], v[(k + 1) % 3]) + 1];
+    }
+    for (size_t a = 0; a < vertices; ++a) bucket[a + 1] += bucket[a];
+    MeshArray<uint64_t> half_edges(bucket[vertices]);
+    {
+        MeshArray<uint32_t> fill(bucket.begin(), bucket.end() - 1);
+        for (size_t t = 0; t < triangles; ++t) {
+            uint32_t v[3];
+            if (!welded_corners(mesh, topology.welded, t, v)) continue;
+            for (int k = 0; k < 3; ++k) {
+                const uint32_t a = v[k], b = v[(k + 1) % 3];
+                half_edges[fill[std::min(a, b)]++] = (uint64_t(std::max(a, b)) << 32) | uint32_t(t);
+            }
+        }
+    }
+    // Sort each bucket and count its edges (runs of one b).
+    MeshArray<uint32_t> edge_begin(vertices + 1, 0);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, vertices), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t a = r.begin(); a != r.end(); ++a) {
+            const auto first = half_edges.begin() + bucket[a], last = half_edges.begin() + bucket[a + 1];
+            std::sort(first, last);
+            uint32_t edges = 0;
+            for (auto it = first; it != last; ++it)
+                if (it == first || (*it >> 32) != (*(it - 1) >> 32)) ++edges;
+            edge_begin[a + 1] = edges;
+        }
+    });
+    for (size_t a = 0; a < vertices; ++a) edge_begin[a + 1] += edge_begin[a];
+    const size_t edges = edge_begin[vertices];
+    topology.edges.resize(edges);
+    topology.edge_face_begin.resize(edges + 1);
+    topology.edge_faces.resize(half_edges.size());
+    topology.edge_face_begin[edges] = uint32_t(half_edges.size());
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, vertices), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t a = r.begin(); a != r.end(); ++a) {
+            uint32_t e = edge_begin[a];
+            for (uint32_t i = bucket[a]; i < bucket[a + 1]; ++i) {
+                const uint32_t b = uint32_t(half_edges[i] >> 32);
+                if (i == bucket[a] || b != uint32_t(half_edges[i - 1] >> 32)) {
+                    topology.edges[e] = (uint64_t(a) << 32) | b;
+                    topology.edge_face_begin[e] = i;
+                    ++e;
+                }
+                topology.edge_faces[i] = uint32_t(half_edges[i]);
+            }
+        }
+    });
+}
+
+std::shared_ptr<const MeshTopology> build_topology(const Mesh& mesh) {
+    if (mesh.positions.size() >= (size_t(1) << 32) || mesh.triangle_count() >= (size_t(1) << 32))
+        throw Error(located(mesh.name, "object lines", "more than 2^32 - 1 vertices or triangles"));
+    auto topology = std::make_shared<MeshTopology>();
+    weld(mesh, *topology);
+    build_edges(mesh, *topology);
+    return topology;
+}
+
+// Topologies of recently used meshes, least recently used dropped first once
+// they hold more than kBudget bytes. A miss builds outside the lock (two
+// threads missing the same mesh at once both build; one result is kept), so
+// no thread waits on another's build.
+class TopologyCache {
+public:
+    static TopologyCache& global() {
+        static TopologyCache cache;
+        return cache;
+    }
+
+    std::shared_ptr<const MeshTopology> get(const Mesh& mesh) {
+        const MeshKey key = key_of(mesh);
+        {
+            std::lock_guard<std::mutex> lock(m_mutex);
+            if (auto found = find_locked(key)) {
+                ++m_stats.hits;
+                return found;
+            }
+        }
+        std::shared_ptr<const MeshTopology> built = build_topology(mesh);
+        std::lock_guard<std::mutex> lock(m_mutex);
+        ++m_stats.builds;
+        if (auto found = find_locked(key)) return found;
+        m_entries.push_front({key, built});
+        m_bytes += built->bytes();
+        while (m_entries.size() > 1 && m_bytes > kBudget) {
+            m_bytes -= m_entries.back().topology->bytes();
+            m_entries.pop_back();
+        }
+        return built;
+    }
+
+    ObjectLineCacheStats stats() {
+        std::lock_guard<std::mutex> lock(m_mutex);
+        ObjectLineCacheStats s = m_stats;
+        s.meshes = m_entries.size();
+        s.bytes = m_bytes;
+        return s;
+    }
+
+    void clear() {
+        std::lock_guard<std::mutex> lock(m_mutex);
+        m_entries.clear();
+        m_bytes = 0;
+        m_stats = {};
+    }
+
+private:
+    static constexpr size_t kBudget = size_t(512) << 20;
+
+    struct Entry {
+        MeshKey key;
+        std::shared_ptr<const MeshTopology> topology;
+    };
+
+    std::shared_ptr<const MeshTopology> find_locked(const MeshKey& key) {
+        for (auto it = m_entries.begin(); it != m_entries.end(); ++it)
+            if (it->key == key) {
+                m_entries.splice(m_entries.begin(), m_entries, it);
+                return it->topology;
+            }
+        return nullptr;
+    }
+
+    std::mutex m_mutex;
+    std::list<Entry> m_entries;  // most recently used first
+    size_t m_bytes = 0;
+    ObjectLineCacheStats m_stats;
+};
+
+// ---------------------------------------------------------------------------
+// Per frame: projection, visibility, chaining.
+
 // Camera space to working pixels, as the rasterizer maps them.
 struct Projector {
     bool perspective = true;
@@ -36,17 +394,11 @@ struct Projector {
     }
 };
 
-struct PositionKey {
-    uint32_t bits[3];
-    bool operator==(const PositionKey& o) const { return std::memcmp(bits, o.bits, sizeof bits) == 0; }
-};
-struct PositionHash {
-    size_t operator()(const PositionKey& k) const {
-        uint64_t h = 1469598103934665603ull;
-        for (uint32_t b : k.bits) h = (h ^ b) * 1099511628211ull;
-        return size_t(h);
-    }
-};
+// A chain node made for one piece's end alone (a near-plane cut or the end of
+// a visible run inside an edge); numbered once the pieces are joined.
+constexpr uint64_t kFreshNode = ~uint64_t(0);
+// Numbers of fresh nodes start here, above every welded vertex's node.
+constexpr uint64_t kFreshBase = uint64_t(1) << 62;
 
 // A visible straight piece between two chain nodes.
 struct Piece {
@@ -67,18 +419,16 @@ public:
     PieceCollector(const Plane& z, const Projector& proj, float tolerance, std::vector<Piece>& out)
         : m_z(z), m_proj(proj), m_tolerance(tolerance), m_out(out) {}
 
-    uint64_t fresh_node() { return m_next_fresh++; }
-
     // The camera-space segment c0-c1 between chain nodes n0 and n1.
     void add(DVec3 c0, DVec3 c1, uint64_t n0, uint64_t n1) {
         const double d0 = -c0.z, d1 = -c1.z;
         if (d0 < m_proj.znear && d1 < m_proj.znear) return;
         if (d0 < m_proj.znear) {
             c0 = c0 + (c1 - c0) * ((m_proj.znear - d0) / (d1 - d0));
-            n0 = fresh_node();
+            n0 = kFreshNode;
         } else if (d1 < m_proj.znear) {
             c1 = c0 + (c1 - c0) * ((m_proj.znear - d0) / (d1 - d0));
-            n1 = fresh_node();
+            n1 = kFreshNode;
         }
         const Vec2 p0 = m_proj.pixel(c0), p1 = m_proj.pixel(c1);
         const double w0 = m_proj.w(c0), w1 = m_proj.w(c1);
@@ -98,8 +448,8 @@ public:
                 const bool whole = run_start == 0 && run_end == n;
                 if (run_end > run_start && (whole || run_end - run_start >= 4)) {
                     Piece piece;
-                    piece.node[0] = run_start == 0 ? n0 : fresh_node();
-                    piece.node[1] = run_end == n ? n1 : fresh_node();
+                    piece.node[0] = run_start == 0 ? n0 : kFreshNode;
+                    piece.node[1] = run_end == n ? n1 : kFreshNode;
                     piece.point[0] = glm::mix(p0, p1, float(run_start) / n);
                     piece.point[1] = glm::mix(p0, p1, float(run_end) / n);
                     m_out.push_back(piece);
@@ -125,17 +475,29 @@ private:
     const Projector& m_proj;
     float m_tolerance;
     std::vector<Piece>& m_out;
-    uint64_t m_next_fresh = uint64_t(1) << 62;  // above every vertex node
 };
 
 // Pieces into polylines: walks start at nodes that do not continue a chain
 // (degree other than 2), then what is left are closed loops.
 std::vector<Polyline> chain(const std::vector<Piece>& pieces, const char* kind) {
-    std::unordered_map<uint64_t, std::vector<uint32_t>> at;
-    for (uint32_t i = 0; i < pieces.size(); ++i) {
-        at[pieces[i].node[0]].push_back(i);
-        at[pieces[i].node[1]].push_back(i);
+    // Piece ends e = 2 * piece + side, grouped by node; a group lists its ends
+    // in ascending order (its pieces in piece order).
+    const size_t ends = 2 * pieces.size();
+    std::vector<std::pair<uint64_t, uint32_t>> by_node(ends);
+    for (uint32_t e = 0; e < ends; ++e) by_node[e] = {pieces[e / 2].node[e % 2], e};
+    tbb::parallel_sort(by_node.begin(), by_node.end());
+    std::vector<uint32_t> group_start(ends), group_size(ends);
+    for (size_t i = 0; i < ends;) {
+        size_t j = i;
+        while (j < ends && by_node[j].first == by_node[i].first) ++j;
+        for (size_t k = i; k < j; ++k) {
+            group_start[by_node[k].second] = uint32_t(i);
+            group_size[by_node[k].second] = uint32_t(j - i);
+        }
+        i = j;
     }
+    auto piece_in_group = [&](uint32_t end, uint32_t k) { return by_node[group_start[end] + k].second / 2; };
+
     std::vector<uint8_t> used(pieces.size(), 0);
     std::vector<Polyline> out;
     auto walk = [&](uint64_t node, uint32_t first) {
@@ -150,25 +512,167 @@ std::vector<Polyline> chain(const std::vector<Piece>& pieces, const char* kind) 
             const int side = q.node[0] == node ? 1 : 0;
             line.points.push_back(q.point[side]);
             node = q.node[side];
-            const std::vector<uint32_t>& next = at[node];
-            if (next.size() != 2) break;
-            const uint32_t other = next[0] == piece ? next[1] : next[0];
+            const uint32_t end = 2 * piece + uint32_t(side);
+            if (group_size[end] != 2) break;
+            const uint32_t other = piece_in_group(end, 0) == piece ? piece_in_group(end, 1) : piece_in_group(end, 0);
             if (used[other]) break;
             piece = other;
         }
         out.push_back(std::move(line));
     };
     // Deterministic order: start nodes in piece order.
-    for (uint32_t i = 0; i < pieces.size(); ++i)
-        for (int side = 0; side < 2; ++side) {
-            const uint64_t node = pieces[i].node[side];
-            if (at[node].size() == 2) continue;
-            for (uint32_t piece : at[node])
-                if (!used[piece]) walk(node, piece);
+    for (uint32_t end = 0; end < ends; ++end) {
+        if (group_size[end] == 2) continue;
+        for (uint32_t k = 0; k < group_size[end]; ++k) {
+            const uint32_t piece = piece_in_group(end, k);
+            if (!used[piece]) walk(pieces[end / 2].node[end % 2], piece);
         }
+    }
     for (uint32_t i = 0; i < pieces.size(); ++i)
         if (!used[i]) walk(pieces[i].node[0], i);
     return out;
+}
+
+// Fixed block sizes: work is split the same way for any thread count.
+constexpr size_t kFaceBlock = 16384, kEdgeBlock = 4096;
+
+// Triangle t's camera-space normal (not unit; zero when its corners are in
+// line), or false when it has no edges.
+bool face_normal(const Mesh& mesh, const MeshTopology& topology, const MeshArray<DVec3>& points, bool mirrored,
+                 size_t t, DVec3& n, uint32_t& corner) {
+    uint32_t v[3];
+    if (!welded_corners(mesh, topology.welded, t, v)) return false;
+    n = glm::cross(points[v[1]] - points[v[0]], points[v[2]] - points[v[0]]);
+    if (mirrored) n = -n;
+    corner = v[0];
+    return true;
+}
+
+// Fills `view` with the instance's points and faces seen through to_camera,
+// and the faces' unit normals when asked for (or later, by add_normals).
+void compute_view(const Mesh& mesh, const MeshTopology& topology, const DMat4& to_camera, bool perspective,
+                  bool normals, ViewGeometry& view) {
+    view.valid = false;
+    const size_t vertices = topology.first_position.size(), triangles = mesh.triangle_count();
+    view.points.resize(vertices);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, vertices), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t v = r.begin(); v != r.end(); ++v)
+            view.points[v] = DVec3(to_camera * glm::dvec4(DVec3(mesh.positions[topology.first_position[v]]), 1.0));
+    });
+    const bool mirrored = glm::determinant(glm::dmat3(to_camera)) < 0.0;
+    view.face.resize(triangles);
+    view.normal.resize(normals ? triangles : 0);
+    tbb::parallel_for(
+        tbb::blocked_range<size_t>(0, triangles, kFaceBlock),
+        [&](const tbb::blocked_range<size_t>& r) {
+            for (size_t t = r.begin(); t != r.end(); ++t) {
+                DVec3 n;
+                uint32_t corner;
+                view.face[t] = 0;
+                if (!face_normal(mesh, topology, view.points, mirrored, t, n, corner)) continue;
+                // len > 0 exactly when |n|^2 > 0; the root only for the normal.
+                if (!(glm::dot(n, n) > 0.0)) continue;
+                if (normals) view.normal[t] = n / glm::length(n);
+                const bool front = perspective ? glm::dot(n, -view.points[corner]) > 0.0 : n.z > 0.0;
+                view.face[t] = kFaceValid | (front ? kFaceFront : 0);
+            }
+        },
+        tbb::simple_partitioner());
+    view.to_camera = to_camera;
+    view.perspective = perspective;
+    view.has_normals = normals;
+    view.valid = true;
+}
+
+// The unit normals of a view computed without them.
+void add_normals(const Mesh& mesh, const MeshTopology& topology, ViewGeometry& view) {
+    const size_t triangles = mesh.triangle_count();
+    const bool mirrored = glm::determinant(glm::dmat3(view.to_camera)) < 0.0;
+    view.normal.resize(triangles);
+    tbb::parallel_for(
+        tbb::blocked_range<size_t>(0, triangles, kFaceBlock),
+        [&](const tbb::blocked_range<size_t>& r) {
+            for (size_t t = r.begin(); t != r.end(); ++t) {
+                DVec3 n;
+                uint32_t corner;
+                if (!(view.face[t] & kFaceValid) || !face_normal(mesh, topology, view.points, mirrored, t, n, corner))
+                    continue;
+                view.normal[t] = n / glm::length(n);
+            }
+        },
+        tbb::simple_partitioner());
+    view.has_normals = true;
+}
+
+// One instance's selected, visible pieces (in edge order) into `pieces`.
+void instance_pieces(const Mesh& mesh, const Instance& instance, const MeshTopology& topology,
+                     const DMat4& world_to_camera, const Projector& proj, const Plane& depth, ObjectEdgeKind kind,
+                     const ObjectLineOptions& options, uint64_t node_base, std::vector<Piece>& pieces,
+                     ObjectLineStats& counts) {
+    const DMat4 to_camera = world_to_camera * DMat4(instance.object_to_world);
+    const double cos_crease = std::cos(M_PI - double(options.crease_angle_deg) * M_PI / 180.0);
+    const size_t triangles = mesh.triangle_count();
+    const bool need_normals = kind == ObjectEdgeKind::Crease;
+    std::unique_ptr<ViewGeometry> view_holder = topology.views.take(to_camera, proj.perspective);
+    ViewGeometry& view = *view_holder;
+    if (!view.shows(to_camera, proj.perspective))
+        compute_view(mesh, topology, to_camera, proj.perspective, need_normals, view);
+    else if (need_normals && !view.has_normals)
+        add_normals(mesh, topology, view);
+    const MeshArray<DVec3>& points = view.points;
+    const MeshArray<uint8_t>& face = view.face;
+    const MeshArray<DVec3>& normal = view.normal;
+
+    auto material_of = [&](uint32_t t) {
+        return mesh.triangle_materials.size() == triangles ? mesh.triangle_materials[t] : instance.material;
+    };
+    // Classify and sample each block of edges; blocks are joined in order.
+    const size_t edges = topology.edges.size(), blocks = (edges + kEdgeBlock - 1) / kEdgeBlock;
+    std::vector<std::vector<Piece>> block_pieces(blocks);
+    std::vector<ObjectLineStats> block_counts(blocks);
+    tbb::parallel_for(size_t(0), blocks, [&](size_t block) {
+        PieceCollector collector(depth, proj, options.depth_tolerance, block_pieces[block]);
+        ObjectLineStats& c = block_counts[block];
+        const size_t last = std::min(edges, (block + 1) * kEdgeBlock);
+        for (size_t e = block * kEdgeBlock; e < last; ++e) {
+            // The edge's first two faces valid in this frame, and how many there are.
+            uint32_t f[2] = {0, 0};
+            size_t faces = 0;
+            for (uint32_t i = topology.edge_face_begin[e]; i < topology.edge_face_begin[e + 1]; ++i) {
+                const uint32_t t = topology.edge_faces[i];
+                if (!(face[t] & kFaceValid)) continue;
+                if (faces < 2) f[faces] = t;
+                ++faces;
+            }
+            if (faces == 0) continue;
+            const uint32_t f0 = f[0], f1 = faces > 1 ? f[1] : f0;
+            bool selected = false;
+            switch (kind) {
+                case ObjectEdgeKind::Silhouette:
+                    selected = faces == 2 && (face[f0] & kFaceFront) != (face[f1] & kFaceFront);
+                    break;
+                case ObjectEdgeKind::Crease:
+                    selected = faces == 2 && glm::dot(normal[f0], normal[f1]) < cos_crease;
+                    break;
+                case ObjectEdgeKind::Border:
+                    selected = faces == 1 || (options.material_boundaries && faces == 2 &&
+                                              material_of(f0) != material_of(f1));
+                    break;
+            }
+            ++c.edges;
+            if (selected) {
+                ++c.selected;
+                const uint32_t a = uint32_t(topology.edges[e] >> 32), b = uint32_t(topology.edges[e]);
+                collector.add(points[a], points[b], node_base + a, node_base + b);
+            }
+        }
+    });
+    topology.views.give_back(std::move(view_holder));
+    for (size_t block = 0; block < blocks; ++block) {
+        counts.edges += block_counts[block].edges;
+        counts.selected += block_counts[block].selected;
+        pieces.insert(pieces.end(), block_pieces[block].begin(), block_pieces[block].end());
+    }
 }
 
 }  // namespace
@@ -185,90 +689,33 @@ std::vector<Polyline> object_lines(const Scene& scene, const Camera& camera, con
     proj.sx = projection[0][0];
     proj.sy = projection[1][1];
     proj.znear = camera.znear;
-    const double cos_crease = std::cos(M_PI - double(options.crease_angle_deg) * M_PI / 180.0);
     const DMat4 world_to_camera = glm::inverse(DMat4(camera.camera_to_world));
 
     std::vector<Piece> pieces;
-    PieceCollector collector(depth, proj, options.depth_tolerance, pieces);
     ObjectLineStats counts;
     uint64_t node_base = 0;
+    // Each mesh's topology looked up once per call, however many instances use it.
+    std::map<uint32_t, std::shared_ptr<const MeshTopology>> topologies;
     for (const Instance& instance : scene.instances) {
         if (instance.mesh >= scene.meshes.size()) continue;
         const Mesh& mesh = scene.meshes[instance.mesh];
-        const DMat4 to_camera = world_to_camera * DMat4(instance.object_to_world);
-        const bool mirrored = glm::determinant(glm::dmat3(to_camera)) < 0.0;
-
-        // Weld by object-space position.
-        std::unordered_map<PositionKey, uint32_t, PositionHash> weld;
-        std::vector<uint32_t> welded(mesh.positions.size());
-        std::vector<DVec3> points;
-        for (size_t i = 0; i < mesh.positions.size(); ++i) {
-            PositionKey key;
-            std::memcpy(key.bits, &mesh.positions[i], sizeof key.bits);
-            auto [it, fresh] = weld.try_emplace(key, uint32_t(points.size()));
-            if (fresh) points.push_back(DVec3(to_camera * glm::dvec4(DVec3(mesh.positions[i]), 1.0)));
-            welded[i] = it->second;
-        }
-
-        // Faces: camera-space normal and facing; half-edges sorted by edge.
-        const size_t triangles = mesh.triangle_count();
-        std::vector<DVec3> normal(triangles);
-        std::vector<uint8_t> front(triangles);
-        std::vector<std::pair<uint64_t, uint32_t>> half_edges;
-        half_edges.reserve(triangles * 3);
-        for (size_t t = 0; t < triangles; ++t) {
-            uint32_t v[3];
-            bool ok = true;
-            for (int k = 0; k < 3; ++k) {
-                const uint32_t index = mesh.indices[3 * t + k];
-                ok = ok && index < welded.size();
-                v[k] = ok ? welded[index] : 0;
-            }
-            if (!ok || v[0] == v[1] || v[1] == v[2] || v[2] == v[0]) continue;
-            DVec3 n = glm::cross(points[v[1]] - points[v[0]], points[v[2]] - points[v[0]]);
-            if (mirrored) n = -n;
-            const double len = glm::length(n);
-            if (!(len > 0.0)) continue;
-            normal[t] = n / len;
-            front[t] = proj.perspective ? glm::dot(n, -points[v[0]]) > 0.0 : n.z > 0.0;
-            for (int k = 0; k < 3; ++k) {
-                const uint32_t a = v[k], b = v[(k + 1) % 3];
-                half_edges.push_back({(uint64_t(std::min(a, b)) << 32) | std::max(a, b), uint32_t(t)});
-            }
-        }
-        std::sort(half_edges.begin(), half_edges.end());
-        auto material_of = [&](uint32_t t) {
-            return mesh.triangle_materials.size() == triangles ? mesh.triangle_materials[t] : instance.material;
-        };
-        for (size_t i = 0; i < half_edges.size();) {
-            size_t j = i;
-            while (j < half_edges.size() && half_edges[j].first == half_edges[i].first) ++j;
-            const size_t faces = j - i;
-            const uint32_t f0 = half_edges[i].second, f1 = faces > 1 ? half_edges[i + 1].second : f0;
-            bool selected = false;
-            switch (kind) {
-                case ObjectEdgeKind::Silhouette: selected = faces == 2 && front[f0] != front[f1]; break;
-                case ObjectEdgeKind::Crease:
-                    selected = faces == 2 && glm::dot(normal[f0], normal[f1]) < cos_crease;
-                    break;
-                case ObjectEdgeKind::Border:
-                    selected = faces == 1 || (options.material_boundaries && faces == 2 &&
-                                              material_of(f0) != material_of(f1));
-                    break;
-            }
-            ++counts.edges;
-            if (selected) {
-                ++counts.selected;
-                const uint32_t a = uint32_t(half_edges[i].first >> 32), b = uint32_t(half_edges[i].first);
-                collector.add(points[a], points[b], node_base + a, node_base + b);
-            }
-            i = j;
-        }
-        node_base += points.size();
+        auto& topology = topologies[instance.mesh];
+        if (!topology) topology = TopologyCache::global().get(mesh);
+        instance_pieces(mesh, instance, *topology, world_to_camera, proj, depth, kind, options, node_base, pieces,
+                        counts);
+        node_base += topology->first_position.size();
     }
+    // Each fresh node is one piece's end alone: number it by that end.
+    for (size_t i = 0; i < pieces.size(); ++i)
+        for (int side = 0; side < 2; ++side)
+            if (pieces[i].node[side] == kFreshNode) pieces[i].node[side] = kFreshBase + 2 * i + uint64_t(side);
     counts.segments_visible = pieces.size();
     if (stats) *stats = counts;
     return chain(pieces, to_string(kind));
 }
+
+ObjectLineCacheStats object_line_cache_stats() { return TopologyCache::global().stats(); }
+
+void clear_object_line_cache() { TopologyCache::global().clear(); }
 
 }  // namespace toonkit

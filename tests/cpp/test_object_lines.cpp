@@ -15,6 +15,7 @@
 #include <glm/gtc/matrix_transform.hpp>
 
 #include <cmath>
+#include <thread>
 
 using namespace toonkit;
 
@@ -191,4 +192,84 @@ TEST(ObjectLines, test05_plugins_emit_their_kind) {
     BorderLines::create(default_params(BorderLines::info().params))->lines(ctx, out);
     EXPECT_EQ(out.size(), 1u);
     EXPECT_EQ(BorderLines::info().output, EdgeOutput::Lines);
+}
+
+namespace {
+
+bool same_lines(const std::vector<Polyline>& a, const std::vector<Polyline>& b) {
+    if (a.size() != b.size()) return false;
+    for (size_t i = 0; i < a.size(); ++i)
+        if (a[i].kind != b[i].kind || a[i].points != b[i].points) return false;
+    return true;
+}
+
+}  // namespace
+
+TEST(ObjectLines, test06_topology_built_once_for_every_kind_and_frame) {
+    const Scene scene = cube_and_plane();
+    const GBuffer g = render_depth(scene);
+    clear_object_line_cache();
+    for (int frame = 0; frame < 2; ++frame)
+        for (ObjectEdgeKind kind : {ObjectEdgeKind::Silhouette, ObjectEdgeKind::Crease, ObjectEdgeKind::Border})
+            object_lines(scene, scene.cameras[0], g, kind, {});
+    const ObjectLineCacheStats s = object_line_cache_stats();
+    EXPECT_EQ(s.builds, 2u);     // the cube and the plane
+    EXPECT_EQ(s.hits, 2u * 5u);  // then each again for the five other calls
+    EXPECT_EQ(s.meshes, 2u);
+    EXPECT_GT(s.bytes, 0u);
+    // A copy of the scene has the same meshes: nothing to build.
+    const Scene copy = scene;
+    object_lines(copy, copy.cameras[0], g, ObjectEdgeKind::Crease, {});
+    EXPECT_EQ(object_line_cache_stats().builds, 2u);
+}
+
+TEST(ObjectLines, test07_an_edited_mesh_is_not_served_stale_topology) {
+    Scene scene = cube_and_plane();
+    const GBuffer g = render_depth(scene);
+    clear_object_line_cache();
+    const auto before = object_lines(scene, scene.cameras[0], g, ObjectEdgeKind::Crease, {});
+    // Move one cube corner (all three split copies of it) well outward: the
+    // edges there stop being 90-degree creases, others change length.
+    Mesh& cube = scene.meshes[0];
+    const Vec3 corner = cube.positions[cube.indices[0]];
+    for (Vec3& p : cube.positions)
+        if (p == corner) p *= 1.6f;
+    const auto edited = object_lines(scene, scene.cameras[0], g, ObjectEdgeKind::Crease, {});
+    EXPECT_EQ(object_line_cache_stats().builds, 3u);  // cube, plane, edited cube
+    EXPECT_FALSE(same_lines(edited, before));
+    // What a fresh process would draw.
+    clear_object_line_cache();
+    EXPECT_TRUE(same_lines(edited, object_lines(scene, scene.cameras[0], g, ObjectEdgeKind::Crease, {})));
+
+    // An edit of the indices alone: split the cube's first corner off its
+    // neighbours (a new vertex at the same place would weld back, so move it
+    // a little): the faces there open, so the cube gets border edges.
+    const auto border_before = object_lines(scene, scene.cameras[0], g, ObjectEdgeKind::Border, {});
+    cube.positions.push_back(cube.positions[cube.indices[0]] + Vec3(1e-3f));
+    cube.normals.push_back(cube.normals[cube.indices[0]]);
+    cube.indices[0] = uint32_t(cube.positions.size() - 1);
+    ObjectLineStats stats;
+    const auto border_after = object_lines(scene, scene.cameras[0], g, ObjectEdgeKind::Border, {}, &stats);
+    EXPECT_FALSE(same_lines(border_after, border_before));
+    EXPECT_GT(stats.selected, 4u);  // the plane's rim and the opened faces' edges
+    clear_object_line_cache();
+    EXPECT_TRUE(same_lines(border_after, object_lines(scene, scene.cameras[0], g, ObjectEdgeKind::Border, {})));
+}
+
+TEST(ObjectLines, test08_concurrent_calls_agree_with_serial_ones) {
+    const Scene scene = cube_and_plane();
+    const GBuffer g = render_depth(scene);
+    const ObjectEdgeKind kinds[3] = {ObjectEdgeKind::Silhouette, ObjectEdgeKind::Crease, ObjectEdgeKind::Border};
+    std::vector<Polyline> serial[3];
+    clear_object_line_cache();
+    for (int k = 0; k < 3; ++k) serial[k] = object_lines(scene, scene.cameras[0], g, kinds[k], {});
+    for (int round = 0; round < 20; ++round) {
+        if (round % 2 == 0) clear_object_line_cache();  // builds racing, then views shared
+        std::vector<Polyline> got[6];
+        std::vector<std::thread> threads;
+        for (int i = 0; i < 6; ++i)
+            threads.emplace_back([&, i] { got[i] = object_lines(scene, scene.cameras[0], g, kinds[i % 3], {}); });
+        for (auto& t : threads) t.join();
+        for (int i = 0; i < 6; ++i) EXPECT_TRUE(same_lines(got[i], serial[i % 3])) << "round " << round << " call " << i;
+    }
 }

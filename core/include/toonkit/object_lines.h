@@ -22,6 +22,11 @@
 // shorter than 2 px that are not a whole edge are dropped (the 3x3 test sees
 // past an occluder's rim for about a pixel). Visible runs are chained
 // into polylines through shared (welded) vertices.
+//
+// The welded edge adjacency of a mesh is built once and kept in a process-wide
+// cache keyed on a fingerprint of the mesh's positions and indices, so later
+// frames and the other kinds reuse it and an edited mesh is rebuilt. Calls may
+// run concurrently; the output is the same for any thread count.
 #pragma once
 
 #include "toonkit/gbuffer.h"
@@ -52,5 +57,15 @@ struct ObjectLineStats {
 std::vector<Polyline> object_lines(const Scene& scene, const Camera& camera, const GBuffer& gbuffer,
                                    ObjectEdgeKind kind, const ObjectLineOptions& options,
                                    ObjectLineStats* stats = nullptr);
+
+// The topology cache, for tests and diagnostics.
+struct ObjectLineCacheStats {
+    size_t builds = 0;  // topologies built (misses) since the last clear
+    size_t hits = 0;    // lookups that reused one
+    size_t meshes = 0;  // topologies held now
+    size_t bytes = 0;   // their size
+};
+ObjectLineCacheStats object_line_cache_stats();
+void clear_object_line_cache();
 
 }  // namespace toonkit
