@@ -18,6 +18,7 @@
 #include <array>
 #include <cstring>
 #include <filesystem>
+#include <limits>
 #include <optional>
 
 namespace toonkit {
@@ -30,6 +31,32 @@ const char* mode_name(int mode) {
         case TINYGLTF_MODE_LINE_LOOP: return "line loop";
         case TINYGLTF_MODE_LINE_STRIP: return "line strip";
         default: return "unknown";
+    }
+}
+
+// The names the glTF JSON uses, for messages.
+std::string type_name(int type) {
+    switch (type) {
+        case TINYGLTF_TYPE_SCALAR: return "SCALAR";
+        case TINYGLTF_TYPE_VEC2: return "VEC2";
+        case TINYGLTF_TYPE_VEC3: return "VEC3";
+        case TINYGLTF_TYPE_VEC4: return "VEC4";
+        case TINYGLTF_TYPE_MAT2: return "MAT2";
+        case TINYGLTF_TYPE_MAT3: return "MAT3";
+        case TINYGLTF_TYPE_MAT4: return "MAT4";
+        default: return std::to_string(type);
+    }
+}
+
+std::string component_type_name(int component_type) {
+    switch (component_type) {
+        case TINYGLTF_COMPONENT_TYPE_BYTE: return "5120 (BYTE)";
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return "5121 (UNSIGNED_BYTE)";
+        case TINYGLTF_COMPONENT_TYPE_SHORT: return "5122 (SHORT)";
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: return "5123 (UNSIGNED_SHORT)";
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: return "5125 (UNSIGNED_INT)";
+        case TINYGLTF_COMPONENT_TYPE_FLOAT: return "5126 (FLOAT)";
+        default: return std::to_string(component_type);
     }
 }
 
@@ -195,7 +222,7 @@ private:
 
     // One accessor's elements, checked against its buffer view and buffer.
     struct Elements {
-        const unsigned char* data = nullptr;  // null: all zeros (no bufferView)
+        const unsigned char* data = nullptr;
         size_t stride = 0, count = 0;
         int component_type = 0;
         bool normalized = false;
@@ -207,36 +234,58 @@ private:
         const tinygltf::Accessor& accessor = m_model.accessors[index];
         if (accessor.sparse.isSparse) fail(where, "sparse accessors are not supported");
         if (accessor.type != type)
-            fail(where, "type " + std::to_string(accessor.type) + ", expected " + std::to_string(type));
-        if (std::find(component_types.begin(), component_types.end(), accessor.componentType) == component_types.end())
-            fail(where, "component type " + std::to_string(accessor.componentType) + " not allowed here");
+            fail(where, "type " + type_name(accessor.type) + ", expected " + type_name(type));
+        if (std::find(component_types.begin(), component_types.end(), accessor.componentType) == component_types.end()) {
+            std::string allowed;
+            for (int c : component_types) allowed += (allowed.empty() ? "" : ", ") + component_type_name(c);
+            fail(where, "componentType " + component_type_name(accessor.componentType) + " is not allowed here (" +
+                            allowed + ")");
+        }
         Elements out;
         out.count = accessor.count;
         out.component_type = accessor.componentType;
         out.normalized = accessor.normalized;
         const size_t element_size = size_t(tinygltf::GetComponentSizeInBytes(accessor.componentType)) *
                                     size_t(tinygltf::GetNumComponentsInType(accessor.type));
-        if (accessor.bufferView < 0) return out;  // glTF: an accessor without a view reads as zeros
+        // glTF reads an accessor without a view as zeros, to be filled by
+        // sparse values or an extension (Draco) that toonkit does not read:
+        // all its elements would be zero, and its count costs no bytes of the
+        // file, so a tiny file could ask for any number of them.
+        if (accessor.bufferView < 0)
+            fail(where, "no bufferView (an accessor of zeros; sparse accessors and compressed meshes are not supported)");
         if (size_t(accessor.bufferView) >= m_model.bufferViews.size())
             fail(where, "bufferView " + std::to_string(accessor.bufferView) + " out of range");
         const tinygltf::BufferView& view = m_model.bufferViews[accessor.bufferView];
         if (view.buffer < 0 || size_t(view.buffer) >= m_model.buffers.size())
             fail(where, "buffer " + std::to_string(view.buffer) + " out of range");
         const tinygltf::Buffer& buffer = m_model.buffers[view.buffer];
-        if (view.byteOffset + view.byteLength > buffer.data.size())
-            fail(where, "bufferViews[" + std::to_string(accessor.bufferView) + "] ends at byte " +
-                            std::to_string(view.byteOffset + view.byteLength) + ", past the end of its buffer (" +
-                            std::to_string(buffer.data.size()) + " bytes)");
+        // Offsets, lengths and counts are unsigned 64-bit numbers from the
+        // file: every bound is checked by subtraction and division, never by
+        // a sum or product that could wrap around.
+        if (view.byteOffset > buffer.data.size() || view.byteLength > buffer.data.size() - view.byteOffset)
+            fail(where, "bufferViews[" + std::to_string(accessor.bufferView) + "] (offset " +
+                            std::to_string(view.byteOffset) + ", " + std::to_string(view.byteLength) +
+                            " bytes) ends past the end of its buffer (" + std::to_string(buffer.data.size()) + " bytes)");
         out.stride = view.byteStride != 0 ? view.byteStride : element_size;
         if (out.stride < element_size)
             fail(where, "byteStride " + std::to_string(out.stride) + " is smaller than an element (" +
                             std::to_string(element_size) + " bytes)");
         if (out.count > 0) {
-            const size_t end = accessor.byteOffset + out.stride * (out.count - 1) + element_size;
-            if (end > view.byteLength)
-                fail(where, std::to_string(out.count) + " elements need " + std::to_string(end) +
+            const bool fits = accessor.byteOffset <= view.byteLength &&
+                              element_size <= view.byteLength - accessor.byteOffset &&
+                              out.count - 1 <= (view.byteLength - accessor.byteOffset - element_size) / out.stride;
+            if (!fits) {
+                // The bytes needed, saturated rather than wrapped.
+                const size_t most = std::numeric_limits<size_t>::max();
+                const size_t span = out.count - 1 > (most - element_size) / out.stride
+                                        ? most
+                                        : out.stride * (out.count - 1) + element_size;
+                const size_t end = span > most - accessor.byteOffset ? most : accessor.byteOffset + span;
+                fail(where, std::to_string(out.count) + " elements need " +
+                                (end == most ? "over 2^64" : std::to_string(end)) +
                                 " bytes but bufferViews[" + std::to_string(accessor.bufferView) + "] has " +
                                 std::to_string(view.byteLength));
+            }
         }
         out.data = buffer.data.data() + view.byteOffset + accessor.byteOffset;
         return out;

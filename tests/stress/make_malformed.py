@@ -108,7 +108,8 @@ def gltf_cases(corpus, rng):
     used = {v for mesh in doc["meshes"] for p in mesh["primitives"]
             for v in list(p["attributes"].values()) + [p.get("indices")] if v is not None}
     for a in range(len(doc["accessors"])):
-        for count in (0, 1, 5, 7, 1000, 2**31 - 1, 2**32 + 3, -1, -2**31):
+        # 2**62 + 1 and 2**64 - 1: stride * (count - 1) wraps around in 64 bits.
+        for count in (0, 1, 5, 7, 1000, 2**31 - 1, 2**32 + 3, 2**62 + 1, 2**64 - 1, -1, -2**31):
             def m(d, a=a, count=count):
                 d["accessors"][a]["count"] = count
             # A smaller count can still be valid (fewer vertices or indices
@@ -123,7 +124,7 @@ def gltf_cases(corpus, rng):
             # absent (0, the default), so toonkit never sees it: the file
             # then loads as if the key were not there.
             variant(f"gltf_acc{a}_stride{stride}.gltf", m, "either" if stride < 0 or a not in used else "error")
-        for offset in (1, 3, 160, 10**9, -8):
+        for offset in (1, 3, 160, 10**9, 2**64 - 4, -8):
             def m(d, a=a, offset=offset):
                 d["accessors"][a]["byteOffset"] = offset
             variant(f"gltf_acc{a}_offset{offset}.gltf", m, "either" if (offset == 1 and a == 4) or offset < 0 or a not in used else "error")
@@ -135,6 +136,12 @@ def gltf_cases(corpus, rng):
             def m(d, a=a, typ=typ):
                 d["accessors"][a]["type"] = typ
             variant(f"gltf_acc{a}_type{typ}.gltf", m, "either")
+        # No view: zeros that cost no bytes, whatever the count.
+        for count in (4, 2**40):
+            def m(d, a=a, count=count):
+                del d["accessors"][a]["bufferView"]
+                d["accessors"][a]["count"] = count
+            variant(f"gltf_acc{a}_noview{count}.gltf", m, "either" if a not in used else "error")
     used_views = {doc["accessors"][a]["bufferView"] for a in used}
     for bv in range(len(doc["bufferViews"])):
         expect = "error" if bv in used_views else "either"
@@ -146,6 +153,11 @@ def gltf_cases(corpus, rng):
             def m(d, bv=bv, buf=buf):
                 d["bufferViews"][bv]["buffer"] = buf
             variant(f"gltf_bv{bv}_buffer{buf}.gltf", m, expect)
+        # 2**64 - 16: the offset plus the length wraps around in 64 bits.
+        for offset in (161, 2**64 - 16):
+            def m(d, bv=bv, offset=offset):
+                d["bufferViews"][bv]["byteOffset"] = offset
+            variant(f"gltf_bv{bv}_offset{offset}.gltf", m, expect)
     # Known leniency (tinygltf): an optional index of -1 reads as "absent",
     # so NORMAL or TEXCOORD_0 = -1, a texture index -1, a matrix that is not
     # 16 numbers and a "scenes" that is not an array load as if the key were
