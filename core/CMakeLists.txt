@@ -5,9 +5,10 @@ add_library(toonkit::toonkit ALIAS toonkit)
 target_include_directories(toonkit PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+find_package(OpenEXR CONFIG REQUIRED)
 target_link_libraries(toonkit
   PUBLIC glm::glm
-  PRIVATE OpenImageIO::OpenImageIO TBB::tbb TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json
+  PRIVATE OpenEXR::OpenEXR TBB::tbb TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json
           Threads::Threads ${CMAKE_DL_LIBS})
 target_compile_definitions(toonkit PUBLIC GLM_FORCE_XYZW_ONLY)
 set_target_properties(toonkit PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
@@ -16,3 +17,14 @@ install(TARGETS toonkit EXPORT toonkitTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(DIRECTORY include/toonkit DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+
+# OpenImageIO, in a module that libtoonkit loads when an image needs it
+# (src/oiio_module.h says why), at <libdir>/toonkit/ in the build and install
+# trees alike.
+add_library(toonkit_oiio MODULE oiio/oiio_module.cpp)
+target_include_directories(toonkit_oiio PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(toonkit_oiio PRIVATE OpenImageIO::OpenImageIO)
+set_target_properties(toonkit_oiio PROPERTIES PREFIX "" CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
+  LIBRARY_OUTPUT_DIRECTORY ${CMAKE_LIBRARY_OUTPUT_DIRECTORY}/toonkit)
+add_dependencies(toonkit toonkit_oiio)
+install(TARGETS toonkit_oiio LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/toonkit)

@@ -1,12 +1,18 @@
-// image_io.cpp: images in and out through OpenImageIO, always via a temporary
-// sibling file and an atomic rename (toonkit/image_io.h).
+// image_io.cpp: images in and out, always via a temporary sibling file and an
+// atomic rename (toonkit/image_io.h). EXR is written with OpenEXR; the other
+// formats, and every read, go through OpenImageIO in the toonkit_oiio.so
+// module, loaded on first use (oiio_module.h says why).
 #include "toonkit/image_io.h"
 
+#include "oiio_module.h"
 #include "toonkit/error.h"
 #include "toonkit/math.h"
 
-#include <OpenImageIO/imageio.h>
-#include <OpenImageIO/strutil.h>
+#include <OpenEXR/ImfChannelList.h>
+#include <OpenEXR/ImfFrameBuffer.h>
+#include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfOutputFile.h>
+#include <OpenEXR/ImfThreading.h>
 
 #include <algorithm>
 #include <atomic>
@@ -15,8 +21,11 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <mutex>
 #include <set>
+#include <thread>
 
+#include <dlfcn.h>
 #include <unistd.h>
 
 namespace fs = std::filesystem;
@@ -80,15 +89,66 @@ void write_atomically(const std::string& path, const std::function<void(const st
     }
 }
 
-void write_oiio(const std::string& path, const std::string& tmp, const OIIO::ImageSpec& spec, OIIO::TypeDesc type,
-                const void* pixels) {
-    auto out = OIIO::ImageOutput::create(tmp);
-    if (!out) throw Error(located(path, "", "cannot write: " + OIIO::geterror()));
-    if (!out->open(tmp, spec)) throw Error(located(path, "", "cannot write: " + out->geterror()));
-    const bool wrote = out->write_image(type, pixels);
-    std::string message = wrote ? "" : out->geterror();
-    if (!out->close() && message.empty()) message = out->geterror();
-    if (!wrote || !message.empty()) throw Error(located(path, "", "cannot write: " + message));
+// The OpenImageIO module, loaded once, on first use, by whichever thread
+// gets here first (the others wait). A failed load is not cached: the next
+// call tries again and throws again.
+const oiio_module::Functions& oiio() {
+    static std::mutex mutex;
+    static const oiio_module::Functions* functions = nullptr;
+    std::lock_guard<std::mutex> lock(mutex);
+    if (functions) return *functions;
+    // Installed and built alike at <libdir>/toonkit/toonkit_oiio.so, beside
+    // the plugin folder.
+    Dl_info info{};
+    if (!dladdr(reinterpret_cast<void*>(&write_image), &info) || !info.dli_fname)
+        throw Error("cannot find libtoonkit's folder, where toonkit/toonkit_oiio.so (OpenImageIO) is");
+    const std::string path = (fs::path(info.dli_fname).parent_path() / "toonkit" / "toonkit_oiio.so").string();
+    // RTLD_LAZY: OpenImageIO's libraries bind their functions on first call,
+    // as they do when an executable links them; RTLD_NOW would bind all of them.
+    void* library = dlopen(path.c_str(), RTLD_LAZY | RTLD_LOCAL);
+    if (!library) throw Error(path + ": cannot load OpenImageIO's module: " + dlerror());
+    using ModuleFn = const oiio_module::Functions* (*)();
+    auto module = reinterpret_cast<ModuleFn>(dlsym(library, "toonkit_oiio_module"));
+    const oiio_module::Functions* found = module ? module() : nullptr;
+    if (!found || found->version != oiio_module::kVersion)
+        throw Error(path + ": not the OpenImageIO module of this libtoonkit (version " +
+                    std::to_string(found ? found->version : 0) + ", expected " +
+                    std::to_string(oiio_module::kVersion) + ")");
+    functions = found;  // the library stays loaded for the life of the process
+    return *functions;
+}
+
+// Float planes to an EXR through OpenEXR, each channel read in place through
+// its own strides: nothing is interleaved or copied first, and OpenEXR
+// compresses 16 scanlines at a time.
+struct ExrChannel {
+    std::string name;
+    const float* base;
+    size_t x_stride, y_stride;  // in bytes
+};
+
+void write_openexr(const std::string& path, const std::string& tmp, int width, int height,
+                   const std::vector<ExrChannel>& channels) {
+    // OpenEXR compresses line blocks on its global thread pool, which has no
+    // threads until it is given some (OpenImageIO, the previous writer, sets
+    // it the same way); without them ZIP runs on this thread alone.
+    static std::once_flag threads_set;
+    std::call_once(threads_set, [] { Imf::setGlobalThreadCount(int(std::max(1u, std::thread::hardware_concurrency()))); });
+    try {
+        Imf::Header header(width, height);
+        header.compression() = Imf::ZIP_COMPRESSION;
+        Imf::FrameBuffer frame_buffer;
+        for (const ExrChannel& c : channels) {
+            header.channels().insert(c.name, Imf::Channel(Imf::FLOAT));
+            frame_buffer.insert(c.name, Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(const_cast<float*>(c.base)),
+                                                   c.x_stride, c.y_stride));
+        }
+        Imf::OutputFile file(tmp.c_str(), header);
+        file.setFrameBuffer(frame_buffer);
+        file.writePixels(height);
+    } catch (const std::exception& e) {
+        throw Error(located(path, "", std::string("cannot write: ") + e.what()));
+    }
 }
 
 float clamp01(float v) { return v > 0.0f ? std::min(v, 1.0f) : 0.0f; }
@@ -128,11 +188,15 @@ struct Transfer {
     float gamma = 1.0f;
 };
 
-Transfer integer_transfer(const OIIO::ImageSpec& spec) {
-    const std::string space = spec.get_string_attribute("oiio:ColorSpace");
-    const float gamma = spec.get_float_attribute("oiio:Gamma", 0.0f);
-    if (OIIO::Strutil::iequals(space, "linear")) return {Transfer::Kind::Linear, 1.0f};
-    if (OIIO::Strutil::istarts_with(space, "Gamma") && gamma > 0.0f)
+bool iequals(const std::string& a, const std::string& b) {
+    return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](unsigned char x, unsigned char y) {
+               return std::tolower(x) == std::tolower(y);
+           });
+}
+
+Transfer integer_transfer(const std::string& space, float gamma) {
+    if (iequals(space, "linear")) return {Transfer::Kind::Linear, 1.0f};
+    if (space.size() >= 5 && iequals(space.substr(0, 5), "Gamma") && gamma > 0.0f)
         return gamma == 1.0f ? Transfer{Transfer::Kind::Linear, 1.0f} : Transfer{Transfer::Kind::Power, gamma};
     return {};
 }
@@ -156,10 +220,11 @@ void write_image(const std::string& path, const ImageRGBA& image, const WriteOpt
     if (!png && !tiff && !jpeg && !exr)
         throw Error(located(path, "", "unknown image extension '" + ext + "' (use .png, .tif, .tiff, .jpg, .jpeg or .exr)"));
     if (exr) {
+        const size_t x_stride = 4 * sizeof(float), y_stride = x_stride * size_t(image.width());
+        std::vector<ExrChannel> channels;
+        for (int c = 0; c < 4; ++c) channels.push_back({std::string(1, "RGBA"[c]), image.data() + c, x_stride, y_stride});
         write_atomically(path, [&](const std::string& tmp) {
-            OIIO::ImageSpec spec(image.width(), image.height(), 4, OIIO::TypeDesc::FLOAT);
-            spec.attribute("compression", "zip");
-            write_oiio(path, tmp, spec, OIIO::TypeDesc::FLOAT, image.data());
+            write_openexr(path, tmp, image.width(), image.height(), channels);
         });
         return;
     }
@@ -172,24 +237,30 @@ void write_image(const std::string& path, const ImageRGBA& image, const WriteOpt
         throw Error(located(path, "", "png_compression must be in 0..9, got " + std::to_string(options.png_compression)));
     if (options.jpeg_quality < 1 || options.jpeg_quality > 100)
         throw Error(located(path, "", "jpeg_quality must be in 1..100, got " + std::to_string(options.jpeg_quality)));
-    const int channels = jpeg ? 3 : 4;
-    const OIIO::TypeDesc type = bits == 8 ? OIIO::TypeDesc::UINT8 : OIIO::TypeDesc::UINT16;
-    OIIO::ImageSpec spec(image.width(), image.height(), channels, type);
-    // OpenImageIO's PNG writer turns "linear" into gAMA 1.0, "sRGB" into an sRGB chunk.
-    spec.attribute("oiio:ColorSpace", options.signed_values ? "linear" : "sRGB");
+    oiio_module::DisplayImage out;
+    out.width = image.width();
+    out.height = image.height();
+    out.channels = jpeg ? 3 : 4;
+    out.sixteen_bit = bits == 16;
+    out.color_space = options.signed_values ? "linear" : "sRGB";
     // Our alpha is straight: OpenImageIO must not divide the colour by it.
-    if (channels == 4) spec.attribute("oiio:UnassociatedAlpha", 1);
-    if (png) spec.attribute("png:compressionLevel", options.png_compression);
-    if (jpeg) spec.attribute("CompressionQuality", options.jpeg_quality);
-    if (tiff) spec.attribute("compression", "zip");
+    out.unassociated_alpha = out.channels == 4;
+    if (png) out.png_compression = options.png_compression;
+    if (jpeg) out.jpeg_quality = options.jpeg_quality;
+    out.zip_compression = tiff;
+    const oiio_module::Functions& library = oiio();
     write_atomically(path, [&](const std::string& tmp) {
+        std::vector<uint8_t> codes8;
+        std::vector<uint16_t> codes16;
         if (bits == 8) {
-            const std::vector<uint8_t> pixels = quantize<uint8_t>(image, channels, options.signed_values);
-            write_oiio(path, tmp, spec, type, pixels.data());
+            codes8 = quantize<uint8_t>(image, out.channels, options.signed_values);
+            out.pixels = codes8.data();
         } else {
-            const std::vector<uint16_t> pixels = quantize<uint16_t>(image, channels, options.signed_values);
-            write_oiio(path, tmp, spec, type, pixels.data());
+            codes16 = quantize<uint16_t>(image, out.channels, options.signed_values);
+            out.pixels = codes16.data();
         }
+        std::string error;
+        if (!library.write_display(tmp, out, error)) throw Error(located(path, "", "cannot write: " + error));
     });
 }
 
@@ -205,52 +276,31 @@ void write_exr(const std::string& path, const std::vector<std::pair<std::string,
                                     ", the others " + std::to_string(w) + "x" + std::to_string(h)));
         if (!seen.insert(name).second) throw Error(located(path, "channel '" + name + "'", "appears twice"));
     }
-    const int n = int(channels.size());
-    OIIO::ImageSpec spec(w, h, n, OIIO::TypeDesc::FLOAT);
-    spec.channelnames.clear();
-    spec.alpha_channel = -1;
-    spec.z_channel = -1;
-    for (int c = 0; c < n; ++c) {
-        spec.channelnames.push_back(exr_channel_name(channels[size_t(c)].first));
-        if (channels[size_t(c)].first == "A") spec.alpha_channel = c;
-        if (channels[size_t(c)].first == "Z") spec.z_channel = c;
-    }
-    spec.attribute("compression", "zip");
-    std::vector<float> pixels(size_t(w) * h * n);
-    for (int c = 0; c < n; ++c) {
-        const float* src = channels[size_t(c)].second->data();
-        for (size_t p = 0, count = size_t(w) * h; p < count; ++p) pixels[p * n + c] = src[p];
-    }
-    write_atomically(path, [&](const std::string& tmp) { write_oiio(path, tmp, spec, OIIO::TypeDesc::FLOAT, pixels.data()); });
+    std::vector<ExrChannel> slices;
+    for (const auto& [name, plane] : channels)
+        slices.push_back({exr_channel_name(name), plane->data(), sizeof(float), sizeof(float) * size_t(w)});
+    write_atomically(path, [&](const std::string& tmp) { write_openexr(path, tmp, w, h, slices); });
 }
 
 std::map<std::string, Plane> read_image_planes(const std::string& path) {
-    OIIO::ImageSpec config;
-    config.attribute("oiio:UnassociatedAlpha", 1);  // keep straight alpha as stored
-    auto in = OIIO::ImageInput::open(path, &config);
-    if (!in) throw Error(located(path, "", "cannot read: " + OIIO::geterror()));
-    const OIIO::ImageSpec spec = in->spec();
-    const int w = spec.width, h = spec.height, n = spec.nchannels;
-    std::vector<float> pixels(size_t(w) * h * n);
-    if (!in->read_image(0, 0, 0, n, OIIO::TypeDesc::FLOAT, pixels.data()))
-        throw Error(located(path, "", "cannot read: " + in->geterror()));
-    in->close();
+    oiio_module::ReadImage in;
+    std::string error;
+    if (!oiio().read(path, in, error)) throw Error(located(path, "", "cannot read: " + error));
+    const int w = in.width, h = in.height, n = in.channels;
     // Integer display files hold encoded colour (sRGB unless the file says
     // otherwise); float files are linear.
-    const bool encoded = (spec.format == OIIO::TypeDesc::UINT8 || spec.format == OIIO::TypeDesc::UINT16) &&
-                         std::string(in->format_name()) != "openexr";
-    const Transfer transfer = integer_transfer(spec);
+    const Transfer transfer = integer_transfer(in.color_space, in.gamma);
     std::map<std::string, Plane> planes;
     for (int c = 0; c < n; ++c) {
-        std::string name = toonkit_channel_name(spec.channel_name(c));
+        std::string name = toonkit_channel_name(in.channel_names[size_t(c)]);
         if (name.empty()) name = "channel" + std::to_string(c);
         if (planes.count(name)) throw Error(located(path, "channel '" + name + "'", "appears twice"));
-        const bool alpha = c == spec.alpha_channel || name == "A";
+        const bool alpha = c == in.alpha_channel || name == "A";
         Plane plane(w, h);
         float* dst = plane.data();
         for (size_t p = 0, count = size_t(w) * h; p < count; ++p) {
-            const float v = pixels[p * n + c];
-            dst[p] = encoded && !alpha ? decode(v, transfer) : v;
+            const float v = in.pixels[p * n + c];
+            dst[p] = in.integer_display && !alpha ? decode(v, transfer) : v;
         }
         planes.emplace(name, std::move(plane));
     }

@@ -2,7 +2,10 @@
 codes, and that a failed run leaves no file behind."""
 
 import json
+import os
 import pathlib
+import re
+import subprocess
 
 import numpy as np
 import OpenImageIO as oiio
@@ -105,3 +108,27 @@ def test07_aovs_and_stats(cli, tmp_path):
     # Multi-letter last tokens carry Blender's ".V" channel token in the file.
     assert {"Z", "N.X", "N.Y", "N.Z", "Nv.X", "albedo.R", "uv.U", "id.object.V", "id.material.V", "A"} <= names
     assert any(n.startswith("edges.") and n.endswith(".V") for n in names)
+
+
+def loaded_libraries(*args):
+    """The shared libraries a run of the command loads (glibc's LD_DEBUG=files)."""
+    from conftest import _cli_path
+    env = dict(os.environ, LD_DEBUG="files")
+    result = subprocess.run([str(_cli_path()), *map(str, args)], capture_output=True, text=True, env=env)
+    assert result.returncode == 0, result.stderr
+    return set(re.findall(r"file=(\S+)\s+\[\d+\];\s+(?:needed|dynamically loaded)", result.stderr))
+
+
+def test08_openimageio_is_loaded_only_by_what_needs_it(cli, tmp_path):
+    # Debian's OpenImageIO brings some 250 libraries, about 0.5 s of CPU to
+    # load (core/src/oiio_module.h): listing plugins or writing EXR only must
+    # not pay for it; a PNG is written through it.
+    def oiio_loaded(libraries):
+        return any("libOpenImageIO.so" in name for name in libraries)
+    assert not oiio_loaded(loaded_libraries("plugins"))
+    exr_only = loaded_libraries("render", "-o", tmp_path / "out.exr", "--aovs", tmp_path / "aovs.exr",
+                                "--width", 32, "--height", 24)
+    assert not oiio_loaded(exr_only)
+    assert any("libOpenEXR" in name for name in exr_only)
+    assert oiio_loaded(loaded_libraries("render", "-o", tmp_path / "out.png", "--width", 32, "--height", 24))
+    assert read_rgba(tmp_path / "out.exr").shape == (24, 32, 4)

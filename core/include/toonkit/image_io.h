@@ -1,9 +1,15 @@
-// toonkit/image_io.h: reading and writing images (OpenImageIO).
+// toonkit/image_io.h: reading and writing images (OpenImageIO and OpenEXR).
 //
-// Display images (PNG, TIFF, JPEG) are written sRGB-encoded from linear RGBA;
-// EXR gets float channels as they are, ZIP-compressed, with DESIGN.md's names.
-// Every write goes to a temporary file in the destination's folder and is
-// renamed into place, so a reader sees the old file or the whole new one.
+// Display images (PNG, TIFF, JPEG) are written sRGB-encoded from linear RGBA,
+// through OpenImageIO; EXR gets float channels as they are, ZIP-compressed,
+// with DESIGN.md's names, through OpenEXR. Every write goes to a temporary
+// file in the destination's folder and is renamed into place, so a reader
+// sees the old file or the whole new one.
+//
+// OpenImageIO lives in a module of its own (toonkit_oiio.so), loaded the
+// first time a display image is written or any image is read: Debian's build
+// of it brings some 250 libraries, about 0.5 s of CPU to load, which a
+// process that writes only EXR (or lists plugins) does not pay.
 #pragma once
 
 #include "toonkit/gbuffer.h"
@@ -31,9 +37,10 @@ struct WriteOptions {
 // or to .exr (linear float R G B A).
 void write_image(const std::string& path, const ImageRGBA& image, const WriteOptions& options = {});
 
-// Named float planes (all the same size) to an EXR. The order in the file is
-// OpenEXR's (OpenImageIO lists A and Z first, then the others by name), not
-// the order given: readers find channels by name.
+// Named float planes (all the same size) to an EXR, each read in place (no
+// interleaved copy of the frame is made). The order in the file is OpenEXR's
+// (sorted by name; OpenImageIO lists A and Z first when reading), not the
+// order given: readers find channels by name.
 void write_exr(const std::string& path, const std::vector<std::pair<std::string, const Plane*>>& channels);
 
 // Any image OpenImageIO reads, as named float planes: 8/16-bit display files
