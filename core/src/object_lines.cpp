@@ -189,32 +189,33 @@ struct MeshTopology {
 
 void weld(const Mesh& mesh, MeshTopology& topology) {
     const size_t n = mesh.positions.size();
+    // A position's coordinate bits and its index as one 128-bit number (x, y
+    // in `high`, z and the index in `low`): sorting these orders by point,
+    // then by index, with one comparison of two words.
     struct Entry {
-        uint32_t bits[3];
-        uint32_t position;
-        bool operator<(const Entry& o) const {
-            for (int k = 0; k < 3; ++k)
-                if (bits[k] != o.bits[k]) return bits[k] < o.bits[k];
-            return position < o.position;
-        }
+        uint64_t high, low;
+        bool operator<(const Entry& o) const { return high != o.high ? high < o.high : low < o.low; }
+        uint32_t position() const { return uint32_t(low); }
     };
     MeshArray<Entry> sorted(n);
     tbb::parallel_for(tbb::blocked_range<size_t>(0, n), [&](const tbb::blocked_range<size_t>& r) {
         for (size_t i = r.begin(); i != r.end(); ++i) {
-            std::memcpy(sorted[i].bits, &mesh.positions[i], sizeof sorted[i].bits);
-            sorted[i].position = uint32_t(i);
+            uint32_t bits[3];
+            std::memcpy(bits, &mesh.positions[i], sizeof bits);
+            sorted[i].high = (uint64_t(bits[0]) << 32) | bits[1];
+            sorted[i].low = (uint64_t(bits[2]) << 32) | uint32_t(i);
         }
     });
-    // Entries are unique (the position breaks ties), so the order is too.
+    // Entries are unique (the index breaks ties), so the order is too.
     tbb::parallel_sort(sorted.begin(), sorted.end());
     auto same_point = [&](size_t i, size_t j) {
-        return std::memcmp(sorted[i].bits, sorted[j].bits, sizeof sorted[i].bits) == 0;
+        return sorted[i].high == sorted[j].high && (sorted[i].low >> 32) == (sorted[j].low >> 32);
     };
     // Each group of equal points starts with its first position; number the
     // groups by that position.
     MeshArray<uint8_t> is_first(n, 0);
     for (size_t i = 0; i < n; ++i)
-        if (i == 0 || !same_point(i, i - 1)) is_first[sorted[i].position] = 1;
+        if (i == 0 || !same_point(i, i - 1)) is_first[sorted[i].position()] = 1;
     MeshArray<uint32_t> id_of_first(n, 0);
     uint32_t count = 0;
     for (size_t p = 0; p < n; ++p)
@@ -224,10 +225,10 @@ void weld(const Mesh& mesh, MeshTopology& topology) {
     uint32_t id = 0;
     for (size_t i = 0; i < n; ++i) {
         if (i == 0 || !same_point(i, i - 1)) {
-            id = id_of_first[sorted[i].position];
-            topology.first_position[id] = sorted[i].position;
+            id = id_of_first[sorted[i].position()];
+            topology.first_position[id] = sorted[i].position();
         }
-        topology.welded[sorted[i].position] = id;
+        topology.welded[sorted[i].position()] = id;
     }
 }
 
