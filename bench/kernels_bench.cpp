@@ -36,13 +36,13 @@ using namespace toonkit::bench;
 
 namespace {
 
-// The whole frame as tiles of kTileSize, as the pipeline hands them to a plugin.
+// The whole frame as the pipeline hands it to an edge plugin: the tiles of
+// kTileSize with geometry near them, merged into runs along each tile row;
+// over a frame that is all geometry, a run is a whole row of tiles.
 std::vector<Rect> frame_tiles(int w, int h) {
-    std::vector<Rect> tiles;
-    for (int y = 0; y < h; y += kTileSize)
-        for (int x = 0; x < w; x += kTileSize)
-            tiles.push_back(Rect{x, y, std::min(w, x + kTileSize), std::min(h, y + kTileSize)});
-    return tiles;
+    std::vector<Rect> runs;
+    for (int y = 0; y < h; y += kTileSize) runs.push_back(Rect{0, y, w, std::min(h, y + kTileSize)});
+    return runs;
 }
 
 // Each input read once and each output written once: blocks small enough for
@@ -108,7 +108,7 @@ int main(int argc, char** argv) {
         const GBuffer g = rasterize_gbuffer(scene, camera, ro);
         EdgeSourceOptions source;
         source.source = EdgeSource::Depth;
-        const Plane src = make_edge_window(g, source, Rect{0, 0, w, h}, 0).planes.front();
+        const Plane src = std::move(make_edge_window(g, source, Rect{0, 0, w, h}, 0).planes.front());
         if (!dump.empty()) {
             std::ofstream out(dump, std::ios::binary);
             out.write(reinterpret_cast<const char*>(src.data()), std::streamsize(src.size() * sizeof(float)));

@@ -5,8 +5,10 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cfloat>
 #include <cmath>
+#include <cstdint>
 #include <set>
 
 namespace toonkit {
@@ -24,6 +26,51 @@ const char* group_of(EdgeSource source) {
     }
     return "Z";
 }
+
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+#define TOONKIT_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define TOONKIT_VECTOR_CLONES
+#endif
+
+// out = ln(clamp(z, FLT_MIN, FLT_MAX)) over a row, in a form GCC vectorizes
+// (libm's logf, called once per pixel, was most of the time of a depth edge):
+// Cephes' logf, z = 2^e m with m in [sqrt(1/2), sqrt(2)), ln m by its
+// polynomial in f = m - 1, e ln 2 added in two parts, the clamp and the NaN
+// test done on the bits (float compares and selects there keep GCC from
+// vectorizing the loop). Within 2 ulp of std::log (1 measured)
+// (tests/cpp/test_edge_plugins.cpp checks it over every binade); a NaN stays
+// NaN.
+TOONKIT_VECTOR_CLONES
+void log_depth_row(const float* __restrict z, int n, float* __restrict out) {
+    for (int i = 0; i < n; ++i) {
+        const int32_t raw = std::bit_cast<int32_t>(z[i]);
+        // Positive floats order as their bits do: the clamp in integers.
+        const uint32_t bits = uint32_t(std::min(std::max(raw, int32_t(0x00800000)), int32_t(0x7f7fffff)));
+        const float m1 = std::bit_cast<float>((bits & 0x007fffffu) | 0x3f800000u);  // [1, 2)
+        const uint32_t hi = uint32_t(m1 > 1.41421356f);
+        const float m = std::bit_cast<float>(std::bit_cast<uint32_t>(m1) - (hi << 23));
+        const float e = float(int(bits >> 23) - 127 + int(hi));
+        const float f = m - 1.0f;
+        const float f2 = f * f;
+        float p = 7.0376836292e-2f;
+        p = p * f - 1.1514610310e-1f;
+        p = p * f + 1.1676998740e-1f;
+        p = p * f - 1.2420140846e-1f;
+        p = p * f + 1.4249322787e-1f;
+        p = p * f - 1.6668057665e-1f;
+        p = p * f + 2.0000714765e-1f;
+        p = p * f - 2.4999993993e-1f;
+        p = p * f + 3.3333331174e-1f;
+        float y = p * f * f2;
+        y += -2.12194440e-4f * e;
+        y += -0.5f * f2;
+        const float ln = (f + y) + 0.693359375f * e;
+        const int32_t nan = int32_t((raw & 0x7fffffff) > 0x7f800000);  // 1 for a NaN
+        out[i] = std::bit_cast<float>((std::bit_cast<int32_t>(ln) & (nan - 1)) | (raw & -nan));
+    }
+}
+
 
 bool fills_background(EdgeSource source) { return source == EdgeSource::Albedo || source == EdgeSource::Uv; }
 
@@ -103,22 +150,27 @@ EdgeWindow make_edge_window(const GBuffer& gbuffer, const EdgeSourceOptions& opt
     const Rect& a = window.area;
     const int w = a.width(), h = a.height();
     const Plane& depth = gbuffer.plane("Z");
+    const std::vector<std::string>& channels = channels_of(group_of(source));
+
+    if ((source == EdgeSource::ViewNormal || source == EdgeSource::WorldNormal) && !options.grey) {
+        // The normal as stored: the kernels read the G-buffer around the tile.
+        window.area = Rect{0, 0, gbuffer.width(), gbuffer.height()};
+        window.tile = tile;
+        for (const std::string& channel : channels) window.sources.push_back(&gbuffer.plane(channel));
+        return window;
+    }
 
     if (source == EdgeSource::Depth) {
         // min() maps +inf to FLT_MAX before the log: the background becomes
         // ln(FLT_MAX), finite. Z <= 0 cannot come from the rasterizer (the
         // near plane clips); it is held at FLT_MIN so the log stays finite.
         Plane log_depth(w, h);
-        for (int y = 0; y < h; ++y) {
-            const float* z = depth.row(a.y0 + y) + a.x0;
-            float* out = log_depth.row(y);
-            for (int x = 0; x < w; ++x) out[x] = std::log(std::clamp(z[x], FLT_MIN, FLT_MAX));
-        }
+        for (int y = 0; y < h; ++y) log_depth_row(depth.row(a.y0 + y) + a.x0, w, log_depth.row(y));
         window.planes.push_back(std::move(log_depth));
+        window.sources.push_back(&window.planes.back());
         return window;
     }
 
-    const std::vector<std::string>& channels = channels_of(group_of(source));
     std::vector<Plane> planes;
     for (const std::string& channel : channels) {
         const Plane& full = gbuffer.plane(channel);
@@ -168,6 +220,7 @@ EdgeWindow make_edge_window(const GBuffer& gbuffer, const EdgeSourceOptions& opt
     } else {
         window.planes = std::move(planes);
     }
+    for (const Plane& p : window.planes) window.sources.push_back(&p);
     return window;
 }
 

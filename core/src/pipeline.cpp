@@ -18,6 +18,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <bit>
 #include <chrono>
 #include <cmath>
 #include <memory>
@@ -76,6 +77,21 @@ std::vector<Rect> tiles_near_geometry(const RasterStats& raster, int width, int 
     return out;
 }
 
+// Tiles next to each other along a tile row, merged into one rect: an edge
+// detector then filters a run of tiles at once, so what it pays per call
+// (its window, the kernels' row set-up) is paid per run, and its rows are
+// long for the vector loops. `tiles` in row-major order, as above.
+std::vector<Rect> tile_runs(const std::vector<Rect>& tiles) {
+    std::vector<Rect> runs;
+    for (const Rect& t : tiles) {
+        if (!runs.empty() && runs.back().y0 == t.y0 && runs.back().x1 == t.x0)
+            runs.back().x1 = t.x1;
+        else
+            runs.push_back(t);
+    }
+    return runs;
+}
+
 // Runs `f(tile)` over tiles in parallel; exceptions are carried to the caller
 // (the first one wins).
 template <typename F>
@@ -87,17 +103,40 @@ void for_each_tile(const std::vector<Rect>& tiles, F&& f) {
 // an infinity a shader or an edge detector wrote would otherwise reach the
 // image and the EXR silently. Over the tiles the plugin ran on; the error
 // names the plugin, the pixel and the value.
+// The tiles are checked in parallel; the error is the one of the first tile
+// (in the list's order) that has one, as a serial check would report.
 void check_plugin_output(const float* data, int width, int channels, const std::vector<Rect>& tiles,
                          const std::string& plugin, const char* what) {
-    for (const Rect& r : tiles)
-        for (int y = r.y0; y < r.y1; ++y)
-            for (int x = r.x0; x < r.x1; ++x)
-                for (int c = 0; c < channels; ++c) {
-                    const float v = data[(size_t(y) * size_t(width) + size_t(x)) * size_t(channels) + size_t(c)];
-                    if (!std::isfinite(v))
-                        throw Error("plugin '" + plugin + "': " + what + " wrote " + std::to_string(v) +
-                                    " at pixel (" + std::to_string(x) + ", " + std::to_string(y) + ")");
-                }
+    std::atomic<size_t> first_bad{tiles.size()};
+    tbb::parallel_for(size_t(0), tiles.size(), [&](size_t i) {
+        const Rect& r = tiles[i];
+        const size_t n = size_t(r.width()) * size_t(channels);
+        for (int y = r.y0; y < r.y1; ++y) {
+            const float* row = data + (size_t(y) * size_t(width) + size_t(r.x0)) * size_t(channels);
+            // An infinity or a NaN has every exponent bit set: one OR of
+            // the flags per row (integer, so GCC vectorizes it), and the
+            // pixel is found only for the tile that has one.
+            uint32_t nonfinite = 0;
+            for (size_t k = 0; k < n; ++k)
+                nonfinite |= uint32_t((std::bit_cast<uint32_t>(row[k]) & 0x7f800000u) == 0x7f800000u);
+            if (!nonfinite) continue;
+            size_t seen = first_bad.load();
+            while (i < seen && !first_bad.compare_exchange_weak(seen, i)) {
+            }
+            return;
+        }
+    });
+    const size_t bad = first_bad.load();
+    if (bad == tiles.size()) return;
+    const Rect& r = tiles[bad];
+    for (int y = r.y0; y < r.y1; ++y)
+        for (int x = r.x0; x < r.x1; ++x)
+            for (int c = 0; c < channels; ++c) {
+                const float v = data[(size_t(y) * size_t(width) + size_t(x)) * size_t(channels) + size_t(c)];
+                if (!std::isfinite(v))
+                    throw Error("plugin '" + plugin + "': " + what + " wrote " + std::to_string(v) + " at pixel (" +
+                                std::to_string(x) + ", " + std::to_string(y) + ")");
+            }
 }
 
 std::vector<std::string> sorted_groups(const ChannelSet& s) {
@@ -240,9 +279,10 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
         Plane mask(W, H, 0.0f);
         size_t skipped = 0;
         if (info.tiled) {
-            auto tiles = tiles_near_geometry(raster, W, H, std::max(info.radius, 0), skipped);
-            for_each_tile(tiles, [&](const Rect& tile) { e.instance->detect(ctx, tile, mask); });
-            check_plugin_output(mask.data(), W, 1, tiles, info.name, "detect");
+            const auto tiles = tiles_near_geometry(raster, W, H, std::max(info.radius, 0), skipped);
+            const auto runs = tile_runs(tiles);
+            for_each_tile(runs, [&](const Rect& run) { e.instance->detect(ctx, run, mask); });
+            check_plugin_output(mask.data(), W, 1, runs, info.name, "detect");
             stats.add_counter(e.label + ".tiles_run", int64_t(tiles.size()));
         } else {
             e.instance->detect(ctx, Rect{0, 0, W, H}, mask);

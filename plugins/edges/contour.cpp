@@ -69,11 +69,11 @@ public:
         const EdgeWindow window = make_edge_window(ctx.gbuffer, m_source, tile, 2);
         float* response = out.row(tile.y0) + tile.x0;
         const ptrdiff_t stride = out.width();
-        contour(window.planes[0], window.tile, m_kp, response, stride);
-        if (window.planes.size() > 1) {
+        contour(*window.sources[0], window.tile, m_kp, response, stride);
+        if (window.sources.size() > 1) {
             std::vector<float> channel(size_t(tile.width()) * tile.height());
-            for (size_t c = 1; c < window.planes.size(); ++c) {
-                contour(window.planes[c], window.tile, m_kp, channel.data(), tile.width());
+            for (size_t c = 1; c < window.sources.size(); ++c) {
+                contour(*window.sources[c], window.tile, m_kp, channel.data(), tile.width());
                 for (int y = 0; y < tile.height(); ++y) {
                     float* o = response + y * stride;
                     const float* v = channel.data() + size_t(y) * tile.width();

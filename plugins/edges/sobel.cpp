@@ -93,11 +93,11 @@ public:
         const EdgeWindow window = make_edge_window(ctx.gbuffer, m_source, tile, m_size / 2);
         float* strength = out.row(tile.y0) + tile.x0;
         const ptrdiff_t stride = out.width();
-        sobel(window.planes[0], window.tile, m_size, m_magnitude, strength, stride);
-        if (window.planes.size() > 1) {
+        sobel(*window.sources[0], window.tile, m_size, m_magnitude, strength, stride);
+        if (window.sources.size() > 1) {
             std::vector<float> channel(size_t(tile.width()) * tile.height());
-            for (size_t c = 1; c < window.planes.size(); ++c) {
-                sobel(window.planes[c], window.tile, m_size, m_magnitude, channel.data(), tile.width());
+            for (size_t c = 1; c < window.sources.size(); ++c) {
+                sobel(*window.sources[c], window.tile, m_size, m_magnitude, channel.data(), tile.width());
                 for (int y = 0; y < tile.height(); ++y) {
                     float* o = strength + y * stride;
                     const float* v = channel.data() + size_t(y) * tile.width();

@@ -10,7 +10,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cfloat>
 #include <cmath>
+#include <cstdio>
 #include <functional>
 
 using namespace toonkit;
@@ -290,4 +293,38 @@ TEST(IdBoundary, test02_material_ids_and_skip) {
     RenderContext ctx{frame.scene, frame.camera, g, frame.raster, W, H, 1, &frame.report};
     EXPECT_TRUE(make<IdBoundaryEdges>({{"ids", "object"}, {"background", false}})->skip_reason(ctx).has_value());
     EXPECT_FALSE(make<IdBoundaryEdges>({{"ids", "object"}})->skip_reason(ctx).has_value());
+}
+
+TEST(EdgeSource, test01_log_depth_is_ln_z_to_a_few_ulp) {
+    // The depth source is ln(clamp(Z, FLT_MIN, FLT_MAX)) by a vectorized
+    // logarithm: against std::log over every binade (each value's binade
+    // walked in 4099 steps), the clamps at both ends, the background (+inf)
+    // and a NaN.
+    std::vector<float> z;
+    for (int e = -126; e <= 127; ++e)
+        for (int k = 0; k < 4099; ++k) z.push_back(std::ldexp(1.0f + float(k) / 4099.0f, e));
+    for (float v : {0.0f, -0.0f, -1.0f, 1e-45f, FLT_MIN, FLT_MAX, INFINITY, -INFINITY, 1.0f, 1.41421356f, 1.4142137f})
+        z.push_back(v);
+    GBuffer g(int(z.size()), 1);
+    g.add_group("Z");
+    std::copy(z.begin(), z.end(), g.plane("Z").data());
+    EdgeSourceOptions options;
+    options.source = EdgeSource::Depth;
+    const Rect all{0, 0, int(z.size()), 1};
+    const EdgeWindow window = make_edge_window(g, options, all, 0);
+    const Plane& ln = *window.sources[0];
+    double worst = 0;
+    for (size_t i = 0; i < z.size(); ++i) {
+        const float ref = std::log(std::clamp(z[i], FLT_MIN, FLT_MAX));
+        const float got = ln.data()[i];
+        // In units of the reference's last place (ulp of 1 near ln = 0).
+        const double ulp = std::max(double(std::nextafter(std::fabs(ref), INFINITY) - std::fabs(ref)), 1.2e-7);
+        const double err = std::abs(double(got) - double(ref)) / ulp;
+        worst = std::max(worst, err);
+        ASSERT_LE(err, 2.0) << "z " << z[i] << ": " << got << " against " << ref;
+    }
+    RecordProperty("worst_ulp", std::to_string(worst));
+    std::printf("log depth: worst %.2f ulp over %zu values\n", worst, z.size());
+    g.plane("Z").data()[0] = NAN;
+    EXPECT_TRUE(std::isnan(make_edge_window(g, options, all, 0).sources[0]->data()[0]));
 }

@@ -59,8 +59,20 @@ struct EdgeSourceOptions {
 
 struct EdgeWindow {
     Rect area;                  // image pixels: the tile grown by the margin, clipped
-    Rect tile;                  // the tile, in the window's pixels
     std::vector<Plane> planes;  // area-sized: one per channel, or one grey plane
+    // What the kernels filter over `tile`: the planes above, or, for a source
+    // read as stored (Nv, N without grey), the G-buffer's own planes, with no
+    // copy; `tile` is in the pixels of these planes. Either way the kernels
+    // read the same values (clamped at the image border).
+    std::vector<const Plane*> sources;
+    Rect tile;
+
+    // Moved, never copied: `sources` may point into `planes`.
+    EdgeWindow() = default;
+    EdgeWindow(EdgeWindow&&) = default;
+    EdgeWindow& operator=(EdgeWindow&&) = default;
+    EdgeWindow(const EdgeWindow&) = delete;
+    EdgeWindow& operator=(const EdgeWindow&) = delete;
 };
 
 // Throws toonkit::Error when the G-buffer lacks a channel the source reads.
