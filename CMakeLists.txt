@@ -6,6 +6,7 @@ option(TOONKIT_TESTS "Build the tests" ON)
 option(TOONKIT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(TOONKIT_TSAN "Build with ThreadSanitizer (not together with TOONKIT_SANITIZE)" OFF)
 option(TOONKIT_BENCH "Build the benchmarks" ON)
+option(TOONKIT_FUZZ "Build the libFuzzer targets (tests/stress/fuzz) and give everything libFuzzer's coverage instrumentation (clang)" OFF)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -38,6 +39,12 @@ if(TOONKIT_TSAN)
   endif()
   add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
   add_link_options(-fsanitize=thread)
+endif()
+if(TOONKIT_FUZZ)
+  # Coverage for libFuzzer everywhere, so one ASan build (scripts/test_sanitizers.sh)
+  # runs the test suite and the fuzzers (scripts/fuzz.sh): an executable
+  # without libFuzzer gets the sanitizer runtime's no-op coverage hooks.
+  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
 find_package(OpenImageIO CONFIG REQUIRED)

@@ -1,26 +1,25 @@
 #!/usr/bin/env bash
 # Fuzzes each libFuzzer target (tests/stress/fuzz) for N seconds:
 #   scripts/fuzz.sh [SECONDS] [TARGET...]     default 120 s, every target
-# Targets: fuzz_style fuzz_params fuzz_gltf fuzz_ply fuzz_obj. Builds them with
-# clang (libFuzzer + ASan + UBSan) in build-stress-fuzz; needs clang-14 and
-# libclang-rt-14-dev (scripts/setup.sh --fuzz). Seeds come from tests/data and
-# tests/stress/fuzz/seeds; the growing corpus stays in the build folder. A
-# crashing input is copied to tests/stress/fuzz/regressions/<target>/, where
-# the ordinary build's ctest replays it (commit it with the fix). Exits non-zero
-# when any target crashed.
+# Targets: fuzz_style fuzz_params fuzz_gltf fuzz_ply fuzz_obj. They are built
+# in the ASan+UBSan build (build-stress-asan, shared with
+# scripts/test_sanitizers.sh asan; see scripts/sanitizer_builds.sh); needs
+# clang-14 and libclang-rt-14-dev (scripts/setup.sh --fuzz). Each run starts
+# from the seeds (tests/data, tests/stress/fuzz/seeds) and from every input a
+# fuzzer crashed on before (tests/stress/fuzz/regressions/<target>/), so those
+# are replayed first; the growing corpus stays in the build folder. A crashing
+# input is copied to tests/stress/fuzz/regressions/<target>/, where ctest
+# replays it in every build (commit it with the fix). Exits non-zero when any
+# target crashed.
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
+source "$here/scripts/sanitizer_builds.sh"
 seconds=${1:-120}
 shift || true
 targets=("$@")
 [ ${#targets[@]} -gt 0 ] || targets=(fuzz_style fuzz_params fuzz_gltf fuzz_ply fuzz_obj)
-b="$here/build-stress-fuzz"
-flags="-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined"
-cmake -S "$here" -B "$b" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTOONKIT_PYTHON=OFF -DTOONKIT_BENCH=OFF \
-      -DTOONKIT_FUZZ=ON -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
-      -DCMAKE_CXX_FLAGS="$flags" -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined" \
-      -DCMAKE_MODULE_LINKER_FLAGS="-fsanitize=address,undefined" -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" >/dev/null
-cmake --build "$b" --target "${targets[@]}"
+b=$(configure_asan "$here")
+cmake --build "$b" -j "$(nproc)" --target "${targets[@]}"
 work="$b/tests/stress/fuzz_work"
 data="$here/tests/data"
 seeds_of() {
@@ -31,6 +30,9 @@ seeds_of() {
     fuzz_ply) echo "$data/tetra_le.ply $data/tetra_be.ply $data/quad_ascii.ply" ;;
     fuzz_obj) echo "$data/cube.obj" ;;
   esac
+  local regressions="$here/tests/stress/fuzz/regressions/$1"
+  [ -d "$regressions" ] && echo "$regressions"
+  return 0
 }
 failed=0
 for t in "${targets[@]}"; do
@@ -42,13 +44,15 @@ for t in "${targets[@]}"; do
   done
   start=$SECONDS
   # -rss_limit_mb: a loader asked for a huge count must refuse it, not try.
-  if TOONKIT_PLUGIN_PATH= TOONKIT_FUZZ_WORK="$work" ASAN_OPTIONS=detect_leaks=0 \
+  # A leak on the way out of a refused input is a crash too (detect_leaks).
+  if TOONKIT_PLUGIN_PATH= TOONKIT_FUZZ_WORK="$work" ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
      "$b/bin/$t" "$corpus" -max_total_time="$seconds" -rss_limit_mb=2048 -timeout=10 \
                  -artifact_prefix="$crashes/" -print_final_stats=1 >"$b/fuzz_$t.log" 2>&1; then
-    echo "fuzz.sh: $t: $((SECONDS - start)) s, $(grep -m1 -o 'stat::number_of_executed_units: *[0-9]*' "$b/fuzz_$t.log" | grep -o '[0-9]*$') runs, no crash"
+    echo "fuzz.sh: $t: $((SECONDS - start)) s, $(grep -m1 -o 'stat::number_of_executed_units: *[0-9]*' "$b/fuzz_$t.log" | grep -o '[0-9]*$') runs, $(ls "$corpus" | wc -l) corpus inputs, no crash"
   else
     failed=1
     echo "fuzz.sh: $t: crashed after $((SECONDS - start)) s; see $b/fuzz_$t.log"
+    tail -40 "$b/fuzz_$t.log"
     mkdir -p "$here/tests/stress/fuzz/regressions/$t"
     cp "$crashes"/* "$here/tests/stress/fuzz/regressions/$t"/ 2>/dev/null || true
   fi

@@ -14,12 +14,11 @@ add_test(NAME stress.malformed_inputs
 set_tests_properties(stress.malformed_inputs PROPERTIES LABELS stress TIMEOUT 3600 ENVIRONMENT "TOONKIT_PLUGIN_PATH=")
 
 # libFuzzer targets (fuzz/): the style parser, parameter validation, and the
-# glTF, PLY and OBJ loaders. scripts/fuzz.sh builds them with clang,
-# TOONKIT_FUZZ=ON and CMAKE_CXX_FLAGS="-fsanitize=fuzzer-no-link,address,undefined".
-# In an ordinary build the same sources are replay programs, and ctest runs
-# each over its seeds and over every input a fuzzer ever crashed on
-# (fuzz/regressions/<target>/), so a fixed crash stays fixed.
-option(TOONKIT_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
+# glTF, PLY and OBJ loaders. With TOONKIT_FUZZ (clang; scripts/fuzz.sh) they
+# link libFuzzer; in an ordinary build the same sources are replay programs.
+# Either way ctest runs each over its seeds and over every input a fuzzer ever
+# crashed on (fuzz/regressions/<target>/), so a fixed crash stays fixed (a
+# libFuzzer binary given files runs each once).
 set(TOONKIT_FUZZ_WORK ${CMAKE_CURRENT_BINARY_DIR}/fuzz_work)
 file(MAKE_DIRECTORY ${TOONKIT_FUZZ_WORK})
 # A glTF seed names its buffer and texture: they sit in the work folder.
@@ -36,12 +35,11 @@ function(toonkit_fuzz_target name source extension)
   if(TOONKIT_FUZZ)
     target_compile_definitions(${name} PRIVATE TOONKIT_LIBFUZZER)
     target_link_options(${name} PRIVATE -fsanitize=fuzzer)
-  else()
-    file(GLOB seeds CONFIGURE_DEPENDS ${ARGN} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/regressions/${name}/*)
-    add_test(NAME stress.fuzz_replay.${name} COMMAND ${name} ${seeds})
-    set_tests_properties(stress.fuzz_replay.${name} PROPERTIES LABELS stress
-      ENVIRONMENT "TOONKIT_PLUGIN_PATH=;TOONKIT_FUZZ_WORK=${TOONKIT_FUZZ_WORK}")
   endif()
+  file(GLOB seeds CONFIGURE_DEPENDS ${ARGN} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/regressions/${name}/*)
+  add_test(NAME stress.fuzz_replay.${name} COMMAND ${name} ${seeds})
+  set_tests_properties(stress.fuzz_replay.${name} PROPERTIES LABELS stress
+    ENVIRONMENT "TOONKIT_PLUGIN_PATH=;TOONKIT_FUZZ_WORK=${TOONKIT_FUZZ_WORK}")
 endfunction()
 set(data ${PROJECT_SOURCE_DIR}/tests/data)
 toonkit_fuzz_target(fuzz_style fuzz_style.cpp "" ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/seeds/style/*)
