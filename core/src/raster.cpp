@@ -3,12 +3,18 @@
 // Four passes, each parallel and each independent of the thread count:
 //   1. vertices: every instance's vertices to clip space, once per instance;
 //   2. setup: triangles in fixed chunks -> clipped, culled, snapped screen
-//      triangles (24.8 fixed point), kept in submission order per chunk;
-//   3. binning: counted per (chunk, tile), then written at prefix-sum offsets,
-//      so every tile's list is in submission order;
+//      triangles (24.8 fixed point), kept in submission order per chunk and
+//      counted per (chunk, tile);
+//   3. binning: the counts become prefix-sum offsets and the triangles are
+//      copied there, so every tile's list is contiguous and in submission order;
 //   4. tiles: coverage and depth into a tile-local visibility buffer (which
 //      triangle, which perspective-correct barycentrics), then the requested
-//      channels are computed once per covered pixel, never for hidden surfaces.
+//      channels are computed once per covered pixel, never for hidden surfaces,
+//      into tile-local buffers written out to the planes one plane at a time
+//      (background included: the planes are reused with stale contents).
+// Every buffer a frame needs is kept for the next one (Scratch, and the
+// planes through GBuffer::add_group_for_overwrite): on this kind of machine a
+// fresh page costs more on first touch than the passes spend on it.
 #include "toonkit/raster.h"
 
 #include "toonkit/error.h"
@@ -18,9 +24,17 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include <memory>
+#include <mutex>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 #include <limits>
 
 namespace toonkit {
@@ -107,8 +121,10 @@ void check_camera(const Scene& scene, const Camera& camera) {
         throw Error(located(scene.source, place, "camera transform is singular"));
 }
 
+// What setup reads of a vertex, small so that the random reads of a large
+// mesh's vertices stay in cache. Vertices of triangles that need clipping
+// have their clip-space position computed again (clip_position).
 struct ClipVertex {
-    double x, y, d, w;  // clip x, clip y, view depth, clip w
     int32_t fx, fy;     // snapped pixel position, valid when code has no clip bits
     float zw;           // perspective: 1/depth; orthographic: depth
     uint32_t code;
@@ -122,6 +138,7 @@ struct InstanceSetup {
     size_t first_vertex = 0;    // into the clip vertex array
     bool mirrored = false;      // negative determinant: winding is reversed
     glm::mat3 normal_to_world{1.0f};
+    DMat4 object_to_camera{1.0};
 };
 
 // A triangle ready for the tile loop: snapped corners, counter-clockwise in
@@ -131,7 +148,10 @@ struct ScreenTriangle {
     float zw[3];
     uint32_t instance;
     uint32_t triangle;  // in its mesh
+    uint32_t vertex[3]; // the mesh triangle's vertex indices, copied here so
+                        // that the channels need not look them up per pixel
     int32_t corners;    // index into the clipped-corner table, -1 when unclipped
+    uint16_t box[4];    // pixel_box clamped to the image: x0, y0, x1, y1 (inclusive)
     uint8_t flip;       // back face of a double-sided material: negate the normal
     uint8_t swapped;    // unclipped: corners 1 and 2 are the mesh's 2 and 1
 };
@@ -160,6 +180,7 @@ int32_t snap(double pixel) {
 
 struct ChunkResult {
     std::vector<ScreenTriangle> triangles;
+    uint32_t* tile_counts = nullptr;  // this chunk's row of the (chunk, tile) counts
     size_t culled = 0, clipped = 0, outside = 0;
 };
 
@@ -173,6 +194,57 @@ struct Outputs {
     float* uv[2] = {};
     float* id[2] = {};
 };
+
+// Every plane pointer of `o` (null ones too), for code that treats them alike.
+template <typename O, typename F>
+void for_each_plane(O& o, F&& fn) {
+    fn(o.z);
+    fn(o.a);
+    for (auto& p : o.n) fn(p);
+    for (auto& p : o.nv) fn(p);
+    for (auto& p : o.albedo) fn(p);
+    for (auto& p : o.uv) fn(p);
+    for (auto& p : o.id) fn(p);
+}
+constexpr int kChannelCount = 15;
+
+// One tile's channel values, kTileSize floats a row, computed pixel by pixel
+// and then copied to the planes one plane at a time. Writing one pixel of
+// every plane at once is several times slower: the planes are 2 MiB-aligned,
+// so a pixel's 15 values all fall in one cache set. The odd channel stride
+// keeps them apart here.
+struct TileChannels {
+    static constexpr int kStride = kTileSize * kTileSize + 16;
+    float values[kChannelCount][kStride];
+
+    // `o` with each plane replaced by this tile's buffer for it, which starts
+    // as the plane's background.
+    Outputs view_of(const Outputs& o) {
+        Outputs local = o;
+        int k = 0;
+        for_each_plane(local, [&](float*& p) {
+            if (p) {
+                p = values[k];
+                std::fill_n(p, kTileSize * kTileSize, k == 0 ? std::numeric_limits<float>::infinity() : 0.0f);
+            }
+            ++k;
+        });
+        return local;
+    }
+};
+
+// Copies n floats to a plane. Streaming stores where the row allows them:
+// the G-buffer is far larger than the caches, so reading its lines before
+// overwriting them (as ordinary stores do) would double the memory traffic.
+inline void store_row(float* dst, const float* src, int n) {
+#if defined(__SSE2__)
+    if ((reinterpret_cast<uintptr_t>(dst) & 15) == 0 && (n & 3) == 0) {
+        for (int i = 0; i < n; i += 4) _mm_stream_ps(dst + i, _mm_loadu_ps(src + i));
+        return;
+    }
+#endif
+    std::memcpy(dst, src, size_t(n) * sizeof(float));
+}
 
 Outputs outputs_of(GBuffer& g) {
     Outputs o;
@@ -194,11 +266,54 @@ Outputs outputs_of(GBuffer& g) {
     return o;
 }
 
+// A frame's working memory. Kept between frames (ScratchPool): on a fresh
+// allocation every page costs a fault on first touch, which here took longer
+// than the passes themselves.
+struct Scratch {
+    std::vector<ClipVertex, PixelAllocator<ClipVertex>> vertices;
+    std::vector<ChunkResult> chunks;
+    CornerTable corners;
+    // Every tile's triangles, tile after tile, copied so that a tile reads
+    // its triangles from one stretch of memory.
+    std::vector<ScreenTriangle, PixelAllocator<ScreenTriangle>> bins;
+    std::vector<size_t> bin_start;
+    std::vector<uint32_t, PixelAllocator<uint32_t>> cursor;  // per (chunk, tile)
+    std::vector<size_t> covered;                          // per tile
+};
+
+// One Scratch per rasterization running at once, reused by later ones.
+class ScratchPool {
+public:
+    std::unique_ptr<Scratch> take() {
+        std::lock_guard<std::mutex> lock(m_mutex);
+        if (m_free.empty()) return std::make_unique<Scratch>();
+        std::unique_ptr<Scratch> s = std::move(m_free.back());
+        m_free.pop_back();
+        return s;
+    }
+    void give_back(std::unique_ptr<Scratch> s) {
+        std::lock_guard<std::mutex> lock(m_mutex);
+        m_free.push_back(std::move(s));
+    }
+
+private:
+    std::mutex m_mutex;
+    std::vector<std::unique_ptr<Scratch>> m_free;
+};
+
+ScratchPool& scratch_pool() {
+    static ScratchPool pool;
+    return pool;
+}
+
 // The per-frame state shared by the passes.
 class Rasterizer {
 public:
-    Rasterizer(const Scene& scene, const Camera& camera, const RasterOptions& options)
-        : m_scene(scene), m_options(options), m_view(camera, options.width, options.height) {
+    Rasterizer(const Scene& scene, const Camera& camera, const RasterOptions& options, Scratch& scratch)
+        : m_scene(scene), m_options(options), m_view(camera, options.width, options.height),
+          m_vertices(scratch.vertices), m_chunks(scratch.chunks), m_corners(scratch.corners),
+          m_bins(scratch.bins), m_bin_start(scratch.bin_start), m_cursor(scratch.cursor),
+          m_covered(scratch.covered) {
         m_tiles_x = (options.width + kTileSize - 1) / kTileSize;
         m_tiles_y = (options.height + kTileSize - 1) / kTileSize;
         // The guard band keeps snapped coordinates below 2^27 subpixels, so
@@ -210,18 +325,33 @@ public:
 
 private:
     void prepare_instances();
+    // (clip x, clip y, view depth, clip w) of a mesh vertex. Out of line so
+    // that the transform pass and the clipper get the same bits (inlined
+    // copies could contract to FMA differently): a clipped triangle's
+    // unclipped corners must snap where its neighbours' do.
+    [[gnu::noinline]] glm::dvec4 clip_position(const InstanceSetup& inst, size_t vertex) const {
+        return m_view.clip(DVec3(inst.object_to_camera * glm::dvec4(DVec3(inst.mesh->positions[vertex]), 1.0)));
+    }
     void transform_vertices();
     void setup_chunk(size_t chunk, ChunkResult& out);
     void setup_triangle(const InstanceSetup& inst, uint32_t instance_index, uint32_t triangle, ChunkResult& out);
     void emit(const InstanceSetup& inst, uint32_t instance_index, uint32_t triangle, const ClipVertex* v[3],
               ChunkResult& out, bool& culled);
-    void clip_and_emit(const InstanceSetup& inst, uint32_t instance_index, uint32_t triangle, const ClipVertex* v[3],
-                       ChunkResult& out, bool& culled);
+    void clip_and_emit(const InstanceSetup& inst, uint32_t instance_index, uint32_t triangle, ChunkResult& out,
+                       bool& culled);
     void emit_polygon(const InstanceSetup& inst, uint32_t instance_index, uint32_t triangle, int count,
                       const glm::dvec4* clip, const DVec3* bary, ChunkResult& out, bool& culled);
     bool add_triangle(const InstanceSetup& inst, ScreenTriangle t, bool clipped, const std::array<Vec3, 3>* bary,
                       ChunkResult& out);
     void bin();
+    // Calls fn(tile index) for every tile the triangle's box overlaps.
+    template <typename F>
+    void for_each_tile(const ScreenTriangle& t, F&& fn) const {
+        const int tx0 = t.box[0] / kTileSize, tx1 = t.box[2] / kTileSize;
+        const int ty0 = t.box[1] / kTileSize, ty1 = t.box[3] / kTileSize;
+        for (int ty = ty0; ty <= ty1; ++ty)
+            for (int tx = tx0; tx <= tx1; ++tx) fn(size_t(ty) * size_t(m_tiles_x) + size_t(tx));
+    }
     template <bool kPerspective>
     void rasterize_tile(int tile, size_t& covered);
     uint32_t material_of(const InstanceSetup& inst, uint32_t triangle) const {
@@ -236,11 +366,13 @@ private:
     double m_guard = 1;
     std::vector<InstanceSetup> m_instances;
     size_t m_triangle_count = 0;
-    std::vector<ClipVertex> m_vertices;
-    std::vector<ChunkResult> m_chunks;
-    CornerTable m_corners;
-    std::vector<const ScreenTriangle*> m_bins;   // every tile's triangles, tile after tile
-    std::vector<size_t> m_bin_start;             // tiles + 1 offsets into m_bins
+    std::vector<ClipVertex, PixelAllocator<ClipVertex>>& m_vertices;
+    std::vector<ChunkResult>& m_chunks;
+    CornerTable& m_corners;
+    std::vector<ScreenTriangle, PixelAllocator<ScreenTriangle>>& m_bins;  // tile after tile
+    std::vector<size_t>& m_bin_start;              // tiles + 1 offsets into m_bins
+    std::vector<uint32_t, PixelAllocator<uint32_t>>& m_cursor;
+    std::vector<size_t>& m_covered;
     Outputs m_out;
 };
 
@@ -279,6 +411,7 @@ void Rasterizer::prepare_instances() {
         setup.mesh = &mesh;
         setup.first_triangle = m_triangle_count;
         setup.first_vertex = vertices;
+        setup.object_to_camera = m_view.world_to_camera * DMat4(instance.object_to_world);
         const glm::mat3 linear(instance.object_to_world);
         setup.mirrored = glm::determinant(linear) < 0.0f;
         setup.normal_to_world = glm::transpose(glm::inverse(linear));
@@ -291,18 +424,12 @@ void Rasterizer::prepare_instances() {
 
 void Rasterizer::transform_vertices() {
     for (const InstanceSetup& inst : m_instances) {
-        const DMat4 object_to_camera = m_view.world_to_camera * DMat4(inst.instance->object_to_world);
-        const std::vector<Vec3>& positions = inst.mesh->positions;
+        const size_t count = inst.mesh->positions.size();
         ClipVertex* out = m_vertices.data() + inst.first_vertex;
-        tbb::parallel_for(tbb::blocked_range<size_t>(0, positions.size(), 4096), [&](const tbb::blocked_range<size_t>& r) {
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, count, 4096), [&](const tbb::blocked_range<size_t>& r) {
             for (size_t i = r.begin(); i != r.end(); ++i) {
-                const DVec3 c(object_to_camera * glm::dvec4(DVec3(positions[i]), 1.0));
-                const glm::dvec4 p = m_view.clip(c);
+                const glm::dvec4 p = clip_position(inst, i);
                 ClipVertex& v = out[i];
-                v.x = p.x;
-                v.y = p.y;
-                v.d = p.z;
-                v.w = p.w;
                 uint32_t code = 0;
                 if (!(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z))) code |= kOutInvalid;
                 if (!(p.z >= m_view.znear)) code |= kOutNear;
@@ -347,8 +474,13 @@ bool Rasterizer::add_triangle(const InstanceSetup& inst, ScreenTriangle t, bool 
     const PixelBox box = pixel_box(t);
     if (box.x0 > box.x1 || box.y0 > box.y1) return true;  // between pixel centres
     if (box.x1 < 0 || box.y1 < 0 || box.x0 >= m_options.width || box.y0 >= m_options.height) return true;
+    t.box[0] = uint16_t(std::max(box.x0, 0));
+    t.box[1] = uint16_t(std::max(box.y0, 0));
+    t.box[2] = uint16_t(std::min(box.x1, m_options.width - 1));
+    t.box[3] = uint16_t(std::min(box.y1, m_options.height - 1));
     t.corners = clipped ? int32_t(m_corners.push_back(corners) - m_corners.begin()) : -1;
     out.triangles.push_back(t);
+    for_each_tile(t, [&](size_t tile) { ++out.tile_counts[tile]; });
     return true;
 }
 
@@ -376,10 +508,11 @@ void Rasterizer::setup_triangle(const InstanceSetup& inst, uint32_t instance_ind
         }
         t.instance = instance_index;
         t.triangle = triangle;
+        std::copy_n(inst.mesh->indices.data() + size_t(triangle) * 3, 3, t.vertex);
         culled = !add_triangle(inst, t, false, nullptr, out);
     } else {
         if (any & kOutNear) ++out.clipped;
-        clip_and_emit(inst, instance_index, triangle, v, out, culled);
+        clip_and_emit(inst, instance_index, triangle, out, culled);
     }
     if (culled) ++out.culled;
 }
@@ -389,13 +522,14 @@ void Rasterizer::setup_triangle(const InstanceSetup& inst, uint32_t instance_ind
 // exact). Intersections are always computed from the inside end of an edge,
 // so two triangles sharing the edge get bit-identical new vertices.
 void Rasterizer::clip_and_emit(const InstanceSetup& inst, uint32_t instance_index, uint32_t triangle,
-                               const ClipVertex* v[3], ChunkResult& out, bool& culled) {
+                               ChunkResult& out, bool& culled) {
     constexpr int kMax = 12;
     glm::dvec4 clip[2][kMax];
     DVec3 bary[2][kMax];
     int count = 3;
+    const uint32_t* idx = inst.mesh->indices.data() + size_t(triangle) * 3;
     for (int k = 0; k < 3; ++k) {
-        clip[0][k] = {v[k]->x, v[k]->y, v[k]->d, v[k]->w};
+        clip[0][k] = clip_position(inst, idx[k]);
         bary[0][k] = DVec3(k == 0, k == 1, k == 2);
     }
     const double g = m_guard, n = m_view.znear, f = m_view.zfar;
@@ -458,6 +592,7 @@ void Rasterizer::emit_polygon(const InstanceSetup& inst, uint32_t instance_index
         }
         t.instance = instance_index;
         t.triangle = triangle;
+        std::copy_n(inst.mesh->indices.data() + size_t(triangle) * 3, 3, t.vertex);
         if (!add_triangle(inst, t, true, &corners, out)) culled = true;
     }
 }
@@ -475,39 +610,31 @@ void Rasterizer::setup_chunk(size_t chunk, ChunkResult& out) {
     }
 }
 
+// Setup counted each chunk's triangles per tile; here the counts become
+// offsets (tile after tile, chunks in order within a tile) and the triangles
+// are copied there, so every tile's list is in submission order.
 void Rasterizer::bin() {
     const size_t tiles = size_t(m_tiles_x) * m_tiles_y, chunks = m_chunks.size();
-    std::vector<size_t> cursor(chunks * tiles, 0);
-    auto for_each_tile = [&](const ScreenTriangle& t, auto&& fn) {
-        const PixelBox b = pixel_box(t);
-        const int tx0 = std::max(b.x0, 0) / kTileSize, tx1 = std::min(b.x1, m_options.width - 1) / kTileSize;
-        const int ty0 = std::max(b.y0, 0) / kTileSize, ty1 = std::min(b.y1, m_options.height - 1) / kTileSize;
-        for (int ty = ty0; ty <= ty1; ++ty)
-            for (int tx = tx0; tx <= tx1; ++tx) fn(size_t(ty) * m_tiles_x + tx);
-    };
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, chunks, 1), [&](const tbb::blocked_range<size_t>& r) {
-        for (size_t c = r.begin(); c != r.end(); ++c) {
-            size_t* counts = cursor.data() + c * tiles;
-            for (const ScreenTriangle& t : m_chunks[c].triangles) for_each_tile(t, [&](size_t tile) { ++counts[tile]; });
-        }
-    });
+    std::vector<uint32_t, PixelAllocator<uint32_t>>& cursor = m_cursor;
     m_bin_start.assign(tiles + 1, 0);
     size_t running = 0;
     for (size_t tile = 0; tile < tiles; ++tile) {
         m_bin_start[tile] = running;
         for (size_t c = 0; c < chunks; ++c) {
             const size_t n = cursor[c * tiles + tile];
-            cursor[c * tiles + tile] = running;
+            cursor[c * tiles + tile] = uint32_t(running);
             running += n;
         }
     }
     m_bin_start[tiles] = running;
+    if (running > UINT32_MAX)
+        throw Error(located(m_scene.source, "raster", "more than 2^32 triangle-tile pairs to bin"));
     m_bins.resize(running);
     tbb::parallel_for(tbb::blocked_range<size_t>(0, chunks, 1), [&](const tbb::blocked_range<size_t>& r) {
         for (size_t c = r.begin(); c != r.end(); ++c) {
-            size_t* at = cursor.data() + c * tiles;
+            uint32_t* at = cursor.data() + c * tiles;
             for (const ScreenTriangle& t : m_chunks[c].triangles)
-                for_each_tile(t, [&](size_t tile) { m_bins[at[tile]++] = &t; });
+                for_each_tile(t, [&](size_t tile) { m_bins[at[tile]++] = t; });
         }
     });
 }
@@ -524,10 +651,9 @@ void Rasterizer::rasterize_tile(int tile, size_t& covered) {
     std::fill(std::begin(visible), std::end(visible), nullptr);
 
     for (size_t k = m_bin_start[tile]; k < m_bin_start[tile + 1]; ++k) {
-        const ScreenTriangle& t = *m_bins[k];
-        const PixelBox b = pixel_box(t);
-        const int bx0 = std::max(b.x0, x0), bx1 = std::min(b.x1, x1);
-        const int by0 = std::max(b.y0, y0), by1 = std::min(b.y1, y1);
+        const ScreenTriangle& t = m_bins[k];
+        const int bx0 = std::max(int(t.box[0]), x0), bx1 = std::min(int(t.box[2]), x1);
+        const int by0 = std::max(int(t.box[1]), y0), by1 = std::min(int(t.box[3]), y1);
         if (bx0 > bx1 || by0 > by1) continue;
         // Edge i runs from corner i+1 to corner i+2 and is positive inside.
         // Top-left rule: a centre exactly on an edge belongs to the triangle
@@ -586,17 +712,18 @@ void Rasterizer::rasterize_tile(int tile, size_t& covered) {
         }
     }
 
-    // Channels, once per covered pixel.
-    const Outputs& o = m_out;
-    const size_t stride = size_t(m_options.width);
+    // Channels, once per covered pixel; the background everywhere else (the
+    // planes come with stale contents, see add_group_for_overwrite).
+    TileChannels local;
+    const Outputs o = local.view_of(m_out);
     const bool want_normal = o.n[0] || o.nv[0];
     for (int y = y0; y <= y1; ++y) {
         for (int x = x0; x <= x1; ++x) {
             const int p = (y - y0) * kTileSize + (x - x0);
             const ScreenTriangle* t = visible[p];
-            if (!t) continue;
+            const size_t out = size_t(p);
+            if (!t) continue;  // the background is there already
             ++covered;
-            const size_t out = size_t(y) * stride + size_t(x);
             o.z[out] = depth[p];
             o.a[out] = 1.0f;
             // Barycentrics with respect to the mesh triangle's own corners.
@@ -610,7 +737,7 @@ void Rasterizer::rasterize_tile(int tile, size_t& covered) {
             }
             const InstanceSetup& inst = m_instances[t->instance];
             const Mesh& mesh = *inst.mesh;
-            const uint32_t* idx = mesh.indices.data() + size_t(t->triangle) * 3;
+            const uint32_t* idx = t->vertex;
             if (want_normal) {
                 Vec3 n(0.0f);
                 if (mesh.normals.size() == mesh.positions.size())
@@ -664,26 +791,47 @@ void Rasterizer::rasterize_tile(int tile, size_t& covered) {
             }
         }
     }
+    const size_t stride = size_t(m_options.width);
+    int k = 0;
+    for_each_plane(m_out, [&](float* plane) {
+        if (plane) {
+            for (int y = y0; y <= y1; ++y)
+                store_row(plane + size_t(y) * stride + size_t(x0), local.values[k] + (y - y0) * kTileSize, x1 - x0 + 1);
+        }
+        ++k;
+    });
+#if defined(__SSE2__)
+    _mm_sfence();  // streaming stores are weakly ordered: done before the tile is
+#endif
 }
 
 GBuffer Rasterizer::run(RasterStats* stats) {
     GBuffer gbuffer(m_options.width, m_options.height);
     for (const std::string& group : channel_groups()) {
-        if (group == "A" || group == "Z" || m_options.groups.count(group)) gbuffer.add_group(group);
+        if (group == "A" || group == "Z" || m_options.groups.count(group)) gbuffer.add_group_for_overwrite(group);
     }
     for (const std::string& group : m_options.groups) channels_of(group);  // unknown names throw
     m_out = outputs_of(gbuffer);
-
     prepare_instances();
     transform_vertices();
+    m_corners.clear();
     m_chunks.resize((m_triangle_count + kChunkTriangles - 1) / kChunkTriangles);
+    const size_t tiles_total = size_t(m_tiles_x) * size_t(m_tiles_y);
+    m_cursor.assign(m_chunks.size() * tiles_total, 0);
+    for (size_t c = 0; c < m_chunks.size(); ++c) {
+        ChunkResult& chunk = m_chunks[c];
+        chunk.triangles.clear();
+        chunk.tile_counts = m_cursor.data() + c * tiles_total;
+        chunk.culled = chunk.clipped = chunk.outside = 0;
+    }
     tbb::parallel_for(tbb::blocked_range<size_t>(0, m_chunks.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
         for (size_t c = r.begin(); c != r.end(); ++c) setup_chunk(c, m_chunks[c]);
     });
     bin();
 
     const int tiles = m_tiles_x * m_tiles_y;
-    std::vector<size_t> covered(size_t(tiles), 0);
+    std::vector<size_t>& covered = m_covered;
+    covered.assign(size_t(tiles), 0);
     tbb::parallel_for(tbb::blocked_range<int>(0, tiles, 1), [&](const tbb::blocked_range<int>& r) {
         for (int tile = r.begin(); tile != r.end(); ++tile) {
             if (m_view.perspective)
@@ -692,7 +840,6 @@ GBuffer Rasterizer::run(RasterStats* stats) {
                 rasterize_tile<false>(tile, covered[size_t(tile)]);
         }
     });
-
     if (stats) {
         *stats = RasterStats{};
         stats->triangles_in = m_triangle_count;
@@ -779,12 +926,19 @@ GBuffer rasterize_gbuffer(const Scene& scene, const Camera& camera, const Raster
     if (options.width > (1 << 16) || options.height > (1 << 16))
         throw Error(located(scene.source, "raster", "image size above 65536 pixels a side"));
     check_camera(scene, camera);
-    Rasterizer rasterizer(scene, camera, options);
+    // Given back on success only: after an exception the pool simply makes
+    // another one next time.
+    std::unique_ptr<Scratch> scratch = scratch_pool().take();
+    Rasterizer rasterizer(scene, camera, options, *scratch);
+    GBuffer gbuffer;
     if (options.threads > 0) {
         tbb::task_arena arena(options.threads);
-        return arena.execute([&] { return rasterizer.run(stats); });
+        gbuffer = arena.execute([&] { return rasterizer.run(stats); });
+    } else {
+        gbuffer = rasterizer.run(stats);
     }
-    return rasterizer.run(stats);
+    scratch_pool().give_back(std::move(scratch));
+    return gbuffer;
 }
 
 }  // namespace toonkit

@@ -11,6 +11,7 @@
 #include <cfloat>
 #include <cmath>
 #include <cstring>
+#include <map>
 #include <random>
 
 using namespace toonkit;
@@ -583,6 +584,46 @@ TEST(Raster, BadInputIsAnErrorNamingThePlace) {
     EXPECT_THROW(rasterize_gbuffer(scene_of(mesh), perspective(1.0f), options(8, 8, {"Q"})), Error);
     EXPECT_THROW(rasterize_gbuffer(scene_of(mesh), perspective(1.0f, Mat4(1.0f), 0.0f), options(8, 8)), Error);
     EXPECT_THROW(rasterize_gbuffer(scene_of(mesh), perspective(1.0f), options(0, 8)), Error);
+}
+
+// Frames reuse the planes of earlier G-buffers no one holds any more
+// (GBuffer::add_group_for_overwrite): what a plane held before must never show
+// through, and a plane someone still holds must never be written.
+TEST(Raster, ReusedPlanesShowNothingOfEarlierFrames) {
+    const int w = 97, h = 61;
+    ChannelSet all(channel_groups().begin(), channel_groups().end());
+    Mesh full;  // covers the whole image, every channel non-zero
+    add_triangle(full, {-40, -40, -3}, {40, -40, -3}, {40, 40, -3});
+    add_triangle(full, {-40, -40, -3}, {40, 40, -3}, {-40, 40, -3});
+    full.uvs.assign(6, Vec2(0.25f, 0.5f));
+    Material red;
+    red.base_color = Vec4(1.0f, 0.0f, 0.0f, 1.0f);
+    const Scene covered = scene_of(full, red);
+    Mesh small;  // a few pixels in the middle
+    add_triangle(small, {-0.05f, -0.05f, -3}, {0.05f, -0.05f, -3}, {0.0f, 0.05f, -3});
+    const Scene mostly_empty = scene_of(small);
+    const Camera cam = perspective(0.9f);
+
+    GBuffer held = rasterize_gbuffer(covered, cam, options(w, h, all));
+    std::map<std::string, std::vector<float>> held_copy;
+    for (const auto& [name, plane] : held.planes()) held_copy[name].assign(plane.data(), plane.data() + plane.size());
+    for (int round = 0; round < 3; ++round) {
+        rasterize_gbuffer(covered, cam, options(w, h, all));  // dropped at once: its planes are free again
+        RasterStats stats;
+        const GBuffer g = rasterize_gbuffer(mostly_empty, cam, options(w, h, all), &stats);
+        ASSERT_GT(stats.pixels_covered, 0u);
+        ASSERT_LT(stats.pixels_covered, size_t(w * h / 10));
+        const Plane& a = g.plane("A");
+        for (const auto& [name, plane] : g.planes()) {
+            for (int y = 0; y < h; ++y)
+                for (int x = 0; x < w; ++x) {
+                    if (a.at(x, y) != 0.0f) continue;
+                    ASSERT_EQ(plane.at(x, y), GBuffer::background_value(name)) << name << " at " << x << "," << y;
+                }
+        }
+    }
+    for (const auto& [name, plane] : held.planes())
+        ASSERT_EQ(0, std::memcmp(plane.data(), held_copy[name].data(), plane.size() * sizeof(float))) << name;
 }
 
 TEST(Raster, NonFiniteCornersAreSkippedNotRasterized) {

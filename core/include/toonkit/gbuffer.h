@@ -35,6 +35,12 @@ public:
 
     // Allocates every channel of `group` (filled with its background value).
     void add_group(const std::string& group);
+    // Adds every channel of `group` with unspecified contents, for a writer
+    // that sets every pixel (the rasterizer). The planes come from earlier
+    // G-buffers that no one holds any more, when there are some of this size:
+    // fresh memory costs a page fault per page on first touch, far more than
+    // the frame's own writes (see PixelAllocator).
+    void add_group_for_overwrite(const std::string& group);
     bool has(const std::string& channel) const { return m_planes.count(channel) != 0; }
     bool has_group(const std::string& group) const;
     Plane& plane(const std::string& channel);              // throws when absent
