@@ -2,7 +2,7 @@
 // and the memory-streaming floor, for issue 8.
 //
 //   bench_kernels [--scene teapot|PATH] [--size WxH] [--runs N] [--threads N]
-//                 [--floor R:W]... [--dump OUT.f32] [--json OUT]
+//                 [--floor R:W]... [--cold] [--dump OUT.f32] [--json OUT]
 //
 // The buffer is the scene's depth as the edge plugins filter it (ln Z, the
 // background made finite: edge_source.h), so the kernel sees a real frame;
@@ -14,6 +14,15 @@
 // row bands in parallel as the stages are. An edge stage reading Nv and Z and
 // writing one mask is 4:1; the compositor reading the RGBA fill, A and two
 // masks and writing RGBA is 7:4.
+//
+// What the floor is: the planes are streamed again and again, so a set that
+// fits in the last-level cache could be timed from the cache, not from
+// memory; the JSON gives the cache's size (as the system reports it: on a
+// virtual machine that may be the host's) and whether each floor's bytes fit
+// in it. With --cold a buffer of twice that size (64 MiB to 1 GiB) is written
+// before each timed run, so every floor is read from memory. (Measured here:
+// cold and warm floors differ little, so the warm floor, the one the goals
+// compare with, is a memory floor.)
 #include "bench_util.h"
 
 #include "toonkit/edge_source.h"
@@ -27,7 +36,10 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include <unistd.h>
+
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 
@@ -73,12 +85,13 @@ void stream(const std::vector<Plane>& in, std::vector<Plane>& out) {
 int main(int argc, char** argv) {
     Args args(argc, argv,
               "bench_kernels [--scene teapot|PATH] [--size WxH] [--runs N] [--threads N] [--floor R:W]... "
-              "[--dump OUT.f32] [--json OUT]");
+              "[--cold] [--dump OUT.f32] [--json OUT]");
     const std::string scene_spec = args.value("--scene", "teapot");
     const std::string size = args.value("--size", "1920x1080");
     const int runs = args.integer("--runs", 15);
     const int threads = args.integer("--threads", 0);
     std::vector<std::string> floors = args.values("--floor");
+    const bool cold = args.flag("--cold");
     const std::string dump = args.value("--dump", "");
     const std::string out_path = args.value("--json", "");
     args.finish();
@@ -139,6 +152,10 @@ int main(int argc, char** argv) {
         result["sobel"] = sobel;
 
         Json floor = Json::object();
+        const long llc = sysconf(_SC_LEVEL3_CACHE_SIZE);
+        result["llc_bytes"] = double(std::max(llc, 0L));
+        result["floor_cold"] = cold;
+        std::vector<char> evict(cold ? size_t(std::clamp(2 * std::max(llc, 0L), 64L << 20, 1L << 30)) : 0);
         for (const auto& spec : floors) {
             int r = 0, wr = 0;
             char colon = 0;
@@ -149,14 +166,26 @@ int main(int argc, char** argv) {
             for (int i = 0; i < r; ++i) ins.emplace_back(w, h, float(i));
             for (int i = 0; i < wr; ++i) outs.emplace_back(w, h);
             std::vector<double> ms;
-            arena.execute([&] { ms = time_runs(runs, 2, [&] { stream(ins, outs); }); });
+            arena.execute([&] {
+                if (!cold) {
+                    ms = time_runs(runs, 2, [&] { stream(ins, outs); });
+                    return;
+                }
+                for (int i = 0; i < runs + 2; ++i) {
+                    std::memset(evict.data(), i & 0xff, evict.size());
+                    const auto t0 = Clock::now();
+                    stream(ins, outs);
+                    if (i >= 2) ms.push_back(ms_since(t0));
+                }
+            });
             const double bytes = double(r + wr) * double(w) * h * sizeof(float);
             Json f = summary(ms);
             f["bytes"] = bytes;
             f["gb_per_s"] = bytes / (median(ms) * 1e6);
+            f["fits_in_llc"] = llc > 0 && bytes <= double(llc);
             floor[spec] = f;
-            std::fprintf(stderr, "floor read %d write %d planes: %.3f ms (%.1f GB/s)\n", r, wr, median(ms),
-                         bytes / (median(ms) * 1e6));
+            std::fprintf(stderr, "floor read %d write %d planes%s: %.3f ms (%.1f GB/s)\n", r, wr,
+                         cold ? " (cold)" : "", median(ms), bytes / (median(ms) * 1e6));
         }
         result["floor"] = floor;
     } catch (const std::exception& e) {

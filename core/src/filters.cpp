@@ -220,25 +220,39 @@ void contour_gradient(const Plane& src, const Rect& rect, Plane& out) {
     contour_gradient(src, rect, out.row(rect.y0) + rect.x0, out.width());
 }
 
-void contour_response(const Plane& g, const Rect& rect, float kp, float* out, ptrdiff_t out_stride) {
-    if (!(kp > 0.0f && kp <= 1.0f))
-        throw Error(located("filters", "contour_response", "kp must be in (0, 1], got " + std::to_string(kp)));
-    check_rect(g, rect, "contour_response");
-    if (rect.empty()) return;
-    const int w = g.width(), h = g.height(), n = rect.width();
+namespace {
+
+// p over `rect` of a w x h plane of g at `g` (rows of w values).
+void contour_response_of(const float* g, int w, int h, const Rect& rect, float kp, float* out, ptrdiff_t out_stride) {
+    const int n = rect.width();
     float* rows[3] = {scratch(0, size_t(n + 2)).data(), scratch(1, size_t(n + 2)).data(),
                       scratch(2, size_t(n + 2)).data()};
     float* lo = scratch(3, size_t(n + 2)).data();
     float* hi = scratch(4, size_t(n + 2)).data();
-    padded_row(g.row(clamp_index(rect.y0 - 1, h)), w, rect.x0, rect.x1, 1, rows[0]);
-    padded_row(g.row(rect.y0), w, rect.x0, rect.x1, 1, rows[1]);
+    auto g_row = [&](int y) { return g + size_t(clamp_index(y, h)) * size_t(w); };
+    padded_row(g_row(rect.y0 - 1), w, rect.x0, rect.x1, 1, rows[0]);
+    padded_row(g_row(rect.y0), w, rect.x0, rect.x1, 1, rows[1]);
     const float inv_kp = 1.0f / kp;
     for (int y = rect.y0; y < rect.y1; ++y) {
-        padded_row(g.row(clamp_index(y + 1, h)), w, rect.x0, rect.x1, 1, rows[2]);
+        padded_row(g_row(y + 1), w, rect.x0, rect.x1, 1, rows[2]);
         min_max_vertical(rows[0], rows[1], rows[2], n + 2, lo, hi);
         contour_response_row(lo, hi, n, inv_kp, out_row(out, out_stride, y, rect));
         std::rotate(rows, rows + 1, rows + 3);
     }
+}
+
+void check_kp(float kp) {
+    if (!(kp > 0.0f && kp <= 1.0f))
+        throw Error(located("filters", "contour_response", "kp must be in (0, 1], got " + std::to_string(kp)));
+}
+
+}  // namespace
+
+void contour_response(const Plane& g, const Rect& rect, float kp, float* out, ptrdiff_t out_stride) {
+    check_kp(kp);
+    check_rect(g, rect, "contour_response");
+    if (rect.empty()) return;
+    contour_response_of(g.data(), g.width(), g.height(), rect, kp, out, out_stride);
 }
 
 void contour_response(const Plane& g, const Rect& rect, float kp, Plane& out) {
@@ -255,10 +269,13 @@ void contour(const Plane& src, const Rect& rect, float kp, float* out, ptrdiff_t
     // response clamps, as the source does).
     const Rect around{std::max(rect.x0 - 1, 0), std::max(rect.y0 - 1, 0), std::min(rect.x1 + 1, src.width()),
                       std::min(rect.y1 + 1, src.height())};
-    Plane g(around.width(), around.height());
-    contour_gradient(src, around, g.data(), g.width());
+    check_kp(kp);
+    // g in a scratch buffer of this thread's (scratch rows 0-4 are the
+    // stages' own), not a new plane per call.
+    float* g = scratch(5, size_t(around.width()) * size_t(around.height())).data();
+    contour_gradient(src, around, g, around.width());
     const Rect inner{rect.x0 - around.x0, rect.y0 - around.y0, rect.x1 - around.x0, rect.y1 - around.y0};
-    contour_response(g, inner, kp, out, out_stride);
+    contour_response_of(g, around.width(), around.height(), inner, kp, out, out_stride);
 }
 
 void contour(const Plane& src, const Rect& rect, float kp, Plane& out) {

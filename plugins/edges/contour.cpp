@@ -71,7 +71,9 @@ public:
         const ptrdiff_t stride = out.width();
         contour(*window.sources[0], window.tile, m_kp, response, stride);
         if (window.sources.size() > 1) {
-            std::vector<float> channel(size_t(tile.width()) * tile.height());
+            // Reused by each thread: a run of tiles is some 60 000 pixels.
+            thread_local std::vector<float> channel;
+            channel.resize(size_t(tile.width()) * tile.height());
             for (size_t c = 1; c < window.sources.size(); ++c) {
                 contour(*window.sources[c], window.tile, m_kp, channel.data(), tile.width());
                 for (int y = 0; y < tile.height(); ++y) {

@@ -95,7 +95,9 @@ public:
         const ptrdiff_t stride = out.width();
         sobel(*window.sources[0], window.tile, m_size, m_magnitude, strength, stride);
         if (window.sources.size() > 1) {
-            std::vector<float> channel(size_t(tile.width()) * tile.height());
+            // Reused by each thread: a run of tiles is some 60 000 pixels.
+            thread_local std::vector<float> channel;
+            channel.resize(size_t(tile.width()) * tile.height());
             for (size_t c = 1; c < window.sources.size(); ++c) {
                 sobel(*window.sources[c], window.tile, m_size, m_magnitude, channel.data(), tile.width());
                 for (int y = 0; y < tile.height(); ++y) {
