@@ -599,7 +599,8 @@ void Rasterizer::emit_polygon(const InstanceSetup& inst, uint32_t instance_index
 
 void Rasterizer::setup_chunk(size_t chunk, ChunkResult& out) {
     const size_t begin = chunk * kChunkTriangles, end = std::min(begin + kChunkTriangles, m_triangle_count);
-    out.triangles.reserve(end - begin);
+    // No reserve for every triangle: the lists are kept between frames and
+    // grow to what survives culling (about a third of a closed mesh).
     // The instance holding `begin`: the last one starting at or before it.
     size_t i = size_t(std::upper_bound(m_instances.begin(), m_instances.end(), begin,
                                        [](size_t g, const InstanceSetup& s) { return g < s.first_triangle; }) -
