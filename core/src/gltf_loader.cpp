@@ -351,6 +351,9 @@ private:
         const Elements positions = elements(position_accessor, place + ".attributes.POSITION", TINYGLTF_TYPE_VEC3,
                                             {TINYGLTF_COMPONENT_TYPE_FLOAT});
         const size_t n = positions.count;
+        // Sized once: growing by doubling copies a 201k-vertex mesh's arrays
+        // several times and faults in their pages again at each copy.
+        mesh.positions.reserve(n);
         for (size_t i = 0; i < n; ++i)
             mesh.positions.emplace_back(component(positions, i, 0), component(positions, i, 1), component(positions, i, 2));
         if (const int normal_accessor = attribute("NORMAL"); normal_accessor >= 0) {
@@ -359,6 +362,7 @@ private:
             if (normals.count != n)
                 fail(place + ".attributes.NORMAL", std::to_string(normals.count) + " normals for " +
                                                       std::to_string(n) + " positions");
+            mesh.normals.reserve(n);
             for (size_t i = 0; i < n; ++i)
                 mesh.normals.emplace_back(component(normals, i, 0), component(normals, i, 1), component(normals, i, 2));
         }
@@ -374,6 +378,7 @@ private:
             if (uvs.count != n)
                 fail(place + ".attributes." + uv_name,
                      std::to_string(uvs.count) + " texture coordinates for " + std::to_string(n) + " positions");
+            mesh.uvs.reserve(n);
             for (size_t i = 0; i < n; ++i) mesh.uvs.emplace_back(component(uvs, i, 0), component(uvs, i, 1));
         }
         std::vector<uint32_t> order;
@@ -389,6 +394,7 @@ private:
                 order.push_back(index);
             }
         } else {
+            order.reserve(n);
             for (size_t i = 0; i < n; ++i) order.push_back(uint32_t(i));
         }
         if (primitive.mode == TINYGLTF_MODE_TRIANGLES) {
