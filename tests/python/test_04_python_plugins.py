@@ -48,15 +48,35 @@ def contour_numpy(src, kp):
     return np.minimum(q * q, np.float32(1.0))
 
 
+def log_depth(z):
+    """edge_source.cpp's ln Z, operation for operation in float32 (Cephes' logf:
+    z = 2^e m, m in [sqrt(1/2), sqrt(2)), a polynomial in f = m - 1, e ln 2 in
+    two parts), so the twin matches the C++ kernel bit for bit rather than to
+    the 1-2 ulp the kernel is from a correctly rounded log."""
+    f32 = np.float32
+    bits = np.clip(np.asarray(z, dtype=np.float32).view(np.int32), 0x00800000, 0x7f7fffff).astype(np.uint32)
+    m1 = ((bits & np.uint32(0x007fffff)) | np.uint32(0x3f800000)).view(np.float32)
+    hi = (m1 > f32(1.41421356)).astype(np.uint32)
+    m = (m1.view(np.uint32) - (hi << np.uint32(23))).view(np.float32)
+    e = ((bits >> np.uint32(23)).astype(np.int32) - 127 + hi.astype(np.int32)).astype(np.float32)
+    f = m - f32(1.0)
+    f2 = f * f
+    p = np.full_like(f, f32(7.0376836292e-2))
+    for c in (-1.1514610310e-1, 1.1676998740e-1, -1.2420140846e-1, 1.4249322787e-1, -1.6668057665e-1,
+              2.0000714765e-1, -2.4999993993e-1, 3.3333331174e-1):
+        p = p * f + f32(c)
+    y = p * f * f2
+    y = y + f32(-2.12194440e-4) * e
+    y = y + f32(-0.5) * f2
+    ln = (f + y) + f32(0.693359375) * e
+    return np.where(np.isnan(z), z, ln).astype(np.float32)
+
+
 def contour_source(channels, source):
-    """contour.cpp's source handling (edge_source.h): Z as ln Z with the
-    background at ln(FLT_MAX); a normal as its grey 0.3 X + 0.59 Y + 0.11 Z."""
+    """contour.cpp's source handling (edge_source.h): Z as ln Z (log_depth) with
+    the background at ln(FLT_MAX); a normal as its grey 0.3 X + 0.59 Y + 0.11 Z."""
     if source == "Z":
-        big = np.finfo(np.float32).max
-        # ln in double, rounded once to float32: glibc's logf rounds correctly, numpy's float32 log
-        # (SIMD) can be one ulp off.
-        z = np.clip(channels["Z"], np.finfo(np.float32).tiny, big).astype(np.float64)
-        return np.log(z).astype(np.float32)
+        return log_depth(channels["Z"])
     x, y, z = (channels[f"{source}.{c}"] for c in "XYZ")
     return np.float32(0.3) * x + np.float32(0.59) * y + np.float32(0.11) * z
 
