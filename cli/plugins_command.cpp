@@ -47,7 +47,7 @@ int run_plugins(const PluginsArgs& args) {
                 std::string range;
                 if (s.type == ParamType::Enum) {
                     for (size_t i = 0; i < s.choices.size(); ++i) range += (i ? "|" : "") + s.choices[i];
-                } else if (s.type != ParamType::Bool && s.type != ParamType::String) {
+                } else if (s.type != ParamType::Bool && s.type != ParamType::String && s.type != ParamType::Path) {
                     char buf[96];
                     std::snprintf(buf, sizeof buf, "%s%g, %g]", s.min_exclusive ? "(" : "[", s.min, s.max);
                     range = buf;

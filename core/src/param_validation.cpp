@@ -65,7 +65,8 @@ bool read_number(const ParamSpec& s, const json& v, const std::string& where, st
 }  // namespace
 
 Params validate_params(const std::vector<ParamSpec>& specs, const json& object, const std::string& path,
-                       std::vector<std::string>& problems, const std::set<std::string>& ignore_keys) {
+                       std::vector<std::string>& problems, const std::set<std::string>& ignore_keys,
+                       const std::filesystem::path& base_dir) {
     Params params = default_params(specs);
     if (!object.is_object()) {
         problems.push_back(path + ": expected an object, got " + json_type_name(object));
@@ -97,7 +98,7 @@ Params validate_params(const std::vector<ParamSpec>& specs, const json& object, 
                     inner.push_back(s);
                     inner.back().name = s.name.substr(key.size() + 1);
                 }
-            Params group = validate_params(inner, v, path + "." + key, problems, {});
+            Params group = validate_params(inner, v, path + "." + key, problems, {}, base_dir);
             for (const auto& [name, value] : group.values()) params.set(key + "." + name, value);
             if (spec && spec->type == ParamType::Bool) params.set(key, true);
             continue;
@@ -129,6 +130,19 @@ Params validate_params(const std::vector<ParamSpec>& specs, const json& object, 
             case ParamType::String:
                 if (v.is_string()) params.set(key, v.get<std::string>());
                 else problems.push_back(where + ": expected a string, got " + json_type_name(v));
+                break;
+            case ParamType::Path:
+                if (!v.is_string()) {
+                    problems.push_back(where + ": expected a file name (a string), got " + json_type_name(v));
+                } else if (v.get<std::string>().empty()) {
+                    params.set(key, std::string());  // unset: the plugin's default behaviour
+                } else {
+                    std::error_code ec;
+                    const std::filesystem::path given = v.get<std::string>();
+                    const std::filesystem::path resolved = std::filesystem::absolute(
+                        given.is_relative() && !base_dir.empty() ? base_dir / given : given, ec);
+                    params.set(key, (ec ? given : resolved.lexically_normal()).string());
+                }
                 break;
             case ParamType::Enum: {
                 if (!v.is_string()) {

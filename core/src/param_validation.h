@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <filesystem>
 #include <set>
 #include <string>
 #include <vector>
@@ -15,9 +16,12 @@ namespace toonkit {
 
 // Returns the validated Params (defaults filled in). Each problem is appended
 // to `problems` as "<path>.<key>: <what is wrong>"; unknown keys are reported
-// all at once, with a "did you mean" when one is close.
+// all at once, with a "did you mean" when one is close. A relative Path
+// value is made absolute against `base_dir` (the style file's folder; empty:
+// the working directory).
 Params validate_params(const std::vector<ParamSpec>& specs, const nlohmann::json& object, const std::string& path,
-                       std::vector<std::string>& problems, const std::set<std::string>& ignore_keys = {"plugin"});
+                       std::vector<std::string>& problems, const std::set<std::string>& ignore_keys = {"plugin"},
+                       const std::filesystem::path& base_dir = {});
 
 // "a", "b" and "c" -> "'a', 'b', 'c'".
 std::string quoted_list(const std::vector<std::string>& words);

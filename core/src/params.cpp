@@ -18,6 +18,7 @@ const char* to_string(ParamType type) {
         case ParamType::Color: return "color";
         case ParamType::FloatList: return "float list";
         case ParamType::Ramp: return "ramp";
+        case ParamType::Path: return "path";
     }
     return "?";
 }
@@ -58,6 +59,15 @@ ParamSpec param_string(std::string name, std::string def, std::string doc) {
     ParamSpec s;
     s.name = std::move(name);
     s.type = ParamType::String;
+    s.default_value = std::move(def);
+    s.doc = std::move(doc);
+    return s;
+}
+
+ParamSpec param_path(std::string name, std::string def, std::string doc) {
+    ParamSpec s;
+    s.name = std::move(name);
+    s.type = ParamType::Path;
     s.default_value = std::move(def);
     s.doc = std::move(doc);
     return s;

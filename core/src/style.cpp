@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -58,7 +59,7 @@ bool read_color(const json& v, size_t n, const std::string& path, std::vector<st
 }
 
 PluginUse parse_plugin_use(const json& v, const std::string& path, PluginKind kind, Registry& registry,
-                           std::vector<std::string>& problems) {
+                           const std::string& base_dir, std::vector<std::string>& problems) {
     PluginUse use;
     use.path = path;
     if (!v.is_object()) {
@@ -82,13 +83,14 @@ PluginUse parse_plugin_use(const json& v, const std::string& path, PluginKind ki
                            " plugin, expected " + a_kind(kind) + " plugin");
         return use;
     }
-    use.params = validate_params(handle->info().params, v, path, problems);
+    use.params = validate_params(handle->info().params, v, path, problems, {"plugin"}, base_dir);
     return use;
 }
 
 }  // namespace
 
-Style Style::parse(const std::string& text, const std::string& source, Registry& registry) {
+Style Style::parse(const std::string& text, const std::string& source, Registry& registry,
+                   const std::string& base_dir) {
     json doc;
     try {
         doc = json::parse(text);
@@ -111,9 +113,10 @@ Style Style::parse(const std::string& text, const std::string& source, Registry&
     Style style;
     style.source = source;
     if (doc.contains("shader")) {
-        style.shader = parse_plugin_use(doc["shader"], "shader", PluginKind::Shader, registry, problems);
+        style.shader = parse_plugin_use(doc["shader"], "shader", PluginKind::Shader, registry, base_dir, problems);
     } else {
-        style.shader = parse_plugin_use(json{{"plugin", "toon"}}, "shader", PluginKind::Shader, registry, problems);
+        style.shader = parse_plugin_use(json{{"plugin", "toon"}}, "shader", PluginKind::Shader, registry, base_dir,
+                                        problems);
     }
     if (doc.contains("edges")) {
         const json& edges = doc["edges"];
@@ -122,7 +125,7 @@ Style Style::parse(const std::string& text, const std::string& source, Registry&
         } else {
             for (size_t i = 0; i < edges.size(); ++i)
                 style.edges.push_back(parse_plugin_use(edges[i], "edges[" + std::to_string(i) + "]",
-                                                       PluginKind::Edge, registry, problems));
+                                                       PluginKind::Edge, registry, base_dir, problems));
         }
     }
     if (doc.contains("lines")) {
@@ -185,7 +188,7 @@ Style Style::load(const std::string& path, Registry& registry) {
     if (!in) throw Error(path + ": cannot open style file");
     std::stringstream ss;
     ss << in.rdbuf();
-    return parse(ss.str(), path, registry);
+    return parse(ss.str(), path, registry, std::filesystem::path(path).parent_path().string());
 }
 
 Style Style::default_style(Registry& registry) {

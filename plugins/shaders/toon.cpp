@@ -9,7 +9,7 @@
 // | name               | type   | default                               | meaning |
 // |--------------------|--------|---------------------------------------|---------|
 // | ramp               | ramp   | [[0, 0.3], [0.35, 0.6], [0.75, 1]]    | [index, shade] steps: the shade of the last step whose index is <= max(N.L, 0); below the first step, the first shade |
-// | ramp_texture       | string | ""                                    | a 1D greyscale image used instead of `ramp` when set: index i reads texel floor(i W), clamped to W - 1; the shade is the texel's luma; an image taller than one row uses its top row |
+// | ramp_texture       | path   | ""                                    | a 1D greyscale image used instead of `ramp` when set: index i reads texel floor(i W), clamped to W - 1; the shade is the texel's luma; an image taller than one row uses its top row |
 // | interpolation      | enum   | constant                              | constant (the paper's sharp bands) or linear (shades blend between steps / texel centres) |
 // | specular           | bool   | false                                 | the paper's highlight; an object {"power": .., "threshold": ..} turns it on and sets the two below |
 // | specular.power     | float  | 40                                    | exponent of N.E, in [0, 1e6] |
@@ -140,7 +140,7 @@ public:
         i.doc = "the paper's cel shading: a ramp of shades indexed by N.L, an all-or-nothing highlight";
         i.params = {
             ramp,
-            param_string("ramp_texture", "", "1D greyscale image used instead of ramp when set"),
+            param_path("ramp_texture", "", "1D greyscale image used instead of ramp when set; relative to the style file"),
             param_enum("interpolation", "constant", {"constant", "linear"},
                        "constant: sharp bands (the paper's); linear: shades blend between steps"),
             param_bool("specular", false, "the paper's all-or-nothing highlight (N.E)^power > threshold"),

@@ -31,10 +31,10 @@ std::map<uint64_t, py::object>& pending_exceptions() {
 
 ParamType parse_param_type(const std::string& name, const std::string& where) {
     for (ParamType t : {ParamType::Bool, ParamType::Int, ParamType::Float, ParamType::String, ParamType::Enum,
-                        ParamType::Color, ParamType::FloatList, ParamType::Ramp})
+                        ParamType::Color, ParamType::FloatList, ParamType::Ramp, ParamType::Path})
         if (name == to_string(t)) return t;
     throw py::value_error(where + ": unknown parameter type '" + name +
-                          "' (expected bool, int, float, string, enum, color, float list or ramp)");
+                          "' (expected bool, int, float, string, enum, color, float list, ramp or path)");
 }
 
 // A parameter default, converted strictly by the declared type.
@@ -64,6 +64,7 @@ ParamValue param_value(ParamType type, const py::handle& v, const std::string& w
             return v.cast<double>();
         case ParamType::String:
         case ParamType::Enum:
+        case ParamType::Path:
             if (!py::isinstance<py::str>(v)) throw bad("a string");
             return v.cast<std::string>();
         case ParamType::Color: {

@@ -86,7 +86,7 @@ def load_plugin(path):
     return PluginInfo(_toonkit.load_plugin(path))
 
 
-_TYPE_NAMES = ("bool", "int", "float", "string", "enum", "color", "float list", "ramp")
+_TYPE_NAMES = ("bool", "int", "float", "string", "enum", "color", "float list", "ramp", "path")
 
 
 def _infer_type(default, choices):

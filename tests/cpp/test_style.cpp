@@ -6,6 +6,9 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <fstream>
+
 using namespace toonkit;
 
 namespace {
@@ -42,7 +45,8 @@ Registry& test_registry() {
         edge.kind = PluginKind::Edge;
         edge.params = {param_float("kp", 0.2, 0.0, 1.0, "threshold", true),
                        param_enum("source", "Z", {"Z", "Nv", "albedo"}, "channel"),
-                       param_int("size", 3, 3, 5, "kernel"), param_color("tint", Vec3(0.0f), "colour")};
+                       param_int("size", 3, 3, 5, "kernel"), param_color("tint", Vec3(0.0f), "colour"),
+                       param_path("mask", "", "an image file")};
         reg->add(std::make_shared<FakeHandle>(edge));
         return reg;
     }();
@@ -82,7 +86,7 @@ TEST(Style, test01_defaults_and_nested_groups) {
 TEST(Style, test02_all_unknown_keys_at_once_with_did_you_mean) {
     EXPECT_EQ(error_of(R"({"edges": [{"plugin": "contour", "kpp": 0.1, "sourse": "Z", "zebra": 1}]})"),
               "style.json: edges[0]: unknown keys 'kpp' (did you mean 'kp'?), 'sourse' (did you mean 'source'?), "
-              "'zebra'; known: 'kp', 'source', 'size', 'tint'");
+              "'zebra'; known: 'kp', 'source', 'size', 'tint', 'mask'");
     EXPECT_EQ(error_of(R"({"shaders": {}})"),
               "style.json: top level: unknown key 'shaders' (did you mean 'shader'?); known: 'shader', 'edges', "
               "'lines', 'background'");
@@ -156,4 +160,34 @@ TEST(Style, test09_missing_file) {
     } catch (const Error& e) {
         EXPECT_STREQ(e.what(), "/no/such/style.json: cannot open style file");
     }
+}
+
+TEST(Style, test10_relative_paths_resolve_against_the_style_files_folder) {
+    namespace fs = std::filesystem;
+    const fs::path folder = fs::temp_directory_path() / "toonkit_test_style_paths";
+    fs::create_directories(folder / "textures");
+    const fs::path file = folder / "look.json";
+    {
+        std::ofstream out(file);
+        out << R"({"edges": [{"plugin": "contour", "mask": "textures/ramp.png"},
+                            {"plugin": "contour", "mask": "/abs/ramp.png"},
+                            {"plugin": "contour"}]})";
+    }
+    const Style s = Style::load(file.string(), test_registry());
+    // Relative: joined to the style's folder, whatever the working directory.
+    EXPECT_EQ(s.edges[0].params.get_string("mask"), (folder / "textures" / "ramp.png").string());
+    EXPECT_EQ(s.edges[1].params.get_string("mask"), "/abs/ramp.png");
+    EXPECT_EQ(s.edges[2].params.get_string("mask"), "") << "unset stays unset";
+    // The round trip keeps pointing at the same file from anywhere.
+    const Style again = Style::parse(s.to_json(), "again.json", test_registry(), "/elsewhere");
+    EXPECT_EQ(again.edges[0].params.get_string("mask"), (folder / "textures" / "ramp.png").string());
+    fs::remove_all(folder);
+}
+
+TEST(Style, test11_paths_in_a_parsed_style_resolve_against_the_working_directory) {
+    const Style s = Style::parse(R"({"edges": [{"plugin": "contour", "mask": "a/../b.png"}]})", "<dict>",
+                                 test_registry());
+    EXPECT_EQ(s.edges[0].params.get_string("mask"), (std::filesystem::current_path() / "b.png").string());
+    EXPECT_EQ(error_of(R"({"edges": [{"plugin": "contour", "mask": [1]}]})"),
+              "style.json: edges[0].mask: expected a file name (a string), got an array");
 }

@@ -105,3 +105,23 @@ def test07_aovs_and_stats(cli, tmp_path):
     # Multi-letter last tokens carry Blender's ".V" channel token in the file.
     assert {"Z", "N.X", "N.Y", "N.Z", "Nv.X", "albedo.R", "uv.U", "id.object.V", "id.material.V", "A"} <= names
     assert any(n.startswith("edges.") and n.endswith(".V") for n in names)
+
+
+def test08_a_relative_ramp_texture_is_read_from_the_style_files_folder(cli, tmp_path):
+    # The command runs in the test's working directory, not the style's
+    # folder: the texture is found only if it is resolved against the style.
+    look = tmp_path / "look"
+    look.mkdir()
+    ramp = oiio.ImageBuf(oiio.ImageSpec(2, 1, 1, oiio.UINT8))
+    oiio.ImageBufAlgo.fill(ramp, [1.0])
+    assert ramp.write(str(look / "ramp.png")), ramp.geterror()
+    (look / "style.json").write_text(json.dumps({"shader": {"plugin": "toon", "ramp_texture": "ramp.png"}}))
+    out = tmp_path / "out.png"
+    result = cli("render", "--style", look / "style.json", "-o", out, "--width", 64, "--height", 48)
+    assert result.returncode == 0, result.stderr
+    assert out.exists()
+    # A missing one is named where it was looked for.
+    (look / "missing.json").write_text(json.dumps({"shader": {"plugin": "toon", "ramp_texture": "nope.png"}}))
+    result = cli("render", "--style", look / "missing.json", "-o", out, "--width", 64, "--height", 48)
+    assert result.returncode == 1
+    assert str(look / "nope.png") in result.stderr, result.stderr

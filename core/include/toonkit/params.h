@@ -23,11 +23,12 @@ enum class ParamType {
     Bool,
     Int,
     Float,
-    String,     // free text, or a file path
+    String,     // free text
     Enum,       // one of `choices`
     Color,      // [r, g, b], each in [min, max]
     FloatList,  // [x, ...]
     Ramp,       // [[index, shade], ...]: the paper's 1D ramp as steps
+    Path,       // a file name; a relative one is resolved against the style file's folder
 };
 const char* to_string(ParamType type);
 
@@ -54,6 +55,10 @@ ParamSpec param_int(std::string name, int64_t def, int64_t lo, int64_t hi, std::
 ParamSpec param_float(std::string name, double def, double lo, double hi, std::string doc,
                       bool lo_exclusive = false);
 ParamSpec param_string(std::string name, std::string def, std::string doc);
+// A file the plugin reads. The style parser makes a relative path absolute,
+// against the style file's folder (the working directory for a style that is
+// not a file), so a style and its textures can move together.
+ParamSpec param_path(std::string name, std::string def, std::string doc);
 ParamSpec param_enum(std::string name, std::string def, std::vector<std::string> choices, std::string doc);
 ParamSpec param_color(std::string name, Vec3 def, std::string doc);
 ParamSpec param_ramp(std::string name, RampSteps def, std::string doc);
@@ -71,7 +76,7 @@ public:
     bool get_bool(const std::string& name) const;
     int64_t get_int(const std::string& name) const;
     double get_float(const std::string& name) const;  // also accepts an Int value
-    const std::string& get_string(const std::string& name) const;  // String and Enum
+    const std::string& get_string(const std::string& name) const;  // String, Enum and Path
     Vec3 get_color(const std::string& name) const;
     const std::vector<double>& get_float_list(const std::string& name) const;
     const RampSteps& get_ramp(const std::string& name) const;

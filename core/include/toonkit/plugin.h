@@ -39,8 +39,9 @@
 namespace toonkit {
 
 // Bumped whenever anything a plugin sees changes layout: the types in this
-// header and the ones it includes. 2: PassReport carries signed_fill.
-constexpr uint32_t kPluginAbiVersion = 3;
+// header and the ones it includes. 2: PassReport carries signed_fill;
+// 4: ParamType::Path.
+constexpr uint32_t kPluginAbiVersion = 4;
 
 enum class PluginKind { Shader, Edge };
 const char* to_string(PluginKind kind);

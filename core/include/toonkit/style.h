@@ -47,8 +47,12 @@ struct Style {
     Vec4 background{1.0f, 1.0f, 1.0f, 1.0f};  // linear RGBA
 
     // Throws toonkit::Error listing every problem, each with file and path.
+    // Relative file names in the style (parameters of type path, such as the
+    // toon shader's ramp_texture) are resolved against `base_dir`: load()
+    // passes the style file's folder; an empty one means the working directory.
     static Style load(const std::string& path, Registry& registry);
-    static Style parse(const std::string& json_text, const std::string& source, Registry& registry);
+    static Style parse(const std::string& json_text, const std::string& source, Registry& registry,
+                       const std::string& base_dir = {});
     // The default cel style: toon ramp with specular, Sobel on normals and depth.
     static Style default_style(Registry& registry);
     std::string to_json() const;
