@@ -132,3 +132,23 @@ def test08_openimageio_is_loaded_only_by_what_needs_it(cli, tmp_path):
     assert any("libOpenEXR" in name for name in exr_only)
     assert oiio_loaded(loaded_libraries("render", "-o", tmp_path / "out.png", "--width", 32, "--height", 24))
     assert read_rgba(tmp_path / "out.exr").shape == (24, 32, 4)
+
+
+def test09_a_relative_ramp_texture_is_read_from_the_style_files_folder(cli, tmp_path):
+    # The command runs in the test's working directory, not the style's
+    # folder: the texture is found only if it is resolved against the style.
+    look = tmp_path / "look"
+    look.mkdir()
+    ramp = oiio.ImageBuf(oiio.ImageSpec(2, 1, 1, oiio.UINT8))
+    oiio.ImageBufAlgo.fill(ramp, [1.0])
+    assert ramp.write(str(look / "ramp.png")), ramp.geterror()
+    (look / "style.json").write_text(json.dumps({"shader": {"plugin": "toon", "ramp_texture": "ramp.png"}}))
+    out = tmp_path / "out.png"
+    result = cli("render", "--style", look / "style.json", "-o", out, "--width", 64, "--height", 48)
+    assert result.returncode == 0, result.stderr
+    assert out.exists()
+    # A missing one is named where it was looked for.
+    (look / "missing.json").write_text(json.dumps({"shader": {"plugin": "toon", "ramp_texture": "nope.png"}}))
+    result = cli("render", "--style", look / "missing.json", "-o", out, "--width", 64, "--height", 48)
+    assert result.returncode == 1
+    assert str(look / "nope.png") in result.stderr, result.stderr
