@@ -436,13 +436,22 @@ public:
         const double z0 = -c0.z, z1 = -c1.z;
         const float length = glm::length(p1 - p0);
         if (!std::isfinite(length)) return;
-        const int n = std::max(1, int(std::ceil(2.0f * length)));
-        int run_start = -1;
-        for (int i = 0; i <= n + 1; ++i) {
-            const bool visible = i <= n && sample_visible(p0, p1, w0, w1, z0, z1, double(i) / n);
+        // Two samples per pixel along the whole segment, but only the ones
+        // that can land in the image are taken: a segment just in front of
+        // the near plane can project millions of pixels long (and 2 x its
+        // length past INT_MAX), and samples off the image are hidden anyway,
+        // so skipping them leaves every run, and so every piece, as it was.
+        const int64_t n = std::max<int64_t>(1, int64_t(std::min(std::ceil(2.0 * double(length)), 0x1p40)));
+        double s_lo = 0.0, s_hi = 1.0;
+        if (!on_image_range(p0, p1, double(length), s_lo, s_hi)) return;
+        const int64_t i_lo = std::max<int64_t>(0, int64_t(std::floor(s_lo * double(n))) - 1);
+        const int64_t i_hi = std::min<int64_t>(n, int64_t(std::ceil(s_hi * double(n))) + 1);
+        int64_t run_start = -1;
+        for (int64_t i = i_lo; i <= i_hi + 1; ++i) {
+            const bool visible = i <= i_hi && sample_visible(p0, p1, w0, w1, z0, z1, i, n);
             if (visible && run_start < 0) run_start = i;
             if (!visible && run_start >= 0) {
-                const int run_end = i - 1;
+                const int64_t run_end = i - 1;
                 // A run shorter than 2 px that is not the whole edge is the
                 // 3x3 test seeing past an occluder's rim (a hidden edge
                 // leaving a silhouette corner), not a visible piece.
@@ -451,8 +460,8 @@ public:
                     Piece piece;
                     piece.node[0] = run_start == 0 ? n0 : kFreshNode;
                     piece.node[1] = run_end == n ? n1 : kFreshNode;
-                    piece.point[0] = glm::mix(p0, p1, float(run_start) / n);
-                    piece.point[1] = glm::mix(p0, p1, float(run_end) / n);
+                    piece.point[0] = point_at(p0, p1, run_start, n);
+                    piece.point[1] = point_at(p0, p1, run_end, n);
                     m_out.push_back(piece);
                 }
                 run_start = -1;
@@ -461,11 +470,44 @@ public:
     }
 
 private:
-    bool sample_visible(Vec2 p0, Vec2 p1, double w0, double w1, double z0, double z1, double s) const {
+    // The range [s_lo, s_hi] of the screen parameter s in which mix(p0, p1, s)
+    // lies on the image widened by a margin (2 px, plus what float rounding
+    // of a long segment's points can move them); false when it is empty.
+    bool on_image_range(Vec2 p0, Vec2 p1, double length, double& s_lo, double& s_hi) const {
+        const double margin = 2.0 + 1e-5 * length;
+        const double lo[2] = {-margin, -margin};
+        const double hi[2] = {double(m_z.width()) + margin, double(m_z.height()) + margin};
+        for (int axis = 0; axis < 2; ++axis) {
+            const double a = p0[axis], d = double(p1[axis]) - a;
+            if (d == 0.0) {
+                if (a < lo[axis] || a > hi[axis]) return false;
+                continue;
+            }
+            double t0 = (lo[axis] - a) / d, t1 = (hi[axis] - a) / d;
+            if (t0 > t1) std::swap(t0, t1);
+            s_lo = std::max(s_lo, t0);
+            s_hi = std::min(s_hi, t1);
+        }
+        return s_lo <= s_hi;
+    }
+
+    // Sample i of n along p0-p1. In float while i / n keeps sub-pixel
+    // precision (n up to 2^20 samples, a segment of half a million pixels);
+    // in double for longer ones, where float's i / n would move a point by
+    // tens of pixels.
+    static Vec2 point_at(Vec2 p0, Vec2 p1, int64_t i, int64_t n) {
+        if (n <= (int64_t(1) << 20)) return glm::mix(p0, p1, float(i) / float(n));
+        const double s = double(i) / double(n);
+        return Vec2(float(double(p0.x) + (double(p1.x) - double(p0.x)) * s),
+                    float(double(p0.y) + (double(p1.y) - double(p0.y)) * s));
+    }
+
+    bool sample_visible(Vec2 p0, Vec2 p1, double w0, double w1, double z0, double z1, int64_t i, int64_t n) const {
         // Screen-space s to the segment's own parameter t (perspective-correct).
+        const double s = double(i) / double(n);
         const double t = s * w0 / ((1.0 - s) * w1 + s * w0);
         const double z = z0 + t * (z1 - z0);
-        const Vec2 p = glm::mix(p0, p1, float(s));
+        const Vec2 p = n <= (int64_t(1) << 20) ? glm::mix(p0, p1, float(s)) : point_at(p0, p1, i, n);
         const int x = int(std::floor(p.x)), y = int(std::floor(p.y));
         if (x < 0 || y < 0 || x >= m_z.width() || y >= m_z.height()) return false;
         const float far = farthest_around(m_z, x, y);

@@ -273,3 +273,48 @@ TEST(ObjectLines, test08_concurrent_calls_agree_with_serial_ones) {
         for (int i = 0; i < 6; ++i) EXPECT_TRUE(same_lines(got[i], serial[i % 3])) << "round " << round << " call " << i;
     }
 }
+
+TEST(ObjectLines, test09_an_edge_projecting_billions_of_pixels_long_is_sampled_on_the_image_only) {
+    // One triangle whose corner A sits just in front of the near plane, far to
+    // the side: the edges from A project about 4e9 px long (2 samples per
+    // pixel would pass INT_MAX and take minutes); only their part on the
+    // image may be sampled, and that part is drawn.
+    Scene scene;
+    scene.source = "<sliver at the near plane>";
+    Mesh mesh;
+    mesh.positions = {Vec3(1e5f, 0.0f, -0.0100001f), Vec3(-0.5f, -0.5f, -5.0f), Vec3(0.5f, 0.8f, -5.0f)};
+    mesh.indices = {0, 1, 2};
+    finalize_mesh(mesh);
+    scene.meshes.push_back(mesh);
+    scene.materials.push_back(Material{});
+    Material& m = scene.materials.back();
+    m.double_sided = true;
+    Instance instance;
+    instance.mesh = 0;
+    instance.object_id = 1;
+    scene.instances.push_back(instance);
+    Camera camera;
+    camera.yfov = 0.9f;
+    camera.znear = 0.01f;
+    scene.cameras.push_back(camera);
+    const GBuffer g = render_depth(scene);
+
+    ObjectLineStats stats;
+    const auto lines = object_lines(scene, scene.cameras[0], g, ObjectEdgeKind::Border, {}, &stats);
+    EXPECT_EQ(stats.selected, 3u);
+    ASSERT_FALSE(lines.empty());
+    double drawn = 0.0;
+    for (const Polyline& l : lines)
+        for (const Vec2& p : l.points) {
+            EXPECT_TRUE(std::isfinite(p.x) && std::isfinite(p.y));
+            // Pieces end at the last visible sample: on the image (+- 1 px).
+            EXPECT_GE(p.x, -1.0f);
+            EXPECT_LE(p.x, float(W) + 1.0f);
+            EXPECT_GE(p.y, -1.0f);
+            EXPECT_LE(p.y, float(H) + 1.0f);
+        }
+    drawn = total_length(lines);
+    // B-C (about 1.4 units at distance 5, on the image) and the two long edges
+    // across it: more than the short edge alone.
+    EXPECT_GT(drawn, 100.0);
+}
