@@ -352,3 +352,29 @@ TEST(ImageIO, ReadErrorsNameTheFile) {
         EXPECT_EQ(std::string(e.what()).rfind(path + ": cannot read: ", 0), 0u) << e.what();
     }
 }
+
+TEST(ImageIO, DamagedImagesGiveOneLineNamingTheFile) {
+    // Each a different way OpenImageIO 2.4 fails: a PNG cut inside its header
+    // (its reader lets libpng print on stderr, so toonkit refuses it first), a
+    // GIF header that makes its reader throw, bytes of no known format.
+    const fs::path dir = scratch("damaged");
+    const std::pair<std::string, std::string> cases[] = {
+        {"cut.png", std::string("\x89PNG\r\n\x1a\n\0\0", 10)},
+        {"bogus.gif", "GIF89a not really"},
+        {"text.png", "this is not a png\n"},
+    };
+    const char* expected[] = {"a PNG file of 10 bytes ends before its IHDR header",
+                              "not a readable image (OpenImageIO's reader threw: ", ""};
+    for (size_t i = 0; i < 3; ++i) {
+        const std::string path = (dir / cases[i].first).string();
+        std::ofstream(path, std::ios::binary) << cases[i].second;
+        try {
+            read_image_planes(path);
+            ADD_FAILURE() << path << ": no error";
+        } catch (const Error& e) {
+            const std::string what = e.what();
+            EXPECT_EQ(what.rfind(path + ": cannot read: " + expected[i], 0), 0u) << what;
+            EXPECT_EQ(what.find('\n'), std::string::npos) << "one line: " << what;
+        }
+    }
+}
