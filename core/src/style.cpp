@@ -92,18 +92,34 @@ PluginUse parse_plugin_use(const json& v, const std::string& path, PluginKind ki
 Style Style::parse(const std::string& text, const std::string& source, Registry& registry,
                    const std::string& base_dir) {
     json doc;
+    // Byte offset (1-based, as nlohmann counts) to "line:column".
+    auto line_column = [&](size_t byte) {
+        size_t line = 1, column = 1;
+        for (size_t i = 0; i + 1 < byte && i < text.size(); ++i) {
+            if (text[i] == '\n') { ++line; column = 1; } else { ++column; }
+        }
+        return std::to_string(line) + ":" + std::to_string(column);
+    };
     try {
         doc = json::parse(text);
     } catch (const json::parse_error& e) {
-        // nlohmann reports a byte offset; turn it into line:column.
-        size_t line = 1, column = 1;
-        for (size_t i = 0; i + 1 < e.byte && i < text.size(); ++i) {
-            if (text[i] == '\n') { ++line; column = 1; } else { ++column; }
-        }
         std::string what = e.what();
         auto pos = what.find("syntax error");
         if (pos != std::string::npos) what = what.substr(pos);
-        throw Error(source + ":" + std::to_string(line) + ":" + std::to_string(column) + ": invalid JSON: " + what);
+        throw Error(source + ":" + line_column(e.byte) + ": invalid JSON: " + what);
+    } catch (const json::out_of_range& e) {
+        // A number too large for a double ("number overflow parsing '1e999'"):
+        // nlohmann gives no offset, so the number's first occurrence is named.
+        std::string what = e.what();
+        const auto open = what.find('\''), close = what.rfind('\'');
+        size_t byte = 0;
+        if (open != std::string::npos && close > open) {
+            const size_t at = text.find(what.substr(open + 1, close - open - 1));
+            if (at != std::string::npos) byte = at + 1;
+        }
+        auto pos = what.find("number overflow");
+        if (pos != std::string::npos) what = what.substr(pos) + " (beyond the range of a double)";
+        throw Error(source + (byte ? ":" + line_column(byte) : std::string()) + ": invalid JSON: " + what);
     }
     if (!doc.is_object()) throw Error(source + ": the style must be a JSON object");
 

@@ -143,6 +143,15 @@ TEST(Style, test07_broken_json_names_line_and_column) {
     EXPECT_NE(msg.find("invalid JSON"), std::string::npos) << msg;
 }
 
+TEST(Style, test07b_a_number_beyond_a_double_is_an_error_not_a_crash) {
+    // nlohmann throws out_of_range (not parse_error) for it: found by fuzz_style
+    // (tests/stress/fuzz/regressions/fuzz_style/number_overflow.json).
+    EXPECT_EQ(error_of("5e04731983"),
+              "style.json:1:1: invalid JSON: number overflow parsing '5e04731983' (beyond the range of a double)");
+    EXPECT_EQ(error_of("{\n  \"edges\": [{\"plugin\": \"contour\", \"kp\": 1e999}]\n}"),
+              "style.json:2:41: invalid JSON: number overflow parsing '1e999' (beyond the range of a double)");
+}
+
 TEST(Style, test08_round_trip_through_json) {
     Style s = Style::parse(R"({"edges": [{"plugin": "contour", "kp": 0.25}], "lines": {"width": 2.5},
                                "background": [0, 0, 0]})",
