@@ -11,6 +11,11 @@
 # input is copied to tests/stress/fuzz/regressions/<target>/, where ctest
 # replays it in every build (commit it with the fix). Exits non-zero when any
 # target crashed.
+# Reproducible runs (CI): TOONKIT_FUZZ_SEED=N fixes libFuzzer's seed and
+# TOONKIT_FUZZ_RUNS="fuzz_style=600000 fuzz_gltf=..." caps each target's runs,
+# so a run explores the same inputs every time (a slower machine that hits
+# SECONDS first explores a prefix of them): CI fails on a regression, not on
+# the luck of the draw. Without them each run explores afresh.
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 source "$here/scripts/sanitizer_builds.sh"
@@ -42,12 +47,18 @@ for t in "${targets[@]}"; do
   for s in $(seeds_of "$t"); do
     if [ -d "$s" ]; then cp -n "$s"/* "$corpus"/; else cp -n "$s" "$corpus"/; fi
   done
+  extra=()
+  [ -n "${TOONKIT_FUZZ_SEED:-}" ] && extra+=(-seed="$TOONKIT_FUZZ_SEED")
+  for spec in ${TOONKIT_FUZZ_RUNS:-}; do
+    [ "${spec%%=*}" = "$t" ] && extra+=(-runs="${spec#*=}")
+  done
   start=$SECONDS
   # -rss_limit_mb: a loader asked for a huge count must refuse it, not try.
   # A leak on the way out of a refused input is a crash too (detect_leaks).
   if TOONKIT_PLUGIN_PATH= TOONKIT_FUZZ_WORK="$work" ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
      "$b/bin/$t" "$corpus" -max_total_time="$seconds" -rss_limit_mb=2048 -timeout=10 \
-                 -artifact_prefix="$crashes/" -print_final_stats=1 >"$b/fuzz_$t.log" 2>&1; then
+                 -artifact_prefix="$crashes/" -print_final_stats=1 ${extra[@]+"${extra[@]}"} \
+                 >"$b/fuzz_$t.log" 2>&1; then
     echo "fuzz.sh: $t: $((SECONDS - start)) s, $(grep -m1 -o 'stat::number_of_executed_units: *[0-9]*' "$b/fuzz_$t.log" | grep -o '[0-9]*$') runs, $(ls "$corpus" | wc -l) corpus inputs, no crash"
   else
     failed=1
