@@ -3,7 +3,14 @@
 // issue 2 and the scaling slopes of issue 8.
 //
 //   bench_gbuffer [--scene teapot|PATH]... [--size WxH]... [--runs N] [--load-runs N]
-//                 [--groups G,G,...] [--threads N] [--json OUT]
+//                 [--groups G,G,...] [--threads N] [--dolly F] [--digest] [--json OUT]
+//
+// Beside each wall-clock median it gives the process CPU time per frame (all
+// threads): on a shared machine the wall time moves with the others' load,
+// the CPU time much less. --dolly F moves the camera F of the way towards the
+// scene's centre (0.9 puts it among the triangles, so that many cross the near
+// plane). --digest adds a 64-bit FNV-1a hash of every plane's bytes, for
+// checking that a change to the rasterizer leaves its output bit for bit.
 //
 // For each scene it also prints the camera the frame is seen through (the
 // one `toonkit render` would choose, as a row-major camera-to-world matrix)
@@ -17,6 +24,8 @@
 #include "toonkit/raster.h"
 
 #include <tbb/info.h>
+
+#include <time.h>
 
 #include <cstdio>
 #include <sstream>
@@ -73,6 +82,22 @@ Json mesh_bytes(const Scene& scene) {
     return j;
 }
 
+double process_cpu_ms() {
+    timespec ts{};
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return double(ts.tv_sec) * 1e3 + double(ts.tv_nsec) * 1e-6;
+}
+
+// FNV-1a over the plane's bytes, as hex.
+std::string digest(const Plane& plane) {
+    uint64_t h = 14695981039346656037ull;
+    const auto* bytes = reinterpret_cast<const unsigned char*>(plane.data());
+    for (size_t i = 0; i < plane.size() * sizeof(float); ++i) h = (h ^ bytes[i]) * 1099511628211ull;
+    char text[17];
+    std::snprintf(text, sizeof text, "%016llx", static_cast<unsigned long long>(h));
+    return text;
+}
+
 void parse_size(Args& args, const std::string& text, int& w, int& h) {
     char x = 0;
     std::istringstream in(text);
@@ -84,7 +109,7 @@ void parse_size(Args& args, const std::string& text, int& w, int& h) {
 int main(int argc, char** argv) {
     Args args(argc, argv,
               "bench_gbuffer [--scene teapot|PATH]... [--size WxH]... [--runs N] [--load-runs N] "
-              "[--groups G,G,...] [--threads N] [--json OUT]");
+              "[--groups G,G,...] [--threads N] [--dolly F] [--digest] [--json OUT]");
     std::vector<std::string> scenes = args.values("--scene");
     std::vector<std::string> sizes = args.values("--size");
     const int runs = args.integer("--runs", 7);
@@ -92,6 +117,8 @@ int main(int argc, char** argv) {
     const int threads = args.integer("--threads", 0);
     const std::string groups_text = args.value("--groups", "");
     const std::string out_path = args.value("--json", "");
+    const double dolly = std::stod(args.value("--dolly", "0"));
+    const bool want_digest = args.flag("--digest");
     args.finish();
     if (scenes.empty()) scenes.push_back("teapot");
     if (sizes.empty()) sizes.push_back("1920x1080");
@@ -126,7 +153,13 @@ int main(int argc, char** argv) {
             for (const auto& size : sizes) {
                 int w = 0, h = 0;
                 parse_size(args, size, w, h);
-                const Camera camera = choose_camera(scene, "", float(w) / float(h));
+                Camera camera = choose_camera(scene, "", float(w) / float(h));
+                if (dolly != 0.0) {
+                    Vec3 lo, hi;
+                    scene.bounds(lo, hi);
+                    const Vec3 to_centre = 0.5f * (lo + hi) - camera.position();
+                    camera.camera_to_world[3] += Vec4(float(dolly) * to_centre, 0.0f);
+                }
                 RasterOptions ro;
                 ro.width = w;
                 ro.height = h;
@@ -134,12 +167,21 @@ int main(int argc, char** argv) {
                 ro.threads = threads;
                 RasterStats stats;
                 size_t gbuffer_bytes = 0, planes = 0;
+                std::vector<double> cpu_ms;
+                Json digests;
                 const auto raster_ms = time_runs(runs, 1, [&] {
+                    const double cpu0 = process_cpu_ms();
                     GBuffer g = rasterize_gbuffer(scene, camera, ro, &stats);
+                    cpu_ms.push_back(process_cpu_ms() - cpu0);
                     gbuffer_bytes = 0;
                     planes = g.planes().size();
                     for (const auto& [name, plane] : g.planes()) gbuffer_bytes += plane.size() * sizeof(float);
                 });
+                cpu_ms.erase(cpu_ms.begin());  // the warm-up's
+                if (want_digest) {  // one more frame, untimed
+                    const GBuffer g = rasterize_gbuffer(scene, camera, ro);
+                    for (const auto& [name, plane] : g.planes()) digests[name] = digest(plane);
+                }
                 Json row;
                 row["scene"] = spec;
                 row["triangles"] = scene.triangle_count();
@@ -148,6 +190,11 @@ int main(int argc, char** argv) {
                 row["megapixels"] = double(w) * h / 1e6;
                 row["load"] = summary(load_ms);
                 row["raster"] = summary(raster_ms);
+                row["raster_cpu"] = summary(cpu_ms);
+                if (want_digest) row["digest"] = digests;
+                row["triangles_culled"] = stats.triangles_culled;
+                row["triangles_clipped"] = stats.triangles_clipped;
+                row["triangles_outside"] = stats.triangles_outside;
                 row["pixels_covered"] = stats.pixels_covered;
                 row["tiles_empty"] = stats.tiles_empty;
                 row["tiles_total"] = stats.tiles_total;
@@ -156,8 +203,14 @@ int main(int argc, char** argv) {
                 row["camera"] = camera_json(camera);
                 row["light"] = light_json(scene);
                 rows.push_back(row);
-                std::fprintf(stderr, "%-40s %9zu tris %5dx%-5d load %8.2f ms  gbuffer %8.2f ms (median of %d)\n",
-                             spec.c_str(), scene.triangle_count(), w, h, median(load_ms), median(raster_ms), runs);
+                std::fprintf(stderr,
+                             "%-40s %9zu tris %5dx%-5d load %8.2f ms  gbuffer %8.2f ms, cpu %8.2f ms (median of %d)\n",
+                             spec.c_str(), scene.triangle_count(), w, h, median(load_ms), median(raster_ms),
+                             median(cpu_ms), runs);
+                if (want_digest) {
+                    for (const auto& [name, hash] : digests.items())
+                        std::fprintf(stderr, "  %-12s %s\n", name.c_str(), hash.get<std::string>().c_str());
+                }
             }
         }
     } catch (const std::exception& e) {
