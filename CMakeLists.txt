@@ -49,6 +49,12 @@ endif()
 
 find_package(OpenImageIO CONFIG REQUIRED)
 find_package(TBB CONFIG REQUIRED)
+if(TOONKIT_TSAN AND TBB_DIR MATCHES "^/usr/")
+  # TSan sees only instrumented synchronisation: with Debian's libtbb12 every
+  # parallel_for fork and join is invisible and reported as a race.
+  message(WARNING "TOONKIT_TSAN with an uninstrumented TBB (${TBB_DIR}): expect false races; "
+                  "scripts/build_onetbb_tsan.sh builds a TSan oneTBB (pass -DTBB_DIR=<its prefix>/lib/cmake/TBB)")
+endif()
 find_package(TinyGLTF CONFIG REQUIRED)
 find_package(nlohmann_json CONFIG REQUIRED)
 find_package(glm CONFIG REQUIRED)

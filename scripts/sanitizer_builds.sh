@@ -25,9 +25,17 @@ configure_asan() {
   echo "$b"
 }
 
+# configure_tsan ROOT: prints the build folder. The TSan build uses a oneTBB
+# built with -fsanitize=thread (scripts/build_onetbb_tsan.sh, once, into
+# build-deps/), not Debian's uninstrumented libtbb12: TBB_DIR points
+# find_package(TBB) at it, and CMake puts its lib/ in every binary's RUNPATH,
+# so that libtbb.so.12 is the one the process loads (scripts/test_sanitizers.sh
+# checks with ldd).
 configure_tsan() {
-  local b="$1/$sanitizer_prefix-tsan"
-  cmake -S "$1" -B "$b" "${sanitizer_common_flags[@]}" -DTOONKIT_TSAN=ON >/dev/null
+  local b="$1/$sanitizer_prefix-tsan" tbb
+  tbb=$("$1/scripts/build_onetbb_tsan.sh")
+  cmake -S "$1" -B "$b" "${sanitizer_common_flags[@]}" -DTOONKIT_TSAN=ON \
+        -DTBB_DIR="$tbb/lib/cmake/TBB" >/dev/null
   echo "$b"
 }
 

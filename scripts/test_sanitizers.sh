@@ -8,8 +8,16 @@
 #      replays, the out-of-tree plugin and the render cases (the toonkit
 #      command is instrumented). The Python tests are not run: the module is
 #      not built (see sanitizer_builds.sh);
-#   2. ThreadSanitizer (TOONKIT_TSAN) on the threaded parts: the rasterizer,
-#      the pipeline and the stress invariants (thread counts).
+#   2. ThreadSanitizer (TOONKIT_TSAN) on the threaded parts ($tsan_tests
+#      below): the rasterizer, the pipeline and its parallel edge-stage runs,
+#      the compositor's bands, the object lines, and the same-bytes-at-any-
+#      thread-count tests. Against a oneTBB built with -fsanitize=thread
+#      (Debian's own 2021.8.0 source and patches, built once by
+#      scripts/build_onetbb_tsan.sh into build-deps/, about a minute), so
+#      TSan sees TBB's fork/join and what it reports is a race in toonkit.
+#      Not the image I/O or the toon shader's shadows: OpenImageIO's thread
+#      pool and Embree are not instrumented, so TSan cannot see their own
+#      synchronisation (tests/stress/tsan.supp says more);
 #   scripts/test_sanitizers.sh [asan|tsan|all]   (default all)
 # Build folders: build-stress-asan, build-stress-tsan (TOONKIT_SANITIZER_BUILD_PREFIX
 # overrides "build-stress"). Prints the time each part took.
@@ -36,23 +44,41 @@ run_asan() {
   took "ASan+UBSan tests" $tests $tests_cpu
 }
 
+# The threaded parts under TSan: the rasterizer (Raster, Projection, Resolve,
+# GBufferChannels), the pipeline with its parallel edge-stage runs
+# (Pipeline), the compositor's bands (Compositor), the object lines and their
+# shared topology cache (ObjectLines, ObjectLinesReference), and the
+# same-bytes-at-any-thread-count invariants (StressInvariants).
+tsan_targets=(test_raster test_pipeline test_stress_invariants test_compositor test_object_lines
+              test_object_lines_reference)
+tsan_tests='^(Raster|Projection|Resolve|GBufferChannels|Pipeline|StressInvariants|Compositor|ObjectLines|ObjectLinesReference)\.'
+
 run_tsan() {
-  local b start=$SECONDS start_cpu
+  local b start=$SECONDS start_cpu tbb t
   cpu_used; start_cpu=$cpu
+  tbb=$("$here/scripts/build_onetbb_tsan.sh")
+  took "TSan oneTBB (built once into $tbb)" $start $start_cpu
+  local build=$SECONDS build_cpu=$cpu
   b=$(configure_tsan "$here")
   # (A test binary depends on every plugin target, so they are built too.)
-  cmake --build "$b" -j "$jobs" --target test_raster test_pipeline test_stress_invariants
-  took "TSan build" $start $start_cpu
+  cmake --build "$b" -j "$jobs" --target "${tsan_targets[@]}"
+  # The instrumented libtbb.so.12 is the one each test loads, by its RUNPATH,
+  # not Debian's: that is what lets TSan see a parallel_for's fork and join.
+  # (One libtbb.so.12 per process: OpenImageIO and Embree, built against
+  # Debian's, bind to the same one when they are loaded.)
+  for t in "${tsan_targets[@]}"; do
+    # (grep without -q: under pipefail, ldd killed by SIGPIPE would fail the test.)
+    if ! ldd "$b/bin/$t" | grep -F "libtbb.so.12 => $tbb/lib/libtbb.so.12 " >/dev/null; then
+      echo "test_sanitizers: $t does not load the TSan oneTBB from $tbb/lib:" >&2
+      ldd "$b/bin/$t" | grep tbb >&2
+      exit 1
+    fi
+  done
+  took "TSan build" $build $build_cpu
   local tests=$SECONDS tests_cpu=$cpu
-  # TBB itself (Debian's libtbb12) is not instrumented: its own
-  # synchronisation is invisible to TSan. tsan.supp silences what TBB's
-  # library calls itself (called_from_lib), never toonkit code; but the
-  # fork and join of a parallel_for happen inside libtbb too, so TSan still
-  # reports data handed from one loop to the next (and TBB's own task object)
-  # as races until TBB is built with -fsanitize=thread.
+  # tsan.supp says why each entry is there (none for TBB: it is instrumented).
   TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$here/tests/stress/tsan.supp" \
-    ctest --test-dir "$b" --output-on-failure -j "$jobs" --timeout 1800 \
-          -R '^(Raster|Projection|Resolve|GBufferChannels|Pipeline|StressInvariants)\.'
+    ctest --test-dir "$b" --output-on-failure -j "$jobs" --timeout 1800 -R "$tsan_tests"
   took "TSan tests" $tests $tests_cpu
 }
 
