@@ -162,9 +162,9 @@ struct PixelBox {
     int x0, y0, x1, y1;  // inclusive pixel range whose centres may be inside
 };
 
-PixelBox pixel_box(const ScreenTriangle& t) {
-    const int32_t min_x = std::min({t.x[0], t.x[1], t.x[2]}), max_x = std::max({t.x[0], t.x[1], t.x[2]});
-    const int32_t min_y = std::min({t.y[0], t.y[1], t.y[2]}), max_y = std::max({t.y[0], t.y[1], t.y[2]});
+PixelBox pixel_box(const ClipVertex* const v[3]) {
+    const int32_t min_x = std::min({v[0]->fx, v[1]->fx, v[2]->fx}), max_x = std::max({v[0]->fx, v[1]->fx, v[2]->fx});
+    const int32_t min_y = std::min({v[0]->fy, v[1]->fy, v[2]->fy}), max_y = std::max({v[0]->fy, v[1]->fy, v[2]->fy});
     // Pixel x's centre is x * 256 + 128; >> is a floor division for negatives.
     return {int((min_x - kHalfSubpixel + kSubpixel - 1) >> kSubpixelBits),
             int((min_y - kHalfSubpixel + kSubpixel - 1) >> kSubpixelBits),
@@ -208,6 +208,10 @@ void for_each_plane(O& o, F&& fn) {
 }
 constexpr int kChannelCount = 15;
 
+// The background of the k-th plane in for_each_plane's order: Z's is +inf
+// (no surface), every other plane's 0.
+float background_of(int k) { return k == 0 ? std::numeric_limits<float>::infinity() : 0.0f; }
+
 // One tile's channel values, kTileSize floats a row, computed pixel by pixel
 // and then copied to the planes one plane at a time. Writing one pixel of
 // every plane at once is several times slower: the planes are 2 MiB-aligned,
@@ -225,7 +229,7 @@ struct TileChannels {
         for_each_plane(local, [&](float*& p) {
             if (p) {
                 p = values[k];
-                std::fill_n(p, kTileSize * kTileSize, k == 0 ? std::numeric_limits<float>::infinity() : 0.0f);
+                std::fill_n(p, kTileSize * kTileSize, background_of(k));
             }
             ++k;
         });
@@ -244,6 +248,25 @@ inline void store_row(float* dst, const float* src, int n) {
     }
 #endif
     std::memcpy(dst, src, size_t(n) * sizeof(float));
+}
+
+// Streaming stores are weakly ordered: a tile fences its own before it is done.
+inline void end_streaming() {
+#if defined(__SSE2__)
+    _mm_sfence();
+#endif
+}
+
+// Sets n floats of a plane to `value`, with streaming stores like store_row.
+inline void fill_row(float* dst, float value, int n) {
+#if defined(__SSE2__)
+    if ((reinterpret_cast<uintptr_t>(dst) & 15) == 0 && (n & 3) == 0) {
+        const __m128 v = _mm_set1_ps(value);
+        for (int i = 0; i < n; i += 4) _mm_stream_ps(dst + i, v);
+        return;
+    }
+#endif
+    std::fill_n(dst, n, value);
 }
 
 Outputs outputs_of(GBuffer& g) {
@@ -335,14 +358,12 @@ private:
     void transform_vertices();
     void setup_chunk(size_t chunk, ChunkResult& out);
     void setup_triangle(const InstanceSetup& inst, uint32_t instance_index, uint32_t triangle, ChunkResult& out);
-    void emit(const InstanceSetup& inst, uint32_t instance_index, uint32_t triangle, const ClipVertex* v[3],
-              ChunkResult& out, bool& culled);
     void clip_and_emit(const InstanceSetup& inst, uint32_t instance_index, uint32_t triangle, ChunkResult& out,
                        bool& culled);
     void emit_polygon(const InstanceSetup& inst, uint32_t instance_index, uint32_t triangle, int count,
                       const glm::dvec4* clip, const DVec3* bary, ChunkResult& out, bool& culled);
-    bool add_triangle(const InstanceSetup& inst, ScreenTriangle t, bool clipped, const std::array<Vec3, 3>* bary,
-                      ChunkResult& out);
+    bool add_triangle(const InstanceSetup& inst, uint32_t instance_index, uint32_t triangle,
+                      const ClipVertex* const v[3], const std::array<Vec3, 3>* bary, ChunkResult& out);
     void bin();
     // Calls fn(tile index) for every tile the triangle's box overlaps.
     template <typename F>
@@ -453,33 +474,48 @@ void Rasterizer::transform_vertices() {
 }
 
 // Keeps a snapped triangle that covers some pixel centre: decides facing,
-// culls, orients it counter-clockwise. Returns false when it was culled.
-bool Rasterizer::add_triangle(const InstanceSetup& inst, ScreenTriangle t, bool clipped,
-                              const std::array<Vec3, 3>* bary, ChunkResult& out) {
-    const int64_t area = int64_t(t.x[1] - t.x[0]) * (t.y[2] - t.y[0]) - int64_t(t.y[1] - t.y[0]) * (t.x[2] - t.x[0]);
+// culls, orients it counter-clockwise. `v` are its corners (only fx, fy and
+// zw are read), `bary` their barycentrics in the mesh triangle when it was
+// clipped. Returns false when it was culled.
+// The tests that can drop the triangle come first and read the corners alone:
+// about half of a closed mesh's triangles are back faces and, on a dense one,
+// many of the rest fall between pixel centres; neither should cost more than
+// these few integer operations.
+bool Rasterizer::add_triangle(const InstanceSetup& inst, uint32_t instance_index, uint32_t triangle,
+                              const ClipVertex* const v[3], const std::array<Vec3, 3>* bary, ChunkResult& out) {
+    const int64_t area = int64_t(v[1]->fx - v[0]->fx) * (v[2]->fy - v[0]->fy) -
+                         int64_t(v[1]->fy - v[0]->fy) * (v[2]->fx - v[0]->fx);
     if (area == 0) return true;
     // glTF front faces are counter-clockwise in NDC (y up), which is a
     // negative area in pixel space (y down); a mirroring transform reverses it.
     const bool front = (area < 0) != inst.mirrored;
-    if (!front && !m_scene.materials[material_of(inst, t.triangle)].double_sided) return false;
-    std::array<Vec3, 3> corners = bary ? *bary : std::array<Vec3, 3>{};
-    if (area < 0) {
-        std::swap(t.x[1], t.x[2]);
-        std::swap(t.y[1], t.y[2]);
-        std::swap(t.zw[1], t.zw[2]);
-        std::swap(corners[1], corners[2]);
-        t.swapped = 1;
-    }
-    t.flip = front ? 0 : 1;
-    const PixelBox box = pixel_box(t);
+    if (!front && !m_scene.materials[material_of(inst, triangle)].double_sided) return false;
+    const PixelBox box = pixel_box(v);
     if (box.x0 > box.x1 || box.y0 > box.y1) return true;  // between pixel centres
     if (box.x1 < 0 || box.y1 < 0 || box.x0 >= m_options.width || box.y0 >= m_options.height) return true;
+
+    ScreenTriangle& t = out.triangles.emplace_back();
+    // Counter-clockwise: a negative area swaps corners 1 and 2.
+    const int order[3] = {0, area < 0 ? 2 : 1, area < 0 ? 1 : 2};
+    for (int k = 0; k < 3; ++k) {
+        t.x[k] = v[order[k]]->fx;
+        t.y[k] = v[order[k]]->fy;
+        t.zw[k] = v[order[k]]->zw;
+    }
+    t.instance = instance_index;
+    t.triangle = triangle;
+    std::copy_n(inst.mesh->indices.data() + size_t(triangle) * 3, 3, t.vertex);
+    t.swapped = area < 0 ? 1 : 0;
+    t.flip = front ? 0 : 1;
     t.box[0] = uint16_t(std::max(box.x0, 0));
     t.box[1] = uint16_t(std::max(box.y0, 0));
     t.box[2] = uint16_t(std::min(box.x1, m_options.width - 1));
     t.box[3] = uint16_t(std::min(box.y1, m_options.height - 1));
-    t.corners = clipped ? int32_t(m_corners.push_back(corners) - m_corners.begin()) : -1;
-    out.triangles.push_back(t);
+    t.corners = -1;
+    if (bary) {
+        const std::array<Vec3, 3> corners = {(*bary)[order[0]], (*bary)[order[1]], (*bary)[order[2]]};
+        t.corners = int32_t(m_corners.push_back(corners) - m_corners.begin());
+    }
     for_each_tile(t, [&](size_t tile) { ++out.tile_counts[tile]; });
     return true;
 }
@@ -500,16 +536,7 @@ void Rasterizer::setup_triangle(const InstanceSetup& inst, uint32_t instance_ind
     }
     bool culled = false;
     if ((any & kClipMask) == 0) {
-        ScreenTriangle t{};
-        for (int k = 0; k < 3; ++k) {
-            t.x[k] = v[k]->fx;
-            t.y[k] = v[k]->fy;
-            t.zw[k] = v[k]->zw;
-        }
-        t.instance = instance_index;
-        t.triangle = triangle;
-        std::copy_n(inst.mesh->indices.data() + size_t(triangle) * 3, 3, t.vertex);
-        culled = !add_triangle(inst, t, false, nullptr, out);
+        culled = !add_triangle(inst, instance_index, triangle, v, nullptr, out);
     } else {
         if (any & kOutNear) ++out.clipped;
         clip_and_emit(inst, instance_index, triangle, out, culled);
@@ -572,28 +599,18 @@ void Rasterizer::clip_and_emit(const InstanceSetup& inst, uint32_t instance_inde
 
 void Rasterizer::emit_polygon(const InstanceSetup& inst, uint32_t instance_index, uint32_t triangle, int count,
                               const glm::dvec4* clip, const DVec3* bary, ChunkResult& out, bool& culled) {
-    int32_t fx[12], fy[12];
-    float zw[12];
+    ClipVertex snapped[12];
     for (int k = 0; k < count; ++k) {
         const glm::dvec4& p = clip[k];
-        fx[k] = snap(m_view.pixel_x(p.x, p.w));
-        fy[k] = snap(m_view.pixel_y(p.y, p.w));
-        zw[k] = m_view.perspective ? float(1.0 / p.z) : float(p.z);
+        snapped[k].fx = snap(m_view.pixel_x(p.x, p.w));
+        snapped[k].fy = snap(m_view.pixel_y(p.y, p.w));
+        snapped[k].zw = m_view.perspective ? float(1.0 / p.z) : float(p.z);
+        snapped[k].code = 0;
     }
     for (int k = 1; k + 1 < count; ++k) {
-        const int c[3] = {0, k, k + 1};
-        ScreenTriangle t{};
-        std::array<Vec3, 3> corners;
-        for (int m = 0; m < 3; ++m) {
-            t.x[m] = fx[c[m]];
-            t.y[m] = fy[c[m]];
-            t.zw[m] = zw[c[m]];
-            corners[m] = Vec3(bary[c[m]]);
-        }
-        t.instance = instance_index;
-        t.triangle = triangle;
-        std::copy_n(inst.mesh->indices.data() + size_t(triangle) * 3, 3, t.vertex);
-        if (!add_triangle(inst, t, true, &corners, out)) culled = true;
+        const ClipVertex* const fan[3] = {&snapped[0], &snapped[k], &snapped[k + 1]};
+        const std::array<Vec3, 3> corners = {Vec3(bary[0]), Vec3(bary[k]), Vec3(bary[k + 1])};
+        if (!add_triangle(inst, instance_index, triangle, fan, &corners, out)) culled = true;
     }
 }
 
@@ -645,6 +662,22 @@ void Rasterizer::rasterize_tile(int tile, size_t& covered) {
     const int tx = tile % m_tiles_x, ty = tile / m_tiles_x;
     const int x0 = tx * kTileSize, y0 = ty * kTileSize;
     const int x1 = std::min(x0 + kTileSize, m_options.width) - 1, y1 = std::min(y0 + kTileSize, m_options.height) - 1;
+    const size_t stride = size_t(m_options.width);
+    if (m_bin_start[tile] == m_bin_start[tile + 1]) {
+        // No triangle reaches the tile (most tiles of a frame showing one
+        // object): its background goes straight to the planes, without the
+        // tile buffers.
+        int k = 0;
+        for_each_plane(m_out, [&](float* plane) {
+            if (plane) {
+                for (int y = y0; y <= y1; ++y)
+                    fill_row(plane + size_t(y) * stride + size_t(x0), background_of(k), x1 - x0 + 1);
+            }
+            ++k;
+        });
+        end_streaming();
+        return;
+    }
     float depth[kTileSize * kTileSize];
     const ScreenTriangle* visible[kTileSize * kTileSize];
     float u1[kTileSize * kTileSize], u2[kTileSize * kTileSize];
@@ -792,7 +825,6 @@ void Rasterizer::rasterize_tile(int tile, size_t& covered) {
             }
         }
     }
-    const size_t stride = size_t(m_options.width);
     int k = 0;
     for_each_plane(m_out, [&](float* plane) {
         if (plane) {
@@ -801,9 +833,7 @@ void Rasterizer::rasterize_tile(int tile, size_t& covered) {
         }
         ++k;
     });
-#if defined(__SSE2__)
-    _mm_sfence();  // streaming stores are weakly ordered: done before the tile is
-#endif
+    end_streaming();
 }
 
 GBuffer Rasterizer::run(RasterStats* stats) {
