@@ -41,7 +41,7 @@ cxx=${TOONKIT_TSAN_CXX:-clang++}
 log() { echo "build_onetbb_tsan: $*" >&2; }
 
 # What the build depends on; a different recipe rebuilds.
-recipe="onetbb $version-$debian_revision $orig_sha256 $debian_sha256 TBB_SANITIZE=thread TBBMALLOC_BUILD=OFF RelWithDebInfo recipe-1 $("$cxx" --version | head -1)"
+recipe="onetbb $version-$debian_revision $orig_sha256 $debian_sha256 TBB_SANITIZE=thread TBBMALLOC_BUILD=OFF RelWithDebInfo recipe-1 $("$cxx" --version | sed -n 1p)"
 if [ -f "$prefix/.toonkit-recipe" ] && [ "$(cat "$prefix/.toonkit-recipe")" = "$recipe" ] &&
    [ -f "$prefix/lib/cmake/TBB/TBBConfig.cmake" ]; then
   echo "$prefix"
