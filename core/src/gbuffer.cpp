@@ -3,9 +3,9 @@
 
 #include "toonkit/error.h"
 
-#include <atomic>
+#include "pixel_pool.h"
+
 #include <limits>
-#include <mutex>
 
 namespace toonkit {
 
@@ -37,62 +37,6 @@ const GroupTable& group_table() {
     return table;
 }
 
-// Planes handed out by add_group_for_overwrite, kept so that a later frame
-// can reuse their pages. A plane is idle when the pool holds its storage's
-// only reference (the caller dropped its G-buffer and every copy and numpy
-// view of the plane). The pool never holds more than kPoolBytes, so at most
-// that much memory outlives the frames that used it.
-class PlanePool {
-public:
-    static constexpr size_t kPoolBytes = size_t(1) << 30;
-
-    Plane take(int width, int height) {
-        const size_t bytes = size_t(width) * size_t(height) * sizeof(float);
-        bool keep = false;
-        {
-            std::lock_guard<std::mutex> lock(m_mutex);
-            for (size_t i = 0; i < m_planes.size();) {
-                Plane& p = m_planes[i];
-                // storage() is a copy: one reference is the pool's, one the copy's.
-                const bool idle = p.storage().use_count() == 2;
-                if (idle && p.width() == width && p.height() == height) {
-                    // Pairs with the release of the last other owner, so its
-                    // writes happen before the next frame's.
-                    std::atomic_thread_fence(std::memory_order_acquire);
-                    return p;
-                }
-                if (idle && (p.width() != width || p.height() != height)) {
-                    // A frame of a new size replaces the old size's planes
-                    // rather than adding to them.
-                    m_bytes -= p.size() * sizeof(float);
-                    p = m_planes.back();
-                    m_planes.pop_back();
-                } else {
-                    ++i;
-                }
-            }
-            keep = m_bytes + bytes <= kPoolBytes;
-            if (keep) m_bytes += bytes;
-        }
-        Plane fresh(width, height);
-        if (keep) {
-            std::lock_guard<std::mutex> lock(m_mutex);
-            m_planes.push_back(fresh);
-        }
-        return fresh;
-    }
-
-private:
-    std::mutex m_mutex;
-    std::vector<Plane> m_planes;
-    size_t m_bytes = 0;
-};
-
-PlanePool& plane_pool() {
-    static PlanePool pool;
-    return pool;
-}
-
 }  // namespace
 
 const std::vector<std::string>& channel_groups() { return group_table().groups; }
@@ -118,7 +62,7 @@ void GBuffer::add_group(const std::string& group) {
 
 void GBuffer::add_group_for_overwrite(const std::string& group) {
     for (const std::string& channel : channels_of(group)) {
-        if (!has(channel)) m_planes.emplace(channel, plane_pool().take(m_width, m_height));
+        if (!has(channel)) m_planes.emplace(channel, reusable_plane(m_width, m_height));
     }
 }
 

@@ -13,6 +13,8 @@
 #include "toonkit/raster.h"
 #include "toonkit/registry.h"
 
+#include "pixel_pool.h"
+
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
@@ -51,12 +53,14 @@ void check_options(const RenderOptions& o) {
         if (!is_channel_group(g)) bad("unknown channel group '" + g + "'");
 }
 
-// Tiles of a working image, with a flag saying whether each has geometry
-// within `radius` pixels.
-std::vector<Rect> tiles_near_geometry(const RasterStats& raster, int width, int height, int radius,
-                                      size_t& skipped) {
-    std::vector<Rect> out;
-    skipped = 0;
+// The tiles of a working image a plugin runs on (those with geometry within
+// its radius), and the rest, which it is not called for.
+struct TileSplit {
+    std::vector<Rect> near, far;
+};
+
+TileSplit tiles_near_geometry(const RasterStats& raster, int width, int height, int radius) {
+    TileSplit out;
     const int reach = (radius + kTileSize - 1) / kTileSize;  // neighbouring tiles a radius can touch
     for (int ty = 0; ty < raster.tiles_y; ++ty)
         for (int tx = 0; tx < raster.tiles_x; ++tx) {
@@ -67,12 +71,9 @@ std::vector<Rect> tiles_near_geometry(const RasterStats& raster, int width, int 
                     if (x >= 0 && y >= 0 && x < raster.tiles_x && y < raster.tiles_y)
                         near = raster.tile_has_geometry[size_t(y) * raster.tiles_x + x] != 0;
                 }
-            if (!near) {
-                ++skipped;
-                continue;
-            }
-            out.push_back(Rect{tx * kTileSize, ty * kTileSize, std::min(width, (tx + 1) * kTileSize),
-                               std::min(height, (ty + 1) * kTileSize)});
+            (near ? out.near : out.far)
+                .push_back(Rect{tx * kTileSize, ty * kTileSize, std::min(width, (tx + 1) * kTileSize),
+                                std::min(height, (ty + 1) * kTileSize)});
         }
     return out;
 }
@@ -92,47 +93,68 @@ std::vector<Rect> tile_runs(const std::vector<Rect>& tiles) {
     return runs;
 }
 
-// Runs `f(tile)` over tiles in parallel; exceptions are carried to the caller
-// (the first one wins).
-template <typename F>
-void for_each_tile(const std::vector<Rect>& tiles, F&& f) {
-    tbb::parallel_for(size_t(0), tiles.size(), [&](size_t i) { f(tiles[i]); });
-}
+// A plugin's output buffer: `channels` floats per pixel, rows of `width`
+// pixels. It comes from the pixel pool with a previous frame's values in it.
+struct PluginOutput {
+    float* data;
+    int width;
+    int channels;
 
-// Plugin outputs are checked at the boundary, like its exceptions: a NaN or
-// an infinity a shader or an edge detector wrote would otherwise reach the
-// image and the EXR silently. Over the tiles the plugin ran on; the error
-// names the plugin, the pixel and the value.
-// The tiles are checked in parallel; the error is the one of the first tile
-// (in the list's order) that has one, as a serial check would report.
-void check_plugin_output(const float* data, int width, int channels, const std::vector<Rect>& tiles,
-                         const std::string& plugin, const char* what) {
-    std::atomic<size_t> first_bad{tiles.size()};
-    tbb::parallel_for(size_t(0), tiles.size(), [&](size_t i) {
-        const Rect& r = tiles[i];
+    float* row(int y, const Rect& r) const {
+        return data + (size_t(y) * size_t(width) + size_t(r.x0)) * size_t(channels);
+    }
+    void clear(const Rect& r) const {
+        for (int y = r.y0; y < r.y1; ++y) std::fill_n(row(y, r), size_t(r.width()) * size_t(channels), 0.0f);
+    }
+    // Whether `r` holds a NaN or an infinity. These have every exponent bit
+    // set: one OR of the flags per row (integer, so GCC vectorizes it).
+    bool has_nonfinite(const Rect& r) const {
         const size_t n = size_t(r.width()) * size_t(channels);
         for (int y = r.y0; y < r.y1; ++y) {
-            const float* row = data + (size_t(y) * size_t(width) + size_t(r.x0)) * size_t(channels);
-            // An infinity or a NaN has every exponent bit set: one OR of
-            // the flags per row (integer, so GCC vectorizes it), and the
-            // pixel is found only for the tile that has one.
+            const float* v = row(y, r);
             uint32_t nonfinite = 0;
             for (size_t k = 0; k < n; ++k)
-                nonfinite |= uint32_t((std::bit_cast<uint32_t>(row[k]) & 0x7f800000u) == 0x7f800000u);
-            if (!nonfinite) continue;
-            size_t seen = first_bad.load();
-            while (i < seen && !first_bad.compare_exchange_weak(seen, i)) {
-            }
+                nonfinite |= uint32_t((std::bit_cast<uint32_t>(v[k]) & 0x7f800000u) == 0x7f800000u);
+            if (nonfinite) return true;
+        }
+        return false;
+    }
+};
+
+// Calls `call(rect)` for every rect of `runs`, in parallel, on `out`. Each
+// rect is cleared to 0 just before the call (a plugin sees 0 wherever it
+// writes nothing, as on a new buffer) and checked just after, while its
+// pixels are still in this core's cache; the rects of `idle` are only
+// cleared. Exceptions are carried to the caller (the first one wins).
+//
+// The check is the plugin boundary's, like its exceptions: a NaN or an
+// infinity a shader or an edge detector wrote would otherwise reach the image
+// and the EXR silently. The error names the plugin, the pixel and the value,
+// of the first rect (in the list's order) that has one, as a serial check
+// would report.
+template <typename F>
+void run_plugin(const PluginOutput& out, const std::vector<Rect>& runs, const std::vector<Rect>& idle,
+                const std::string& plugin, const char* what, F&& call) {
+    std::atomic<size_t> first_bad{runs.size()};
+    tbb::parallel_for(size_t(0), runs.size() + idle.size(), [&](size_t i) {
+        if (i >= runs.size()) {
+            out.clear(idle[i - runs.size()]);
             return;
+        }
+        out.clear(runs[i]);
+        call(runs[i]);
+        if (!out.has_nonfinite(runs[i])) return;
+        size_t seen = first_bad.load();
+        while (i < seen && !first_bad.compare_exchange_weak(seen, i)) {
         }
     });
     const size_t bad = first_bad.load();
-    if (bad == tiles.size()) return;
-    const Rect& r = tiles[bad];
+    if (bad == runs.size()) return;
+    const Rect& r = runs[bad];
     for (int y = r.y0; y < r.y1; ++y)
         for (int x = r.x0; x < r.x1; ++x)
-            for (int c = 0; c < channels; ++c) {
-                const float v = data[(size_t(y) * size_t(width) + size_t(x)) * size_t(channels) + size_t(c)];
+            for (int c = 0; c < out.channels; ++c) {
+                const float v = out.row(y, r)[size_t(x - r.x0) * size_t(out.channels) + size_t(c)];
                 if (!std::isfinite(v))
                     throw Error("plugin '" + plugin + "': " + what + " wrote " + std::to_string(v) + " at pixel (" +
                                 std::to_string(x) + ", " + std::to_string(y) + ")");
@@ -234,22 +256,20 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
 
     // Shade.
     t0 = Clock::now();
-    ImageRGBA fill(W, H);
+    ImageRGBA fill = reusable_image(W, H);
     {
         shader->prepare(ctx);
-        size_t skipped = 0;
-        std::vector<Rect> tiles;
-        if (shader_handle.info().tiled) {
-            tiles = tiles_near_geometry(raster, W, H, 0, skipped);
-            for_each_tile(tiles, [&](const Rect& tile) { shader->shade(ctx, tile, fill); });
-        } else {
-            tiles.push_back(Rect{0, 0, W, H});
-            shader->shade(ctx, tiles.front(), fill);
-        }
-        check_plugin_output(fill.data(), W, 4, tiles, style.shader.plugin, "shade");
-        stats.add_counter("shader_tiles_run", int64_t(tiles.size()));
-        stats.add_counter("shader_tiles_skipped", int64_t(skipped));
-        if (skipped) stats.skips.push_back({"shader: " + std::to_string(skipped) + " tiles", "no geometry"});
+        TileSplit tiles;
+        if (shader_handle.info().tiled)
+            tiles = tiles_near_geometry(raster, W, H, 0);
+        else
+            tiles.near.push_back(Rect{0, 0, W, H});
+        run_plugin({fill.data(), W, 4}, tiles.near, tiles.far, style.shader.plugin, "shade",
+                   [&](const Rect& tile) { shader->shade(ctx, tile, fill); });
+        stats.add_counter("shader_tiles_run", int64_t(tiles.near.size()));
+        stats.add_counter("shader_tiles_skipped", int64_t(tiles.far.size()));
+        if (!tiles.far.empty())
+            stats.skips.push_back({"shader: " + std::to_string(tiles.far.size()) + " tiles", "no geometry"});
         stats.add_counter("pixels_shaded", int64_t(raster.pixels_covered));
     }
     stats.graph.push_back({"shader:" + style.shader.plugin, sorted_groups(shader_reads), {"fill"}, true, ""});
@@ -276,20 +296,20 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
             stats.graph.push_back({e.label, sorted_groups(e.reads), {"lines"}, true, ""});
             continue;
         }
-        Plane mask(W, H, 0.0f);
-        size_t skipped = 0;
+        Plane mask = reusable_plane(W, H);
+        TileSplit tiles;
+        std::vector<Rect> runs;
         if (info.tiled) {
-            const auto tiles = tiles_near_geometry(raster, W, H, std::max(info.radius, 0), skipped);
-            const auto runs = tile_runs(tiles);
-            for_each_tile(runs, [&](const Rect& run) { e.instance->detect(ctx, run, mask); });
-            check_plugin_output(mask.data(), W, 1, runs, info.name, "detect");
-            stats.add_counter(e.label + ".tiles_run", int64_t(tiles.size()));
+            tiles = tiles_near_geometry(raster, W, H, std::max(info.radius, 0));
+            runs = tile_runs(tiles.near);
         } else {
-            e.instance->detect(ctx, Rect{0, 0, W, H}, mask);
-            check_plugin_output(mask.data(), W, 1, {Rect{0, 0, W, H}}, info.name, "detect");
-            stats.add_counter(e.label + ".tiles_run", 1);
+            tiles.near.push_back(Rect{0, 0, W, H});
+            runs = tiles.near;
         }
-        stats.add_counter(e.label + ".tiles_skipped", int64_t(skipped));
+        run_plugin({mask.data(), W, 1}, runs, tiles.far, info.name, "detect",
+                   [&](const Rect& run) { e.instance->detect(ctx, run, mask); });
+        stats.add_counter(e.label + ".tiles_run", int64_t(tiles.near.size()));
+        stats.add_counter(e.label + ".tiles_skipped", int64_t(tiles.far.size()));
         const std::string name = "edges." + std::to_string(masks.size()) + "_" + info.name;
         stats.graph.push_back({e.label, sorted_groups(e.reads), {name}, true, ""});
         masks.push_back(std::move(mask));

@@ -68,6 +68,9 @@ public:
     Plane(int width, int height, float fill = 0.0f)
         : m_width(width), m_height(height),
           m_data(std::make_shared<PixelStorage>(size_t(width) * size_t(height), fill)) {}
+    // A view of `storage`, which holds width * height values (shared, not copied).
+    Plane(int width, int height, std::shared_ptr<PixelStorage> storage)
+        : m_width(width), m_height(height), m_data(std::move(storage)) {}
 
     int width() const { return m_width; }
     int height() const { return m_height; }
@@ -100,6 +103,9 @@ public:
     ImageRGBA(int width, int height)
         : m_width(width), m_height(height),
           m_data(std::make_shared<PixelStorage>(size_t(width) * size_t(height) * 4, 0.0f)) {}
+    // A view of `storage`, which holds width * height * 4 values (shared, not copied).
+    ImageRGBA(int width, int height, std::shared_ptr<PixelStorage> storage)
+        : m_width(width), m_height(height), m_data(std::move(storage)) {}
 
     int width() const { return m_width; }
     int height() const { return m_height; }

@@ -121,7 +121,8 @@ public:
     // decisions (report them through ctx.report).
     virtual void prepare(const RenderContext& /*ctx*/) {}
     // Linear RGB fill of the covered pixels (A > 0) of `tile` into `out`
-    // (alpha is set by the compositor). Called concurrently for distinct tiles.
+    // (alpha is set by the compositor). `out` is 0 over the tile on entry.
+    // Called concurrently for distinct tiles.
     virtual void shade(const RenderContext& ctx, const Rect& tile, ImageRGBA& out) const = 0;
 };
 
@@ -132,8 +133,8 @@ public:
     // source cannot vary in this scene), or nothing.
     virtual std::optional<std::string> skip_reason(const RenderContext& /*ctx*/) const { return std::nullopt; }
     virtual void prepare(const RenderContext& /*ctx*/) {}
-    // Image-space plugins: edge strength in [0, 1] for the pixels of `tile`.
-    // Called concurrently for distinct tiles.
+    // Image-space plugins: edge strength in [0, 1] for the pixels of `tile`;
+    // `out` is 0 over the tile on entry. Called concurrently for distinct tiles.
     virtual void detect(const RenderContext& /*ctx*/, const Rect& /*tile*/, Plane& /*out*/) const {}
     // Object-space plugins: visible polylines in working pixel coordinates.
     virtual void lines(const RenderContext& /*ctx*/, std::vector<Polyline>& /*out*/) const {}
