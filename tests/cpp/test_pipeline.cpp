@@ -146,3 +146,37 @@ TEST(Pipeline, test07_supersampling_resolves_to_the_output_size) {
     for (size_t i = 0; i < a.size(); ++i) fractional = fractional || (a.data()[i] > 0.0f && a.data()[i] < 1.0f);
     EXPECT_TRUE(fractional);
 }
+
+TEST(Pipeline, test08_buffers_reused_from_an_earlier_frame_give_the_bytes_of_new_ones) {
+    // A frame's buffers (fill, edge masks, G-buffer planes) come back to the
+    // pixel pool when the frame is dropped, and the next frame of the size
+    // reuses them with their old contents (pixel_pool.h). Poison them: every
+    // pixel the next frame does not write must still come out as on fresh
+    // memory, and no NaN may reach a plugin's output check.
+    const Style s = Style::default_style(Registry::global());
+    const RenderOptions o = small(200, 96);  // the teapot leaves empty tiles at the sides
+    uintptr_t old_image = 0, old_mask = 0;
+    {
+        Frame poisoned = render(teapot(), s, o, Registry::global());
+        old_image = reinterpret_cast<uintptr_t>(poisoned.image.data());
+        old_mask = reinterpret_cast<uintptr_t>(poisoned.aovs.plane("edges.0_sobel").data());
+        const size_t n = size_t(poisoned.image.width()) * poisoned.image.height() * 4;
+        std::fill_n(poisoned.image.data(), n, std::nanf(""));
+        for (auto& [name, plane] : poisoned.aovs.planes()) std::fill_n(plane.data(), plane.size(), std::nanf(""));
+    }
+    Frame reused = render(teapot(), s, o, Registry::global());
+    // The pool handed the poisoned storage back (the fill becomes the image at ssaa 1).
+    EXPECT_EQ(reinterpret_cast<uintptr_t>(reused.image.data()), old_image);
+    EXPECT_EQ(reinterpret_cast<uintptr_t>(reused.aovs.plane("edges.0_sobel").data()), old_mask);
+    // Rendered while `reused` holds its buffers: these are other ones.
+    Frame other = render(teapot(), s, o, Registry::global());
+    ASSERT_NE(other.image.data(), reused.image.data());
+    const size_t bytes = size_t(o.width) * o.height * 4 * sizeof(float);
+    EXPECT_EQ(std::memcmp(reused.image.data(), other.image.data(), bytes), 0);
+    ASSERT_EQ(reused.aovs.planes().size(), other.aovs.planes().size());
+    for (const auto& [name, plane] : other.aovs.planes()) {
+        SCOPED_TRACE(name);
+        ASSERT_TRUE(reused.aovs.has(name));
+        EXPECT_EQ(std::memcmp(reused.aovs.plane(name).data(), plane.data(), plane.size() * sizeof(float)), 0);
+    }
+}
