@@ -9,6 +9,7 @@
 #include <cfloat>
 #include <cmath>
 #include <cstdint>
+#include <memory>
 #include <set>
 
 namespace toonkit {
@@ -71,6 +72,30 @@ void log_depth_row(const float* __restrict z, int n, float* __restrict out) {
     }
 }
 
+
+// The planes of the windows, kept by each thread: a window is made per run of
+// tiles (some 60 000 pixels), and a new plane each time cost an allocation
+// and a zero fill that the window then overwrote. A slot is reused once the
+// window that had it is gone (its reference is the only one left).
+constexpr int kWindowSlots = 4;  // the most a window holds: three channels and their grey
+
+Plane window_plane(int slot, int w, int h) {
+    thread_local std::shared_ptr<PixelStorage> kept[kWindowSlots];
+    std::shared_ptr<PixelStorage>& k = kept[slot];
+    const size_t n = size_t(w) * size_t(h);
+    if (!k || k.use_count() > 1 || k->size() < n) k = std::make_shared<PixelStorage>(n);
+    return Plane(w, h, k);
+}
+
+// ln of one row of Z with the next row of Z prefetched (it is in no cache:
+// the rasterizer writes Z with streaming stores).
+void log_depth_rows(const Plane& depth, const Rect& a, Plane& out) {
+    for (int y = 0; y < a.height(); ++y) {
+        if (y + 1 < a.height())
+            for (int x = 0; x < a.width(); x += 16) __builtin_prefetch(depth.row(a.y0 + y + 1) + a.x0 + x);
+        log_depth_row(depth.row(a.y0 + y) + a.x0, a.width(), out.row(y));
+    }
+}
 
 bool fills_background(EdgeSource source) { return source == EdgeSource::Albedo || source == EdgeSource::Uv; }
 
@@ -164,8 +189,8 @@ EdgeWindow make_edge_window(const GBuffer& gbuffer, const EdgeSourceOptions& opt
         // min() maps +inf to FLT_MAX before the log: the background becomes
         // ln(FLT_MAX), finite. Z <= 0 cannot come from the rasterizer (the
         // near plane clips); it is held at FLT_MIN so the log stays finite.
-        Plane log_depth(w, h);
-        for (int y = 0; y < h; ++y) log_depth_row(depth.row(a.y0 + y) + a.x0, w, log_depth.row(y));
+        Plane log_depth = window_plane(0, w, h);
+        log_depth_rows(depth, a, log_depth);
         window.planes.push_back(std::move(log_depth));
         window.sources.push_back(&window.planes.back());
         return window;
@@ -174,7 +199,7 @@ EdgeWindow make_edge_window(const GBuffer& gbuffer, const EdgeSourceOptions& opt
     std::vector<Plane> planes;
     for (const std::string& channel : channels) {
         const Plane& full = gbuffer.plane(channel);
-        Plane part(w, h);
+        Plane part = window_plane(int(planes.size()), w, h);
         for (int y = 0; y < h; ++y) std::copy_n(full.row(a.y0 + y) + a.x0, w, part.row(y));
         planes.push_back(std::move(part));
     }
@@ -213,7 +238,7 @@ EdgeWindow make_edge_window(const GBuffer& gbuffer, const EdgeSourceOptions& opt
         }
     }
     if (options.grey && planes.size() == 3) {
-        Plane grey(w, h);
+        Plane grey = window_plane(3, w, h);
         for (size_t i = 0; i < size_t(w) * h; ++i)
             grey.data()[i] = luma(planes[0].data()[i], planes[1].data()[i], planes[2].data()[i]);
         window.planes.push_back(std::move(grey));

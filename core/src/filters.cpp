@@ -11,6 +11,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
+#include <cstdlib>
 #include <string>
 #include <vector>
 
@@ -40,9 +42,20 @@ void check_same_size(const Plane& src, const Plane& out, const char* what) {
 
 int clamp_index(int i, int n) { return i < 0 ? 0 : (i >= n ? n - 1 : i); }
 
+// Asks for the n values at `p` to be brought into the cache. A kernel that
+// walks a plane row by row reads one new row per output row, one that is in
+// no cache when a G-buffer plane was written long before (the rasterizer
+// writes them with streaming stores): the loads of that row stalled the
+// vertical passes (80% of their samples on that one load, perf annotate),
+// and the hardware prefetcher does not cross a 4 KiB page, which a 1920-pixel
+// row does. Called one row ahead, this overlaps the fetch with a row's work.
+void prefetch(const float* p, int n) {
+    for (int i = 0; i < n; i += 16) __builtin_prefetch(p + i, 0, 3);  // one 64-byte line per call
+}
+
 // Scratch rows, reused by each thread (tiles run concurrently).
 std::vector<float>& scratch(int which, size_t size) {
-    thread_local std::vector<float> rows[6];
+    thread_local std::vector<float> rows[6];  // the most any kernel uses: sobel on 3 channels, contour
     if (rows[which].size() < size) rows[which].resize(size);
     return rows[which];
 }
@@ -75,23 +88,6 @@ void sobel3_vertical(const float* __restrict r0, const float* __restrict r1, con
 }
 
 TOONKIT_VECTOR_CLONES
-void sobel3_horizontal(const float* __restrict s, const float* __restrict d, int n, bool l2, float* __restrict out) {
-    if (l2) {
-        for (int i = 0; i < n; ++i) {
-            const float gx = s[i] - s[i + 2];
-            const float gy = d[i] + 2.0f * d[i + 1] + d[i + 2];
-            out[i] = std::sqrt(gx * gx + gy * gy);
-        }
-    } else {
-        for (int i = 0; i < n; ++i) {
-            const float gx = s[i] - s[i + 2];
-            const float gy = d[i] + 2.0f * d[i + 1] + d[i + 2];
-            out[i] = std::fabs(gx) + std::fabs(gy);
-        }
-    }
-}
-
-TOONKIT_VECTOR_CLONES
 void sobel5_vertical(const float* __restrict r0, const float* __restrict r1, const float* __restrict r2,
                      const float* __restrict r3, const float* __restrict r4, int n, float* __restrict s,
                      float* __restrict d) {
@@ -101,22 +97,60 @@ void sobel5_vertical(const float* __restrict r0, const float* __restrict r1, con
     }
 }
 
-TOONKIT_VECTOR_CLONES
-void sobel5_horizontal(const float* __restrict s, const float* __restrict d, int n, bool l2, float* __restrict out) {
-    constexpr float k = 1.0f / 12.0f;  // unit step: 16 * 3 = 48 -> 4, as the 3x3 kernel
-    if (l2) {
-        for (int i = 0; i < n; ++i) {
-            const float gx = (s[i] - s[i + 4]) + 2.0f * (s[i + 1] - s[i + 3]);
-            const float gy = d[i] + 4.0f * (d[i + 1] + d[i + 3]) + 6.0f * d[i + 2] + d[i + 4];
-            out[i] = k * std::sqrt(gx * gx + gy * gy);
+// The horizontal pass over the vertical pass's rows of every channel (s:
+// smoothed across, d: differenced along, padded by size/2 each side): the
+// magnitude of each channel's gradient, and the largest over the channels, in
+// one loop (for a constant Channels, so the channel loop unrolls and the
+// pixel loop vectorizes). Inlined into the target clones below, so each is
+// compiled for its clone's instruction set.
+template <int Size, bool L2, int Channels>
+[[gnu::always_inline]] inline void sobel_horizontal_max(const float* const* s, const float* const* d, int n,
+                                                        float* __restrict out) {
+    // 5x5: unit step 16 * 3 = 48 -> 4, as the 3x3 kernel. k * max(a, b) is
+    // max(k a, k b) exactly (rounding is monotonic), so scaling once is the
+    // per-channel form bit for bit.
+    constexpr float k = Size == 5 ? 1.0f / 12.0f : 1.0f;
+    for (int i = 0; i < n; ++i) {
+        float strength = 0.0f;
+        for (int c = 0; c < Channels; ++c) {
+            const float* sc = s[c];
+            const float* dc = d[c];
+            float gx, gy;
+            if constexpr (Size == 3) {
+                gx = sc[i] - sc[i + 2];
+                gy = dc[i] + 2.0f * dc[i + 1] + dc[i + 2];
+            } else {
+                gx = (sc[i] - sc[i + 4]) + 2.0f * (sc[i + 1] - sc[i + 3]);
+                gy = dc[i] + 4.0f * (dc[i + 1] + dc[i + 3]) + 6.0f * dc[i + 2] + dc[i + 4];
+            }
+            const float g = L2 ? std::sqrt(gx * gx + gy * gy) : std::fabs(gx) + std::fabs(gy);
+            strength = c == 0 ? g : std::max(strength, g);
         }
-    } else {
-        for (int i = 0; i < n; ++i) {
-            const float gx = (s[i] - s[i + 4]) + 2.0f * (s[i + 1] - s[i + 3]);
-            const float gy = d[i] + 4.0f * (d[i + 1] + d[i + 3]) + 6.0f * d[i + 2] + d[i + 4];
-            out[i] = k * (std::fabs(gx) + std::fabs(gy));
-        }
+        out[i] = Size == 5 ? k * strength : strength;
     }
+}
+
+template <int Size>
+[[gnu::always_inline]] inline void sobel_horizontal_dispatch(const float* const* s, const float* const* d,
+                                                             int channels, int n, bool l2, float* out) {
+    switch (channels * 2 + int(l2)) {
+        case 2: sobel_horizontal_max<Size, false, 1>(s, d, n, out); break;
+        case 3: sobel_horizontal_max<Size, true, 1>(s, d, n, out); break;
+        case 4: sobel_horizontal_max<Size, false, 2>(s, d, n, out); break;
+        case 5: sobel_horizontal_max<Size, true, 2>(s, d, n, out); break;
+        case 6: sobel_horizontal_max<Size, false, 3>(s, d, n, out); break;
+        default: sobel_horizontal_max<Size, true, 3>(s, d, n, out); break;
+    }
+}
+
+TOONKIT_VECTOR_CLONES
+void sobel3_horizontal(const float* const* s, const float* const* d, int channels, int n, bool l2, float* out) {
+    sobel_horizontal_dispatch<3>(s, d, channels, n, l2, out);
+}
+
+TOONKIT_VECTOR_CLONES
+void sobel5_horizontal(const float* const* s, const float* const* d, int channels, int n, bool l2, float* out) {
+    sobel_horizontal_dispatch<5>(s, d, channels, n, l2, out);
 }
 
 // g for one row: `up`, `mid`, `down` are padded rows (one entry each side).
@@ -153,41 +187,71 @@ void contour_response_row(const float* __restrict lo, const float* __restrict hi
     }
 }
 
+
 float* out_row(float* out, ptrdiff_t stride, int y, const Rect& rect) { return out + (y - rect.y0) * stride; }
 
 }  // namespace
 
-void sobel(const Plane& src, const Rect& rect, int size, GradientMagnitude magnitude, float* out,
-           ptrdiff_t out_stride) {
+void sobel(std::span<const Plane* const> sources, const Rect& rect, int size, GradientMagnitude magnitude,
+           float* out, ptrdiff_t out_stride, const std::function<void(int y, float* row)>& finish_row) {
     if (size != 3 && size != 5)
         throw Error(located("filters", "sobel", "size must be 3 or 5, got " + std::to_string(size)));
-    check_rect(src, rect, "sobel");
+    if (sources.empty() || sources.size() > kSobelMaxChannels)
+        throw Error(located("filters", "sobel",
+                            "takes 1 to " + std::to_string(kSobelMaxChannels) + " source planes, got " +
+                                std::to_string(sources.size())));
+    for (const Plane* src : sources) {
+        if (src->width() != sources[0]->width() || src->height() != sources[0]->height())
+            throw Error(located("filters", "sobel", "the source planes differ in size"));
+        check_rect(*src, rect, "sobel");
+    }
     if (rect.empty()) return;
-    const int w = src.width(), h = src.height(), n = rect.width();
+    const int w = sources[0]->width(), h = sources[0]->height(), n = rect.width();
+    const int channels = int(sources.size());
     const int pad = size / 2;
     const bool l2 = magnitude == GradientMagnitude::L2;
-    float* s = scratch(0, size_t(n + 2 * pad)).data();
-    float* d = scratch(1, size_t(n + 2 * pad)).data();
+    // Each channel's vertical pass rows, s and d.
+    float* s[kSobelMaxChannels];
+    float* d[kSobelMaxChannels];
+    for (int c = 0; c < channels; ++c) {
+        s[c] = scratch(2 * c, size_t(n + 2 * pad)).data();
+        d[c] = scratch(2 * c + 1, size_t(n + 2 * pad)).data();
+    }
     // The vertical pass covers the columns inside the image only; it starts
     // at column lo, index lo - (x0 - pad) of the padded rows.
     const int lo = std::max(rect.x0 - pad, 0), hi = std::min(rect.x1 + pad, w);
     const int offset = lo - (rect.x0 - pad);
+    // Row by row: the vertical pass of every channel, then one horizontal
+    // pass for all of them, so an output row is written once, finished, and
+    // handed to finish_row while it and the scratch rows are in the L1 cache.
     for (int y = rect.y0; y < rect.y1; ++y) {
-        if (size == 3) {
-            sobel3_vertical(src.row(clamp_index(y - 1, h)) + lo, src.row(y) + lo, src.row(clamp_index(y + 1, h)) + lo,
-                            hi - lo, s + offset, d + offset);
-        } else {
-            sobel5_vertical(src.row(clamp_index(y - 2, h)) + lo, src.row(clamp_index(y - 1, h)) + lo,
-                            src.row(y) + lo, src.row(clamp_index(y + 1, h)) + lo,
-                            src.row(clamp_index(y + 2, h)) + lo, hi - lo, s + offset, d + offset);
+        for (int c = 0; c < channels; ++c) {
+            const Plane& src = *sources[size_t(c)];
+            prefetch(src.row(clamp_index(y + pad + 1, h)) + lo, hi - lo);
+            if (size == 3) {
+                sobel3_vertical(src.row(clamp_index(y - 1, h)) + lo, src.row(y) + lo,
+                                src.row(clamp_index(y + 1, h)) + lo, hi - lo, s[c] + offset, d[c] + offset);
+            } else {
+                sobel5_vertical(src.row(clamp_index(y - 2, h)) + lo, src.row(clamp_index(y - 1, h)) + lo,
+                                src.row(y) + lo, src.row(clamp_index(y + 1, h)) + lo,
+                                src.row(clamp_index(y + 2, h)) + lo, hi - lo, s[c] + offset, d[c] + offset);
+            }
+            clamp_pads(s[c], w, rect.x0, rect.x1, pad);
+            clamp_pads(d[c], w, rect.x0, rect.x1, pad);
         }
-        clamp_pads(s, w, rect.x0, rect.x1, pad);
-        clamp_pads(d, w, rect.x0, rect.x1, pad);
+        float* row = out_row(out, out_stride, y, rect);
         if (size == 3)
-            sobel3_horizontal(s, d, n, l2, out_row(out, out_stride, y, rect));
+            sobel3_horizontal(s, d, channels, n, l2, row);
         else
-            sobel5_horizontal(s, d, n, l2, out_row(out, out_stride, y, rect));
+            sobel5_horizontal(s, d, channels, n, l2, row);
+        if (finish_row) finish_row(y, row);
     }
+}
+
+void sobel(const Plane& src, const Rect& rect, int size, GradientMagnitude magnitude, float* out,
+           ptrdiff_t out_stride) {
+    const Plane* one[] = {&src};
+    sobel(one, rect, size, magnitude, out, out_stride, {});
 }
 
 void sobel(const Plane& src, const Rect& rect, int size, GradientMagnitude magnitude, Plane& out) {

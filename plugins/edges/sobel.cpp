@@ -36,8 +36,7 @@
 #include "toonkit/filters.h"
 #include "toonkit/plugin.h"
 
-#include <algorithm>
-#include <vector>
+#include <cmath>
 
 namespace {
 
@@ -91,29 +90,24 @@ public:
 
     void detect(const RenderContext& ctx, const Rect& tile, Plane& out) const override {
         const EdgeWindow window = make_edge_window(ctx.gbuffer, m_source, tile, m_size / 2);
-        float* strength = out.row(tile.y0) + tile.x0;
-        const ptrdiff_t stride = out.width();
-        sobel(*window.sources[0], window.tile, m_size, m_magnitude, strength, stride);
-        if (window.sources.size() > 1) {
-            // Reused by each thread: a run of tiles is some 60 000 pixels.
-            thread_local std::vector<float> channel;
-            channel.resize(size_t(tile.width()) * tile.height());
-            for (size_t c = 1; c < window.sources.size(); ++c) {
-                sobel(*window.sources[c], window.tile, m_size, m_magnitude, channel.data(), tile.width());
-                for (int y = 0; y < tile.height(); ++y) {
-                    float* o = strength + y * stride;
-                    const float* v = channel.data() + size_t(y) * tile.width();
-                    for (int x = 0; x < tile.width(); ++x) o[x] = std::max(o[x], v[x]);
-                }
-            }
-        }
-        // G >= threshold * 4 is G / 4 >= threshold without a division.
+        // The threshold and the background mask, on each row as soon as the
+        // kernel has it: G >= threshold * 4 is G / 4 >= threshold without a
+        // division; 0 where Z is the background.
         const float limit = m_threshold * kSobelUnitStep;
-        for (int y = 0; y < tile.height(); ++y) {
-            float* o = strength + y * stride;
-            for (int x = 0; x < tile.width(); ++x) o[x] = o[x] >= limit ? 1.0f : 0.0f;
-        }
-        mask_background(ctx.gbuffer, tile, out);
+        const Plane& depth = ctx.gbuffer.plane("Z");
+        const int x0 = tile.x0, n = tile.width();
+        const int to_image = tile.y0 - window.tile.y0;  // the kernel's rows are the window's
+        auto threshold_row = [&](int window_y, float* o) {
+            const int y = window_y + to_image;
+            // Z of the next row, in no cache yet: fetched during this one.
+            if (y + 1 < tile.y1)
+                for (int x = 0; x < n; x += 16) __builtin_prefetch(depth.row(y + 1) + x0 + x);
+            const float* z = depth.row(y) + x0;
+            // & rather than &&: both sides read, so the loop vectorizes.
+            for (int x = 0; x < n; ++x) o[x] = (o[x] >= limit) & (z[x] < INFINITY) ? 1.0f : 0.0f;
+        };
+        sobel(window.sources, window.tile, m_size, m_magnitude, out.row(tile.y0) + tile.x0, out.width(),
+              threshold_row);
     }
 
 private:

@@ -31,6 +31,8 @@
 #include "toonkit/image.h"
 
 #include <cstddef>
+#include <functional>
+#include <span>
 
 namespace toonkit {
 
@@ -47,6 +49,16 @@ constexpr float kSobelUnitStep = 4.0f;
 void sobel(const Plane& src, const Rect& rect, int size, GradientMagnitude magnitude, float* out,
            ptrdiff_t out_stride);
 void sobel(const Plane& src, const Rect& rect, int size, GradientMagnitude magnitude, Plane& out);
+// The largest strength over 1 to kSobelMaxChannels planes of one size, per
+// pixel (a multi-channel source: a step in one channel counts fully, whatever
+// the others do); bit for bit the per-plane maximum of the above, in one
+// pass. `finish_row`, when given, is called with each output row (y in the
+// rows of the sources, the row's first value that of column rect.x0) as soon
+// as it is complete, while it is in the cache: for a caller's own per-pixel
+// step, such as a threshold.
+constexpr size_t kSobelMaxChannels = 3;
+void sobel(std::span<const Plane* const> sources, const Rect& rect, int size, GradientMagnitude magnitude,
+           float* out, ptrdiff_t out_stride, const std::function<void(int y, float* row)>& finish_row = {});
 
 // The contour filter's first stage, g.
 void contour_gradient(const Plane& src, const Rect& rect, float* out, ptrdiff_t out_stride);

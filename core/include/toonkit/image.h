@@ -68,7 +68,8 @@ public:
     Plane(int width, int height, float fill = 0.0f)
         : m_width(width), m_height(height),
           m_data(std::make_shared<PixelStorage>(size_t(width) * size_t(height), fill)) {}
-    // A view of `storage`, which holds width * height values (shared, not copied).
+    // A view of `storage`, which holds at least width * height values (shared,
+    // not copied).
     Plane(int width, int height, std::shared_ptr<PixelStorage> storage)
         : m_width(width), m_height(height), m_data(std::move(storage)) {}
 
