@@ -932,20 +932,37 @@ Vec4 project_to_pixel(const Camera& camera, int width, int height, const Vec3& w
     return Vec4(float(view.pixel_x(p.x, p.w)), float(view.pixel_y(p.y, p.w)), ndc.z / ndc.w, float(p.z));
 }
 
-Vec3 unproject_pixel(const Camera& camera, int width, int height, float px, float py, float z) {
+PixelUnprojector::PixelUnprojector(const Camera& camera, int width, int height)
+    : m_camera_to_world(DMat4(camera.camera_to_world)), m_eye(camera.position()) {
     const View view(camera, width, height);
-    const double nx = 2.0 * double(px) / width - 1.0, ny = 1.0 - 2.0 * double(py) / height;
-    const double w = view.perspective ? double(z) : 1.0;
-    const DVec3 c(nx * w / view.sx, ny * w / view.sy, -double(z));
-    return Vec3(DMat4(camera.camera_to_world) * glm::dvec4(c, 1.0));
+    m_perspective = view.perspective;
+    m_width = width;
+    m_height = height;
+    m_sx = view.sx;
+    m_sy = view.sy;
+    if (!m_perspective) m_view_axis = glm::normalize(Vec3(camera.camera_to_world[2]));
+}
+
+Vec3 PixelUnprojector::position(float px, float py, float z) const {
+    const double nx = 2.0 * double(px) / m_width - 1.0, ny = 1.0 - 2.0 * double(py) / m_height;
+    const double w = m_perspective ? double(z) : 1.0;
+    const DVec3 c(nx * w / m_sx, ny * w / m_sy, -double(z));
+    return Vec3(m_camera_to_world * glm::dvec4(c, 1.0));
+}
+
+Vec3 PixelUnprojector::eye_direction(const Vec3& world) const {
+    // Perspective: the pixel's ray runs through `world` and the eye point, so
+    // the world point alone fixes the direction.
+    return m_perspective ? glm::normalize(m_eye - world) : m_view_axis;
+}
+
+Vec3 unproject_pixel(const Camera& camera, int width, int height, float px, float py, float z) {
+    return PixelUnprojector(camera, width, height).position(px, py, z);
 }
 
 Vec3 eye_direction(const Camera& camera, int width, int height, float px, float py, const Vec3& world) {
-    if (camera.type == Camera::Type::Orthographic) return glm::normalize(Vec3(camera.camera_to_world[2]));
-    // Perspective: the pixel's ray runs through `world` and the eye point, so
-    // the world point alone fixes the direction.
-    (void)width, (void)height, (void)px, (void)py;
-    return glm::normalize(camera.position() - world);
+    (void)px, (void)py;
+    return PixelUnprojector(camera, width, height).eye_direction(world);
 }
 
 GBuffer rasterize_gbuffer(const Scene& scene, const Camera& camera, const RasterOptions& options,

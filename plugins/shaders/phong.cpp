@@ -77,6 +77,7 @@ public:
         const Plane &nx = g.plane("N.X"), &ny = g.plane("N.Y"), &nz = g.plane("N.Z");
         const Plane &r = g.plane("albedo.R"), &gr = g.plane("albedo.G"), &b = g.plane("albedo.B");
         const Plane* z = m_need_surface ? &g.plane("Z") : nullptr;
+        const PixelUnprojector unproject(ctx.camera, ctx.width, ctx.height);
         const Plane* material = m_specular_active ? &g.plane("id.material") : nullptr;
         for (int y = tile.y0; y < tile.y1; ++y) {
             for (int x = tile.x0; x < tile.x1; ++x) {
@@ -84,7 +85,7 @@ public:
                 const Vec3 n = sanitize_normal(Vec3(nx.at(x, y), ny.at(x, y), nz.at(x, y)));
                 const Vec3 albedo(r.at(x, y), gr.at(x, y), b.at(x, y));
                 const SurfaceSample s =
-                    z ? surface_at(ctx.camera, ctx.width, ctx.height, x, y, z->at(x, y)) : SurfaceSample{};
+                    z ? surface_at(unproject, x, y, z->at(x, y)) : SurfaceSample{};
                 const Vec3 specular =
                     m_specular_active && s.valid ? specular_color_of(ctx.scene, material->at(x, y)) : Vec3(0.0f);
                 Vec3 colour = m_ka * albedo;

@@ -683,6 +683,40 @@ TEST(Projection, PixelRoundTrip) {
     EXPECT_EQ(eye_direction(ortho, 100, 50, 75.0f, 37.5f, r), Vec3(0, 0, 1));
 }
 
+TEST(Projection, OneUnprojectorForManyPixelsRoundTrips) {
+    // What a shader does per tile: one PixelUnprojector, many pixels. Every
+    // point projected to its pixel comes back to itself, and the eye
+    // direction points at the eye (perspective) or along the view axis
+    // (orthographic), for a camera turned and moved off the origin.
+    Mat4 c2w = glm::translate(Mat4(1.0f), Vec3(1, -2, 5));
+    c2w = glm::rotate(c2w, 0.4f, glm::normalize(Vec3(1, 2, 0.5f)));
+    const Camera persp = perspective(0.9f, c2w);
+    Camera ortho = orthographic(3.0f);
+    ortho.camera_to_world = c2w;
+    uint32_t state = 12345;
+    auto uniform = [&] {
+        state = state * 1664525u + 1013904223u;
+        return float(state >> 8) / float(1 << 24);
+    };
+    for (const Camera* cam : {&persp, static_cast<const Camera*>(&ortho)}) {
+        const PixelUnprojector unproject(*cam, 320, 200);
+        for (int i = 0; i < 200; ++i) {
+            const Vec3 camera_point(uniform() * 2 - 1, uniform() * 1.2f - 0.6f, -(1.0f + 9.0f * uniform()));
+            const Vec3 world(cam->camera_to_world * Vec4(camera_point, 1.0f));
+            const Vec4 p = project_to_pixel(*cam, 320, 200, world);
+            const Vec3 back = unproject.position(p.x, p.y, p.w);
+            EXPECT_NEAR(glm::length(back - world), 0.0f, 2e-5f * glm::length(world - cam->position()));
+            const Vec3 eye = unproject.eye_direction(back);
+            const Vec3 expected = cam->type == Camera::Type::Perspective
+                                      ? glm::normalize(cam->position() - back)
+                                      : glm::normalize(Vec3(cam->camera_to_world[2]));
+            EXPECT_NEAR(glm::length(eye - expected), 0.0f, 1e-6f);
+            // The free functions are the same computation.
+            EXPECT_EQ(back, unproject_pixel(*cam, 320, 200, p.x, p.y, p.w));
+        }
+    }
+}
+
 namespace {
 
 GBuffer block(int w, int h, const std::vector<float>& a, const std::vector<float>& z) {

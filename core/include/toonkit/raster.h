@@ -51,6 +51,25 @@ Vec4 project_to_pixel(const Camera& camera, int width, int height, const Vec3& w
 Vec3 unproject_pixel(const Camera& camera, int width, int height, float px, float py, float z);
 Vec3 eye_direction(const Camera& camera, int width, int height, float px, float py, const Vec3& world);
 
+// The same two for many pixels of one camera and image size: what depends on
+// the camera alone (the projection's scale, its matrix in double precision,
+// the eye) is computed once, not per pixel, and the results are those of the
+// functions above bit for bit. A shader makes one per tile.
+class PixelUnprojector {
+public:
+    PixelUnprojector(const Camera& camera, int width, int height);
+    Vec3 position(float px, float py, float z) const;
+    Vec3 eye_direction(const Vec3& world) const;
+
+private:
+    bool m_perspective = true;
+    double m_width = 0, m_height = 0;
+    double m_sx = 1, m_sy = 1;  // camera x, y to clip x, y
+    DMat4 m_camera_to_world{1.0};
+    Vec3 m_eye{0.0f};
+    Vec3 m_view_axis{0.0f, 0.0f, 1.0f};  // orthographic: the unit direction towards the eye
+};
+
 GBuffer rasterize_gbuffer(const Scene& scene, const Camera& camera, const RasterOptions& options,
                           RasterStats* stats = nullptr);
 

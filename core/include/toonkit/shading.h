@@ -106,6 +106,8 @@ struct SurfaceSample {
     bool valid = false;
 };
 SurfaceSample surface_at(const Camera& camera, int width, int height, int x, int y, float z);
+// The same through a PixelUnprojector made once for many pixels (a tile).
+SurfaceSample surface_at(const PixelUnprojector& rays, int x, int y, float z);
 
 // The specular colour of the material a G-buffer id.material value names
 // (material_id: index + 1); white for the background or an unknown id.
