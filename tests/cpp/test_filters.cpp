@@ -308,3 +308,52 @@ TEST(Filters, test10_bad_arguments) {
     Plane small(3, 3);
     EXPECT_THROW(sobel(src, Rect{0, 0, 4, 4}, 3, GradientMagnitude::L1, small), Error);
 }
+
+TEST(Filters, test11_several_channels_are_the_largest_single_channel_strength) {
+    // The multi-channel sobel (a normal's three planes in one pass) is, bit
+    // for bit, the per-pixel maximum of sobel on each plane alone: every
+    // size, magnitude and count, over a rect inside the image and touching
+    // its border. finish_row sees each output row once, in order, complete.
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<float> value(-1.0f, 1.0f);
+    const int w = 37, h = 23;
+    std::vector<Plane> planes;
+    for (int c = 0; c < 3; ++c) {
+        Plane p(w, h);
+        for (size_t i = 0; i < p.size(); ++i) p.data()[i] = value(rng);
+        planes.push_back(p);
+    }
+    for (const Rect rect : {Rect{0, 0, w, h}, Rect{3, 2, 30, 19}, Rect{20, 10, 37, 23}})
+        for (const int size : {3, 5})
+            for (const GradientMagnitude m : {GradientMagnitude::L1, GradientMagnitude::L2})
+                for (size_t count = 1; count <= 3; ++count) {
+                    SCOPED_TRACE("size " + std::to_string(size) + ", " + std::to_string(count) + " channels");
+                    std::vector<float> expected(size_t(rect.width()) * rect.height());
+                    for (size_t c = 0; c < count; ++c) {
+                        std::vector<float> one(expected.size());
+                        sobel(planes[c], rect, size, m, one.data(), rect.width());
+                        for (size_t i = 0; i < one.size(); ++i)
+                            expected[i] = c == 0 ? one[i] : std::max(expected[i], one[i]);
+                    }
+                    std::vector<const Plane*> sources;
+                    for (size_t c = 0; c < count; ++c) sources.push_back(&planes[c]);
+                    std::vector<float> got(expected.size(), -1.0f);
+                    std::vector<int> rows_seen;
+                    sobel(sources, rect, size, m, got.data(), rect.width(), [&](int y, float* row) {
+                        EXPECT_EQ(row, got.data() + size_t(y - rect.y0) * rect.width());
+                        for (int x = 0; x < rect.width(); ++x)
+                            EXPECT_EQ(row[x], expected[size_t(y - rect.y0) * rect.width() + size_t(x)]);
+                        rows_seen.push_back(y);
+                    });
+                    EXPECT_EQ(got, expected);
+                    ASSERT_EQ(rows_seen.size(), size_t(rect.height()));
+                    for (int i = 0; i < rect.height(); ++i) EXPECT_EQ(rows_seen[size_t(i)], rect.y0 + i);
+                }
+    // Four planes, none, or planes of two sizes are refused.
+    const Plane other(w + 1, h);
+    std::vector<float> out(size_t(w) * h);
+    const std::vector<const Plane*> four{&planes[0], &planes[1], &planes[2], &planes[0]}, none{},
+        mixed{&planes[0], &other};
+    for (const auto* bad : {&four, &none, &mixed})
+        EXPECT_THROW(sobel(*bad, Rect{0, 0, w, h}, 3, GradientMagnitude::L1, out.data(), w), Error);
+}
