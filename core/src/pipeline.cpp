@@ -23,6 +23,8 @@
 #include <bit>
 #include <chrono>
 #include <cmath>
+#include <functional>
+#include <map>
 #include <memory>
 
 namespace toonkit {
@@ -59,9 +61,12 @@ struct TileSplit {
     std::vector<Rect> near, far;
 };
 
+// Neighbouring tiles a radius (in pixels) can touch.
+int tile_reach(int radius) { return (radius + kTileSize - 1) / kTileSize; }
+
 TileSplit tiles_near_geometry(const RasterStats& raster, int width, int height, int radius) {
     TileSplit out;
-    const int reach = (radius + kTileSize - 1) / kTileSize;  // neighbouring tiles a radius can touch
+    const int reach = tile_reach(radius);
     for (int ty = 0; ty < raster.tiles_y; ++ty)
         for (int tx = 0; tx < raster.tiles_x; ++tx) {
             bool near = false;
@@ -78,14 +83,24 @@ TileSplit tiles_near_geometry(const RasterStats& raster, int width, int height, 
     return out;
 }
 
-// Tiles next to each other along a tile row, merged into one rect: an edge
-// detector then filters a run of tiles at once, so what it pays per call
-// (its window, the kernels' row set-up) is paid per run, and its rows are
-// long for the vector loops. `tiles` in row-major order, as above.
+// Tiles next to each other along a tile row, merged into one rect of at most
+// kRunTiles tiles: an edge detector then filters a run of tiles at once, so
+// what it pays per call (its window, the kernels' row set-up) is paid per
+// run, and its rows are long for the vector loops. The cap keeps what the
+// detectors of a batch read around a run (a 5x5 Sobel on Nv: three planes of
+// 36 rows, plus Z) within a core's 1 MiB L2, so the second detector finds Z
+// there (run_plugins); it also gives the threads more, smaller tasks to
+// balance. Measured on the 871k dragon at 1080p, default style: edge stage
+// 2.8-3.0 ms with runs of 16 tiles (512 pixels) and the detectors batched;
+// 3.2-3.5 ms with the cap alone; 3.7-4.4 ms with neither.
+// `tiles` in row-major order, as above.
+constexpr int kRunTiles = 16;
+
 std::vector<Rect> tile_runs(const std::vector<Rect>& tiles) {
     std::vector<Rect> runs;
     for (const Rect& t : tiles) {
-        if (!runs.empty() && runs.back().y0 == t.y0 && runs.back().x1 == t.x0)
+        if (!runs.empty() && runs.back().y0 == t.y0 && runs.back().x1 == t.x0 &&
+            runs.back().width() < kRunTiles * kTileSize)
             runs.back().x1 = t.x1;
         else
             runs.push_back(t);
@@ -121,44 +136,63 @@ struct PluginOutput {
     }
 };
 
-// Calls `call(rect)` for every rect of `runs`, in parallel, on `out`. Each
-// rect is cleared to 0 just before the call (a plugin sees 0 wherever it
-// writes nothing, as on a new buffer) and checked just after, while its
-// pixels are still in this core's cache; the rects of `idle` are only
-// cleared. Exceptions are carried to the caller (the first one wins).
+// One plugin's calls over a set of rects: its output buffer, its name (for
+// errors) and the call itself.
+struct PluginCall {
+    PluginOutput out;
+    std::string plugin;
+    const char* what;  // "shade", "detect"
+    std::function<void(const Rect&)> call;
+};
+
+// Calls every plugin of `calls` on every rect of `runs`, in parallel over the
+// rects; on each rect the plugins run one after the other in one task, so
+// what they all read of the G-buffer there (Z, for one) comes from memory
+// once and from the cache after. Each plugin's rect is cleared to 0 just
+// before its call (a plugin sees 0 wherever it writes nothing, as on a new
+// buffer) and checked just after, while its pixels are still in this core's
+// cache; the rects of `idle` are only cleared. Exceptions are carried to the
+// caller (the first one wins).
 //
 // The check is the plugin boundary's, like its exceptions: a NaN or an
 // infinity a shader or an edge detector wrote would otherwise reach the image
-// and the EXR silently. The error names the plugin, the pixel and the value,
-// of the first rect (in the list's order) that has one, as a serial check
-// would report.
-template <typename F>
-void run_plugin(const PluginOutput& out, const std::vector<Rect>& runs, const std::vector<Rect>& idle,
-                const std::string& plugin, const char* what, F&& call) {
-    std::atomic<size_t> first_bad{runs.size()};
+// and the EXR silently. The error names the plugin, the pixel and the value:
+// of the first plugin (in the list's order) that wrote one, at the first rect
+// (in the list's order) where it did, as running them one by one would report.
+void run_plugins(const std::vector<PluginCall>& calls, const std::vector<Rect>& runs,
+                 const std::vector<Rect>& idle) {
+    std::vector<std::atomic<size_t>> first_bad(calls.size());
+    for (auto& f : first_bad) f.store(runs.size());
     tbb::parallel_for(size_t(0), runs.size() + idle.size(), [&](size_t i) {
         if (i >= runs.size()) {
-            out.clear(idle[i - runs.size()]);
+            for (const PluginCall& c : calls) c.out.clear(idle[i - runs.size()]);
             return;
         }
-        out.clear(runs[i]);
-        call(runs[i]);
-        if (!out.has_nonfinite(runs[i])) return;
-        size_t seen = first_bad.load();
-        while (i < seen && !first_bad.compare_exchange_weak(seen, i)) {
+        for (size_t k = 0; k < calls.size(); ++k) {
+            const PluginCall& c = calls[k];
+            c.out.clear(runs[i]);
+            c.call(runs[i]);
+            if (!c.out.has_nonfinite(runs[i])) continue;
+            size_t seen = first_bad[k].load();
+            while (i < seen && !first_bad[k].compare_exchange_weak(seen, i)) {
+            }
         }
     });
-    const size_t bad = first_bad.load();
-    if (bad == runs.size()) return;
-    const Rect& r = runs[bad];
-    for (int y = r.y0; y < r.y1; ++y)
-        for (int x = r.x0; x < r.x1; ++x)
-            for (int c = 0; c < out.channels; ++c) {
-                const float v = out.row(y, r)[size_t(x - r.x0) * size_t(out.channels) + size_t(c)];
-                if (!std::isfinite(v))
-                    throw Error("plugin '" + plugin + "': " + what + " wrote " + std::to_string(v) + " at pixel (" +
-                                std::to_string(x) + ", " + std::to_string(y) + ")");
-            }
+    for (size_t k = 0; k < calls.size(); ++k) {
+        const size_t bad = first_bad[k].load();
+        if (bad == runs.size()) continue;
+        const PluginOutput& out = calls[k].out;
+        const Rect& r = runs[bad];
+        for (int y = r.y0; y < r.y1; ++y)
+            for (int x = r.x0; x < r.x1; ++x)
+                for (int c = 0; c < out.channels; ++c) {
+                    const float v = out.row(y, r)[size_t(x - r.x0) * size_t(out.channels) + size_t(c)];
+                    if (!std::isfinite(v))
+                        throw Error("plugin '" + calls[k].plugin + "': " + calls[k].what + " wrote " +
+                                    std::to_string(v) + " at pixel (" + std::to_string(x) + ", " +
+                                    std::to_string(y) + ")");
+                }
+    }
 }
 
 std::vector<std::string> sorted_groups(const ChannelSet& s) {
@@ -264,8 +298,9 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
             tiles = tiles_near_geometry(raster, W, H, 0);
         else
             tiles.near.push_back(Rect{0, 0, W, H});
-        run_plugin({fill.data(), W, 4}, tiles.near, tiles.far, style.shader.plugin, "shade",
-                   [&](const Rect& tile) { shader->shade(ctx, tile, fill); });
+        run_plugins({{{fill.data(), W, 4}, style.shader.plugin, "shade",
+                      [&](const Rect& tile) { shader->shade(ctx, tile, fill); }}},
+                    tiles.near, tiles.far);
         stats.add_counter("shader_tiles_run", int64_t(tiles.near.size()));
         stats.add_counter("shader_tiles_skipped", int64_t(tiles.far.size()));
         if (!tiles.far.empty())
@@ -280,7 +315,17 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
     std::vector<Plane> masks;
     std::vector<std::string> mask_names;
     std::vector<Polyline> lines;
-    for (auto& e : edges) {
+    // Image-space detectors that run on the same tiles (the same radius, in
+    // tiles) run together, rect by rect (run_plugins); object-space ones run
+    // as they come. Masks keep the style's order.
+    struct Batch {
+        TileSplit tiles;
+        std::vector<Rect> runs;
+        std::vector<size_t> edges, masks;  // indices into `edges` and `masks`
+    };
+    std::map<int, Batch> batches;  // by tiles reached (-1: untiled, the whole image)
+    for (size_t i = 0; i < edges.size(); ++i) {
+        auto& e = edges[i];
         const PluginInfo& info = e.handle->info();
         if (auto why = e.instance->skip_reason(ctx)) {
             stats.skips.push_back({e.label, *why});
@@ -296,24 +341,36 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
             stats.graph.push_back({e.label, sorted_groups(e.reads), {"lines"}, true, ""});
             continue;
         }
-        Plane mask = reusable_plane(W, H);
-        TileSplit tiles;
-        std::vector<Rect> runs;
-        if (info.tiled) {
-            tiles = tiles_near_geometry(raster, W, H, std::max(info.radius, 0));
-            runs = tile_runs(tiles.near);
-        } else {
-            tiles.near.push_back(Rect{0, 0, W, H});
-            runs = tiles.near;
+        const int radius = std::max(info.radius, 0);
+        auto [it, added] = batches.try_emplace(info.tiled ? tile_reach(radius) : -1);
+        Batch& batch = it->second;
+        if (added) {
+            if (info.tiled) {
+                batch.tiles = tiles_near_geometry(raster, W, H, radius);
+                batch.runs = tile_runs(batch.tiles.near);
+            } else {
+                batch.tiles.near.push_back(Rect{0, 0, W, H});
+                batch.runs = batch.tiles.near;
+            }
         }
-        run_plugin({mask.data(), W, 1}, runs, tiles.far, info.name, "detect",
-                   [&](const Rect& run) { e.instance->detect(ctx, run, mask); });
-        stats.add_counter(e.label + ".tiles_run", int64_t(tiles.near.size()));
-        stats.add_counter(e.label + ".tiles_skipped", int64_t(tiles.far.size()));
+        batch.edges.push_back(i);
+        batch.masks.push_back(masks.size());
         const std::string name = "edges." + std::to_string(masks.size()) + "_" + info.name;
         stats.graph.push_back({e.label, sorted_groups(e.reads), {name}, true, ""});
-        masks.push_back(std::move(mask));
+        masks.push_back(reusable_plane(W, H));
         mask_names.push_back(name);
+    }
+    for (auto& [reach, batch] : batches) {
+        std::vector<PluginCall> calls;
+        for (size_t k = 0; k < batch.edges.size(); ++k) {
+            auto& e = edges[batch.edges[k]];
+            Plane& mask = masks[batch.masks[k]];
+            calls.push_back({{mask.data(), W, 1}, e.handle->info().name, "detect",
+                             [&e, &mask, &ctx](const Rect& run) { e.instance->detect(ctx, run, mask); }});
+            stats.add_counter(e.label + ".tiles_run", int64_t(batch.tiles.near.size()));
+            stats.add_counter(e.label + ".tiles_skipped", int64_t(batch.tiles.far.size()));
+        }
+        run_plugins(calls, batch.runs, batch.tiles.far);
     }
     stats.add_time("edges", ms_since(t0));
 

@@ -31,6 +31,16 @@ TEST(StressPluginBoundary, test01_bad_outputs_are_named_and_the_next_frame_rende
               "plugin 'test_inf_edge': detect wrote inf at pixel (3, 2)");
     EXPECT_EQ(error_of([&] { render(teapot, throw_edge, o, registry); }),
               "plugin 'test_throw_edge': detect failed: deliberate failure");
+    // Beside good detectors (run rect by rect with it when their radius
+    // reaches as many tiles), before or after it, the bad one is still named.
+    for (const char* edges : {R"([{"plugin": "sobel"}, {"plugin": "test_inf_edge"}, {"plugin": "contour"}])",
+                              R"([{"plugin": "test_inf_edge"}, {"plugin": "sobel"}])"}) {
+        const Style mixed = Style::parse(std::string(R"({"shader": {"plugin": "flat"}, "edges": )") + edges + "}",
+                                         "mixed.json", registry);
+        EXPECT_EQ(error_of([&] { render(teapot, mixed, o, registry); }),
+                  "plugin 'test_inf_edge': detect wrote inf at pixel (3, 2)")
+            << edges;
+    }
     // The next frame: the same bytes as before the failures.
     const Frame after = render_checked(teapot, Style::default_style(registry), o, "after");
     EXPECT_EQ(to_8bit(before.image), to_8bit(after.image));

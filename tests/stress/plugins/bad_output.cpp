@@ -38,14 +38,17 @@ public:
         toonkit::PluginInfo i;
         i.name = TOONKIT_BAD_KIND == 1 ? "test_inf_edge" : "test_throw_edge";
         i.doc = "Writes +inf into one pixel of its mask, or throws.";
-        i.tiled = false;
+        // Tiled, with sobel's and contour's radius: the pipeline runs it rect
+        // by rect together with them, and must still name it alone.
+        i.radius = 2;
         return i;
     }
     static toonkit::ChannelSet reads(const toonkit::Params&) { return {"Z"}; }
     static std::unique_ptr<BadEdge> create(const toonkit::Params&) { return std::make_unique<BadEdge>(); }
-    void detect(const toonkit::RenderContext&, const toonkit::Rect&, toonkit::Plane& out) const override {
+    void detect(const toonkit::RenderContext&, const toonkit::Rect& tile, toonkit::Plane& out) const override {
         if (TOONKIT_BAD_KIND == 2) throw std::runtime_error("deliberate failure");
-        out.at(3, 2) = std::numeric_limits<float>::infinity();
+        if (tile.x0 <= 3 && 3 < tile.x1 && tile.y0 <= 2 && 2 < tile.y1)
+            out.at(3, 2) = std::numeric_limits<float>::infinity();
     }
 };
 TOONKIT_EXPORT_PLUGIN(BadEdge)
