@@ -42,6 +42,14 @@ namespace {
 
 using namespace toonkit;
 
+// 1 where the strength reaches `limit` on a surface, 0 elsewhere (Z is +inf
+// on the background). Restrict pointers and values, not the lambda's
+// references, so nothing is reloaded per pixel; & rather than &&, so both
+// sides are read and the loop vectorizes.
+void threshold_row(float* __restrict strength, const float* __restrict z, int n, float limit) {
+    for (int x = 0; x < n; ++x) strength[x] = (strength[x] >= limit) & (z[x] < INFINITY) ? 1.0f : 0.0f;
+}
+
 class SobelEdges final : public EdgeDetector {
 public:
     static PluginInfo info() {
@@ -97,17 +105,15 @@ public:
         const Plane& depth = ctx.gbuffer.plane("Z");
         const int x0 = tile.x0, n = tile.width();
         const int to_image = tile.y0 - window.tile.y0;  // the kernel's rows are the window's
-        auto threshold_row = [&](int window_y, float* o) {
+        auto finish_row = [&, limit, x0, n, to_image](int window_y, float* o) {
             const int y = window_y + to_image;
             // Z of the next row, in no cache yet: fetched during this one.
             if (y + 1 < tile.y1)
                 for (int x = 0; x < n; x += 16) __builtin_prefetch(depth.row(y + 1) + x0 + x);
-            const float* z = depth.row(y) + x0;
-            // & rather than &&: both sides read, so the loop vectorizes.
-            for (int x = 0; x < n; ++x) o[x] = (o[x] >= limit) & (z[x] < INFINITY) ? 1.0f : 0.0f;
+            threshold_row(o, depth.row(y) + x0, n, limit);
         };
         sobel(window.sources, window.tile, m_size, m_magnitude, out.row(tile.y0) + tile.x0, out.width(),
-              threshold_row);
+              finish_row);
     }
 
 private:
