@@ -21,6 +21,7 @@
 //
 // Reads Z, A.
 #include "toonkit/plugin.h"
+#include "toonkit/raster.h"
 
 #include <algorithm>
 #include <cmath>
@@ -47,13 +48,27 @@ public:
         const Plane& a = ctx.gbuffer.plane("A");
         const Plane& z = ctx.gbuffer.plane("Z");
         float lo = std::numeric_limits<float>::infinity(), hi = -lo;
-        for (size_t i = 0; i < z.size(); ++i) {
-            const float d = z.data()[i];
-            if (a.data()[i] > 0.0f && std::isfinite(d)) {
-                lo = std::min(lo, d);
-                hi = std::max(hi, d);
+        // Only tiles the rasterizer drew into can hold a covered pixel: on the
+        // 871k dragon at 1080p that is a third of the frame, and this scan,
+        // done once before the tiles are shaded in parallel, was most of the
+        // depth-only style's shading time.
+        const RasterStats& r = ctx.raster;
+        for (int ty = 0; ty < r.tiles_y; ++ty)
+            for (int tx = 0; tx < r.tiles_x; ++tx) {
+                if (!r.tile_has_geometry[size_t(ty) * size_t(r.tiles_x) + size_t(tx)]) continue;
+                const int x0 = tx * kTileSize, x1 = std::min(x0 + kTileSize, a.width());
+                for (int y = ty * kTileSize; y < std::min((ty + 1) * kTileSize, a.height()); ++y) {
+                    const float* ar = a.row(y);
+                    const float* zr = z.row(y);
+                    for (int x = x0; x < x1; ++x) {
+                        const float d = zr[x];
+                        if (ar[x] > 0.0f && std::isfinite(d)) {
+                            lo = std::min(lo, d);
+                            hi = std::max(hi, d);
+                        }
+                    }
+                }
             }
-        }
         m_near = lo;
         m_far = hi;
         m_covered = lo <= hi;
