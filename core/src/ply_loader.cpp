@@ -6,6 +6,7 @@
 #include "file_bytes.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
 #include <bit>
 #include <cmath>
@@ -14,6 +15,16 @@
 
 namespace toonkit {
 namespace {
+
+// A number read from the file, for a message: as an integer when it is one
+// that fits, else as %.17g would write it (casting 1e30 or NaN to an integer
+// is undefined behaviour; found by fuzz_ply).
+std::string number_text(double v) {
+    if (v == std::floor(v) && std::fabs(v) < 9.0e18) return std::to_string((long long)v);
+    char text[32];
+    std::snprintf(text, sizeof text, "%.17g", v);
+    return text;
+}
 
 enum class Type { Int8, UInt8, Int16, UInt16, Int32, UInt32, Float32, Float64 };
 
@@ -297,7 +308,7 @@ Scene load_ply(const std::string& path) {
                     if (int(k) != face_list) continue;
                     if (!(index >= 0.0) || index >= double(vertex_count) || index != std::floor(index))
                         throw Error(located(path, body.where(start),
-                                            what() + ": vertex index " + std::to_string((long long)index) +
+                                            what() + ": vertex index " + number_text(index) +
                                                 " out of range (" + std::to_string(vertex_count) + " vertices)"));
                     polygon.push_back(uint32_t(index));
                 }

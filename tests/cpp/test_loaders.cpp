@@ -149,6 +149,16 @@ TEST(Ply, MalformedFilesNameTheLineOrByte) {
     const std::string bad_index = scratch.write("bad_index.ply", bad);
     EXPECT_CONTAINS(error_of([&] { load_ply(bad_index); }),
                     bad_index + ": line 22: face 1: vertex index 9 out of range (5 vertices)");
+    // An index beyond any integer type (found by fuzz_ply: the message cast
+    // it to long long, which is undefined behaviour) or not a number.
+    for (const auto& [index, shown] : {std::pair<std::string, std::string>{"1e30", "1e+30"},
+                                       {"nan", "nan"}, {"-3", "-3"}}) {
+        bad = ascii;
+        bad.replace(bad.rfind("3 1 4 2"), 7, "3 1 " + index + " 2");
+        const std::string huge = scratch.write("huge_index.ply", bad);
+        EXPECT_CONTAINS(error_of([&] { load_ply(huge); }),
+                        huge + ": line 22: face 1: vertex index " + shown + " out of range (5 vertices)");
+    }
     // A word where a number belongs, line 16 (the first vertex).
     bad = ascii;
     bad.replace(bad.find("0 0 0 0 0 2 0 0"), 1, "x");
