@@ -2,6 +2,7 @@
 #include "toonkit/edge_source.h"
 
 #include "toonkit/error.h"
+#include "toonkit/filters.h"
 
 #include <algorithm>
 #include <array>
@@ -87,12 +88,11 @@ Plane window_plane(int slot, int w, int h) {
     return Plane(w, h, k);
 }
 
-// ln of one row of Z with the next row of Z prefetched (it is in no cache:
-// the rasterizer writes Z with streaming stores).
+// ln Z over the window, row by row, the next row prefetched.
 void log_depth_rows(const Plane& depth, const Rect& a, Plane& out) {
     for (int y = 0; y < a.height(); ++y) {
         if (y + 1 < a.height())
-            for (int x = 0; x < a.width(); x += 16) __builtin_prefetch(depth.row(a.y0 + y + 1) + a.x0 + x);
+            prefetch_values(depth.row(a.y0 + y + 1) + a.x0, a.width());
         log_depth_row(depth.row(a.y0 + y) + a.x0, a.width(), out.row(y));
     }
 }

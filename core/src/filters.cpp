@@ -12,7 +12,6 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
-#include <cstdlib>
 #include <string>
 #include <vector>
 
@@ -41,17 +40,6 @@ void check_same_size(const Plane& src, const Plane& out, const char* what) {
 }
 
 int clamp_index(int i, int n) { return i < 0 ? 0 : (i >= n ? n - 1 : i); }
-
-// Asks for the n values at `p` to be brought into the cache. A kernel that
-// walks a plane row by row reads one new row per output row, one that is in
-// no cache when a G-buffer plane was written long before (the rasterizer
-// writes them with streaming stores): the loads of that row stalled the
-// vertical passes (80% of their samples on that one load, perf annotate),
-// and the hardware prefetcher does not cross a 4 KiB page, which a 1920-pixel
-// row does. Called one row ahead, this overlaps the fetch with a row's work.
-void prefetch(const float* p, int n) {
-    for (int i = 0; i < n; i += 16) __builtin_prefetch(p + i, 0, 3);  // one 64-byte line per call
-}
 
 // Scratch rows, reused by each thread (tiles run concurrently).
 std::vector<float>& scratch(int which, size_t size) {
@@ -187,7 +175,6 @@ void contour_response_row(const float* __restrict lo, const float* __restrict hi
     }
 }
 
-
 float* out_row(float* out, ptrdiff_t stride, int y, const Rect& rect) { return out + (y - rect.y0) * stride; }
 
 }  // namespace
@@ -227,7 +214,7 @@ void sobel(std::span<const Plane* const> sources, const Rect& rect, int size, Gr
     for (int y = rect.y0; y < rect.y1; ++y) {
         for (int c = 0; c < channels; ++c) {
             const Plane& src = *sources[size_t(c)];
-            prefetch(src.row(clamp_index(y + pad + 1, h)) + lo, hi - lo);
+            prefetch_values(src.row(clamp_index(y + pad + 1, h)) + lo, hi - lo);
             if (size == 3) {
                 sobel3_vertical(src.row(clamp_index(y - 1, h)) + lo, src.row(y) + lo,
                                 src.row(clamp_index(y + 1, h)) + lo, hi - lo, s[c] + offset, d[c] + offset);

@@ -83,6 +83,15 @@ TileSplit tiles_near_geometry(const RasterStats& raster, int width, int height, 
     return out;
 }
 
+// The tiles a plugin runs on: those near geometry when it is tiled, else the
+// whole image as one.
+TileSplit plugin_tiles(const PluginInfo& info, const RasterStats& raster, int width, int height, int radius) {
+    if (info.tiled) return tiles_near_geometry(raster, width, height, radius);
+    TileSplit whole;
+    whole.near.push_back(Rect{0, 0, width, height});
+    return whole;
+}
+
 // Tiles next to each other along a tile row, merged into one rect of at most
 // kRunTiles tiles: an edge detector then filters a run of tiles at once, so
 // what it pays per call (its window, the kernels' row set-up) is paid per
@@ -158,7 +167,8 @@ struct PluginCall {
 // infinity a shader or an edge detector wrote would otherwise reach the image
 // and the EXR silently. The error names the plugin, the pixel and the value:
 // of the first plugin (in the list's order) that wrote one, at the first rect
-// (in the list's order) where it did, as running them one by one would report.
+// (in the list's order) where it did. An exception from any of them is
+// reported before any bad value.
 void run_plugins(const std::vector<PluginCall>& calls, const std::vector<Rect>& runs,
                  const std::vector<Rect>& idle) {
     std::vector<std::atomic<size_t>> first_bad(calls.size());
@@ -293,11 +303,7 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
     ImageRGBA fill = reusable_image(W, H);
     {
         shader->prepare(ctx);
-        TileSplit tiles;
-        if (shader_handle.info().tiled)
-            tiles = tiles_near_geometry(raster, W, H, 0);
-        else
-            tiles.near.push_back(Rect{0, 0, W, H});
+        const TileSplit tiles = plugin_tiles(shader_handle.info(), raster, W, H, 0);
         run_plugins({{{fill.data(), W, 4}, style.shader.plugin, "shade",
                       [&](const Rect& tile) { shader->shade(ctx, tile, fill); }}},
                     tiles.near, tiles.far);
@@ -345,13 +351,8 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
         auto [it, added] = batches.try_emplace(info.tiled ? tile_reach(radius) : -1);
         Batch& batch = it->second;
         if (added) {
-            if (info.tiled) {
-                batch.tiles = tiles_near_geometry(raster, W, H, radius);
-                batch.runs = tile_runs(batch.tiles.near);
-            } else {
-                batch.tiles.near.push_back(Rect{0, 0, W, H});
-                batch.runs = batch.tiles.near;
-            }
+            batch.tiles = plugin_tiles(info, raster, W, H, radius);
+            batch.runs = tile_runs(batch.tiles.near);  // one whole-image rect stays one
         }
         batch.edges.push_back(i);
         batch.masks.push_back(masks.size());

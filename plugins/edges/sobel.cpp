@@ -107,9 +107,7 @@ public:
         const int to_image = tile.y0 - window.tile.y0;  // the kernel's rows are the window's
         auto finish_row = [&, limit, x0, n, to_image](int window_y, float* o) {
             const int y = window_y + to_image;
-            // Z of the next row, in no cache yet: fetched during this one.
-            if (y + 1 < tile.y1)
-                for (int x = 0; x < n; x += 16) __builtin_prefetch(depth.row(y + 1) + x0 + x);
+            if (y + 1 < tile.y1) prefetch_values(depth.row(y + 1) + x0, n);  // fetched during this row
             threshold_row(o, depth.row(y) + x0, n, limit);
         };
         sobel(window.sources, window.tile, m_size, m_magnitude, out.row(tile.y0) + tile.x0, out.width(),

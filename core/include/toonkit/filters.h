@@ -45,6 +45,16 @@ enum class GradientMagnitude {
 // of height 1.
 constexpr float kSobelUnitStep = 4.0f;
 
+// Asks for the n floats at `p` to be brought into the cache, one 64-byte line
+// at a time. Kernels that walk planes row by row call it one row ahead: a
+// G-buffer plane is in no cache when read (the rasterizer writes the planes
+// with streaming stores), and the hardware prefetcher does not cross the 4
+// KiB pages a 1920-pixel row spans, so the loads of each new row stalled
+// (80% of a vertical pass's samples on that one load, perf annotate).
+inline void prefetch_values(const float* p, int n) {
+    for (int i = 0; i < n; i += 16) __builtin_prefetch(p + i, 0, 3);
+}
+
 // size is 3 or 5; throws toonkit::Error otherwise.
 void sobel(const Plane& src, const Rect& rect, int size, GradientMagnitude magnitude, float* out,
            ptrdiff_t out_stride);
