@@ -6,9 +6,10 @@ target_include_directories(toonkit PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 find_package(OpenEXR CONFIG REQUIRED)
+find_package(PNG REQUIRED)
 target_link_libraries(toonkit
   PUBLIC glm::glm
-  PRIVATE OpenEXR::OpenEXR TBB::tbb TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json
+  PRIVATE OpenEXR::OpenEXR PNG::PNG TBB::tbb TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json
           Threads::Threads ${CMAKE_DL_LIBS})
 target_compile_definitions(toonkit PUBLIC GLM_FORCE_XYZW_ONLY)
 set_target_properties(toonkit PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}

@@ -10,7 +10,7 @@ here=$(cd "$(dirname "$0")/.." && pwd)
 
 packages=(
   build-essential cmake ninja-build pkg-config git ca-certificates
-  libopenimageio-dev openimageio-tools libopenexr-dev python3-openimageio
+  libopenimageio-dev openimageio-tools libopenexr-dev libpng-dev python3-openimageio
   libopencv-core-dev  # OpenImageIO's CMake targets name /usr/include/opencv4
   libglm-dev libtbb-dev libtinygltf-dev libstb-dev nlohmann-json3-dev libcli11-dev
   libassimp-dev libembree-dev

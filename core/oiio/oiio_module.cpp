@@ -39,10 +39,8 @@ bool truncated_png_header(const std::string& path, std::string& error) {
 bool write_display(const std::string& path, const DisplayImage& image, std::string& error) {
     const OIIO::TypeDesc type = image.sixteen_bit ? OIIO::TypeDesc::UINT16 : OIIO::TypeDesc::UINT8;
     OIIO::ImageSpec spec(image.width, image.height, image.channels, type);
-    // OpenImageIO's PNG writer turns "linear" into gAMA 1.0, "sRGB" into an sRGB chunk.
     spec.attribute("oiio:ColorSpace", image.color_space);
     if (image.unassociated_alpha) spec.attribute("oiio:UnassociatedAlpha", 1);
-    if (image.png_compression >= 0) spec.attribute("png:compressionLevel", image.png_compression);
     if (image.jpeg_quality >= 0) spec.attribute("CompressionQuality", image.jpeg_quality);
     if (image.zip_compression) spec.attribute("compression", "zip");
     auto out = OIIO::ImageOutput::create(path);

@@ -12,15 +12,53 @@
 
 namespace toonkit {
 
-std::string read_file_bytes(const std::string& path) {
+namespace {
+
+// Reads all of `path` into `out` (a std::string or a byte vector): a regular
+// file in one read of its size, into storage faulted in at once; anything
+// else (a pipe) as a stream. Returns "" or the reason it could not.
+template <typename Bytes>
+std::string read_whole(const std::string& path, Bytes& out) {
     std::error_code ec;
-    if (std::filesystem::is_directory(path, ec)) throw Error(located(path, "", "is a directory, not a file"));
+    if (std::filesystem::is_directory(path, ec)) return "is a directory, not a file";
     std::ifstream in(path, std::ios::binary);
-    if (!in) throw Error(located(path, "", std::string("cannot open file: ") + std::strerror(errno)));
-    std::ostringstream bytes;
-    bytes << in.rdbuf();
-    if (in.bad()) throw Error(located(path, "", "read error"));
-    return std::move(bytes).str();
+    if (!in) return std::string("cannot open file: ") + std::strerror(errno);
+    const auto size = std::filesystem::is_regular_file(path, ec) ? std::filesystem::file_size(path, ec) : 0;
+    if (!ec && size > 0) {
+        out.reserve(size);
+        if (size >= (size_t(64) << 10)) prefault_pages(out.data(), size);
+        out.resize(size);
+        in.read(reinterpret_cast<char*>(out.data()), std::streamsize(size));
+        // A file that shrank while being read: keep what there was.
+        out.resize(size_t(in.gcount()));
+        if (in.bad()) return "read error";
+        if (in.eof()) return "";
+    }
+    // Not a regular file, or it grew: the rest as a stream.
+    in.clear();
+    std::ostringstream rest;
+    rest << in.rdbuf();
+    if (in.bad()) return "read error";
+    const std::string tail = std::move(rest).str();
+    out.insert(out.end(), tail.begin(), tail.end());
+    return "";
+}
+
+}  // namespace
+
+std::string read_file_bytes(const std::string& path) {
+    std::string bytes;
+    const std::string problem = read_whole(path, bytes);
+    if (!problem.empty()) throw Error(located(path, "", problem));
+    return bytes;
+}
+
+bool read_file_into(std::vector<unsigned char>& out, std::string& error, const std::string& path) {
+    out.clear();
+    const std::string problem = read_whole(path, out);
+    if (problem.empty()) return true;
+    error += path + ": " + problem + "\n";
+    return false;
 }
 
 std::string lower_extension(const std::string& path) {

@@ -353,7 +353,7 @@ private:
         const size_t n = positions.count;
         // Sized once: growing by doubling copies a 201k-vertex mesh's arrays
         // several times and faults in their pages again at each copy.
-        mesh.positions.reserve(n);
+        reserve_prefaulted(mesh.positions, n);
         for (size_t i = 0; i < n; ++i)
             mesh.positions.emplace_back(component(positions, i, 0), component(positions, i, 1), component(positions, i, 2));
         if (const int normal_accessor = attribute("NORMAL"); normal_accessor >= 0) {
@@ -362,7 +362,7 @@ private:
             if (normals.count != n)
                 fail(place + ".attributes.NORMAL", std::to_string(normals.count) + " normals for " +
                                                       std::to_string(n) + " positions");
-            mesh.normals.reserve(n);
+            reserve_prefaulted(mesh.normals, n);
             for (size_t i = 0; i < n; ++i)
                 mesh.normals.emplace_back(component(normals, i, 0), component(normals, i, 1), component(normals, i, 2));
         }
@@ -378,7 +378,7 @@ private:
             if (uvs.count != n)
                 fail(place + ".attributes." + uv_name,
                      std::to_string(uvs.count) + " texture coordinates for " + std::to_string(n) + " positions");
-            mesh.uvs.reserve(n);
+            reserve_prefaulted(mesh.uvs, n);
             for (size_t i = 0; i < n; ++i) mesh.uvs.emplace_back(component(uvs, i, 0), component(uvs, i, 1));
         }
         std::vector<uint32_t> order;
@@ -386,7 +386,7 @@ private:
             const Elements indices = elements(primitive.indices, place + ".indices", TINYGLTF_TYPE_SCALAR,
                                               {TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT,
                                                TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT});
-            order.reserve(indices.count);
+            reserve_prefaulted(order, indices.count);
             for (size_t i = 0; i < indices.count; ++i) {
                 const uint32_t index = index_at(indices, i);
                 if (index >= n)
@@ -394,7 +394,7 @@ private:
                 order.push_back(index);
             }
         } else {
-            order.reserve(n);
+            reserve_prefaulted(order, n);
             for (size_t i = 0; i < n; ++i) order.push_back(uint32_t(i));
         }
         if (primitive.mode == TINYGLTF_MODE_TRIANGLES) {
@@ -535,6 +535,16 @@ std::string one_line(std::string text) {
 Scene load_gltf(const std::string& path) {
     const std::string bytes = read_file_bytes(path);
     tinygltf::TinyGLTF loader;
+    // External buffers (.bin) read by read_file_into: in one read, into
+    // storage faulted in at once (tinygltf's own reader zero-fills first).
+    loader.SetFsCallbacks({&tinygltf::FileExists, &tinygltf::ExpandFilePath,
+                           [](std::vector<unsigned char>* out, std::string* err, const std::string& file, void*) {
+                               std::string error;
+                               const bool ok = read_file_into(*out, error, file);
+                               if (err) *err += error;
+                               return ok;
+                           },
+                           &tinygltf::WriteWholeFile, nullptr});
     tinygltf::Model model;
     std::string error, warning;
     const std::string base_dir = std::filesystem::path(path).parent_path().string();

@@ -1,10 +1,11 @@
 // image_io.cpp: images in and out, always via a temporary sibling file and an
-// atomic rename (toonkit/image_io.h). EXR is written with OpenEXR; the other
-// formats, and every read, go through OpenImageIO in the toonkit_oiio.so
-// module, loaded on first use (oiio_module.h says why).
+// atomic rename (toonkit/image_io.h). EXR is written with OpenEXR and PNG
+// with libpng; TIFF, JPEG and every read go through OpenImageIO in the
+// toonkit_oiio.so module, loaded on first use (oiio_module.h says why).
 #include "toonkit/image_io.h"
 
 #include "oiio_module.h"
+#include "png_writer.h"
 #include "toonkit/error.h"
 #include "toonkit/math.h"
 
@@ -156,9 +157,9 @@ float clamp01(float v) { return v > 0.0f ? std::min(v, 1.0f) : 0.0f; }
 // Colour is display-encoded (sRGB), or a signed value v stored as
 // 0.5 + 0.5 v; alpha is a coverage, never encoded.
 template <typename T>
-std::vector<T> quantize(const ImageRGBA& image, int channels, bool signed_values) {
+std::vector<T, UninitializedPixelAllocator<T>> quantize(const ImageRGBA& image, int channels, bool signed_values) {
     const double scale = double(std::numeric_limits<T>::max());
-    std::vector<T> out(size_t(image.width()) * image.height() * channels);
+    std::vector<T, UninitializedPixelAllocator<T>> out(size_t(image.width()) * image.height() * channels);
     const float* src = image.data();
     for (size_t p = 0, n = size_t(image.width()) * image.height(); p < n; ++p) {
         for (int c = 0; c < channels; ++c) {
@@ -237,30 +238,53 @@ void write_image(const std::string& path, const ImageRGBA& image, const WriteOpt
         throw Error(located(path, "", "png_compression must be in 0..9, got " + std::to_string(options.png_compression)));
     if (options.jpeg_quality < 1 || options.jpeg_quality > 100)
         throw Error(located(path, "", "jpeg_quality must be in 1..100, got " + std::to_string(options.jpeg_quality)));
+    const int channels = jpeg ? 3 : 4;
+    const auto with_codes = [&](const std::string& tmp, const auto& write_codes) {
+        std::vector<uint8_t, UninitializedPixelAllocator<uint8_t>> codes8;
+        std::vector<uint16_t, UninitializedPixelAllocator<uint16_t>> codes16;
+        const void* pixels;
+        if (bits == 8) {
+            codes8 = quantize<uint8_t>(image, channels, options.signed_values);
+            pixels = codes8.data();
+        } else {
+            codes16 = quantize<uint16_t>(image, channels, options.signed_values);
+            pixels = codes16.data();
+        }
+        std::string error;
+        if (!write_codes(tmp, pixels, error)) throw Error(located(path, "", "cannot write: " + error));
+    };
+    if (png) {
+        png::Image out;
+        out.width = image.width();
+        out.height = image.height();
+        out.channels = channels;
+        out.sixteen_bit = bits == 16;
+        out.linear = options.signed_values;
+        out.compression = options.png_compression;
+        write_atomically(path, [&](const std::string& tmp) {
+            with_codes(tmp, [&](const std::string& file, const void* pixels, std::string& error) {
+                out.pixels = pixels;
+                return png::write(file, out, error);
+            });
+        });
+        return;
+    }
     oiio_module::DisplayImage out;
     out.width = image.width();
     out.height = image.height();
-    out.channels = jpeg ? 3 : 4;
+    out.channels = channels;
     out.sixteen_bit = bits == 16;
-    out.color_space = options.signed_values ? "linear" : "sRGB";
+    out.color_space = "sRGB";
     // Our alpha is straight: OpenImageIO must not divide the colour by it.
     out.unassociated_alpha = out.channels == 4;
-    if (png) out.png_compression = options.png_compression;
     if (jpeg) out.jpeg_quality = options.jpeg_quality;
     out.zip_compression = tiff;
     const oiio_module::Functions& library = oiio();
     write_atomically(path, [&](const std::string& tmp) {
-        std::vector<uint8_t> codes8;
-        std::vector<uint16_t> codes16;
-        if (bits == 8) {
-            codes8 = quantize<uint8_t>(image, out.channels, options.signed_values);
-            out.pixels = codes8.data();
-        } else {
-            codes16 = quantize<uint16_t>(image, out.channels, options.signed_values);
-            out.pixels = codes16.data();
-        }
-        std::string error;
-        if (!library.write_display(tmp, out, error)) throw Error(located(path, "", "cannot write: " + error));
+        with_codes(tmp, [&](const std::string& file, const void* pixels, std::string& error) {
+            out.pixels = pixels;
+            return library.write_display(file, out, error);
+        });
     });
 }
 

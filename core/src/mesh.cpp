@@ -1,10 +1,13 @@
 // mesh.cpp: mesh cleanup (dropping what cannot be rasterized) and
 // angle-weighted vertex normals.
 #include "toonkit/error.h"
+#include "toonkit/image.h"
 #include "toonkit/scene.h"
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <vector>
 
 namespace toonkit {
 namespace {
@@ -27,29 +30,44 @@ float corner_angle(const Vec3& e1, const Vec3& e2) {
     return std::atan2(glm::length(glm::cross(e1, e2)), glm::dot(e1, e2));
 }
 
-}  // namespace
-
-std::vector<Vec3> angle_weighted_normals(const std::vector<Vec3>& positions,
-                                         const std::vector<uint32_t>& indices) {
-    std::vector<Vec3> sum(positions.size(), Vec3(0.0f));
+// Adds each corner's angle times its face normal into sum[vertex] (zero on
+// entry), then normalizes; a vertex with no usable triangle keeps (0, 0, 0).
+// With `wanted`, only triangles with a wanted corner are visited (the atan2
+// per corner is most of the cost) and only wanted vertices are summed.
+void angle_weighted_sums(const std::vector<Vec3>& positions, const std::vector<uint32_t>& indices,
+                         const std::vector<uint8_t>* wanted, Vec3* sum) {
     const size_t n = positions.size();
     for (size_t t = 0; t + 2 < indices.size(); t += 3) {
         const uint32_t i[3] = {indices[t], indices[t + 1], indices[t + 2]};
         if (i[0] >= n || i[1] >= n || i[2] >= n) continue;
+        if (wanted && !((*wanted)[i[0]] | (*wanted)[i[1]] | (*wanted)[i[2]])) continue;
         const Vec3 p[3] = {positions[i[0]], positions[i[1]], positions[i[2]]};
         if (!is_finite(p[0]) || !is_finite(p[1]) || !is_finite(p[2])) continue;
         if (is_degenerate(p[0], p[1], p[2])) continue;
         const Vec3 face = glm::normalize(glm::cross(p[1] - p[0], p[2] - p[0]));
         for (int k = 0; k < 3; ++k) {
+            if (wanted && !(*wanted)[i[k]]) continue;
             const Vec3& here = p[k];
             const float angle = corner_angle(p[(k + 1) % 3] - here, p[(k + 2) % 3] - here);
             sum[i[k]] += angle * face;
         }
     }
-    for (Vec3& v : sum) {
-        const float len = glm::length(v);
-        v = len > 0.0f && std::isfinite(len) ? v / len : Vec3(0.0f);
+    for (size_t v = 0; v < n; ++v) {
+        const float len = glm::length(sum[v]);
+        sum[v] = len > 0.0f && std::isfinite(len) ? sum[v] / len : Vec3(0.0f);
     }
+}
+
+// A vertex no kept triangle uses, or whose faces cancel out (two sides of a
+// sheet), still needs a unit normal; +Y is as good as any.
+Vec3 usable_normal(const Vec3& computed) { return computed == Vec3(0.0f) ? Vec3(0.0f, 1.0f, 0.0f) : computed; }
+
+}  // namespace
+
+std::vector<Vec3> angle_weighted_normals(const std::vector<Vec3>& positions,
+                                         const std::vector<uint32_t>& indices) {
+    std::vector<Vec3> sum(positions.size(), Vec3(0.0f));
+    angle_weighted_sums(positions, indices, nullptr, sum.data());
     return sum;
 }
 
@@ -93,30 +111,35 @@ MeshCleanup finalize_mesh(Mesh& mesh) {
     mesh.indices.resize(3 * kept);
     if (per_triangle_materials) mesh.triangle_materials.resize(kept);
 
-    std::vector<Vec3> computed;
-    auto computed_normal = [&](size_t v) {
-        if (computed.empty()) computed = angle_weighted_normals(mesh.positions, mesh.indices);
-        // A vertex no kept triangle uses, or whose faces cancel out (two sides of
-        // a sheet), still needs a unit normal; +Y is as good as any.
-        const Vec3& c = computed[v];
-        return c == Vec3(0.0f) ? Vec3(0.0f, 1.0f, 0.0f) : c;
-    };
     if (mesh.normals.empty()) {
-        mesh.normals.resize(n);
-        for (size_t v = 0; v < n; ++v) mesh.normals[v] = computed_normal(v);
+        mesh.normals.reserve(n);
+        prefault_pages(mesh.normals.data(), n * sizeof(Vec3));  // image.h says why
+        mesh.normals.assign(n, Vec3(0.0f));
+        angle_weighted_sums(mesh.positions, mesh.indices, nullptr, mesh.normals.data());
+        for (Vec3& normal : mesh.normals) normal = usable_normal(normal);
         report.normals_computed = n;
         return report;
     }
+    // Given normals are kept (renormalized when not unit); only the unusable
+    // ones are computed, from the triangles around them.
+    std::vector<uint8_t> unusable;
     for (size_t v = 0; v < n; ++v) {
         Vec3& normal = mesh.normals[v];
         const float len = glm::length(normal);
         if (!std::isfinite(len) || !(len > 1e-12f)) {
-            normal = computed_normal(v);
+            if (unusable.empty()) unusable.assign(n, 0);
+            unusable[v] = 1;
             ++report.normals_repaired;
         } else if (std::abs(len - 1.0f) > 1e-4f) {
             normal /= len;
             ++report.normals_repaired;
         }
+    }
+    if (!unusable.empty()) {
+        std::vector<Vec3, PixelAllocator<Vec3>> computed(n, Vec3(0.0f));
+        angle_weighted_sums(mesh.positions, mesh.indices, &unusable, computed.data());
+        for (size_t v = 0; v < n; ++v)
+            if (unusable[v]) mesh.normals[v] = usable_normal(computed[v]);
     }
     return report;
 }

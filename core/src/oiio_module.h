@@ -5,8 +5,8 @@
 // DCMTK, ...); loading them costs about 0.5 s of CPU and 130 MB of resident
 // memory in every process that links it, whatever it does. libtoonkit
 // therefore does not link it: image_io.cpp dlopens this module the first
-// time a PNG, TIFF or JPEG is written or any image is read. EXR files are
-// written by OpenEXR directly, which is light.
+// time a TIFF or JPEG is written or any image is read. EXR files are written
+// by OpenEXR directly and PNG files by libpng (png_writer.h), which are light.
 //
 // Both sides are built together by this project (same compiler, same
 // libstdc++), so the table passes C++ types; kOiioModuleVersion guards a stale
@@ -19,7 +19,7 @@
 
 namespace toonkit::oiio_module {
 
-inline constexpr uint32_t kVersion = 1;
+inline constexpr uint32_t kVersion = 2;
 
 // An 8- or 16-bit display image to write, interleaved, with the metadata
 // OpenImageIO's writers turn into the file's tags.
@@ -29,7 +29,6 @@ struct DisplayImage {
     const void* pixels = nullptr;
     std::string color_space;          // oiio:ColorSpace: "sRGB" or "linear"
     bool unassociated_alpha = false;  // oiio:UnassociatedAlpha
-    int png_compression = -1;         // png:compressionLevel, when >= 0
     int jpeg_quality = -1;            // CompressionQuality, when >= 0
     bool zip_compression = false;     // compression "zip" (TIFF)
 };

@@ -49,7 +49,7 @@ public:
             if (keep) m_bytes += bytes;
         }
         // Allocated outside the lock: a large allocation can take a while.
-        // (Its values are zeroed once by the vector; reuse costs nothing.)
+        // Its values are left uninitialised, like reused storage's.
         auto fresh = std::make_shared<PixelStorage>(n);
         if (keep) {
             std::lock_guard<std::mutex> lock(m_mutex);

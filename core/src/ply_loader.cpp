@@ -270,9 +270,9 @@ Scene load_ply(const std::string& path) {
 
     Mesh mesh;
     mesh.name = path;
-    mesh.positions.reserve(vertex_count);
-    if (has_normals) mesh.normals.reserve(vertex_count);
-    if (pu >= 0) mesh.uvs.reserve(vertex_count);
+    reserve_prefaulted(mesh.positions, vertex_count);
+    if (has_normals) reserve_prefaulted(mesh.normals, vertex_count);
+    if (pu >= 0) reserve_prefaulted(mesh.uvs, vertex_count);
 
     Body body(path, bytes, pos, format, line + 1);
     std::vector<double> values;
@@ -287,6 +287,8 @@ Scene load_ply(const std::string& path) {
                 if (p.is_list && (p.name == "vertex_indices" || p.name == "vertex_index")) face_list = int(i);
             }
             if (face_list < 0) throw Error(located(path, "header", "face element has no vertex_indices list"));
+            // Triangles, mostly; the count is bounded by the file's size (checked above).
+            reserve_prefaulted(mesh.indices, mesh.indices.size() + 3 * element.count);
         }
         values.resize(element.properties.size());
         for (size_t item = 0; item < element.count; ++item) {

@@ -113,6 +113,7 @@ TEST(ImageIO, PngStoresSrgbCodeValues) {
     config.attribute("oiio:UnassociatedAlpha", 1);
     auto in = OIIO::ImageInput::open(path, &config);
     ASSERT_TRUE(in);
+    EXPECT_EQ(in->spec().get_string_attribute("oiio:ColorSpace"), "sRGB");  // the file's sRGB chunk
     unsigned char code[4];
     ASSERT_TRUE(in->read_image(0, 0, 0, 4, OIIO::TypeDesc::UINT8, code));
     EXPECT_EQ(int(code[0]), 188);

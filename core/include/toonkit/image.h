@@ -12,22 +12,40 @@
 #include <sys/mman.h>
 
 #include <cstddef>
+#include <cstdint>
 #include <cstdlib>
 #include <memory>
 #include <new>
+#include <utility>
 #include <vector>
 
 namespace toonkit {
 
+// Faults in, writable, the whole pages inside [p, p + bytes) in one call,
+// instead of one page fault per 4 KiB page at first touch (PixelAllocator
+// says what that costs). A hint: a kernel without MADV_POPULATE_WRITE
+// (before Linux 5.14) ignores it.
+inline void prefault_pages(void* p, size_t bytes) {
+    constexpr uintptr_t kPage = 4096;
+    const uintptr_t begin = (reinterpret_cast<uintptr_t>(p) + kPage - 1) & ~(kPage - 1);
+    const uintptr_t end = (reinterpret_cast<uintptr_t>(p) + bytes) & ~(kPage - 1);
+    if (end > begin) madvise(reinterpret_cast<void*>(begin), end - begin, MADV_POPULATE_WRITE);
+}
+
 // Allocator of pixel buffers. A 1920x1080 G-buffer is some fifteen 8 MB
-// planes made anew each frame; in 4 KiB pages their first touch costs a page
-// fault per page, which on a virtual machine took most of a frame (0.8 s of
-// page faults against 15 ms of memset, measured here). Buffers of 2 MiB or more
-// are therefore aligned to 2 MiB and marked for transparent huge pages.
+// planes; their first touch costs a page fault per 4 KiB page, and on this
+// kind of virtual machine a fault costs some 12 us: 16 MB touched page by
+// page took 67 ms, against 1.0 ms in 2 MiB pages and 5.6 ms prefaulted in one
+// call (measured here). So buffers of 1 MiB or more are aligned to 2 MiB,
+// rounded up to whole 2 MiB and marked for transparent huge pages (a 640x480
+// plane of 1.2 MB then takes 2 MiB); buffers from 64 KiB are prefaulted by
+// the kernel in one call. Both are hints: without them it still works.
 template <typename T>
 struct PixelAllocator {
     using value_type = T;
     static constexpr size_t kHugePage = size_t(2) << 20;
+    static constexpr size_t kHugeFrom = size_t(1) << 20;
+    static constexpr size_t kPrefaultFrom = size_t(64) << 10;
 
     PixelAllocator() = default;
     template <typename U>
@@ -35,14 +53,16 @@ struct PixelAllocator {
 
     T* allocate(size_t n) {
         const size_t bytes = n * sizeof(T);
-        if (bytes < kHugePage) {
-            if (void* p = std::malloc(bytes ? bytes : 1)) return static_cast<T*>(p);
-            throw std::bad_alloc();
+        if (bytes < kHugeFrom) {
+            void* p = std::malloc(bytes ? bytes : 1);
+            if (!p) throw std::bad_alloc();
+            if (bytes >= kPrefaultFrom) prefault_pages(p, bytes);
+            return static_cast<T*>(p);
         }
         const size_t rounded = (bytes + kHugePage - 1) & ~(kHugePage - 1);
         void* p = std::aligned_alloc(kHugePage, rounded);
         if (!p) throw std::bad_alloc();
-        madvise(p, rounded, MADV_HUGEPAGE);  // a hint: without huge pages it still works
+        madvise(p, rounded, MADV_HUGEPAGE);
         return static_cast<T*>(p);
     }
     void deallocate(T* p, size_t) { std::free(p); }
@@ -50,10 +70,36 @@ struct PixelAllocator {
     bool operator==(const PixelAllocator<U>&) const { return true; }
     template <typename U>
     bool operator!=(const PixelAllocator<U>&) const { return false; }
+
+};
+
+// A PixelAllocator whose vectors leave the values a size alone gives them
+// uninitialised (`vector(n)`, `resize(n)`); `vector(n, value)` still fills.
+// Pixel storage is written whole before it is read (the pixel pool's
+// contract, pixel_pool.h), so zeroing it first was a wasted pass over every
+// new buffer: 8% of a first frame's time, end to end.
+template <typename T>
+struct UninitializedPixelAllocator : PixelAllocator<T> {
+    template <typename U>
+    struct rebind {
+        using other = UninitializedPixelAllocator<U>;
+    };
+    UninitializedPixelAllocator() = default;
+    template <typename U>
+    UninitializedPixelAllocator(const UninitializedPixelAllocator<U>&) {}
+
+    template <typename U>
+    void construct(U* p) noexcept {
+        ::new (static_cast<void*>(p)) U;  // default-initialised: no value for a float
+    }
+    template <typename U, typename... Args>
+    void construct(U* p, Args&&... args) {
+        ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
+    }
 };
 
 // The storage every Plane and ImageRGBA owns (and Python views keep alive).
-using PixelStorage = std::vector<float, PixelAllocator<float>>;
+using PixelStorage = std::vector<float, UninitializedPixelAllocator<float>>;
 
 struct Rect {
     int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
