@@ -311,21 +311,33 @@ private:
         return 0.0f;
     }
 
-    static uint32_t index_at(const Elements& e, size_t i) {
-        if (!e.data) return 0;
-        const unsigned char* p = e.data + i * e.stride;
-        switch (e.component_type) {
-            case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return p[0];
-            case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
-                uint16_t v;
-                std::memcpy(&v, p, 2);
-                return v;
-            }
-            default: {
-                uint32_t v;
-                std::memcpy(&v, p, 4);
-                return v;
-            }
+    // Every element of a float VEC3 accessor (POSITION, NORMAL), appended to
+    // `out`: one 12-byte copy each, with no per-component type switch (that
+    // switch was most of a 201k-vertex mesh's load).
+    static void append_vec3s(const Elements& e, std::vector<Vec3>& out) {
+        reserve_prefaulted(out, out.size() + e.count);
+        if (!e.data) {
+            out.resize(out.size() + e.count, Vec3(0.0f));  // no bufferView: zeros, as the spec says
+            return;
+        }
+        for (size_t i = 0; i < e.count; ++i) {
+            float xyz[3];
+            std::memcpy(xyz, e.data + i * e.stride, sizeof xyz);
+            out.emplace_back(xyz[0], xyz[1], xyz[2]);
+        }
+    }
+
+    // Every index of an index accessor, appended to `out`, each below `vertices`.
+    template <typename Index>
+    void append_indices(const Elements& e, size_t vertices, const std::string& place,
+                        std::vector<uint32_t>& out) const {
+        for (size_t i = 0; i < e.count; ++i) {
+            Index index;
+            std::memcpy(&index, e.data + i * e.stride, sizeof index);
+            if (index >= vertices)
+                fail(place, "index " + std::to_string(index) + " out of range (" + std::to_string(vertices) +
+                                " vertices)");
+            out.push_back(uint32_t(index));
         }
     }
 
@@ -353,18 +365,14 @@ private:
         const size_t n = positions.count;
         // Sized once: growing by doubling copies a 201k-vertex mesh's arrays
         // several times and faults in their pages again at each copy.
-        reserve_prefaulted(mesh.positions, n);
-        for (size_t i = 0; i < n; ++i)
-            mesh.positions.emplace_back(component(positions, i, 0), component(positions, i, 1), component(positions, i, 2));
+        append_vec3s(positions, mesh.positions);
         if (const int normal_accessor = attribute("NORMAL"); normal_accessor >= 0) {
             const Elements normals = elements(normal_accessor, place + ".attributes.NORMAL", TINYGLTF_TYPE_VEC3,
                                               {TINYGLTF_COMPONENT_TYPE_FLOAT});
             if (normals.count != n)
                 fail(place + ".attributes.NORMAL", std::to_string(normals.count) + " normals for " +
                                                       std::to_string(n) + " positions");
-            reserve_prefaulted(mesh.normals, n);
-            for (size_t i = 0; i < n; ++i)
-                mesh.normals.emplace_back(component(normals, i, 0), component(normals, i, 1), component(normals, i, 2));
+            append_vec3s(normals, mesh.normals);
         }
         // The texture coordinates the base colour texture reads (TEXCOORD_0 by default).
         int uv_set = 0;
@@ -387,12 +395,16 @@ private:
                                               {TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT,
                                                TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT});
             reserve_prefaulted(order, indices.count);
-            for (size_t i = 0; i < indices.count; ++i) {
-                const uint32_t index = index_at(indices, i);
-                if (index >= n)
-                    fail(place, "index " + std::to_string(index) + " out of range (" + std::to_string(n) + " vertices)");
-                order.push_back(index);
+            if (!indices.data) {  // no bufferView: zeros
+                if (indices.count > 0 && n == 0) fail(place, "index 0 out of range (0 vertices)");
+                order.assign(indices.count, 0);
             }
+            else if (indices.component_type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE)
+                append_indices<uint8_t>(indices, n, place, order);
+            else if (indices.component_type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT)
+                append_indices<uint16_t>(indices, n, place, order);
+            else
+                append_indices<uint32_t>(indices, n, place, order);
         } else {
             reserve_prefaulted(order, n);
             for (size_t i = 0; i < n; ++i) order.push_back(uint32_t(i));

@@ -6,6 +6,7 @@
 
 #include "oiio_module.h"
 #include "png_writer.h"
+#include "srgb8.h"
 #include "toonkit/error.h"
 #include "toonkit/math.h"
 
@@ -155,18 +156,32 @@ void write_openexr(const std::string& path, const std::string& tmp, int width, i
 float clamp01(float v) { return v > 0.0f ? std::min(v, 1.0f) : 0.0f; }
 
 // Colour is display-encoded (sRGB), or a signed value v stored as
-// 0.5 + 0.5 v; alpha is a coverage, never encoded.
+// 0.5 + 0.5 v; alpha is a coverage, never encoded. Every code is
+// lround(value * max); 8-bit sRGB colour takes it from Srgb8Table, which
+// gives the same code without a powf.
 template <typename T>
 std::vector<T, UninitializedPixelAllocator<T>> quantize(const ImageRGBA& image, int channels, bool signed_values) {
     const double scale = double(std::numeric_limits<T>::max());
+    // lround(x) for x in [0, max]: x + 0.5 is exact in a double, so truncation rounds half up alike.
+    const auto code = [scale](float v) { return T(double(v) * scale + 0.5); };
     std::vector<T, UninitializedPixelAllocator<T>> out(size_t(image.width()) * image.height() * channels);
     const float* src = image.data();
-    for (size_t p = 0, n = size_t(image.width()) * image.height(); p < n; ++p) {
+    const size_t n = size_t(image.width()) * image.height();
+    if constexpr (sizeof(T) == 1) {
+        if (!signed_values) {
+            const Srgb8Table& srgb8 = Srgb8Table::get();
+            for (size_t p = 0; p < n; ++p) {
+                for (int c = 0; c < 3; ++c) out[p * channels + c] = srgb8(src[p * 4 + c]);
+                if (channels == 4) out[p * 4 + 3] = code(clamp01(src[p * 4 + 3]));
+            }
+            return out;
+        }
+    }
+    for (size_t p = 0; p < n; ++p) {
         for (int c = 0; c < channels; ++c) {
-            float v = src[p * 4 + c];
-            if (c == 3) v = clamp01(v);
-            else v = signed_values ? clamp01(0.5f + 0.5f * v) : linear_to_srgb(v);
-            out[p * channels + c] = T(std::lround(v * scale));
+            const float v = src[p * 4 + c];
+            out[p * channels + c] =
+                code(c == 3 ? clamp01(v) : signed_values ? clamp01(0.5f + 0.5f * v) : linear_to_srgb(v));
         }
     }
     return out;

@@ -4,6 +4,7 @@
 #include "toonkit/error.h"
 #include "toonkit/image_io.h"
 #include "toonkit/math.h"
+#include "srgb8.h"
 
 #include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
@@ -11,6 +12,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <limits>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -378,4 +381,49 @@ TEST(ImageIO, DamagedImagesGiveOneLineNamingTheFile) {
             EXPECT_EQ(what.find('\n'), std::string::npos) << "one line: " << what;
         }
     }
+}
+
+TEST(Srgb8, TableMatchesTheFormula) {
+    // Srgb8Table must give lround(linear_to_srgb(v) * 255) for every float:
+    // checked at every 61st float in [0, 1] (some 17 million), at the 8 floats
+    // on each side of each of its 255 steps, and at the edges.
+    const Srgb8Table& table = Srgb8Table::get();
+    const auto as_float = [](uint32_t bits) {
+        float v;
+        std::memcpy(&v, &bits, sizeof v);
+        return v;
+    };
+    size_t checked = 0, mismatches = 0;
+    for (uint32_t bits = 0; bits <= 0x3f800000u; bits += 61) {
+        const float v = as_float(bits);
+        mismatches += table(v) != srgb8_by_formula(v);
+        ++checked;
+    }
+    EXPECT_EQ(mismatches, 0u) << "of " << checked;
+    int steps = 0;
+    for (uint32_t bits = 1; bits <= 0x3f800000u;) {
+        // Jump to the next step by bisection, then look around it.
+        const uint8_t here = srgb8_by_formula(as_float(bits));
+        if (here == 255) break;
+        uint32_t lo = bits, hi = 0x3f800000u;
+        while (hi - lo > 1) {
+            const uint32_t mid = lo + (hi - lo) / 2;
+            (srgb8_by_formula(as_float(mid)) > here ? hi : lo) = mid;
+        }
+        for (uint32_t b = hi - 8; b <= hi + 8; ++b) ASSERT_EQ(table(as_float(b)), srgb8_by_formula(as_float(b))) << b;
+        EXPECT_EQ(int(srgb8_by_formula(as_float(hi))), here + 1) << "one code per step at " << as_float(hi);
+        ++steps;
+        bits = hi;
+    }
+    EXPECT_EQ(steps, 255);
+    // Hand values: linear 0.5 is sRGB 0.7354 -> 188 (IEC 61966-2-1); the
+    // linear segment's end 0.0031308 is 0.04045 -> 10; below 0 and NaN -> 0.
+    EXPECT_EQ(int(table(0.5f)), 188);
+    EXPECT_EQ(int(table(0.0031308f)), 10);
+    EXPECT_EQ(int(table(0.0f)), 0);
+    EXPECT_EQ(int(table(-1.0f)), 0);
+    EXPECT_EQ(int(table(std::nanf(""))), 0);
+    EXPECT_EQ(int(table(1.0f)), 255);
+    EXPECT_EQ(int(table(1e30f)), 255);
+    EXPECT_EQ(int(table(std::numeric_limits<float>::infinity())), 255);
 }
