@@ -329,6 +329,36 @@ ScratchPool& scratch_pool() {
     return pool;
 }
 
+// Calls fn(tile index) for every tile the triangle's box overlaps.
+template <typename F>
+void for_each_tile(const ScreenTriangle& t, int tiles_x, F&& fn) {
+    const int tx0 = t.box[0] / kTileSize, tx1 = t.box[2] / kTileSize;
+    const int ty0 = t.box[1] / kTileSize, ty1 = t.box[3] / kTileSize;
+    for (int ty = ty0; ty <= ty1; ++ty)
+        for (int tx = tx0; tx <= tx1; ++tx) fn(size_t(ty) * size_t(tiles_x) + size_t(tx));
+}
+
+// What setup reads for every triangle of one instance, fetched once for a
+// run of its triangles. Reached through the Rasterizer, the instance and the
+// mesh instead, each of these would be loaded again per triangle (after every
+// store to a triangle list the compiler cannot assume they are unchanged).
+struct SetupRun {
+    const InstanceSetup* inst = nullptr;
+    uint32_t instance_index = 0;
+    const uint32_t* indices = nullptr;             // the mesh's, three per triangle
+    const ClipVertex* vertices = nullptr;          // the instance's
+    size_t vertex_count = 0;
+    const uint32_t* triangle_materials = nullptr;  // null: every triangle has the instance's material
+    const Material* materials = nullptr;           // the scene's
+    bool instance_double_sided = false;            // the instance material's, when triangle_materials is null
+    bool mirrored = false;
+    int width = 0, height = 0, tiles_x = 0;
+
+    bool double_sided(uint32_t triangle) const {
+        return triangle_materials ? materials[triangle_materials[triangle]].double_sided : instance_double_sided;
+    }
+};
+
 // The per-frame state shared by the passes.
 class Rasterizer {
 public:
@@ -357,22 +387,14 @@ private:
     }
     void transform_vertices();
     void setup_chunk(size_t chunk, ChunkResult& out);
-    void setup_triangle(const InstanceSetup& inst, uint32_t instance_index, uint32_t triangle, ChunkResult& out);
-    void clip_and_emit(const InstanceSetup& inst, uint32_t instance_index, uint32_t triangle, ChunkResult& out,
-                       bool& culled);
-    void emit_polygon(const InstanceSetup& inst, uint32_t instance_index, uint32_t triangle, int count,
-                      const glm::dvec4* clip, const DVec3* bary, ChunkResult& out, bool& culled);
-    bool add_triangle(const InstanceSetup& inst, uint32_t instance_index, uint32_t triangle,
-                      const ClipVertex* const v[3], const std::array<Vec3, 3>* bary, ChunkResult& out);
+    SetupRun setup_run(uint32_t instance_index) const;
+    void setup_triangles(const SetupRun& run, uint32_t first, uint32_t last, ChunkResult& out);
+    void clip_and_emit(const SetupRun& run, uint32_t triangle, ChunkResult& out, bool& culled);
+    void emit_polygon(const SetupRun& run, uint32_t triangle, int count, const glm::dvec4* clip, const DVec3* bary,
+                      ChunkResult& out, bool& culled);
+    bool add_triangle(const SetupRun& run, uint32_t triangle, const ClipVertex* const v[3],
+                      const std::array<Vec3, 3>* bary, ChunkResult& out);
     void bin();
-    // Calls fn(tile index) for every tile the triangle's box overlaps.
-    template <typename F>
-    void for_each_tile(const ScreenTriangle& t, F&& fn) const {
-        const int tx0 = t.box[0] / kTileSize, tx1 = t.box[2] / kTileSize;
-        const int ty0 = t.box[1] / kTileSize, ty1 = t.box[3] / kTileSize;
-        for (int ty = ty0; ty <= ty1; ++ty)
-            for (int tx = tx0; tx <= tx1; ++tx) fn(size_t(ty) * size_t(m_tiles_x) + size_t(tx));
-    }
     template <bool kPerspective>
     void rasterize_tile(int tile, size_t& covered);
     uint32_t material_of(const InstanceSetup& inst, uint32_t triangle) const {
@@ -480,19 +502,21 @@ void Rasterizer::transform_vertices() {
 // The tests that can drop the triangle come first and read the corners alone:
 // about half of a closed mesh's triangles are back faces and, on a dense one,
 // many of the rest fall between pixel centres; neither should cost more than
-// these few integer operations.
-bool Rasterizer::add_triangle(const InstanceSetup& inst, uint32_t instance_index, uint32_t triangle,
-                              const ClipVertex* const v[3], const std::array<Vec3, 3>* bary, ChunkResult& out) {
+// these few integer operations. Inlined into setup_triangles' loop, which
+// calls it for nearly every triangle.
+[[gnu::always_inline]] inline bool Rasterizer::add_triangle(const SetupRun& run, uint32_t triangle,
+                                                            const ClipVertex* const v[3],
+                                                            const std::array<Vec3, 3>* bary, ChunkResult& out) {
     const int64_t area = int64_t(v[1]->fx - v[0]->fx) * (v[2]->fy - v[0]->fy) -
                          int64_t(v[1]->fy - v[0]->fy) * (v[2]->fx - v[0]->fx);
     if (area == 0) return true;
     // glTF front faces are counter-clockwise in NDC (y up), which is a
     // negative area in pixel space (y down); a mirroring transform reverses it.
-    const bool front = (area < 0) != inst.mirrored;
-    if (!front && !m_scene.materials[material_of(inst, triangle)].double_sided) return false;
+    const bool front = (area < 0) != run.mirrored;
+    if (!front && !run.double_sided(triangle)) return false;
     const PixelBox box = pixel_box(v);
     if (box.x0 > box.x1 || box.y0 > box.y1) return true;  // between pixel centres
-    if (box.x1 < 0 || box.y1 < 0 || box.x0 >= m_options.width || box.y0 >= m_options.height) return true;
+    if (box.x1 < 0 || box.y1 < 0 || box.x0 >= run.width || box.y0 >= run.height) return true;
 
     ScreenTriangle& t = out.triangles.emplace_back();
     // Counter-clockwise: a negative area swaps corners 1 and 2.
@@ -502,61 +526,89 @@ bool Rasterizer::add_triangle(const InstanceSetup& inst, uint32_t instance_index
         t.y[k] = v[order[k]]->fy;
         t.zw[k] = v[order[k]]->zw;
     }
-    t.instance = instance_index;
+    t.instance = run.instance_index;
     t.triangle = triangle;
-    std::copy_n(inst.mesh->indices.data() + size_t(triangle) * 3, 3, t.vertex);
+    std::copy_n(run.indices + size_t(triangle) * 3, 3, t.vertex);
     t.swapped = area < 0 ? 1 : 0;
     t.flip = front ? 0 : 1;
     t.box[0] = uint16_t(std::max(box.x0, 0));
     t.box[1] = uint16_t(std::max(box.y0, 0));
-    t.box[2] = uint16_t(std::min(box.x1, m_options.width - 1));
-    t.box[3] = uint16_t(std::min(box.y1, m_options.height - 1));
+    t.box[2] = uint16_t(std::min(box.x1, run.width - 1));
+    t.box[3] = uint16_t(std::min(box.y1, run.height - 1));
     t.corners = -1;
     if (bary) {
         const std::array<Vec3, 3> corners = {(*bary)[order[0]], (*bary)[order[1]], (*bary)[order[2]]};
         t.corners = int32_t(m_corners.push_back(corners) - m_corners.begin());
     }
-    for_each_tile(t, [&](size_t tile) { ++out.tile_counts[tile]; });
+    uint32_t* const tile_counts = out.tile_counts;
+    for_each_tile(t, run.tiles_x, [&](size_t tile) { ++tile_counts[tile]; });
     return true;
 }
 
-void Rasterizer::setup_triangle(const InstanceSetup& inst, uint32_t instance_index, uint32_t triangle,
-                                ChunkResult& out) {
-    const uint32_t* idx = inst.mesh->indices.data() + size_t(triangle) * 3;
-    // finalize_mesh drops these; a mesh that skipped it must still not crash.
-    const size_t n = inst.mesh->positions.size();
-    if (idx[0] >= n || idx[1] >= n || idx[2] >= n) return;
-    const ClipVertex* v[3] = {&m_vertices[inst.first_vertex + idx[0]], &m_vertices[inst.first_vertex + idx[1]],
-                              &m_vertices[inst.first_vertex + idx[2]]};
-    const uint32_t any = v[0]->code | v[1]->code | v[2]->code;
-    if (any & kOutInvalid) return;
-    if (v[0]->code & v[1]->code & v[2]->code & kRejectMask) {
-        ++out.outside;
-        return;
+SetupRun Rasterizer::setup_run(uint32_t instance_index) const {
+    const InstanceSetup& inst = m_instances[instance_index];
+    const Mesh& mesh = *inst.mesh;
+    SetupRun run;
+    run.inst = &inst;
+    run.instance_index = instance_index;
+    run.indices = mesh.indices.data();
+    run.vertices = m_vertices.data() + inst.first_vertex;
+    run.vertex_count = mesh.positions.size();
+    run.materials = m_scene.materials.data();
+    if (mesh.triangle_materials.empty())
+        run.instance_double_sided = m_scene.materials[inst.instance->material].double_sided;
+    else
+        run.triangle_materials = mesh.triangle_materials.data();
+    run.mirrored = inst.mirrored;
+    run.width = m_options.width;
+    run.height = m_options.height;
+    run.tiles_x = m_tiles_x;
+    return run;
+}
+
+// Triangles [first, last) of one instance.
+void Rasterizer::setup_triangles(const SetupRun& run, uint32_t first, uint32_t last, ChunkResult& out) {
+    const uint32_t* const indices = run.indices;
+    const ClipVertex* const vertices = run.vertices;
+    const size_t n = run.vertex_count;
+    size_t culled = 0, clipped = 0, outside = 0;
+    for (uint32_t triangle = first; triangle != last; ++triangle) {
+        const uint32_t* idx = indices + size_t(triangle) * 3;
+        // finalize_mesh drops these; a mesh that skipped it must still not crash.
+        if (idx[0] >= n || idx[1] >= n || idx[2] >= n) continue;
+        const ClipVertex* v[3] = {&vertices[idx[0]], &vertices[idx[1]], &vertices[idx[2]]};
+        const uint32_t any = v[0]->code | v[1]->code | v[2]->code;
+        if (any & kOutInvalid) continue;
+        if (v[0]->code & v[1]->code & v[2]->code & kRejectMask) {
+            ++outside;
+            continue;
+        }
+        bool is_culled = false;
+        if ((any & kClipMask) == 0) {
+            is_culled = !add_triangle(run, triangle, v, nullptr, out);
+        } else {
+            if (any & kOutNear) ++clipped;
+            clip_and_emit(run, triangle, out, is_culled);
+        }
+        if (is_culled) ++culled;
     }
-    bool culled = false;
-    if ((any & kClipMask) == 0) {
-        culled = !add_triangle(inst, instance_index, triangle, v, nullptr, out);
-    } else {
-        if (any & kOutNear) ++out.clipped;
-        clip_and_emit(inst, instance_index, triangle, out, culled);
-    }
-    if (culled) ++out.culled;
+    out.culled += culled;
+    out.clipped += clipped;
+    out.outside += outside;
 }
 
 // Sutherland-Hodgman against near, far and the guard band in clip space
 // (every plane is linear in the homogeneous vertex, so clipping there is
 // exact). Intersections are always computed from the inside end of an edge,
 // so two triangles sharing the edge get bit-identical new vertices.
-void Rasterizer::clip_and_emit(const InstanceSetup& inst, uint32_t instance_index, uint32_t triangle,
-                               ChunkResult& out, bool& culled) {
+void Rasterizer::clip_and_emit(const SetupRun& run, uint32_t triangle, ChunkResult& out, bool& culled) {
     constexpr int kMax = 12;
     glm::dvec4 clip[2][kMax];
     DVec3 bary[2][kMax];
     int count = 3;
-    const uint32_t* idx = inst.mesh->indices.data() + size_t(triangle) * 3;
+    const uint32_t* idx = run.indices + size_t(triangle) * 3;
     for (int k = 0; k < 3; ++k) {
-        clip[0][k] = clip_position(inst, idx[k]);
+        clip[0][k] = clip_position(*run.inst, idx[k]);
         bary[0][k] = DVec3(k == 0, k == 1, k == 2);
     }
     const double g = m_guard, n = m_view.znear, f = m_view.zfar;
@@ -594,11 +646,11 @@ void Rasterizer::clip_and_emit(const InstanceSetup& inst, uint32_t instance_inde
         count = written;
         src = dst;
     }
-    if (count >= 3) emit_polygon(inst, instance_index, triangle, count, clip[src], bary[src], out, culled);
+    if (count >= 3) emit_polygon(run, triangle, count, clip[src], bary[src], out, culled);
 }
 
-void Rasterizer::emit_polygon(const InstanceSetup& inst, uint32_t instance_index, uint32_t triangle, int count,
-                              const glm::dvec4* clip, const DVec3* bary, ChunkResult& out, bool& culled) {
+void Rasterizer::emit_polygon(const SetupRun& run, uint32_t triangle, int count, const glm::dvec4* clip,
+                              const DVec3* bary, ChunkResult& out, bool& culled) {
     ClipVertex snapped[12];
     for (int k = 0; k < count; ++k) {
         const glm::dvec4& p = clip[k];
@@ -610,7 +662,7 @@ void Rasterizer::emit_polygon(const InstanceSetup& inst, uint32_t instance_index
     for (int k = 1; k + 1 < count; ++k) {
         const ClipVertex* const fan[3] = {&snapped[0], &snapped[k], &snapped[k + 1]};
         const std::array<Vec3, 3> corners = {Vec3(bary[0]), Vec3(bary[k]), Vec3(bary[k + 1])};
-        if (!add_triangle(inst, instance_index, triangle, fan, &corners, out)) culled = true;
+        if (!add_triangle(run, triangle, fan, &corners, out)) culled = true;
     }
 }
 
@@ -622,9 +674,14 @@ void Rasterizer::setup_chunk(size_t chunk, ChunkResult& out) {
     size_t i = size_t(std::upper_bound(m_instances.begin(), m_instances.end(), begin,
                                        [](size_t g, const InstanceSetup& s) { return g < s.first_triangle; }) -
                       m_instances.begin()) - 1;
-    for (size_t g = begin; g < end; ++g) {
-        while (g >= m_instances[i].first_triangle + m_instances[i].mesh->triangle_count()) ++i;
-        setup_triangle(m_instances[i], uint32_t(i), uint32_t(g - m_instances[i].first_triangle), out);
+    // One run per instance the chunk reaches (an instance without triangles
+    // gives an empty one).
+    for (size_t g = begin; g < end; ++i) {
+        const InstanceSetup& inst = m_instances[i];
+        const size_t run_end = std::min(end, inst.first_triangle + inst.mesh->triangle_count());
+        setup_triangles(setup_run(uint32_t(i)), uint32_t(g - inst.first_triangle),
+                        uint32_t(run_end - inst.first_triangle), out);
+        g = run_end;
     }
 }
 
@@ -652,7 +709,7 @@ void Rasterizer::bin() {
         for (size_t c = r.begin(); c != r.end(); ++c) {
             uint32_t* at = cursor.data() + c * tiles;
             for (const ScreenTriangle& t : m_chunks[c].triangles)
-                for_each_tile(t, [&](size_t tile) { m_bins[at[tile]++] = t; });
+                for_each_tile(t, m_tiles_x, [&](size_t tile) { m_bins[at[tile]++] = t; });
         }
     });
 }
