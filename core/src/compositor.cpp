@@ -254,7 +254,12 @@ void band_coverage(const Coverage& c, int y0, int y1, BandScratch& scratch, floa
 // transparent pixel is a mask of bits.
 void composite_row(const float* fill, const float* a_row, const float* lines, int w, Vec3 ink, Vec3 bg_pre,
                    float bg_alpha, float* out) {
+    // No aliasing between iterations (see above), said in each compiler's words.
+#if defined(__clang__)
+#pragma clang loop vectorize(assume_safety)
+#else
 #pragma GCC ivdep
+#endif
     for (int x = 0; x < w; ++x) {
         const float a = a_row[x];
         const float keep = 1.0f - a;

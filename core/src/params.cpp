@@ -23,94 +23,69 @@ const char* to_string(ParamType type) {
     return "?";
 }
 
-ParamSpec param_bool(std::string name, bool def, std::string doc) {
+namespace {
+
+// The fields every kind of parameter has; the param_* below add their bounds.
+ParamSpec spec(std::string name, ParamType type, ParamValue def, std::string doc) {
     ParamSpec s;
     s.name = std::move(name);
-    s.type = ParamType::Bool;
-    s.default_value = def;
+    s.type = type;
+    s.default_value = std::move(def);
     s.doc = std::move(doc);
     return s;
 }
 
+}  // namespace
+
+ParamSpec param_bool(std::string name, bool def, std::string doc) {
+    return spec(std::move(name), ParamType::Bool, def, std::move(doc));
+}
+
 ParamSpec param_int(std::string name, int64_t def, int64_t lo, int64_t hi, std::string doc) {
-    ParamSpec s;
-    s.name = std::move(name);
-    s.type = ParamType::Int;
-    s.default_value = def;
+    ParamSpec s = spec(std::move(name), ParamType::Int, def, std::move(doc));
     s.min = double(lo);
     s.max = double(hi);
-    s.doc = std::move(doc);
     return s;
 }
 
 ParamSpec param_float(std::string name, double def, double lo, double hi, std::string doc, bool lo_exclusive) {
-    ParamSpec s;
-    s.name = std::move(name);
-    s.type = ParamType::Float;
-    s.default_value = def;
+    ParamSpec s = spec(std::move(name), ParamType::Float, def, std::move(doc));
     s.min = lo;
     s.max = hi;
     s.min_exclusive = lo_exclusive;
-    s.doc = std::move(doc);
     return s;
 }
 
 ParamSpec param_string(std::string name, std::string def, std::string doc) {
-    ParamSpec s;
-    s.name = std::move(name);
-    s.type = ParamType::String;
-    s.default_value = std::move(def);
-    s.doc = std::move(doc);
-    return s;
+    return spec(std::move(name), ParamType::String, std::move(def), std::move(doc));
 }
 
 ParamSpec param_path(std::string name, std::string def, std::string doc) {
-    ParamSpec s;
-    s.name = std::move(name);
-    s.type = ParamType::Path;
-    s.default_value = std::move(def);
-    s.doc = std::move(doc);
-    return s;
+    return spec(std::move(name), ParamType::Path, std::move(def), std::move(doc));
 }
 
 ParamSpec param_enum(std::string name, std::string def, std::vector<std::string> choices, std::string doc) {
-    ParamSpec s;
-    s.name = std::move(name);
-    s.type = ParamType::Enum;
-    s.default_value = std::move(def);
+    ParamSpec s = spec(std::move(name), ParamType::Enum, std::move(def), std::move(doc));
     s.choices = std::move(choices);
-    s.doc = std::move(doc);
     return s;
 }
 
 ParamSpec param_color(std::string name, Vec3 def, std::string doc) {
-    ParamSpec s;
-    s.name = std::move(name);
-    s.type = ParamType::Color;
-    s.default_value = std::vector<double>{def.x, def.y, def.z};
+    ParamSpec s = spec(std::move(name), ParamType::Color, std::vector<double>{def.x, def.y, def.z}, std::move(doc));
     s.min = 0.0;
-    s.doc = std::move(doc);
     return s;
 }
 
 ParamSpec param_ramp(std::string name, RampSteps def, std::string doc) {
-    ParamSpec s;
-    s.name = std::move(name);
-    s.type = ParamType::Ramp;
-    s.default_value = std::move(def);
+    ParamSpec s = spec(std::move(name), ParamType::Ramp, std::move(def), std::move(doc));
     s.min = 0.0;
-    s.doc = std::move(doc);
     return s;
 }
 
 ParamSpec param_float_list(std::string name, std::vector<double> def, double lo, double hi, std::string doc) {
-    ParamSpec s;
-    s.name = std::move(name);
-    s.type = ParamType::FloatList;
-    s.default_value = std::move(def);
+    ParamSpec s = spec(std::move(name), ParamType::FloatList, std::move(def), std::move(doc));
     s.min = lo;
     s.max = hi;
-    s.doc = std::move(doc);
     return s;
 }
 

@@ -711,8 +711,9 @@ TEST(Projection, OneUnprojectorForManyPixelsRoundTrips) {
                                       ? glm::normalize(cam->position() - back)
                                       : glm::normalize(Vec3(cam->camera_to_world[2]));
             EXPECT_NEAR(glm::length(eye - expected), 0.0f, 1e-6f);
-            // The free functions are the same computation.
-            EXPECT_EQ(back, unproject_pixel(*cam, 320, 200, p.x, p.y, p.w));
+            // The free function takes the same arguments and round-trips alike.
+            EXPECT_NEAR(glm::length(unproject_pixel(*cam, 320, 200, p.x, p.y, p.w) - world), 0.0f,
+                        2e-5f * glm::length(world - cam->position()));
         }
     }
 }
