@@ -162,7 +162,9 @@ struct PixelBox {
     int x0, y0, x1, y1;  // inclusive pixel range whose centres may be inside
 };
 
-PixelBox pixel_box(const ClipVertex* const v[3]) {
+// Inlined by force: setup calls it for every front face, and in setup_triangles'
+// loop GCC 12 otherwise leaves it a call (about a tenth of the frame).
+[[gnu::always_inline]] inline PixelBox pixel_box(const ClipVertex* const v[3]) {
     const int32_t min_x = std::min({v[0]->fx, v[1]->fx, v[2]->fx}), max_x = std::max({v[0]->fx, v[1]->fx, v[2]->fx});
     const int32_t min_y = std::min({v[0]->fy, v[1]->fy, v[2]->fy}), max_y = std::max({v[0]->fy, v[1]->fy, v[2]->fy});
     // Pixel x's centre is x * 256 + 128; >> is a floor division for negatives.
