@@ -121,8 +121,8 @@ def loaded_libraries(*args):
 
 def test08_openimageio_is_loaded_only_by_what_needs_it(cli, tmp_path):
     # Debian's OpenImageIO brings some 250 libraries, about 0.5 s of CPU to
-    # load (core/src/oiio_module.h): listing plugins or writing EXR only must
-    # not pay for it; a PNG is written through it.
+    # load (core/src/oiio_module.h): listing plugins or writing EXR or PNG
+    # (OpenEXR and libpng) must not pay for it; a JPEG is written through it.
     def oiio_loaded(libraries):
         return any("libOpenImageIO.so" in name for name in libraries)
     assert not oiio_loaded(loaded_libraries("plugins"))
@@ -130,8 +130,12 @@ def test08_openimageio_is_loaded_only_by_what_needs_it(cli, tmp_path):
                                 "--width", 32, "--height", 24)
     assert not oiio_loaded(exr_only)
     assert any("libOpenEXR" in name for name in exr_only)
-    assert oiio_loaded(loaded_libraries("render", "-o", tmp_path / "out.png", "--width", 32, "--height", 24))
+    png = loaded_libraries("render", "-o", tmp_path / "out.png", "--width", 32, "--height", 24)
+    assert not oiio_loaded(png)
+    assert any("libpng" in name for name in png)
+    assert oiio_loaded(loaded_libraries("render", "-o", tmp_path / "out.jpg", "--width", 32, "--height", 24))
     assert read_rgba(tmp_path / "out.exr").shape == (24, 32, 4)
+    assert read_rgba(tmp_path / "out.png").shape == (24, 32, 4)
 
 
 def test09_a_relative_ramp_texture_is_read_from_the_style_files_folder(cli, tmp_path):
