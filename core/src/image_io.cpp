@@ -276,6 +276,9 @@ void write_image(const std::string& path, const ImageRGBA& image, const WriteOpt
         out.sixteen_bit = bits == 16;
         out.linear = options.signed_values;
         out.compression = options.png_compression;
+        // Display frames are flat bands: unfiltered rows are faster and
+        // smaller (png_writer.h); 16-bit and signed images keep libpng's choice.
+        out.unfiltered = bits == 8 && !options.signed_values;
         write_atomically(path, [&](const std::string& tmp) {
             with_codes(tmp, [&](const std::string& file, const void* pixels, std::string& error) {
                 out.pixels = pixels;

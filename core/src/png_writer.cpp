@@ -45,6 +45,7 @@ bool write_rows(std::FILE* file, const Image& image, png_bytep* rows, ErrorSink&
     }
     png_init_io(png, file);
     png_set_compression_level(png, image.compression);
+    if (image.unfiltered) png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_FILTER_NONE);
     png_set_IHDR(png, info, png_uint_32(image.width), png_uint_32(image.height), image.sixteen_bit ? 16 : 8,
                  image.channels == 4 ? PNG_COLOR_TYPE_RGB_ALPHA : PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE,
                  PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);

@@ -18,6 +18,13 @@ struct Image {
     const void* pixels = nullptr;             // interleaved, rows top to bottom, native byte order
     bool linear = false;                      // gAMA 1.0 when set, sRGB otherwise
     int compression = 6;                      // zlib level 0..9
+    // Rows stored unfiltered instead of libpng's per-row choice among its
+    // five filters. For 8-bit cel-shaded frames (flat bands) that is both
+    // faster and smaller: at level 6, 640x480, the 201k dragon's toon frame
+    // 9.5 ms and 46 KB against 14.6 ms and 65 KB, the teapot's 4.7 ms and
+    // 6.8 KB against 10.5 ms and 7.9 KB; a depth-map gradient 9.2 ms and
+    // 45 KB against 19.7 ms and 43 KB.
+    bool unfiltered = false;
 };
 
 // Writes `image` to `path` (created or truncated). Returns false with the
