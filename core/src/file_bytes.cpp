@@ -55,6 +55,15 @@ std::string read_file_bytes(const std::string& path) {
 
 bool read_file_into(std::vector<unsigned char>& out, std::string& error, const std::string& path) {
     out.clear();
+    // A buffer a glTF names must be a file of a known size, as tinygltf's own
+    // reader required: a device or a pipe (a uri of /dev/zero) is refused,
+    // not read until memory runs out.
+    std::error_code ec;
+    if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec) &&
+        !std::filesystem::is_directory(path, ec)) {
+        error += path + ": not a regular file\n";
+        return false;
+    }
     const std::string problem = read_whole(path, out);
     if (problem.empty()) return true;
     error += path + ": " + problem + "\n";

@@ -180,8 +180,38 @@ int32_t snap(double pixel) {
     return int32_t(s >= 0.0 ? s + 0.5 : s - 0.5);
 }
 
+// A chunk's screen triangles in submission order: the first ones in the
+// chunk's slice of the frame's triangle arena, the rest (a chunk where more
+// than half survive culling) in `overflow`. The arena is one allocation in
+// 2 MiB pages for every chunk: a vector per chunk, grown by doubling in
+// 4 KiB pages, took 60% of a first frame's page faults (some 1,600 on the
+// 201k dragon, about 12 us each on this VM).
+class ChunkTriangles {
+public:
+    void reset(ScreenTriangle* slice, size_t capacity) {
+        m_slice = slice;
+        m_capacity = capacity;
+        m_size = 0;
+        m_overflow.clear();
+    }
+    ScreenTriangle& emplace_back() {
+        if (m_size < m_capacity) return *new (m_slice + m_size++) ScreenTriangle();
+        return m_overflow.emplace_back();
+    }
+    template <typename F>
+    void for_each(F&& fn) const {
+        for (size_t i = 0; i < m_size; ++i) fn(m_slice[i]);
+        for (const ScreenTriangle& t : m_overflow) fn(t);
+    }
+
+private:
+    ScreenTriangle* m_slice = nullptr;
+    size_t m_capacity = 0, m_size = 0;
+    std::vector<ScreenTriangle> m_overflow;
+};
+
 struct ChunkResult {
-    std::vector<ScreenTriangle> triangles;
+    ChunkTriangles triangles;
     uint32_t* tile_counts = nullptr;  // this chunk's row of the (chunk, tile) counts
     size_t culled = 0, clipped = 0, outside = 0;
 };
@@ -297,6 +327,8 @@ Outputs outputs_of(GBuffer& g) {
 struct Scratch {
     std::vector<ClipVertex, PixelAllocator<ClipVertex>> vertices;
     std::vector<ChunkResult> chunks;
+    // The chunks' slices (ChunkTriangles), half a chunk's triangles each.
+    std::vector<ScreenTriangle, UninitializedPixelAllocator<ScreenTriangle>> triangle_arena;
     CornerTable corners;
     // Every tile's triangles, tile after tile, copied so that a tile reads
     // its triangles from one stretch of memory.
@@ -366,7 +398,7 @@ class Rasterizer {
 public:
     Rasterizer(const Scene& scene, const Camera& camera, const RasterOptions& options, Scratch& scratch)
         : m_scene(scene), m_options(options), m_view(camera, options.width, options.height),
-          m_vertices(scratch.vertices), m_chunks(scratch.chunks), m_corners(scratch.corners),
+          m_vertices(scratch.vertices), m_chunks(scratch.chunks), m_triangle_arena(scratch.triangle_arena), m_corners(scratch.corners),
           m_bins(scratch.bins), m_bin_start(scratch.bin_start), m_cursor(scratch.cursor),
           m_covered(scratch.covered) {
         m_tiles_x = (options.width + kTileSize - 1) / kTileSize;
@@ -413,6 +445,7 @@ private:
     size_t m_triangle_count = 0;
     std::vector<ClipVertex, PixelAllocator<ClipVertex>>& m_vertices;
     std::vector<ChunkResult>& m_chunks;
+    std::vector<ScreenTriangle, UninitializedPixelAllocator<ScreenTriangle>>& m_triangle_arena;
     CornerTable& m_corners;
     std::vector<ScreenTriangle, PixelAllocator<ScreenTriangle>>& m_bins;  // tile after tile
     std::vector<size_t>& m_bin_start;              // tiles + 1 offsets into m_bins
@@ -710,8 +743,9 @@ void Rasterizer::bin() {
     tbb::parallel_for(tbb::blocked_range<size_t>(0, chunks, 1), [&](const tbb::blocked_range<size_t>& r) {
         for (size_t c = r.begin(); c != r.end(); ++c) {
             uint32_t* at = cursor.data() + c * tiles;
-            for (const ScreenTriangle& t : m_chunks[c].triangles)
+            m_chunks[c].triangles.for_each([&](const ScreenTriangle& t) {
                 for_each_tile(t, m_tiles_x, [&](size_t tile) { m_bins[at[tile]++] = t; });
+            });
         }
     });
 }
@@ -908,9 +942,12 @@ GBuffer Rasterizer::run(RasterStats* stats) {
     m_chunks.resize((m_triangle_count + kChunkTriangles - 1) / kChunkTriangles);
     const size_t tiles_total = size_t(m_tiles_x) * size_t(m_tiles_y);
     m_cursor.assign(m_chunks.size() * tiles_total, 0);
+    // About half of a closed mesh's triangles survive culling.
+    const size_t slice = kChunkTriangles / 2;
+    m_triangle_arena.resize(m_chunks.size() * slice);
     for (size_t c = 0; c < m_chunks.size(); ++c) {
         ChunkResult& chunk = m_chunks[c];
-        chunk.triangles.clear();
+        chunk.triangles.reset(m_triangle_arena.data() + c * slice, slice);
         chunk.tile_counts = m_cursor.data() + c * tiles_total;
         chunk.culled = chunk.clipped = chunk.outside = 0;
     }

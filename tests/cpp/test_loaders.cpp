@@ -396,6 +396,15 @@ TEST(Gltf, MalformedFilesNameTheFileAndTheAccessor) {
     fs::create_directories(fs::path(no_bin).parent_path());
     scratch.write("sub/nobin.gltf", text);
     EXPECT_CONTAINS(error_of([&] { load_gltf(no_bin); }), no_bin + ": ");
+    // A buffer that is a device, not a file (here a link to /dev/zero):
+    // refused by name, not read until memory runs out.
+    const std::string device = variant("device.gltf", [](nlohmann::json& j) { j["buffers"][0]["uri"] = "zero.bin"; });
+    const fs::path zero = fs::path(device).parent_path() / "zero.bin";
+    fs::remove(zero);
+    fs::create_symlink("/dev/zero", zero);
+    EXPECT_CONTAINS(error_of([&] { load_gltf(device); }), "zero.bin: not a regular file");
+    // The buffer file, read whole, still loads.
+    EXPECT_EQ(load_gltf(variant("same.gltf", [](nlohmann::json&) {})).meshes.size(), load_gltf(kData + "scene.gltf").meshes.size());
 }
 
 TEST(Gltf, BlenderExportKeepsCameraAndSunWhereBlenderPutThem) {
