@@ -26,7 +26,7 @@ std::string read_whole(const std::string& path, Bytes& out) {
     const auto size = std::filesystem::is_regular_file(path, ec) ? std::filesystem::file_size(path, ec) : 0;
     if (!ec && size > 0) {
         out.reserve(size);
-        if (size >= (size_t(64) << 10)) prefault_pages(out.data(), size);
+        if (size >= kPrefaultFromBytes) prefault_pages(out.data(), size);
         out.resize(size);
         in.read(reinterpret_cast<char*>(out.data()), std::streamsize(size));
         // A file that shrank while being read: keep what there was.

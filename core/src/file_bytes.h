@@ -1,8 +1,7 @@
-// file_bytes.h (internal): reading a whole input file, and sizing the
-// arrays a loader fills, for the loaders.
+// file_bytes.h (internal): reading a whole input file, for the loaders.
 #pragma once
 
-#include "toonkit/image.h"  // prefault_pages
+#include "toonkit/image.h"  // reserve_prefaulted, for the loaders
 
 #include <string>
 #include <vector>
@@ -18,14 +17,5 @@ bool read_file_into(std::vector<unsigned char>& out, std::string& error, const s
 
 // The extension of `path` in lower case, with its dot (".glb"), or "".
 std::string lower_extension(const std::string& path);
-
-// v.reserve(n), with the new storage's pages faulted in by one call: a
-// loader's arrays are megabytes, written once, and page by page their first
-// touch cost more than the parse (image.h's PixelAllocator has the figures).
-template <typename T>
-void reserve_prefaulted(std::vector<T>& v, size_t n) {
-    v.reserve(n);
-    if (v.capacity() * sizeof(T) >= (size_t(64) << 10)) prefault_pages(v.data(), v.capacity() * sizeof(T));
-}
 
 }  // namespace toonkit

@@ -398,8 +398,7 @@ private:
             if (!indices.data) {  // no bufferView: zeros
                 if (indices.count > 0 && n == 0) fail(place, "index 0 out of range (0 vertices)");
                 order.assign(indices.count, 0);
-            }
-            else if (indices.component_type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE)
+            } else if (indices.component_type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE)
                 append_indices<uint8_t>(indices, n, place, order);
             else if (indices.component_type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT)
                 append_indices<uint16_t>(indices, n, place, order);

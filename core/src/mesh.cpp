@@ -112,8 +112,7 @@ MeshCleanup finalize_mesh(Mesh& mesh) {
     if (per_triangle_materials) mesh.triangle_materials.resize(kept);
 
     if (mesh.normals.empty()) {
-        mesh.normals.reserve(n);
-        prefault_pages(mesh.normals.data(), n * sizeof(Vec3));  // image.h says why
+        reserve_prefaulted(mesh.normals, n);
         mesh.normals.assign(n, Vec3(0.0f));
         angle_weighted_sums(mesh.positions, mesh.indices, nullptr, mesh.normals.data());
         for (Vec3& normal : mesh.normals) normal = usable_normal(normal);

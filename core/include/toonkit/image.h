@@ -21,6 +21,9 @@
 
 namespace toonkit {
 
+// Below this a buffer's pages are few enough to fault in one by one.
+inline constexpr size_t kPrefaultFromBytes = size_t(64) << 10;
+
 // Faults in, writable, the whole pages inside [p, p + bytes) in one call,
 // instead of one page fault per 4 KiB page at first touch (PixelAllocator
 // says what that costs). A hint: a kernel without MADV_POPULATE_WRITE
@@ -32,20 +35,28 @@ inline void prefault_pages(void* p, size_t bytes) {
     if (end > begin) madvise(reinterpret_cast<void*>(begin), end - begin, MADV_POPULATE_WRITE);
 }
 
+// v.reserve(n), with the new storage's pages faulted in by one call when it
+// is large: for arrays of a mesh's size, written once (loaders, normals).
+template <typename T, typename A>
+void reserve_prefaulted(std::vector<T, A>& v, size_t n) {
+    v.reserve(n);
+    if (v.capacity() * sizeof(T) >= kPrefaultFromBytes) prefault_pages(v.data(), v.capacity() * sizeof(T));
+}
+
 // Allocator of pixel buffers. A 1920x1080 G-buffer is some fifteen 8 MB
 // planes; their first touch costs a page fault per 4 KiB page, and on this
-// kind of virtual machine a fault costs some 12 us: 16 MB touched page by
-// page took 67 ms, against 1.0 ms in 2 MiB pages and 5.6 ms prefaulted in one
-// call (measured here). So buffers of 1 MiB or more are aligned to 2 MiB,
-// rounded up to whole 2 MiB and marked for transparent huge pages (a 640x480
-// plane of 1.2 MB then takes 2 MiB); buffers from 64 KiB are prefaulted by
-// the kernel in one call. Both are hints: without them it still works.
+// kind of virtual machine a fault costs some 12 us: a fresh process touching
+// 64 MB took 210 ms in 4 KiB pages, 127-166 ms prefaulted in one call and
+// 6 ms in 2 MiB pages (measured here). So buffers of 1 MiB or more are
+// aligned to 2 MiB, rounded up to whole 2 MiB and marked for transparent huge
+// pages (a 640x480 plane of 1.2 MB then takes 2 MiB); buffers from 64 KiB are
+// prefaulted by the kernel in one call. Both are hints: without them it still
+// works.
 template <typename T>
 struct PixelAllocator {
     using value_type = T;
     static constexpr size_t kHugePage = size_t(2) << 20;
     static constexpr size_t kHugeFrom = size_t(1) << 20;
-    static constexpr size_t kPrefaultFrom = size_t(64) << 10;
 
     PixelAllocator() = default;
     template <typename U>
@@ -56,7 +67,7 @@ struct PixelAllocator {
         if (bytes < kHugeFrom) {
             void* p = std::malloc(bytes ? bytes : 1);
             if (!p) throw std::bad_alloc();
-            if (bytes >= kPrefaultFrom) prefault_pages(p, bytes);
+            if (bytes >= kPrefaultFromBytes) prefault_pages(p, bytes);
             return static_cast<T*>(p);
         }
         const size_t rounded = (bytes + kHugePage - 1) & ~(kHugePage - 1);
@@ -70,7 +81,6 @@ struct PixelAllocator {
     bool operator==(const PixelAllocator<U>&) const { return true; }
     template <typename U>
     bool operator!=(const PixelAllocator<U>&) const { return false; }
-
 };
 
 // A PixelAllocator whose vectors leave the values a size alone gives them
