@@ -168,16 +168,20 @@ int main(int argc, char** argv) {
                 RasterStats stats;
                 size_t gbuffer_bytes = 0, planes = 0;
                 std::vector<double> cpu_ms;
+                std::vector<double> pass_ms[4];  // vertices, setup, binning, tiles
                 Json digests;
                 const auto raster_ms = time_runs(runs, 1, [&] {
                     const double cpu0 = process_cpu_ms();
                     GBuffer g = rasterize_gbuffer(scene, camera, ro, &stats);
                     cpu_ms.push_back(process_cpu_ms() - cpu0);
+                    const double pass[4] = {stats.vertices_ms, stats.setup_ms, stats.binning_ms, stats.tiles_ms};
+                    for (int k = 0; k < 4; ++k) pass_ms[k].push_back(pass[k]);
                     gbuffer_bytes = 0;
                     planes = g.planes().size();
                     for (const auto& [name, plane] : g.planes()) gbuffer_bytes += plane.size() * sizeof(float);
                 });
                 cpu_ms.erase(cpu_ms.begin());  // the warm-up's
+                for (auto& p : pass_ms) p.erase(p.begin());
                 if (want_digest) {  // one more frame, untimed
                     const GBuffer g = rasterize_gbuffer(scene, camera, ro);
                     for (const auto& [name, plane] : g.planes()) digests[name] = digest(plane);
@@ -191,6 +195,8 @@ int main(int argc, char** argv) {
                 row["load"] = summary(load_ms);
                 row["raster"] = summary(raster_ms);
                 row["raster_cpu"] = summary(cpu_ms);
+                row["raster_passes"] = {{"vertices", summary(pass_ms[0])}, {"setup", summary(pass_ms[1])},
+                                        {"binning", summary(pass_ms[2])}, {"tiles", summary(pass_ms[3])}};
                 if (want_digest) row["digest"] = digests;
                 row["triangles_culled"] = stats.triangles_culled;
                 row["triangles_clipped"] = stats.triangles_clipped;
@@ -207,6 +213,8 @@ int main(int argc, char** argv) {
                              "%-40s %9zu tris %5dx%-5d load %8.2f ms  gbuffer %8.2f ms, cpu %8.2f ms (median of %d)\n",
                              spec.c_str(), scene.triangle_count(), w, h, median(load_ms), median(raster_ms),
                              median(cpu_ms), runs);
+                std::fprintf(stderr, "  passes (medians, ms): vertices %.2f, setup %.2f, binning %.2f, tiles %.2f\n",
+                             median(pass_ms[0]), median(pass_ms[1]), median(pass_ms[2]), median(pass_ms[3]));
                 if (want_digest) {
                     for (const auto& [name, hash] : digests.items())
                         std::fprintf(stderr, "  %-12s %s\n", name.c_str(), hash.get<std::string>().c_str());

@@ -36,6 +36,7 @@
 #include "toonkit/compositor.h"
 
 #include "toonkit/error.h"
+#include "toonkit/raster.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -73,6 +74,13 @@ void image_size(const CompositeInput& input, int& w, int& h) {
                                     std::to_string(w) + "x" + std::to_string(h)));
     };
     if (input.coverage) check(input.coverage->width(), input.coverage->height(), "coverage");
+    if (input.fill_tiles) {
+        const size_t tiles = size_t((w + kTileSize - 1) / kTileSize) * size_t((h + kTileSize - 1) / kTileSize);
+        if (input.fill_tiles->size() != tiles)
+            throw Error(located("compositor", "fill tiles", std::to_string(input.fill_tiles->size()) +
+                                                                " entries for the image's " + std::to_string(tiles) +
+                                                                " tiles"));
+    }
     for (const Plane* m : input.edge_masks)
         if (m) check(m->width(), m->height(), "edge mask");
 }
@@ -318,6 +326,8 @@ void composite(const CompositeInput& input, ImageRGBA& out) {
     const Vec3 bg_pre = Vec3(bg) * bg.w;
     const ImageRGBA* fill = input.fill;
     const Plane* coverage = input.coverage;
+    const uint8_t* fill_tiles = fill && input.fill_tiles ? input.fill_tiles->data() : nullptr;
+    const int tiles_x = (w + kTileSize - 1) / kTileSize;
     for_each_band(h, [&](int y0, int y1, BandScratch& scratch) {
         scratch.lines.resize(size_t(y1 - y0) * size_t(w));
         band_coverage(c, y0, y1, scratch, scratch.lines.data());
@@ -325,14 +335,30 @@ void composite(const CompositeInput& input, ImageRGBA& out) {
         // fill as black: one loop for every case.
         scratch.a.resize(size_t(w));
         if (!coverage) std::fill(scratch.a.begin(), scratch.a.end(), fill ? 1.0f : 0.0f);
-        if (!fill) scratch.black.assign(size_t(w) * 4, 0.0f);
+        if (!fill || fill_tiles) scratch.black.assign(size_t(w) * 4, 0.0f);
         for (int y = y0; y < y1; ++y) {
             if (coverage) {
                 const float* cov = coverage->row(y);
                 for (int x = 0; x < w; ++x) scratch.a[size_t(x)] = std::clamp(cov[x], 0.0f, 1.0f);
             }
-            composite_row(fill ? fill->pixel(0, y) : scratch.black.data(), scratch.a.data(),
-                          scratch.lines.data() + size_t(y - y0) * size_t(w), w, ink, bg_pre, bg.w, out.pixel(0, y));
+            const float* lines = scratch.lines.data() + size_t(y - y0) * size_t(w);
+            if (!fill_tiles) {
+                composite_row(fill ? fill->pixel(0, y) : scratch.black.data(), scratch.a.data(), lines, w, ink, bg_pre,
+                              bg.w, out.pixel(0, y));
+                continue;
+            }
+            // Spans of tiles the shader wrote or not: the others take the
+            // black row instead of the fill's (stale) memory.
+            const uint8_t* written = fill_tiles + size_t(y / kTileSize) * size_t(tiles_x);
+            for (int tx = 0; tx < tiles_x;) {
+                const bool has = written[tx] != 0;
+                int end = tx + 1;
+                while (end < tiles_x && (written[end] != 0) == has) ++end;
+                const int x0 = tx * kTileSize, x1 = std::min(end * kTileSize, w);
+                const float* src = has ? fill->pixel(x0, y) : scratch.black.data() + size_t(x0) * 4;
+                composite_row(src, scratch.a.data() + x0, lines + x0, x1 - x0, ink, bg_pre, bg.w, out.pixel(x0, y));
+                tx = end;
+            }
         }
     });
 }

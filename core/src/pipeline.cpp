@@ -301,12 +301,18 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
     // Shade.
     t0 = Clock::now();
     ImageRGBA fill = reusable_image(W, H);
+    bool fill_is_tiled = false;  // the fill holds values only in tiles with geometry
     {
         shader->prepare(ctx);
         const TileSplit tiles = plugin_tiles(shader_handle.info(), raster, W, H, 0);
+        // The fill's tiles without geometry are left as they are, not
+        // cleared: the compositor is told where the shader ran (fill_tiles
+        // below) and reads black elsewhere. On the 871k dragon at 1080p that
+        // is 73% of a 33 MB buffer written and read back for nothing.
         run_plugins({{{fill.data(), W, 4}, style.shader.plugin, "shade",
                       [&](const Rect& tile) { shader->shade(ctx, tile, fill); }}},
-                    tiles.near, tiles.far);
+                    tiles.near, {});
+        fill_is_tiled = shader_handle.info().tiled;
         stats.add_counter("shader_tiles_run", int64_t(tiles.near.size()));
         stats.add_counter("shader_tiles_skipped", int64_t(tiles.far.size()));
         if (!tiles.far.empty())
@@ -379,6 +385,7 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
     t0 = Clock::now();
     CompositeInput ci;
     ci.fill = &fill;
+    if (fill_is_tiled) ci.fill_tiles = &raster.tile_has_geometry;
     ci.coverage = &gbuffer.plane("A");
     for (const auto& m : masks) ci.edge_masks.push_back(&m);
     ci.lines = &lines;

@@ -29,6 +29,7 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 
@@ -97,8 +98,12 @@ struct View {
         const double depth = -c.z;
         return {sx * c.x, sy * c.y, depth, perspective ? depth : 1.0};
     }
-    double pixel_x(double cx, double cw) const { return (0.5 + 0.5 * cx / cw) * width; }
-    double pixel_y(double cy, double cw) const { return (0.5 - 0.5 * cy / cw) * height; }
+    // Pixel position of a clip-space point (x right, y down). One division:
+    // the transform pass runs this for every vertex of the frame.
+    glm::dvec2 pixel(const glm::dvec4& p) const {
+        const double inv_w = 1.0 / p.w;
+        return {(0.5 + 0.5 * p.x * inv_w) * width, (0.5 - 0.5 * p.y * inv_w) * height};
+    }
 };
 
 void check_camera(const Scene& scene, const Camera& camera) {
@@ -179,6 +184,32 @@ int32_t snap(double pixel) {
     const double s = pixel * double(kSubpixel);
     return int32_t(s >= 0.0 ? s + 0.5 : s - 0.5);
 }
+
+// The three edge functions of a counter-clockwise snapped triangle at pixel
+// centres, stepped a pixel at a time. Edge i runs from corner i+1 to corner
+// i+2 and is positive inside. Top-left rule: a centre exactly on an edge
+// belongs to the triangle only for top edges (horizontal, interior below)
+// and left edges (going up in y-down space); the others need a strictly
+// positive value, so `value` holds the edge function minus that bias and a
+// centre is covered when all three are >= 0.
+struct EdgeFunctions {
+    int64_t step_x[3], step_y[3];  // change of `value` one pixel right, one pixel down
+    int64_t bias[3];
+    int64_t value[3];              // at the centre of pixel (px, py), minus bias
+
+    [[gnu::always_inline]] EdgeFunctions(const int32_t x[3], const int32_t y[3], int px, int py) {
+        const int64_t cx = int64_t(px) * kSubpixel + kHalfSubpixel, cy = int64_t(py) * kSubpixel + kHalfSubpixel;
+        for (int e = 0; e < 3; ++e) {
+            const int a = (e + 1) % 3, c = (e + 2) % 3;
+            const int64_t dx = int64_t(x[c]) - x[a], dy = int64_t(y[c]) - y[a];
+            const bool top_left = dy < 0 || (dy == 0 && dx > 0);
+            bias[e] = top_left ? 0 : 1;
+            value[e] = dx * (cy - y[a]) - dy * (cx - x[a]) - bias[e];
+            step_x[e] = -dy * kSubpixel;
+            step_y[e] = dx * kSubpixel;
+        }
+    }
+};
 
 // A chunk's screen triangles in submission order: the first ones in the
 // chunk's slice of the frame's triangle arena, the rest (a chunk where more
@@ -321,6 +352,12 @@ Outputs outputs_of(GBuffer& g) {
     return o;
 }
 
+// What the tile pass finds in one tile, for RasterStats.
+struct TileResult {
+    size_t covered = 0;
+    float z_min = std::numeric_limits<float>::infinity(), z_max = -std::numeric_limits<float>::infinity();
+};
+
 // A frame's working memory. Kept between frames (ScratchPool): on a fresh
 // allocation every page costs a fault on first touch, which here took longer
 // than the passes themselves.
@@ -335,7 +372,7 @@ struct Scratch {
     std::vector<ScreenTriangle, PixelAllocator<ScreenTriangle>> bins;
     std::vector<size_t> bin_start;
     std::vector<uint32_t, PixelAllocator<uint32_t>> cursor;  // per (chunk, tile)
-    std::vector<size_t> covered;                          // per tile
+    std::vector<TileResult> tile_results;
 };
 
 // One Scratch per rasterization running at once, reused by later ones.
@@ -400,7 +437,7 @@ public:
         : m_scene(scene), m_options(options), m_view(camera, options.width, options.height),
           m_vertices(scratch.vertices), m_chunks(scratch.chunks), m_triangle_arena(scratch.triangle_arena), m_corners(scratch.corners),
           m_bins(scratch.bins), m_bin_start(scratch.bin_start), m_cursor(scratch.cursor),
-          m_covered(scratch.covered) {
+          m_tile_results(scratch.tile_results) {
         m_tiles_x = (options.width + kTileSize - 1) / kTileSize;
         m_tiles_y = (options.height + kTileSize - 1) / kTileSize;
         // The guard band keeps snapped coordinates below 2^27 subpixels, so
@@ -430,7 +467,7 @@ private:
                       const std::array<Vec3, 3>* bary, ChunkResult& out);
     void bin();
     template <bool kPerspective>
-    void rasterize_tile(int tile, size_t& covered);
+    void rasterize_tile(int tile, TileResult& result);
     uint32_t material_of(const InstanceSetup& inst, uint32_t triangle) const {
         const Mesh& mesh = *inst.mesh;
         return mesh.triangle_materials.empty() ? inst.instance->material : mesh.triangle_materials[triangle];
@@ -450,7 +487,7 @@ private:
     std::vector<ScreenTriangle, PixelAllocator<ScreenTriangle>>& m_bins;  // tile after tile
     std::vector<size_t>& m_bin_start;              // tiles + 1 offsets into m_bins
     std::vector<uint32_t, PixelAllocator<uint32_t>>& m_cursor;
-    std::vector<size_t>& m_covered;
+    std::vector<TileResult>& m_tile_results;
     Outputs m_out;
 };
 
@@ -521,8 +558,9 @@ void Rasterizer::transform_vertices() {
                 v.fx = v.fy = 0;
                 v.zw = 0;
                 if ((code & (kClipMask | kOutInvalid)) == 0) {
-                    v.fx = snap(m_view.pixel_x(p.x, p.w));
-                    v.fy = snap(m_view.pixel_y(p.y, p.w));
+                    const glm::dvec2 pixel = m_view.pixel(p);
+                    v.fx = snap(pixel.x);
+                    v.fy = snap(pixel.y);
                     v.zw = m_view.perspective ? float(1.0 / p.z) : float(p.z);
                 }
             }
@@ -552,10 +590,12 @@ void Rasterizer::transform_vertices() {
     const PixelBox box = pixel_box(v);
     if (box.x0 > box.x1 || box.y0 > box.y1) return true;  // between pixel centres
     if (box.x1 < 0 || box.y1 < 0 || box.x0 >= run.width || box.y0 >= run.height) return true;
+    const int bx0 = std::max(box.x0, 0), by0 = std::max(box.y0, 0);
+    const int bx1 = std::min(box.x1, run.width - 1), by1 = std::min(box.y1, run.height - 1);
 
-    ScreenTriangle& t = out.triangles.emplace_back();
     // Counter-clockwise: a negative area swaps corners 1 and 2.
     const int order[3] = {0, area < 0 ? 2 : 1, area < 0 ? 1 : 2};
+    ScreenTriangle& t = out.triangles.emplace_back();
     for (int k = 0; k < 3; ++k) {
         t.x[k] = v[order[k]]->fx;
         t.y[k] = v[order[k]]->fy;
@@ -566,10 +606,10 @@ void Rasterizer::transform_vertices() {
     std::copy_n(run.indices + size_t(triangle) * 3, 3, t.vertex);
     t.swapped = area < 0 ? 1 : 0;
     t.flip = front ? 0 : 1;
-    t.box[0] = uint16_t(std::max(box.x0, 0));
-    t.box[1] = uint16_t(std::max(box.y0, 0));
-    t.box[2] = uint16_t(std::min(box.x1, run.width - 1));
-    t.box[3] = uint16_t(std::min(box.y1, run.height - 1));
+    t.box[0] = uint16_t(bx0);
+    t.box[1] = uint16_t(by0);
+    t.box[2] = uint16_t(bx1);
+    t.box[3] = uint16_t(by1);
     t.corners = -1;
     if (bary) {
         const std::array<Vec3, 3> corners = {(*bary)[order[0]], (*bary)[order[1]], (*bary)[order[2]]};
@@ -689,8 +729,9 @@ void Rasterizer::emit_polygon(const SetupRun& run, uint32_t triangle, int count,
     ClipVertex snapped[12];
     for (int k = 0; k < count; ++k) {
         const glm::dvec4& p = clip[k];
-        snapped[k].fx = snap(m_view.pixel_x(p.x, p.w));
-        snapped[k].fy = snap(m_view.pixel_y(p.y, p.w));
+        const glm::dvec2 pixel = m_view.pixel(p);
+        snapped[k].fx = snap(pixel.x);
+        snapped[k].fy = snap(pixel.y);
         snapped[k].zw = m_view.perspective ? float(1.0 / p.z) : float(p.z);
         snapped[k].code = 0;
     }
@@ -751,7 +792,7 @@ void Rasterizer::bin() {
 }
 
 template <bool kPerspective>
-void Rasterizer::rasterize_tile(int tile, size_t& covered) {
+void Rasterizer::rasterize_tile(int tile, TileResult& result) {
     const int tx = tile % m_tiles_x, ty = tile / m_tiles_x;
     const int x0 = tx * kTileSize, y0 = ty * kTileSize;
     const int x1 = std::min(x0 + kTileSize, m_options.width) - 1, y1 = std::min(y0 + kTileSize, m_options.height) - 1;
@@ -782,20 +823,9 @@ void Rasterizer::rasterize_tile(int tile, size_t& covered) {
         const int bx0 = std::max(int(t.box[0]), x0), bx1 = std::min(int(t.box[2]), x1);
         const int by0 = std::max(int(t.box[1]), y0), by1 = std::min(int(t.box[3]), y1);
         if (bx0 > bx1 || by0 > by1) continue;
-        // Edge i runs from corner i+1 to corner i+2 and is positive inside.
-        // Top-left rule: a centre exactly on an edge belongs to the triangle
-        // only for top edges (horizontal, interior below) and left edges
-        // (going up in y-down space); the others need a strictly positive value.
-        int64_t dx[3], dy[3], row[3], bias[3];
-        const int64_t px = int64_t(bx0) * kSubpixel + kHalfSubpixel, py = int64_t(by0) * kSubpixel + kHalfSubpixel;
-        for (int e = 0; e < 3; ++e) {
-            const int a = (e + 1) % 3, c = (e + 2) % 3;
-            dx[e] = int64_t(t.x[c]) - t.x[a];
-            dy[e] = int64_t(t.y[c]) - t.y[a];
-            const bool top_left = dy[e] < 0 || (dy[e] == 0 && dx[e] > 0);
-            bias[e] = top_left ? 0 : 1;
-            row[e] = dx[e] * (py - t.y[a]) - dy[e] * (px - t.x[a]) - bias[e];
-        }
+        const EdgeFunctions edges(t.x, t.y, bx0, by0);
+        const int64_t* const bias = edges.bias;
+        int64_t row[3] = {edges.value[0], edges.value[1], edges.value[2]};
         const double area = double(int64_t(t.x[1] - t.x[0]) * (t.y[2] - t.y[0]) -
                                    int64_t(t.y[1] - t.y[0]) * (t.x[2] - t.x[0]));
         const double inv_area = 1.0 / area;
@@ -829,13 +859,13 @@ void Rasterizer::rasterize_tile(int tile, size_t& covered) {
                         u2[p] = float(b2);
                     }
                 }
-                e0 -= dy[0] * kSubpixel;
-                e1 -= dy[1] * kSubpixel;
-                e2 -= dy[2] * kSubpixel;
+                e0 += edges.step_x[0];
+                e1 += edges.step_x[1];
+                e2 += edges.step_x[2];
             }
-            row[0] += dx[0] * kSubpixel;
-            row[1] += dx[1] * kSubpixel;
-            row[2] += dx[2] * kSubpixel;
+            row[0] += edges.step_y[0];
+            row[1] += edges.step_y[1];
+            row[2] += edges.step_y[2];
         }
     }
 
@@ -844,6 +874,8 @@ void Rasterizer::rasterize_tile(int tile, size_t& covered) {
     TileChannels local;
     const Outputs o = local.view_of(m_out);
     const bool want_normal = o.n[0] || o.nv[0];
+    size_t covered = 0;
+    float z_min = std::numeric_limits<float>::infinity(), z_max = -z_min;
     for (int y = y0; y <= y1; ++y) {
         for (int x = x0; x <= x1; ++x) {
             const int p = (y - y0) * kTileSize + (x - x0);
@@ -852,6 +884,8 @@ void Rasterizer::rasterize_tile(int tile, size_t& covered) {
             if (!t) continue;  // the background is there already
             ++covered;
             o.z[out] = depth[p];
+            z_min = std::min(z_min, depth[p]);
+            z_max = std::max(z_max, depth[p]);
             o.a[out] = 1.0f;
             // Barycentrics with respect to the mesh triangle's own corners.
             const float s1 = u1[p], s2 = u2[p], s0 = 1.0f - s1 - s2;
@@ -927,6 +961,9 @@ void Rasterizer::rasterize_tile(int tile, size_t& covered) {
         ++k;
     });
     end_streaming();
+    result.covered = covered;
+    result.z_min = z_min;
+    result.z_max = z_max;
 }
 
 GBuffer Rasterizer::run(RasterStats* stats) {
@@ -936,8 +973,11 @@ GBuffer Rasterizer::run(RasterStats* stats) {
     }
     for (const std::string& group : m_options.groups) channels_of(group);  // unknown names throw
     m_out = outputs_of(gbuffer);
+    using Clock = std::chrono::steady_clock;
+    const Clock::time_point t0 = Clock::now();
     prepare_instances();
     transform_vertices();
+    const Clock::time_point t1 = Clock::now();
     m_corners.clear();
     m_chunks.resize((m_triangle_count + kChunkTriangles - 1) / kChunkTriangles);
     const size_t tiles_total = size_t(m_tiles_x) * size_t(m_tiles_y);
@@ -954,21 +994,29 @@ GBuffer Rasterizer::run(RasterStats* stats) {
     tbb::parallel_for(tbb::blocked_range<size_t>(0, m_chunks.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
         for (size_t c = r.begin(); c != r.end(); ++c) setup_chunk(c, m_chunks[c]);
     });
+    const Clock::time_point t2 = Clock::now();
     bin();
+    const Clock::time_point t3 = Clock::now();
 
     const int tiles = m_tiles_x * m_tiles_y;
-    std::vector<size_t>& covered = m_covered;
-    covered.assign(size_t(tiles), 0);
+    std::vector<TileResult>& results = m_tile_results;
+    results.assign(size_t(tiles), TileResult{});
     tbb::parallel_for(tbb::blocked_range<int>(0, tiles, 1), [&](const tbb::blocked_range<int>& r) {
         for (int tile = r.begin(); tile != r.end(); ++tile) {
             if (m_view.perspective)
-                rasterize_tile<true>(tile, covered[size_t(tile)]);
+                rasterize_tile<true>(tile, results[size_t(tile)]);
             else
-                rasterize_tile<false>(tile, covered[size_t(tile)]);
+                rasterize_tile<false>(tile, results[size_t(tile)]);
         }
     });
+    const Clock::time_point t4 = Clock::now();
     if (stats) {
         *stats = RasterStats{};
+        auto ms = [](Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); };
+        stats->vertices_ms = ms(t0, t1);
+        stats->setup_ms = ms(t1, t2);
+        stats->binning_ms = ms(t2, t3);
+        stats->tiles_ms = ms(t3, t4);
         stats->triangles_in = m_triangle_count;
         for (const ChunkResult& c : m_chunks) {
             stats->triangles_culled += c.culled;
@@ -979,11 +1027,15 @@ GBuffer Rasterizer::run(RasterStats* stats) {
         stats->tiles_y = m_tiles_y;
         stats->tiles_total = size_t(tiles);
         stats->tile_has_geometry.resize(size_t(tiles));
+        stats->tile_z_min.resize(size_t(tiles));
+        stats->tile_z_max.resize(size_t(tiles));
         for (int tile = 0; tile < tiles; ++tile) {
-            const size_t n = covered[size_t(tile)];
-            stats->pixels_covered += n;
-            stats->tile_has_geometry[size_t(tile)] = n > 0 ? 1 : 0;
-            if (n == 0) ++stats->tiles_empty;
+            const TileResult& r = results[size_t(tile)];
+            stats->pixels_covered += r.covered;
+            stats->tile_has_geometry[size_t(tile)] = r.covered > 0 ? 1 : 0;
+            stats->tile_z_min[size_t(tile)] = r.z_min;
+            stats->tile_z_max[size_t(tile)] = r.z_max;
+            if (r.covered == 0) ++stats->tiles_empty;
         }
     }
     return gbuffer;
@@ -1025,7 +1077,8 @@ Vec4 project_to_pixel(const Camera& camera, int width, int height, const Vec3& w
     const DVec3 c(view.world_to_camera * glm::dvec4(DVec3(world), 1.0));
     const glm::dvec4 p = view.clip(c);
     const Vec4 ndc = projection_matrix(camera, float(width) / float(height)) * Vec4(Vec3(c), 1.0f);
-    return Vec4(float(view.pixel_x(p.x, p.w)), float(view.pixel_y(p.y, p.w)), ndc.z / ndc.w, float(p.z));
+    const glm::dvec2 pixel = view.pixel(p);
+    return Vec4(float(pixel.x), float(pixel.y), ndc.z / ndc.w, float(p.z));
 }
 
 PixelUnprojector::PixelUnprojector(const Camera& camera, int width, int height)
@@ -1059,6 +1112,22 @@ Vec3 unproject_pixel(const Camera& camera, int width, int height, float px, floa
 Vec3 eye_direction(const Camera& camera, int width, int height, float px, float py, const Vec3& world) {
     (void)px, (void)py;
     return PixelUnprojector(camera, width, height).eye_direction(world);
+}
+
+void measure_tile_depths(const GBuffer& gbuffer, RasterStats& raster) {
+    const Plane& a = gbuffer.plane("A");
+    const Plane& z = gbuffer.plane("Z");
+    const int tiles_x = (a.width() + kTileSize - 1) / kTileSize, tiles_y = (a.height() + kTileSize - 1) / kTileSize;
+    raster.tile_z_min.assign(size_t(tiles_x) * size_t(tiles_y), std::numeric_limits<float>::infinity());
+    raster.tile_z_max.assign(size_t(tiles_x) * size_t(tiles_y), -std::numeric_limits<float>::infinity());
+    for (int y = 0; y < a.height(); ++y)
+        for (int x = 0; x < a.width(); ++x) {
+            const float d = z.at(x, y);
+            if (!(a.at(x, y) > 0.0f) || !std::isfinite(d)) continue;
+            const size_t tile = size_t(y / kTileSize) * size_t(tiles_x) + size_t(x / kTileSize);
+            raster.tile_z_min[tile] = std::min(raster.tile_z_min[tile], d);
+            raster.tile_z_max[tile] = std::max(raster.tile_z_max[tile], d);
+        }
 }
 
 GBuffer rasterize_gbuffer(const Scene& scene, const Camera& camera, const RasterOptions& options,

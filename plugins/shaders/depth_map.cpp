@@ -20,6 +20,7 @@
 // | (none) |    |         | the range is the frame's own nearest and farthest covered depth |
 //
 // Reads Z, A.
+#include "toonkit/error.h"
 #include "toonkit/plugin.h"
 #include "toonkit/raster.h"
 
@@ -45,30 +46,18 @@ public:
     static std::unique_ptr<DepthMapShader> create(const Params&) { return std::make_unique<DepthMapShader>(); }
 
     void prepare(const RenderContext& ctx) override {
-        const Plane& a = ctx.gbuffer.plane("A");
-        const Plane& z = ctx.gbuffer.plane("Z");
-        float lo = std::numeric_limits<float>::infinity(), hi = -lo;
-        // Only tiles the rasterizer drew into can hold a covered pixel: on the
-        // 871k dragon at 1080p that is a third of the frame, and this scan,
-        // done once before the tiles are shaded in parallel, was most of the
-        // depth-only style's shading time.
+        // The rasterizer reports each tile's depth range over its covered
+        // pixels. Scanning Z and A for it instead (once, before the tiles are
+        // shaded in parallel) took 3-4 ms of the depth-only style's 5 ms of
+        // shading on the 871k dragon at 1080p.
         const RasterStats& r = ctx.raster;
-        for (int ty = 0; ty < r.tiles_y; ++ty)
-            for (int tx = 0; tx < r.tiles_x; ++tx) {
-                if (!r.tile_has_geometry[size_t(ty) * size_t(r.tiles_x) + size_t(tx)]) continue;
-                const int x0 = tx * kTileSize, x1 = std::min(x0 + kTileSize, a.width());
-                for (int y = ty * kTileSize; y < std::min((ty + 1) * kTileSize, a.height()); ++y) {
-                    const float* ar = a.row(y);
-                    const float* zr = z.row(y);
-                    for (int x = x0; x < x1; ++x) {
-                        const float d = zr[x];
-                        if (ar[x] > 0.0f && std::isfinite(d)) {
-                            lo = std::min(lo, d);
-                            hi = std::max(hi, d);
-                        }
-                    }
-                }
-            }
+        if (r.tile_z_min.size() != r.tile_has_geometry.size() || r.tile_z_max.size() != r.tile_z_min.size())
+            throw Error("depth_map: the raster statistics have no per-tile depth range (measure_tile_depths makes them)");
+        float lo = std::numeric_limits<float>::infinity(), hi = -lo;
+        for (size_t t = 0; t < r.tile_z_min.size(); ++t) {
+            lo = std::min(lo, r.tile_z_min[t]);
+            hi = std::max(hi, r.tile_z_max[t]);
+        }
         m_near = lo;
         m_far = hi;
         m_covered = lo <= hi;

@@ -5,6 +5,7 @@
 
 #include "param_validation.h"
 #include "toonkit/plugin.h"
+#include "toonkit/raster.h"
 
 #include <glm/gtc/matrix_transform.hpp>
 #include <nlohmann/json.hpp>
@@ -47,7 +48,12 @@ struct ShaderFrame {
         raster.tile_has_geometry.assign(raster.tiles_total, 1);
     }
 
-    RenderContext context() { return RenderContext{scene, camera, gbuffer, raster, width, height, 1, report.get()}; }
+    // The context of the frame as it is now (the depth ranges the
+    // rasterizer would report measured from the planes).
+    RenderContext context() {
+        measure_tile_depths(gbuffer, raster);
+        return RenderContext{scene, camera, gbuffer, raster, width, height, 1, report.get()};
+    }
 
     void set3(const std::string& group, const char* a, const char* b, const char* c, int x, int y, Vec3 v) {
         gbuffer.plane(group + a).at(x, y) = v.x;

@@ -2,6 +2,7 @@
 // follows the image height, anti-aliased and hard lines, colour order.
 #include "toonkit/compositor.h"
 #include "toonkit/error.h"
+#include "toonkit/raster.h"
 #include "toonkit/svg.h"
 
 #include <gtest/gtest.h>
@@ -263,6 +264,45 @@ TEST(Compositor, test06_downsample_by_one_is_the_image) {
     const float* storage = big.data();
     const ImageRGBA moved = downsample(std::move(big), 1);
     EXPECT_EQ(moved.data(), storage);  // no copy
+}
+
+TEST(Compositor, test07_fill_outside_its_tiles_is_not_read) {
+    // 3 x 2 tiles, the last column cut short; the shader ran on tiles 1 and 3.
+    const int w = 2 * kTileSize + 7, h = 2 * kTileSize;
+    const std::vector<uint8_t> written{0, 1, 0, 1, 0, 0};
+    ImageRGBA fill(w, h), zeroed(w, h);
+    Plane cov(w, h, 0.0f), mask(w, h, 0.0f);
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const bool in_written = written[size_t(y / kTileSize) * 3 + size_t(x / kTileSize)] != 0;
+            for (int c = 0; c < 4; ++c) {
+                // Stale memory outside the written tiles: NaN and infinities,
+                // which would poison the result if read (0 * inf is NaN).
+                fill.pixel(x, y)[c] = in_written ? u(rng) : (c % 2 ? std::nanf("") : INFINITY);
+                zeroed.pixel(x, y)[c] = in_written ? fill.pixel(x, y)[c] : 0.0f;
+            }
+            if (in_written) cov.at(x, y) = u(rng) < 0.8f ? 1.0f : 0.0f;
+            mask.at(x, y) = u(rng) < 0.05f ? 1.0f : 0.0f;  // lines anywhere
+        }
+    CompositeInput in;
+    in.coverage = &cov;
+    in.edge_masks = {&mask};
+    in.background = Vec4(0.2f, 0.3f, 0.4f, 1.0f);
+    in.line_width_px = 1.5f;
+    in.fill = &zeroed;
+    const ImageRGBA expected = composite(in);
+    in.fill = &fill;
+    in.fill_tiles = &written;
+    const ImageRGBA out = composite(in);
+    EXPECT_TRUE(same_bits(out.data(), expected.data(), size_t(w) * h * 4));
+    composite(in, fill);  // in place, as the pipeline does
+    EXPECT_TRUE(same_bits(fill.data(), expected.data(), size_t(w) * h * 4));
+    // A mask of the wrong size is refused.
+    const std::vector<uint8_t> short_mask{1, 1};
+    in.fill_tiles = &short_mask;
+    EXPECT_THROW(composite(in), Error);
 }
 
 TEST(Svg, test01_polylines_written_with_style) {

@@ -16,6 +16,11 @@ namespace toonkit {
 
 struct CompositeInput {
     const ImageRGBA* fill = nullptr;          // shader output (RGB), working resolution
+    // Where the fill holds values: one byte per kTileSize x kTileSize tile,
+    // row-major (the rasterizer's tile_has_geometry), nonzero where the
+    // shader ran. Elsewhere the fill reads as transparent black and is not
+    // read at all (the pipeline does not clear it there). Null: everywhere.
+    const std::vector<uint8_t>* fill_tiles = nullptr;
     const Plane* coverage = nullptr;          // G-buffer A
     std::vector<const Plane*> edge_masks;     // image-space edge strengths in [0, 1]
     const std::vector<Polyline>* lines = nullptr;  // object-space lines, working pixels

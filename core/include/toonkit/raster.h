@@ -34,8 +34,19 @@ struct RasterStats {
     size_t tiles_total = 0;
     size_t tiles_empty = 0;          // no geometry: later stages skip them
     std::vector<uint8_t> tile_has_geometry;  // one per tile, row-major
+    // Per tile, row-major: the least and greatest Z of its covered pixels
+    // (+inf and -inf where it has none). A shader that scales by the frame's
+    // depth range (depth_map) reads them instead of scanning the planes.
+    std::vector<float> tile_z_min, tile_z_max;
     int tiles_x = 0, tiles_y = 0;
+    // Wall time of each pass (raster.cpp), in milliseconds.
+    double vertices_ms = 0, setup_ms = 0, binning_ms = 0, tiles_ms = 0;
 };
+
+// Sets raster.tile_z_min and tile_z_max from a G-buffer's Z over its covered
+// pixels (A > 0, Z finite), as rasterize_gbuffer reports them: for G-buffers
+// made some other way (tests, tools).
+void measure_tile_depths(const GBuffer& gbuffer, RasterStats& raster);
 
 // Projection matrix used by the rasterizer and by object-space line plugins,
 // mapping camera space to clip space for an image of the given aspect.
