@@ -3,6 +3,8 @@
 // crossing the near plane, exact-once coverage of a mesh, determinism over
 // thread counts, culling, and the supersampling resolve rules.
 #include "toonkit/error.h"
+#include "toonkit/loaders.h"
+#include "toonkit/pipeline.h"
 #include "toonkit/raster.h"
 
 #include <glm/gtc/matrix_transform.hpp>
@@ -387,6 +389,33 @@ TEST(Raster, TriangleEntirelyBehindTheCameraIsOutside) {
     EXPECT_EQ(stats.pixels_covered, 0u);
     EXPECT_EQ(stats.tiles_empty, 1u);
     EXPECT_EQ(stats.tile_has_geometry, std::vector<uint8_t>{0});
+}
+
+TEST(Raster, TileDepthRangesAreThoseOfTheCoveredPixels) {
+    // The teapot seen whole: tiles fully covered, partly covered and empty.
+    const Scene scene = make_teapot_scene();
+    const Camera camera = choose_camera(scene, "", 160.0f / 100.0f);
+    RasterStats stats;
+    const GBuffer g = rasterize_gbuffer(scene, camera, options(160, 100), &stats);
+    ASSERT_EQ(stats.tile_z_min.size(), stats.tiles_total);
+    ASSERT_EQ(stats.tile_z_max.size(), stats.tiles_total);
+    RasterStats measured;
+    measure_tile_depths(g, measured);
+    EXPECT_EQ(stats.tile_z_min, measured.tile_z_min);
+    EXPECT_EQ(stats.tile_z_max, measured.tile_z_max);
+    size_t empty = 0;
+    for (size_t t = 0; t < stats.tiles_total; ++t) {
+        if (stats.tile_has_geometry[t]) {
+            EXPECT_LE(stats.tile_z_min[t], stats.tile_z_max[t]) << t;
+            EXPECT_GT(stats.tile_z_min[t], camera.znear) << t;
+        } else {
+            ++empty;
+            EXPECT_EQ(stats.tile_z_min[t], INFINITY) << t;
+            EXPECT_EQ(stats.tile_z_max[t], -INFINITY) << t;
+        }
+    }
+    EXPECT_GT(empty, 0u);
+    EXPECT_LT(empty, stats.tiles_total);
 }
 
 namespace {
