@@ -368,7 +368,9 @@ struct Scratch {
     std::vector<ScreenTriangle, UninitializedPixelAllocator<ScreenTriangle>> triangle_arena;
     CornerTable corners;
     // Every tile's triangles, tile after tile, copied so that a tile reads
-    // its triangles from one stretch of memory.
+    // its triangles from one stretch of memory (pointers into the chunks
+    // instead: binning 2.4 -> 1.4 ms, the tile pass 20.1 -> 23.8 ms, on the
+    // 871k dragon at 1080p).
     std::vector<ScreenTriangle, PixelAllocator<ScreenTriangle>> bins;
     std::vector<size_t> bin_start;
     std::vector<uint32_t, PixelAllocator<uint32_t>> cursor;  // per (chunk, tile)
@@ -479,6 +481,7 @@ private:
     int m_tiles_x = 0, m_tiles_y = 0;
     double m_guard = 1;
     std::vector<InstanceSetup> m_instances;
+    std::vector<const Vec3*> m_vertex_normals;  // per instance: its mesh's normals, null when it has none
     size_t m_triangle_count = 0;
     std::vector<ClipVertex, PixelAllocator<ClipVertex>>& m_vertices;
     std::vector<ChunkResult>& m_chunks;
@@ -531,6 +534,7 @@ void Rasterizer::prepare_instances() {
         setup.mirrored = glm::determinant(linear) < 0.0f;
         setup.normal_to_world = glm::transpose(glm::inverse(linear));
         m_instances.push_back(setup);
+        m_vertex_normals.push_back(mesh.normals.size() == mesh.positions.size() ? mesh.normals.data() : nullptr);
         m_triangle_count += mesh.triangle_count();
         vertices += mesh.positions.size();
     }
@@ -817,12 +821,24 @@ void Rasterizer::rasterize_tile(int tile, TileResult& result) {
     float u1[kTileSize * kTileSize], u2[kTileSize * kTileSize];
     std::fill(std::begin(depth), std::end(depth), std::numeric_limits<float>::infinity());
     std::fill(std::begin(visible), std::end(visible), nullptr);
+    const bool want_normal = m_out.n[0] || m_out.nv[0];
 
     for (size_t k = m_bin_start[tile]; k < m_bin_start[tile + 1]; ++k) {
         const ScreenTriangle& t = m_bins[k];
         const int bx0 = std::max(int(t.box[0]), x0), bx1 = std::min(int(t.box[2]), x1);
         const int by0 = std::max(int(t.box[1]), y0), by1 = std::min(int(t.box[3]), y1);
         if (bx0 > bx1 || by0 > by1) continue;
+#if defined(__SSE2__)
+        // The channels below read the corner normals of the visible
+        // triangles in screen order, scattered over the mesh's array: asked
+        // for now, they are in cache by then (the all-channel G-buffer of
+        // the 871k dragon at 1080p: tile pass 21.4 -> 20.2 ms).
+        if (want_normal) {
+            if (const Vec3* normals = m_vertex_normals[t.instance])
+                for (int c = 0; c < 3; ++c)
+                    _mm_prefetch(reinterpret_cast<const char*>(normals + t.vertex[c]), _MM_HINT_T0);
+        }
+#endif
         const EdgeFunctions edges(t.x, t.y, bx0, by0);
         const int64_t* const bias = edges.bias;
         int64_t row[3] = {edges.value[0], edges.value[1], edges.value[2]};
@@ -873,7 +889,6 @@ void Rasterizer::rasterize_tile(int tile, TileResult& result) {
     // planes come with stale contents, see add_group_for_overwrite).
     TileChannels local;
     const Outputs o = local.view_of(m_out);
-    const bool want_normal = o.n[0] || o.nv[0];
     size_t covered = 0;
     float z_min = std::numeric_limits<float>::infinity(), z_max = -z_min;
     for (int y = y0; y <= y1; ++y) {
