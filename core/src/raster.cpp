@@ -284,16 +284,13 @@ struct TileChannels {
     static constexpr int kStride = kTileSize * kTileSize + 16;
     float values[kChannelCount][kStride];
 
-    // `o` with each plane replaced by this tile's buffer for it, which starts
-    // as the plane's background.
+    // `o` with each plane replaced by this tile's buffer for it (not
+    // initialized: the tile pass writes every pixel of it).
     Outputs view_of(const Outputs& o) {
         Outputs local = o;
         int k = 0;
         for_each_plane(local, [&](float*& p) {
-            if (p) {
-                p = values[k];
-                std::fill_n(p, kTileSize * kTileSize, background_of(k));
-            }
+            if (p) p = values[k];
             ++k;
         });
         return local;
@@ -896,7 +893,14 @@ void Rasterizer::rasterize_tile(int tile, TileResult& result) {
             const int p = (y - y0) * kTileSize + (x - x0);
             const ScreenTriangle* t = visible[p];
             const size_t out = size_t(p);
-            if (!t) continue;  // the background is there already
+            if (!t) {
+                int k = 0;
+                for_each_plane(o, [&](float* plane) {
+                    if (plane) plane[out] = background_of(k);
+                    ++k;
+                });
+                continue;
+            }
             ++covered;
             o.z[out] = depth[p];
             z_min = std::min(z_min, depth[p]);
@@ -927,7 +931,7 @@ void Rasterizer::rasterize_tile(int tile, TileResult& result) {
                     n = inst.normal_to_world * glm::cross(mesh.positions[idx[1]] - p0, mesh.positions[idx[2]] - p0);
                     len = glm::length(n);
                 }
-                n = len > 0.0f ? n / len : Vec3(0.0f, 0.0f, 1.0f);
+                n = len > 0.0f ? n * (1.0f / len) : Vec3(0.0f, 0.0f, 1.0f);
                 if (t->flip) n = -n;
                 if (o.n[0]) {
                     o.n[0][out] = n.x;
