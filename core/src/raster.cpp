@@ -46,6 +46,7 @@ constexpr int kSubpixelBits = 8;
 constexpr int64_t kSubpixel = 1 << kSubpixelBits;
 constexpr int64_t kHalfSubpixel = kSubpixel / 2;
 constexpr size_t kChunkTriangles = 8192;
+constexpr uint32_t kSetupPrefetch = 32;  // triangles ahead whose corners setup prefetches
 
 // Outcode bits of a clip-space vertex. The frustum bits reject whole
 // triangles; near, far and the guard band are the planes that are clipped.
@@ -98,12 +99,12 @@ struct View {
         const double depth = -c.z;
         return {sx * c.x, sy * c.y, depth, perspective ? depth : 1.0};
     }
-    // Pixel position of a clip-space point (x right, y down). One division:
-    // the transform pass runs this for every vertex of the frame.
-    glm::dvec2 pixel(const glm::dvec4& p) const {
-        const double inv_w = 1.0 / p.w;
+    // Pixel position of a clip-space point (x right, y down), given 1 / p.w
+    // (one division: the transform pass runs this for every vertex).
+    glm::dvec2 pixel(const glm::dvec4& p, double inv_w) const {
         return {(0.5 + 0.5 * p.x * inv_w) * width, (0.5 - 0.5 * p.y * inv_w) * height};
     }
+    glm::dvec2 pixel(const glm::dvec4& p) const { return pixel(p, 1.0 / p.w); }
 };
 
 void check_camera(const Scene& scene, const Camera& camera) {
@@ -559,10 +560,11 @@ void Rasterizer::transform_vertices() {
                 v.fx = v.fy = 0;
                 v.zw = 0;
                 if ((code & (kClipMask | kOutInvalid)) == 0) {
-                    const glm::dvec2 pixel = m_view.pixel(p);
+                    const double inv_w = 1.0 / p.w;  // perspective: w is the depth, so this is also 1/depth
+                    const glm::dvec2 pixel = m_view.pixel(p, inv_w);
                     v.fx = snap(pixel.x);
                     v.fy = snap(pixel.y);
-                    v.zw = m_view.perspective ? float(1.0 / p.z) : float(p.z);
+                    v.zw = m_view.perspective ? float(inv_w) : float(p.z);
                 }
             }
         });
@@ -650,6 +652,17 @@ void Rasterizer::setup_triangles(const SetupRun& run, uint32_t first, uint32_t l
     size_t culled = 0, clipped = 0, outside = 0;
     for (uint32_t triangle = first; triangle != last; ++triangle) {
         const uint32_t* idx = indices + size_t(triangle) * 3;
+#if defined(__SSE2__)
+        // A scanned mesh's triangles reach far apart in its vertex array
+        // (the 871k dragon: half of them more than a thousand vertices from
+        // the one before), so the corners are asked for a few triangles
+        // ahead. Prefetches of stray indices are harmless.
+        if (last - triangle > kSetupPrefetch) {
+            const uint32_t* ahead = idx + 3 * kSetupPrefetch;
+            for (int c = 0; c < 3; ++c)
+                if (ahead[c] < n) _mm_prefetch(reinterpret_cast<const char*>(vertices + ahead[c]), _MM_HINT_T0);
+        }
+#endif
         // finalize_mesh drops these; a mesh that skipped it must still not crash.
         if (idx[0] >= n || idx[1] >= n || idx[2] >= n) continue;
         const ClipVertex* v[3] = {&vertices[idx[0]], &vertices[idx[1]], &vertices[idx[2]]};
