@@ -40,8 +40,9 @@ namespace toonkit {
 
 // Bumped whenever anything a plugin sees changes layout: the types in this
 // header and the ones it includes. 2: PassReport carries signed_fill;
-// 4: ParamType::Path.
-constexpr uint32_t kPluginAbiVersion = 4;
+// 4: ParamType::Path; 5: RasterStats carries per-tile depth ranges and the
+// passes' times.
+constexpr uint32_t kPluginAbiVersion = 5;
 
 enum class PluginKind { Shader, Edge };
 const char* to_string(PluginKind kind);
