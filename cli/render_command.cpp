@@ -38,7 +38,8 @@ int run_render(const RenderArgs& args) {
     options.ssaa = args.ssaa;
     options.camera = args.camera;
     options.threads = args.threads;
-    if (!args.aovs.empty())
+    options.aovs = !args.aovs.empty();
+    if (options.aovs)
         for (const auto& g : channel_groups()) options.extra_groups.insert(g);
 
     Frame frame = render(scene, style, options, registry);

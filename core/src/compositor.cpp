@@ -39,12 +39,14 @@
 #include "toonkit/raster.h"
 
 #include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstdint>
+#include <utility>
 
 namespace toonkit {
 
@@ -53,6 +55,14 @@ namespace {
 // Rows per band: the combined masks of a band plus the disc's reach stay in
 // L2, and 1080 rows make some seventy bands to balance over the threads.
 constexpr int kBandRows = 16;
+
+// The disc gather reads each combined mask row only over its runs of
+// nonzero values (a zero source adds nothing to a max of products that are
+// >= 0), runs closer than this many pixels taken as one. Edge masks are
+// sparse: over a row's whole nonzero span instead, a 4x supersampled frame
+// with image-space lines spent 80-90 ms compositing (the bunny at 640x480,
+// a 6-pixel line: 49 disc offsets over every column).
+constexpr int kRunGap = 16;
 
 void image_size(const CompositeInput& input, int& w, int& h) {
     if (input.fill) {
@@ -179,7 +189,10 @@ Coverage prepare_coverage(const CompositeInput& input, int w, int h) {
 // Scratch of one thread's run of bands.
 struct BandScratch {
     std::vector<float> combined;        // the masks combined, rows [y0 - k, y1 + k) of the band
-    std::vector<int> first, last;       // per combined row: its nonzero columns, first > last when none
+    // Per combined row, the runs [begin, end) of columns that hold its
+    // nonzero values: row r's are runs[run_start[r] .. run_start[r + 1]).
+    std::vector<std::pair<int, int>> runs;
+    std::vector<size_t> run_start;
     std::vector<float> lines;           // the band's line coverage (composite only)
     std::vector<float> a;               // a row of the coverage A, clamped
     std::vector<float> black;           // the stand-in for a missing fill
@@ -211,8 +224,8 @@ void band_coverage(const Coverage& c, int y0, int y1, BandScratch& scratch, floa
         const int cy0 = std::max(y0 - c.reach, 0), cy1 = std::min(y1 + c.reach, c.h);
         const size_t n = size_t(cy1 - cy0);
         if (scratch.combined.size() < n * size_t(w)) scratch.combined.resize(n * size_t(w));
-        scratch.first.resize(n);
-        scratch.last.resize(n);
+        scratch.runs.clear();
+        scratch.run_start.resize(n + 1);
         for (int y = cy0; y < cy1; ++y) {
             float* comb = scratch.combined.data() + size_t(y - cy0) * size_t(w);
             std::fill(comb, comb + w, 0.0f);
@@ -224,27 +237,35 @@ void band_coverage(const Coverage& c, int y0, int y1, BandScratch& scratch, floa
                 for (int x = 0; x < w; ++x) comb[x] = std::min(comb[x], 1.0f);
             else
                 for (int x = 0; x < w; ++x) comb[x] = comb[x] >= 0.5f ? 1.0f : 0.0f;
-            int first = 0, last = w - 1;
-            while (first < w && !(comb[first] > 0.0f)) ++first;
-            while (last > first && !(comb[last] > 0.0f)) --last;
-            scratch.first[size_t(y - cy0)] = first;
-            scratch.last[size_t(y - cy0)] = last;
+            scratch.run_start[size_t(y - cy0)] = scratch.runs.size();
+            for (int x = 0; x < w; ++x) {
+                if (!(comb[x] > 0.0f)) continue;
+                // A gap shorter than kRunGap joins the run before it.
+                if (!scratch.runs.empty() && scratch.runs.size() > scratch.run_start[size_t(y - cy0)] &&
+                    x - scratch.runs.back().second < kRunGap)
+                    scratch.runs.back().second = x + 1;
+                else
+                    scratch.runs.push_back({x, x + 1});
+            }
         }
+        scratch.run_start[n] = scratch.runs.size();
         // Gather: pixel (x, y) takes the max of m(x + dx, y + dy) * weight over
         // the disc, which is symmetric, so these are the products the scatter
         // of every mask pixel's disc makes; columns are limited to the
-        // source row's nonzero span (a zero source gives nothing).
+        // source row's nonzero runs (kRunGap).
         for (int y = y0; y < y1; ++y) {
             float* o = out + size_t(y - y0) * size_t(w);
             for (const DiscOffset& d : c.disc) {
                 const int sy = y + d.dy;
                 if (sy < cy0 || sy >= cy1) continue;
-                const int first = scratch.first[size_t(sy - cy0)], last = scratch.last[size_t(sy - cy0)];
-                if (first > last) continue;
-                const float* src = scratch.combined.data() + size_t(sy - cy0) * size_t(w) + d.dx;
-                const int x0 = std::max(first - d.dx, 0), x1 = std::min(last + 1 - d.dx, w);
+                const size_t r = size_t(sy - cy0);
+                const float* src = scratch.combined.data() + r * size_t(w) + d.dx;
                 const float weight = d.weight;
-                for (int x = x0; x < x1; ++x) o[x] = std::max(o[x], src[x] * weight);
+                for (size_t k = scratch.run_start[r]; k < scratch.run_start[r + 1]; ++k) {
+                    const int x0 = std::max(scratch.runs[k].first - d.dx, 0);
+                    const int x1 = std::min(scratch.runs[k].second - d.dx, w);
+                    for (int x = x0; x < x1; ++x) o[x] = std::max(o[x], src[x] * weight);
+                }
             }
         }
     }
@@ -292,10 +313,15 @@ void composite_row(const float* fill, const float* a_row, const float* lines, in
 }
 
 // Runs f(y0, y1, scratch) over the bands in parallel.
+// Each thread keeps one BandScratch for all the bands it runs: a new one per
+// band reallocated and zeroed its rows every time, in fresh pages (at 4x
+// supersampling, 2560 columns, some 0.5 MB a band; the bunny at 640x480
+// spent most of a 94 ms composite stage in page faults and memset).
 template <typename F>
 void for_each_band(int h, F&& f) {
+    tbb::enumerable_thread_specific<BandScratch> scratches;
     tbb::parallel_for(tbb::blocked_range<int>(0, band_count(h), 1), [&](const tbb::blocked_range<int>& r) {
-        BandScratch scratch;
+        BandScratch& scratch = scratches.local();
         for (int b = r.begin(); b < r.end(); ++b) f(b * kBandRows, std::min((b + 1) * kBandRows, h), scratch);
     });
 }

@@ -403,8 +403,13 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
 
     // AOVs at output resolution.
     t0 = Clock::now();
-    frame.aovs = options.ssaa > 1 ? resolve_gbuffer(gbuffer, options.ssaa) : std::move(gbuffer);
-    for (size_t i = 0; i < masks.size(); ++i) frame.aovs.planes()[mask_names[i]] = downsample_plane(masks[i], options.ssaa);
+    if (options.aovs) {
+        frame.aovs = options.ssaa > 1 ? resolve_gbuffer(gbuffer, options.ssaa) : std::move(gbuffer);
+        for (size_t i = 0; i < masks.size(); ++i)
+            frame.aovs.planes()[mask_names[i]] = downsample_plane(masks[i], options.ssaa);
+    } else {
+        stats.skips.push_back({"resolve", "no AOV output asked for"});
+    }
     const float inv = 1.0f / float(options.ssaa);
     for (auto& l : lines) {
         for (auto& p : l.points) p *= inv;

@@ -305,6 +305,27 @@ TEST(Compositor, test07_fill_outside_its_tiles_is_not_read) {
     EXPECT_THROW(composite(in), Error);
 }
 
+TEST(Compositor, test08_sparse_masks_widened_by_runs_to_the_bit) {
+    // Mask pixels far apart on a row (gaps longer than the compositor joins
+    // into one run), at the image's edges and in short clusters, under discs
+    // from one pixel to wider than the gaps.
+    const int W = 130, H = 40;
+    Plane mask(W, H, 0.0f);
+    const int columns[] = {0, 1, 2, 19, 40, 41, 57, 58, 59, 60, 61, 62, 80, 97, 98, 129};
+    for (int y : {0, 3, 17, 18, 39})
+        for (int x : columns) mask.at(x, y) = 0.25f + 0.05f * float((x + y) % 15);
+    for (float width : {1.0f, 2.5f, 6.0f, 21.0f})
+        for (bool antialias : {true, false}) {
+            CompositeInput in;
+            in.edge_masks = {&mask};
+            in.line_style.antialias = antialias;
+            in.line_width_px = width;
+            const Plane expected = reference_coverage(in, W, H);
+            const Plane got = line_coverage(in);
+            EXPECT_TRUE(same_bits(got.data(), expected.data(), got.size())) << width << " " << antialias;
+        }
+}
+
 TEST(Svg, test01_polylines_written_with_style) {
     LineStyle style;
     style.width = 0.01f;

@@ -147,6 +147,21 @@ TEST(Pipeline, test07_supersampling_resolves_to_the_output_size) {
     EXPECT_TRUE(fractional);
 }
 
+TEST(Pipeline, test09_aovs_not_asked_for_are_not_resolved_and_the_image_is_the_same) {
+    RenderOptions o = small(80, 60);
+    o.ssaa = 2;
+    const Style style = Style::default_style(Registry::global());
+    const Frame with = render(teapot(), style, o, Registry::global());
+    o.aovs = false;
+    const Frame without = render(teapot(), style, o, Registry::global());
+    EXPECT_TRUE(without.aovs.planes().empty());
+    EXPECT_FALSE(with.aovs.planes().empty());
+    const auto& skips = without.stats.skips;
+    EXPECT_TRUE(std::any_of(skips.begin(), skips.end(), [](const auto& s) { return s.first == "resolve"; }));
+    ASSERT_EQ(with.image.width(), without.image.width());
+    EXPECT_EQ(0, std::memcmp(with.image.data(), without.image.data(), size_t(80) * 60 * 4 * sizeof(float)));
+}
+
 TEST(Pipeline, test08_buffers_reused_from_an_earlier_frame_give_the_bytes_of_new_ones) {
     // A frame's buffers (fill, edge masks, G-buffer planes) come back to the
     // pixel pool when the frame is dropped, and the next frame of the size

@@ -87,7 +87,8 @@ def test07_stats_are_the_command_lines(cli, teapot, tmp_path):
               "--stats-json", check=True)
     from_cli = json.loads(run.stdout)
     assert stats["counters"] == from_cli["counters"]
-    assert stats["skips"] == from_cli["skips"]
+    # The command line, without --aovs, also skips filtering the G-buffer down.
+    assert stats["skips"] + [{"what": "resolve", "why": "no AOV output asked for"}] == from_cli["skips"]
     assert stats["graph"] == from_cli["graph"]
     assert stats["counters"]["pixels_covered"] == int(np.count_nonzero(frame.aov("A")))
 

@@ -29,11 +29,15 @@ struct RenderOptions {
     int threads = 0;      // 0: all cores
     // Extra channel groups to rasterize even if no plugin reads them (for AOV output).
     ChannelSet extra_groups;
+    // Whether Frame::aovs is filled (the G-buffer and edge masks filtered down
+    // to the output resolution). The command line asks only with --aovs:
+    // with supersampling the filter is a pass over every plane.
+    bool aovs = true;
 };
 
 struct Frame {
     ImageRGBA image;   // linear RGBA, output resolution
-    GBuffer aovs;      // resolved channels at output resolution, plus "edges.<n>" planes
+    GBuffer aovs;      // resolved channels at output resolution, plus "edges.<n>" planes (empty when not asked for)
     std::vector<Polyline> lines;  // object-space lines, output pixel coordinates
     Stats stats;
     // The shader's fill is signed (PassReport::set_signed_fill): `image` holds
