@@ -59,9 +59,9 @@ constexpr int kBandRows = 16;
 // The disc gather reads each combined mask row only over its runs of
 // nonzero values (a zero source adds nothing to a max of products that are
 // >= 0), runs closer than this many pixels taken as one. Edge masks are
-// sparse: over a row's whole nonzero span instead, a 4x supersampled frame
-// with image-space lines spent 80-90 ms compositing (the bunny at 640x480,
-// a 6-pixel line: 49 disc offsets over every column).
+// sparse: against the row's whole nonzero span, the bunny at 640x480 with 4x
+// supersampling and Sobel lines (a 6-pixel line, 49 disc offsets) composites
+// in 18.0 ms instead of 19.6.
 constexpr int kRunGap = 16;
 
 void image_size(const CompositeInput& input, int& w, int& h) {
