@@ -1,6 +1,8 @@
 // The subcommands of the `toonkit` command, one file each.
 #pragma once
 
+#include "toonkit/image_io.h"
+
 #include <string>
 #include <vector>
 
@@ -9,6 +11,7 @@ namespace toonkit::cli {
 struct RenderArgs {
     std::string scene, style, output = "toonkit.png", camera, aovs, svg;
     int width = 640, height = 480, ssaa = 1, threads = 0, png_bits = 8;
+    int png_compression = WriteOptions{}.png_compression;
     std::vector<std::string> plugins;
     bool stats = false, explain = false, stats_json = false;
 };

@@ -31,6 +31,8 @@ int main(int argc, char** argv) {
     r->add_option("--threads", render.threads, "Worker threads (0: all cores)")->capture_default_str();
     r->add_option("--plugin", render.plugins, "Load a plugin library by path (repeatable)");
     r->add_option("--png-bits", render.png_bits, "PNG/TIFF bit depth, 8 or 16")->capture_default_str();
+    r->add_option("--png-compression", render.png_compression, "PNG zlib level, 0 (fastest) to 9 (smallest)")
+        ->capture_default_str();
     r->add_flag("--stats", render.stats, "Print the time of each stage, counters and skips");
     r->add_flag("--explain", render.explain, "Print the pass graph that ran and why passes were skipped");
     r->add_flag("--stats-json", render.stats_json, "Print the statistics as JSON");

@@ -26,6 +26,8 @@ int run_render(const RenderArgs& args) {
         if (!out.empty()) refuse_overwriting_inputs(out, inputs);
     if (args.png_bits != 8 && args.png_bits != 16)
         throw Error("--png-bits: " + std::to_string(args.png_bits) + " must be 8 or 16");
+    if (args.png_compression < 0 || args.png_compression > 9)
+        throw Error("--png-compression: " + std::to_string(args.png_compression) + " must be in 0..9");
 
     auto t0 = Clock::now();
     Scene scene = args.scene.empty() ? make_teapot_scene() : load_scene(args.scene);
@@ -48,6 +50,7 @@ int run_render(const RenderArgs& args) {
     t0 = Clock::now();
     WriteOptions wo;
     wo.bits = args.png_bits;
+    wo.png_compression = args.png_compression;
     wo.signed_values = frame.signed_fill;
     write_image(args.output, frame.image, wo);
     if (!args.aovs.empty()) {

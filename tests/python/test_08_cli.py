@@ -51,6 +51,7 @@ def test01_no_arguments_renders_the_cel_shaded_teapot(cli, tmp_path):
         (["render", "--camera", "nope"], "<teapot>: no camera named 'nope'"),
         (["render", "--style", "/no/such/style.json"], "/no/such/style.json: cannot open style file"),
         (["render", str(DATA_DIR / "scene.unknown")], "scene.unknown"),
+        (["render", "--png-compression", "10"], "--png-compression: 10 must be in 0..9"),
     ],
 )
 def test02_bad_input_is_one_line_naming_the_file_and_exit_1(cli, tmp_path, args, message):
@@ -136,6 +137,17 @@ def test08_openimageio_is_loaded_only_by_what_needs_it(cli, tmp_path):
     assert oiio_loaded(loaded_libraries("render", "-o", tmp_path / "out.jpg", "--width", 32, "--height", 24))
     assert read_rgba(tmp_path / "out.exr").shape == (24, 32, 4)
     assert read_rgba(tmp_path / "out.png").shape == (24, 32, 4)
+
+
+def test10_png_compression_trades_size_for_time_and_keeps_the_pixels(cli, tmp_path):
+    sizes = {}
+    for level in (0, 2, 9):
+        out = tmp_path / f"level{level}.png"
+        cli("render", "--width", 160, "--height", 120, "--png-compression", level, "-o", out, check=True)
+        sizes[level] = out.stat().st_size
+    assert sizes[0] > sizes[2] > sizes[9], sizes
+    pixels = [read_rgba(tmp_path / f"level{level}.png") for level in (0, 2, 9)]
+    assert all(np.array_equal(pixels[0], p) for p in pixels[1:])
 
 
 def test09_a_relative_ramp_texture_is_read_from_the_style_files_folder(cli, tmp_path):

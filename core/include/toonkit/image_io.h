@@ -23,7 +23,11 @@ namespace toonkit {
 
 struct WriteOptions {
     int bits = 8;                 // PNG and TIFF: 8 or 16
-    int png_compression = 6;      // zlib level 0..9
+    // zlib level 0..9. 2 by default: flat cel bands compress well at any
+    // level, and the time goes up faster than the size goes down (the 201k
+    // dragon's 640x480 toon frame: level 2, 5.7 ms and 62 KB; level 6, 11 ms
+    // and 46 KB, which was a fifth of its whole `toonkit render` run).
+    int png_compression = 2;
     int jpeg_quality = 95;
     // The colour is signed, in [-1, 1] (a normal map, Frame::signed_fill): a
     // PNG stores 0.5 + 0.5 v as linear codes tagged gAMA 1.0 (a normal map's
