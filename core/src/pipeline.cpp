@@ -308,7 +308,8 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
         // The fill's tiles without geometry are left as they are, not
         // cleared: the compositor is told where the shader ran (fill_tiles
         // below) and reads black elsewhere. On the 871k dragon at 1080p that
-        // is 73% of a 33 MB buffer written and read back for nothing.
+        // is 73% of a 33 MB buffer not written and read back (no time the
+        // A/B could tell from noise: the clears were cheap).
         run_plugins({{{fill.data(), W, 4}, style.shader.plugin, "shade",
                       [&](const Rect& tile) { shader->shade(ctx, tile, fill); }}},
                     tiles.near, {});

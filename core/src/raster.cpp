@@ -145,6 +145,7 @@ struct InstanceSetup {
     bool mirrored = false;      // negative determinant: winding is reversed
     glm::mat3 normal_to_world{1.0f};
     DMat4 object_to_camera{1.0};
+    const Vec3* normals = nullptr;  // the mesh's per-vertex normals, null when it has none
 };
 
 // A triangle ready for the tile loop: snapped corners, counter-clockwise in
@@ -479,7 +480,6 @@ private:
     int m_tiles_x = 0, m_tiles_y = 0;
     double m_guard = 1;
     std::vector<InstanceSetup> m_instances;
-    std::vector<const Vec3*> m_vertex_normals;  // per instance: its mesh's normals, null when it has none
     size_t m_triangle_count = 0;
     std::vector<ClipVertex, PixelAllocator<ClipVertex>>& m_vertices;
     std::vector<ChunkResult>& m_chunks;
@@ -531,8 +531,8 @@ void Rasterizer::prepare_instances() {
         const glm::mat3 linear(instance.object_to_world);
         setup.mirrored = glm::determinant(linear) < 0.0f;
         setup.normal_to_world = glm::transpose(glm::inverse(linear));
+        setup.normals = mesh.normals.size() == mesh.positions.size() ? mesh.normals.data() : nullptr;
         m_instances.push_back(setup);
-        m_vertex_normals.push_back(mesh.normals.size() == mesh.positions.size() ? mesh.normals.data() : nullptr);
         m_triangle_count += mesh.triangle_count();
         vertices += mesh.positions.size();
     }
@@ -844,7 +844,7 @@ void Rasterizer::rasterize_tile(int tile, TileResult& result) {
         // for now, they are in cache by then (the all-channel G-buffer of
         // the 871k dragon at 1080p: tile pass 21.4 -> 20.2 ms).
         if (want_normal) {
-            if (const Vec3* normals = m_vertex_normals[t.instance])
+            if (const Vec3* normals = m_instances[t.instance].normals)
                 for (int c = 0; c < 3; ++c)
                     _mm_prefetch(reinterpret_cast<const char*>(normals + t.vertex[c]), _MM_HINT_T0);
         }
@@ -933,9 +933,9 @@ void Rasterizer::rasterize_tile(int tile, TileResult& result) {
             const uint32_t* idx = t->vertex;
             if (want_normal) {
                 Vec3 n(0.0f);
-                if (mesh.normals.size() == mesh.positions.size())
+                if (const Vec3* normals = inst.normals)
                     n = inst.normal_to_world *
-                        (bary.x * mesh.normals[idx[0]] + bary.y * mesh.normals[idx[1]] + bary.z * mesh.normals[idx[2]]);
+                        (bary.x * normals[idx[0]] + bary.y * normals[idx[1]] + bary.z * normals[idx[2]]);
                 float len = glm::length(n);
                 if (!(len > 1e-20f) || !std::isfinite(len)) {
                     // Opposite corner normals cancelled (or none given): the

@@ -147,7 +147,8 @@ void bind_frame(py::module_& m) {
             py::gil_scoped_release release;
             write_image(path.string(), fr.image, options);
         },
-        py::arg("path"), py::arg("bits") = 8, py::arg("png_compression") = WriteOptions{}.png_compression, py::arg("jpeg_quality") = 95,
+        py::arg("path"), py::arg("bits") = 8, py::arg("png_compression") = WriteOptions{}.png_compression,
+        py::arg("jpeg_quality") = 95,
         "Writes the image: .png .tif .jpg (sRGB-encoded) or .exr (linear float), atomically;\n"
         "a signed fill (see `signed_fill`) as the command line writes it.");
     f.def(

@@ -26,7 +26,7 @@ struct WriteOptions {
     // zlib level 0..9. 2 by default: flat cel bands compress well at any
     // level, and the time goes up faster than the size goes down (the 201k
     // dragon's 640x480 toon frame: level 2, 5.7 ms and 62 KB; level 6, 11 ms
-    // and 46 KB, which was a fifth of its whole `toonkit render` run).
+    // and 46 KB, a tenth of its whole `toonkit render` run).
     int png_compression = 2;
     int jpeg_quality = 95;
     // The colour is signed, in [-1, 1] (a normal map, Frame::signed_fill): a
