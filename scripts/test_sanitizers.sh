@@ -47,11 +47,12 @@ run_asan() {
 # The threaded parts under TSan: the rasterizer (Raster, Projection, Resolve,
 # GBufferChannels), the pipeline with its parallel edge-stage runs
 # (Pipeline), the compositor's bands (Compositor), the object lines and their
-# shared topology cache (ObjectLines, ObjectLinesReference), and the
-# same-bytes-at-any-thread-count invariants (StressInvariants).
+# shared topology cache (ObjectLines, ObjectLinesReference), the
+# same-bytes-at-any-thread-count invariants (StressInvariants), and the region
+# every large buffer comes from, used by threads at once (LargeBuffers).
 tsan_targets=(test_raster test_pipeline test_stress_invariants test_compositor test_object_lines
-              test_object_lines_reference)
-tsan_tests='^(Raster|Projection|Resolve|GBufferChannels|Pipeline|StressInvariants|Compositor|ObjectLines|ObjectLinesReference)\.'
+              test_object_lines_reference test_large_buffers)
+tsan_tests='^(Raster|Projection|Resolve|GBufferChannels|Pipeline|StressInvariants|Compositor|ObjectLines|ObjectLinesReference|LargeBuffers)\.'
 
 run_tsan() {
   local b start=$SECONDS start_cpu tbb t

@@ -26,6 +26,9 @@ std::string read_whole(const std::string& path, Bytes& out) {
     const auto size = std::filesystem::is_regular_file(path, ec) ? std::filesystem::file_size(path, ec) : 0;
     if (!ec && size > 0) {
         out.reserve(size);
+        // The storage is malloc's (tinygltf takes a std::vector): its aligned
+        // 2 MiB pages go on huge pages, the rest is faulted in in one call.
+        advise_huge_pages(out.data(), size);
         if (size >= kPrefaultFromBytes) prefault_pages(out.data(), size);
         out.resize(size);
         in.read(reinterpret_cast<char*>(out.data()), std::streamsize(size));

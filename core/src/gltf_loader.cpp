@@ -314,7 +314,7 @@ private:
     // Every element of a float VEC3 accessor (POSITION, NORMAL), appended to
     // `out`: one 12-byte copy each, with no per-component type switch (that
     // switch was most of a 201k-vertex mesh's load).
-    static void append_vec3s(const Elements& e, std::vector<Vec3>& out) {
+    static void append_vec3s(const Elements& e, MeshVector<Vec3>& out) {
         reserve_prefaulted(out, out.size() + e.count);
         if (!e.data) {
             out.resize(out.size() + e.count, Vec3(0.0f));  // no bufferView: zeros, as the spec says
@@ -330,7 +330,7 @@ private:
     // Every index of an index accessor, appended to `out`, each below `vertices`.
     template <typename Index>
     void append_indices(const Elements& e, size_t vertices, const std::string& place,
-                        std::vector<uint32_t>& out) const {
+                        MeshVector<uint32_t>& out) const {
         for (size_t i = 0; i < e.count; ++i) {
             Index index;
             std::memcpy(&index, e.data + i * e.stride, sizeof index);
@@ -389,7 +389,7 @@ private:
             reserve_prefaulted(mesh.uvs, n);
             for (size_t i = 0; i < n; ++i) mesh.uvs.emplace_back(component(uvs, i, 0), component(uvs, i, 1));
         }
-        std::vector<uint32_t> order;
+        MeshVector<uint32_t> order;
         if (primitive.indices >= 0) {
             const Elements indices = elements(primitive.indices, place + ".indices", TINYGLTF_TYPE_SCALAR,
                                               {TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT,

@@ -34,7 +34,7 @@ float corner_angle(const Vec3& e1, const Vec3& e2) {
 // entry), then normalizes; a vertex with no usable triangle keeps (0, 0, 0).
 // With `wanted`, only triangles with a wanted corner are visited (the atan2
 // per corner is most of the cost) and only wanted vertices are summed.
-void angle_weighted_sums(const std::vector<Vec3>& positions, const std::vector<uint32_t>& indices,
+void angle_weighted_sums(const MeshVector<Vec3>& positions, const MeshVector<uint32_t>& indices,
                          const std::vector<uint8_t>* wanted, Vec3* sum) {
     const size_t n = positions.size();
     for (size_t t = 0; t + 2 < indices.size(); t += 3) {
@@ -64,9 +64,8 @@ Vec3 usable_normal(const Vec3& computed) { return computed == Vec3(0.0f) ? Vec3(
 
 }  // namespace
 
-std::vector<Vec3> angle_weighted_normals(const std::vector<Vec3>& positions,
-                                         const std::vector<uint32_t>& indices) {
-    std::vector<Vec3> sum(positions.size(), Vec3(0.0f));
+MeshVector<Vec3> angle_weighted_normals(const MeshVector<Vec3>& positions, const MeshVector<uint32_t>& indices) {
+    MeshVector<Vec3> sum(positions.size(), Vec3(0.0f));
     angle_weighted_sums(positions, indices, nullptr, sum.data());
     return sum;
 }
@@ -135,7 +134,7 @@ MeshCleanup finalize_mesh(Mesh& mesh) {
         }
     }
     if (!unusable.empty()) {
-        std::vector<Vec3, PixelAllocator<Vec3>> computed(n, Vec3(0.0f));
+        MeshVector<Vec3> computed(n, Vec3(0.0f));
         angle_weighted_sums(mesh.positions, mesh.indices, &unusable, computed.data());
         for (size_t v = 0; v < n; ++v)
             if (unusable[v]) mesh.normals[v] = usable_normal(computed[v]);

@@ -83,7 +83,8 @@ Scene load_obj(const std::string& path) {
     std::vector<Vec2> uvs;
     std::unordered_map<Corner, uint32_t, CornerHash> corner_index;
     std::vector<Corner> corners;  // one per output vertex
-    std::vector<uint32_t> indices, polygon;
+    MeshVector<uint32_t> indices;
+    std::vector<uint32_t> polygon;
     size_t line = 0;
     for (size_t pos = 0; pos < bytes.size();) {
         size_t end = bytes.find('\n', pos);

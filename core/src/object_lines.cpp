@@ -44,9 +44,12 @@ namespace {
 // Mesh topology, cached by content.
 
 // Arrays of a mesh's size, on huge pages where large: first touches of fresh
-// 4 KiB pages cost more than the work on them here (image.h's PixelAllocator).
+// 4 KiB pages cost more than the work on them here (scene.h). `MeshArray(n)`
+// and `resize(n)` leave the values unset (a filling value still fills): every
+// array sized so is written whole before it is read, and zeroing them first
+// was a serial pass over 20 MB of a 201k-triangle mesh's first frame.
 template <typename T>
-using MeshArray = std::vector<T, PixelAllocator<T>>;
+using MeshArray = std::vector<T, UninitializedPixelAllocator<T>>;
 
 // What a mesh's positions and indices hash to, with their sizes.
 struct MeshKey {
@@ -122,7 +125,7 @@ struct ViewGeometry {
     bool has_normals = false;
     MeshArray<DVec3> points;  // welded vertex -> camera space
     MeshArray<uint8_t> face;  // kFaceValid | kFaceFront
-    MeshArray<DVec3> normal;  // per triangle, when has_normals
+    MeshArray<DVec3> normal;  // per triangle, when has_normals (set on valid faces only)
 
     bool shows(const DMat4& m, bool persp) const { return valid && persp == perspective && m == to_camera; }
     size_t bytes() const {

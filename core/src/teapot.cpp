@@ -245,7 +245,7 @@ Mesh make_teapot_mesh(int divisions) {
     divisions = std::max(divisions, 1);
     const int n = divisions;
     Welder welder;
-    std::vector<uint32_t> indices;
+    MeshVector<uint32_t> indices;
     std::vector<uint32_t> grid(size_t(n + 1) * size_t(n + 1));
     for (const auto& patch : kPatches) {
         DVec control[4][4];

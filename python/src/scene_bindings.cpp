@@ -120,7 +120,7 @@ Filter parse_filter(const std::string& s) {
 // A read-only view of a mesh array; its base keeps the scene alive. Meshes
 // are not edited from Python (normals and cleanup would go stale).
 template <typename Elem>
-py::array mesh_view(const ScenePtr& scene, const std::vector<Elem>& data, py::ssize_t columns, py::dtype dtype) {
+py::array mesh_view(const ScenePtr& scene, const MeshVector<Elem>& data, py::ssize_t columns, py::dtype dtype) {
     auto* holder = new ScenePtr(scene);
     py::capsule base(holder, [](void* p) { delete static_cast<ScenePtr*>(p); });
     const py::ssize_t item = py::ssize_t(sizeof(Elem)) / columns;

@@ -118,7 +118,7 @@ TEST(Ply, AsciiQuadAndTriangleWithNormalsAndUvs) {
     const Mesh& m = s.meshes[0];
     ASSERT_EQ(m.positions.size(), 5u);
     // The quad (0 1 2 3) becomes a fan of two; the triangle stays one.
-    EXPECT_EQ(m.indices, (std::vector<uint32_t>{0, 1, 2, 0, 2, 3, 1, 4, 2}));
+    EXPECT_EQ(m.indices, (MeshVector<uint32_t>{0, 1, 2, 0, 2, 3, 1, 4, 2}));
     // The file's normal (0, 0, 2) is renormalized.
     expect_vec3_near(m.normals[0], Vec3(0, 0, 1), 1e-6f);
     // s, t are read as uvs, t flipped to toonkit's top-left origin.

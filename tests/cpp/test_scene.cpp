@@ -72,8 +72,8 @@ TEST(Normals, AngleWeightedFanHandComputed) {
     // 90 deg, normal +Z; (O, Z, X+Z) in the XZ plane, corner angle 45 deg,
     // normal +Y. Both have area 1/2, so area weighting would give (0, 1, 1);
     // angle weighting gives (0, pi/4, pi/2) ~ (0, 1, 2) / sqrt(5).
-    const std::vector<Vec3> p = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1, 0, 1}};
-    const std::vector<uint32_t> idx = {0, 1, 2, 0, 3, 4};
+    const MeshVector<Vec3> p = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1, 0, 1}};
+    const MeshVector<uint32_t> idx = {0, 1, 2, 0, 3, 4};
     const auto n = angle_weighted_normals(p, idx);
     expect_vec3_near(n[0], Vec3(0.0f, 1.0f, 2.0f) / std::sqrt(5.0f), 1e-6f);
     expect_vec3_near(n[2], Vec3(0, 0, 1), 1e-6f);  // only in the first triangle
@@ -83,9 +83,9 @@ TEST(Normals, AngleWeightedFanHandComputed) {
 }
 
 TEST(Normals, IgnoresOutOfRangeAndDegenerateTriangles) {
-    const std::vector<Vec3> p = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {2, 0, 0}};
+    const MeshVector<Vec3> p = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {2, 0, 0}};
     // (0, 1, 3) is collinear: its face normal is noise and must not vote.
-    const std::vector<uint32_t> idx = {0, 1, 2, 0, 1, 3, 0, 1, 9};
+    const MeshVector<uint32_t> idx = {0, 1, 2, 0, 1, 3, 0, 1, 9};
     const auto n = angle_weighted_normals(p, idx);
     expect_vec3_near(n[0], Vec3(0, 0, 1), 1e-6f);
     expect_vec3_near(n[1], Vec3(0, 0, 1), 1e-6f);
@@ -107,8 +107,8 @@ TEST(FinalizeMesh, DropsBadTrianglesAndCountsThem) {
     EXPECT_EQ(r.dropped_out_of_range, 1u);
     EXPECT_EQ(r.dropped_degenerate, 3u);
     ASSERT_EQ(m.triangle_count(), 1u);
-    EXPECT_EQ(m.indices, (std::vector<uint32_t>{0, 1, 2}));
-    EXPECT_EQ(m.triangle_materials, (std::vector<uint32_t>{5}));
+    EXPECT_EQ(m.indices, (MeshVector<uint32_t>{0, 1, 2}));
+    EXPECT_EQ(m.triangle_materials, (MeshVector<uint32_t>{5}));
     EXPECT_EQ(r.normals_computed, 5u);
     for (const Vec3& n : m.normals) {
         EXPECT_TRUE(is_finite(n));

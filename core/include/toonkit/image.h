@@ -35,6 +35,17 @@ inline void prefault_pages(void* p, size_t bytes) {
     if (end > begin) madvise(reinterpret_cast<void*>(begin), end - begin, MADV_POPULATE_WRITE);
 }
 
+// Marks for transparent huge pages the whole 2 MiB pages inside
+// [p, p + bytes), before they are touched: for storage that cannot come from
+// allocate_large_buffer (a std::vector another library fills), so that most
+// of it is faulted in 2 MiB at a time. A hint, like prefault_pages.
+inline void advise_huge_pages(void* p, size_t bytes) {
+    constexpr uintptr_t kHuge = uintptr_t(2) << 20;
+    const uintptr_t begin = (reinterpret_cast<uintptr_t>(p) + kHuge - 1) & ~(kHuge - 1);
+    const uintptr_t end = (reinterpret_cast<uintptr_t>(p) + bytes) & ~(kHuge - 1);
+    if (end > begin) madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
+}
+
 // v.reserve(n), with the new storage's pages faulted in by one call when it
 // is large: for arrays of a mesh's size, written once (loaders, normals).
 template <typename T, typename A>
@@ -43,20 +54,26 @@ void reserve_prefaulted(std::vector<T, A>& v, size_t n) {
     if (v.capacity() * sizeof(T) >= kPrefaultFromBytes) prefault_pages(v.data(), v.capacity() * sizeof(T));
 }
 
-// Allocator of pixel buffers. A 1920x1080 G-buffer is some fifteen 8 MB
-// planes; their first touch costs a page fault per 4 KiB page, and on this
-// kind of virtual machine a fault costs some 12 us: a fresh process touching
-// 64 MB took 210 ms in 4 KiB pages, 127-166 ms prefaulted in one call and
-// 6 ms in 2 MiB pages (measured here). So buffers of 1 MiB or more are
-// aligned to 2 MiB, rounded up to whole 2 MiB and marked for transparent huge
-// pages (a 640x480 plane of 1.2 MB then takes 2 MiB); buffers from 64 KiB are
-// prefaulted by the kernel in one call. Both are hints: without them it still
-// works.
+// Buffers of kPrefaultFromBytes or more (pixel planes, a mesh's working
+// arrays): from one region of address space on transparent huge pages,
+// first fit in 64 KiB granules, so that they pack and memory given back is
+// reused already faulted in (core/src/large_buffers.h says why: first
+// touches of fresh pages here cost more than a frame's own passes). Never
+// null: throws std::bad_alloc. Where the region has no room, the C library's.
+void* allocate_large_buffer(size_t bytes);
+// Gives back what allocate_large_buffer(bytes) returned.
+void free_large_buffer(void* p, size_t bytes) noexcept;
+
+// Allocator of pixel buffers and of the arrays of a mesh's size. A 1920x1080
+// G-buffer is some fifteen 8 MB planes; their first touch costs a page fault
+// per 4 KiB page, and on this kind of virtual machine a fault costs some
+// 12 us: a fresh process touching 64 MB took 210 ms in 4 KiB pages,
+// 127-166 ms prefaulted in one call and 6 ms in 2 MiB pages (measured here).
+// So anything from kPrefaultFromBytes comes from allocate_large_buffer, on
+// huge pages; smaller ones from malloc.
 template <typename T>
 struct PixelAllocator {
     using value_type = T;
-    static constexpr size_t kHugePage = size_t(2) << 20;
-    static constexpr size_t kHugeFrom = size_t(1) << 20;
 
     PixelAllocator() = default;
     template <typename U>
@@ -64,19 +81,17 @@ struct PixelAllocator {
 
     T* allocate(size_t n) {
         const size_t bytes = n * sizeof(T);
-        if (bytes < kHugeFrom) {
-            void* p = std::malloc(bytes ? bytes : 1);
-            if (!p) throw std::bad_alloc();
-            if (bytes >= kPrefaultFromBytes) prefault_pages(p, bytes);
-            return static_cast<T*>(p);
-        }
-        const size_t rounded = (bytes + kHugePage - 1) & ~(kHugePage - 1);
-        void* p = std::aligned_alloc(kHugePage, rounded);
+        if (bytes >= kPrefaultFromBytes) return static_cast<T*>(allocate_large_buffer(bytes));
+        void* p = std::malloc(bytes ? bytes : 1);
         if (!p) throw std::bad_alloc();
-        madvise(p, rounded, MADV_HUGEPAGE);
         return static_cast<T*>(p);
     }
-    void deallocate(T* p, size_t) { std::free(p); }
+    void deallocate(T* p, size_t n) {
+        if (n * sizeof(T) >= kPrefaultFromBytes)
+            free_large_buffer(p, n * sizeof(T));
+        else
+            std::free(p);
+    }
     template <typename U>
     bool operator==(const PixelAllocator<U>&) const { return true; }
     template <typename U>

@@ -41,8 +41,9 @@ namespace toonkit {
 // Bumped whenever anything a plugin sees changes layout: the types in this
 // header and the ones it includes. 2: PassReport carries signed_fill;
 // 4: ParamType::Path; 5: RasterStats carries per-tile depth ranges and the
-// passes' times.
-constexpr uint32_t kPluginAbiVersion = 5;
+// passes' times; 6: large pixel buffers come from allocate_large_buffer and
+// go back to free_large_buffer (image.h), not malloc and free.
+constexpr uint32_t kPluginAbiVersion = 6;
 
 enum class PluginKind { Shader, Edge };
 const char* to_string(PluginKind kind);

@@ -17,15 +17,21 @@
 
 namespace toonkit {
 
+// An array of a mesh's size: a std::vector whose storage, when large, is on
+// huge pages (PixelAllocator, image.h). A 201k-triangle mesh's arrays are
+// 7 MB: in 4 KiB pages their first touches cost more than filling them.
+template <typename T>
+using MeshVector = std::vector<T, PixelAllocator<T>>;
+
 struct Mesh {
     std::string name;
-    std::vector<Vec3> positions;
-    std::vector<Vec3> normals;    // one per position; filled by finalize() when absent
-    std::vector<Vec2> uvs;        // one per position, or empty
-    std::vector<uint32_t> indices;  // three per triangle
+    MeshVector<Vec3> positions;
+    MeshVector<Vec3> normals;    // one per position; filled by finalize() when absent
+    MeshVector<Vec2> uvs;        // one per position, or empty
+    MeshVector<uint32_t> indices;  // three per triangle
     // Per-triangle material slot (index into Scene::materials); empty means
     // every triangle uses Instance::material.
-    std::vector<uint32_t> triangle_materials;
+    MeshVector<uint32_t> triangle_materials;
 
     size_t triangle_count() const { return indices.size() / 3; }
 };
@@ -42,8 +48,7 @@ struct MeshCleanup {
 };
 MeshCleanup finalize_mesh(Mesh& mesh);
 // Angle-weighted vertex normals of the mesh's triangles.
-std::vector<Vec3> angle_weighted_normals(const std::vector<Vec3>& positions,
-                                         const std::vector<uint32_t>& indices);
+MeshVector<Vec3> angle_weighted_normals(const MeshVector<Vec3>& positions, const MeshVector<uint32_t>& indices);
 
 enum class Wrap { Repeat, ClampToEdge, MirroredRepeat };
 enum class Filter { Linear, Nearest };
