@@ -8,8 +8,11 @@
 #include "toonkit/registry.h"
 #include "toonkit/svg.h"
 
+#include <tbb/global_control.h>
+
 #include <chrono>
 #include <iostream>
+#include <optional>
 
 namespace toonkit::cli {
 
@@ -28,6 +31,11 @@ int run_render(const RenderArgs& args) {
         throw Error("--png-bits: " + std::to_string(args.png_bits) + " must be 8 or 16");
     if (args.png_compression < 0 || args.png_compression > 9)
         throw Error("--png-compression: " + std::to_string(args.png_compression) + " must be in 0..9");
+
+    // --threads bounds every stage of the command, the load and the write
+    // included, not only render()'s.
+    std::optional<tbb::global_control> thread_limit;
+    if (args.threads > 0) thread_limit.emplace(tbb::global_control::max_allowed_parallelism, size_t(args.threads));
 
     auto t0 = Clock::now();
     Scene scene = args.scene.empty() ? make_teapot_scene() : load_scene(args.scene);

@@ -16,6 +16,9 @@
 #include <OpenEXR/ImfOutputFile.h>
 #include <OpenEXR/ImfThreading.h>
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <atomic>
 #include <cctype>
@@ -167,23 +170,27 @@ std::vector<T, UninitializedPixelAllocator<T>> quantize(const ImageRGBA& image, 
     std::vector<T, UninitializedPixelAllocator<T>> out(size_t(image.width()) * image.height() * channels);
     const float* src = image.data();
     const size_t n = size_t(image.width()) * image.height();
-    if constexpr (sizeof(T) == 1) {
-        if (!signed_values) {
-            const Srgb8Table& srgb8 = Srgb8Table::get();
-            for (size_t p = 0; p < n; ++p) {
-                for (int c = 0; c < 3; ++c) out[p * channels + c] = srgb8(src[p * 4 + c]);
-                if (channels == 4) out[p * 4 + 3] = code(clamp01(src[p * 4 + 3]));
+    // In parallel over runs of pixels: on a 640x480 frame this was a third of
+    // the PNG write, on the critical path of a one-frame command.
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 16384), [&](const tbb::blocked_range<size_t>& r) {
+        if constexpr (sizeof(T) == 1) {
+            if (!signed_values) {
+                const Srgb8Table& srgb8 = Srgb8Table::get();
+                for (size_t p = r.begin(); p != r.end(); ++p) {
+                    for (int c = 0; c < 3; ++c) out[p * channels + c] = srgb8(src[p * 4 + c]);
+                    if (channels == 4) out[p * 4 + 3] = code(clamp01(src[p * 4 + 3]));
+                }
+                return;
             }
-            return out;
         }
-    }
-    for (size_t p = 0; p < n; ++p) {
-        for (int c = 0; c < channels; ++c) {
-            const float v = src[p * 4 + c];
-            out[p * channels + c] =
-                code(c == 3 ? clamp01(v) : signed_values ? clamp01(0.5f + 0.5f * v) : linear_to_srgb(v));
+        for (size_t p = r.begin(); p != r.end(); ++p) {
+            for (int c = 0; c < channels; ++c) {
+                const float v = src[p * 4 + c];
+                out[p * channels + c] =
+                    code(c == 3 ? clamp01(v) : signed_values ? clamp01(0.5f + 0.5f * v) : linear_to_srgb(v));
+            }
         }
-    }
+    });
     return out;
 }
 

@@ -360,8 +360,10 @@ struct TileResult {
 // A frame's working memory. Kept between frames (ScratchPool): on a fresh
 // allocation every page costs a fault on first touch, which here took longer
 // than the passes themselves.
+// Arrays sized with resize() are written whole before they are read, so
+// they are not zeroed first (UninitializedPixelAllocator).
 struct Scratch {
-    std::vector<ClipVertex, PixelAllocator<ClipVertex>> vertices;
+    std::vector<ClipVertex, UninitializedPixelAllocator<ClipVertex>> vertices;
     std::vector<ChunkResult> chunks;
     // The chunks' slices (ChunkTriangles), half a chunk's triangles each.
     std::vector<ScreenTriangle, UninitializedPixelAllocator<ScreenTriangle>> triangle_arena;
@@ -370,7 +372,7 @@ struct Scratch {
     // its triangles from one stretch of memory (pointers into the chunks
     // instead: binning 2.4 -> 1.4 ms, the tile pass 20.1 -> 23.8 ms, on the
     // 871k dragon at 1080p).
-    std::vector<ScreenTriangle, PixelAllocator<ScreenTriangle>> bins;
+    std::vector<ScreenTriangle, UninitializedPixelAllocator<ScreenTriangle>> bins;
     std::vector<size_t> bin_start;
     std::vector<uint32_t, PixelAllocator<uint32_t>> cursor;  // per (chunk, tile)
     std::vector<TileResult> tile_results;
@@ -481,11 +483,11 @@ private:
     double m_guard = 1;
     std::vector<InstanceSetup> m_instances;
     size_t m_triangle_count = 0;
-    std::vector<ClipVertex, PixelAllocator<ClipVertex>>& m_vertices;
+    std::vector<ClipVertex, UninitializedPixelAllocator<ClipVertex>>& m_vertices;
     std::vector<ChunkResult>& m_chunks;
     std::vector<ScreenTriangle, UninitializedPixelAllocator<ScreenTriangle>>& m_triangle_arena;
     CornerTable& m_corners;
-    std::vector<ScreenTriangle, PixelAllocator<ScreenTriangle>>& m_bins;  // tile after tile
+    std::vector<ScreenTriangle, UninitializedPixelAllocator<ScreenTriangle>>& m_bins;  // tile after tile
     std::vector<size_t>& m_bin_start;              // tiles + 1 offsets into m_bins
     std::vector<uint32_t, PixelAllocator<uint32_t>>& m_cursor;
     std::vector<TileResult>& m_tile_results;
