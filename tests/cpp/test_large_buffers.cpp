@@ -146,7 +146,7 @@ TEST(LargeBuffers, ConcurrentBuffersNeverOverlap) {
 TEST(LargeBuffers, MeshAndPixelVectorsUseTheProcessRegion) {
     LargeBufferRegion& region = large_buffer_region();
     MeshVector<Vec3> big(100000, Vec3(1.0f));  // 1.2 MB
-    MeshVector<uint32_t> small(100, 3u);        // under kPrefaultFromBytes: malloc's
+    MeshVector<uint32_t> small(100, 3u);        // under kLargeBufferFromBytes: malloc's
     if (region.valid()) {
         EXPECT_TRUE(region.owns(big.data()));
         EXPECT_FALSE(region.owns(small.data()));

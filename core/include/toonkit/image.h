@@ -54,7 +54,11 @@ void reserve_prefaulted(std::vector<T, A>& v, size_t n) {
     if (v.capacity() * sizeof(T) >= kPrefaultFromBytes) prefault_pages(v.data(), v.capacity() * sizeof(T));
 }
 
-// Buffers of kPrefaultFromBytes or more (pixel planes, a mesh's working
+// From this size on, buffers (pixel planes, a mesh's arrays) come from
+// allocate_large_buffer; below it, from malloc.
+inline constexpr size_t kLargeBufferFromBytes = size_t(64) << 10;
+
+// Buffers of kLargeBufferFromBytes or more (pixel planes, a mesh's working
 // arrays): from one region of address space on transparent huge pages,
 // first fit in 64 KiB granules, so that they pack and memory given back is
 // reused already faulted in (core/src/large_buffers.h says why: first
@@ -69,8 +73,8 @@ void free_large_buffer(void* p, size_t bytes) noexcept;
 // per 4 KiB page, and on this kind of virtual machine a fault costs some
 // 12 us: a fresh process touching 64 MB took 210 ms in 4 KiB pages,
 // 127-166 ms prefaulted in one call and 6 ms in 2 MiB pages (measured here).
-// So anything from kPrefaultFromBytes comes from allocate_large_buffer, on
-// huge pages; smaller ones from malloc.
+// So anything from kLargeBufferFromBytes comes from allocate_large_buffer,
+// on huge pages; smaller ones from malloc.
 template <typename T>
 struct PixelAllocator {
     using value_type = T;
@@ -81,13 +85,13 @@ struct PixelAllocator {
 
     T* allocate(size_t n) {
         const size_t bytes = n * sizeof(T);
-        if (bytes >= kPrefaultFromBytes) return static_cast<T*>(allocate_large_buffer(bytes));
+        if (bytes >= kLargeBufferFromBytes) return static_cast<T*>(allocate_large_buffer(bytes));
         void* p = std::malloc(bytes ? bytes : 1);
         if (!p) throw std::bad_alloc();
         return static_cast<T*>(p);
     }
     void deallocate(T* p, size_t n) {
-        if (n * sizeof(T) >= kPrefaultFromBytes)
+        if (n * sizeof(T) >= kLargeBufferFromBytes)
             free_large_buffer(p, n * sizeof(T));
         else
             std::free(p);
