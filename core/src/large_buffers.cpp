@@ -16,6 +16,8 @@ namespace toonkit {
 namespace {
 
 constexpr size_t kHugePage = size_t(2) << 20;
+// Outside the region, buffers from this size go on huge pages of their own.
+constexpr size_t kOwnHugePagesFrom = size_t(1) << 20;
 
 size_t round_up(size_t n, size_t to) { return (n + to - 1) / to * to; }
 
@@ -131,7 +133,7 @@ void* allocate_large_buffer(size_t bytes) {
     if (void* p = large_buffer_region().allocate(bytes)) return p;
     // No region (or no room in it): the C library's memory, 2 MiB-aligned
     // and marked for huge pages when large, faulted in in one call when not.
-    if (bytes >= kHugePage / 2) {
+    if (bytes >= kOwnHugePagesFrom) {
         const size_t rounded = round_up(bytes, kHugePage);
         void* p = std::aligned_alloc(kHugePage, rounded);
         if (!p) throw std::bad_alloc();
