@@ -12,6 +12,10 @@ target_link_libraries(toonkit
   PRIVATE OpenEXR::OpenEXR PNG::PNG TBB::tbb TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json
           Threads::Threads ${CMAKE_DL_LIBS})
 target_compile_definitions(toonkit PUBLIC GLM_FORCE_XYZW_ONLY)
+# The same expression gives the same bits wherever it is inlined, also when
+# the build targets a processor with FMA (-march=...): the rasterizer relies
+# on it (raster.cpp, clip_position).
+target_compile_options(toonkit PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-ffp-contract=off>)
 set_target_properties(toonkit PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
   EXPORT_NAME toonkit)
 install(TARGETS toonkit EXPORT toonkitTargets

@@ -1,17 +1,20 @@
 // raster.cpp: the tiled G-buffer rasterizer (design in toonkit/raster.h).
 //
-// Four passes, each parallel and each independent of the thread count:
+// Four passes, each parallel (but the third) and each independent of the
+// thread count:
 //   1. vertices: every instance's vertices to clip space, once per instance;
 //   2. setup: triangles in fixed chunks -> clipped, culled, snapped screen
-//      triangles (24.8 fixed point), kept in submission order per chunk and
-//      counted per (chunk, tile);
-//   3. binning: the counts become prefix-sum offsets and the triangles are
-//      copied there, so every tile's list is contiguous and in submission order;
+//      triangles (24.8 fixed point), counted per (chunk, tile) and sorted by
+//      tile into the chunk's bins, in submission order within a tile;
+//   3. binning: every tile's list of ranges, one per chunk with triangles
+//      there, in chunk order, so a tile sees its triangles in submission order;
 //   4. tiles: coverage and depth into a tile-local visibility buffer (which
 //      triangle, which perspective-correct barycentrics), then the requested
 //      channels are computed once per covered pixel, never for hidden surfaces,
 //      into tile-local buffers written out to the planes one plane at a time
 //      (background included: the planes are reused with stale contents).
+//      Runs of tiles no triangle reaches get their background in one span
+//      per row and plane (fill_empty_tiles).
 // Every buffer a frame needs is kept for the next one (Scratch, and the
 // planes through GBuffer::add_group_for_overwrite): on this kind of machine a
 // fresh page costs more on first touch than the passes spend on it.
@@ -161,7 +164,14 @@ struct ScreenTriangle {
     uint16_t box[4];    // pixel_box clamped to the image: x0, y0, x1, y1 (inclusive)
     uint8_t flip;       // back face of a double-sided material: negate the normal
     uint8_t swapped;    // unclipped: corners 1 and 2 are the mesh's 2 and 1
+    uint8_t small;      // spans at most kSmallSpan pixel centres each way (cover_small)
 };
+
+// A triangle whose pixel box spans at most this many pixel centres each way
+// is at most kSmallSpan + 1 pixels (2^12 subpixels) wide and high, so its edge
+// functions over its box, four pixels at a time, stay below 2^26 in magnitude:
+// cover_small can step them in 32-bit lanes exactly.
+constexpr int kSmallSpan = 15;
 
 using CornerTable = tbb::concurrent_vector<std::array<Vec3, 3>>;
 
@@ -213,40 +223,44 @@ struct EdgeFunctions {
     }
 };
 
-// A chunk's screen triangles in submission order: the first ones in the
-// chunk's slice of the frame's triangle arena, the rest (a chunk where more
-// than half survive culling) in `overflow`. The arena is one allocation in
-// 2 MiB pages for every chunk: a vector per chunk, grown by doubling in
-// 4 KiB pages, took 60% of a first frame's page faults (some 1,600 on the
-// 201k dragon, about 12 us each on this VM).
-class ChunkTriangles {
+// The screen triangles setup emits for one chunk, in submission order, before
+// they are sorted by tile into the chunk's bins. One per thread, kept (and
+// in cache) from chunk to chunk.
+class StagedTriangles {
 public:
-    void reset(ScreenTriangle* slice, size_t capacity) {
-        m_slice = slice;
-        m_capacity = capacity;
-        m_size = 0;
-        m_overflow.clear();
-    }
+    void clear() { m_size = 0; }
+    // Every member of the triangle is assigned by the caller.
     ScreenTriangle& emplace_back() {
-        if (m_size < m_capacity) return *new (m_slice + m_size++) ScreenTriangle();
-        return m_overflow.emplace_back();
+        if (m_size == m_triangles.size()) m_triangles.resize(std::max<size_t>(1024, 2 * m_size));
+        return m_triangles[m_size++];
     }
-    template <typename F>
-    void for_each(F&& fn) const {
-        for (size_t i = 0; i < m_size; ++i) fn(m_slice[i]);
-        for (const ScreenTriangle& t : m_overflow) fn(t);
-    }
+    const ScreenTriangle* begin() const { return m_triangles.data(); }
+    const ScreenTriangle* end() const { return m_triangles.data() + m_size; }
 
 private:
-    ScreenTriangle* m_slice = nullptr;
-    size_t m_capacity = 0, m_size = 0;
-    std::vector<ScreenTriangle> m_overflow;
+    std::vector<ScreenTriangle, UninitializedPixelAllocator<ScreenTriangle>> m_triangles;
+    size_t m_size = 0;
 };
 
+// A chunk's triangles sorted by tile (tile after tile, in submission order
+// within a tile), read by the tile pass where they are: copying every tile's
+// triangles into one array took a tenth of the frame.
+using ChunkBins = std::vector<ScreenTriangle, UninitializedPixelAllocator<ScreenTriangle>>;
+
 struct ChunkResult {
-    ChunkTriangles triangles;
-    uint32_t* tile_counts = nullptr;  // this chunk's row of the (chunk, tile) counts
+    StagedTriangles* triangles = nullptr;  // while setup runs: the thread's staging
+    ChunkBins bins;
+    // This chunk's row of the (chunk, tile) table: during setup, how many of
+    // its triangles reach each tile; after it, where each tile's end in `bins`
+    // (a tile's start is the previous tile's end, or 0).
+    uint32_t* tile_ends = nullptr;
     size_t culled = 0, clipped = 0, outside = 0;
+};
+
+// Some of a tile's triangles: a run of one chunk's bins.
+struct TileRange {
+    const ScreenTriangle* first;
+    uint32_t count;
 };
 
 // The planes a tile writes, null where the group was not requested.
@@ -284,7 +298,7 @@ float background_of(int k) { return k == 0 ? std::numeric_limits<float>::infinit
 // keeps them apart here.
 struct TileChannels {
     static constexpr int kStride = kTileSize * kTileSize + 16;
-    float values[kChannelCount][kStride];
+    alignas(16) float values[kChannelCount][kStride];
 
     // `o` with each plane replaced by this tile's buffer for it (not
     // initialized: the tile pass writes every pixel of it).
@@ -299,17 +313,18 @@ struct TileChannels {
     }
 };
 
-// Copies n floats to a plane. Streaming stores where the row allows them:
+// Copies n floats to a plane. Streaming stores for the 16-byte aligned part:
 // the G-buffer is far larger than the caches, so reading its lines before
 // overwriting them (as ordinary stores do) would double the memory traffic.
 inline void store_row(float* dst, const float* src, int n) {
 #if defined(__SSE2__)
-    if ((reinterpret_cast<uintptr_t>(dst) & 15) == 0 && (n & 3) == 0) {
-        for (int i = 0; i < n; i += 4) _mm_stream_ps(dst + i, _mm_loadu_ps(src + i));
-        return;
-    }
-#endif
+    int i = 0;
+    for (; i < n && (reinterpret_cast<uintptr_t>(dst + i) & 15) != 0; ++i) dst[i] = src[i];
+    for (; i + 4 <= n; i += 4) _mm_stream_ps(dst + i, _mm_loadu_ps(src + i));
+    for (; i < n; ++i) dst[i] = src[i];
+#else
     std::memcpy(dst, src, size_t(n) * sizeof(float));
+#endif
 }
 
 // Streaming stores are weakly ordered: a tile fences its own before it is done.
@@ -322,14 +337,45 @@ inline void end_streaming() {
 // Sets n floats of a plane to `value`, with streaming stores like store_row.
 inline void fill_row(float* dst, float value, int n) {
 #if defined(__SSE2__)
-    if ((reinterpret_cast<uintptr_t>(dst) & 15) == 0 && (n & 3) == 0) {
-        const __m128 v = _mm_set1_ps(value);
-        for (int i = 0; i < n; i += 4) _mm_stream_ps(dst + i, v);
-        return;
-    }
-#endif
+    int i = 0;
+    for (; i < n && (reinterpret_cast<uintptr_t>(dst + i) & 15) != 0; ++i) dst[i] = value;
+    const __m128 v = _mm_set1_ps(value);
+    for (; i + 4 <= n; i += 4) _mm_stream_ps(dst + i, v);
+    for (; i < n; ++i) dst[i] = value;
+#else
     std::fill_n(dst, n, value);
+#endif
 }
+
+// A tile's visibility buffer: per pixel the nearest triangle so far (an index
+// into the tile's list of them), its depth and its perspective-correct barycentrics of
+// corners 1 and 2. The spare entries at the end let cover_small load and
+// store a stamp of two by two pixels from any pixel of the last row (the
+// lanes past the box are written back unchanged).
+struct TileVisibility {
+    static constexpr uint32_t kNone = UINT32_MAX;
+    static constexpr int kSize = kTileSize * kTileSize + kTileSize + 2;
+    alignas(16) float depth[kSize];
+    alignas(16) float u1[kSize];
+    alignas(16) float u2[kSize];
+    alignas(16) uint32_t visible[kSize];
+
+    void clear() {
+        std::fill(std::begin(depth), std::end(depth), std::numeric_limits<float>::infinity());
+        std::fill(std::begin(visible), std::end(visible), kNone);
+    }
+};
+
+// A tile's interpolated object-space normals, left for finish_normals.
+struct PendingNormals {
+    static constexpr uint32_t kNone = UINT32_MAX;
+    alignas(16) float x[kTileSize * kTileSize];
+    alignas(16) float y[kTileSize * kTileSize];
+    alignas(16) float z[kTileSize * kTileSize];
+    alignas(16) uint32_t instance[kTileSize * kTileSize];  // kNone: nothing pending (background, or done)
+
+    void clear() { std::fill(std::begin(instance), std::end(instance), kNone); }
+};
 
 Outputs outputs_of(GBuffer& g) {
     Outputs o;
@@ -365,17 +411,14 @@ struct TileResult {
 struct Scratch {
     std::vector<ClipVertex, UninitializedPixelAllocator<ClipVertex>> vertices;
     std::vector<ChunkResult> chunks;
-    // The chunks' slices (ChunkTriangles), half a chunk's triangles each.
-    std::vector<ScreenTriangle, UninitializedPixelAllocator<ScreenTriangle>> triangle_arena;
     CornerTable corners;
-    // Every tile's triangles, tile after tile, copied so that a tile reads
-    // its triangles from one stretch of memory (pointers into the chunks
-    // instead: binning 2.4 -> 1.4 ms, the tile pass 20.1 -> 23.8 ms, on the
-    // 871k dragon at 1080p).
-    std::vector<ScreenTriangle, UninitializedPixelAllocator<ScreenTriangle>> bins;
-    std::vector<size_t> bin_start;
-    std::vector<uint32_t, PixelAllocator<uint32_t>> cursor;  // per (chunk, tile)
+    // Every tile's ranges, tile after tile, in chunk order; a tile's are
+    // ranges[range_start[tile], range_start[tile + 1]).
+    std::vector<TileRange> ranges;
+    std::vector<size_t> range_start;
+    std::vector<uint32_t, PixelAllocator<uint32_t>> tile_ends;  // per (chunk, tile), ChunkResult::tile_ends
     std::vector<TileResult> tile_results;
+    std::vector<int> busy_tiles;  // the tiles some triangle reaches
 };
 
 // One Scratch per rasterization running at once, reused by later ones.
@@ -438,9 +481,9 @@ class Rasterizer {
 public:
     Rasterizer(const Scene& scene, const Camera& camera, const RasterOptions& options, Scratch& scratch)
         : m_scene(scene), m_options(options), m_view(camera, options.width, options.height),
-          m_vertices(scratch.vertices), m_chunks(scratch.chunks), m_triangle_arena(scratch.triangle_arena), m_corners(scratch.corners),
-          m_bins(scratch.bins), m_bin_start(scratch.bin_start), m_cursor(scratch.cursor),
-          m_tile_results(scratch.tile_results) {
+          m_vertices(scratch.vertices), m_chunks(scratch.chunks), m_corners(scratch.corners),
+          m_ranges(scratch.ranges), m_range_start(scratch.range_start), m_tile_ends(scratch.tile_ends),
+          m_tile_results(scratch.tile_results), m_busy_tiles(scratch.busy_tiles) {
         m_tiles_x = (options.width + kTileSize - 1) / kTileSize;
         m_tiles_y = (options.height + kTileSize - 1) / kTileSize;
         // The guard band keeps snapped coordinates below 2^27 subpixels, so
@@ -452,11 +495,13 @@ public:
 
 private:
     void prepare_instances();
-    // (clip x, clip y, view depth, clip w) of a mesh vertex. Out of line so
-    // that the transform pass and the clipper get the same bits (inlined
-    // copies could contract to FMA differently): a clipped triangle's
-    // unclipped corners must snap where its neighbours' do.
-    [[gnu::noinline]] glm::dvec4 clip_position(const InstanceSetup& inst, size_t vertex) const {
+    // (clip x, clip y, view depth, clip w) of a mesh vertex. The transform
+    // pass and the clipper must get the same bits from it (a clipped
+    // triangle's unclipped corners must snap where its neighbours' do), so
+    // libtoonkit is built with -ffp-contract=off: inlined copies cannot fuse
+    // a multiply and an add differently (core/CMakeLists.txt). Out of line,
+    // it cost the transform pass a third of its time.
+    glm::dvec4 clip_position(const InstanceSetup& inst, size_t vertex) const {
         return m_view.clip(DVec3(inst.object_to_camera * glm::dvec4(DVec3(inst.mesh->positions[vertex]), 1.0)));
     }
     void transform_vertices();
@@ -468,7 +513,13 @@ private:
                       ChunkResult& out, bool& culled);
     bool add_triangle(const SetupRun& run, uint32_t triangle, const ClipVertex* const v[3],
                       const std::array<Vec3, 3>* bary, ChunkResult& out);
+    void sort_by_tile(const StagedTriangles& staged, ChunkResult& out);
     void bin();
+    void fill_empty_tiles(int tile_row);
+    void write_normal(const InstanceSetup& inst, const ScreenTriangle& t, const Vec3* interpolated, const Outputs& o,
+                      size_t out) const;
+    void finish_normals(const PendingNormals& pending, const TileVisibility& vis, const ScreenTriangle* const* triangles,
+                        const Outputs& o, int rows) const;
     template <bool kPerspective>
     void rasterize_tile(int tile, TileResult& result);
     uint32_t material_of(const InstanceSetup& inst, uint32_t triangle) const {
@@ -485,12 +536,12 @@ private:
     size_t m_triangle_count = 0;
     std::vector<ClipVertex, UninitializedPixelAllocator<ClipVertex>>& m_vertices;
     std::vector<ChunkResult>& m_chunks;
-    std::vector<ScreenTriangle, UninitializedPixelAllocator<ScreenTriangle>>& m_triangle_arena;
     CornerTable& m_corners;
-    std::vector<ScreenTriangle, UninitializedPixelAllocator<ScreenTriangle>>& m_bins;  // tile after tile
-    std::vector<size_t>& m_bin_start;              // tiles + 1 offsets into m_bins
-    std::vector<uint32_t, PixelAllocator<uint32_t>>& m_cursor;
+    std::vector<TileRange>& m_ranges;
+    std::vector<size_t>& m_range_start;  // tiles + 1 offsets into m_ranges
+    std::vector<uint32_t, PixelAllocator<uint32_t>>& m_tile_ends;
     std::vector<TileResult>& m_tile_results;
+    std::vector<int>& m_busy_tiles;
     Outputs m_out;
 };
 
@@ -600,7 +651,7 @@ void Rasterizer::transform_vertices() {
 
     // Counter-clockwise: a negative area swaps corners 1 and 2.
     const int order[3] = {0, area < 0 ? 2 : 1, area < 0 ? 1 : 2};
-    ScreenTriangle& t = out.triangles.emplace_back();
+    ScreenTriangle& t = out.triangles->emplace_back();
     for (int k = 0; k < 3; ++k) {
         t.x[k] = v[order[k]]->fx;
         t.y[k] = v[order[k]]->fy;
@@ -611,6 +662,7 @@ void Rasterizer::transform_vertices() {
     std::copy_n(run.indices + size_t(triangle) * 3, 3, t.vertex);
     t.swapped = area < 0 ? 1 : 0;
     t.flip = front ? 0 : 1;
+    t.small = box.x1 - box.x0 < kSmallSpan && box.y1 - box.y0 < kSmallSpan;
     t.box[0] = uint16_t(bx0);
     t.box[1] = uint16_t(by0);
     t.box[2] = uint16_t(bx1);
@@ -620,7 +672,7 @@ void Rasterizer::transform_vertices() {
         const std::array<Vec3, 3> corners = {(*bary)[order[0]], (*bary)[order[1]], (*bary)[order[2]]};
         t.corners = int32_t(m_corners.push_back(corners) - m_corners.begin());
     }
-    uint32_t* const tile_counts = out.tile_counts;
+    uint32_t* const tile_counts = out.tile_ends;
     for_each_tile(t, run.tiles_x, [&](size_t tile) { ++tile_counts[tile]; });
     return true;
 }
@@ -759,6 +811,10 @@ void Rasterizer::emit_polygon(const SetupRun& run, uint32_t triangle, int count,
 }
 
 void Rasterizer::setup_chunk(size_t chunk, ChunkResult& out) {
+    // No nesting: setup_chunk waits on nothing, so a thread runs one at a time.
+    static thread_local StagedTriangles staging;
+    staging.clear();
+    out.triangles = &staging;
     const size_t begin = chunk * kChunkTriangles, end = std::min(begin + kChunkTriangles, m_triangle_count);
     // No reserve for every triangle: the lists are kept between frames and
     // grow to what survives culling (about a third of a closed mesh).
@@ -775,125 +831,398 @@ void Rasterizer::setup_chunk(size_t chunk, ChunkResult& out) {
                         uint32_t(run_end - inst.first_triangle), out);
         g = run_end;
     }
+    out.triangles = nullptr;
+    sort_by_tile(staging, out);
 }
 
-// Setup counted each chunk's triangles per tile; here the counts become
-// offsets (tile after tile, chunks in order within a tile) and the triangles
-// are copied there, so every tile's list is in submission order.
-void Rasterizer::bin() {
-    const size_t tiles = size_t(m_tiles_x) * m_tiles_y, chunks = m_chunks.size();
-    std::vector<uint32_t, PixelAllocator<uint32_t>>& cursor = m_cursor;
-    m_bin_start.assign(tiles + 1, 0);
+// Copies a triangle with streaming stores: the bins are read by the tile pass
+// only once setup is done with every chunk, from memory, so reading their
+// lines in before overwriting them (as ordinary stores do) is wasted traffic.
+// Successive triangles of a chunk mostly go to the same tile, one after the
+// other, so the write-combining buffers fill whole lines.
+inline void stream_copy(ScreenTriangle* dst, const ScreenTriangle& src) {
+#if defined(__SSE2__)
+    static_assert(sizeof(ScreenTriangle) % 8 == 0, "copied in 8-byte words");
+    long long words[sizeof(ScreenTriangle) / 8];
+    std::memcpy(words, &src, sizeof(words));
+    long long* const out = reinterpret_cast<long long*>(dst);
+    for (size_t k = 0; k < sizeof(words) / 8; ++k) _mm_stream_si64(out + k, words[k]);
+#else
+    *dst = src;
+#endif
+}
+
+// Copies a chunk's staged triangles into its bins, sorted by tile: the counts
+// become where each tile's triangles end.
+void Rasterizer::sort_by_tile(const StagedTriangles& staged, ChunkResult& out) {
+    const size_t tiles = size_t(m_tiles_x) * size_t(m_tiles_y);
+    uint32_t* const ends = out.tile_ends;
     size_t running = 0;
     for (size_t tile = 0; tile < tiles; ++tile) {
-        m_bin_start[tile] = running;
-        for (size_t c = 0; c < chunks; ++c) {
-            const size_t n = cursor[c * tiles + tile];
-            cursor[c * tiles + tile] = uint32_t(running);
-            running += n;
-        }
+        const uint32_t n = ends[tile];
+        ends[tile] = uint32_t(running);  // the tile's start, its end once the copy is done
+        running += n;
     }
-    m_bin_start[tiles] = running;
     if (running > UINT32_MAX)
-        throw Error(located(m_scene.source, "raster", "more than 2^32 triangle-tile pairs to bin"));
-    m_bins.resize(running);
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, chunks, 1), [&](const tbb::blocked_range<size_t>& r) {
-        for (size_t c = r.begin(); c != r.end(); ++c) {
-            uint32_t* at = cursor.data() + c * tiles;
-            m_chunks[c].triangles.for_each([&](const ScreenTriangle& t) {
-                for_each_tile(t, m_tiles_x, [&](size_t tile) { m_bins[at[tile]++] = t; });
-            });
-        }
-    });
+        throw Error(located(m_scene.source, "raster", "more than 2^32 triangle-tile pairs in a chunk of triangles"));
+    out.bins.resize(running);
+    ScreenTriangle* const bins = out.bins.data();
+    for (const ScreenTriangle& t : staged)
+        for_each_tile(t, m_tiles_x, [&](size_t tile) { stream_copy(bins + ends[tile]++, t); });
+    end_streaming();
 }
 
+// Every tile's ranges of triangles, one per chunk with triangles there, in
+// chunk order: so, in submission order.
+void Rasterizer::bin() {
+    const size_t tiles = size_t(m_tiles_x) * m_tiles_y, chunks = m_chunks.size();
+    m_ranges.clear();
+    m_range_start.assign(tiles + 1, 0);
+    for (size_t tile = 0; tile < tiles; ++tile) {
+        m_range_start[tile] = m_ranges.size();
+        for (size_t c = 0; c < chunks; ++c) {
+            const uint32_t* ends = m_chunks[c].tile_ends;
+            const uint32_t begin = tile == 0 ? 0 : ends[tile - 1], end = ends[tile];
+            if (end > begin) m_ranges.push_back({m_chunks[c].bins.data() + begin, end - begin});
+        }
+    }
+    m_range_start[tiles] = m_ranges.size();
+}
+
+// Depth and barycentrics at a covered pixel centre from its edge functions
+// l_i (bias added back); kept in one place so that cover and cover_small
+// (which does the same operations, in the same order, two pixels a lane
+// pair) give the same bits.
+template <bool kPerspective>
+struct PixelInterpolation {
+    double area, inv_area, zw0, zw1, zw2;
+
+    explicit PixelInterpolation(const ScreenTriangle& t)
+        : area(double(int64_t(t.x[1] - t.x[0]) * (t.y[2] - t.y[0]) - int64_t(t.y[1] - t.y[0]) * (t.x[2] - t.x[0]))),
+          inv_area(1.0 / area), zw0(t.zw[0]), zw1(t.zw[1]), zw2(t.zw[2]) {}
+
+    void at(double l0, double l1, double l2, double& z, double& b1, double& b2) const {
+        if constexpr (kPerspective) {
+            // 1/Z is affine in screen space; the corner weights l_i / w_i
+            // give the perspective-correct barycentrics.
+            const double q0 = l0 * zw0, q1 = l1 * zw1, q2 = l2 * zw2;
+            const double s = 1.0 / (q0 + q1 + q2);
+            z = area * s;
+            b1 = q1 * s;
+            b2 = q2 * s;
+        } else {
+            z = (l0 * zw0 + l1 * zw1 + l2 * zw2) * inv_area;
+            b1 = l1 * inv_area;
+            b2 = l2 * inv_area;
+        }
+    }
+#if defined(__SSE2__)
+    void at(__m128d l0, __m128d l1, __m128d l2, __m128d& z, __m128d& b1, __m128d& b2) const {
+        const __m128d w0 = _mm_set1_pd(zw0), w1 = _mm_set1_pd(zw1), w2 = _mm_set1_pd(zw2);
+        if constexpr (kPerspective) {
+            const __m128d q0 = _mm_mul_pd(l0, w0), q1 = _mm_mul_pd(l1, w1), q2 = _mm_mul_pd(l2, w2);
+            const __m128d s = _mm_div_pd(_mm_set1_pd(1.0), _mm_add_pd(_mm_add_pd(q0, q1), q2));
+            z = _mm_mul_pd(_mm_set1_pd(area), s);
+            b1 = _mm_mul_pd(q1, s);
+            b2 = _mm_mul_pd(q2, s);
+        } else {
+            const __m128d ia = _mm_set1_pd(inv_area);
+            z = _mm_mul_pd(_mm_add_pd(_mm_add_pd(_mm_mul_pd(l0, w0), _mm_mul_pd(l1, w1)), _mm_mul_pd(l2, w2)), ia);
+            b1 = _mm_mul_pd(l1, ia);
+            b2 = _mm_mul_pd(l2, ia);
+        }
+    }
+#endif
+};
+
+// Coverage and depth of triangle `t` (bins index `index`) over the pixels
+// [bx0, bx1] x [by0, by1] of the tile whose first pixel is (x0, y0), a pixel
+// at a time in 64-bit edge functions: any triangle the guard band admits.
+template <bool kPerspective>
+void cover(const ScreenTriangle& t, uint32_t index, int bx0, int by0, int bx1, int by1, int x0, int y0,
+           TileVisibility& vis) {
+    const EdgeFunctions edges(t.x, t.y, bx0, by0);
+    const int64_t* const bias = edges.bias;
+    int64_t row[3] = {edges.value[0], edges.value[1], edges.value[2]};
+    const PixelInterpolation<kPerspective> interpolate(t);
+    for (int y = by0; y <= by1; ++y) {
+        int64_t e0 = row[0], e1 = row[1], e2 = row[2];
+        const int base = (y - y0) * kTileSize - x0;
+        for (int x = bx0; x <= bx1; ++x) {
+            if ((e0 | e1 | e2) >= 0) {
+                double z, b1, b2;
+                interpolate.at(double(e0 + bias[0]), double(e1 + bias[1]), double(e2 + bias[2]), z, b1, b2);
+                const float zf = float(z);
+                const int p = base + x;
+                if (zf < vis.depth[p]) {  // strict: the first triangle submitted wins a tie
+                    vis.depth[p] = zf;
+                    vis.visible[p] = index;
+                    vis.u1[p] = float(b1);
+                    vis.u2[p] = float(b2);
+                }
+            }
+            e0 += edges.step_x[0];
+            e1 += edges.step_x[1];
+            e2 += edges.step_x[2];
+        }
+        row[0] += edges.step_y[0];
+        row[1] += edges.step_y[1];
+        row[2] += edges.step_y[2];
+    }
+}
+
+#if defined(__SSE2__)
+// cover for a small triangle (ScreenTriangle::small), in stamps of two by two
+// pixels, the four lanes of an SSE register, and without a branch inside a
+// stamp: a dense mesh's triangles cover a pixel or two of a box of at most two
+// by two (two thirds of the 871k dragon's at 1080p), and whether a given
+// centre is inside is a coin toss the branch predictor loses. The edge
+// functions fit in 32-bit lanes (see kSmallSpan); depth and barycentrics are
+// computed in double as cover does, so both give the same bits.
+template <bool kPerspective>
+[[gnu::always_inline]] inline void cover_small(const ScreenTriangle& t, uint32_t index, int bx0, int by0, int bx1,
+                                               int by1, int x0, int y0, TileVisibility& vis) {
+    const EdgeFunctions edges(t.x, t.y, bx0, by0);
+    const PixelInterpolation<kPerspective> interpolate(t);
+    // Lanes: (x, y), (x + 1, y), (x, y + 1), (x + 1, y + 1).
+    __m128i row[3], step2_x[3], step2_y[3], bias[3];
+    for (int e = 0; e < 3; ++e) {
+        const int32_t sx = int32_t(edges.step_x[e]), sy = int32_t(edges.step_y[e]);
+        row[e] = _mm_add_epi32(_mm_set1_epi32(int32_t(edges.value[e])), _mm_setr_epi32(0, sx, sy, sx + sy));
+        step2_x[e] = _mm_set1_epi32(2 * sx);
+        step2_y[e] = _mm_set1_epi32(2 * sy);
+        bias[e] = _mm_set1_epi32(int32_t(edges.bias[e]));
+    }
+    const __m128i lane_x = _mm_setr_epi32(0, 1, 0, 1), lane_y = _mm_setr_epi32(0, 0, 1, 1);
+    const __m128i index4 = _mm_set1_epi32(int32_t(index));
+    // The stamp's two pixels of row p and two of row p + kTileSize.
+    auto load = [](const float* at) {
+        return _mm_castpd_ps(_mm_loadh_pd(_mm_load_sd(reinterpret_cast<const double*>(at)),
+                                          reinterpret_cast<const double*>(at + kTileSize)));
+    };
+    auto store = [](float* at, __m128 v) {
+        _mm_storel_pd(reinterpret_cast<double*>(at), _mm_castps_pd(v));
+        _mm_storeh_pd(reinterpret_cast<double*>(at + kTileSize), _mm_castps_pd(v));
+    };
+    for (int y = by0; y <= by1; y += 2) {
+        __m128i e0 = row[0], e1 = row[1], e2 = row[2];
+        const int base = (y - y0) * kTileSize - x0;
+        // Lanes below by1 are outside the box: 0 > by1 - y - lane_y for them.
+        const __m128i rows_in_box = _mm_cmpgt_epi32(_mm_set1_epi32(by1 - y + 1), lane_y);
+        for (int x = bx0; x <= bx1; x += 2) {
+            const __m128i in_box =
+                _mm_and_si128(rows_in_box, _mm_cmpgt_epi32(_mm_set1_epi32(bx1 - x + 1), lane_x));
+            const __m128i inside =
+                _mm_andnot_si128(_mm_srai_epi32(_mm_or_si128(_mm_or_si128(e0, e1), e2), 31), in_box);
+            const __m128i l0 = _mm_add_epi32(e0, bias[0]), l1 = _mm_add_epi32(e1, bias[1]),
+                          l2 = _mm_add_epi32(e2, bias[2]);
+            auto high = [](__m128i v) { return _mm_cvtepi32_pd(_mm_shuffle_epi32(v, 0xEE)); };
+            __m128d z_lo, b1_lo, b2_lo, z_hi, b1_hi, b2_hi;
+            interpolate.at(_mm_cvtepi32_pd(l0), _mm_cvtepi32_pd(l1), _mm_cvtepi32_pd(l2), z_lo, b1_lo, b2_lo);
+            interpolate.at(high(l0), high(l1), high(l2), z_hi, b1_hi, b2_hi);
+            auto to_float = [](__m128d lo, __m128d hi) { return _mm_movelh_ps(_mm_cvtpd_ps(lo), _mm_cvtpd_ps(hi)); };
+            const __m128 zf = to_float(z_lo, z_hi);
+            const int p = base + x;
+            const __m128 depth = load(vis.depth + p);
+            // Strict: the first triangle submitted wins a tie. The lanes
+            // that do not take this triangle are written back as read.
+            const __m128 nearer = _mm_and_ps(_mm_cmplt_ps(zf, depth), _mm_castsi128_ps(inside));
+            auto select = [&](__m128 a, __m128 b) { return _mm_or_ps(_mm_and_ps(nearer, a), _mm_andnot_ps(nearer, b)); };
+            store(vis.depth + p, select(zf, depth));
+            store(vis.u1 + p, select(to_float(b1_lo, b1_hi), load(vis.u1 + p)));
+            store(vis.u2 + p, select(to_float(b2_lo, b2_hi), load(vis.u2 + p)));
+            float* const visible = reinterpret_cast<float*>(vis.visible + p);
+            store(visible, select(_mm_castsi128_ps(index4), load(visible)));
+            e0 = _mm_add_epi32(e0, step2_x[0]);
+            e1 = _mm_add_epi32(e1, step2_x[1]);
+            e2 = _mm_add_epi32(e2, step2_x[2]);
+        }
+        for (int e = 0; e < 3; ++e) row[e] = _mm_add_epi32(row[e], step2_y[e]);
+    }
+}
+#endif
+
+// N and Nv at one pixel of triangle t from its interpolated object-space
+// normal (null: the mesh has none).
+void Rasterizer::write_normal(const InstanceSetup& inst, const ScreenTriangle& t, const Vec3* interpolated,
+                              const Outputs& o, size_t out) const {
+    Vec3 n(0.0f);
+    if (interpolated) n = inst.normal_to_world * *interpolated;
+    float len = glm::length(n);
+    if (!(len > 1e-20f) || !std::isfinite(len)) {
+        // Opposite corner normals cancelled (or none given): the face normal
+        // is the only honest answer.
+        const Mesh& mesh = *inst.mesh;
+        const Vec3& p0 = mesh.positions[t.vertex[0]];
+        n = inst.normal_to_world * glm::cross(mesh.positions[t.vertex[1]] - p0, mesh.positions[t.vertex[2]] - p0);
+        len = glm::length(n);
+    }
+    n = len > 0.0f ? n * (1.0f / len) : Vec3(0.0f, 0.0f, 1.0f);
+    if (t.flip) n = -n;
+    if (o.n[0]) {
+        o.n[0][out] = n.x;
+        o.n[1][out] = n.y;
+        o.n[2][out] = n.z;
+    }
+    if (o.nv[0]) {
+        const Vec3 nv = glm::normalize(m_view.camera_normal * n);
+        o.nv[0][out] = nv.x;
+        o.nv[1][out] = nv.y;
+        o.nv[2][out] = nv.z;
+    }
+}
+
+// write_normal for every pending pixel of a tile (`rows` rows of it), four
+// pixels of a row at a time where they belong to one instance: the two
+// square roots and two divisions per pixel are most of the channels' work.
+// The operations are write_normal's (glm's, spelled out), in its order, so
+// both give the same bits; a lane that needs the face normal goes to it.
+void Rasterizer::finish_normals(const PendingNormals& pending, const TileVisibility& vis,
+                                const ScreenTriangle* const* triangles, const Outputs& o, int rows) const {
+    auto scalar = [&](int p) {
+        const ScreenTriangle& t = *triangles[vis.visible[p]];
+        const Vec3 m(pending.x[p], pending.y[p], pending.z[p]);
+        write_normal(m_instances[t.instance], t, &m, o, size_t(p));
+    };
+#if defined(__SSE2__)
+    const __m128i none = _mm_set1_epi32(int32_t(PendingNormals::kNone));
+    const glm::mat3& c = m_view.camera_normal;
+    for (int p = 0; p < rows * kTileSize; p += 4) {
+        const __m128i instance = _mm_load_si128(reinterpret_cast<const __m128i*>(pending.instance + p));
+        const int idle = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(instance, none)));
+        if (idle == 0xF) continue;
+        const int first = __builtin_ctz(~idle & 0xF);
+        const uint32_t which = pending.instance[p + first];
+        const __m128i same_or_idle = _mm_or_si128(_mm_cmpeq_epi32(instance, _mm_set1_epi32(int32_t(which))),
+                                                  _mm_cmpeq_epi32(instance, none));
+        if (_mm_movemask_ps(_mm_castsi128_ps(same_or_idle)) != 0xF) {
+            for (int l = 0; l < 4; ++l)
+                if (!(idle >> l & 1)) scalar(p + l);
+            continue;
+        }
+        const glm::mat3& m = m_instances[which].normal_to_world;
+        const __m128 vx = _mm_load_ps(pending.x + p), vy = _mm_load_ps(pending.y + p), vz = _mm_load_ps(pending.z + p);
+        // glm's mat3 * vec3: row r is m[0][r] * x + m[1][r] * y + m[2][r] * z.
+        auto times = [](const glm::mat3& a, int r, __m128 x, __m128 y, __m128 z) {
+            return _mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_set1_ps(a[0][r]), x), _mm_mul_ps(_mm_set1_ps(a[1][r]), y)),
+                              _mm_mul_ps(_mm_set1_ps(a[2][r]), z));
+        };
+        // glm's dot: (x * x + y * y) + z * z.
+        auto dot = [](__m128 x, __m128 y, __m128 z) {
+            return _mm_add_ps(_mm_add_ps(_mm_mul_ps(x, x), _mm_mul_ps(y, y)), _mm_mul_ps(z, z));
+        };
+        __m128 nx = times(m, 0, vx, vy, vz), ny = times(m, 1, vx, vy, vz), nz = times(m, 2, vx, vy, vz);
+        const __m128 len = _mm_sqrt_ps(dot(nx, ny, nz));
+        // !(len > 1e-20) || !isfinite(len): the face normal, in write_normal.
+        const __m128 usable = _mm_and_ps(_mm_cmpgt_ps(len, _mm_set1_ps(1e-20f)),
+                                         _mm_cmplt_ps(len, _mm_set1_ps(std::numeric_limits<float>::infinity())));
+        const __m128 inv_len = _mm_div_ps(_mm_set1_ps(1.0f), len);
+        alignas(16) uint32_t flip[4];
+        for (int l = 0; l < 4; ++l)
+            flip[l] = (idle >> l & 1) || !triangles[vis.visible[p + l]]->flip ? 0u : 0x80000000u;
+        const __m128 sign = _mm_load_ps(reinterpret_cast<const float*>(flip));
+        nx = _mm_xor_ps(_mm_mul_ps(nx, inv_len), sign);
+        ny = _mm_xor_ps(_mm_mul_ps(ny, inv_len), sign);
+        nz = _mm_xor_ps(_mm_mul_ps(nz, inv_len), sign);
+        // Lanes with nothing pending keep what the channel loop wrote.
+        const __m128 lanes = _mm_castsi128_ps(_mm_andnot_si128(_mm_cmpeq_epi32(instance, none), _mm_set1_epi32(-1)));
+        auto put = [&](float* plane, __m128 v) {
+            const __m128 old = _mm_load_ps(plane + p);
+            _mm_store_ps(plane + p, _mm_or_ps(_mm_and_ps(lanes, v), _mm_andnot_ps(lanes, old)));
+        };
+        if (o.n[0]) {
+            put(o.n[0], nx);
+            put(o.n[1], ny);
+            put(o.n[2], nz);
+        }
+        if (o.nv[0]) {
+            const __m128 cx = times(c, 0, nx, ny, nz), cy = times(c, 1, nx, ny, nz), cz = times(c, 2, nx, ny, nz);
+            // glm's normalize: v * (1 / sqrt(dot(v, v))).
+            const __m128 inv = _mm_div_ps(_mm_set1_ps(1.0f), _mm_sqrt_ps(dot(cx, cy, cz)));
+            put(o.nv[0], _mm_mul_ps(cx, inv));
+            put(o.nv[1], _mm_mul_ps(cy, inv));
+            put(o.nv[2], _mm_mul_ps(cz, inv));
+        }
+        const int unusable = ~_mm_movemask_ps(usable) & ~idle & 0xF;
+        for (int l = 0; l < 4; ++l)
+            if (unusable >> l & 1) scalar(p + l);
+    }
+#else
+    for (int p = 0; p < rows * kTileSize; ++p)
+        if (pending.instance[p] != PendingNormals::kNone) scalar(p);
+#endif
+}
+
+// The background of the tiles in row `tile_row` that no triangle reaches
+// (most tiles of a frame showing one object), straight to the planes: a run
+// of such tiles side by side is one span per pixel row and plane, which the
+// memory system takes several times faster than a tile's 128-byte pieces.
+void Rasterizer::fill_empty_tiles(int tile_row) {
+    const size_t stride = size_t(m_options.width);
+    const int y0 = tile_row * kTileSize, y1 = std::min(y0 + kTileSize, m_options.height) - 1;
+    auto empty = [&](int tx) {
+        const size_t tile = size_t(tile_row) * size_t(m_tiles_x) + size_t(tx);
+        return m_range_start[tile] == m_range_start[tile + 1];
+    };
+    for (int tx = 0; tx < m_tiles_x;) {
+        if (!empty(tx)) {
+            ++tx;
+            continue;
+        }
+        int end = tx + 1;
+        while (end < m_tiles_x && empty(end)) ++end;
+        const int x0 = tx * kTileSize, x1 = std::min(end * kTileSize, m_options.width);
+        int k = 0;
+        for_each_plane(m_out, [&](float* plane) {
+            if (plane) {
+                for (int y = y0; y <= y1; ++y) fill_row(plane + size_t(y) * stride + size_t(x0), background_of(k), x1 - x0);
+            }
+            ++k;
+        });
+        tx = end;
+    }
+    end_streaming();
+}
+
+// A tile that some triangle reaches (fill_empty_tiles does the others).
 template <bool kPerspective>
 void Rasterizer::rasterize_tile(int tile, TileResult& result) {
     const int tx = tile % m_tiles_x, ty = tile / m_tiles_x;
     const int x0 = tx * kTileSize, y0 = ty * kTileSize;
     const int x1 = std::min(x0 + kTileSize, m_options.width) - 1, y1 = std::min(y0 + kTileSize, m_options.height) - 1;
     const size_t stride = size_t(m_options.width);
-    if (m_bin_start[tile] == m_bin_start[tile + 1]) {
-        // No triangle reaches the tile (most tiles of a frame showing one
-        // object): its background goes straight to the planes, without the
-        // tile buffers.
-        int k = 0;
-        for_each_plane(m_out, [&](float* plane) {
-            if (plane) {
-                for (int y = y0; y <= y1; ++y)
-                    fill_row(plane + size_t(y) * stride + size_t(x0), background_of(k), x1 - x0 + 1);
-            }
-            ++k;
-        });
-        end_streaming();
-        return;
-    }
-    float depth[kTileSize * kTileSize];
-    const ScreenTriangle* visible[kTileSize * kTileSize];
-    float u1[kTileSize * kTileSize], u2[kTileSize * kTileSize];
-    std::fill(std::begin(depth), std::end(depth), std::numeric_limits<float>::infinity());
-    std::fill(std::begin(visible), std::end(visible), nullptr);
+    TileVisibility vis;
+    vis.clear();
     const bool want_normal = m_out.n[0] || m_out.nv[0];
 
-    for (size_t k = m_bin_start[tile]; k < m_bin_start[tile + 1]; ++k) {
-        const ScreenTriangle& t = m_bins[k];
-        const int bx0 = std::max(int(t.box[0]), x0), bx1 = std::min(int(t.box[2]), x1);
-        const int by0 = std::max(int(t.box[1]), y0), by1 = std::min(int(t.box[3]), y1);
-        if (bx0 > bx1 || by0 > by1) continue;
+    // The tile's triangles that reach a pixel of it, by the index the
+    // visibility buffer holds. No nesting: a thread runs one tile at a time.
+    static thread_local std::vector<const ScreenTriangle*> triangles;
+    triangles.clear();
+    for (size_t r = m_range_start[tile]; r < m_range_start[tile + 1]; ++r) {
+        const TileRange range = m_ranges[r];
+        for (const ScreenTriangle* t = range.first; t != range.first + range.count; ++t) {
+            const int bx0 = std::max(int(t->box[0]), x0), bx1 = std::min(int(t->box[2]), x1);
+            const int by0 = std::max(int(t->box[1]), y0), by1 = std::min(int(t->box[3]), y1);
+            if (bx0 > bx1 || by0 > by1) continue;
+            const uint32_t index = uint32_t(triangles.size());
+            triangles.push_back(t);
 #if defined(__SSE2__)
-        // The channels below read the corner normals of the visible
-        // triangles in screen order, scattered over the mesh's array: asked
-        // for now, they are in cache by then (the all-channel G-buffer of
-        // the 871k dragon at 1080p: tile pass 21.4 -> 20.2 ms).
-        if (want_normal) {
-            if (const Vec3* normals = m_instances[t.instance].normals)
-                for (int c = 0; c < 3; ++c)
-                    _mm_prefetch(reinterpret_cast<const char*>(normals + t.vertex[c]), _MM_HINT_T0);
-        }
-#endif
-        const EdgeFunctions edges(t.x, t.y, bx0, by0);
-        const int64_t* const bias = edges.bias;
-        int64_t row[3] = {edges.value[0], edges.value[1], edges.value[2]};
-        const double area = double(int64_t(t.x[1] - t.x[0]) * (t.y[2] - t.y[0]) -
-                                   int64_t(t.y[1] - t.y[0]) * (t.x[2] - t.x[0]));
-        const double inv_area = 1.0 / area;
-        const double zw0 = t.zw[0], zw1 = t.zw[1], zw2 = t.zw[2];
-        for (int y = by0; y <= by1; ++y) {
-            int64_t e0 = row[0], e1 = row[1], e2 = row[2];
-            const int base = (y - y0) * kTileSize - x0;
-            for (int x = bx0; x <= bx1; ++x) {
-                if ((e0 | e1 | e2) >= 0) {
-                    const double l0 = double(e0 + bias[0]), l1 = double(e1 + bias[1]), l2 = double(e2 + bias[2]);
-                    double z, b1, b2;
-                    if constexpr (kPerspective) {
-                        // 1/Z is affine in screen space; the corner weights
-                        // l_i / w_i give the perspective-correct barycentrics.
-                        const double q0 = l0 * zw0, q1 = l1 * zw1, q2 = l2 * zw2;
-                        const double s = 1.0 / (q0 + q1 + q2);
-                        z = area * s;
-                        b1 = q1 * s;
-                        b2 = q2 * s;
-                    } else {
-                        z = (l0 * zw0 + l1 * zw1 + l2 * zw2) * inv_area;
-                        b1 = l1 * inv_area;
-                        b2 = l2 * inv_area;
-                    }
-                    const float zf = float(z);
-                    const int p = base + x;
-                    if (zf < depth[p]) {  // strict: the first triangle submitted wins a tie
-                        depth[p] = zf;
-                        visible[p] = &t;
-                        u1[p] = float(b1);
-                        u2[p] = float(b2);
-                    }
-                }
-                e0 += edges.step_x[0];
-                e1 += edges.step_x[1];
-                e2 += edges.step_x[2];
+            // The channels below read the corner normals of the visible
+            // triangles in screen order, scattered over the mesh's array:
+            // asked for now, they are in cache by then (the all-channel
+            // G-buffer of the 871k dragon at 1080p: tile pass 21.4 -> 20.2 ms).
+            if (want_normal) {
+                if (const Vec3* normals = m_instances[t->instance].normals)
+                    for (int c = 0; c < 3; ++c)
+                        _mm_prefetch(reinterpret_cast<const char*>(normals + t->vertex[c]), _MM_HINT_T0);
             }
-            row[0] += edges.step_y[0];
-            row[1] += edges.step_y[1];
-            row[2] += edges.step_y[2];
+            if (t->small) {
+                cover_small<kPerspective>(*t, index, bx0, by0, bx1, by1, x0, y0, vis);
+                continue;
+            }
+#endif
+            cover<kPerspective>(*t, index, bx0, by0, bx1, by1, x0, y0, vis);
         }
     }
 
@@ -901,14 +1230,15 @@ void Rasterizer::rasterize_tile(int tile, TileResult& result) {
     // planes come with stale contents, see add_group_for_overwrite).
     TileChannels local;
     const Outputs o = local.view_of(m_out);
+    PendingNormals pending;
+    if (want_normal) pending.clear();
     size_t covered = 0;
     float z_min = std::numeric_limits<float>::infinity(), z_max = -z_min;
     for (int y = y0; y <= y1; ++y) {
         for (int x = x0; x <= x1; ++x) {
             const int p = (y - y0) * kTileSize + (x - x0);
-            const ScreenTriangle* t = visible[p];
             const size_t out = size_t(p);
-            if (!t) {
+            if (vis.visible[p] == TileVisibility::kNone) {
                 int k = 0;
                 for_each_plane(o, [&](float* plane) {
                     if (plane) plane[out] = background_of(k);
@@ -916,13 +1246,15 @@ void Rasterizer::rasterize_tile(int tile, TileResult& result) {
                 });
                 continue;
             }
+            const ScreenTriangle* t = triangles[vis.visible[p]];
             ++covered;
-            o.z[out] = depth[p];
-            z_min = std::min(z_min, depth[p]);
-            z_max = std::max(z_max, depth[p]);
+            const float depth = vis.depth[p];
+            o.z[out] = depth;
+            z_min = std::min(z_min, depth);
+            z_max = std::max(z_max, depth);
             o.a[out] = 1.0f;
             // Barycentrics with respect to the mesh triangle's own corners.
-            const float s1 = u1[p], s2 = u2[p], s0 = 1.0f - s1 - s2;
+            const float s1 = vis.u1[p], s2 = vis.u2[p], s0 = 1.0f - s1 - s2;
             Vec3 bary;
             if (t->corners >= 0) {
                 const std::array<Vec3, 3>& c = m_corners[size_t(t->corners)];
@@ -934,30 +1266,16 @@ void Rasterizer::rasterize_tile(int tile, TileResult& result) {
             const Mesh& mesh = *inst.mesh;
             const uint32_t* idx = t->vertex;
             if (want_normal) {
-                Vec3 n(0.0f);
-                if (const Vec3* normals = inst.normals)
-                    n = inst.normal_to_world *
-                        (bary.x * normals[idx[0]] + bary.y * normals[idx[1]] + bary.z * normals[idx[2]]);
-                float len = glm::length(n);
-                if (!(len > 1e-20f) || !std::isfinite(len)) {
-                    // Opposite corner normals cancelled (or none given): the
-                    // face normal is the only honest answer.
-                    const Vec3& p0 = mesh.positions[idx[0]];
-                    n = inst.normal_to_world * glm::cross(mesh.positions[idx[1]] - p0, mesh.positions[idx[2]] - p0);
-                    len = glm::length(n);
-                }
-                n = len > 0.0f ? n * (1.0f / len) : Vec3(0.0f, 0.0f, 1.0f);
-                if (t->flip) n = -n;
-                if (o.n[0]) {
-                    o.n[0][out] = n.x;
-                    o.n[1][out] = n.y;
-                    o.n[2][out] = n.z;
-                }
-                if (o.nv[0]) {
-                    const Vec3 nv = glm::normalize(m_view.camera_normal * n);
-                    o.nv[0][out] = nv.x;
-                    o.nv[1][out] = nv.y;
-                    o.nv[2][out] = nv.z;
+                if (const Vec3* normals = inst.normals) {
+                    // Interpolated here, where the triangle is at hand; the
+                    // rest, four pixels at a time below.
+                    const Vec3 m = bary.x * normals[idx[0]] + bary.y * normals[idx[1]] + bary.z * normals[idx[2]];
+                    pending.x[p] = m.x;
+                    pending.y[p] = m.y;
+                    pending.z[p] = m.z;
+                    pending.instance[p] = t->instance;
+                } else {
+                    write_normal(inst, *t, nullptr, o, out);
                 }
             }
             const uint32_t material = material_of(inst, t->triangle);
@@ -986,6 +1304,7 @@ void Rasterizer::rasterize_tile(int tile, TileResult& result) {
             }
         }
     }
+    if (want_normal) finish_normals(pending, vis, triangles.data(), o, y1 - y0 + 1);
     int k = 0;
     for_each_plane(m_out, [&](float* plane) {
         if (plane) {
@@ -1015,14 +1334,10 @@ GBuffer Rasterizer::run(RasterStats* stats) {
     m_corners.clear();
     m_chunks.resize((m_triangle_count + kChunkTriangles - 1) / kChunkTriangles);
     const size_t tiles_total = size_t(m_tiles_x) * size_t(m_tiles_y);
-    m_cursor.assign(m_chunks.size() * tiles_total, 0);
-    // About half of a closed mesh's triangles survive culling.
-    const size_t slice = kChunkTriangles / 2;
-    m_triangle_arena.resize(m_chunks.size() * slice);
+    m_tile_ends.assign(m_chunks.size() * tiles_total, 0);
     for (size_t c = 0; c < m_chunks.size(); ++c) {
         ChunkResult& chunk = m_chunks[c];
-        chunk.triangles.reset(m_triangle_arena.data() + c * slice, slice);
-        chunk.tile_counts = m_cursor.data() + c * tiles_total;
+        chunk.tile_ends = m_tile_ends.data() + c * tiles_total;
         chunk.culled = chunk.clipped = chunk.outside = 0;
     }
     tbb::parallel_for(tbb::blocked_range<size_t>(0, m_chunks.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
@@ -1035,8 +1350,20 @@ GBuffer Rasterizer::run(RasterStats* stats) {
     const int tiles = m_tiles_x * m_tiles_y;
     std::vector<TileResult>& results = m_tile_results;
     results.assign(size_t(tiles), TileResult{});
-    tbb::parallel_for(tbb::blocked_range<int>(0, tiles, 1), [&](const tbb::blocked_range<int>& r) {
-        for (int tile = r.begin(); tile != r.end(); ++tile) {
+    // One pass of work items: first the rows of empty tiles, then the tiles
+    // with triangles, so that the memory-bound fills run beside the tiles.
+    std::vector<int>& busy = m_busy_tiles;
+    busy.clear();
+    for (int tile = 0; tile < tiles; ++tile)
+        if (m_range_start[size_t(tile)] != m_range_start[size_t(tile) + 1]) busy.push_back(tile);
+    const int items = m_tiles_y + int(busy.size());
+    tbb::parallel_for(tbb::blocked_range<int>(0, items, 1), [&](const tbb::blocked_range<int>& r) {
+        for (int item = r.begin(); item != r.end(); ++item) {
+            if (item < m_tiles_y) {
+                fill_empty_tiles(item);
+                continue;
+            }
+            const int tile = busy[size_t(item - m_tiles_y)];
             if (m_view.perspective)
                 rasterize_tile<true>(tile, results[size_t(tile)]);
             else

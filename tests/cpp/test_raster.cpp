@@ -579,6 +579,37 @@ TEST(Raster, NearerTriangleWinsAndTiesGoToTheFirstSubmitted) {
     EXPECT_NEAR(g.plane("Z").at(8, 8), 4.0f, 4 * FLT_EPSILON * 4);
 }
 
+TEST(Raster, TiesGoToTheFirstSubmittedAcrossChunksAndForSmallTriangles) {
+    // Triangles a few pixels wide take the rasterizer's four-pixel path, and
+    // 8192 off-screen triangles put the last one in the next chunk of setup:
+    // the tie must still go to the first submitted.
+    const Vec3 a(-0.05f, -0.05f, -4.0f), b(0.05f, -0.05f, -4.0f), c(0.0f, 0.05f, -4.0f), farther(0, 0, -2.0f);
+    Mesh mesh;
+    add_triangle(mesh, a + farther, b + farther, c + farther);  // at -6: hidden
+    add_triangle(mesh, a, b, c);                                // at -4: wins
+    for (int k = 0; k < 8192; ++k) add_triangle(mesh, {-1, -1, 5}, {1, -1, 5}, {0, 1, 5});  // behind the camera
+    add_triangle(mesh, a, b, c);                                // at -4, next chunk: loses the tie
+    Scene scene = scene_of(mesh);
+    scene.materials.resize(3);
+    scene.meshes[0].triangle_materials.assign(mesh.triangle_count(), 0);
+    scene.meshes[0].triangle_materials[1] = 1;
+    scene.meshes[0].triangle_materials.back() = 2;
+    RasterStats stats;
+    const GBuffer g = rasterize_gbuffer(scene, perspective(0.5f), options(64, 64, {"id"}), &stats);
+    EXPECT_EQ(stats.triangles_outside, 8192u);
+    size_t covered = 0;
+    for (int y = 0; y < 64; ++y)
+        for (int x = 0; x < 64; ++x) {
+            if (g.plane("A").at(x, y) == 0.0f) continue;
+            ++covered;
+            EXPECT_EQ(g.plane("id.material").at(x, y), float(material_id(1))) << x << "," << y;
+            EXPECT_NEAR(g.plane("Z").at(x, y), 4.0f, 4 * FLT_EPSILON * 4);
+        }
+    // About 3 x 3 pixels: small enough for the four-pixel path.
+    EXPECT_GE(covered, 3u);
+    EXPECT_LE(covered, 16u);
+}
+
 TEST(Raster, AlbedoIsBaseColourTimesTexture) {
     Mesh mesh;
     add_triangle(mesh, {-1, -1, -3}, {1, -1, -3}, {0, 1, -3});
