@@ -48,7 +48,7 @@ namespace {
 constexpr int kSubpixelBits = 8;
 constexpr int64_t kSubpixel = 1 << kSubpixelBits;
 constexpr int64_t kHalfSubpixel = kSubpixel / 2;
-constexpr size_t kChunkTriangles = 8192;
+constexpr size_t kChunkTriangles = 16384;
 constexpr uint32_t kSetupPrefetch = 32;  // triangles ahead whose corners setup prefetches
 
 // Outcode bits of a clip-space vertex. The frustum bits reject whole

@@ -581,14 +581,15 @@ TEST(Raster, NearerTriangleWinsAndTiesGoToTheFirstSubmitted) {
 
 TEST(Raster, TiesGoToTheFirstSubmittedAcrossChunksAndForSmallTriangles) {
     // Triangles a few pixels wide take the rasterizer's four-pixel path, and
-    // 8192 off-screen triangles put the last one in the next chunk of setup:
+    // 65536 off-screen triangles put the last one in a later chunk of setup
+    // (kChunkTriangles in raster.cpp is 16384):
     // the tie must still go to the first submitted.
     const Vec3 a(-0.05f, -0.05f, -4.0f), b(0.05f, -0.05f, -4.0f), c(0.0f, 0.05f, -4.0f), farther(0, 0, -2.0f);
     Mesh mesh;
     add_triangle(mesh, a + farther, b + farther, c + farther);  // at -6: hidden
     add_triangle(mesh, a, b, c);                                // at -4: wins
-    for (int k = 0; k < 8192; ++k) add_triangle(mesh, {-1, -1, 5}, {1, -1, 5}, {0, 1, 5});  // behind the camera
-    add_triangle(mesh, a, b, c);                                // at -4, next chunk: loses the tie
+    for (int k = 0; k < 65536; ++k) add_triangle(mesh, {-1, -1, 5}, {1, -1, 5}, {0, 1, 5});  // behind the camera
+    add_triangle(mesh, a, b, c);                                // at -4, a later chunk: loses the tie
     Scene scene = scene_of(mesh);
     scene.materials.resize(3);
     scene.meshes[0].triangle_materials.assign(mesh.triangle_count(), 0);
@@ -596,7 +597,7 @@ TEST(Raster, TiesGoToTheFirstSubmittedAcrossChunksAndForSmallTriangles) {
     scene.meshes[0].triangle_materials.back() = 2;
     RasterStats stats;
     const GBuffer g = rasterize_gbuffer(scene, perspective(0.5f), options(64, 64, {"id"}), &stats);
-    EXPECT_EQ(stats.triangles_outside, 8192u);
+    EXPECT_EQ(stats.triangles_outside, 65536u);
     size_t covered = 0;
     for (int y = 0; y < 64; ++y)
         for (int x = 0; x < 64; ++x) {
