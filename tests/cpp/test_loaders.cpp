@@ -437,6 +437,19 @@ TEST(Gltf, BlenderExportKeepsCameraAndSunWhereBlenderPutThem) {
     expect_vec3_near(sun.direction, Vec3(0.0f, -std::sqrt(0.5f), -std::sqrt(0.5f)), 1e-5f);
     for (const Mesh& m : s.meshes)
         for (const Vec3& n : m.normals) EXPECT_NEAR(glm::length(n), 1.0f, 1e-4f);
+    // Blender's materials: names and base colours. Their Principled Specular
+    // (0 on the cube, 1 tinted on the sphere) is exported as
+    // KHR_materials_specular, which toonkit does not read: the highlight is
+    // the style's, white as in the paper, and the reference scenes set
+    // Specular 0 for Blender's own shading while their styles ask for one.
+    const Material& matte = s.materials[s.instances[0].material];
+    EXPECT_EQ(matte.name, "Matte");
+    expect_vec3_near(Vec3(matte.base_color), Vec3(0.2f, 0.4f, 0.8f), 1e-6f);
+    EXPECT_EQ(matte.specular_color, Vec3(1.0f));
+    const Material& tinted = s.materials[s.instances[1].material];
+    EXPECT_EQ(tinted.name, "Tinted");
+    expect_vec3_near(Vec3(tinted.base_color), Vec3(0.8f, 0.2f, 0.1f), 1e-6f);
+    EXPECT_EQ(tinted.specular_color, Vec3(1.0f));
 }
 
 TEST(LoadScene, DispatchAndErrors) {
