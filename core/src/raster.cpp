@@ -373,6 +373,7 @@ struct PendingNormals {
     alignas(16) float y[kTileSize * kTileSize];
     alignas(16) float z[kTileSize * kTileSize];
     alignas(16) uint32_t instance[kTileSize * kTileSize];  // kNone: nothing pending (background, or done)
+    alignas(16) uint32_t sign[kTileSize * kTileSize];      // the float sign bit where the normal is flipped
 
     void clear() { std::fill(std::begin(instance), std::end(instance), kNone); }
 };
@@ -1117,10 +1118,8 @@ void Rasterizer::finish_normals(const PendingNormals& pending, const TileVisibil
         const __m128 usable = _mm_and_ps(_mm_cmpgt_ps(len, _mm_set1_ps(1e-20f)),
                                          _mm_cmplt_ps(len, _mm_set1_ps(std::numeric_limits<float>::infinity())));
         const __m128 inv_len = _mm_div_ps(_mm_set1_ps(1.0f), len);
-        alignas(16) uint32_t flip[4];
-        for (int l = 0; l < 4; ++l)
-            flip[l] = (idle >> l & 1) || !triangles[vis.visible[p + l]]->flip ? 0u : 0x80000000u;
-        const __m128 sign = _mm_load_ps(reinterpret_cast<const float*>(flip));
+        // Idle lanes' signs are stale, and their results unused.
+        const __m128 sign = _mm_load_ps(reinterpret_cast<const float*>(pending.sign + p));
         nx = _mm_xor_ps(_mm_mul_ps(nx, inv_len), sign);
         ny = _mm_xor_ps(_mm_mul_ps(ny, inv_len), sign);
         nz = _mm_xor_ps(_mm_mul_ps(nz, inv_len), sign);
@@ -1274,6 +1273,7 @@ void Rasterizer::rasterize_tile(int tile, TileResult& result) {
                     pending.y[p] = m.y;
                     pending.z[p] = m.z;
                     pending.instance[p] = t->instance;
+                    pending.sign[p] = t->flip ? 0x80000000u : 0u;
                 } else {
                     write_normal(inst, *t, nullptr, o, out);
                 }
