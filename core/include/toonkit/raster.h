@@ -1,12 +1,13 @@
 // toonkit/raster.h: the G-buffer rasterizer.
 //
-// A tiled scanline rasterizer: triangles are transformed to camera space,
-// clipped against the near plane in homogeneous space (a triangle crossing it
-// is clipped, never dropped or wrapped behind the camera), binned into tiles,
-// and rasterized with a top-left fill rule (a mesh that shares edges covers
-// every pixel exactly once) and perspective-correct interpolation. The depth
-// test is on linear view depth. Tiles run in parallel (TBB), each tile writing
-// only its own pixels, so the output is identical for any thread count.
+// A tiled rasterizer, on edge functions in 24.8 fixed point: triangles are
+// transformed to camera space, clipped against the near plane in homogeneous
+// space (a triangle crossing it is clipped, never dropped or wrapped behind
+// the camera), binned into tiles, and rasterized with a top-left fill rule (a
+// mesh that shares edges covers every pixel exactly once) and
+// perspective-correct interpolation. The depth test is on linear view depth.
+// Tiles run in parallel (TBB), each tile writing only its own pixels, so the
+// output is identical for any thread count.
 #pragma once
 
 #include "toonkit/gbuffer.h"
