@@ -169,8 +169,9 @@ struct ScreenTriangle {
 
 // A triangle whose pixel box spans at most this many pixel centres each way
 // is at most kSmallSpan + 1 pixels (2^12 subpixels) wide and high, so its edge
-// functions over its box, four pixels at a time, stay below 2^26 in magnitude:
-// cover_small can step them in 32-bit lanes exactly.
+// functions at the centres of its box, and of the pixels past its right and
+// bottom sides that cover_small's quads reach, stay below 2^26 in magnitude:
+// cover_small steps them in 32-bit lanes exactly.
 constexpr int kSmallSpan = 15;
 
 using CornerTable = tbb::concurrent_vector<std::array<Vec3, 3>>;
@@ -244,7 +245,8 @@ private:
 
 // A chunk's triangles sorted by tile (tile after tile, in submission order
 // within a tile), read by the tile pass where they are: copying every tile's
-// triangles into one array took a tenth of the frame.
+// triangles into one array took 2 of the 24 ms of the 871k dragon's G-buffer
+// at 1080p.
 using ChunkBins = std::vector<ScreenTriangle, UninitializedPixelAllocator<ScreenTriangle>>;
 
 struct ChunkResult {
@@ -348,10 +350,10 @@ inline void fill_row(float* dst, float value, int n) {
 }
 
 // A tile's visibility buffer: per pixel the nearest triangle so far (an index
-// into the tile's list of them), its depth and its perspective-correct barycentrics of
-// corners 1 and 2. The spare entries at the end let cover_small load and
-// store a stamp of two by two pixels from any pixel of the last row (the
-// lanes past the box are written back unchanged).
+// into the tile's list of them), its depth and its perspective-correct
+// barycentrics of corners 1 and 2. The spare entries at the end let
+// cover_small load and store a quad of two by two pixels from any pixel of
+// the last row (the lanes past the box are written back unchanged).
 struct TileVisibility {
     static constexpr uint32_t kNone = UINT32_MAX;
     static constexpr int kSize = kTileSize * kTileSize + kTileSize + 2;
@@ -374,6 +376,7 @@ struct PendingNormals {
     alignas(16) float z[kTileSize * kTileSize];
     alignas(16) uint32_t instance[kTileSize * kTileSize];  // kNone: nothing pending (background, or done)
     alignas(16) uint32_t sign[kTileSize * kTileSize];      // the float sign bit where the normal is flipped
+                                                           // (stale where nothing is pending)
 
     void clear() { std::fill(std::begin(instance), std::end(instance), kNone); }
 };
@@ -817,8 +820,9 @@ void Rasterizer::setup_chunk(size_t chunk, ChunkResult& out) {
     staging.clear();
     out.triangles = &staging;
     const size_t begin = chunk * kChunkTriangles, end = std::min(begin + kChunkTriangles, m_triangle_count);
-    // No reserve for every triangle: the lists are kept between frames and
-    // grow to what survives culling (about a third of a closed mesh).
+    // No reserve for every triangle: the staging and the bins are kept
+    // between frames and grow to what survives culling (about a third of a
+    // closed mesh).
     // The instance holding `begin`: the last one starting at or before it.
     size_t i = size_t(std::upper_bound(m_instances.begin(), m_instances.end(), begin,
                                        [](size_t g, const InstanceSetup& s) { return g < s.first_triangle; }) -
@@ -936,9 +940,9 @@ struct PixelInterpolation {
 #endif
 };
 
-// Coverage and depth of triangle `t` (bins index `index`) over the pixels
-// [bx0, bx1] x [by0, by1] of the tile whose first pixel is (x0, y0), a pixel
-// at a time in 64-bit edge functions: any triangle the guard band admits.
+// Coverage and depth of triangle `t` (`index` in the tile's list) over the
+// pixels [bx0, bx1] x [by0, by1] of the tile whose first pixel is (x0, y0), a
+// pixel at a time in 64-bit edge functions: any triangle the guard band admits.
 template <bool kPerspective>
 void cover(const ScreenTriangle& t, uint32_t index, int bx0, int by0, int bx1, int by1, int x0, int y0,
            TileVisibility& vis) {
@@ -973,9 +977,9 @@ void cover(const ScreenTriangle& t, uint32_t index, int bx0, int by0, int bx1, i
 }
 
 #if defined(__SSE2__)
-// cover for a small triangle (ScreenTriangle::small), in stamps of two by two
+// cover for a small triangle (ScreenTriangle::small), in quads of two by two
 // pixels, the four lanes of an SSE register, and without a branch inside a
-// stamp: a dense mesh's triangles cover a pixel or two of a box of at most two
+// quad: a dense mesh's triangles cover a pixel or two of a box of at most two
 // by two (two thirds of the 871k dragon's at 1080p), and whether a given
 // centre is inside is a coin toss the branch predictor loses. The edge
 // functions fit in 32-bit lanes (see kSmallSpan); depth and barycentrics are
@@ -996,7 +1000,7 @@ template <bool kPerspective>
     }
     const __m128i lane_x = _mm_setr_epi32(0, 1, 0, 1), lane_y = _mm_setr_epi32(0, 0, 1, 1);
     const __m128i index4 = _mm_set1_epi32(int32_t(index));
-    // The stamp's two pixels of row p and two of row p + kTileSize.
+    // The quad's two pixels of row p and two of row p + kTileSize.
     auto load = [](const float* at) {
         return _mm_castpd_ps(_mm_loadh_pd(_mm_load_sd(reinterpret_cast<const double*>(at)),
                                           reinterpret_cast<const double*>(at + kTileSize)));
@@ -1074,10 +1078,10 @@ void Rasterizer::write_normal(const InstanceSetup& inst, const ScreenTriangle& t
 }
 
 // write_normal for every pending pixel of a tile (`rows` rows of it), four
-// pixels of a row at a time where they belong to one instance: the two
-// square roots and two divisions per pixel are most of the channels' work.
-// The operations are write_normal's (glm's, spelled out), in its order, so
-// both give the same bits; a lane that needs the face normal goes to it.
+// pixels of a row at a time where they belong to one instance, square roots
+// and divisions included. The operations are write_normal's (glm's, spelled
+// out), in its order, so both give the same bits; a lane that needs the face
+// normal goes to write_normal.
 void Rasterizer::finish_normals(const PendingNormals& pending, const TileVisibility& vis,
                                 const ScreenTriangle* const* triangles, const Outputs& o, int rows) const {
     auto scalar = [&](int p) {
@@ -1155,7 +1159,8 @@ void Rasterizer::finish_normals(const PendingNormals& pending, const TileVisibil
 // The background of the tiles in row `tile_row` that no triangle reaches
 // (most tiles of a frame showing one object), straight to the planes: a run
 // of such tiles side by side is one span per pixel row and plane, which the
-// memory system takes several times faster than a tile's 128-byte pieces.
+// memory system takes faster than a tile's 128-byte pieces (a 1080p G-buffer,
+// both threads writing: 3.0 ms in whole rows, 3.4 ms tile by tile).
 void Rasterizer::fill_empty_tiles(int tile_row) {
     const size_t stride = size_t(m_options.width);
     const int y0 = tile_row * kTileSize, y1 = std::min(y0 + kTileSize, m_options.height) - 1;
