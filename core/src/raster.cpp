@@ -846,7 +846,7 @@ void Rasterizer::setup_chunk(size_t chunk, ChunkResult& out) {
 // Successive triangles of a chunk mostly go to the same tile, one after the
 // other, so the write-combining buffers fill whole lines.
 inline void stream_copy(ScreenTriangle* dst, const ScreenTriangle& src) {
-#if defined(__SSE2__)
+#if defined(__SSE2__) && defined(__x86_64__)  // _mm_stream_si64 is x86-64 only
     static_assert(sizeof(ScreenTriangle) % 8 == 0, "copied in 8-byte words");
     long long words[sizeof(ScreenTriangle) / 8];
     std::memcpy(words, &src, sizeof(words));
