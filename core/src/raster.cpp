@@ -519,6 +519,8 @@ private:
                       const std::array<Vec3, 3>* bary, ChunkResult& out);
     void sort_by_tile(const StagedTriangles& staged, ChunkResult& out);
     void bin();
+    // No triangle reaches the tile (after bin()).
+    bool tile_is_empty(size_t tile) const { return m_range_start[tile] == m_range_start[tile + 1]; }
     void fill_empty_tiles(int tile_row);
     void write_normal(const InstanceSetup& inst, const ScreenTriangle& t, const Vec3* interpolated, const Outputs& o,
                       size_t out) const;
@@ -1164,10 +1166,7 @@ void Rasterizer::finish_normals(const PendingNormals& pending, const TileVisibil
 void Rasterizer::fill_empty_tiles(int tile_row) {
     const size_t stride = size_t(m_options.width);
     const int y0 = tile_row * kTileSize, y1 = std::min(y0 + kTileSize, m_options.height) - 1;
-    auto empty = [&](int tx) {
-        const size_t tile = size_t(tile_row) * size_t(m_tiles_x) + size_t(tx);
-        return m_range_start[tile] == m_range_start[tile + 1];
-    };
+    auto empty = [&](int tx) { return tile_is_empty(size_t(tile_row) * size_t(m_tiles_x) + size_t(tx)); };
     for (int tx = 0; tx < m_tiles_x;) {
         if (!empty(tx)) {
             ++tx;
@@ -1360,7 +1359,7 @@ GBuffer Rasterizer::run(RasterStats* stats) {
     std::vector<int>& busy = m_busy_tiles;
     busy.clear();
     for (int tile = 0; tile < tiles; ++tile)
-        if (m_range_start[size_t(tile)] != m_range_start[size_t(tile) + 1]) busy.push_back(tile);
+        if (!tile_is_empty(size_t(tile))) busy.push_back(tile);
     const int items = m_tiles_y + int(busy.size());
     tbb::parallel_for(tbb::blocked_range<int>(0, items, 1), [&](const tbb::blocked_range<int>& r) {
         for (int item = r.begin(); item != r.end(); ++item) {
