@@ -285,7 +285,11 @@ void composite_row(const float* fill, const float* a_row, const float* lines, in
                    float bg_alpha, float* out) {
     // No aliasing between iterations (see above), said in each compiler's words.
 #if defined(__clang__)
+#if !__has_feature(address_sanitizer) && !__has_feature(thread_sanitizer)
+// (A sanitizer's checks keep the loop from vectorizing, and clang warns
+// that the pragma failed.)
 #pragma clang loop vectorize(assume_safety)
+#endif
 #else
 #pragma GCC ivdep
 #endif

@@ -47,7 +47,7 @@ using namespace toonkit;
 // references, so nothing is reloaded per pixel; & rather than &&, so both
 // sides are read and the loop vectorizes.
 void threshold_row(float* __restrict strength, const float* __restrict z, int n, float limit) {
-    for (int x = 0; x < n; ++x) strength[x] = (strength[x] >= limit) & (z[x] < INFINITY) ? 1.0f : 0.0f;
+    for (int x = 0; x < n; ++x) strength[x] = ((strength[x] >= limit) & (z[x] < INFINITY)) ? 1.0f : 0.0f;
 }
 
 class SobelEdges final : public EdgeDetector {
