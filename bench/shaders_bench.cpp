@@ -7,7 +7,8 @@
 // Each plugin's class is compiled in (TOONKIT_PLUGIN_STATIC) and run as the
 // pipeline runs it: prepare() once, then shade() per 32x32 tile, both on one
 // thread (the cost per core) and over TBB's threads. prepare() is timed on
-// its own (toon's shadows build their Embree BVH there).
+// its own (toon's shadows build their Embree BVH there on a scene's first
+// frame, and keep it for the next: both are timed).
 #define TOONKIT_PLUGIN_STATIC
 #include "plugins/shaders/depth_map.cpp"
 #include "plugins/shaders/flat.cpp"
@@ -110,6 +111,16 @@ int main(int argc, char** argv) try {
             std::unique_ptr<Shader> shader = c.make();
             PassReport report;
             const RenderContext ctx{scene, camera, gbuffer, raster, width, height, 1, &report};
+            // toon's shadows keep their Embree structure from frame to frame
+            // (OcclusionCache): prepare is timed both building it afresh
+            // each run and, as later frames of a scene run it, keeping it.
+            const bool keeps_occluders = c.name == "toon+shadows";
+            std::vector<double> building_ms;
+            if (keeps_occluders)
+                building_ms = time_runs(runs, 1, [&] {
+                    OcclusionCache::global().clear();
+                    shader->prepare(ctx);
+                });
             const auto prepare_ms = time_runs(runs, 1, [&] { shader->prepare(ctx); });
             // Tiles with no geometry are skipped, as the pipeline skips them.
             auto shade_tile = [&](size_t i) {
@@ -122,6 +133,7 @@ int main(int argc, char** argv) try {
                 time_runs(runs, 1, [&] { tbb::parallel_for(size_t(0), tiles.size(), shade_tile); });
             Json j;
             j["prepare"] = summary(prepare_ms);
+            if (keeps_occluders) j["prepare_building_occluders"] = summary(building_ms);
             j["shade_one_thread"] = summary(serial_ms);
             j["shade_all_threads"] = summary(parallel_ms);
             j["one_thread_ms_per_megapixel"] = median(serial_ms) / megapixels;
@@ -143,6 +155,9 @@ int main(int argc, char** argv) try {
                          median(serial_ms), median(serial_ms) / megapixels,
                          j["one_thread_ms_per_covered_megapixel"].get<double>(), median(parallel_ms),
                          tbb::info::default_concurrency());
+            if (keeps_occluders)
+                std::fprintf(stderr, "%-12s %-14s prepare %7.2f ms building the occluders (a scene's first frame)\n",
+                             spec.substr(spec.find_last_of('/') + 1).c_str(), c.name.c_str(), median(building_ms));
         }
         s["shaders"] = shaders;
         // The slowest plugin's share of a whole frame: the pipeline rendering

@@ -14,7 +14,7 @@
 // | specular           | bool   | false                                 | the paper's highlight; an object {"power": .., "threshold": ..} turns it on and sets the two below |
 // | specular.power     | float  | 40                                    | exponent of N.E, in [0, 1e6] |
 // | specular.threshold | float  | 0.9                                   | (N.E)^power above this shows the highlight, in [0, 1]; 1 can never be exceeded (reported as a skip) |
-// | shadows            | bool   | false                                 | cast shadows as a band of their own: a pixel another surface hides from a light takes the ramp's lowest step for that light (Embree ray queries); an object {"bias": ..} turns them on |
+// | shadows            | bool   | false                                 | cast shadows as a band of their own: a pixel another surface hides from a light takes the ramp's lowest step for that light (Embree ray queries; their structure is kept for the next frame of the same geometry, see OcclusionCache); an object {"bias": ..} turns them on |
 // | shadows.bias       | float  | 1e-4                                  | shadow-ray start offset along the normal, as a fraction of the scene's bounding-box diagonal, in [0, 0.1] |
 //
 // Several lights (Scene::lights, or Scene::default_light() when the scene has
@@ -39,31 +39,33 @@
 // the surface point as well: they use Z, which the rasterizer always writes
 // (raster.h), since reads() sees only the parameters, not the scene.
 #include "toonkit/error.h"
+#include "toonkit/fingerprint.h"
 #include "toonkit/image_io.h"
 #include "toonkit/plugin.h"
 #include "toonkit/shading.h"
 
 #include <embree3/rtcore.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <vector>
 
 namespace {
 
 using namespace toonkit;
 
 // The scene's triangles in world space, for shadow rays. Every triangle
-// occludes, whichever way it faces.
+// occludes, whichever way it faces. Built once, then only queried
+// (rtcOccluded1 on a committed scene is safe from any number of threads).
 class OcclusionScene {
 public:
-    OcclusionScene() = default;
-    OcclusionScene(const OcclusionScene&) = delete;
-    OcclusionScene& operator=(const OcclusionScene&) = delete;
-    ~OcclusionScene() { release(); }
-
-    void build(const Scene& scene) {
-        release();
+    explicit OcclusionScene(const Scene& scene) {
         m_device = rtcNewDevice(nullptr);
         if (!m_device) throw Error("toon: shadows: Embree device could not be created");
         m_scene = rtcNewScene(m_device);
@@ -74,28 +76,44 @@ public:
             RTCGeometry geometry = rtcNewGeometry(m_device, RTC_GEOMETRY_TYPE_TRIANGLE);
             auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(
                 geometry, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), mesh.positions.size()));
-            for (size_t i = 0; i < mesh.positions.size(); ++i) {
-                const Vec3 p = Vec3(instance.object_to_world * Vec4(mesh.positions[i], 1.0f));
-                vertices[3 * i + 0] = p.x;
-                vertices[3 * i + 1] = p.y;
-                vertices[3 * i + 2] = p.z;
-            }
             auto* indices = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
                 geometry, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), mesh.triangle_count()));
             const uint32_t last = uint32_t(mesh.positions.size());
-            for (size_t i = 0; i < mesh.indices.size(); ++i)
-                // An index out of range (a mesh not through finalize_mesh)
-                // collapses its triangle onto vertex 0 rather than reading
-                // past the buffer; Embree skips degenerate triangles.
-                indices[i] = mesh.indices[i] < last ? mesh.indices[i] : 0u;
+            // In parallel: serial, the copies took 45 ms of the 871k dragon's
+            // 215 ms build (most of it first touches of Embree's fresh buffers).
+            tbb::parallel_for(tbb::blocked_range<size_t>(0, mesh.positions.size(), 1 << 14),
+                              [&](const tbb::blocked_range<size_t>& r) {
+                                  for (size_t i = r.begin(); i != r.end(); ++i) {
+                                      const Vec3 p = Vec3(instance.object_to_world * Vec4(mesh.positions[i], 1.0f));
+                                      vertices[3 * i + 0] = p.x;
+                                      vertices[3 * i + 1] = p.y;
+                                      vertices[3 * i + 2] = p.z;
+                                  }
+                              });
+            tbb::parallel_for(tbb::blocked_range<size_t>(0, mesh.indices.size(), 1 << 15),
+                              [&](const tbb::blocked_range<size_t>& r) {
+                                  for (size_t i = r.begin(); i != r.end(); ++i)
+                                      // An index out of range (a mesh not through finalize_mesh)
+                                      // collapses its triangle onto vertex 0 rather than reading
+                                      // past the buffer; Embree skips degenerate triangles.
+                                      indices[i] = mesh.indices[i] < last ? mesh.indices[i] : 0u;
+                              });
             rtcCommitGeometry(geometry);
             rtcAttachGeometry(m_scene, geometry);
             rtcReleaseGeometry(geometry);
         }
         rtcCommitScene(m_scene);
-        if (rtcGetDeviceError(m_device) != RTC_ERROR_NONE)
+        if (rtcGetDeviceError(m_device) != RTC_ERROR_NONE) {
+            release();
             throw Error("toon: shadows: Embree could not build the scene's ray-query structure");
+        }
+        Vec3 lo, hi;
+        scene.bounds(lo, hi);
+        m_diagonal = glm::length(hi - lo);
     }
+    OcclusionScene(const OcclusionScene&) = delete;
+    OcclusionScene& operator=(const OcclusionScene&) = delete;
+    ~OcclusionScene() { release(); }
 
     // True when something lies on the segment from `origin` along unit `dir`
     // between t = 0 and t = t_far.
@@ -116,6 +134,9 @@ public:
         return ray.tfar < 0.0f;  // Embree sets it to -inf on a hit
     }
 
+    // Of the scene's bounding box (inf or NaN when it has no triangles).
+    float diagonal() const { return m_diagonal; }
+
 private:
     void release() {
         if (m_scene) rtcReleaseScene(m_scene);
@@ -125,6 +146,69 @@ private:
     }
     RTCDevice m_device = nullptr;
     RTCScene m_scene = nullptr;
+    float m_diagonal = 0.0f;
+};
+
+// What a scene's occluders are made of: every instance's mesh content and
+// transform, in order.
+uint64_t occluder_fingerprint(const Scene& scene) {
+    std::vector<std::optional<uint64_t>> mesh_fingerprints(scene.meshes.size());
+    uint64_t h = fingerprint_combine(0, scene.instances.size());
+    for (const Instance& instance : scene.instances) {
+        if (instance.mesh >= scene.meshes.size()) continue;
+        std::optional<uint64_t>& mesh = mesh_fingerprints[instance.mesh];
+        if (!mesh) mesh = mesh_fingerprint(scene.meshes[instance.mesh]);
+        h = fingerprint_combine(h, *mesh);
+        h = fingerprint_combine(h, fingerprint_bytes(&instance.object_to_world, sizeof(instance.object_to_world)));
+    }
+    return h;
+}
+
+// The occluders of the scene last shaded with shadows (with its bounding
+// box's diagonal, for the bias), kept for the frames after it. For the 871k
+// dragon at 1080p, prepare takes 208 ms building them and 1 ms keeping them
+// (bench_shaders), against 45 ms of shadow rays: a turntable or a moving
+// light would otherwise spend most of every frame rebuilding the same
+// structure. Keyed on occluder_fingerprint, so an edited mesh or a moved
+// instance is built afresh. One scene is kept: its BVH and world-space copy
+// of the triangles held 75 MB more of the process for that dragon.
+// A miss builds outside the lock, so no render waits on another's build.
+class OcclusionCache {
+public:
+    // Never destroyed: Embree's threads must not be torn down during exit,
+    // after the libraries they use may be gone.
+    static OcclusionCache& global() {
+        static OcclusionCache* const cache = new OcclusionCache;
+        return *cache;
+    }
+
+    std::shared_ptr<const OcclusionScene> get(const Scene& scene, bool& reused) {
+        const uint64_t key = occluder_fingerprint(scene);
+        {
+            std::lock_guard<std::mutex> lock(m_mutex);
+            if (m_scene && m_key == key) {
+                reused = true;
+                return m_scene;
+            }
+        }
+        reused = false;
+        auto built = std::make_shared<const OcclusionScene>(scene);
+        std::lock_guard<std::mutex> lock(m_mutex);
+        m_key = key;
+        m_scene = built;
+        return built;
+    }
+
+    // Drops the kept scene (bench_shaders times the build with it).
+    void clear() {
+        std::lock_guard<std::mutex> lock(m_mutex);
+        m_scene.reset();
+    }
+
+private:
+    std::mutex m_mutex;
+    uint64_t m_key = 0;
+    std::shared_ptr<const OcclusionScene> m_scene;
 };
 
 class ToonShader final : public Shader {
@@ -193,10 +277,10 @@ public:
         if (m_specular_active && !ctx.gbuffer.has("id.material"))
             throw Error("toon: the G-buffer has no id channels, needed for the materials' specular colours");
         if (m_shadows) {
-            m_occluders.build(ctx.scene);
-            Vec3 lo, hi;
-            ctx.scene.bounds(lo, hi);
-            const float diagonal = glm::length(hi - lo);
+            bool reused = false;
+            m_occluders = OcclusionCache::global().get(ctx.scene, reused);
+            ctx.report->count(reused ? "toon.shadow_occluders_reused" : "toon.shadow_occluders_built", 1);
+            const float diagonal = m_occluders->diagonal();
             m_bias = std::isfinite(diagonal) ? m_shadow_bias * diagonal : 0.0f;
         }
     }
@@ -253,7 +337,7 @@ private:
         const Vec3 origin = p + n * m_bias;
         float t_far = std::numeric_limits<float>::infinity();
         if (light.type == Light::Type::Point) t_far = glm::length(light.position - origin) - m_bias;
-        return t_far > 0.0f && m_occluders.occluded(origin, l, t_far);
+        return t_far > 0.0f && m_occluders->occluded(origin, l, t_far);
     }
 
     Ramp m_ramp;
@@ -266,7 +350,7 @@ private:
     bool m_specular_active = false;
     bool m_need_surface = false;
     float m_bias = 0.0f;
-    OcclusionScene m_occluders;
+    std::shared_ptr<const OcclusionScene> m_occluders;
 };
 
 }  // namespace

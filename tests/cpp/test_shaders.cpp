@@ -362,6 +362,79 @@ TEST(Toon, test16_CastShadowsSphereOverPlane) {
     EXPECT_TRUE(rays);
 }
 
+namespace {
+
+int64_t counter(const PassReport& report, const std::string& name) {
+    int64_t total = 0;
+    for (const auto& [n, value] : report.counters())
+        if (n == name) total += value;
+    return total;
+}
+
+// One shadowed frame with a fresh report; `built` says whether the shader
+// built its occluders (rather than reusing the last frame's).
+ImageRGBA shade_shadowed(SphereOverPlane& s, bool& built) {
+    s.f.report = std::make_unique<PassReport>();
+    auto toon = make_toon(R"({"shadows": true})");
+    ImageRGBA out = shade_frame(*toon, s.f);
+    const int64_t b = counter(*s.f.report, "toon.shadow_occluders_built");
+    const int64_t r = counter(*s.f.report, "toon.shadow_occluders_reused");
+    EXPECT_EQ(b + r, 1);
+    built = b == 1;
+    return out;
+}
+
+bool same_pixels(const ImageRGBA& a, const ImageRGBA& b) {
+    return std::equal(a.data(), a.data() + size_t(a.width()) * a.height() * 4, b.data());
+}
+
+}  // namespace
+
+// The occluders are kept for the next frame of the same geometry, and built
+// afresh when an instance moves or a mesh is edited in place (the cache is
+// keyed on content, not on addresses).
+TEST(Toon, test16b_ShadowOccludersAreKeptUntilTheGeometryChanges) {
+    SphereOverPlane s;
+    bool built = false;
+    const ImageRGBA first = shade_shadowed(s, built);  // built, or kept from another test's identical scene
+    const ImageRGBA again = shade_shadowed(s, built);
+    EXPECT_FALSE(built) << "the same scene again: the occluders are reused";
+    EXPECT_TRUE(same_pixels(first, again));
+
+    // The sphere moved far aside: nothing on the plane is shadowed.
+    const Mat4 above = s.f.scene.instances[1].object_to_world;
+    s.f.scene.instances[1].object_to_world = glm::translate(Mat4(1.0f), Vec3(100, 0, SphereOverPlane::kHeight));
+    const ImageRGBA moved = shade_shadowed(s, built);
+    EXPECT_TRUE(built) << "an instance moved";
+    int was_shadowed = 0;
+    for (int y = 0; y < 64; ++y)
+        for (int x = 0; x < 64; ++x)
+            if (s.on_plane[size_t(y * 64 + x)] && SphereOverPlane::ellipse(SphereOverPlane::world(x, y)) < 0.9f) {
+                EXPECT_EQ(moved.pixel(x, y)[0], 1.0f) << x << "," << y;
+                ++was_shadowed;
+            }
+    EXPECT_GT(was_shadowed, 100);
+
+    // Back above the plane, then the sphere's mesh shrunk in place to a tenth
+    // of its radius about its centre: the shadow shrinks with it.
+    s.f.scene.instances[1].object_to_world = above;
+    EXPECT_TRUE(same_pixels(shade_shadowed(s, built), first));
+    EXPECT_TRUE(built);
+    for (Vec3& p : s.f.scene.meshes[1].positions) p *= 0.1f;
+    const ImageRGBA shrunk = shade_shadowed(s, built);
+    EXPECT_TRUE(built) << "a mesh edited in place";
+    int lit_now = 0;
+    for (int y = 0; y < 64; ++y)
+        for (int x = 0; x < 64; ++x) {
+            const float e = SphereOverPlane::ellipse(SphereOverPlane::world(x, y));
+            if (s.on_plane[size_t(y * 64 + x)] && e > 0.25f && e < 0.9f) {
+                EXPECT_EQ(shrunk.pixel(x, y)[0], 1.0f) << x << "," << y;
+                ++lit_now;
+            }
+        }
+    EXPECT_GT(lit_now, 50);
+}
+
 TEST(Toon, test17_ShadowsAreOffByDefault) {
     SphereOverPlane s;
     auto toon = make_toon();
