@@ -4,6 +4,9 @@
 #include "toonkit/image.h"
 #include "toonkit/scene.h"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -34,28 +37,54 @@ float corner_angle(const Vec3& e1, const Vec3& e2) {
 // entry), then normalizes; a vertex with no usable triangle keeps (0, 0, 0).
 // With `wanted`, only triangles with a wanted corner are visited (the atan2
 // per corner is most of the cost) and only wanted vertices are summed.
+//
+// Blocks of triangles have their face normals and corner angles computed in
+// parallel, then added serially in triangle order, so the sums are the same
+// bits for any thread count (serial, the 871k dragon's normals took most of
+// its 190 ms load).
 void angle_weighted_sums(const MeshVector<Vec3>& positions, const MeshVector<uint32_t>& indices,
                          const std::vector<uint8_t>* wanted, Vec3* sum) {
-    const size_t n = positions.size();
-    for (size_t t = 0; t + 2 < indices.size(); t += 3) {
-        const uint32_t i[3] = {indices[t], indices[t + 1], indices[t + 2]};
-        if (i[0] >= n || i[1] >= n || i[2] >= n) continue;
-        if (wanted && !((*wanted)[i[0]] | (*wanted)[i[1]] | (*wanted)[i[2]])) continue;
-        const Vec3 p[3] = {positions[i[0]], positions[i[1]], positions[i[2]]};
-        if (!is_finite(p[0]) || !is_finite(p[1]) || !is_finite(p[2])) continue;
-        if (is_degenerate(p[0], p[1], p[2])) continue;
-        const Vec3 face = glm::normalize(glm::cross(p[1] - p[0], p[2] - p[0]));
-        for (int k = 0; k < 3; ++k) {
-            if (wanted && !(*wanted)[i[k]]) continue;
-            const Vec3& here = p[k];
-            const float angle = corner_angle(p[(k + 1) % 3] - here, p[(k + 2) % 3] - here);
-            sum[i[k]] += angle * face;
+    const size_t n = positions.size(), triangles = indices.size() / 3;
+    // A triangle's share: its corners' angle times its face normal, or none.
+    struct Share {
+        Vec3 corner[3];
+        bool used;
+    };
+    constexpr size_t kBlock = size_t(1) << 15;  // triangles; 1.3 MB of shares, reused
+    std::vector<Share> shares(std::min(kBlock, triangles));
+    for (size_t first = 0; first < triangles; first += kBlock) {
+        const size_t count = std::min(kBlock, triangles - first);
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, count, 1024), [&](const tbb::blocked_range<size_t>& r) {
+            for (size_t j = r.begin(); j != r.end(); ++j) {
+                Share& share = shares[j];
+                share.used = false;
+                const uint32_t* i = indices.data() + 3 * (first + j);
+                if (i[0] >= n || i[1] >= n || i[2] >= n) continue;
+                if (wanted && !((*wanted)[i[0]] | (*wanted)[i[1]] | (*wanted)[i[2]])) continue;
+                const Vec3 p[3] = {positions[i[0]], positions[i[1]], positions[i[2]]};
+                if (!is_finite(p[0]) || !is_finite(p[1]) || !is_finite(p[2])) continue;
+                if (is_degenerate(p[0], p[1], p[2])) continue;
+                const Vec3 face = glm::normalize(glm::cross(p[1] - p[0], p[2] - p[0]));
+                for (int k = 0; k < 3; ++k) {
+                    const Vec3& here = p[k];
+                    share.corner[k] = corner_angle(p[(k + 1) % 3] - here, p[(k + 2) % 3] - here) * face;
+                }
+                share.used = true;
+            }
+        });
+        for (size_t j = 0; j < count; ++j) {
+            if (!shares[j].used) continue;
+            const uint32_t* i = indices.data() + 3 * (first + j);
+            for (int k = 0; k < 3; ++k)
+                if (!wanted || (*wanted)[i[k]]) sum[i[k]] += shares[j].corner[k];
         }
     }
-    for (size_t v = 0; v < n; ++v) {
-        const float len = glm::length(sum[v]);
-        sum[v] = len > 0.0f && std::isfinite(len) ? sum[v] / len : Vec3(0.0f);
-    }
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 1 << 14), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t v = r.begin(); v != r.end(); ++v) {
+            const float len = glm::length(sum[v]);
+            sum[v] = len > 0.0f && std::isfinite(len) ? sum[v] / len : Vec3(0.0f);
+        }
+    });
 }
 
 // A vertex no kept triangle uses, or whose faces cancel out (two sides of a

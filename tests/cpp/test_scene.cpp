@@ -5,8 +5,10 @@
 #include "toonkit/scene.h"
 
 #include <gtest/gtest.h>
+#include <tbb/global_control.h>
 #include <glm/gtc/matrix_transform.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -90,6 +92,43 @@ TEST(Normals, IgnoresOutOfRangeAndDegenerateTriangles) {
     expect_vec3_near(n[0], Vec3(0, 0, 1), 1e-6f);
     expect_vec3_near(n[1], Vec3(0, 0, 1), 1e-6f);
     EXPECT_EQ(n[3], Vec3(0.0f));  // used by no real triangle
+}
+
+// The sums run in parallel over blocks of triangles and are added in
+// triangle order: the same bits for any thread count as the plain serial
+// loop, on a mesh of several blocks.
+TEST(Normals, SameBitsAsTheSerialSumForAnyThreadCount) {
+    const Mesh sphere = make_sphere_mesh(1.0f, 200, 400);  // 160k triangles
+    ASSERT_GT(sphere.triangle_count(), size_t(100000));
+    const MeshVector<Vec3>& p = sphere.positions;
+    // The serial definition: corner angle times unit face normal, summed in
+    // triangle order, skipping the triangles the cleanup calls degenerate.
+    MeshVector<Vec3> serial(p.size(), Vec3(0.0f));
+    for (size_t t = 0; t < sphere.triangle_count(); ++t) {
+        const uint32_t* i = &sphere.indices[3 * t];
+        const Vec3 a = p[i[0]], b = p[i[1]], c = p[i[2]];
+        const Vec3 ab = b - a, ac = c - a, bc = c - b;
+        const float longest2 = std::max({glm::dot(ab, ab), glm::dot(ac, ac), glm::dot(bc, bc)});
+        if (!(glm::length(glm::cross(ab, ac)) > 1e-6f * longest2)) continue;
+        const Vec3 face = glm::normalize(glm::cross(b - a, c - a));
+        const Vec3 q[3] = {a, b, c};
+        for (int k = 0; k < 3; ++k) {
+            const Vec3 e1 = q[(k + 1) % 3] - q[k], e2 = q[(k + 2) % 3] - q[k];
+            serial[i[k]] += std::atan2(glm::length(glm::cross(e1, e2)), glm::dot(e1, e2)) * face;
+        }
+    }
+    for (Vec3& n : serial) {
+        const float len = glm::length(n);
+        n = len > 0.0f && std::isfinite(len) ? n / len : Vec3(0.0f);
+    }
+    for (int threads : {1, 2}) {
+        tbb::global_control limit(tbb::global_control::max_allowed_parallelism, size_t(threads));
+        const MeshVector<Vec3> got = angle_weighted_normals(p, sphere.indices);
+        ASSERT_EQ(got.size(), serial.size());
+        size_t differ = 0;
+        for (size_t v = 0; v < got.size(); ++v) differ += got[v] != serial[v];
+        EXPECT_EQ(differ, 0u) << threads << " thread(s)";
+    }
 }
 
 TEST(FinalizeMesh, DropsBadTrianglesAndCountsThem) {
