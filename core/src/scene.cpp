@@ -6,9 +6,11 @@
 #include "framing.h"
 
 #include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
 
@@ -77,21 +79,32 @@ void Scene::bounds(Vec3& lo, Vec3& hi) const {
         }
     };
     Box box;
+    std::vector<uint8_t> used;
     for (const Instance& instance : instances) {
         if (instance.mesh >= meshes.size()) continue;
         const Mesh& mesh = meshes[instance.mesh];
         const Mat4& m = instance.object_to_world;
+        const size_t n = mesh.positions.size();
         // Only vertices that a triangle uses count: stray points are not
-        // drawn. In parallel over blocks of indices (serial, the 871k
-        // dragon's 2.6M took 14 ms); min and max are exact, so the result
-        // does not depend on how the blocks are split.
+        // drawn. Each is marked, then transformed once, both in parallel
+        // (transforming every index serially took 14 ms of the 871k dragon's
+        // load); min and max are exact, so the result does not depend on how
+        // the work is split.
+        used.assign(n, 0);
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, mesh.indices.size(), size_t(1) << 16),
+                          [&](const tbb::blocked_range<size_t>& r) {
+                              for (size_t i = r.begin(); i != r.end(); ++i) {
+                                  const uint32_t index = mesh.indices[i];
+                                  // Threads may mark the same vertex: the same value, relaxed.
+                                  if (index < n) std::atomic_ref<uint8_t>(used[index]).store(1, std::memory_order_relaxed);
+                              }
+                          });
         box.add(tbb::parallel_reduce(
-            tbb::blocked_range<size_t>(0, mesh.indices.size(), size_t(1) << 16), Box{},
+            tbb::blocked_range<size_t>(0, n, size_t(1) << 14), Box{},
             [&](const tbb::blocked_range<size_t>& r, Box b) {
-                for (size_t i = r.begin(); i != r.end(); ++i) {
-                    const uint32_t index = mesh.indices[i];
-                    if (index >= mesh.positions.size()) continue;
-                    const Vec3 p = Vec3(m * Vec4(mesh.positions[index], 1.0f));
+                for (size_t v = r.begin(); v != r.end(); ++v) {
+                    if (!used[v]) continue;
+                    const Vec3 p = Vec3(m * Vec4(mesh.positions[v], 1.0f));
                     b.lo = glm::min(b.lo, p);
                     b.hi = glm::max(b.hi, p);
                 }
