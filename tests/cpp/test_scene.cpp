@@ -258,6 +258,13 @@ TEST(SceneQueries, CountsBoundsTexturesAndRenderability) {
     scene.bounds(lo, hi);
     expect_vec3_near(lo, Vec3(-1, -1, -1), 1e-6f);
     expect_vec3_near(hi, Vec3(11, 1, 1), 1e-6f);
+    // A point no triangle uses, and an index past the positions, do not count.
+    Scene stray = scene;
+    stray.meshes[0].positions.push_back(Vec3(1000.0f));
+    stray.meshes[0].indices.insert(stray.meshes[0].indices.end(), {0u, 1u, 99u});
+    stray.bounds(lo, hi);
+    expect_vec3_near(lo, Vec3(-1, -1, -1), 1e-6f);
+    expect_vec3_near(hi, Vec3(11, 1, 1), 1e-6f);
     EXPECT_FALSE(scene.has_textures());
     scene.textures.push_back(Texture{});
     scene.materials[0].base_color_texture = 0;
