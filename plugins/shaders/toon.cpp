@@ -79,8 +79,9 @@ public:
             auto* indices = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
                 geometry, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), mesh.triangle_count()));
             const uint32_t last = uint32_t(mesh.positions.size());
-            // In parallel: serial, the copies took 45 ms of the 871k dragon's
-            // 215 ms build (most of it first touches of Embree's fresh buffers).
+            // In parallel: the copies are mostly first touches of Embree's
+            // fresh buffers (the 871k dragon's: 45 ms serial, 30 in parallel,
+            // under 1 ms once the allocator hands back recycled memory).
             tbb::parallel_for(tbb::blocked_range<size_t>(0, mesh.positions.size(), 1 << 14),
                               [&](const tbb::blocked_range<size_t>& r) {
                                   for (size_t i = r.begin(); i != r.end(); ++i) {
