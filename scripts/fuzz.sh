@@ -12,11 +12,12 @@
 # input is copied to tests/stress/fuzz/regressions/<target>/, where ctest
 # replays it in every build (commit it with the fix). Exits non-zero when any
 # target crashed.
-# Reproducible runs (CI): TOONKIT_FUZZ_SEED=N fixes libFuzzer's seed and
-# TOONKIT_FUZZ_RUNS="fuzz_style=600000 fuzz_gltf=..." caps each target's runs,
-# so a run explores the same inputs every time (a slower machine that hits
-# SECONDS first explores a prefix of them): CI fails on a regression, not on
-# the luck of the draw. Without them each run explores afresh.
+# Seeded runs (CI): TOONKIT_FUZZ_SEED=N fixes libFuzzer's seed and
+# TOONKIT_FUZZ_RUNS="fuzz_style=600000 fuzz_gltf=..." caps each target's runs
+# (a slower machine that hits SECONDS first runs fewer), so every run starts
+# the same way and explores nearly the same inputs; not exactly the same:
+# libFuzzer's corpus still varies by a few percent from run to run here (see
+# .ci/run). Without them each run explores afresh.
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 source "$here/scripts/sanitizer_builds.sh"
@@ -76,7 +77,7 @@ fuzz_one() {
 # libFuzzer runs one process on one core, so the targets run side by side,
 # TOONKIT_FUZZ_JOBS at a time (default: one per core). Each target has its
 # own corpus, seed and run count, and names its input files by process id,
-# so running them together changes none of the inputs any of them explores.
+# so none reads or writes another's files.
 jobs=${TOONKIT_FUZZ_JOBS:-$(nproc)}
 mkdir -p "$work"
 for t in "${targets[@]}"; do
