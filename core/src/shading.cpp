@@ -82,12 +82,7 @@ float clamped_cosine(const Vec3& a, const Vec3& b) {
 
 Vec3 sanitize_normal(const Vec3& n) { return is_finite(n) ? n : Vec3(0.0f); }
 
-bool toon_specular(float n_dot_e, float power, float threshold) {
-    if (!(n_dot_e > 0.0f)) return false;
-    const float c = std::min(n_dot_e, 1.0f);
-    // ln(0) = -inf: threshold 0 is passed by every finite power * ln(c).
-    return power * std::log(c) > std::log(threshold);
-}
+bool toon_specular(float n_dot_e, float power, float threshold) { return ToonSpecular(power, threshold)(n_dot_e); }
 
 bool toon_specular_impossible(float threshold) { return threshold >= 1.0f; }
 

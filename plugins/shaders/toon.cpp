@@ -258,7 +258,8 @@ public:
     ToonShader(Ramp ramp, bool specular, float specular_power, float specular_threshold, bool shadows,
                float shadow_bias)
         : m_ramp(std::move(ramp)), m_specular(specular), m_power(specular_power),
-          m_threshold(specular_threshold), m_shadows(shadows), m_shadow_bias(shadow_bias) {}
+          m_threshold(specular_threshold), m_highlight(specular_power, specular_threshold), m_shadows(shadows),
+          m_shadow_bias(shadow_bias) {}
 
     void prepare(const RenderContext& ctx) override {
         m_lights = shading_lights(ctx.scene);
@@ -318,7 +319,7 @@ public:
                 Vec3 colour = Vec3(r->at(x, y), gr->at(x, y), b->at(x, y)) * shade;
                 if (m_specular_active && s.valid) {
                     const Vec3 specular = specular_color_of(ctx.scene, material->at(x, y));
-                    if (specular != Vec3(0.0f) && toon_specular(clamped_cosine(n, s.eye), m_power, m_threshold)) {
+                    if (specular != Vec3(0.0f) && m_highlight(clamped_cosine(n, s.eye))) {
                         colour = glm::min(colour + specular, Vec3(1.0f));
                         ++highlights;
                     }
@@ -344,6 +345,7 @@ private:
     Ramp m_ramp;
     bool m_specular;
     float m_power, m_threshold;
+    ToonSpecular m_highlight;  // (N.E)^power > threshold
     bool m_shadows;
     float m_shadow_bias;
     // Per frame (prepare):
