@@ -52,16 +52,8 @@ namespace {
 template <typename T>
 using MeshArray = std::vector<T, UninitializedPixelAllocator<T>>;
 
-// What a mesh's positions and indices hash to, with their sizes.
-struct MeshKey {
-    uint64_t fingerprint = 0;
-    size_t positions = 0, indices = 0;
-    bool operator==(const MeshKey&) const = default;
-};
-
-MeshKey key_of(const Mesh& mesh) {
-    return {mesh_fingerprint(mesh), mesh.positions.size(), mesh.indices.size()};
-}
+// A mesh's key in the cache: mesh_fingerprint (which folds in the sizes).
+using MeshKey = uint64_t;
 
 // Per-triangle flags of one view.
 constexpr uint8_t kFaceValid = 1;  // has edges and a nonzero camera-space normal
@@ -276,7 +268,7 @@ public:
     }
 
     std::shared_ptr<const MeshTopology> get(const Mesh& mesh) {
-        const MeshKey key = key_of(mesh);
+        const MeshKey key = mesh_fingerprint(mesh);
         {
             std::lock_guard<std::mutex> lock(m_mutex);
             if (auto found = find_locked(key)) {
@@ -320,7 +312,7 @@ private:
         std::shared_ptr<const MeshTopology> topology;
     };
 
-    std::shared_ptr<const MeshTopology> find_locked(const MeshKey& key) {
+    std::shared_ptr<const MeshTopology> find_locked(MeshKey key) {
         for (auto it = m_entries.begin(); it != m_entries.end(); ++it)
             if (it->key == key) {
                 m_entries.splice(m_entries.begin(), m_entries, it);

@@ -257,9 +257,8 @@ public:
 
     ToonShader(Ramp ramp, bool specular, float specular_power, float specular_threshold, bool shadows,
                float shadow_bias)
-        : m_ramp(std::move(ramp)), m_specular(specular), m_power(specular_power),
-          m_threshold(specular_threshold), m_highlight(specular_power, specular_threshold), m_shadows(shadows),
-          m_shadow_bias(shadow_bias) {}
+        : m_ramp(std::move(ramp)), m_specular(specular), m_threshold(specular_threshold),
+          m_highlight(specular_power, specular_threshold), m_shadows(shadows), m_shadow_bias(shadow_bias) {}
 
     void prepare(const RenderContext& ctx) override {
         m_lights = shading_lights(ctx.scene);
@@ -344,7 +343,7 @@ private:
 
     Ramp m_ramp;
     bool m_specular;
-    float m_power, m_threshold;
+    float m_threshold;
     ToonSpecular m_highlight;  // (N.E)^power > threshold
     bool m_shadows;
     float m_shadow_bias;
