@@ -3,7 +3,7 @@
 // issue 2 and the scaling slopes of issue 8.
 //
 //   bench_gbuffer [--scene teapot|PATH]... [--size WxH]... [--runs N] [--load-runs N]
-//                 [--groups G,G,...] [--threads N] [--dolly F] [--digest] [--json OUT]
+//                 [--groups G,G,...] [--threads N] [--dolly F] [--portable] [--digest] [--json OUT]
 //
 // Beside each wall-clock median it gives the process CPU time per frame (all
 // threads): on a shared machine the wall time moves with the others' load,
@@ -11,6 +11,9 @@
 // scene's centre (0.9 puts it among the triangles, so that many cross the near
 // plane). --digest adds a 64-bit FNV-1a hash of every plane's bytes, for
 // checking that a change to the rasterizer leaves its output bit for bit.
+// --portable keeps the rasterizer off its AVX-512 passes (RasterOptions::
+// allow_avx512), to time them against the portable code; each row says which
+// ran ("avx512").
 //
 // For each scene it also prints the camera the frame is seen through (the
 // one `toonkit render` would choose, as a row-major camera-to-world matrix)
@@ -109,7 +112,7 @@ void parse_size(Args& args, const std::string& text, int& w, int& h) {
 int main(int argc, char** argv) {
     Args args(argc, argv,
               "bench_gbuffer [--scene teapot|PATH]... [--size WxH]... [--runs N] [--load-runs N] "
-              "[--groups G,G,...] [--threads N] [--dolly F] [--digest] [--json OUT]");
+              "[--groups G,G,...] [--threads N] [--dolly F] [--portable] [--digest] [--json OUT]");
     std::vector<std::string> scenes = args.values("--scene");
     std::vector<std::string> sizes = args.values("--size");
     const int runs = args.integer("--runs", 7);
@@ -119,6 +122,7 @@ int main(int argc, char** argv) {
     const std::string out_path = args.value("--json", "");
     const double dolly = std::stod(args.value("--dolly", "0"));
     const bool want_digest = args.flag("--digest");
+    const bool portable = args.flag("--portable");
     args.finish();
     if (scenes.empty()) scenes.push_back("teapot");
     if (sizes.empty()) sizes.push_back("1920x1080");
@@ -165,6 +169,7 @@ int main(int argc, char** argv) {
                 ro.height = h;
                 ro.groups = groups;
                 ro.threads = threads;
+                ro.allow_avx512 = !portable;
                 RasterStats stats;
                 size_t gbuffer_bytes = 0, planes = 0;
                 std::vector<double> cpu_ms;
@@ -198,6 +203,7 @@ int main(int argc, char** argv) {
                 row["raster_passes"] = {{"vertices", summary(pass_ms[0])}, {"setup", summary(pass_ms[1])},
                                         {"binning", summary(pass_ms[2])}, {"tiles", summary(pass_ms[3])}};
                 if (want_digest) row["digest"] = digests;
+                row["avx512"] = stats.avx512;
                 row["triangles_culled"] = stats.triangles_culled;
                 row["triangles_clipped"] = stats.triangles_clipped;
                 row["triangles_outside"] = stats.triangles_outside;

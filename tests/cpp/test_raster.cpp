@@ -530,6 +530,84 @@ TEST(Raster, OutputIsIdenticalForAnyThreadCount) {
     }
 }
 
+// A scene for every branch of setup's tests and of the vertex pass: small
+// jittered triangles, a sphere through the near plane and past the far one,
+// triangles off the image and behind the camera, a floor past the guard band,
+// a mirrored double-sided instance, a mesh with triangle materials, a corner
+// at infinity, a NaN corner and an index out of range; counts that are not
+// multiples of 8 vertices or 16 triangles.
+Scene every_branch_scene() {
+    std::mt19937 random(12);
+    std::uniform_real_distribution<float> jitter(-0.01f, 0.01f);
+    Mesh sphere = sphere_mesh({0.2f, 0.1f, -3.3f}, 1.2f, 181, 97);
+    for (Vec3& p : sphere.positions) p += Vec3(jitter(random), jitter(random), jitter(random));
+    Scene scene = scene_of(sphere);
+    Mesh floor;
+    add_triangle(floor, {-1e4f, -1, 1e3f}, {1e4f, -1, 1e3f}, {1e4f, -1, -1e4f});
+    add_triangle(floor, {-1e4f, -1, 1e3f}, {1e4f, -1, -1e4f}, {-1e4f, -1, -1e4f});
+    // In front of the sphere, seen by every camera below.
+    add_triangle(floor, {0.1f, 0.2f, -1.5f}, {1e5f, 0.3f, -1.4f}, {0.2f, 0.6f, -1.6f});  // past the guard band
+    add_triangle(floor, {-1, -1, -1.5f}, {1, -1, -1.5f}, {0, std::numeric_limits<float>::infinity(), -1.5f});
+    add_triangle(floor, {-1, 0, -1.5f}, {1, 0, -1.5f}, {0, std::numeric_limits<float>::quiet_NaN(), -1.5f});
+    add_triangle(floor, {-1, 0.5f, -1.5f}, {1, 0.5f, -1.5f}, {0, 1, -1.5f});
+    floor.indices.back() = 1000;  // out of range
+    scene.meshes.push_back(floor);
+    Mesh patches = sphere_mesh({-2.4f, 0.5f, -3.0f}, 0.7f, 67, 33);  // across the image's left side
+    patches.triangle_materials.resize(patches.triangle_count());
+    for (size_t t = 0; t < patches.triangle_materials.size(); ++t) patches.triangle_materials[t] = uint32_t(t % 3 == 0);
+    scene.meshes.push_back(patches);
+    Material two_sided;
+    two_sided.double_sided = true;
+    two_sided.base_color = Vec4(0.2f, 0.9f, 0.4f, 1.0f);
+    scene.materials.push_back(two_sided);
+    for (uint32_t mesh : {1u, 2u}) {
+        Instance instance;
+        instance.name = "extra";
+        instance.mesh = mesh;
+        instance.object_id = 8 + mesh;
+        scene.instances.push_back(instance);
+    }
+    for (uint32_t material : {0u, 1u}) {  // one-sided and double-sided
+        Instance mirrored;
+        mirrored.name = "mirrored";
+        mirrored.mesh = 0;
+        mirrored.material = material;
+        mirrored.object_to_world = glm::translate(Mat4(1.0f), Vec3(material ? 1.5f : -1.5f, 0, -1)) *
+                                   glm::scale(Mat4(1.0f), Vec3(-0.6f, 0.6f, 0.6f));
+        scene.instances.push_back(mirrored);
+    }
+    return scene;
+}
+
+TEST(Raster, Avx512PassesGiveThePortableBits) {
+    const Scene scene = every_branch_scene();
+    Camera far_plane = perspective(1.1f, glm::inverse(glm::lookAt(Vec3(0.3f, 0.4f, 0.5f), Vec3(0, 0, -3), Vec3(0, 1, 0))));
+    far_plane.zfar = 3.5f;
+    Camera ortho = orthographic(2.5f, 0.0f);
+    ortho.zfar = 3.0f;
+    ChannelSet all(channel_groups().begin(), channel_groups().end());
+    for (const Camera& camera : {far_plane, perspective(0.8f), ortho}) {
+        RasterOptions o = options(301, 203, all);
+        RasterStats wide, portable;
+        const GBuffer a = rasterize_gbuffer(scene, camera, o, &wide);
+        if (!wide.avx512) GTEST_SKIP() << "this processor has no AVX-512: there is one path only";
+        o.allow_avx512 = false;
+        const GBuffer b = rasterize_gbuffer(scene, camera, o, &portable);
+        EXPECT_FALSE(portable.avx512);
+        EXPECT_GT(wide.pixels_covered, 1000u);
+        EXPECT_GT(wide.triangles_culled, 1000u);
+        EXPECT_GT(wide.triangles_clipped, 0u);
+        EXPECT_GT(wide.triangles_outside, 0u);
+        EXPECT_EQ(wide.pixels_covered, portable.pixels_covered);
+        EXPECT_EQ(wide.triangles_culled, portable.triangles_culled);
+        EXPECT_EQ(wide.triangles_clipped, portable.triangles_clipped);
+        EXPECT_EQ(wide.triangles_outside, portable.triangles_outside);
+        ASSERT_EQ(a.planes().size(), 15u);
+        for (const auto& [name, plane] : a.planes())
+            ASSERT_EQ(0, std::memcmp(plane.data(), b.plane(name).data(), plane.size() * sizeof(float))) << name;
+    }
+}
+
 TEST(Raster, BackFacesAreCulledUnlessTheMaterialIsDoubleSided) {
     Mesh mesh;
     add_triangle(mesh, {-1, -1, -3}, {0, 1, -3}, {1, -1, -3});  // clockwise seen from the camera

@@ -24,6 +24,10 @@ struct RasterOptions {
     int width = 640, height = 480;   // of the G-buffer (already multiplied by ssaa)
     ChannelSet groups;               // channel groups to write; "A" and "Z" always come
     int threads = 0;                 // 0: TBB's default
+    // Where the processor has AVX-512, some passes use it (the G-buffer is
+    // the same bits either way); false keeps to the portable code, to check
+    // that or to compare their speeds.
+    bool allow_avx512 = true;
 };
 
 struct RasterStats {
@@ -40,6 +44,7 @@ struct RasterStats {
     // depth range (depth_map) reads them instead of scanning the planes.
     std::vector<float> tile_z_min, tile_z_max;
     int tiles_x = 0, tiles_y = 0;
+    bool avx512 = false;             // the passes with an AVX-512 version used it
     // Wall time of each pass (raster.cpp), in milliseconds.
     double vertices_ms = 0, setup_ms = 0, binning_ms = 0, tiles_ms = 0;
 };
