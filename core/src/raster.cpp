@@ -357,6 +357,25 @@ inline void fill_row(float* dst, float value, int n) {
 #endif
 }
 
+#if defined(TOONKIT_HAVE_AVX512)
+// store_row and fill_row a cache line per store where the row is 64-byte
+// aligned (every tile's row is: tiles are 128 bytes wide, planes and their
+// rows 64-byte aligned), so a streaming store never leaves a line half written.
+TOONKIT_AVX512 void store_row_avx512(float* dst, const float* src, int n) {
+    int i = 0;
+    for (; i < n && (reinterpret_cast<uintptr_t>(dst + i) & 63) != 0; ++i) dst[i] = src[i];
+    for (; i + 16 <= n; i += 16) _mm512_stream_ps(dst + i, _mm512_loadu_ps(src + i));
+    for (; i < n; ++i) dst[i] = src[i];
+}
+TOONKIT_AVX512 void fill_row_avx512(float* dst, float value, int n) {
+    int i = 0;
+    for (; i < n && (reinterpret_cast<uintptr_t>(dst + i) & 63) != 0; ++i) dst[i] = value;
+    const __m512 v = _mm512_set1_ps(value);
+    for (; i + 16 <= n; i += 16) _mm512_stream_ps(dst + i, v);
+    for (; i < n; ++i) dst[i] = value;
+}
+#endif
+
 // A tile's visibility buffer: per pixel the nearest triangle so far (an index
 // into the tile's list of them), its depth and its perspective-correct
 // barycentrics of corners 1 and 2. The spare entries at the end let
@@ -1215,6 +1234,45 @@ void cover(const ScreenTriangle& t, uint32_t index, int bx0, int by0, int bx1, i
 }
 
 #if defined(__SSE2__)
+// What cover_small and cover_small_avx512 share: a small triangle's edge
+// functions in the four lanes of a quad of two by two pixels, (x, y),
+// (x + 1, y), (x, y + 1), (x + 1, y + 1), starting at the quad whose first
+// pixel is (bx0, by0), with their steps to the next quad right and down, and
+// which lanes lie in the box; and a quad's values in the tile's buffers,
+// two of a row and two of the row below.
+struct QuadWalk {
+    __m128i row[3], step2_x[3], step2_y[3], bias[3];
+    const __m128i lane_x = _mm_setr_epi32(0, 1, 0, 1), lane_y = _mm_setr_epi32(0, 0, 1, 1);
+
+    [[gnu::always_inline]] QuadWalk(const ScreenTriangle& t, int bx0, int by0) {
+        const EdgeFunctions edges(t.x, t.y, bx0, by0);
+        for (int e = 0; e < 3; ++e) {
+            const int32_t sx = int32_t(edges.step_x[e]), sy = int32_t(edges.step_y[e]);
+            row[e] = _mm_add_epi32(_mm_set1_epi32(int32_t(edges.value[e])), _mm_setr_epi32(0, sx, sy, sx + sy));
+            step2_x[e] = _mm_set1_epi32(2 * sx);
+            step2_y[e] = _mm_set1_epi32(2 * sy);
+            bias[e] = _mm_set1_epi32(int32_t(edges.bias[e]));
+        }
+    }
+    // Lanes below by1 are outside the box: 0 > by1 - y - lane_y for them.
+    [[gnu::always_inline]] __m128i rows_in_box(int y, int by1) const {
+        return _mm_cmpgt_epi32(_mm_set1_epi32(by1 - y + 1), lane_y);
+    }
+    // The lanes of the quad at x whose centre is covered (all bits set).
+    [[gnu::always_inline]] __m128i inside(const __m128i e[3], __m128i rows_in_box, int x, int bx1) const {
+        const __m128i in_box = _mm_and_si128(rows_in_box, _mm_cmpgt_epi32(_mm_set1_epi32(bx1 - x + 1), lane_x));
+        return _mm_andnot_si128(_mm_srai_epi32(_mm_or_si128(_mm_or_si128(e[0], e[1]), e[2]), 31), in_box);
+    }
+    [[gnu::always_inline]] static __m128 load(const float* at) {
+        return _mm_castpd_ps(_mm_loadh_pd(_mm_load_sd(reinterpret_cast<const double*>(at)),
+                                          reinterpret_cast<const double*>(at + kTileSize)));
+    }
+    [[gnu::always_inline]] static void store(float* at, __m128 v) {
+        _mm_storel_pd(reinterpret_cast<double*>(at), _mm_castps_pd(v));
+        _mm_storeh_pd(reinterpret_cast<double*>(at + kTileSize), _mm_castps_pd(v));
+    }
+};
+
 // cover for a small triangle (ScreenTriangle::small), in quads of two by two
 // pixels, the four lanes of an SSE register, and without a branch inside a
 // quad: a dense mesh's triangles cover a pixel or two of a box of at most two
@@ -1225,40 +1283,17 @@ void cover(const ScreenTriangle& t, uint32_t index, int bx0, int by0, int bx1, i
 template <bool kPerspective>
 [[gnu::always_inline]] inline void cover_small(const ScreenTriangle& t, uint32_t index, int bx0, int by0, int bx1,
                                                int by1, int x0, int y0, TileVisibility& vis) {
-    const EdgeFunctions edges(t.x, t.y, bx0, by0);
     const PixelInterpolation<kPerspective> interpolate(t);
-    // Lanes: (x, y), (x + 1, y), (x, y + 1), (x + 1, y + 1).
-    __m128i row[3], step2_x[3], step2_y[3], bias[3];
-    for (int e = 0; e < 3; ++e) {
-        const int32_t sx = int32_t(edges.step_x[e]), sy = int32_t(edges.step_y[e]);
-        row[e] = _mm_add_epi32(_mm_set1_epi32(int32_t(edges.value[e])), _mm_setr_epi32(0, sx, sy, sx + sy));
-        step2_x[e] = _mm_set1_epi32(2 * sx);
-        step2_y[e] = _mm_set1_epi32(2 * sy);
-        bias[e] = _mm_set1_epi32(int32_t(edges.bias[e]));
-    }
-    const __m128i lane_x = _mm_setr_epi32(0, 1, 0, 1), lane_y = _mm_setr_epi32(0, 0, 1, 1);
+    QuadWalk walk(t, bx0, by0);
     const __m128i index4 = _mm_set1_epi32(int32_t(index));
-    // The quad's two pixels of row p and two of row p + kTileSize.
-    auto load = [](const float* at) {
-        return _mm_castpd_ps(_mm_loadh_pd(_mm_load_sd(reinterpret_cast<const double*>(at)),
-                                          reinterpret_cast<const double*>(at + kTileSize)));
-    };
-    auto store = [](float* at, __m128 v) {
-        _mm_storel_pd(reinterpret_cast<double*>(at), _mm_castps_pd(v));
-        _mm_storeh_pd(reinterpret_cast<double*>(at + kTileSize), _mm_castps_pd(v));
-    };
     for (int y = by0; y <= by1; y += 2) {
-        __m128i e0 = row[0], e1 = row[1], e2 = row[2];
+        __m128i e[3] = {walk.row[0], walk.row[1], walk.row[2]};
         const int base = (y - y0) * kTileSize - x0;
-        // Lanes below by1 are outside the box: 0 > by1 - y - lane_y for them.
-        const __m128i rows_in_box = _mm_cmpgt_epi32(_mm_set1_epi32(by1 - y + 1), lane_y);
+        const __m128i rows_in_box = walk.rows_in_box(y, by1);
         for (int x = bx0; x <= bx1; x += 2) {
-            const __m128i in_box =
-                _mm_and_si128(rows_in_box, _mm_cmpgt_epi32(_mm_set1_epi32(bx1 - x + 1), lane_x));
-            const __m128i inside =
-                _mm_andnot_si128(_mm_srai_epi32(_mm_or_si128(_mm_or_si128(e0, e1), e2), 31), in_box);
-            const __m128i l0 = _mm_add_epi32(e0, bias[0]), l1 = _mm_add_epi32(e1, bias[1]),
-                          l2 = _mm_add_epi32(e2, bias[2]);
+            const __m128i inside = walk.inside(e, rows_in_box, x, bx1);
+            const __m128i l0 = _mm_add_epi32(e[0], walk.bias[0]), l1 = _mm_add_epi32(e[1], walk.bias[1]),
+                          l2 = _mm_add_epi32(e[2], walk.bias[2]);
             auto high = [](__m128i v) { return _mm_cvtepi32_pd(_mm_shuffle_epi32(v, 0xEE)); };
             __m128d z_lo, b1_lo, b2_lo, z_hi, b1_hi, b2_hi;
             interpolate.at(_mm_cvtepi32_pd(l0), _mm_cvtepi32_pd(l1), _mm_cvtepi32_pd(l2), z_lo, b1_lo, b2_lo);
@@ -1266,24 +1301,79 @@ template <bool kPerspective>
             auto to_float = [](__m128d lo, __m128d hi) { return _mm_movelh_ps(_mm_cvtpd_ps(lo), _mm_cvtpd_ps(hi)); };
             const __m128 zf = to_float(z_lo, z_hi);
             const int p = base + x;
-            const __m128 depth = load(vis.depth + p);
+            const __m128 depth = QuadWalk::load(vis.depth + p);
             // Strict: the first triangle submitted wins a tie. The lanes
             // that do not take this triangle are written back as read.
             const __m128 nearer = _mm_and_ps(_mm_cmplt_ps(zf, depth), _mm_castsi128_ps(inside));
             auto select = [&](__m128 a, __m128 b) { return _mm_or_ps(_mm_and_ps(nearer, a), _mm_andnot_ps(nearer, b)); };
-            store(vis.depth + p, select(zf, depth));
-            store(vis.u1 + p, select(to_float(b1_lo, b1_hi), load(vis.u1 + p)));
-            store(vis.u2 + p, select(to_float(b2_lo, b2_hi), load(vis.u2 + p)));
+            QuadWalk::store(vis.depth + p, select(zf, depth));
+            QuadWalk::store(vis.u1 + p, select(to_float(b1_lo, b1_hi), QuadWalk::load(vis.u1 + p)));
+            QuadWalk::store(vis.u2 + p, select(to_float(b2_lo, b2_hi), QuadWalk::load(vis.u2 + p)));
             float* const visible = reinterpret_cast<float*>(vis.visible + p);
-            store(visible, select(_mm_castsi128_ps(index4), load(visible)));
-            e0 = _mm_add_epi32(e0, step2_x[0]);
-            e1 = _mm_add_epi32(e1, step2_x[1]);
-            e2 = _mm_add_epi32(e2, step2_x[2]);
+            QuadWalk::store(visible, select(_mm_castsi128_ps(index4), QuadWalk::load(visible)));
+            for (int k = 0; k < 3; ++k) e[k] = _mm_add_epi32(e[k], walk.step2_x[k]);
         }
-        for (int e = 0; e < 3; ++e) row[e] = _mm_add_epi32(row[e], step2_y[e]);
+        for (int k = 0; k < 3; ++k) walk.row[k] = _mm_add_epi32(walk.row[k], walk.step2_y[k]);
     }
 }
 #endif
+
+#if defined(TOONKIT_HAVE_AVX512)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wuninitialized"
+// cover_small with a quad's four lanes of doubles in one 256-bit register and
+// the depth test's choice in a mask: PixelInterpolation's operations in its
+// order, so the same bits, in half the instructions.
+template <bool kPerspective>
+TOONKIT_AVX512 void cover_small_avx512(const ScreenTriangle& t, uint32_t index, int bx0, int by0, int bx1, int by1,
+                                       int x0, int y0, TileVisibility& vis) {
+    const PixelInterpolation<kPerspective> interpolate(t);
+    QuadWalk walk(t, bx0, by0);
+    const __m128i index4 = _mm_set1_epi32(int32_t(index));
+    const __m256d w0 = _mm256_set1_pd(interpolate.zw0), w1 = _mm256_set1_pd(interpolate.zw1),
+                  w2 = _mm256_set1_pd(interpolate.zw2);
+    const __m256d area = _mm256_set1_pd(interpolate.area), inv_area = _mm256_set1_pd(interpolate.inv_area);
+    for (int y = by0; y <= by1; y += 2) {
+        __m128i e[3] = {walk.row[0], walk.row[1], walk.row[2]};
+        const int base = (y - y0) * kTileSize - x0;
+        const __m128i rows_in_box = walk.rows_in_box(y, by1);
+        for (int x = bx0; x <= bx1; x += 2) {
+            const __m128i inside = walk.inside(e, rows_in_box, x, bx1);
+            const __m256d l0 = _mm256_cvtepi32_pd(_mm_add_epi32(e[0], walk.bias[0]));
+            const __m256d l1 = _mm256_cvtepi32_pd(_mm_add_epi32(e[1], walk.bias[1]));
+            const __m256d l2 = _mm256_cvtepi32_pd(_mm_add_epi32(e[2], walk.bias[2]));
+            __m256d z, b1, b2;
+            if constexpr (kPerspective) {
+                const __m256d q0 = _mm256_mul_pd(l0, w0), q1 = _mm256_mul_pd(l1, w1), q2 = _mm256_mul_pd(l2, w2);
+                const __m256d s = _mm256_div_pd(_mm256_set1_pd(1.0), _mm256_add_pd(_mm256_add_pd(q0, q1), q2));
+                z = _mm256_mul_pd(area, s);
+                b1 = _mm256_mul_pd(q1, s);
+                b2 = _mm256_mul_pd(q2, s);
+            } else {
+                z = _mm256_mul_pd(
+                    _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(l0, w0), _mm256_mul_pd(l1, w1)), _mm256_mul_pd(l2, w2)),
+                    inv_area);
+                b1 = _mm256_mul_pd(l1, inv_area);
+                b2 = _mm256_mul_pd(l2, inv_area);
+            }
+            const __m128 zf = _mm256_cvtpd_ps(z);
+            const int p = base + x;
+            const __m128 depth = QuadWalk::load(vis.depth + p);
+            // Strict: the first triangle submitted wins a tie.
+            const __mmask8 nearer = _mm_cmp_ps_mask(zf, depth, _CMP_LT_OQ) & _mm_test_epi32_mask(inside, inside);
+            QuadWalk::store(vis.depth + p, _mm_mask_blend_ps(nearer, depth, zf));
+            QuadWalk::store(vis.u1 + p, _mm_mask_blend_ps(nearer, QuadWalk::load(vis.u1 + p), _mm256_cvtpd_ps(b1)));
+            QuadWalk::store(vis.u2 + p, _mm_mask_blend_ps(nearer, QuadWalk::load(vis.u2 + p), _mm256_cvtpd_ps(b2)));
+            float* const visible = reinterpret_cast<float*>(vis.visible + p);
+            QuadWalk::store(visible, _mm_mask_blend_ps(nearer, QuadWalk::load(visible), _mm_castsi128_ps(index4)));
+            for (int k = 0; k < 3; ++k) e[k] = _mm_add_epi32(e[k], walk.step2_x[k]);
+        }
+        for (int k = 0; k < 3; ++k) walk.row[k] = _mm_add_epi32(walk.row[k], walk.step2_y[k]);
+    }
+}
+#pragma GCC diagnostic pop
+#endif
+
 
 // N and Nv at one pixel of triangle t from its interpolated object-space
 // normal (null: the mesh has none).
@@ -1414,7 +1504,16 @@ void Rasterizer::fill_empty_tiles(int tile_row) {
         int k = 0;
         for_each_plane(m_out, [&](float* plane) {
             if (plane) {
-                for (int y = y0; y <= y1; ++y) fill_row(plane + size_t(y) * stride + size_t(x0), background_of(k), x1 - x0);
+                for (int y = y0; y <= y1; ++y) {
+                    float* const row = plane + size_t(y) * stride + size_t(x0);
+#if defined(TOONKIT_HAVE_AVX512)
+                    if (m_avx512) {
+                        fill_row_avx512(row, background_of(k), x1 - x0);
+                        continue;
+                    }
+#endif
+                    fill_row(row, background_of(k), x1 - x0);
+                }
             }
             ++k;
         });
@@ -1457,6 +1556,12 @@ void Rasterizer::rasterize_tile(int tile, TileResult& result) {
                         _mm_prefetch(reinterpret_cast<const char*>(normals + t->vertex[c]), _MM_HINT_T0);
             }
             if (t->small) {
+#if defined(TOONKIT_HAVE_AVX512)
+                if (m_avx512) {
+                    cover_small_avx512<kPerspective>(*t, index, bx0, by0, bx1, by1, x0, y0, vis);
+                    continue;
+                }
+#endif
                 cover_small<kPerspective>(*t, index, bx0, by0, bx1, by1, x0, y0, vis);
                 continue;
             }
@@ -1548,8 +1653,17 @@ void Rasterizer::rasterize_tile(int tile, TileResult& result) {
     int k = 0;
     for_each_plane(m_out, [&](float* plane) {
         if (plane) {
-            for (int y = y0; y <= y1; ++y)
-                store_row(plane + size_t(y) * stride + size_t(x0), local.values[k] + (y - y0) * kTileSize, x1 - x0 + 1);
+            for (int y = y0; y <= y1; ++y) {
+                float* const row = plane + size_t(y) * stride + size_t(x0);
+                const float* const values = local.values[k] + (y - y0) * kTileSize;
+#if defined(TOONKIT_HAVE_AVX512)
+                if (m_avx512) {
+                    store_row_avx512(row, values, x1 - x0 + 1);
+                    continue;
+                }
+#endif
+                store_row(row, values, x1 - x0 + 1);
+            }
         }
         ++k;
     });
