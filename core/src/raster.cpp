@@ -46,6 +46,16 @@
 // chosen at run time when the processor has it (has_avx512()).
 #define TOONKIT_HAVE_AVX512 1
 #define TOONKIT_AVX512 __attribute__((target("avx512f,avx512dq,avx512bw,avx512vl,bmi,bmi2,popcnt")))
+// GCC 12's AVX-512 headers start some intrinsics from _mm512_undefined_*,
+// which -Wuninitialized reports at every use (GCC bug 105593).
+#if defined(__clang__)
+#define TOONKIT_AVX512_WARNINGS_BEGIN _Pragma("GCC diagnostic push") _Pragma("GCC diagnostic ignored \"-Wuninitialized\"")
+#else
+#define TOONKIT_AVX512_WARNINGS_BEGIN                                                                                   \
+    _Pragma("GCC diagnostic push") _Pragma("GCC diagnostic ignored \"-Wuninitialized\"")                              \
+        _Pragma("GCC diagnostic ignored \"-Wmaybe-uninitialized\"")
+#endif
+#define TOONKIT_AVX512_WARNINGS_END _Pragma("GCC diagnostic pop")
 #endif
 #include <limits>
 
@@ -508,13 +518,7 @@ struct SetupRun {
 };
 
 #if defined(TOONKIT_HAVE_AVX512)
-// GCC 12's AVX-512 headers start some intrinsics from _mm512_undefined_*,
-// which -Wuninitialized reports at every use (GCC bug 105593).
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wuninitialized"
-#if !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#endif
+TOONKIT_AVX512_WARNINGS_BEGIN
 bool has_avx512() {
     static const bool yes = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
                             __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vl") &&
@@ -697,7 +701,7 @@ TOONKIT_AVX512 void transform_8(const VertexTransform& t, const Vec3* positions,
     _mm512_storeu_si512(dst, _mm512_permutex2var_epi32(a, first, b));
     _mm512_storeu_si512(dst + 1, _mm512_permutex2var_epi32(a, _mm512_add_epi32(first, _mm512_set1_epi32(4)), b));
 }
-#pragma GCC diagnostic pop
+TOONKIT_AVX512_WARNINGS_END
 #endif
 
 // The per-frame state shared by the passes.
@@ -1234,12 +1238,11 @@ void cover(const ScreenTriangle& t, uint32_t index, int bx0, int by0, int bx1, i
 }
 
 #if defined(__SSE2__)
-// What cover_small and cover_small_avx512 share: a small triangle's edge
-// functions in the four lanes of a quad of two by two pixels, (x, y),
-// (x + 1, y), (x, y + 1), (x + 1, y + 1), starting at the quad whose first
-// pixel is (bx0, by0), with their steps to the next quad right and down, and
-// which lanes lie in the box; and a quad's values in the tile's buffers,
-// two of a row and two of the row below.
+// cover_small's walk: a small triangle's edge functions in the four lanes of
+// a quad of two by two pixels, (x, y), (x + 1, y), (x, y + 1), (x + 1, y + 1),
+// starting at the quad whose first pixel is (bx0, by0), with their steps to
+// the next quad right and down, and which lanes lie in the box; and a quad's
+// values in the tile's buffers, two of a row and two of the row below.
 struct QuadWalk {
     __m128i row[3], step2_x[3], step2_y[3], bias[3];
     const __m128i lane_x = _mm_setr_epi32(0, 1, 0, 1), lane_y = _mm_setr_epi32(0, 0, 1, 1);
@@ -1319,59 +1322,102 @@ template <bool kPerspective>
 #endif
 
 #if defined(TOONKIT_HAVE_AVX512)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wuninitialized"
-// cover_small with a quad's four lanes of doubles in one 256-bit register and
-// the depth test's choice in a mask: PixelInterpolation's operations in its
-// order, so the same bits, in half the instructions.
+TOONKIT_AVX512_WARNINGS_BEGIN
+// cover_small in blocks of four by four pixels, the sixteen lanes of an
+// AVX-512 register (lane 4 r + c: pixel (x + c, y + r) of the block at x, y),
+// without a branch inside a block: lanes outside the box or the triangle are
+// masked, and the masked loads and stores do not touch them. Most triangles
+// of a dense mesh have a box of at most four by four, one block; walked in
+// quads of two by two (cover_small), those took 0.4 ms more of the 871k
+// dragon's 1080p frame, and SSE's quads 1.7 ms more. PixelInterpolation's
+// operations in its order, so the same bits as cover and cover_small.
 template <bool kPerspective>
 TOONKIT_AVX512 void cover_small_avx512(const ScreenTriangle& t, uint32_t index, int bx0, int by0, int bx1, int by1,
                                        int x0, int y0, TileVisibility& vis) {
+    const EdgeFunctions edges(t.x, t.y, bx0, by0);
     const PixelInterpolation<kPerspective> interpolate(t);
-    QuadWalk walk(t, bx0, by0);
-    const __m128i index4 = _mm_set1_epi32(int32_t(index));
-    const __m256d w0 = _mm256_set1_pd(interpolate.zw0), w1 = _mm256_set1_pd(interpolate.zw1),
-                  w2 = _mm256_set1_pd(interpolate.zw2);
-    const __m256d area = _mm256_set1_pd(interpolate.area), inv_area = _mm256_set1_pd(interpolate.inv_area);
-    for (int y = by0; y <= by1; y += 2) {
-        __m128i e[3] = {walk.row[0], walk.row[1], walk.row[2]};
-        const int base = (y - y0) * kTileSize - x0;
-        const __m128i rows_in_box = walk.rows_in_box(y, by1);
-        for (int x = bx0; x <= bx1; x += 2) {
-            const __m128i inside = walk.inside(e, rows_in_box, x, bx1);
-            const __m256d l0 = _mm256_cvtepi32_pd(_mm_add_epi32(e[0], walk.bias[0]));
-            const __m256d l1 = _mm256_cvtepi32_pd(_mm_add_epi32(e[1], walk.bias[1]));
-            const __m256d l2 = _mm256_cvtepi32_pd(_mm_add_epi32(e[2], walk.bias[2]));
-            __m256d z, b1, b2;
+    const __m512i lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+    const __m512i column = _mm512_and_si512(lane, _mm512_set1_epi32(3)), row = _mm512_srli_epi32(lane, 2);
+    __m512i block_row[3], step4_x[3], step4_y[3], bias[3];
+    for (int e = 0; e < 3; ++e) {
+        const int32_t sx = int32_t(edges.step_x[e]), sy = int32_t(edges.step_y[e]);
+        block_row[e] = _mm512_add_epi32(_mm512_set1_epi32(int32_t(edges.value[e])),
+                                        _mm512_add_epi32(_mm512_mullo_epi32(column, _mm512_set1_epi32(sx)),
+                                                         _mm512_mullo_epi32(row, _mm512_set1_epi32(sy))));
+        step4_x[e] = _mm512_set1_epi32(4 * sx);
+        step4_y[e] = _mm512_set1_epi32(4 * sy);
+        bias[e] = _mm512_set1_epi32(int32_t(edges.bias[e]));
+    }
+    const __m512d w0 = _mm512_set1_pd(interpolate.zw0), w1 = _mm512_set1_pd(interpolate.zw1),
+                  w2 = _mm512_set1_pd(interpolate.zw2);
+    const __m512d area = _mm512_set1_pd(interpolate.area), inv_area = _mm512_set1_pd(interpolate.inv_area);
+    const __m128 index4 = _mm_castsi128_ps(_mm_set1_epi32(int32_t(index)));
+    // The block at (x, y), `rows` rows of the box from y, its edge functions e.
+    auto block = [&](int x, int y, const __m512i* e, int rows) TOONKIT_AVX512 __attribute__((always_inline)) {
+        const __mmask16 in_box = _mm512_cmplt_epi32_mask(row, _mm512_set1_epi32(rows)) &
+                                 _mm512_cmple_epi32_mask(column, _mm512_set1_epi32(bx1 - x));
+        const __mmask16 inside =
+            in_box & _mm512_cmpge_epi32_mask(_mm512_or_si512(_mm512_or_si512(e[0], e[1]), e[2]), _mm512_setzero_si512());
+        // Lanes 8-15 are rows 2 and 3: a block of one or two rows needs half the divisions.
+        const int halves = rows <= 2 ? 1 : 2;
+        __m256 zf[2], b1f[2], b2f[2];
+        for (int half = 0; half < halves; ++half) {
+            auto to_double = [&](__m512i v) TOONKIT_AVX512 {
+                return _mm512_cvtepi32_pd(half == 0 ? _mm512_castsi512_si256(v) : _mm512_extracti64x4_epi64(v, 1));
+            };
+            const __m512d l0 = to_double(_mm512_add_epi32(e[0], bias[0]));
+            const __m512d l1 = to_double(_mm512_add_epi32(e[1], bias[1]));
+            const __m512d l2 = to_double(_mm512_add_epi32(e[2], bias[2]));
+            __m512d z, b1, b2;
             if constexpr (kPerspective) {
-                const __m256d q0 = _mm256_mul_pd(l0, w0), q1 = _mm256_mul_pd(l1, w1), q2 = _mm256_mul_pd(l2, w2);
-                const __m256d s = _mm256_div_pd(_mm256_set1_pd(1.0), _mm256_add_pd(_mm256_add_pd(q0, q1), q2));
-                z = _mm256_mul_pd(area, s);
-                b1 = _mm256_mul_pd(q1, s);
-                b2 = _mm256_mul_pd(q2, s);
+                const __m512d q0 = _mm512_mul_pd(l0, w0), q1 = _mm512_mul_pd(l1, w1), q2 = _mm512_mul_pd(l2, w2);
+                const __m512d s = _mm512_div_pd(_mm512_set1_pd(1.0), _mm512_add_pd(_mm512_add_pd(q0, q1), q2));
+                z = _mm512_mul_pd(area, s);
+                b1 = _mm512_mul_pd(q1, s);
+                b2 = _mm512_mul_pd(q2, s);
             } else {
-                z = _mm256_mul_pd(
-                    _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(l0, w0), _mm256_mul_pd(l1, w1)), _mm256_mul_pd(l2, w2)),
+                z = _mm512_mul_pd(
+                    _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(l0, w0), _mm512_mul_pd(l1, w1)), _mm512_mul_pd(l2, w2)),
                     inv_area);
-                b1 = _mm256_mul_pd(l1, inv_area);
-                b2 = _mm256_mul_pd(l2, inv_area);
+                b1 = _mm512_mul_pd(l1, inv_area);
+                b2 = _mm512_mul_pd(l2, inv_area);
             }
-            const __m128 zf = _mm256_cvtpd_ps(z);
-            const int p = base + x;
-            const __m128 depth = QuadWalk::load(vis.depth + p);
-            // Strict: the first triangle submitted wins a tie.
-            const __mmask8 nearer = _mm_cmp_ps_mask(zf, depth, _CMP_LT_OQ) & _mm_test_epi32_mask(inside, inside);
-            QuadWalk::store(vis.depth + p, _mm_mask_blend_ps(nearer, depth, zf));
-            QuadWalk::store(vis.u1 + p, _mm_mask_blend_ps(nearer, QuadWalk::load(vis.u1 + p), _mm256_cvtpd_ps(b1)));
-            QuadWalk::store(vis.u2 + p, _mm_mask_blend_ps(nearer, QuadWalk::load(vis.u2 + p), _mm256_cvtpd_ps(b2)));
-            float* const visible = reinterpret_cast<float*>(vis.visible + p);
-            QuadWalk::store(visible, _mm_mask_blend_ps(nearer, QuadWalk::load(visible), _mm_castsi128_ps(index4)));
-            for (int k = 0; k < 3; ++k) e[k] = _mm_add_epi32(e[k], walk.step2_x[k]);
+            zf[half] = _mm512_cvtpd_ps(z);
+            b1f[half] = _mm512_cvtpd_ps(b1);
+            b2f[half] = _mm512_cvtpd_ps(b2);
         }
-        for (int k = 0; k < 3; ++k) walk.row[k] = _mm_add_epi32(walk.row[k], walk.step2_y[k]);
+        const int first = (y - y0) * kTileSize + (x - x0);
+        for (int r = 0; r < 2 * halves; ++r) {
+            const __mmask8 covered = __mmask8((inside >> (4 * r)) & 0xF);
+            const int p = first + r * kTileSize;
+            auto row_of = [&](const __m256* v) TOONKIT_AVX512 {
+                return r % 2 == 0 ? _mm256_castps256_ps128(v[r / 2]) : _mm256_extractf128_ps(v[r / 2], 1);
+            };
+            const __m128 z = row_of(zf);
+            // Strict: the first triangle submitted wins a tie.
+            const __mmask8 nearer =
+                _mm_mask_cmp_ps_mask(covered, z, _mm_maskz_loadu_ps(covered, vis.depth + p), _CMP_LT_OQ);
+            _mm_mask_storeu_ps(vis.depth + p, nearer, z);
+            _mm_mask_storeu_ps(vis.u1 + p, nearer, row_of(b1f));
+            _mm_mask_storeu_ps(vis.u2 + p, nearer, row_of(b2f));
+            _mm_mask_storeu_ps(reinterpret_cast<float*>(vis.visible + p), nearer, index4);
+        }
+    };
+    // One block, the common case, without the loops' branches.
+    if (bx1 - bx0 < 4 && by1 - by0 < 4) {
+        block(bx0, by0, block_row, by1 - by0 + 1);
+        return;
+    }
+    for (int y = by0; y <= by1; y += 4) {
+        __m512i e[3] = {block_row[0], block_row[1], block_row[2]};
+        for (int x = bx0; x <= bx1; x += 4) {
+            block(x, y, e, std::min(by1 - y, 3) + 1);
+            for (int k = 0; k < 3; ++k) e[k] = _mm512_add_epi32(e[k], step4_x[k]);
+        }
+        for (int k = 0; k < 3; ++k) block_row[k] = _mm512_add_epi32(block_row[k], step4_y[k]);
     }
 }
-#pragma GCC diagnostic pop
+TOONKIT_AVX512_WARNINGS_END
 #endif
 
 
