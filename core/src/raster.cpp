@@ -546,10 +546,10 @@ TOONKIT_AVX512 uint32_t filter_16(const SetupRun& run, uint32_t first, size_t& c
     // 16-31: b), the others (3i + k >= 32) from c.
     __m512i idx[3];
     for (int k = 0; k < 3; ++k) {
-        const __m512i at = _mm512_add_epi32(_mm512_mullo_epi32(_mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11,
-                                                                                   12, 13, 14, 15),
-                                                               _mm512_set1_epi32(3)),
-                                            _mm512_set1_epi32(k));
+        const __m512i at =
+            _mm512_add_epi32(_mm512_mullo_epi32(_mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15),
+                                                _mm512_set1_epi32(3)),
+                             _mm512_set1_epi32(k));
         const __m512i ab = _mm512_permutex2var_epi32(a, at, b);
         const __mmask16 from_c = _mm512_cmpge_epi32_mask(at, _mm512_set1_epi32(32));
         idx[k] = _mm512_mask_permutexvar_epi32(ab, from_c, _mm512_sub_epi32(at, _mm512_set1_epi32(32)), c);
@@ -557,14 +557,14 @@ TOONKIT_AVX512 uint32_t filter_16(const SetupRun& run, uint32_t first, size_t& c
     // A block with an index out of range (never, after finalize_mesh) goes
     // to the scalar code whole.
     const __m512i n = _mm512_set1_epi32(int32_t(run.vertex_count));
-    if ((_mm512_cmplt_epu32_mask(idx[0], n) & _mm512_cmplt_epu32_mask(idx[1], n) & _mm512_cmplt_epu32_mask(idx[2], n)) !=
-        0xFFFF)
+    if ((_mm512_cmplt_epu32_mask(idx[0], n) & _mm512_cmplt_epu32_mask(idx[1], n) &
+         _mm512_cmplt_epu32_mask(idx[2], n)) != 0xFFFF)
         return 0xFFFF;
     // The corners' (fx, fy, zw, code), four vertices to a register (one per
     // 128-bit lane), then transposed: lane i of fx[k] is triangle first + i's
     // corner k. Loads and shuffles rather than gathers: with gathers, setup
     // took 10.8 ms instead of 9.2 (the 871k dragon at 1080p, a noisy stretch).
-    
+
     static_assert(sizeof(ClipVertex) == 16 && offsetof(ClipVertex, fy) == 4 && offsetof(ClipVertex, code) == 12);
     const uint32_t* tri = run.indices + size_t(first) * 3;
     const __m128i* vertices = reinterpret_cast<const __m128i*>(run.vertices);
@@ -596,14 +596,20 @@ TOONKIT_AVX512 uint32_t filter_16(const SetupRun& run, uint32_t first, size_t& c
     const __m512i dx1 = _mm512_sub_epi32(fx[1], fx[0]), dy2 = _mm512_sub_epi32(fy[2], fy[0]);
     const __m512i dy1 = _mm512_sub_epi32(fy[1], fy[0]), dx2 = _mm512_sub_epi32(fx[2], fx[0]);
     const __m512i zero = _mm512_setzero_si512();
-    const __m512i dx1_lo = _mm512_cvtepi32_epi64(_mm512_castsi512_si256(dx1)), dx1_hi = _mm512_cvtepi32_epi64(_mm512_extracti64x4_epi64(dx1, 1));
-    const __m512i dy2_lo = _mm512_cvtepi32_epi64(_mm512_castsi512_si256(dy2)), dy2_hi = _mm512_cvtepi32_epi64(_mm512_extracti64x4_epi64(dy2, 1));
-    const __m512i dy1_lo = _mm512_cvtepi32_epi64(_mm512_castsi512_si256(dy1)), dy1_hi = _mm512_cvtepi32_epi64(_mm512_extracti64x4_epi64(dy1, 1));
-    const __m512i dx2_lo = _mm512_cvtepi32_epi64(_mm512_castsi512_si256(dx2)), dx2_hi = _mm512_cvtepi32_epi64(_mm512_extracti64x4_epi64(dx2, 1));
+    const __m512i dx1_lo = _mm512_cvtepi32_epi64(_mm512_castsi512_si256(dx1)),
+                  dx1_hi = _mm512_cvtepi32_epi64(_mm512_extracti64x4_epi64(dx1, 1));
+    const __m512i dy2_lo = _mm512_cvtepi32_epi64(_mm512_castsi512_si256(dy2)),
+                  dy2_hi = _mm512_cvtepi32_epi64(_mm512_extracti64x4_epi64(dy2, 1));
+    const __m512i dy1_lo = _mm512_cvtepi32_epi64(_mm512_castsi512_si256(dy1)),
+                  dy1_hi = _mm512_cvtepi32_epi64(_mm512_extracti64x4_epi64(dy1, 1));
+    const __m512i dx2_lo = _mm512_cvtepi32_epi64(_mm512_castsi512_si256(dx2)),
+                  dx2_hi = _mm512_cvtepi32_epi64(_mm512_extracti64x4_epi64(dx2, 1));
     const __m512i area_lo = _mm512_sub_epi64(_mm512_mul_epi32(dx1_lo, dy2_lo), _mm512_mul_epi32(dy1_lo, dx2_lo));
     const __m512i area_hi = _mm512_sub_epi64(_mm512_mul_epi32(dx1_hi, dy2_hi), _mm512_mul_epi32(dy1_hi, dx2_hi));
-    const __mmask16 zero_area = _mm512_kunpackb(_mm512_cmpeq_epi64_mask(area_hi, zero), _mm512_cmpeq_epi64_mask(area_lo, zero));
-    const __mmask16 negative = _mm512_kunpackb(_mm512_cmplt_epi64_mask(area_hi, zero), _mm512_cmplt_epi64_mask(area_lo, zero));
+    const __mmask16 zero_area =
+        _mm512_kunpackb(_mm512_cmpeq_epi64_mask(area_hi, zero), _mm512_cmpeq_epi64_mask(area_lo, zero));
+    const __mmask16 negative =
+        _mm512_kunpackb(_mm512_cmplt_epi64_mask(area_hi, zero), _mm512_cmplt_epi64_mask(area_lo, zero));
     const __mmask16 front = run.mirrored ? __mmask16(~negative) : negative;
     const __mmask16 back_culled = run.instance_double_sided ? __mmask16(0) : __mmask16(unclipped & ~zero_area & ~front);
 
@@ -612,7 +618,8 @@ TOONKIT_AVX512 uint32_t filter_16(const SetupRun& run, uint32_t first, size_t& c
     const __m512i max_x = _mm512_max_epi32(_mm512_max_epi32(fx[0], fx[1]), fx[2]);
     const __m512i min_y = _mm512_min_epi32(_mm512_min_epi32(fy[0], fy[1]), fy[2]);
     const __m512i max_y = _mm512_max_epi32(_mm512_max_epi32(fy[0], fy[1]), fy[2]);
-    const __m512i up = _mm512_set1_epi32(int32_t(kSubpixel - 1 - kHalfSubpixel)), down = _mm512_set1_epi32(int32_t(kHalfSubpixel));
+    const __m512i up = _mm512_set1_epi32(int32_t(kSubpixel - 1 - kHalfSubpixel)),
+                  down = _mm512_set1_epi32(int32_t(kHalfSubpixel));
     const __m512i x0 = _mm512_srai_epi32(_mm512_add_epi32(min_x, up), kSubpixelBits);
     const __m512i y0 = _mm512_srai_epi32(_mm512_add_epi32(min_y, up), kSubpixelBits);
     const __m512i x1 = _mm512_srai_epi32(_mm512_sub_epi32(max_x, down), kSubpixelBits);
@@ -651,7 +658,8 @@ TOONKIT_AVX512 void transform_8(const VertexTransform& t, const Vec3* positions,
     const __m512d x = coordinate(0), y = coordinate(1), z = coordinate(2);
     const DMat4& m = t.object_to_camera;
     auto row = [&](int r) TOONKIT_AVX512 {
-        const __m512d a = _mm512_add_pd(_mm512_mul_pd(_mm512_set1_pd(m[0][r]), x), _mm512_mul_pd(_mm512_set1_pd(m[1][r]), y));
+        const __m512d a =
+            _mm512_add_pd(_mm512_mul_pd(_mm512_set1_pd(m[0][r]), x), _mm512_mul_pd(_mm512_set1_pd(m[1][r]), y));
         const __m512d b = _mm512_add_pd(_mm512_mul_pd(_mm512_set1_pd(m[2][r]), z), _mm512_set1_pd(m[3][r]));
         return _mm512_add_pd(a, b);
     };
@@ -674,16 +682,20 @@ TOONKIT_AVX512 void transform_8(const VertexTransform& t, const Vec3* positions,
         {_mm512_cmp_pd_mask(px, neg_w, _CMP_LT_OQ), kOutLeft},
         {_mm512_cmp_pd_mask(py, pw, _CMP_GT_OQ), kOutTop},
         {_mm512_cmp_pd_mask(py, neg_w, _CMP_LT_OQ), kOutBottom},
-        {__mmask8(_mm512_cmp_pd_mask(ax, guard_w, _CMP_GT_OQ) | _mm512_cmp_pd_mask(ay, guard_w, _CMP_GT_OQ)), kOutGuard},
+        {__mmask8(_mm512_cmp_pd_mask(ax, guard_w, _CMP_GT_OQ) | _mm512_cmp_pd_mask(ay, guard_w, _CMP_GT_OQ)),
+         kOutGuard},
     };
     __m256i code = _mm256_setzero_si256();
-    for (const auto& [mask, bit] : bits) code = _mm256_mask_mov_epi32(code, mask, _mm256_or_si256(code, _mm256_set1_epi32(int32_t(bit))));
+    for (const auto& [mask, bit] : bits)
+        code = _mm256_mask_mov_epi32(code, mask, _mm256_or_si256(code, _mm256_set1_epi32(int32_t(bit))));
     const __mmask8 snapped = _mm256_testn_epi32_mask(code, _mm256_set1_epi32(int32_t(kClipMask | kOutInvalid)));
 
     // View::pixel and snap.
     const __m512d half = _mm512_set1_pd(0.5), inv_w = _mm512_div_pd(_mm512_set1_pd(1.0), pw);
-    const __m512d pixel_x = _mm512_mul_pd(_mm512_add_pd(half, _mm512_mul_pd(_mm512_mul_pd(half, px), inv_w)), _mm512_set1_pd(t.width));
-    const __m512d pixel_y = _mm512_mul_pd(_mm512_sub_pd(half, _mm512_mul_pd(_mm512_mul_pd(half, py), inv_w)), _mm512_set1_pd(t.height));
+    const __m512d pixel_x =
+        _mm512_mul_pd(_mm512_add_pd(half, _mm512_mul_pd(_mm512_mul_pd(half, px), inv_w)), _mm512_set1_pd(t.width));
+    const __m512d pixel_y =
+        _mm512_mul_pd(_mm512_sub_pd(half, _mm512_mul_pd(_mm512_mul_pd(half, py), inv_w)), _mm512_set1_pd(t.height));
     auto snap_8 = [&](__m512d pixel) TOONKIT_AVX512 {
         const __m512d s = _mm512_mul_pd(pixel, _mm512_set1_pd(double(kSubpixel)));
         const __mmask8 non_negative = _mm512_cmp_pd_mask(s, _mm512_setzero_pd(), _CMP_GE_OQ);
@@ -691,11 +703,12 @@ TOONKIT_AVX512 void transform_8(const VertexTransform& t, const Vec3* positions,
         return _mm256_maskz_mov_epi32(snapped, _mm512_cvttpd_epi32(rounded));
     };
     const __m256i fx = snap_8(pixel_x), fy = snap_8(pixel_y);
-    const __m256i zw = _mm256_maskz_mov_epi32(snapped, _mm256_castps_si256(_mm512_cvtpd_ps(t.perspective ? inv_w : pz)));
+    const __m256i zw =
+        _mm256_maskz_mov_epi32(snapped, _mm256_castps_si256(_mm512_cvtpd_ps(t.perspective ? inv_w : pz)));
 
     // To ClipVertex order: fx, fy, zw, code of vertex 0, then of vertex 1...
-    const __m512i a = _mm512_inserti64x4(_mm512_castsi256_si512(fx), fy, 1);   // fx 0-7, fy 0-7
-    const __m512i b = _mm512_inserti64x4(_mm512_castsi256_si512(zw), code, 1); // zw 0-7, code 0-7
+    const __m512i a = _mm512_inserti64x4(_mm512_castsi256_si512(fx), fy, 1);    // fx 0-7, fy 0-7
+    const __m512i b = _mm512_inserti64x4(_mm512_castsi256_si512(zw), code, 1);  // zw 0-7, code 0-7
     const __m512i first = _mm512_setr_epi32(0, 8, 16, 24, 1, 9, 17, 25, 2, 10, 18, 26, 3, 11, 19, 27);
     __m512i* dst = reinterpret_cast<__m512i*>(out);
     _mm512_storeu_si512(dst, _mm512_permutex2var_epi32(a, first, b));
@@ -778,6 +791,10 @@ private:
                       size_t out) const;
     void finish_normals(const PendingNormals& pending, const TileVisibility& vis, const ScreenTriangle* const* triangles,
                         const Outputs& o, int rows) const;
+#if defined(TOONKIT_HAVE_AVX512)
+    TOONKIT_AVX512 void finish_normals_avx512(const PendingNormals& pending, const TileVisibility& vis,
+                                              const ScreenTriangle* const* triangles, const Outputs& o, int rows) const;
+#endif
     template <bool kPerspective>
     void rasterize_tile(int tile, TileResult& result);
     uint32_t material_of(const InstanceSetup& inst, uint32_t triangle) const {
@@ -1530,6 +1547,70 @@ void Rasterizer::finish_normals(const PendingNormals& pending, const TileVisibil
 #endif
 }
 
+#if defined(TOONKIT_HAVE_AVX512)
+TOONKIT_AVX512_WARNINGS_BEGIN
+// finish_normals sixteen pixels at a time where they belong to one instance,
+// with its operations in its order, so the same bits.
+TOONKIT_AVX512 void Rasterizer::finish_normals_avx512(const PendingNormals& pending, const TileVisibility& vis,
+                                                      const ScreenTriangle* const* triangles, const Outputs& o,
+                                                      int rows) const {
+    auto scalar = [&](int p) {
+        const ScreenTriangle& t = *triangles[vis.visible[p]];
+        const Vec3 m(pending.x[p], pending.y[p], pending.z[p]);
+        write_normal(m_instances[t.instance], t, &m, o, size_t(p));
+    };
+    auto times = [&](const glm::mat3& a, int r, __m512 x, __m512 y, __m512 z) TOONKIT_AVX512 {
+        return _mm512_add_ps(
+            _mm512_add_ps(_mm512_mul_ps(_mm512_set1_ps(a[0][r]), x), _mm512_mul_ps(_mm512_set1_ps(a[1][r]), y)),
+            _mm512_mul_ps(_mm512_set1_ps(a[2][r]), z));
+    };
+    auto dot = [&](__m512 x, __m512 y, __m512 z) TOONKIT_AVX512 {
+        return _mm512_add_ps(_mm512_add_ps(_mm512_mul_ps(x, x), _mm512_mul_ps(y, y)), _mm512_mul_ps(z, z));
+    };
+    const __m512i none = _mm512_set1_epi32(int32_t(PendingNormals::kNone));
+    const __m512 one = _mm512_set1_ps(1.0f);
+    const glm::mat3& c = m_view.camera_normal;
+    static_assert(kTileSize % 16 == 0, "a tile's row is whole groups of sixteen");
+    for (int p = 0; p < rows * kTileSize; p += 16) {
+        const __m512i instance = _mm512_loadu_si512(pending.instance + p);
+        const __mmask16 lanes = __mmask16(~_mm512_cmpeq_epi32_mask(instance, none));  // something pending
+        if (lanes == 0) continue;
+        const uint32_t which = pending.instance[p + __builtin_ctz(lanes)];
+        if ((_mm512_cmpeq_epi32_mask(instance, _mm512_set1_epi32(int32_t(which))) & lanes) != lanes) {
+            for (unsigned rest = lanes; rest != 0; rest &= rest - 1) scalar(p + __builtin_ctz(rest));
+            continue;
+        }
+        const glm::mat3& m = m_instances[which].normal_to_world;
+        const __m512 vx = _mm512_loadu_ps(pending.x + p), vy = _mm512_loadu_ps(pending.y + p),
+                     vz = _mm512_loadu_ps(pending.z + p);
+        __m512 nx = times(m, 0, vx, vy, vz), ny = times(m, 1, vx, vy, vz), nz = times(m, 2, vx, vy, vz);
+        const __m512 len = _mm512_sqrt_ps(dot(nx, ny, nz));
+        const __mmask16 usable =
+            _mm512_cmp_ps_mask(len, _mm512_set1_ps(1e-20f), _CMP_GT_OQ) &
+            _mm512_cmp_ps_mask(len, _mm512_set1_ps(std::numeric_limits<float>::infinity()), _CMP_LT_OQ);
+        const __m512 inv_len = _mm512_div_ps(one, len);
+        const __m512 sign = _mm512_loadu_ps(reinterpret_cast<const float*>(pending.sign + p));
+        nx = _mm512_xor_ps(_mm512_mul_ps(nx, inv_len), sign);
+        ny = _mm512_xor_ps(_mm512_mul_ps(ny, inv_len), sign);
+        nz = _mm512_xor_ps(_mm512_mul_ps(nz, inv_len), sign);
+        if (o.n[0]) {
+            _mm512_mask_storeu_ps(o.n[0] + p, lanes, nx);
+            _mm512_mask_storeu_ps(o.n[1] + p, lanes, ny);
+            _mm512_mask_storeu_ps(o.n[2] + p, lanes, nz);
+        }
+        if (o.nv[0]) {
+            const __m512 cx = times(c, 0, nx, ny, nz), cy = times(c, 1, nx, ny, nz), cz = times(c, 2, nx, ny, nz);
+            const __m512 inv = _mm512_div_ps(one, _mm512_sqrt_ps(dot(cx, cy, cz)));
+            _mm512_mask_storeu_ps(o.nv[0] + p, lanes, _mm512_mul_ps(cx, inv));
+            _mm512_mask_storeu_ps(o.nv[1] + p, lanes, _mm512_mul_ps(cy, inv));
+            _mm512_mask_storeu_ps(o.nv[2] + p, lanes, _mm512_mul_ps(cz, inv));
+        }
+        for (unsigned rest = lanes & ~usable; rest != 0; rest &= rest - 1) scalar(p + __builtin_ctz(rest));
+    }
+}
+TOONKIT_AVX512_WARNINGS_END
+#endif
+
 // The background of the tiles in row `tile_row` that no triangle reaches
 // (most tiles of a frame showing one object), straight to the planes: a run
 // of such tiles side by side is one span per pixel row and plane, which the
@@ -1695,7 +1776,14 @@ void Rasterizer::rasterize_tile(int tile, TileResult& result) {
             }
         }
     }
-    if (want_normal) finish_normals(pending, vis, triangles.data(), o, y1 - y0 + 1);
+    if (want_normal) {
+#if defined(TOONKIT_HAVE_AVX512)
+        if (m_avx512)
+            finish_normals_avx512(pending, vis, triangles.data(), o, y1 - y0 + 1);
+        else
+#endif
+            finish_normals(pending, vis, triangles.data(), o, y1 - y0 + 1);
+    }
     int k = 0;
     for_each_plane(m_out, [&](float* plane) {
         if (plane) {

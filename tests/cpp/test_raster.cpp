@@ -534,7 +534,7 @@ TEST(Raster, OutputIsIdenticalForAnyThreadCount) {
 // jittered triangles, a sphere through the near plane and past the far one,
 // triangles off the image and behind the camera, a floor past the guard band,
 // a mirrored double-sided instance, a mesh with triangle materials, a corner
-// at infinity, a NaN corner and an index out of range; counts that are not
+// at infinity, a NaN corner, an index out of range, zero corner normals; counts that are not
 // multiples of 8 vertices or 16 triangles.
 Scene every_branch_scene() {
     std::mt19937 random(12);
@@ -551,6 +551,8 @@ Scene every_branch_scene() {
     add_triangle(floor, {-1, 0, -1.5f}, {1, 0, -1.5f}, {0, std::numeric_limits<float>::quiet_NaN(), -1.5f});
     add_triangle(floor, {-1, 0.5f, -1.5f}, {1, 0.5f, -1.5f}, {0, 1, -1.5f});
     floor.indices.back() = 1000;  // out of range
+    add_triangle(floor, {-0.9f, -0.4f, -1.4f}, {-0.3f, -0.4f, -1.4f}, {-0.6f, 0.1f, -1.4f});
+    std::fill(floor.normals.end() - 3, floor.normals.end(), Vec3(0.0f));  // no usable normal: the face's
     scene.meshes.push_back(floor);
     Mesh patches = sphere_mesh({-2.4f, 0.5f, -3.0f}, 0.7f, 67, 33);  // across the image's left side
     patches.triangle_materials.resize(patches.triangle_count());
