@@ -530,10 +530,11 @@ bool has_avx512() {
 // of a run whose double-sidedness is the instance's. The triangles these
 // tests drop, and those they count as culled (back faces) or outside (the
 // frustum's reject bits), are those setup_triangles' own tests drop and
-// count. Returns the mask of the others (lane k: triangle first + k), which
-// setup_triangles then sets up one by one in order, with every test again:
-// those that pass (about half of a closed mesh's) and those that need
-// clipping; the whole block when an index is out of range. So a test here
+// count. Returns the others (bit k: triangle first + k), which
+// setup_triangles then sets up one by one in order: in the low 16 bits those
+// that pass (about half of a closed mesh's), which go to add_triangle and its
+// tests; in the high 16 those that need clipping, or the whole block when an
+// index is out of range, which go through every test again. So a test here
 // that let a triangle through would cost time, never change the output.
 // Whether a small triangle faces the camera, and whether its box holds a
 // pixel centre, are coin tosses the branch predictor loses; here they are
@@ -559,7 +560,7 @@ TOONKIT_AVX512 uint32_t filter_16(const SetupRun& run, uint32_t first, size_t& c
     const __m512i n = _mm512_set1_epi32(int32_t(run.vertex_count));
     if ((_mm512_cmplt_epu32_mask(idx[0], n) & _mm512_cmplt_epu32_mask(idx[1], n) &
          _mm512_cmplt_epu32_mask(idx[2], n)) != 0xFFFF)
-        return 0xFFFF;
+        return 0xFFFFu << 16;
     // The corners' (fx, fy, zw, code), four vertices to a register (one per
     // 128-bit lane), then transposed: lane i of fx[k] is triangle first + i's
     // corner k. Loads and shuffles rather than gathers: with gathers, setup
@@ -632,7 +633,7 @@ TOONKIT_AVX512 uint32_t filter_16(const SetupRun& run, uint32_t first, size_t& c
 
     culled += size_t(_mm_popcnt_u32(back_culled));
     outside += size_t(_mm_popcnt_u32(is_outside));
-    return uint32_t(kept | (~invalid & ~rejected & clip));
+    return uint32_t(kept) | uint32_t(__mmask16(~invalid & ~rejected & clip)) << 16;
 }
 
 // What the vertex pass needs of the view, for transform_8.
@@ -1006,8 +1007,19 @@ void Rasterizer::setup_triangles(const SetupRun& run, uint32_t first, uint32_t l
         for (; last - triangle >= 16; triangle += 16) {
             if (last - triangle >= 16 + kSetupPrefetch)
                 for (uint32_t k = 0; k < 16; ++k) prefetch(triangle + kSetupPrefetch + k);
-            for (uint32_t rest = filter_16(run, triangle, culled, outside); rest != 0; rest &= rest - 1)
-                set_up(triangle + uint32_t(__builtin_ctz(rest)));
+            const uint32_t lanes = filter_16(run, triangle, culled, outside);
+            const uint32_t kept = lanes & 0xFFFF;
+            for (uint32_t rest = kept | lanes >> 16; rest != 0; rest &= rest - 1) {
+                const uint32_t lane = uint32_t(__builtin_ctz(rest)), t = triangle + lane;
+                if (kept >> lane & 1) {
+                    // Past the tests before add_triangle's, which it passes again.
+                    const uint32_t* idx = indices + size_t(t) * 3;
+                    const ClipVertex* v[3] = {&vertices[idx[0]], &vertices[idx[1]], &vertices[idx[2]]};
+                    if (!add_triangle(run, t, v, nullptr, out)) ++culled;
+                } else {
+                    set_up(t);
+                }
+            }
         }
     }
 #endif
