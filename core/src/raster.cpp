@@ -336,7 +336,7 @@ struct TileChannels {
 // Copies n floats to a plane. Streaming stores for the 16-byte aligned part:
 // the G-buffer is far larger than the caches, so reading its lines before
 // overwriting them (as ordinary stores do) would double the memory traffic.
-inline void store_row(float* dst, const float* src, int n) {
+inline void store_row_portable(float* dst, const float* src, int n) {
 #if defined(__SSE2__)
     int i = 0;
     for (; i < n && (reinterpret_cast<uintptr_t>(dst + i) & 15) != 0; ++i) dst[i] = src[i];
@@ -354,8 +354,8 @@ inline void end_streaming() {
 #endif
 }
 
-// Sets n floats of a plane to `value`, with streaming stores like store_row.
-inline void fill_row(float* dst, float value, int n) {
+// Sets n floats of a plane to `value`, with streaming stores like store_row_portable.
+inline void fill_row_portable(float* dst, float value, int n) {
 #if defined(__SSE2__)
     int i = 0;
     for (; i < n && (reinterpret_cast<uintptr_t>(dst + i) & 15) != 0; ++i) dst[i] = value;
@@ -385,6 +385,22 @@ TOONKIT_AVX512 void fill_row_avx512(float* dst, float value, int n) {
     for (; i < n; ++i) dst[i] = value;
 }
 #endif
+
+// The two above, in AVX-512 where the rasterizer uses it (`avx512`).
+inline void store_row(float* dst, const float* src, int n, bool avx512) {
+#if defined(TOONKIT_HAVE_AVX512)
+    if (avx512) return store_row_avx512(dst, src, n);
+#endif
+    (void)avx512;
+    store_row_portable(dst, src, n);
+}
+inline void fill_row(float* dst, float value, int n, bool avx512) {
+#if defined(TOONKIT_HAVE_AVX512)
+    if (avx512) return fill_row_avx512(dst, value, n);
+#endif
+    (void)avx512;
+    fill_row_portable(dst, value, n);
+}
 
 // A tile's visibility buffer: per pixel the nearest triangle so far (an index
 // into the tile's list of them), its depth and its perspective-correct
@@ -1642,16 +1658,8 @@ void Rasterizer::fill_empty_tiles(int tile_row) {
         int k = 0;
         for_each_plane(m_out, [&](float* plane) {
             if (plane) {
-                for (int y = y0; y <= y1; ++y) {
-                    float* const row = plane + size_t(y) * stride + size_t(x0);
-#if defined(TOONKIT_HAVE_AVX512)
-                    if (m_avx512) {
-                        fill_row_avx512(row, background_of(k), x1 - x0);
-                        continue;
-                    }
-#endif
-                    fill_row(row, background_of(k), x1 - x0);
-                }
+                for (int y = y0; y <= y1; ++y)
+                    fill_row(plane + size_t(y) * stride + size_t(x0), background_of(k), x1 - x0, m_avx512);
             }
             ++k;
         });
@@ -1798,17 +1806,9 @@ void Rasterizer::rasterize_tile(int tile, TileResult& result) {
     int k = 0;
     for_each_plane(m_out, [&](float* plane) {
         if (plane) {
-            for (int y = y0; y <= y1; ++y) {
-                float* const row = plane + size_t(y) * stride + size_t(x0);
-                const float* const values = local.values[k] + (y - y0) * kTileSize;
-#if defined(TOONKIT_HAVE_AVX512)
-                if (m_avx512) {
-                    store_row_avx512(row, values, x1 - x0 + 1);
-                    continue;
-                }
-#endif
-                store_row(row, values, x1 - x0 + 1);
-            }
+            for (int y = y0; y <= y1; ++y)
+                store_row(plane + size_t(y) * stride + size_t(x0), local.values[k] + (y - y0) * kTileSize, x1 - x0 + 1,
+                          m_avx512);
         }
         ++k;
     });
