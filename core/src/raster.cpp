@@ -434,6 +434,119 @@ struct PendingNormals {
     void clear() { std::fill(std::begin(instance), std::end(instance), kNone); }
 };
 
+// The channels whose value is the same at every covered pixel of a tile: all
+// its triangles are one instance's, of one material (no triangle materials),
+// so its ids are; without a texture its albedo is; without UVs in the mesh
+// its UVs are (0). write_coverage writes them, a register at a time, instead
+// of the pixel loop.
+struct TileConstants {
+    bool albedo = false, uv = false, id = false;
+    float albedo_value[3] = {}, id_value[2] = {};
+};
+
+// What write_coverage finds: per row of the tile, a bit per covered pixel
+// (bit x - x0), how many there are, and the range of their depths.
+struct TileCoverage {
+    uint32_t row_covered[kTileSize];
+    size_t covered = 0;
+    float z_min = std::numeric_limits<float>::infinity(), z_max = -std::numeric_limits<float>::infinity();
+};
+static_assert(kTileSize <= 32, "a row of a tile is a 32-bit mask");
+
+// For write_coverage: every plane after Z and A (for_each_plane's order),
+// with the value its covered pixels get, or none (the pixel loop writes them).
+struct CoveragePlanes {
+    int count = 0;
+    float* plane[kChannelCount];
+    bool constant[kChannelCount];  // covered pixels get `value`
+    float value[kChannelCount];
+};
+
+CoveragePlanes coverage_planes(const Outputs& o, const TileConstants& k) {
+    CoveragePlanes c;
+    auto add = [&](float* plane, bool constant, float value) {
+        if (!plane) return;
+        c.plane[c.count] = plane;
+        c.constant[c.count] = constant;
+        c.value[c.count++] = value;
+    };
+    for (float* p : o.n) add(p, false, 0.0f);
+    for (float* p : o.nv) add(p, false, 0.0f);
+    for (int i = 0; i < 3; ++i) add(o.albedo[i], k.albedo, k.albedo_value[i]);
+    for (float* p : o.uv) add(p, k.uv, 0.0f);
+    for (int i = 0; i < 2; ++i) add(o.id[i], k.id, k.id_value[i]);
+    return c;
+}
+
+// The part of a tile's channels that does not need its triangles, for `rows`
+// rows: Z is the visibility buffer's depth (+inf, Z's background, where
+// nothing is), A is coverage, every other plane gets its background (0) where
+// nothing is and, where it is constant over the tile, its value where
+// something is. The pixel loop does the rest, at covered pixels only.
+TileCoverage write_coverage_portable(const TileVisibility& vis, const Outputs& o, const CoveragePlanes& c, int rows) {
+    TileCoverage cov;
+    for (int y = 0; y < rows; ++y) {
+        uint32_t covered = 0;
+        for (int x = 0; x < kTileSize; ++x) {
+            const int p = y * kTileSize + x;
+            const bool is_covered = vis.visible[p] != TileVisibility::kNone;
+            const float depth = vis.depth[p];
+            o.z[p] = depth;
+            o.a[p] = is_covered ? 1.0f : 0.0f;
+            if (is_covered) {
+                covered |= uint32_t(1) << x;
+                cov.z_min = std::min(cov.z_min, depth);
+                cov.z_max = std::max(cov.z_max, depth);
+            }
+            for (int k = 0; k < c.count; ++k)
+                if (!is_covered || c.constant[k]) c.plane[k][p] = is_covered ? c.value[k] : 0.0f;
+        }
+        cov.row_covered[y] = covered;
+        cov.covered += size_t(__builtin_popcount(covered));
+    }
+    return cov;
+}
+
+#if defined(TOONKIT_HAVE_AVX512)
+TOONKIT_AVX512_WARNINGS_BEGIN
+// write_coverage_portable sixteen pixels at a time (minimum and maximum are
+// exact, so the same results).
+TOONKIT_AVX512 TileCoverage write_coverage_avx512(const TileVisibility& vis, const Outputs& o, const CoveragePlanes& c,
+                                                   int rows) {
+    static_assert(kTileSize % 16 == 0, "a row of a tile is whole registers");
+    TileCoverage cov;
+    const __m512i none = _mm512_set1_epi32(int32_t(TileVisibility::kNone));
+    const __m512 one = _mm512_set1_ps(1.0f), zero = _mm512_setzero_ps();
+    __m512 z_min = _mm512_set1_ps(cov.z_min), z_max = _mm512_set1_ps(cov.z_max);
+    for (int y = 0; y < rows; ++y) {
+        uint32_t covered = 0;
+        for (int x = 0; x < kTileSize; x += 16) {
+            const int p = y * kTileSize + x;
+            const __mmask16 is_covered =
+                _mm512_cmpneq_epi32_mask(_mm512_loadu_si512(vis.visible + p), none);
+            const __m512 depth = _mm512_loadu_ps(vis.depth + p);
+            _mm512_storeu_ps(o.z + p, depth);
+            _mm512_storeu_ps(o.a + p, _mm512_maskz_mov_ps(is_covered, one));
+            z_min = _mm512_mask_min_ps(z_min, is_covered, z_min, depth);
+            z_max = _mm512_mask_max_ps(z_max, is_covered, z_max, depth);
+            for (int k = 0; k < c.count; ++k) {
+                if (c.constant[k])
+                    _mm512_storeu_ps(c.plane[k] + p, _mm512_maskz_mov_ps(is_covered, _mm512_set1_ps(c.value[k])));
+                else
+                    _mm512_mask_storeu_ps(c.plane[k] + p, __mmask16(~is_covered), zero);
+            }
+            covered |= uint32_t(is_covered) << x;
+        }
+        cov.row_covered[y] = covered;
+        cov.covered += size_t(__builtin_popcount(covered));
+    }
+    cov.z_min = _mm512_reduce_min_ps(z_min);
+    cov.z_max = _mm512_reduce_max_ps(z_max);
+    return cov;
+}
+TOONKIT_AVX512_WARNINGS_END
+#endif
+
 Outputs outputs_of(GBuffer& g) {
     Outputs o;
     auto get = [&](const char* name) { return g.has(name) ? g.plane(name).data() : nullptr; };
@@ -1683,6 +1796,9 @@ void Rasterizer::rasterize_tile(int tile, TileResult& result) {
     // visibility buffer holds. No nesting: a thread runs one tile at a time.
     static thread_local std::vector<const ScreenTriangle*> triangles;
     triangles.clear();
+    // The one instance all of them are, if they are (TileConstants).
+    uint32_t tile_instance = UINT32_MAX;
+    bool mixed_instances = false;
     for (size_t r = m_range_start[tile]; r < m_range_start[tile + 1]; ++r) {
         const TileRange range = m_ranges[r];
         for (const ScreenTriangle* t = range.first; t != range.first + range.count; ++t) {
@@ -1691,6 +1807,10 @@ void Rasterizer::rasterize_tile(int tile, TileResult& result) {
             if (bx0 > bx1 || by0 > by1) continue;
             const uint32_t index = uint32_t(triangles.size());
             triangles.push_back(t);
+            if (t->instance != tile_instance) {
+                mixed_instances = tile_instance != UINT32_MAX;
+                tile_instance = t->instance;
+            }
 #if defined(__SSE2__)
             // The channels below read the corner normals of the visible
             // triangles in screen order, scattered over the mesh's array:
@@ -1716,33 +1836,48 @@ void Rasterizer::rasterize_tile(int tile, TileResult& result) {
         }
     }
 
-    // Channels, once per covered pixel; the background everywhere else (the
-    // planes come with stale contents, see add_group_for_overwrite).
+    // The planes come with stale contents (see add_group_for_overwrite):
+    // write_coverage writes Z, A, every background and the constant channels,
+    // the loop below the rest at each covered pixel.
     TileChannels local;
     const Outputs o = local.view_of(m_out);
+    const int rows = y1 - y0 + 1;
+    TileConstants constant;
+    if (tile_instance != UINT32_MAX && !mixed_instances) {
+        const InstanceSetup& inst = m_instances[tile_instance];
+        const Mesh& mesh = *inst.mesh;
+        if (mesh.triangle_materials.empty()) {
+            const uint32_t material = inst.instance->material;
+            const Material& m = m_scene.materials[material];
+            if (m.base_color_texture < 0) {
+                const Vec3 color(m.base_color);
+                constant.albedo = true;
+                constant.albedo_value[0] = color.x;
+                constant.albedo_value[1] = color.y;
+                constant.albedo_value[2] = color.z;
+            }
+            constant.id = true;
+            constant.id_value[0] = float(inst.instance->object_id);
+            constant.id_value[1] = float(material_id(material));
+        }
+        constant.uv = mesh.uvs.size() != mesh.positions.size();
+    }
+    const CoveragePlanes coverage_planes_of_tile = coverage_planes(o, constant);
+#if defined(TOONKIT_HAVE_AVX512)
+    const TileCoverage coverage = m_avx512 ? write_coverage_avx512(vis, o, coverage_planes_of_tile, rows)
+                                           : write_coverage_portable(vis, o, coverage_planes_of_tile, rows);
+#else
+    const TileCoverage coverage = write_coverage_portable(vis, o, coverage_planes_of_tile, rows);
+#endif
+    const bool write_uv = o.uv[0] && !constant.uv, write_albedo = o.albedo[0] && !constant.albedo;
+    const bool write_id = o.id[0] && !constant.id;
     PendingNormals pending;
     if (want_normal) pending.clear();
-    size_t covered = 0;
-    float z_min = std::numeric_limits<float>::infinity(), z_max = -z_min;
-    for (int y = y0; y <= y1; ++y) {
-        for (int x = x0; x <= x1; ++x) {
-            const int p = (y - y0) * kTileSize + (x - x0);
+    for (int y = 0; y < rows; ++y) {
+        for (uint32_t row = coverage.row_covered[y]; row != 0; row &= row - 1) {
+            const int p = y * kTileSize + __builtin_ctz(row);
             const size_t out = size_t(p);
-            if (vis.visible[p] == TileVisibility::kNone) {
-                int k = 0;
-                for_each_plane(o, [&](float* plane) {
-                    if (plane) plane[out] = background_of(k);
-                    ++k;
-                });
-                continue;
-            }
             const ScreenTriangle* t = triangles[vis.visible[p]];
-            ++covered;
-            const float depth = vis.depth[p];
-            o.z[out] = depth;
-            z_min = std::min(z_min, depth);
-            z_max = std::max(z_max, depth);
-            o.a[out] = 1.0f;
             // Barycentrics with respect to the mesh triangle's own corners.
             const float s1 = vis.u1[p], s2 = vis.u2[p], s0 = 1.0f - s1 - s2;
             Vec3 bary;
@@ -1758,7 +1893,7 @@ void Rasterizer::rasterize_tile(int tile, TileResult& result) {
             if (want_normal) {
                 if (const Vec3* normals = inst.normals) {
                     // Interpolated here, where the triangle is at hand; the
-                    // rest, four pixels at a time below.
+                    // rest, several pixels at a time in finish_normals.
                     const Vec3 m = bary.x * normals[idx[0]] + bary.y * normals[idx[1]] + bary.z * normals[idx[2]];
                     pending.x[p] = m.x;
                     pending.y[p] = m.y;
@@ -1769,19 +1904,20 @@ void Rasterizer::rasterize_tile(int tile, TileResult& result) {
                     write_normal(inst, *t, nullptr, o, out);
                 }
             }
+            if (!write_uv && !write_albedo && !write_id) continue;
             const uint32_t material = material_of(inst, t->triangle);
             Vec2 uv(0.0f);
             const bool has_uv = mesh.uvs.size() == mesh.positions.size();
-            if (has_uv && (o.uv[0] || o.albedo[0]))
+            if (has_uv && (write_uv || write_albedo))
                 uv = bary.x * mesh.uvs[idx[0]] + bary.y * mesh.uvs[idx[1]] + bary.z * mesh.uvs[idx[2]];
             // A NaN or infinite UV in the mesh must not reach the G-buffer
             // (or the EXR); the texture lookup reads it as 0 too.
             if (!std::isfinite(uv.x) || !std::isfinite(uv.y)) uv = Vec2(0.0f);
-            if (o.uv[0]) {
+            if (write_uv) {
                 o.uv[0][out] = uv.x;
                 o.uv[1][out] = uv.y;
             }
-            if (o.albedo[0]) {
+            if (write_albedo) {
                 const Material& m = m_scene.materials[material];
                 Vec3 color(m.base_color);
                 if (m.base_color_texture >= 0) color *= Vec3(m_scene.textures[size_t(m.base_color_texture)].sample(uv));
@@ -1789,7 +1925,7 @@ void Rasterizer::rasterize_tile(int tile, TileResult& result) {
                 o.albedo[1][out] = color.y;
                 o.albedo[2][out] = color.z;
             }
-            if (o.id[0]) {
+            if (write_id) {
                 o.id[0][out] = float(inst.instance->object_id);
                 o.id[1][out] = float(material_id(material));
             }
@@ -1813,9 +1949,9 @@ void Rasterizer::rasterize_tile(int tile, TileResult& result) {
         ++k;
     });
     end_streaming();
-    result.covered = covered;
-    result.z_min = z_min;
-    result.z_max = z_max;
+    result.covered = coverage.covered;
+    result.z_min = coverage.z_min;
+    result.z_max = coverage.z_max;
 }
 
 GBuffer Rasterizer::run(RasterStats* stats) {
