@@ -711,6 +711,45 @@ TEST(Raster, AlbedoIsBaseColourTimesTexture) {
     EXPECT_EQ(g.plane("albedo.B").at(0, 0), 0.0f);  // background
 }
 
+// The tile pass writes ids, albedo and UVs for a whole tile at once where
+// they are the same at every covered pixel (one instance, one material); a
+// tile with two instances must still get each pixel's own.
+TEST(Raster, IdsAndAlbedoArePerInstanceWithinOneTile) {
+    Mesh mesh;  // a square left of the axis, in front of the camera
+    add_triangle(mesh, {-1, -1, -3}, {0, -1, -3}, {0, 1, -3});
+    add_triangle(mesh, {-1, -1, -3}, {0, 1, -3}, {-1, 1, -3});
+    Material red, blue;
+    red.base_color = Vec4(1.0f, 0.0f, 0.0f, 1.0f);
+    blue.base_color = Vec4(0.0f, 0.0f, 1.0f, 1.0f);
+    Scene scene = scene_of(mesh, red);
+    scene.materials.push_back(blue);
+    Instance right = scene.instances[0];  // the same square, moved right of the axis
+    right.name = "right";
+    right.material = 1;
+    right.object_id = 9;
+    right.object_to_world = glm::translate(Mat4(1.0f), Vec3(1.0f, 0.0f, 0.0f));
+    scene.instances.push_back(right);
+    const int w = 16, h = 16;  // one tile
+    for (int with_right = 0; with_right < 2; ++with_right) {
+        Scene s = scene;
+        if (!with_right) s.instances.pop_back();
+        const GBuffer g = rasterize_gbuffer(s, perspective(1.0f), options(w, h, {"albedo", "id", "uv"}));
+        const int left_x = w / 2 - 2, right_x = w / 2 + 1, y = h / 2;
+        EXPECT_EQ(g.plane("id.object").at(left_x, y), 7.0f);
+        EXPECT_EQ(g.plane("id.material").at(left_x, y), float(material_id(0)));
+        EXPECT_EQ(g.plane("albedo.R").at(left_x, y), 1.0f);
+        EXPECT_EQ(g.plane("albedo.B").at(left_x, y), 0.0f);
+        EXPECT_EQ(g.plane("uv.U").at(left_x, y), 0.0f);  // the mesh has no UVs
+        EXPECT_EQ(g.plane("id.object").at(right_x, y), with_right ? 9.0f : 0.0f) << with_right;
+        EXPECT_EQ(g.plane("id.material").at(right_x, y), with_right ? float(material_id(1)) : 0.0f) << with_right;
+        EXPECT_EQ(g.plane("albedo.R").at(right_x, y), 0.0f) << with_right;
+        EXPECT_EQ(g.plane("albedo.B").at(right_x, y), with_right ? 1.0f : 0.0f) << with_right;
+        EXPECT_EQ(g.plane("id.object").at(0, 0), 0.0f);  // background
+        EXPECT_EQ(g.plane("A").at(0, 0), 0.0f);
+        EXPECT_EQ(g.plane("A").at(left_x, y), 1.0f);
+    }
+}
+
 TEST(Raster, BadInputIsAnErrorNamingThePlace) {
     Mesh mesh;
     add_triangle(mesh, {-1, -1, -3}, {1, -1, -3}, {0, 1, -3});
