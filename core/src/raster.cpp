@@ -1491,19 +1491,39 @@ TOONKIT_AVX512_WARNINGS_BEGIN
 template <bool kPerspective>
 TOONKIT_AVX512 void cover_small_avx512(const ScreenTriangle& t, uint32_t index, int bx0, int by0, int bx1, int by1,
                                        int x0, int y0, TileVisibility& vis) {
-    const EdgeFunctions edges(t.x, t.y, bx0, by0);
     const PixelInterpolation<kPerspective> interpolate(t);
+    // EdgeFunctions' values, steps and biases, the three edges in lanes 0-2
+    // of one register (lane 3 is unused): in 32 bits, as they fit (kSmallSpan),
+    // they are the same numbers.
+    const __m128i xs = _mm_loadu_si128(reinterpret_cast<const __m128i*>(t.x));  // x0 x1 x2 (y0)
+    const __m128i ys = _mm_loadu_si128(reinterpret_cast<const __m128i*>(t.y));  // y0 y1 y2 (zw0)
+    // Edge e runs from corner a = e + 1 to corner c = e + 2 (mod 3).
+    const __m128i xa = _mm_shuffle_epi32(xs, _MM_SHUFFLE(3, 0, 2, 1)), ya = _mm_shuffle_epi32(ys, _MM_SHUFFLE(3, 0, 2, 1));
+    const __m128i xc = _mm_shuffle_epi32(xs, _MM_SHUFFLE(3, 1, 0, 2)), yc = _mm_shuffle_epi32(ys, _MM_SHUFFLE(3, 1, 0, 2));
+    const __m128i dx = _mm_sub_epi32(xc, xa), dy = _mm_sub_epi32(yc, ya);
+    const __m128i zero4 = _mm_setzero_si128();
+    const __m128i top_left =
+        _mm_or_si128(_mm_cmplt_epi32(dy, zero4), _mm_and_si128(_mm_cmpeq_epi32(dy, zero4), _mm_cmpgt_epi32(dx, zero4)));
+    const __m128i bias3 = _mm_andnot_si128(top_left, _mm_set1_epi32(1));
+    const __m128i cx = _mm_set1_epi32(int32_t(bx0 * kSubpixel + kHalfSubpixel));
+    const __m128i cy = _mm_set1_epi32(int32_t(by0 * kSubpixel + kHalfSubpixel));
+    const __m128i value3 = _mm_sub_epi32(
+        _mm_sub_epi32(_mm_mullo_epi32(dx, _mm_sub_epi32(cy, ya)), _mm_mullo_epi32(dy, _mm_sub_epi32(cx, xa))), bias3);
+    const __m128i step_x3 = _mm_slli_epi32(_mm_sub_epi32(zero4, dy), kSubpixelBits);
+    const __m128i step_y3 = _mm_slli_epi32(dx, kSubpixelBits);
     const __m512i lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
     const __m512i column = _mm512_and_si512(lane, _mm512_set1_epi32(3)), row = _mm512_srli_epi32(lane, 2);
     __m512i block_row[3], step4_x[3], step4_y[3], bias[3];
     for (int e = 0; e < 3; ++e) {
-        const int32_t sx = int32_t(edges.step_x[e]), sy = int32_t(edges.step_y[e]);
-        block_row[e] = _mm512_add_epi32(_mm512_set1_epi32(int32_t(edges.value[e])),
-                                        _mm512_add_epi32(_mm512_mullo_epi32(column, _mm512_set1_epi32(sx)),
-                                                         _mm512_mullo_epi32(row, _mm512_set1_epi32(sy))));
-        step4_x[e] = _mm512_set1_epi32(4 * sx);
-        step4_y[e] = _mm512_set1_epi32(4 * sy);
-        bias[e] = _mm512_set1_epi32(int32_t(edges.bias[e]));
+        auto broadcast = [e](__m128i v) TOONKIT_AVX512 {
+            return _mm512_permutexvar_epi32(_mm512_set1_epi32(e), _mm512_castsi128_si512(v));
+        };
+        const __m512i sx = broadcast(step_x3), sy = broadcast(step_y3);
+        block_row[e] = _mm512_add_epi32(broadcast(value3),
+                                        _mm512_add_epi32(_mm512_mullo_epi32(column, sx), _mm512_mullo_epi32(row, sy)));
+        step4_x[e] = _mm512_slli_epi32(sx, 2);
+        step4_y[e] = _mm512_slli_epi32(sy, 2);
+        bias[e] = broadcast(bias3);
     }
     const __m512d w0 = _mm512_set1_pd(interpolate.zw0), w1 = _mm512_set1_pd(interpolate.zw1),
                   w2 = _mm512_set1_pd(interpolate.zw2);
