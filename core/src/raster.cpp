@@ -233,8 +233,10 @@ struct EdgeFunctions {
         for (int e = 0; e < 3; ++e) {
             const int a = (e + 1) % 3, c = (e + 2) % 3;
             const int64_t dx = int64_t(x[c]) - x[a], dy = int64_t(y[c]) - y[a];
-            const bool top_left = dy < 0 || (dy == 0 && dx > 0);
-            bias[e] = top_left ? 0 : 1;
+            // Bitwise, not short-circuit: whether an edge is top or left is a
+            // coin toss the branch predictor loses.
+            const bool top_left = (dy < 0) | ((dy == 0) & (dx > 0));
+            bias[e] = int64_t(!top_left);
             value[e] = dx * (cy - y[a]) - dy * (cx - x[a]) - bias[e];
             step_x[e] = -dy * kSubpixel;
             step_y[e] = dx * kSubpixel;
