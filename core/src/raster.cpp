@@ -32,6 +32,7 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -1907,7 +1908,14 @@ void Rasterizer::rasterize_tile(int tile, TileResult& result) {
                 const std::array<Vec3, 3>& c = m_corners[size_t(t->corners)];
                 bary = s0 * c[0] + s1 * c[1] + s2 * c[2];
             } else {
-                bary = t->swapped ? Vec3(s0, s2, s1) : Vec3(s0, s1, s2);
+                // Selected in integer registers: GCC makes the ternary a
+                // branch, and whether a triangle's corners are swapped is a
+                // coin toss the predictor loses (tiles 0.5 ms of the 871k
+                // dragon's 1080p frame).
+                const uint32_t swap = 0u - uint32_t(t->swapped);
+                const uint32_t u1 = std::bit_cast<uint32_t>(s1), u2 = std::bit_cast<uint32_t>(s2);
+                bary = Vec3(s0, std::bit_cast<float>((u1 & ~swap) | (u2 & swap)),
+                            std::bit_cast<float>((u2 & ~swap) | (u1 & swap)));
             }
             const InstanceSetup& inst = m_instances[t->instance];
             const Mesh& mesh = *inst.mesh;
