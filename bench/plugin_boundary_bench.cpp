@@ -77,7 +77,10 @@ int main(int argc, char** argv) {
             params.set("size", int64_t(c.size));
             auto direct = SobelEdges::create(params);
             auto plugin = handle.create(params);
-            Plane direct_out(w, h), plugin_out(w, h);
+            // Both sides write the same plane while timed: with a plane each,
+            // where the two landed (their cache sets against the inputs')
+            // showed as an "overhead" of -8.6% to +9.7% from run to run.
+            Plane out(w, h), direct_out(w, h), plugin_out(w, h);
             Json row;
             row["source"] = c.source;
             row["size"] = c.size;
@@ -91,9 +94,12 @@ int main(int argc, char** argv) {
                 };
                 std::vector<double> d_ms, p_ms;
                 time_interleaved(
-                    runs, 2, [&] { over_tiles([&](const Rect& t) { direct->detect(ctx, t, direct_out); }); },
-                    [&] { over_tiles([&](const Rect& t) { plugin->detect(ctx, t, plugin_out); }); }, d_ms, p_ms);
-                // A boundary that changed the result would make the timing meaningless.
+                    runs, 2, [&] { over_tiles([&](const Rect& t) { direct->detect(ctx, t, out); }); },
+                    [&] { over_tiles([&](const Rect& t) { plugin->detect(ctx, t, out); }); }, d_ms, p_ms);
+                // A boundary that changed the result would make the timing
+                // meaningless: one more untimed pass each, into planes of their own.
+                over_tiles([&](const Rect& t) { direct->detect(ctx, t, direct_out); });
+                over_tiles([&](const Rect& t) { plugin->detect(ctx, t, plugin_out); });
                 const bool same = std::memcmp(direct_out.data(), plugin_out.data(), direct_out.size() * sizeof(float)) == 0;
                 std::vector<double> pair_ratio;
                 for (size_t i = 0; i < d_ms.size(); ++i) pair_ratio.push_back(p_ms[i] / d_ms[i]);
