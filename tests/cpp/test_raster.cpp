@@ -604,6 +604,10 @@ TEST(Raster, Avx512PassesGiveThePortableBits) {
         EXPECT_EQ(wide.triangles_culled, portable.triangles_culled);
         EXPECT_EQ(wide.triangles_clipped, portable.triangles_clipped);
         EXPECT_EQ(wide.triangles_outside, portable.triangles_outside);
+        // Each tile's coverage and depth range (write_coverage's).
+        EXPECT_EQ(wide.tile_has_geometry, portable.tile_has_geometry);
+        EXPECT_EQ(wide.tile_z_min, portable.tile_z_min);
+        EXPECT_EQ(wide.tile_z_max, portable.tile_z_max);
         ASSERT_EQ(a.planes().size(), 15u);
         for (const auto& [name, plane] : a.planes())
             ASSERT_EQ(0, std::memcmp(plane.data(), b.plane(name).data(), plane.size() * sizeof(float))) << name;
