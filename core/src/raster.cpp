@@ -485,7 +485,8 @@ CoveragePlanes coverage_planes(const Outputs& o, const TileConstants& k) {
 // rows: Z is the visibility buffer's depth (+inf, Z's background, where
 // nothing is), A is coverage, every other plane gets its background (0) where
 // nothing is and, where it is constant over the tile, its value where
-// something is. The pixel loop does the rest, at covered pixels only.
+// something is (background_of). The pixel loop does the rest, at covered
+// pixels only.
 TileCoverage write_coverage_portable(const TileVisibility& vis, const Outputs& o, const CoveragePlanes& c, int rows) {
     TileCoverage cov;
     for (int y = 0; y < rows; ++y) {
@@ -1501,8 +1502,10 @@ TOONKIT_AVX512 void cover_small_avx512(const ScreenTriangle& t, uint32_t index, 
     const __m128i xs = _mm_loadu_si128(reinterpret_cast<const __m128i*>(t.x));  // x0 x1 x2 (y0)
     const __m128i ys = _mm_loadu_si128(reinterpret_cast<const __m128i*>(t.y));  // y0 y1 y2 (zw0)
     // Edge e runs from corner a = e + 1 to corner c = e + 2 (mod 3).
-    const __m128i xa = _mm_shuffle_epi32(xs, _MM_SHUFFLE(3, 0, 2, 1)), ya = _mm_shuffle_epi32(ys, _MM_SHUFFLE(3, 0, 2, 1));
-    const __m128i xc = _mm_shuffle_epi32(xs, _MM_SHUFFLE(3, 1, 0, 2)), yc = _mm_shuffle_epi32(ys, _MM_SHUFFLE(3, 1, 0, 2));
+    const __m128i xa = _mm_shuffle_epi32(xs, _MM_SHUFFLE(3, 0, 2, 1));
+    const __m128i ya = _mm_shuffle_epi32(ys, _MM_SHUFFLE(3, 0, 2, 1));
+    const __m128i xc = _mm_shuffle_epi32(xs, _MM_SHUFFLE(3, 1, 0, 2));
+    const __m128i yc = _mm_shuffle_epi32(ys, _MM_SHUFFLE(3, 1, 0, 2));
     const __m128i dx = _mm_sub_epi32(xc, xa), dy = _mm_sub_epi32(yc, ya);
     const __m128i zero4 = _mm_setzero_si128();
     const __m128i top_left =
@@ -1910,7 +1913,7 @@ void Rasterizer::rasterize_tile(int tile, TileResult& result) {
             } else {
                 // Selected in integer registers: GCC makes the ternary a
                 // branch, and whether a triangle's corners are swapped is a
-                // coin toss the predictor loses (tiles 0.5 ms of the 871k
+                // coin toss the predictor loses (tiles 0.4 ms of the 871k
                 // dragon's 1080p frame).
                 const uint32_t swap = 0u - uint32_t(t->swapped);
                 const uint32_t u1 = std::bit_cast<uint32_t>(s1), u2 = std::bit_cast<uint32_t>(s2);
