@@ -311,8 +311,11 @@ void for_each_plane(O& o, F&& fn) {
 constexpr int kChannelCount = 15;
 
 // The background of the k-th plane in for_each_plane's order: Z's is +inf
-// (no surface), every other plane's 0.
-float background_of(int k) { return k == 0 ? std::numeric_limits<float>::infinity() : 0.0f; }
+// (no surface), every other plane's 0. The visibility buffer starts at Z's, so
+// that its depth is already the Z plane (write_coverage).
+constexpr float kDepthBackground = std::numeric_limits<float>::infinity();
+constexpr float kPlaneBackground = 0.0f;
+float background_of(int k) { return k == 0 ? kDepthBackground : kPlaneBackground; }
 
 // One tile's channel values, kTileSize floats a row, computed pixel by pixel
 // and then copied to the planes one plane at a time. Writing one pixel of
@@ -419,7 +422,7 @@ struct TileVisibility {
     alignas(16) uint32_t visible[kSize];
 
     void clear() {
-        std::fill(std::begin(depth), std::end(depth), std::numeric_limits<float>::infinity());
+        std::fill(std::begin(depth), std::end(depth), kDepthBackground);
         std::fill(std::begin(visible), std::end(visible), kNone);
     }
 };
@@ -496,14 +499,14 @@ TileCoverage write_coverage_portable(const TileVisibility& vis, const Outputs& o
             const bool is_covered = vis.visible[p] != TileVisibility::kNone;
             const float depth = vis.depth[p];
             o.z[p] = depth;
-            o.a[p] = is_covered ? 1.0f : 0.0f;
+            o.a[p] = is_covered ? 1.0f : kPlaneBackground;
             if (is_covered) {
                 covered |= uint32_t(1) << x;
                 cov.z_min = std::min(cov.z_min, depth);
                 cov.z_max = std::max(cov.z_max, depth);
             }
             for (int k = 0; k < c.count; ++k)
-                if (!is_covered || c.constant[k]) c.plane[k][p] = is_covered ? c.value[k] : 0.0f;
+                if (!is_covered || c.constant[k]) c.plane[k][p] = is_covered ? c.value[k] : kPlaneBackground;
         }
         cov.row_covered[y] = covered;
         cov.covered += size_t(__builtin_popcount(covered));
@@ -520,7 +523,7 @@ TOONKIT_AVX512 TileCoverage write_coverage_avx512(const TileVisibility& vis, con
     static_assert(kTileSize % 16 == 0, "a row of a tile is whole registers");
     TileCoverage cov;
     const __m512i none = _mm512_set1_epi32(int32_t(TileVisibility::kNone));
-    const __m512 one = _mm512_set1_ps(1.0f), zero = _mm512_setzero_ps();
+    const __m512 one = _mm512_set1_ps(1.0f), background = _mm512_set1_ps(kPlaneBackground);
     __m512 z_min = _mm512_set1_ps(cov.z_min), z_max = _mm512_set1_ps(cov.z_max);
     for (int y = 0; y < rows; ++y) {
         uint32_t covered = 0;
@@ -530,14 +533,15 @@ TOONKIT_AVX512 TileCoverage write_coverage_avx512(const TileVisibility& vis, con
                 _mm512_cmpneq_epi32_mask(_mm512_loadu_si512(vis.visible + p), none);
             const __m512 depth = _mm512_loadu_ps(vis.depth + p);
             _mm512_storeu_ps(o.z + p, depth);
-            _mm512_storeu_ps(o.a + p, _mm512_maskz_mov_ps(is_covered, one));
+            _mm512_storeu_ps(o.a + p, _mm512_mask_mov_ps(background, is_covered, one));
             z_min = _mm512_mask_min_ps(z_min, is_covered, z_min, depth);
             z_max = _mm512_mask_max_ps(z_max, is_covered, z_max, depth);
             for (int k = 0; k < c.count; ++k) {
                 if (c.constant[k])
-                    _mm512_storeu_ps(c.plane[k] + p, _mm512_maskz_mov_ps(is_covered, _mm512_set1_ps(c.value[k])));
+                    _mm512_storeu_ps(c.plane[k] + p,
+                                     _mm512_mask_mov_ps(background, is_covered, _mm512_set1_ps(c.value[k])));
                 else
-                    _mm512_mask_storeu_ps(c.plane[k] + p, __mmask16(~is_covered), zero);
+                    _mm512_mask_storeu_ps(c.plane[k] + p, __mmask16(~is_covered), background);
             }
             covered |= uint32_t(is_covered) << x;
         }
