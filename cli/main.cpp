@@ -43,7 +43,7 @@ int main(int argc, char** argv) {
     p->add_option("--plugin", plugins.plugins, "Load a plugin library by path (repeatable)");
 
     toonkit::cli::CompareArgs compare;
-    CLI::App* c = app.add_subcommand("compare", "Compare an image with a reference (metrics of DESIGN.md)");
+    CLI::App* c = app.add_subcommand("compare", "Compare an image with a reference (metrics of docs/design.md)");
     c->add_option("a", compare.a, "Our image (PNG or EXR)")->required();
     c->add_option("b", compare.b, "Reference image (PNG or EXR)")->required();
     c->add_option("--mode", compare.mode, "fill | lines | normals | depth")

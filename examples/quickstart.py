@@ -1,4 +1,4 @@
-"""The Python API in a few lines (the README's Python section; DESIGN.md's too).
+"""The Python API in a few lines (the README's Python section; docs/design.md's too).
 
     /usr/bin/python3 examples/quickstart.py [--size 640x480] [--out DIR]
 """

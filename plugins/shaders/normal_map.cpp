@@ -16,7 +16,7 @@
 //
 // two_pass and negative_lights are signed (in [-1, 1]): prepare() says so
 // (PassReport::set_signed_fill), and the image writer keeps the values in an
-// EXR and stores 0.5 + 0.5 N in a PNG (DESIGN.md); that mapping belongs to
+// EXR and stores 0.5 + 0.5 N in a PNG (docs/design.md); that mapping belongs to
 // the writer, not here. one_pass's |N| is in [0, 1] and written like any
 // fill. A zero or non-finite normal gives 0.
 //

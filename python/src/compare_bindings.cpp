@@ -1,4 +1,4 @@
-// toonkit.compare(): DESIGN.md's metrics on files, frames or numpy arrays.
+// toonkit.compare(): docs/design.md's metrics on files, frames or numpy arrays.
 #include "bindings.h"
 
 #include "toonkit/compare.h"
@@ -110,7 +110,7 @@ void bind_compare(py::module_& m) {
         py::arg("a"), py::arg("b"), py::arg("mode") = "fill", py::arg("tolerance") = 1.5,
         py::arg("blender_axes") = true,
         "compare(a, b, mode='fill', tolerance=1.5, blender_axes=True) -> dict of metrics\n\n"
-        "The metrics of `toonkit compare` (DESIGN.md, 'Metrics') between `a` (ours) and `b`\n"
+        "The metrics of `toonkit compare` (docs/design.md, 'Metrics') between `a` (ours) and `b`\n"
         "(the reference). Each is a file path (PNG, EXR, ...), a toonkit.Frame (its image and\n"
         "channels, like an AOV EXR: in 'lines' mode its edges.* masks give the line pixels), a C-contiguous\n"
         "float32 numpy array ((H, W, 4) or (H, W, 3) linear colour, normals for mode='normals';\n"

@@ -41,7 +41,7 @@ void bind_style(py::module_& m) {
         m, "Style",
         "A style: the shader, the edge detectors, the line look and the background.\n\n"
         "Style() is the default cel style; Style({...}) takes a dict shaped like a style\n"
-        "file (DESIGN.md, 'Style file'); Style.load(path) reads a file. Every key is checked\n"
+        "file (docs/design.md, 'Style file'); Style.load(path) reads a file. Every key is checked\n"
         "against the plugins' parameter tables; problems raise toonkit.Error with the same\n"
         "message as on the command line, naming the source and the JSON path.");
     s.def(py::init([](const py::object& spec, const std::string& source) {

@@ -4,7 +4,7 @@
 // comparison of two display images as 8-bit values.
 #pragma once
 
-#include "tests/cpp/test_util.h"
+#include "tests/cpp/support/test_util.h"
 #include "toonkit/error.h"
 #include "toonkit/loaders.h"
 #include "toonkit/pipeline.h"
@@ -41,7 +41,7 @@ using toonkit::testing::error_of;
 constexpr float kRangeSlack = 8.0f * 1.1920929e-7f;
 
 // Checks every channel of a frame and its image: finite, in range. Z is
-// +inf exactly where nothing is covered (DESIGN.md's background) and finite
+// +inf exactly where nothing is covered (docs/design.md's background) and finite
 // positive elsewhere; normals are unit where covered and 0 where not; ids are
 // non-negative integers; coverage, albedo, edges and the image are in [0, 1].
 inline void expect_frame_sane(const Frame& f, const std::string& what) {

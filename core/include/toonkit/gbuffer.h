@@ -1,6 +1,6 @@
 // toonkit/gbuffer.h: the rasterizer's output, one Plane per channel.
 //
-// Channel names are EXR layer-style (DESIGN.md): Z, N.X N.Y N.Z, Nv.X Nv.Y
+// Channel names are EXR layer-style (docs/design.md): Z, N.X N.Y N.Z, Nv.X Nv.Y
 // Nv.Z, albedo.R albedo.G albedo.B, uv.U uv.V, id.object, id.material, A.
 // Plugins ask for channel *groups* ("Z", "N", "Nv", "albedo", "uv", "id", "A");
 // a group stands for all of its channels. Ids are stored as floats holding

@@ -2,7 +2,7 @@
 //
 // Display images (PNG, TIFF, JPEG) are written sRGB-encoded from linear RGBA,
 // through OpenImageIO; EXR gets float channels as they are, ZIP-compressed,
-// with DESIGN.md's names, through OpenEXR. Every write goes to a temporary
+// with docs/design.md's names, through OpenEXR. Every write goes to a temporary
 // file in the destination's folder and is renamed into place, so a reader
 // sees the old file or the whole new one.
 //

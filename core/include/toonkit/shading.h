@@ -152,7 +152,7 @@ const std::vector<std::string>& normal_map_mode_names();
 //   one_pass        = I1 + I2 = |c|              (the sign is lost)
 //   negative_lights = I1 + (-1) * I2 = c         (two_pass's result in one pass)
 // A non-finite component gives 0. The result is signed; a display writer maps
-// it (0.5 + 0.5 N for PNG, DESIGN.md).
+// it (0.5 + 0.5 N for PNG, docs/design.md).
 Vec3 light_normal_map(Vec3 n, NormalMapMode mode);
 
 }  // namespace toonkit

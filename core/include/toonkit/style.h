@@ -1,4 +1,4 @@
-// toonkit/style.h: the style file (DESIGN.md, "Style file").
+// toonkit/style.h: the style file (docs/design.md, "Style file").
 //
 //   {"shader": {"plugin": "toon", ...its parameters},
 //    "edges":  [{"plugin": "sobel", ...its parameters}, ...],
