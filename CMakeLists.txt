@@ -64,6 +64,7 @@ find_package(Threads REQUIRED)
 include(ToonkitPlugin)
 
 add_subdirectory(core)
+add_subdirectory(compare)
 add_subdirectory(plugins)
 add_subdirectory(cli)
 if(TOONKIT_PYTHON)

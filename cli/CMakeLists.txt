@@ -2,6 +2,6 @@ file(GLOB TOONKIT_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cp
 add_executable(toonkit_cli ${TOONKIT_CLI_SOURCES})
 set_target_properties(toonkit_cli PROPERTIES OUTPUT_NAME toonkit
   INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
-target_link_libraries(toonkit_cli PRIVATE toonkit TBB::tbb CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(toonkit_cli PRIVATE toonkit toonkit_compare TBB::tbb CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(toonkit_cli PRIVATE TOONKIT_VERSION_STRING="${PROJECT_VERSION}")
 install(TARGETS toonkit_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

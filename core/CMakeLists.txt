@@ -1,10 +1,13 @@
-# libtoonkit: every .cpp under src/ (one file per part: see the headers).
-file(GLOB TOONKIT_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+# libtoonkit: every .cpp under src/, in a folder per stage of the frame
+# (docs/design.md, "Layout"). Private headers are included by their path
+# under src/ ("memory/pixel_pool.h"), public ones as "toonkit/...".
+file(GLOB_RECURSE TOONKIT_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(toonkit SHARED ${TOONKIT_CORE_SOURCES})
 add_library(toonkit::toonkit ALIAS toonkit)
 target_include_directories(toonkit PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_include_directories(toonkit PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 find_package(OpenEXR CONFIG REQUIRED)
 find_package(PNG REQUIRED)
 target_link_libraries(toonkit
@@ -14,7 +17,7 @@ target_link_libraries(toonkit
 target_compile_definitions(toonkit PUBLIC GLM_FORCE_XYZW_ONLY)
 # The same expression gives the same bits wherever it is inlined, also when
 # the build targets a processor with FMA (-march=...): the rasterizer relies
-# on it (raster.cpp, clip_position).
+# on it (raster/, clip_position).
 target_compile_options(toonkit PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-ffp-contract=off>)
 set_target_properties(toonkit PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
   EXPORT_NAME toonkit)
@@ -24,7 +27,7 @@ install(TARGETS toonkit EXPORT toonkitTargets
 install(DIRECTORY include/toonkit DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 
 # OpenImageIO, in a module that libtoonkit loads when an image needs it
-# (src/oiio_module.h says why), at <libdir>/toonkit/ in the build and install
+# (src/io/oiio_module.h says why), at <libdir>/toonkit/ in the build and install
 # trees alike.
 add_library(toonkit_oiio MODULE oiio/oiio_module.cpp)
 target_include_directories(toonkit_oiio PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

@@ -24,7 +24,7 @@ set(TOONKIT_PYTHON_PACKAGE_DIR ${CMAKE_BINARY_DIR}/python/toonkit)
 file(GLOB TOONKIT_PYTHON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 # NO_EXTRAS: no LTO; the module is a thin layer and builds share two cores.
 pybind11_add_module(toonkit_python MODULE NO_EXTRAS ${TOONKIT_PYTHON_SOURCES})
-target_link_libraries(toonkit_python PRIVATE toonkit nlohmann_json::nlohmann_json)
+target_link_libraries(toonkit_python PRIVATE toonkit toonkit_compare nlohmann_json::nlohmann_json)
 set_target_properties(toonkit_python PROPERTIES
   OUTPUT_NAME _toonkit
   LIBRARY_OUTPUT_DIRECTORY ${TOONKIT_PYTHON_PACKAGE_DIR})

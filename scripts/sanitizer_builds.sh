@@ -4,7 +4,7 @@
 #
 # Both builds are clang -O1 -gline-tables-only: a sanitizer finds the same
 # bugs at -O1, and clang compiles this code base 2-7x faster than GCC at
-# RelWithDebInfo (measured on core/src/raster.cpp and gltf_loader.cpp), which
+# RelWithDebInfo (measured on core/src/raster/ and gltf_loader.cpp), which
 # is what keeps the builds cheap enough for CI. NDEBUG is not defined, so
 # assert() is live. No Python module (an instrumented extension needs the
 # sanitizer runtime preloaded into the interpreter) and no benchmarks.

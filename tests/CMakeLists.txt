@@ -8,7 +8,7 @@ include(GoogleTest)
 function(toonkit_add_gtest source label)
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
-  target_link_libraries(${name} PRIVATE toonkit GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json
+  target_link_libraries(${name} PRIVATE toonkit toonkit_compare GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json
                         OpenImageIO::OpenImageIO TBB::tbb)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/core/src)
   target_compile_definitions(${name} PRIVATE

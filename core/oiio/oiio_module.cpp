@@ -1,6 +1,6 @@
 // oiio_module.cpp: toonkit_oiio.so, every call into OpenImageIO, loaded by
-// image_io.cpp only when an image needs it (core/src/oiio_module.h says why).
-#include "oiio_module.h"
+// image_io.cpp only when an image needs it (core/src/io/oiio_module.h says why).
+#include "io/oiio_module.h"
 
 #include <OpenImageIO/imageio.h>
 

@@ -1,20 +1,22 @@
-# Each tests/cpp/test_*.cpp is its own GoogleTest binary (tests/CMakeLists.txt).
-file(GLOB TOONKIT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+# Each tests/cpp/<stage>/test_*.cpp is its own GoogleTest binary
+# (tests/CMakeLists.txt), named after the file; the folders mirror core/src,
+# plugins/ and compare/ (docs/design.md, "Layout").
+file(GLOB_RECURSE TOONKIT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 foreach(source ${TOONKIT_TEST_SOURCES})
   toonkit_add_gtest(${source} unit)
 endforeach()
 
-# Test plugins for the registry's refusals, each in its own folder so a test
+# Test plugins for the registry's refusals (plugin/fixtures/), each in its own folder so a test
 # points TOONKIT_PLUGIN_PATH (or load_path) at exactly what it needs.
 set(TOONKIT_TEST_PLUGIN_DIR ${PROJECT_BINARY_DIR}/test_plugins)
 foreach(name wrong_abi not_a_plugin missing_entry throwing_edge duplicate_a)
-  add_library(test_plugin_${name} MODULE plugins/${name}.cpp)
+  add_library(test_plugin_${name} MODULE plugin/fixtures/${name}.cpp)
   target_link_libraries(test_plugin_${name} PRIVATE toonkit)
   set_target_properties(test_plugin_${name} PROPERTIES PREFIX "" OUTPUT_NAME toonkit_${name}
     LIBRARY_OUTPUT_DIRECTORY ${TOONKIT_TEST_PLUGIN_DIR}/${name} CXX_VISIBILITY_PRESET hidden)
 endforeach()
 # The same source again under another file name, in another folder.
-add_library(test_plugin_duplicate_b MODULE plugins/duplicate_a.cpp)
+add_library(test_plugin_duplicate_b MODULE plugin/fixtures/duplicate_a.cpp)
 target_link_libraries(test_plugin_duplicate_b PRIVATE toonkit)
 set_target_properties(test_plugin_duplicate_b PROPERTIES PREFIX "" OUTPUT_NAME toonkit_duplicate_b
   LIBRARY_OUTPUT_DIRECTORY ${TOONKIT_TEST_PLUGIN_DIR}/duplicate_b CXX_VISIBILITY_PRESET hidden)
@@ -23,8 +25,8 @@ if(TARGET test_registry)
                    test_plugin_throwing_edge test_plugin_duplicate_a test_plugin_duplicate_b)
   target_compile_definitions(test_registry PRIVATE TOONKIT_TEST_PLUGIN_DIR="${TOONKIT_TEST_PLUGIN_DIR}")
 endif()
-# test_shaders builds the toon plugin's source in, with its Embree shadow rays.
-if(TARGET test_shaders)
+# test_toon builds the toon plugin's source in, with its Embree shadow rays.
+if(TARGET test_toon)
   find_package(embree 3 REQUIRED)
-  target_link_libraries(test_shaders PRIVATE embree)
+  target_link_libraries(test_toon PRIVATE embree)
 endif()

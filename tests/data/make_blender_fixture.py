@@ -7,7 +7,7 @@
 #
 #   blender -b --factory-startup -noaudio --python tests/data/make_blender_fixture.py -- OUT.gltf
 #
-# The placements below are what tests/cpp/test_loaders.cpp expects after the
+# The placements below are what tests/cpp/io/test_loaders.cpp expects after the
 # axis conversion (Blender (x, y, z) -> glTF (x, z, -y)).
 import math
 import sys

@@ -1,4 +1,4 @@
-# make_fixtures.py: writes the small loader fixtures of tests/cpp/test_loaders.cpp
+# make_fixtures.py: writes the small loader fixtures of tests/cpp/io/test_loaders.cpp
 # (the binary PLY and STL files and the glTF scene with its buffer and texture).
 # The ascii fixtures (quad_ascii.ply, cube.obj, tetra_ascii.stl) are written by
 # hand. Run from anywhere: /usr/bin/python3 tests/data/make_fixtures.py

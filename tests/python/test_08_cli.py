@@ -122,7 +122,7 @@ def loaded_libraries(*args):
 
 def test08_openimageio_is_loaded_only_by_what_needs_it(cli, tmp_path):
     # Debian's OpenImageIO brings some 250 libraries, about 0.5 s of CPU to
-    # load (core/src/oiio_module.h): listing plugins or writing EXR or PNG
+    # load (core/src/io/oiio_module.h): listing plugins or writing EXR or PNG
     # (OpenEXR and libpng) must not pay for it; a JPEG is written through it.
     def oiio_loaded(libraries):
         return any("libOpenImageIO.so" in name for name in libraries)

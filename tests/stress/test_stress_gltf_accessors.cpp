@@ -52,7 +52,7 @@ protected:
 // (48 bytes at offset 0 of the 160-byte buffer); accessor 3 is primitive 0's
 // indices (6 unsigned shorts) in bufferView 3 (12 bytes at offset 128).
 
-TEST_F(GltfAccessors, CountWhoseByteSizeWrapsIsRefused) {
+TEST_F(GltfAccessors, test01_count_whose_byte_size_wraps_is_refused) {
     // 12 * 2^62 is 3 * 2^64: wrapped, the span would be 12 bytes.
     const std::string path = variant("count.gltf", [](nlohmann::json& j) { j["accessors"][0]["count"] = (1ull << 62) + 1; });
     EXPECT_EQ(error_of([&] { load_scene(path); }),
@@ -60,7 +60,7 @@ TEST_F(GltfAccessors, CountWhoseByteSizeWrapsIsRefused) {
                      "need over 2^64 bytes but bufferViews[0] has 48");
 }
 
-TEST_F(GltfAccessors, LargestCountIsRefused) {
+TEST_F(GltfAccessors, test02_largest_count_is_refused) {
     const std::string path =
         variant("count_max.gltf", [](nlohmann::json& j) { j["accessors"][0]["count"] = ~0ull; });
     EXPECT_EQ(error_of([&] { load_scene(path); }),
@@ -68,7 +68,7 @@ TEST_F(GltfAccessors, LargestCountIsRefused) {
                      "need over 2^64 bytes but bufferViews[0] has 48");
 }
 
-TEST_F(GltfAccessors, AccessorOffsetThatWrapsIsRefused) {
+TEST_F(GltfAccessors, test03_accessor_offset_that_wraps_is_refused) {
     // 2^64 - 4 + 6 * 2 would wrap to 8, inside the 12-byte view.
     const std::string path =
         variant("offset.gltf", [](nlohmann::json& j) { j["accessors"][3]["byteOffset"] = ~0ull - 3; });
@@ -77,7 +77,7 @@ TEST_F(GltfAccessors, AccessorOffsetThatWrapsIsRefused) {
                      "bufferViews[3] has 12");
 }
 
-TEST_F(GltfAccessors, ViewOffsetThatWrapsIsRefused) {
+TEST_F(GltfAccessors, test04_view_offset_that_wraps_is_refused) {
     // 2^64 - 16 + 48 would wrap to 32, inside the 160-byte buffer.
     const std::string path =
         variant("view.gltf", [](nlohmann::json& j) { j["bufferViews"][0]["byteOffset"] = ~0ull - 15; });
@@ -86,7 +86,7 @@ TEST_F(GltfAccessors, ViewOffsetThatWrapsIsRefused) {
                      "18446744073709551600, 48 bytes) ends past the end of its buffer (160 bytes)");
 }
 
-TEST_F(GltfAccessors, AccessorWithoutViewIsRefusedWhateverItsCount) {
+TEST_F(GltfAccessors, test05_accessor_without_view_is_refused_whatever_its_count) {
     // Zeros cost no bytes: without this check 2^40 vertices would be allocated.
     const std::string path = variant("noview.gltf", [](nlohmann::json& j) {
         j["accessors"][0].erase("bufferView");
@@ -97,7 +97,7 @@ TEST_F(GltfAccessors, AccessorWithoutViewIsRefusedWhateverItsCount) {
                      "zeros; sparse accessors and compressed meshes are not supported)");
 }
 
-TEST_F(GltfAccessors, WrongTypeAndComponentTypeAreNamed) {
+TEST_F(GltfAccessors, test06_wrong_type_and_component_type_are_named) {
     const std::string type = variant("type.gltf", [](nlohmann::json& j) { j["accessors"][1]["type"] = "VEC4"; });
     EXPECT_EQ(error_of([&] { load_scene(type); }),
               type + ": meshes[0].primitives[0].attributes.NORMAL (accessors[1]): type VEC4, expected VEC3");
@@ -108,7 +108,7 @@ TEST_F(GltfAccessors, WrongTypeAndComponentTypeAreNamed) {
                           "allowed here (5121 (UNSIGNED_BYTE), 5123 (UNSIGNED_SHORT), 5125 (UNSIGNED_INT))");
 }
 
-TEST_F(GltfAccessors, LargestCountThatFitsIsRead) {
+TEST_F(GltfAccessors, test07_largest_count_that_fits_is_read) {
     // The bound is exact: the last element may end on the view's last byte.
     const std::string path = variant("fits.gltf", [](nlohmann::json& j) {
         j["accessors"][3]["byteOffset"] = 6;

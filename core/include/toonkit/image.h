@@ -61,7 +61,7 @@ inline constexpr size_t kLargeBufferFromBytes = size_t(64) << 10;
 // Buffers of kLargeBufferFromBytes or more (pixel planes, a mesh's working
 // arrays): from one region of address space on transparent huge pages,
 // first fit in 64 KiB granules, so that they pack and memory given back is
-// reused already faulted in (core/src/large_buffers.h says why: first
+// reused already faulted in (core/src/memory/large_buffers.h says why: first
 // touches of fresh pages here cost more than a frame's own passes). Never
 // null: throws std::bad_alloc. Where the region has no room, the C library's.
 void* allocate_large_buffer(size_t bytes);

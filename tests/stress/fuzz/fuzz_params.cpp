@@ -3,7 +3,7 @@
 // object of its parameters.
 #include "fuzz_common.h"
 
-#include "param_validation.h"
+#include "plugin/param_validation.h"
 #include "toonkit/registry.h"
 
 #include <nlohmann/json.hpp>

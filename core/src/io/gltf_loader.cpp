@@ -1,0 +1,571 @@
+// gltf_loader.cpp: glTF 2.0 scenes (.gltf and .glb) through tinygltf: the node
+// hierarchy, triangle meshes, base-colour materials and textures, cameras and
+// KHR_lights_punctual lights. Every accessor is checked before it is read, so
+// a malformed file is an error naming the file and the mesh or accessor, not
+// a read past a buffer.
+#include "toonkit/error.h"
+#include "toonkit/loaders.h"
+
+#include "io/file_bytes.h"
+
+#include <tiny_gltf.h>
+
+#include <glm/gtc/matrix_transform.hpp>
+#include <glm/gtc/quaternion.hpp>
+#include <glm/gtc/type_ptr.hpp>
+
+#include <algorithm>
+#include <array>
+#include <cstring>
+#include <filesystem>
+#include <limits>
+#include <optional>
+
+namespace toonkit {
+namespace {
+
+const char* mode_name(int mode) {
+    switch (mode) {
+        case TINYGLTF_MODE_POINTS: return "points";
+        case TINYGLTF_MODE_LINE: return "lines";
+        case TINYGLTF_MODE_LINE_LOOP: return "line loop";
+        case TINYGLTF_MODE_LINE_STRIP: return "line strip";
+        default: return "unknown";
+    }
+}
+
+// The names the glTF JSON uses, for messages.
+std::string type_name(int type) {
+    switch (type) {
+        case TINYGLTF_TYPE_SCALAR: return "SCALAR";
+        case TINYGLTF_TYPE_VEC2: return "VEC2";
+        case TINYGLTF_TYPE_VEC3: return "VEC3";
+        case TINYGLTF_TYPE_VEC4: return "VEC4";
+        case TINYGLTF_TYPE_MAT2: return "MAT2";
+        case TINYGLTF_TYPE_MAT3: return "MAT3";
+        case TINYGLTF_TYPE_MAT4: return "MAT4";
+        default: return std::to_string(type);
+    }
+}
+
+std::string component_type_name(int component_type) {
+    switch (component_type) {
+        case TINYGLTF_COMPONENT_TYPE_BYTE: return "5120 (BYTE)";
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return "5121 (UNSIGNED_BYTE)";
+        case TINYGLTF_COMPONENT_TYPE_SHORT: return "5122 (SHORT)";
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: return "5123 (UNSIGNED_SHORT)";
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: return "5125 (UNSIGNED_INT)";
+        case TINYGLTF_COMPONENT_TYPE_FLOAT: return "5126 (FLOAT)";
+        default: return std::to_string(component_type);
+    }
+}
+
+Wrap wrap_mode(int gl) {
+    switch (gl) {
+        case TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE: return Wrap::ClampToEdge;
+        case TINYGLTF_TEXTURE_WRAP_MIRRORED_REPEAT: return Wrap::MirroredRepeat;
+        default: return Wrap::Repeat;
+    }
+}
+
+// Removes scale from the axes of a node matrix: a camera frame must be
+// orthonormal for world_to_camera() to be a rigid motion.
+Mat4 rigid_frame(const DMat4& m) {
+    const DVec3 right = glm::normalize(DVec3(m[0]));
+    const DVec3 up = glm::normalize(DVec3(m[1]) - glm::dot(DVec3(m[1]), right) * right);
+    const DVec3 back = glm::cross(right, up);
+    return Mat4(DMat4(glm::dvec4(right, 0.0), glm::dvec4(up, 0.0), glm::dvec4(back, 0.0), m[3]));
+}
+
+class GltfReader {
+public:
+    GltfReader(const std::string& path, const tinygltf::Model& model) : m_path(path), m_model(model) {
+        m_mesh_of.resize(model.meshes.size());
+        for (size_t i = 0; i < model.meshes.size(); ++i) m_mesh_of[i].assign(model.meshes[i].primitives.size(), -1);
+        m_material_of.assign(model.materials.size(), -1);
+        m_texture_of.assign(model.textures.size(), -1);
+        m_decoded.resize(model.images.size());
+    }
+
+    Scene read() {
+        m_scene.source = m_path;
+        for (const std::string& ext : m_model.extensionsRequired)
+            if (ext != "KHR_lights_punctual" && ext != "KHR_materials_unlit")
+                fail("extensionsRequired", "extension " + ext + " is required but toonkit does not support it");
+        for (int root : roots()) visit(root, DMat4(1.0), 0);
+        if (m_scene.cameras.empty()) m_scene.cameras.push_back(m_scene.framing_camera());
+        if (m_scene.lights.empty()) m_scene.lights.push_back(m_scene.default_light());
+        return std::move(m_scene);
+    }
+
+private:
+    [[noreturn]] void fail(const std::string& place, const std::string& message) const {
+        throw Error(located(m_path, place, message));
+    }
+
+    std::vector<int> roots() const {
+        if (!m_model.scenes.empty()) {
+            const int index = m_model.defaultScene >= 0 ? m_model.defaultScene : 0;
+            if (size_t(index) >= m_model.scenes.size())
+                fail("scene", "scene " + std::to_string(index) + " out of range");
+            return m_model.scenes[index].nodes;
+        }
+        // No scenes: every node that is nobody's child is a root.
+        std::vector<bool> is_child(m_model.nodes.size(), false);
+        for (const tinygltf::Node& node : m_model.nodes)
+            for (int child : node.children)
+                if (child >= 0 && size_t(child) < is_child.size()) is_child[child] = true;
+        std::vector<int> out;
+        for (size_t i = 0; i < is_child.size(); ++i)
+            if (!is_child[i]) out.push_back(int(i));
+        return out;
+    }
+
+    static DMat4 local_matrix(const tinygltf::Node& node) {
+        if (node.matrix.size() == 16) return glm::make_mat4(node.matrix.data());  // column-major, as GLM
+        DMat4 m(1.0);
+        if (node.translation.size() == 3)
+            m = glm::translate(m, DVec3(node.translation[0], node.translation[1], node.translation[2]));
+        if (node.rotation.size() == 4)
+            m *= glm::mat4_cast(glm::dquat(node.rotation[3], node.rotation[0], node.rotation[1], node.rotation[2]));
+        if (node.scale.size() == 3) m = glm::scale(m, DVec3(node.scale[0], node.scale[1], node.scale[2]));
+        return m;
+    }
+
+    void visit(int index, const DMat4& parent, size_t depth) {
+        const std::string place = "nodes[" + std::to_string(index) + "]";
+        if (index < 0 || size_t(index) >= m_model.nodes.size()) fail(place, "node index out of range");
+        if (depth > m_model.nodes.size()) fail(place, "the node hierarchy has a cycle");
+        const tinygltf::Node& node = m_model.nodes[index];
+        const DMat4 world = parent * local_matrix(node);
+        if (node.mesh >= 0) add_mesh_instances(node, place, world);
+        if (node.camera >= 0) add_camera(node, place, world);
+        const auto light = node.extensions.find("KHR_lights_punctual");
+        if (light != node.extensions.end() && light->second.Has("light"))
+            add_light(light->second.Get("light").GetNumberAsInt(), node, place, world);
+        for (int child : node.children) visit(child, world, depth + 1);
+    }
+
+    void add_mesh_instances(const tinygltf::Node& node, const std::string& place, const DMat4& world) {
+        if (size_t(node.mesh) >= m_model.meshes.size())
+            fail(place, "mesh " + std::to_string(node.mesh) + " out of range (" +
+                            std::to_string(m_model.meshes.size()) + " meshes)");
+        const tinygltf::Mesh& mesh = m_model.meshes[node.mesh];
+        for (size_t p = 0; p < mesh.primitives.size(); ++p) {
+            Instance instance;
+            instance.name = !node.name.empty() ? node.name : mesh.name;
+            instance.mesh = mesh_for(node.mesh, int(p));
+            instance.material = material_for(mesh.primitives[p].material);
+            instance.object_to_world = Mat4(world);
+            instance.object_id = uint32_t(m_scene.instances.size() + 1);
+            m_scene.instances.push_back(instance);
+        }
+    }
+
+    void add_camera(const tinygltf::Node& node, const std::string& place, const DMat4& world) {
+        if (size_t(node.camera) >= m_model.cameras.size())
+            fail(place, "camera " + std::to_string(node.camera) + " out of range");
+        const tinygltf::Camera& source = m_model.cameras[node.camera];
+        const std::string camera_place = "cameras[" + std::to_string(node.camera) + "]";
+        Camera camera;
+        camera.name = !source.name.empty() ? source.name : node.name;
+        camera.camera_to_world = rigid_frame(world);
+        if (source.type == "perspective") {
+            camera.type = Camera::Type::Perspective;
+            camera.yfov = float(source.perspective.yfov);
+            if (source.perspective.aspectRatio > 0.0) camera.aspect = float(source.perspective.aspectRatio);
+            camera.znear = float(source.perspective.znear);
+            camera.zfar = float(source.perspective.zfar);
+            if (!(camera.yfov > 0.0f && camera.yfov < 3.14159f))
+                fail(camera_place, "yfov " + std::to_string(camera.yfov) + " is not in (0, pi)");
+        } else if (source.type == "orthographic") {
+            camera.type = Camera::Type::Orthographic;
+            camera.ymag = float(std::abs(source.orthographic.ymag));
+            if (source.orthographic.ymag != 0.0)
+                camera.aspect = float(std::abs(source.orthographic.xmag / source.orthographic.ymag));
+            camera.znear = float(source.orthographic.znear);
+            camera.zfar = float(source.orthographic.zfar);
+            if (!(camera.ymag > 0.0f)) fail(camera_place, "ymag must not be zero");
+        } else {
+            fail(camera_place, "unknown camera type '" + source.type + "'");
+        }
+        if (!(camera.znear > 0.0f)) camera.znear = 1e-3f;  // orthographic cameras may have znear 0
+        if (camera.zfar != 0.0f && !(camera.zfar > camera.znear))
+            fail(camera_place, "zfar must be greater than znear");
+        m_scene.cameras.push_back(camera);
+    }
+
+    void add_light(int index, const tinygltf::Node& node, const std::string& place, const DMat4& world) {
+        if (index < 0 || size_t(index) >= m_model.lights.size())
+            fail(place, "KHR_lights_punctual light " + std::to_string(index) + " out of range (" +
+                            std::to_string(m_model.lights.size()) + " lights)");
+        const tinygltf::Light& source = m_model.lights[index];
+        Light light;
+        light.name = !source.name.empty() ? source.name : node.name;
+        if (source.color.size() == 3)
+            light.color = Vec3(float(source.color[0]), float(source.color[1]), float(source.color[2]));
+        light.intensity = float(source.intensity);
+        light.position = Vec3(world[3]);
+        light.direction = Vec3(glm::normalize(DVec3(world * glm::dvec4(0.0, 0.0, -1.0, 0.0))));
+        if (source.type == "directional") {
+            light.type = Light::Type::Directional;
+        } else if (source.type == "point" || source.type == "spot") {
+            // A spot light is drawn as a point light: the toon models use only
+            // the direction to the light, and a cone would only cut it off.
+            light.type = Light::Type::Point;
+        } else {
+            fail("KHR_lights_punctual.lights[" + std::to_string(index) + "]",
+                 "unknown light type '" + source.type + "'");
+        }
+        m_scene.lights.push_back(light);
+    }
+
+    // One accessor's elements, checked against its buffer view and buffer.
+    struct Elements {
+        const unsigned char* data = nullptr;
+        size_t stride = 0, count = 0;
+        int component_type = 0;
+        bool normalized = false;
+    };
+
+    Elements elements(int index, const std::string& place, int type, std::initializer_list<int> component_types) const {
+        const std::string where = place + " (accessors[" + std::to_string(index) + "])";
+        if (index < 0 || size_t(index) >= m_model.accessors.size()) fail(place, "accessor " + std::to_string(index) + " out of range");
+        const tinygltf::Accessor& accessor = m_model.accessors[index];
+        if (accessor.sparse.isSparse) fail(where, "sparse accessors are not supported");
+        if (accessor.type != type)
+            fail(where, "type " + type_name(accessor.type) + ", expected " + type_name(type));
+        if (std::find(component_types.begin(), component_types.end(), accessor.componentType) == component_types.end()) {
+            std::string allowed;
+            for (int c : component_types) allowed += (allowed.empty() ? "" : ", ") + component_type_name(c);
+            fail(where, "componentType " + component_type_name(accessor.componentType) + " is not allowed here (" +
+                            allowed + ")");
+        }
+        Elements out;
+        out.count = accessor.count;
+        out.component_type = accessor.componentType;
+        out.normalized = accessor.normalized;
+        const size_t element_size = size_t(tinygltf::GetComponentSizeInBytes(accessor.componentType)) *
+                                    size_t(tinygltf::GetNumComponentsInType(accessor.type));
+        // glTF reads an accessor without a view as zeros, to be filled by
+        // sparse values or an extension (Draco) that toonkit does not read:
+        // all its elements would be zero, and its count costs no bytes of the
+        // file, so a tiny file could ask for any number of them.
+        if (accessor.bufferView < 0)
+            fail(where, "no bufferView (an accessor of zeros; sparse accessors and compressed meshes are not supported)");
+        if (size_t(accessor.bufferView) >= m_model.bufferViews.size())
+            fail(where, "bufferView " + std::to_string(accessor.bufferView) + " out of range");
+        const tinygltf::BufferView& view = m_model.bufferViews[accessor.bufferView];
+        if (view.buffer < 0 || size_t(view.buffer) >= m_model.buffers.size())
+            fail(where, "buffer " + std::to_string(view.buffer) + " out of range");
+        const tinygltf::Buffer& buffer = m_model.buffers[view.buffer];
+        // Offsets, lengths and counts are unsigned 64-bit numbers from the
+        // file: every bound is checked by subtraction and division, never by
+        // a sum or product that could wrap around.
+        if (view.byteOffset > buffer.data.size() || view.byteLength > buffer.data.size() - view.byteOffset)
+            fail(where, "bufferViews[" + std::to_string(accessor.bufferView) + "] (offset " +
+                            std::to_string(view.byteOffset) + ", " + std::to_string(view.byteLength) +
+                            " bytes) ends past the end of its buffer (" + std::to_string(buffer.data.size()) + " bytes)");
+        out.stride = view.byteStride != 0 ? view.byteStride : element_size;
+        if (out.stride < element_size)
+            fail(where, "byteStride " + std::to_string(out.stride) + " is smaller than an element (" +
+                            std::to_string(element_size) + " bytes)");
+        if (out.count > 0) {
+            const bool fits = accessor.byteOffset <= view.byteLength &&
+                              element_size <= view.byteLength - accessor.byteOffset &&
+                              out.count - 1 <= (view.byteLength - accessor.byteOffset - element_size) / out.stride;
+            if (!fits) {
+                // The bytes needed, saturated rather than wrapped.
+                const size_t most = std::numeric_limits<size_t>::max();
+                const size_t span = out.count - 1 > (most - element_size) / out.stride
+                                        ? most
+                                        : out.stride * (out.count - 1) + element_size;
+                const size_t end = span > most - accessor.byteOffset ? most : accessor.byteOffset + span;
+                fail(where, std::to_string(out.count) + " elements need " +
+                                (end == most ? "over 2^64" : std::to_string(end)) +
+                                " bytes but bufferViews[" + std::to_string(accessor.bufferView) + "] has " +
+                                std::to_string(view.byteLength));
+            }
+        }
+        out.data = buffer.data.data() + view.byteOffset + accessor.byteOffset;
+        return out;
+    }
+
+    // Component `c` of element `i` as a float (normalized integers mapped to [0, 1]).
+    static float component(const Elements& e, size_t i, int c) {
+        if (!e.data) return 0.0f;
+        const unsigned char* p = e.data + i * e.stride;
+        switch (e.component_type) {
+            case TINYGLTF_COMPONENT_TYPE_FLOAT: {
+                float v;
+                std::memcpy(&v, p + 4 * c, 4);
+                return v;
+            }
+            case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return float(p[c]) / (e.normalized ? 255.0f : 1.0f);
+            case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
+                uint16_t v;
+                std::memcpy(&v, p + 2 * c, 2);
+                return float(v) / (e.normalized ? 65535.0f : 1.0f);
+            }
+        }
+        return 0.0f;
+    }
+
+    // Every element of a float VEC3 accessor (POSITION, NORMAL), appended to
+    // `out`: one 12-byte copy each, with no per-component type switch (that
+    // switch was most of a 201k-vertex mesh's load).
+    static void append_vec3s(const Elements& e, MeshVector<Vec3>& out) {
+        reserve_prefaulted(out, out.size() + e.count);
+        if (!e.data) {
+            out.resize(out.size() + e.count, Vec3(0.0f));  // no bufferView: zeros, as the spec says
+            return;
+        }
+        for (size_t i = 0; i < e.count; ++i) {
+            float xyz[3];
+            std::memcpy(xyz, e.data + i * e.stride, sizeof xyz);
+            out.emplace_back(xyz[0], xyz[1], xyz[2]);
+        }
+    }
+
+    // Every index of an index accessor, appended to `out`, each below `vertices`.
+    template <typename Index>
+    void append_indices(const Elements& e, size_t vertices, const std::string& place,
+                        MeshVector<uint32_t>& out) const {
+        for (size_t i = 0; i < e.count; ++i) {
+            Index index;
+            std::memcpy(&index, e.data + i * e.stride, sizeof index);
+            if (index >= vertices)
+                fail(place, "index " + std::to_string(index) + " out of range (" + std::to_string(vertices) +
+                                " vertices)");
+            out.push_back(uint32_t(index));
+        }
+    }
+
+    uint32_t mesh_for(int mesh_index, int primitive_index) {
+        int& cached = m_mesh_of[mesh_index][primitive_index];
+        if (cached >= 0) return uint32_t(cached);
+        const tinygltf::Mesh& source = m_model.meshes[mesh_index];
+        const tinygltf::Primitive& primitive = source.primitives[primitive_index];
+        const std::string place =
+            "meshes[" + std::to_string(mesh_index) + "].primitives[" + std::to_string(primitive_index) + "]";
+        if (primitive.mode != TINYGLTF_MODE_TRIANGLES && primitive.mode != TINYGLTF_MODE_TRIANGLE_STRIP &&
+            primitive.mode != TINYGLTF_MODE_TRIANGLE_FAN)
+            fail(place, "mode " + std::to_string(primitive.mode) + " (" + mode_name(primitive.mode) +
+                            ") is not supported: toonkit draws triangles, strips and fans");
+        Mesh mesh;
+        mesh.name = source.name.empty() ? place : source.name + "/" + std::to_string(primitive_index);
+        const auto attribute = [&](const std::string& name) {
+            const auto found = primitive.attributes.find(name);
+            return found == primitive.attributes.end() ? -1 : found->second;
+        };
+        const int position_accessor = attribute("POSITION");
+        if (position_accessor < 0) fail(place, "no POSITION attribute");
+        const Elements positions = elements(position_accessor, place + ".attributes.POSITION", TINYGLTF_TYPE_VEC3,
+                                            {TINYGLTF_COMPONENT_TYPE_FLOAT});
+        const size_t n = positions.count;
+        // Sized once: growing by doubling copies a 201k-vertex mesh's arrays
+        // several times and faults in their pages again at each copy.
+        append_vec3s(positions, mesh.positions);
+        if (const int normal_accessor = attribute("NORMAL"); normal_accessor >= 0) {
+            const Elements normals = elements(normal_accessor, place + ".attributes.NORMAL", TINYGLTF_TYPE_VEC3,
+                                              {TINYGLTF_COMPONENT_TYPE_FLOAT});
+            if (normals.count != n)
+                fail(place + ".attributes.NORMAL", std::to_string(normals.count) + " normals for " +
+                                                      std::to_string(n) + " positions");
+            append_vec3s(normals, mesh.normals);
+        }
+        // The texture coordinates the base colour texture reads (TEXCOORD_0 by default).
+        int uv_set = 0;
+        if (primitive.material >= 0 && size_t(primitive.material) < m_model.materials.size())
+            uv_set = std::max(0, m_model.materials[primitive.material].pbrMetallicRoughness.baseColorTexture.texCoord);
+        const std::string uv_name = "TEXCOORD_" + std::to_string(uv_set);
+        if (const int uv_accessor = attribute(uv_name); uv_accessor >= 0) {
+            const Elements uvs = elements(uv_accessor, place + ".attributes." + uv_name, TINYGLTF_TYPE_VEC2,
+                                          {TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE,
+                                           TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT});
+            if (uvs.count != n)
+                fail(place + ".attributes." + uv_name,
+                     std::to_string(uvs.count) + " texture coordinates for " + std::to_string(n) + " positions");
+            reserve_prefaulted(mesh.uvs, n);
+            for (size_t i = 0; i < n; ++i) mesh.uvs.emplace_back(component(uvs, i, 0), component(uvs, i, 1));
+        }
+        MeshVector<uint32_t> order;
+        if (primitive.indices >= 0) {
+            const Elements indices = elements(primitive.indices, place + ".indices", TINYGLTF_TYPE_SCALAR,
+                                              {TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT,
+                                               TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT});
+            reserve_prefaulted(order, indices.count);
+            if (!indices.data) {  // no bufferView: zeros
+                if (indices.count > 0 && n == 0) fail(place, "index 0 out of range (0 vertices)");
+                order.assign(indices.count, 0);
+            } else if (indices.component_type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE)
+                append_indices<uint8_t>(indices, n, place, order);
+            else if (indices.component_type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT)
+                append_indices<uint16_t>(indices, n, place, order);
+            else
+                append_indices<uint32_t>(indices, n, place, order);
+        } else {
+            reserve_prefaulted(order, n);
+            for (size_t i = 0; i < n; ++i) order.push_back(uint32_t(i));
+        }
+        if (primitive.mode == TINYGLTF_MODE_TRIANGLES) {
+            if (order.size() % 3 != 0)
+                fail(place, std::to_string(order.size()) + " indices is not a whole number of triangles");
+            mesh.indices = std::move(order);
+        } else {
+            for (size_t i = 0; i + 2 < order.size(); ++i) {
+                // The spec's orders: a strip alternates its winding, a fan turns about vertex 0.
+                if (primitive.mode == TINYGLTF_MODE_TRIANGLE_STRIP)
+                    mesh.indices.insert(mesh.indices.end(),
+                                        {order[i], order[i + 1 + i % 2], order[i + 2 - i % 2]});
+                else
+                    mesh.indices.insert(mesh.indices.end(), {order[i + 1], order[i + 2], order[0]});
+            }
+        }
+        finalize_mesh(mesh);
+        cached = int(m_scene.meshes.size());
+        m_scene.meshes.push_back(std::move(mesh));
+        return uint32_t(cached);
+    }
+
+    uint32_t material_for(int index) {
+        if (index < 0) {
+            // glTF's default material: white, single-sided.
+            if (m_default_material < 0) {
+                m_default_material = int(m_scene.materials.size());
+                Material material;
+                material.name = "default";
+                m_scene.materials.push_back(material);
+            }
+            return uint32_t(m_default_material);
+        }
+        const std::string place = "materials[" + std::to_string(index) + "]";
+        if (size_t(index) >= m_model.materials.size())
+            fail(place, "material index out of range (" + std::to_string(m_model.materials.size()) + " materials)");
+        if (m_material_of[index] >= 0) return uint32_t(m_material_of[index]);
+        const tinygltf::Material& source = m_model.materials[index];
+        Material material;
+        material.name = source.name;
+        const std::vector<double>& factor = source.pbrMetallicRoughness.baseColorFactor;
+        if (factor.size() == 4)
+            material.base_color = Vec4(float(factor[0]), float(factor[1]), float(factor[2]), float(factor[3]));
+        material.double_sided = source.doubleSided;
+        const int texture = source.pbrMetallicRoughness.baseColorTexture.index;
+        if (texture >= 0) material.base_color_texture = texture_for(texture, place + ".pbrMetallicRoughness.baseColorTexture");
+        m_material_of[index] = int(m_scene.materials.size());
+        m_scene.materials.push_back(material);
+        return uint32_t(m_material_of[index]);
+    }
+
+    int texture_for(int index, const std::string& place) {
+        if (size_t(index) >= m_model.textures.size())
+            fail(place, "texture " + std::to_string(index) + " out of range (" +
+                            std::to_string(m_model.textures.size()) + " textures)");
+        if (m_texture_of[index] >= 0) return m_texture_of[index];
+        const tinygltf::Texture& source = m_model.textures[index];
+        const std::string texture_place = "textures[" + std::to_string(index) + "]";
+        if (source.source < 0 || size_t(source.source) >= m_model.images.size())
+            fail(texture_place, "source image " + std::to_string(source.source) + " out of range");
+        Texture texture;
+        const tinygltf::Image& image = m_model.images[source.source];
+        texture.name = !image.uri.empty() ? image.uri : "<gltf image " + std::to_string(source.source) + ">";
+        texture.width = image.width;
+        texture.height = image.height;
+        texture.rgba = decoded(source.source);
+        if (source.sampler >= 0) {
+            if (size_t(source.sampler) >= m_model.samplers.size())
+                fail(texture_place, "sampler " + std::to_string(source.sampler) + " out of range");
+            const tinygltf::Sampler& sampler = m_model.samplers[source.sampler];
+            texture.wrap_s = wrap_mode(sampler.wrapS);
+            texture.wrap_t = wrap_mode(sampler.wrapT);
+            // No mipmaps are kept, so only the magnification filter matters.
+            texture.filter = sampler.magFilter == TINYGLTF_TEXTURE_FILTER_NEAREST ? Filter::Nearest : Filter::Linear;
+        }
+        m_texture_of[index] = int(m_scene.textures.size());
+        m_scene.textures.push_back(std::move(texture));
+        return m_texture_of[index];
+    }
+
+    // The image as linear RGBA floats. Base colour textures are sRGB-encoded
+    // (glTF 2.0, 3.9.2); alpha is linear.
+    const std::vector<float>& decoded(int index) {
+        std::optional<std::vector<float>>& cached = m_decoded[index];
+        if (cached) return *cached;
+        const tinygltf::Image& image = m_model.images[index];
+        const std::string place = "images[" + std::to_string(index) + "]";
+        const size_t pixels = size_t(std::max(image.width, 0)) * size_t(std::max(image.height, 0));
+        const int channels = image.component, bytes = image.bits / 8;
+        if (pixels == 0 || channels < 1 || channels > 4 || (bytes != 1 && bytes != 2) ||
+            image.image.size() < pixels * size_t(channels) * size_t(bytes))
+            fail(place, "no decodable pixel data (" + std::to_string(image.width) + "x" + std::to_string(image.height) +
+                            ", " + std::to_string(channels) + " channels of " + std::to_string(image.bits) + " bits)");
+        std::array<float, 256> srgb8;
+        for (int v = 0; v < 256; ++v) srgb8[v] = srgb_to_linear(float(v) / 255.0f);
+        auto value = [&](size_t i, int c, bool colour) {
+            if (bytes == 1) {
+                const uint8_t v = image.image[i * channels + c];
+                return colour ? srgb8[v] : float(v) / 255.0f;
+            }
+            uint16_t v;
+            std::memcpy(&v, image.image.data() + 2 * (i * channels + c), 2);
+            return colour ? srgb_to_linear(float(v) / 65535.0f) : float(v) / 65535.0f;
+        };
+        std::vector<float> rgba(pixels * 4);
+        for (size_t i = 0; i < pixels; ++i) {
+            float* out = rgba.data() + 4 * i;
+            if (channels <= 2) {  // grey, or grey and alpha
+                out[0] = out[1] = out[2] = value(i, 0, true);
+                out[3] = channels == 2 ? value(i, 1, false) : 1.0f;
+            } else {
+                for (int c = 0; c < 3; ++c) out[c] = value(i, c, true);
+                out[3] = channels == 4 ? value(i, 3, false) : 1.0f;
+            }
+        }
+        cached = std::move(rgba);
+        return *cached;
+    }
+
+    const std::string& m_path;
+    const tinygltf::Model& m_model;
+    Scene m_scene;
+    std::vector<std::vector<int>> m_mesh_of;  // [mesh][primitive] -> Scene::meshes index
+    std::vector<int> m_material_of, m_texture_of;
+    std::vector<std::optional<std::vector<float>>> m_decoded;
+    int m_default_material = -1;
+};
+
+// tinygltf's messages may span lines; a toonkit error is one line.
+std::string one_line(std::string text) {
+    while (!text.empty() && (text.back() == '\n' || text.back() == ' ')) text.pop_back();
+    for (size_t at = text.find('\n'); at != std::string::npos; at = text.find('\n', at)) text.replace(at, 1, "; ");
+    return text;
+}
+
+}  // namespace
+
+Scene load_gltf(const std::string& path) {
+    const std::string bytes = read_file_bytes(path);
+    tinygltf::TinyGLTF loader;
+    // External buffers (.bin) read by read_file_into: in one read, into
+    // storage faulted in at once (tinygltf's own reader zero-fills first).
+    loader.SetFsCallbacks({&tinygltf::FileExists, &tinygltf::ExpandFilePath,
+                           [](std::vector<unsigned char>* out, std::string* err, const std::string& file, void*) {
+                               std::string error;
+                               const bool ok = read_file_into(*out, error, file);
+                               if (err) *err += error;
+                               return ok;
+                           },
+                           &tinygltf::WriteWholeFile, nullptr});
+    tinygltf::Model model;
+    std::string error, warning;
+    const std::string base_dir = std::filesystem::path(path).parent_path().string();
+    const auto* data = reinterpret_cast<const unsigned char*>(bytes.data());
+    const bool binary = bytes.size() >= 4 && bytes.compare(0, 4, "glTF") == 0;
+    const bool ok = binary ? loader.LoadBinaryFromMemory(&model, &error, &warning, data, unsigned(bytes.size()), base_dir)
+                           : loader.LoadASCIIFromString(&model, &error, &warning, bytes.data(),
+                                                        unsigned(bytes.size()), base_dir);
+    if (!ok) throw Error(located(path, "", one_line(error.empty() ? "not a valid glTF file" : error)));
+    return GltfReader(path, model).read();
+}
+
+}  // namespace toonkit

@@ -1,0 +1,455 @@
+// The render pipeline: a pull graph from the outputs back to the rasterizer.
+//
+//   outputs <- composite <- shader fill, edge masks, object-space lines
+//   shader / edges <- G-buffer channel groups <- rasterizer
+//
+// The rasterizer is asked for the union of the groups the active plugins
+// read (plus the ones asked for as AOVs); shading and image-space filtering
+// run only on tiles with geometry (for filters: geometry within their radius).
+#include "toonkit/pipeline.h"
+
+#include "toonkit/compositor.h"
+#include "toonkit/error.h"
+#include "toonkit/raster.h"
+#include "toonkit/registry.h"
+
+#include "memory/pixel_pool.h"
+
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <atomic>
+#include <bit>
+#include <chrono>
+#include <cmath>
+#include <functional>
+#include <map>
+#include <memory>
+
+namespace toonkit {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point start) {
+    return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+void check_options(const RenderOptions& o) {
+    auto bad = [](const std::string& what) { throw Error("render options: " + what); };
+    if (o.width <= 0 || o.height <= 0)
+        bad("image size " + std::to_string(o.width) + "x" + std::to_string(o.height) + " must be positive");
+    if (o.width > kMaxImageSide || o.height > kMaxImageSide)
+        bad("image size " + std::to_string(o.width) + "x" + std::to_string(o.height) + " exceeds the largest side " +
+            std::to_string(kMaxImageSide));
+    if (o.ssaa < 1 || o.ssaa > 8) bad("ssaa " + std::to_string(o.ssaa) + " must be in [1, 8]");
+    const int64_t working = int64_t(o.width) * o.ssaa * int64_t(o.height) * o.ssaa;
+    if (working > kMaxWorkingPixels)
+        bad("image " + std::to_string(o.width) + "x" + std::to_string(o.height) + " at ssaa " + std::to_string(o.ssaa) +
+            " needs " + std::to_string(working) + " working pixels, more than the " +
+            std::to_string(kMaxWorkingPixels) + " whose buffers fit in memory");
+    if (o.threads < 0) bad("threads must be >= 0");
+    for (const auto& g : o.extra_groups)
+        if (!is_channel_group(g)) bad("unknown channel group '" + g + "'");
+}
+
+// The tiles of a working image a plugin runs on (those with geometry within
+// its radius), and the rest, which it is not called for.
+struct TileSplit {
+    std::vector<Rect> near, far;
+};
+
+// Neighbouring tiles a radius (in pixels) can touch.
+int tile_reach(int radius) { return (radius + kTileSize - 1) / kTileSize; }
+
+TileSplit tiles_near_geometry(const RasterStats& raster, int width, int height, int radius) {
+    TileSplit out;
+    const int reach = tile_reach(radius);
+    for (int ty = 0; ty < raster.tiles_y; ++ty)
+        for (int tx = 0; tx < raster.tiles_x; ++tx) {
+            bool near = false;
+            for (int dy = -reach; dy <= reach && !near; ++dy)
+                for (int dx = -reach; dx <= reach && !near; ++dx) {
+                    const int x = tx + dx, y = ty + dy;
+                    if (x >= 0 && y >= 0 && x < raster.tiles_x && y < raster.tiles_y)
+                        near = raster.tile_has_geometry[size_t(y) * raster.tiles_x + x] != 0;
+                }
+            (near ? out.near : out.far)
+                .push_back(Rect{tx * kTileSize, ty * kTileSize, std::min(width, (tx + 1) * kTileSize),
+                                std::min(height, (ty + 1) * kTileSize)});
+        }
+    return out;
+}
+
+// The tiles a plugin runs on: those near geometry when it is tiled, else the
+// whole image as one.
+TileSplit plugin_tiles(const PluginInfo& info, const RasterStats& raster, int width, int height, int radius) {
+    if (info.tiled) return tiles_near_geometry(raster, width, height, radius);
+    TileSplit whole;
+    whole.near.push_back(Rect{0, 0, width, height});
+    return whole;
+}
+
+// Tiles next to each other along a tile row, merged into one rect of at most
+// kRunTiles tiles: an edge detector then filters a run of tiles at once, so
+// what it pays per call (its window, the kernels' row set-up) is paid per
+// run, and its rows are long for the vector loops. The cap keeps what the
+// detectors of a batch read around a run (a 5x5 Sobel on Nv: three planes of
+// 36 rows, plus Z) within a core's 1 MiB L2, so the second detector finds Z
+// there (run_plugins); it also gives the threads more, smaller tasks to
+// balance. Measured on the 871k dragon at 1080p, default style: edge stage
+// 2.8-3.0 ms with runs of 16 tiles (512 pixels) and the detectors batched;
+// 3.2-3.5 ms with the cap alone; 3.7-4.4 ms with neither.
+// `tiles` in row-major order, as above.
+constexpr int kRunTiles = 16;
+
+std::vector<Rect> tile_runs(const std::vector<Rect>& tiles) {
+    std::vector<Rect> runs;
+    for (const Rect& t : tiles) {
+        if (!runs.empty() && runs.back().y0 == t.y0 && runs.back().x1 == t.x0 &&
+            runs.back().width() < kRunTiles * kTileSize)
+            runs.back().x1 = t.x1;
+        else
+            runs.push_back(t);
+    }
+    return runs;
+}
+
+// A plugin's output buffer: `channels` floats per pixel, rows of `width`
+// pixels. It comes from the pixel pool with a previous frame's values in it.
+struct PluginOutput {
+    float* data;
+    int width;
+    int channels;
+
+    float* row(int y, const Rect& r) const {
+        return data + (size_t(y) * size_t(width) + size_t(r.x0)) * size_t(channels);
+    }
+    void clear(const Rect& r) const {
+        for (int y = r.y0; y < r.y1; ++y) std::fill_n(row(y, r), size_t(r.width()) * size_t(channels), 0.0f);
+    }
+    // Whether `r` holds a NaN or an infinity. These have every exponent bit
+    // set: one OR of the flags per row (integer, so GCC vectorizes it).
+    bool has_nonfinite(const Rect& r) const {
+        const size_t n = size_t(r.width()) * size_t(channels);
+        for (int y = r.y0; y < r.y1; ++y) {
+            const float* v = row(y, r);
+            uint32_t nonfinite = 0;
+            for (size_t k = 0; k < n; ++k)
+                nonfinite |= uint32_t((std::bit_cast<uint32_t>(v[k]) & 0x7f800000u) == 0x7f800000u);
+            if (nonfinite) return true;
+        }
+        return false;
+    }
+};
+
+// One plugin's calls over a set of rects: its output buffer, its name (for
+// errors) and the call itself.
+struct PluginCall {
+    PluginOutput out;
+    std::string plugin;
+    const char* what;  // "shade", "detect"
+    std::function<void(const Rect&)> call;
+};
+
+// Calls every plugin of `calls` on every rect of `runs`, in parallel over the
+// rects; on each rect the plugins run one after the other in one task, so
+// what they all read of the G-buffer there (Z, for one) comes from memory
+// once and from the cache after. Each plugin's rect is cleared to 0 just
+// before its call (a plugin sees 0 wherever it writes nothing, as on a new
+// buffer) and checked just after, while its pixels are still in this core's
+// cache; the rects of `idle` are only cleared. Exceptions are carried to the
+// caller (the first one wins).
+//
+// The check is the plugin boundary's, like its exceptions: a NaN or an
+// infinity a shader or an edge detector wrote would otherwise reach the image
+// and the EXR silently. The error names the plugin, the pixel and the value:
+// of the first plugin (in the list's order) that wrote one, at the first rect
+// (in the list's order) where it did. An exception from any of them is
+// reported before any bad value.
+void run_plugins(const std::vector<PluginCall>& calls, const std::vector<Rect>& runs,
+                 const std::vector<Rect>& idle) {
+    std::vector<std::atomic<size_t>> first_bad(calls.size());
+    for (auto& f : first_bad) f.store(runs.size());
+    tbb::parallel_for(size_t(0), runs.size() + idle.size(), [&](size_t i) {
+        if (i >= runs.size()) {
+            for (const PluginCall& c : calls) c.out.clear(idle[i - runs.size()]);
+            return;
+        }
+        for (size_t k = 0; k < calls.size(); ++k) {
+            const PluginCall& c = calls[k];
+            c.out.clear(runs[i]);
+            c.call(runs[i]);
+            if (!c.out.has_nonfinite(runs[i])) continue;
+            size_t seen = first_bad[k].load();
+            while (i < seen && !first_bad[k].compare_exchange_weak(seen, i)) {
+            }
+        }
+    });
+    for (size_t k = 0; k < calls.size(); ++k) {
+        const size_t bad = first_bad[k].load();
+        if (bad == runs.size()) continue;
+        const PluginOutput& out = calls[k].out;
+        const Rect& r = runs[bad];
+        for (int y = r.y0; y < r.y1; ++y)
+            for (int x = r.x0; x < r.x1; ++x)
+                for (int c = 0; c < out.channels; ++c) {
+                    const float v = out.row(y, r)[size_t(x - r.x0) * size_t(out.channels) + size_t(c)];
+                    if (!std::isfinite(v))
+                        throw Error("plugin '" + calls[k].plugin + "': " + calls[k].what + " wrote " +
+                                    std::to_string(v) + " at pixel (" + std::to_string(x) + ", " +
+                                    std::to_string(y) + ")");
+                }
+    }
+}
+
+std::vector<std::string> sorted_groups(const ChannelSet& s) {
+    std::vector<std::string> out;
+    for (const auto& g : channel_groups())
+        if (s.count(g)) out.push_back(g);
+    return out;
+}
+
+Plane downsample_plane(const Plane& big, int factor) {
+    if (factor == 1) return big;
+    Plane out(big.width() / factor, big.height() / factor);
+    const float norm = 1.0f / float(factor * factor);
+    for (int y = 0; y < out.height(); ++y)
+        for (int x = 0; x < out.width(); ++x) {
+            float sum = 0.0f;
+            for (int j = 0; j < factor; ++j)
+                for (int i = 0; i < factor; ++i) sum += big.at(x * factor + i, y * factor + j);
+            out.at(x, y) = sum * norm;
+        }
+    return out;
+}
+
+// A plugin may refuse values its parameter table allows (a ramp texture
+// that cannot be read, a size the schema cannot express): its message then
+// names the style file and the JSON path, like the parser's.
+std::unique_ptr<PluginInstance> create_named(const PluginHandle& handle, const PluginUse& use,
+                                             const std::string& source) {
+    try {
+        return handle.create(use.params);
+    } catch (const Error& e) {
+        throw Error(source + ": " + use.path + ": " + e.what());
+    }
+}
+
+Frame render_in_arena(const Scene& scene, const Style& style, const RenderOptions& options, Registry& registry) {
+    Frame frame;
+    Stats& stats = frame.stats;
+    const int W = options.width * options.ssaa, H = options.height * options.ssaa;
+    const Camera camera = choose_camera(scene, options.camera, float(options.width) / float(options.height));
+
+    // Instantiate the plugins and pull their channel groups.
+    auto t0 = Clock::now();
+    const PluginHandle& shader_handle = registry.get(style.shader.plugin, style.source + ": shader.plugin");
+    auto shader = create_named(shader_handle, style.shader, style.source);
+    ChannelSet shader_reads = shader_handle.reads(style.shader.params);
+
+    struct ActiveEdge {
+        const PluginHandle* handle;
+        std::unique_ptr<PluginInstance> instance;
+        ChannelSet reads;
+        std::string label;
+    };
+    std::vector<ActiveEdge> edges;
+    for (size_t i = 0; i < style.edges.size(); ++i) {
+        const PluginUse& use = style.edges[i];
+        const PluginHandle& h = registry.get(use.plugin, style.source + ": " + use.path + ".plugin");
+        edges.push_back({&h, create_named(h, use, style.source), h.reads(use.params),
+                         "edge[" + std::to_string(i) + "]:" + use.plugin});
+    }
+    ChannelSet groups = shader_reads;
+    for (const auto& e : edges) groups.insert(e.reads.begin(), e.reads.end());
+    groups.insert(options.extra_groups.begin(), options.extra_groups.end());
+    groups.insert("A");
+    groups.insert("Z");
+    for (const auto& g : channel_groups())
+        if (!groups.count(g)) stats.skips.push_back({"raster: " + g, "no active plugin or output reads it"});
+    // The rasterizer samples a texture only for materials that have one.
+    if (groups.count("albedo") && !scene.has_textures())
+        stats.skips.push_back({"raster: texture sampling", "no material in the scene has a texture"});
+    stats.add_time("setup", ms_since(t0));
+
+    // Rasterize.
+    t0 = Clock::now();
+    RasterOptions ro;
+    ro.width = W;
+    ro.height = H;
+    ro.groups = groups;
+    RasterStats raster;
+    GBuffer gbuffer = rasterize_gbuffer(scene, camera, ro, &raster);
+    stats.add_time("raster", ms_since(t0));
+    stats.add_counter("triangles", int64_t(raster.triangles_in));
+    stats.add_counter("triangles_culled", int64_t(raster.triangles_culled));
+    stats.add_counter("triangles_clipped", int64_t(raster.triangles_clipped));
+    stats.add_counter("pixels_covered", int64_t(raster.pixels_covered));
+    stats.add_counter("tiles_total", int64_t(raster.tiles_total));
+    stats.add_counter("tiles_empty", int64_t(raster.tiles_empty));
+    int64_t channels_written = 0;
+    for (const auto& g : groups) channels_written += int64_t(channels_of(g).size());
+    stats.add_counter("channels_written", channels_written);
+    stats.graph.push_back({"raster", {"scene", "camera"}, sorted_groups(groups), true, ""});
+
+    PassReport report;
+    RenderContext ctx{scene, camera, gbuffer, raster, W, H, options.ssaa, &report};
+
+    // Shade.
+    t0 = Clock::now();
+    ImageRGBA fill = reusable_image(W, H);
+    bool fill_is_tiled = false;  // the fill holds values only in tiles with geometry
+    {
+        shader->prepare(ctx);
+        const TileSplit tiles = plugin_tiles(shader_handle.info(), raster, W, H, 0);
+        // The fill's tiles without geometry are left as they are, not
+        // cleared: the compositor is told where the shader ran (fill_tiles
+        // below) and reads black elsewhere. On the 871k dragon at 1080p that
+        // is 73% of a 33 MB buffer not written and read back (no time the
+        // A/B could tell from noise: the clears were cheap).
+        run_plugins({{{fill.data(), W, 4}, style.shader.plugin, "shade",
+                      [&](const Rect& tile) { shader->shade(ctx, tile, fill); }}},
+                    tiles.near, {});
+        fill_is_tiled = shader_handle.info().tiled;
+        stats.add_counter("shader_tiles_run", int64_t(tiles.near.size()));
+        stats.add_counter("shader_tiles_skipped", int64_t(tiles.far.size()));
+        if (!tiles.far.empty())
+            stats.skips.push_back({"shader: " + std::to_string(tiles.far.size()) + " tiles", "no geometry"});
+        stats.add_counter("pixels_shaded", int64_t(raster.pixels_covered));
+    }
+    stats.graph.push_back({"shader:" + style.shader.plugin, sorted_groups(shader_reads), {"fill"}, true, ""});
+    stats.add_time("shade", ms_since(t0));
+
+    // Edges.
+    t0 = Clock::now();
+    std::vector<Plane> masks;
+    std::vector<std::string> mask_names;
+    std::vector<Polyline> lines;
+    // Image-space detectors that run on the same tiles (the same radius, in
+    // tiles) run together, rect by rect (run_plugins); object-space ones run
+    // as they come. Masks keep the style's order.
+    struct Batch {
+        TileSplit tiles;
+        std::vector<Rect> runs;
+        std::vector<size_t> edges, masks;  // indices into `edges` and `masks`
+    };
+    std::map<int, Batch> batches;  // by tiles reached (-1: untiled, the whole image)
+    for (size_t i = 0; i < edges.size(); ++i) {
+        auto& e = edges[i];
+        const PluginInfo& info = e.handle->info();
+        if (auto why = e.instance->skip_reason(ctx)) {
+            stats.skips.push_back({e.label, *why});
+            stats.graph.push_back({e.label, sorted_groups(e.reads), {}, false, *why});
+            continue;
+        }
+        e.instance->prepare(ctx);
+        if (info.output == EdgeOutput::Lines) {
+            std::vector<Polyline> mine;
+            e.instance->lines(ctx, mine);
+            stats.add_counter(e.label + ".polylines", int64_t(mine.size()));
+            lines.insert(lines.end(), std::make_move_iterator(mine.begin()), std::make_move_iterator(mine.end()));
+            stats.graph.push_back({e.label, sorted_groups(e.reads), {"lines"}, true, ""});
+            continue;
+        }
+        const int radius = std::max(info.radius, 0);
+        auto [it, added] = batches.try_emplace(info.tiled ? tile_reach(radius) : -1);
+        Batch& batch = it->second;
+        if (added) {
+            batch.tiles = plugin_tiles(info, raster, W, H, radius);
+            batch.runs = tile_runs(batch.tiles.near);  // one whole-image rect stays one
+        }
+        batch.edges.push_back(i);
+        batch.masks.push_back(masks.size());
+        const std::string name = "edges." + std::to_string(masks.size()) + "_" + info.name;
+        stats.graph.push_back({e.label, sorted_groups(e.reads), {name}, true, ""});
+        masks.push_back(reusable_plane(W, H));
+        mask_names.push_back(name);
+    }
+    for (auto& [reach, batch] : batches) {
+        std::vector<PluginCall> calls;
+        for (size_t k = 0; k < batch.edges.size(); ++k) {
+            auto& e = edges[batch.edges[k]];
+            Plane& mask = masks[batch.masks[k]];
+            calls.push_back({{mask.data(), W, 1}, e.handle->info().name, "detect",
+                             [&e, &mask, &ctx](const Rect& run) { e.instance->detect(ctx, run, mask); }});
+            stats.add_counter(e.label + ".tiles_run", int64_t(batch.tiles.near.size()));
+            stats.add_counter(e.label + ".tiles_skipped", int64_t(batch.tiles.far.size()));
+        }
+        run_plugins(calls, batch.runs, batch.tiles.far);
+    }
+    stats.add_time("edges", ms_since(t0));
+
+    // Composite and filter down.
+    t0 = Clock::now();
+    CompositeInput ci;
+    ci.fill = &fill;
+    if (fill_is_tiled) ci.fill_tiles = &raster.tile_has_geometry;
+    ci.coverage = &gbuffer.plane("A");
+    for (const auto& m : masks) ci.edge_masks.push_back(&m);
+    ci.lines = &lines;
+    ci.line_style = style.lines;
+    ci.background = style.background;
+    ci.line_width_px = style.lines.width_pixels(options.height) * float(options.ssaa);
+    // In place: the fill is not read after this.
+    composite(ci, fill);
+    frame.image = downsample(std::move(fill), options.ssaa);
+    std::vector<std::string> composite_reads{"fill", "A"};
+    composite_reads.insert(composite_reads.end(), mask_names.begin(), mask_names.end());
+    if (!lines.empty()) composite_reads.push_back("lines");
+    stats.graph.push_back({"composite", composite_reads, {"image"}, true, ""});
+    stats.add_time("composite", ms_since(t0));
+
+    // AOVs at output resolution.
+    t0 = Clock::now();
+    if (options.aovs) {
+        frame.aovs = options.ssaa > 1 ? resolve_gbuffer(gbuffer, options.ssaa) : std::move(gbuffer);
+        for (size_t i = 0; i < masks.size(); ++i)
+            frame.aovs.planes()[mask_names[i]] = downsample_plane(masks[i], options.ssaa);
+    } else {
+        stats.skips.push_back({"resolve", "no AOV output asked for"});
+    }
+    const float inv = 1.0f / float(options.ssaa);
+    for (auto& l : lines) {
+        for (auto& p : l.points) p *= inv;
+        frame.lines.push_back(std::move(l));
+    }
+    stats.add_time("resolve", ms_since(t0));
+
+    frame.signed_fill = report.signed_fill();
+    for (const auto& [what, why] : report.skips()) stats.skips.push_back({what, why});
+    for (const auto& [name, value] : report.counters()) stats.add_counter(name, value);
+    return frame;
+}
+
+}  // namespace
+
+Camera choose_camera(const Scene& scene, const std::string& name, float aspect) {
+    if (!name.empty()) {
+        std::string names;
+        for (const auto& c : scene.cameras) {
+            if (c.name == name) return c;
+            names += (names.empty() ? "'" : ", '") + c.name + "'";
+        }
+        throw Error(scene.source + ": no camera named '" + name + "' (cameras: " +
+                    (names.empty() ? std::string("none") : names) + ")");
+    }
+    if (!scene.cameras.empty()) return scene.cameras.front();
+    return scene.framing_camera(aspect);
+}
+
+Frame render(const Scene& scene, const Style& style, const RenderOptions& options, Registry& registry) {
+    check_options(options);
+    scene.check_renderable();
+    if (options.threads > 0) {
+        tbb::task_arena arena(options.threads);
+        Frame frame;
+        arena.execute([&] { frame = render_in_arena(scene, style, options, registry); });
+        return frame;
+    }
+    return render_in_arena(scene, style, options, registry);
+}
+
+}  // namespace toonkit

@@ -1,0 +1,202 @@
+// The style file and parameter validation: every message's exact text.
+#include "plugin/param_validation.h"
+#include "toonkit/error.h"
+#include "toonkit/registry.h"
+#include "toonkit/style.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+using namespace toonkit;
+
+namespace {
+
+// In-process plugins with known parameter tables, so these tests do not
+// depend on the real plugins' tables.
+class FakeHandle final : public PluginHandle {
+public:
+    explicit FakeHandle(PluginInfo info) : m_info(std::move(info)) {}
+    const PluginInfo& info() const override { return m_info; }
+    const std::string& path() const override { return m_path; }
+    ChannelSet reads(const Params&) const override { return {"Z"}; }
+    std::unique_ptr<PluginInstance> create(const Params&) const override { return nullptr; }
+
+private:
+    PluginInfo m_info;
+    std::string m_path = "<test>";
+};
+
+Registry& test_registry() {
+    static Registry* r = [] {
+        auto* reg = new Registry(/*discover=*/false);
+        PluginInfo shader;
+        shader.name = "toon";
+        shader.kind = PluginKind::Shader;
+        shader.params = {param_ramp("ramp", {{0.0, 0.5}, {0.5, 1.0}}, "steps"),
+                         param_bool("specular", false, "highlight on"),
+                         param_float("specular.power", 40.0, 0.0, 1e6, "exponent"),
+                         param_float("specular.threshold", 0.9, 0.0, 1.0, "cut"),
+                         param_enum("interpolation", "constant", {"constant", "linear"}, "ramp lookup")};
+        reg->add(std::make_shared<FakeHandle>(shader));
+        PluginInfo edge;
+        edge.name = "contour";
+        edge.kind = PluginKind::Edge;
+        edge.params = {param_float("kp", 0.2, 0.0, 1.0, "threshold", true),
+                       param_enum("source", "Z", {"Z", "Nv", "albedo"}, "channel"),
+                       param_int("size", 3, 3, 5, "kernel"), param_color("tint", Vec3(0.0f), "colour"),
+                       param_path("mask", "", "an image file")};
+        reg->add(std::make_shared<FakeHandle>(edge));
+        return reg;
+    }();
+    return *r;
+}
+
+std::string error_of(const std::string& json) {
+    try {
+        Style::parse(json, "style.json", test_registry());
+    } catch (const Error& e) {
+        return e.what();
+    }
+    return "(no error)";
+}
+
+}  // namespace
+
+TEST(Style, test01_defaults_and_nested_groups) {
+    Style s = Style::parse(R"({"shader": {"plugin": "toon", "specular": {"power": 12}},
+                               "edges": [{"plugin": "contour", "kp": 0.5}]})",
+                           "style.json", test_registry());
+    EXPECT_EQ(s.shader.plugin, "toon");
+    EXPECT_TRUE(s.shader.params.get_bool("specular"));
+    EXPECT_DOUBLE_EQ(s.shader.params.get_float("specular.power"), 12.0);
+    EXPECT_DOUBLE_EQ(s.shader.params.get_float("specular.threshold"), 0.9);
+    ASSERT_EQ(s.edges.size(), 1u);
+    EXPECT_EQ(s.edges[0].path, "edges[0]");
+    EXPECT_DOUBLE_EQ(s.edges[0].params.get_float("kp"), 0.5);
+    EXPECT_EQ(s.edges[0].params.get_string("source"), "Z");
+    EXPECT_EQ(s.lines.width, 1.0f);
+    EXPECT_EQ(s.background, Vec4(1.0f));
+    // Without the group the flag keeps its default.
+    Style off = Style::parse(R"({"shader": {"plugin": "toon"}})", "style.json", test_registry());
+    EXPECT_FALSE(off.shader.params.get_bool("specular"));
+}
+
+TEST(Style, test02_all_unknown_keys_at_once_with_did_you_mean) {
+    EXPECT_EQ(error_of(R"({"edges": [{"plugin": "contour", "kpp": 0.1, "sourse": "Z", "zebra": 1}]})"),
+              "style.json: edges[0]: unknown keys 'kpp' (did you mean 'kp'?), 'sourse' (did you mean 'source'?), "
+              "'zebra'; known: 'kp', 'source', 'size', 'tint', 'mask'");
+    EXPECT_EQ(error_of(R"({"shaders": {}})"),
+              "style.json: top level: unknown key 'shaders' (did you mean 'shader'?); known: 'shader', 'edges', "
+              "'lines', 'background'");
+}
+
+TEST(Style, test03_out_of_range_and_wrong_types_name_the_json_path) {
+    EXPECT_EQ(error_of(R"({"edges": [{"plugin": "contour"}, {"plugin": "contour", "kp": 0}]})"),
+              "style.json: edges[1].kp: 0 is out of range (0, 1]");
+    EXPECT_EQ(error_of(R"({"edges": [{"plugin": "contour", "kp": "big"}]})"),
+              "style.json: edges[0].kp: expected a number, got a string");
+    EXPECT_EQ(error_of(R"({"edges": [{"plugin": "contour", "size": 4.5}]})"),
+              "style.json: edges[0].size: expected an integer, got a number");
+    EXPECT_EQ(error_of(R"({"edges": [{"plugin": "contour", "source": "Nz"}]})"),
+              "style.json: edges[0].source: 'Nz' is not one of 'Z', 'Nv', 'albedo' (did you mean 'Nv'?)");
+    EXPECT_EQ(error_of(R"({"edges": [{"plugin": "contour", "tint": [1, 0]}]})"),
+              "style.json: edges[0].tint: expected [r, g, b], got an array of 2");
+    EXPECT_EQ(error_of(R"({"shader": {"plugin": "toon", "specular": {"threshold": 2}}})"),
+              "style.json: shader.specular.threshold: 2 is out of range [0, 1]");
+}
+
+TEST(Style, test04_ramp_steps_checked) {
+    EXPECT_EQ(error_of(R"({"shader": {"plugin": "toon", "ramp": [[0.5, 1], [0.2, 0.5]]}})"),
+              "style.json: shader.ramp[1][0]: step index 0.2 must be greater than the previous step's 0.5 "
+              "(steps in increasing order)");
+    EXPECT_EQ(error_of(R"({"shader": {"plugin": "toon", "ramp": [[0.5, 1], [0.5, 0.5]]}})"),
+              "style.json: shader.ramp[1][0]: step index 0.5 must be greater than the previous step's 0.5 "
+              "(steps in increasing order)");
+    EXPECT_EQ(error_of(R"({"shader": {"plugin": "toon", "ramp": []}})"),
+              "style.json: shader.ramp: expected a non-empty array of [index, shade] steps, got an array");
+    EXPECT_EQ(error_of(R"({"shader": {"plugin": "toon", "ramp": [[1.5, 1]]}})"),
+              "style.json: shader.ramp[0][0]: 1.5 is out of range [0, 1]");
+}
+
+TEST(Style, test05_several_problems_one_line_each) {
+    EXPECT_EQ(error_of(R"({"edges": [{"plugin": "contour", "kp": 3}, {"plugin": "sobelx"}],
+                           "lines": {"width": -1, "colour": [0, 0, 0]}})"),
+              "style.json: edges[0].kp: 3 is out of range (0, 1]\n"
+              "style.json: edges[1].plugin: unknown plugin 'sobelx'; known: contour, toon\n"
+              "style.json: lines: unknown key 'colour' (did you mean 'color'?); known: 'color', 'width', "
+              "'width_unit', 'antialias'\n"
+              "style.json: lines.width: expected a number in (0, 64] (pixels)");
+}
+
+TEST(Style, test06_kinds_and_plugin_key_checked) {
+    EXPECT_EQ(error_of(R"({"shader": {"plugin": "contour"}})"),
+              "style.json: shader.plugin: 'contour' is an edge plugin, expected a shader plugin");
+    EXPECT_EQ(error_of(R"({"edges": [{"kp": 0.1}]})"),
+              "style.json: edges[0].plugin: missing (the name of an edge plugin)");
+}
+
+TEST(Style, test07_broken_json_names_line_and_column) {
+    const std::string msg = error_of("{\n  \"edges\": [\n    {\"plugin\": \"contour\",}\n  ]\n}");
+    EXPECT_EQ(msg.rfind("style.json:3:", 0), 0u) << msg;
+    EXPECT_NE(msg.find("invalid JSON"), std::string::npos) << msg;
+}
+
+TEST(Style, test08_a_number_beyond_a_double_is_an_error_not_a_crash) {
+    // nlohmann throws out_of_range (not parse_error) for it: found by fuzz_style
+    // (tests/stress/fuzz/regressions/fuzz_style/number_overflow.json).
+    EXPECT_EQ(error_of("5e04731983"),
+              "style.json:1:1: invalid JSON: number overflow parsing '5e04731983' (beyond the range of a double)");
+    EXPECT_EQ(error_of("{\n  \"edges\": [{\"plugin\": \"contour\", \"kp\": 1e999}]\n}"),
+              "style.json:2:41: invalid JSON: number overflow parsing '1e999' (beyond the range of a double)");
+}
+
+TEST(Style, test09_round_trip_through_json) {
+    Style s = Style::parse(R"({"edges": [{"plugin": "contour", "kp": 0.25}], "lines": {"width": 2.5},
+                               "background": [0, 0, 0]})",
+                           "style.json", test_registry());
+    Style again = Style::parse(s.to_json(), "again.json", test_registry());
+    EXPECT_DOUBLE_EQ(again.edges[0].params.get_float("kp"), 0.25);
+    EXPECT_EQ(again.lines.width, 2.5f);
+    EXPECT_EQ(again.background, Vec4(0, 0, 0, 1));
+}
+
+TEST(Style, test10_missing_file) {
+    try {
+        Style::load("/no/such/style.json", test_registry());
+        FAIL();
+    } catch (const Error& e) {
+        EXPECT_STREQ(e.what(), "/no/such/style.json: cannot open style file");
+    }
+}
+
+TEST(Style, test11_relative_paths_resolve_against_the_style_files_folder) {
+    namespace fs = std::filesystem;
+    const fs::path folder = fs::temp_directory_path() / "toonkit_test_style_paths";
+    fs::create_directories(folder / "textures");
+    const fs::path file = folder / "look.json";
+    {
+        std::ofstream out(file);
+        out << R"({"edges": [{"plugin": "contour", "mask": "textures/ramp.png"},
+                            {"plugin": "contour", "mask": "/abs/ramp.png"},
+                            {"plugin": "contour"}]})";
+    }
+    const Style s = Style::load(file.string(), test_registry());
+    // Relative: joined to the style's folder, whatever the working directory.
+    EXPECT_EQ(s.edges[0].params.get_string("mask"), (folder / "textures" / "ramp.png").string());
+    EXPECT_EQ(s.edges[1].params.get_string("mask"), "/abs/ramp.png");
+    EXPECT_EQ(s.edges[2].params.get_string("mask"), "") << "unset stays unset";
+    // The round trip keeps pointing at the same file from anywhere.
+    const Style again = Style::parse(s.to_json(), "again.json", test_registry(), "/elsewhere");
+    EXPECT_EQ(again.edges[0].params.get_string("mask"), (folder / "textures" / "ramp.png").string());
+    fs::remove_all(folder);
+}
+
+TEST(Style, test12_paths_in_a_parsed_style_resolve_against_the_working_directory) {
+    const Style s = Style::parse(R"({"edges": [{"plugin": "contour", "mask": "a/../b.png"}]})", "<dict>",
+                                 test_registry());
+    EXPECT_EQ(s.edges[0].params.get_string("mask"), (std::filesystem::current_path() / "b.png").string());
+    EXPECT_EQ(error_of(R"({"edges": [{"plugin": "contour", "mask": [1]}]})"),
+              "style.json: edges[0].mask: expected a file name (a string), got an array");
+}
