@@ -49,8 +49,7 @@ constexpr float kSobelUnitStep = 4.0f;
 // at a time. Kernels that walk planes row by row call it one row ahead: a
 // G-buffer plane is in no cache when read (the rasterizer writes the planes
 // with streaming stores), and the hardware prefetcher does not cross the 4
-// KiB pages a 1920-pixel row spans, so the loads of each new row stalled
-// (80% of a vertical pass's samples on that one load, perf annotate).
+// KiB pages a 1920-pixel row spans, so the loads of each new row stall.
 inline void prefetch_values(const float* p, int n) {
     for (int i = 0; i < n; i += 16) __builtin_prefetch(p + i, 0, 3);
 }

@@ -14,8 +14,7 @@
 namespace toonkit {
 
 // Of a byte range; in parallel over fixed 1 MiB chunks joined in order, so
-// the value does not depend on the thread count (about 1.5 ms for 21 MB on
-// 2 cores).
+// the value does not depend on the thread count.
 uint64_t fingerprint_bytes(const void* data, size_t size);
 
 // Folds `value` into `seed`; order matters.

@@ -62,7 +62,7 @@ inline constexpr size_t kLargeBufferFromBytes = size_t(64) << 10;
 // arrays): from one region of address space on transparent huge pages,
 // first fit in 64 KiB granules, so that they pack and memory given back is
 // reused already faulted in (core/src/memory/large_buffers.h says why: first
-// touches of fresh pages here cost more than a frame's own passes). Never
+// touches of fresh pages can cost more than a frame's own passes). Never
 // null: throws std::bad_alloc. Where the region has no room, the C library's.
 void* allocate_large_buffer(size_t bytes);
 // Gives back what allocate_large_buffer(bytes) returned.
@@ -70,11 +70,9 @@ void free_large_buffer(void* p, size_t bytes) noexcept;
 
 // Allocator of pixel buffers and of the arrays of a mesh's size. A 1920x1080
 // G-buffer is some fifteen 8 MB planes; their first touch costs a page fault
-// per 4 KiB page, and on this kind of virtual machine a fault costs some
-// 12 us: a fresh process touching 64 MB took 210 ms in 4 KiB pages,
-// 127-166 ms prefaulted in one call and 6 ms in 2 MiB pages (measured here).
-// So anything from kLargeBufferFromBytes comes from allocate_large_buffer,
-// on huge pages; smaller ones from malloc.
+// per 4 KiB page, far fewer in 2 MiB pages. So anything from
+// kLargeBufferFromBytes comes from allocate_large_buffer, on huge pages;
+// smaller ones from malloc.
 template <typename T>
 struct PixelAllocator {
     using value_type = T;
@@ -105,8 +103,8 @@ struct PixelAllocator {
 // A PixelAllocator whose vectors leave the values a size alone gives them
 // uninitialised (`vector(n)`, `resize(n)`); `vector(n, value)` still fills.
 // Pixel storage is written whole before it is read (the pixel pool's
-// contract, pixel_pool.h), so zeroing it first was a wasted pass over every
-// new buffer: 8% of a first frame's time, end to end.
+// contract, pixel_pool.h), so zeroing it first would be a wasted pass over
+// every new buffer.
 template <typename T>
 struct UninitializedPixelAllocator : PixelAllocator<T> {
     template <typename U>

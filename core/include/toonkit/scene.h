@@ -18,8 +18,8 @@
 namespace toonkit {
 
 // An array of a mesh's size: a std::vector whose storage, when large, is on
-// huge pages (PixelAllocator, image.h). A 201k-triangle mesh's arrays are
-// 7 MB: in 4 KiB pages their first touches cost more than filling them.
+// huge pages (PixelAllocator, image.h): in 4 KiB pages, the first touches of
+// a large mesh's arrays cost more than filling them.
 template <typename T>
 using MeshVector = std::vector<T, PixelAllocator<T>>;
 

@@ -93,9 +93,8 @@ bool toon_specular(float n_dot_e, float power, float threshold);
 bool toon_specular_impossible(float threshold);
 
 // toon_specular for one power and threshold, with ln(threshold) worked out
-// once and the test inlined: a shader asks it for every pixel (toon with
-// specular on the 871k dragon at 1080p, one thread, bench_shaders: 26.4-29.0
-// -> 24.0-25.0 ms). The same test with the same bits.
+// once and the test inlined: a shader asks it for every pixel. The same test
+// with the same bits.
 class ToonSpecular {
 public:
     ToonSpecular(float power, float threshold) : m_power(power), m_log_threshold(std::log(threshold)) {}

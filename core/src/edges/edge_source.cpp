@@ -40,9 +40,9 @@ const char* group_of(EdgeSource source) {
 // Cephes' logf, z = 2^e m with m in [sqrt(1/2), sqrt(2)), ln m by its
 // polynomial in f = m - 1, e ln 2 added in two parts, the clamp and the NaN
 // test done on the bits (float compares and selects there keep GCC from
-// vectorizing the loop). Within 2 ulp of std::log (1 measured)
-// (tests/cpp/plugins/edges/test_image_edges.cpp checks it over every binade); a NaN stays
-// NaN.
+// vectorizing the loop). Within 2 ulp of std::log
+// (tests/cpp/plugins/edges/test_image_edges.cpp checks it over every binade);
+// a NaN stays NaN.
 TOONKIT_VECTOR_CLONES
 void log_depth_row(const float* __restrict z, int n, float* __restrict out) {
     for (int i = 0; i < n; ++i) {

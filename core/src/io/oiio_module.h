@@ -2,8 +2,9 @@
 // module that holds every call into OpenImageIO (core/oiio/oiio_module.cpp).
 //
 // Debian's libOpenImageIO links about 250 libraries (OpenCV, GDAL, FFmpeg,
-// DCMTK, ...); loading them costs about 0.5 s of CPU and 130 MB of resident
-// memory in every process that links it, whatever it does. libtoonkit
+// DCMTK, ...); loading them costs a good part of a second of CPU and some
+// hundred MB of resident memory in every process that links it, whatever it
+// does (docs/performance.md, "I/O"). libtoonkit
 // therefore does not link it: image_io.cpp dlopens this module the first
 // time a TIFF or JPEG is written or any image is read. EXR files are written
 // by OpenEXR directly and PNG files by libpng (png_writer.h), which are light.

@@ -1,8 +1,8 @@
 // srgb8.h (internal): linear values to 8-bit sRGB codes, by table.
 //
 // Writing a PNG quantizes three channels per pixel with
-// lround(linear_to_srgb(v) * 255): a powf each, some 5% of a small frame's
-// whole run end to end. The code is a step function of v with 255 steps, so
+// lround(linear_to_srgb(v) * 255): a powf each, a visible part of a small
+// frame's whole run. The code is a step function of v with 255 steps, so
 // it is found here from the steps' thresholds instead, with the same result
 // for every float (Srgb8.test01_table_matches_the_formula tests it over every float
 // in [0, 1] at a stride, and next to every threshold).

@@ -47,8 +47,8 @@ namespace {
 // Arrays of a mesh's size, on huge pages where large: first touches of fresh
 // 4 KiB pages cost more than the work on them here (scene.h). `MeshArray(n)`
 // and `resize(n)` leave the values unset (a filling value still fills): every
-// array sized so is written whole before it is read, and zeroing them first
-// was a serial pass over 20 MB of a 201k-triangle mesh's first frame.
+// array sized so is written whole before it is read, so zeroing them first
+// would be a serial pass over every array of a mesh's first frame.
 template <typename T>
 using MeshArray = std::vector<T, UninitializedPixelAllocator<T>>;
 

@@ -2,16 +2,13 @@
 // (image.h: allocate_large_buffer, free_large_buffer).
 //
 // A first touch of fresh memory is a page fault in which the kernel zeroes
-// the page, and on this kind of virtual machine the host may have to fault it
-// in too: a fresh process touching 84 MB in 2 MiB pages took from 5 to 150 ms
-// here (back to back), in 4 KiB pages 260-300 ms. The end-to-end frame of
-// issue 8 (201k triangles, 640x480) touched 42 huge pages for 57 MB of
-// buffers, and zeroing them was 22% of its CPU time. So large buffers share
-// one region of address space on transparent huge pages, first fit in 64 KiB
-// granules:
-//   - buffers pack: thirteen 1.2 MB planes of a 640x480 G-buffer take 16 MB,
-//     not thirteen 2 MiB pages, and a 200 KB array shares a huge page with
-//     its neighbours instead of faulting in fifty 4 KiB pages;
+// the page, and on a virtual machine the host may have to fault it in too:
+// a frame's first touches can cost more than its passes (docs/performance.md,
+// "Memory"). So large buffers share one region of address space on
+// transparent huge pages, first fit in 64 KiB granules:
+//   - buffers pack: the planes of a small G-buffer share huge pages instead
+//     of taking one each, and a small array shares a huge page with its
+//     neighbours instead of faulting in many 4 KiB pages;
 //   - memory a buffer gave back goes, already faulted in, to the next one:
 //     within a frame (the object lines' sort scratch to the crease normals)
 //     and across frames.

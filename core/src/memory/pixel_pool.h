@@ -1,11 +1,11 @@
 // pixel_pool.h (internal): pixel storage kept from frame to frame.
 //
-// A 1920x1080 frame makes some twenty buffers of 8 to 33 MB (G-buffer planes,
-// the shader's fill, the edge masks). Fresh memory costs a page fault per page
+// A 1920x1080 frame makes some twenty large buffers (G-buffer planes, the
+// shader's fill, the edge masks). Fresh memory costs a page fault per page
 // on its first touch, and with transparent huge pages the kernel also zeroes
-// (and may compact) every 2 MiB of it: on this kind of virtual machine that
-// cost more than the frame's own passes over the same bytes, and it varied
-// tenfold from run to run. So buffers come from here: storage of the size
+// (and may compact) every 2 MiB of it, which can cost more than the frame's
+// own passes over the same bytes (docs/performance.md, "Memory"). So buffers
+// come from here: storage of the size
 // asked for that nobody holds any more (the caller dropped its frame, and
 // every copy and numpy view of its buffers), or new storage when there is
 // none. Reused storage has the contents the last frame left: a taker writes

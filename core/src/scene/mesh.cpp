@@ -40,8 +40,8 @@ float corner_angle(const Vec3& e1, const Vec3& e2) {
 //
 // Blocks of triangles have their face normals and corner angles computed in
 // parallel, then added serially in triangle order, so the sums are the same
-// bits for any thread count (serial, the 871k dragon's normals took most of
-// its 190 ms load).
+// bits for any thread count (serial, the normals were most of a large mesh's
+// load).
 void angle_weighted_sums(const MeshVector<Vec3>& positions, const MeshVector<uint32_t>& indices,
                          const std::vector<uint8_t>* wanted, Vec3* sum) {
     const size_t n = positions.size(), triangles = indices.size() / 3;

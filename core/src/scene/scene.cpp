@@ -87,9 +87,8 @@ void Scene::bounds(Vec3& lo, Vec3& hi) const {
         const size_t n = mesh.positions.size();
         // Only vertices that a triangle uses count: stray points are not
         // drawn. Each is marked, then transformed once, both in parallel
-        // (transforming every index serially took 14 ms of the 871k dragon's
-        // load); min and max are exact, so the result does not depend on how
-        // the work is split.
+        // (a large mesh has several indices per vertex); min and max are
+        // exact, so the result does not depend on how the work is split.
         used.assign(n, 0);
         tbb::parallel_for(tbb::blocked_range<size_t>(0, mesh.indices.size(), size_t(1) << 16),
                           [&](const tbb::blocked_range<size_t>& r) {
