@@ -17,6 +17,8 @@
 
 namespace toonkit {
 
+struct SceneRig;  // toonkit/animation.h
+
 // An array of a mesh's size: a std::vector whose storage, when large, is on
 // huge pages (PixelAllocator, image.h): in 4 KiB pages, the first touches of
 // a large mesh's arrays cost more than filling them.
@@ -118,6 +120,10 @@ struct Scene {
     std::vector<Texture> textures;
     std::vector<Camera> cameras;
     std::vector<Light> lights;
+    // What poses the scene at another time (nodes, animations, skins, morph
+    // targets: toonkit/animation.h); null for a scene with no node hierarchy
+    // (a bare mesh, the teapot, one built in code). Shared by copies.
+    std::shared_ptr<const SceneRig> rig;
 
     size_t triangle_count() const;
     // World-space bounds of every instance; (inf, -inf) when empty.

@@ -1,8 +1,11 @@
 // gltf_loader.cpp: glTF 2.0 scenes (.gltf and .glb) through tinygltf: the node
 // hierarchy, triangle meshes, base-colour materials and textures, cameras and
-// KHR_lights_punctual lights. Every accessor is checked before it is read, so
-// a malformed file is an error naming the file and the mesh or accessor, not
-// a read past a buffer.
+// KHR_lights_punctual lights, and what makes them move: animations, skins and
+// morph targets (kept in the Scene's rig, toonkit/animation.h). Every
+// accessor is checked before it is read, so a malformed file is an error
+// naming the file and the mesh, accessor or animation channel, not a read
+// past a buffer.
+#include "toonkit/animation.h"
 #include "toonkit/error.h"
 #include "toonkit/loaders.h"
 
@@ -68,15 +71,6 @@ Wrap wrap_mode(int gl) {
     }
 }
 
-// Removes scale from the axes of a node matrix: a camera frame must be
-// orthonormal for world_to_camera() to be a rigid motion.
-Mat4 rigid_frame(const DMat4& m) {
-    const DVec3 right = glm::normalize(DVec3(m[0]));
-    const DVec3 up = glm::normalize(DVec3(m[1]) - glm::dot(DVec3(m[1]), right) * right);
-    const DVec3 back = glm::cross(right, up);
-    return Mat4(DMat4(glm::dvec4(right, 0.0), glm::dvec4(up, 0.0), glm::dvec4(back, 0.0), m[3]));
-}
-
 class GltfReader {
 public:
     GltfReader(const std::string& path, const tinygltf::Model& model) : m_path(path), m_model(model) {
@@ -85,6 +79,8 @@ public:
         m_material_of.assign(model.materials.size(), -1);
         m_texture_of.assign(model.textures.size(), -1);
         m_decoded.resize(model.images.size());
+        m_rig_node_of.assign(model.nodes.size(), -1);
+        m_skin_of.assign(model.skins.size(), -1);
     }
 
     Scene read() {
@@ -92,7 +88,13 @@ public:
         for (const std::string& ext : m_model.extensionsRequired)
             if (ext != "KHR_lights_punctual" && ext != "KHR_materials_unlit")
                 fail("extensionsRequired", "extension " + ext + " is required but toonkit does not support it");
-        for (int root : roots()) visit(root, DMat4(1.0), 0);
+        for (int root : roots()) visit(root, -1, 0);
+        for (PendingDeformer& pending : m_pending) add_deformer(pending);
+        for (size_t a = 0; a < m_model.animations.size(); ++a) read_animation(a);
+        // Everything is placed by posing the rig at rest: the one place that
+        // turns nodes into world transforms, for stills and shots alike.
+        m_scene.rig = m_rig;
+        pose_scene(m_scene, nullptr, 0.0);
         if (m_scene.cameras.empty()) m_scene.cameras.push_back(m_scene.framing_camera());
         if (m_scene.lights.empty()) m_scene.lights.push_back(m_scene.default_light());
         return std::move(m_scene);
@@ -121,55 +123,74 @@ private:
         return out;
     }
 
-    static DMat4 local_matrix(const tinygltf::Node& node) {
-        if (node.matrix.size() == 16) return glm::make_mat4(node.matrix.data());  // column-major, as GLM
-        DMat4 m(1.0);
-        if (node.translation.size() == 3)
-            m = glm::translate(m, DVec3(node.translation[0], node.translation[1], node.translation[2]));
+    // The node as the rig keeps it: its rest transform and morph weights.
+    SceneNode rest_node(const tinygltf::Node& node, int parent, const std::string& place) const {
+        SceneNode out;
+        out.name = !node.name.empty() ? node.name : place;
+        out.parent = parent;
+        if (node.matrix.size() == 16) out.matrix = glm::make_mat4(node.matrix.data());  // column-major, as GLM
+        if (node.translation.size() == 3) out.translation = DVec3(node.translation[0], node.translation[1], node.translation[2]);
         if (node.rotation.size() == 4)
-            m *= glm::mat4_cast(glm::dquat(node.rotation[3], node.rotation[0], node.rotation[1], node.rotation[2]));
-        if (node.scale.size() == 3) m = glm::scale(m, DVec3(node.scale[0], node.scale[1], node.scale[2]));
-        return m;
+            out.rotation = glm::dquat(node.rotation[3], node.rotation[0], node.rotation[1], node.rotation[2]);
+        if (node.scale.size() == 3) out.scale = DVec3(node.scale[0], node.scale[1], node.scale[2]);
+        out.weights = node.weights;
+        if (out.weights.empty() && node.mesh >= 0 && size_t(node.mesh) < m_model.meshes.size())
+            out.weights = m_model.meshes[node.mesh].weights;
+        return out;
     }
 
-    void visit(int index, const DMat4& parent, size_t depth) {
+    void visit(int index, int parent, size_t depth) {
         const std::string place = "nodes[" + std::to_string(index) + "]";
         if (index < 0 || size_t(index) >= m_model.nodes.size()) fail(place, "node index out of range");
         if (depth > m_model.nodes.size()) fail(place, "the node hierarchy has a cycle");
         const tinygltf::Node& node = m_model.nodes[index];
-        const DMat4 world = parent * local_matrix(node);
-        if (node.mesh >= 0) add_mesh_instances(node, place, world);
-        if (node.camera >= 0) add_camera(node, place, world);
+        const int self = int(m_rig->nodes.size());
+        m_rig->nodes.push_back(rest_node(node, parent, place));
+        m_rig_node_of[index] = self;
+        if (node.mesh >= 0) add_mesh_instances(node, place, self);
+        if (node.camera >= 0) add_camera(node, place, self);
         const auto light = node.extensions.find("KHR_lights_punctual");
         if (light != node.extensions.end() && light->second.Has("light"))
-            add_light(light->second.Get("light").GetNumberAsInt(), node, place, world);
-        for (int child : node.children) visit(child, world, depth + 1);
+            add_light(light->second.Get("light").GetNumberAsInt(), node, place, self);
+        for (int child : node.children) visit(child, self, depth + 1);
     }
 
-    void add_mesh_instances(const tinygltf::Node& node, const std::string& place, const DMat4& world) {
+    void add_mesh_instances(const tinygltf::Node& node, const std::string& place, int rig_node) {
         if (size_t(node.mesh) >= m_model.meshes.size())
             fail(place, "mesh " + std::to_string(node.mesh) + " out of range (" +
                             std::to_string(m_model.meshes.size()) + " meshes)");
+        if (node.skin >= 0 && size_t(node.skin) >= m_model.skins.size())
+            fail(place, "skin " + std::to_string(node.skin) + " out of range (" +
+                            std::to_string(m_model.skins.size()) + " skins)");
         const tinygltf::Mesh& mesh = m_model.meshes[node.mesh];
         for (size_t p = 0; p < mesh.primitives.size(); ++p) {
             Instance instance;
             instance.name = !node.name.empty() ? node.name : mesh.name;
-            instance.mesh = mesh_for(node.mesh, int(p));
+            // A mesh that moves by itself is its instance's own: posing
+            // rewrites its vertices.
+            const bool deformed = node.skin >= 0 || !mesh.primitives[p].targets.empty();
+            if (deformed) {
+                instance.mesh = uint32_t(m_scene.meshes.size());
+                m_scene.meshes.push_back(build_mesh(node.mesh, int(p)));
+                m_pending.push_back({node.mesh, int(p), node.skin, uint32_t(rig_node),
+                                     uint32_t(m_scene.instances.size()), instance.mesh});
+            } else {
+                instance.mesh = mesh_for(node.mesh, int(p));
+            }
             instance.material = material_for(mesh.primitives[p].material);
-            instance.object_to_world = Mat4(world);
             instance.object_id = uint32_t(m_scene.instances.size() + 1);
             m_scene.instances.push_back(instance);
+            m_rig->instance_node.push_back(rig_node);
         }
     }
 
-    void add_camera(const tinygltf::Node& node, const std::string& place, const DMat4& world) {
+    void add_camera(const tinygltf::Node& node, const std::string& place, int rig_node) {
         if (size_t(node.camera) >= m_model.cameras.size())
             fail(place, "camera " + std::to_string(node.camera) + " out of range");
         const tinygltf::Camera& source = m_model.cameras[node.camera];
         const std::string camera_place = "cameras[" + std::to_string(node.camera) + "]";
         Camera camera;
         camera.name = !source.name.empty() ? source.name : node.name;
-        camera.camera_to_world = rigid_frame(world);
         if (source.type == "perspective") {
             camera.type = Camera::Type::Perspective;
             camera.yfov = float(source.perspective.yfov);
@@ -193,9 +214,10 @@ private:
         if (camera.zfar != 0.0f && !(camera.zfar > camera.znear))
             fail(camera_place, "zfar must be greater than znear");
         m_scene.cameras.push_back(camera);
+        m_rig->camera_node.push_back(rig_node);
     }
 
-    void add_light(int index, const tinygltf::Node& node, const std::string& place, const DMat4& world) {
+    void add_light(int index, const tinygltf::Node& node, const std::string& place, int rig_node) {
         if (index < 0 || size_t(index) >= m_model.lights.size())
             fail(place, "KHR_lights_punctual light " + std::to_string(index) + " out of range (" +
                             std::to_string(m_model.lights.size()) + " lights)");
@@ -205,8 +227,6 @@ private:
         if (source.color.size() == 3)
             light.color = Vec3(float(source.color[0]), float(source.color[1]), float(source.color[2]));
         light.intensity = float(source.intensity);
-        light.position = Vec3(world[3]);
-        light.direction = Vec3(glm::normalize(DVec3(world * glm::dvec4(0.0, 0.0, -1.0, 0.0))));
         if (source.type == "directional") {
             light.type = Light::Type::Directional;
         } else if (source.type == "point" || source.type == "spot") {
@@ -218,6 +238,7 @@ private:
                  "unknown light type '" + source.type + "'");
         }
         m_scene.lights.push_back(light);
+        m_rig->light_node.push_back(rig_node);
     }
 
     // One accessor's elements, checked against its buffer view and buffer.
@@ -302,6 +323,15 @@ private:
                 return v;
             }
             case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return float(p[c]) / (e.normalized ? 255.0f : 1.0f);
+            case TINYGLTF_COMPONENT_TYPE_BYTE: {
+                const float v = float(int8_t(p[c]));
+                return e.normalized ? std::max(v / 127.0f, -1.0f) : v;
+            }
+            case TINYGLTF_COMPONENT_TYPE_SHORT: {
+                int16_t v;
+                std::memcpy(&v, p + 2 * c, 2);
+                return e.normalized ? std::max(float(v) / 32767.0f, -1.0f) : float(v);
+            }
             case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
                 uint16_t v;
                 std::memcpy(&v, p + 2 * c, 2);
@@ -344,6 +374,12 @@ private:
     uint32_t mesh_for(int mesh_index, int primitive_index) {
         int& cached = m_mesh_of[mesh_index][primitive_index];
         if (cached >= 0) return uint32_t(cached);
+        cached = int(m_scene.meshes.size());
+        m_scene.meshes.push_back(build_mesh(mesh_index, primitive_index));
+        return uint32_t(cached);
+    }
+
+    Mesh build_mesh(int mesh_index, int primitive_index) const {
         const tinygltf::Mesh& source = m_model.meshes[mesh_index];
         const tinygltf::Primitive& primitive = source.primitives[primitive_index];
         const std::string place =
@@ -423,9 +459,219 @@ private:
             }
         }
         finalize_mesh(mesh);
-        cached = int(m_scene.meshes.size());
-        m_scene.meshes.push_back(std::move(mesh));
-        return uint32_t(cached);
+        return mesh;
+    }
+
+    // A deformed instance, waiting for the whole hierarchy (its skin's
+    // joints may come later in it).
+    struct PendingDeformer {
+        int mesh, primitive, skin;
+        uint32_t node, instance, scene_mesh;
+    };
+
+    // Every element of a float accessor as doubles, `components` per element.
+    std::vector<double> doubles(int accessor, const std::string& place, int type, size_t components,
+                                std::initializer_list<int> component_types) const {
+        const Elements e = elements(accessor, place, type, component_types);
+        std::vector<double> out(e.count * components);
+        for (size_t i = 0; i < e.count; ++i)
+            for (size_t c = 0; c < components; ++c) {
+                const float v = component(e, i, int(c));
+                if (!std::isfinite(v))
+                    fail(place, "element " + std::to_string(i) + " is not a finite number");
+                out[i * components + c] = v;
+            }
+        return out;
+    }
+
+    int skin_for(int index) {
+        if (m_skin_of[index] >= 0) return m_skin_of[index];
+        const tinygltf::Skin& source = m_model.skins[index];
+        const std::string place = "skins[" + std::to_string(index) + "]";
+        Skin skin;
+        skin.name = !source.name.empty() ? source.name : place;
+        if (source.joints.empty()) fail(place, "no joints");
+        for (size_t j = 0; j < source.joints.size(); ++j) {
+            const int node = source.joints[j];
+            if (node < 0 || size_t(node) >= m_model.nodes.size())
+                fail(place, "joints[" + std::to_string(j) + "]: node " + std::to_string(node) + " out of range");
+            if (m_rig_node_of[node] < 0)
+                fail(place, "joints[" + std::to_string(j) + "]: node " + std::to_string(node) + " is not in the scene");
+            skin.joints.push_back(uint32_t(m_rig_node_of[node]));
+        }
+        skin.inverse_bind.assign(skin.joints.size(), DMat4(1.0));
+        if (source.inverseBindMatrices >= 0) {
+            const std::string where = place + ".inverseBindMatrices";
+            const std::vector<double> m = doubles(source.inverseBindMatrices, where, TINYGLTF_TYPE_MAT4, 16,
+                                                  {TINYGLTF_COMPONENT_TYPE_FLOAT});
+            if (m.size() != 16 * skin.joints.size())
+                fail(where, std::to_string(m.size() / 16) + " matrices for " + std::to_string(skin.joints.size()) +
+                                " joints");
+            for (size_t j = 0; j < skin.joints.size(); ++j) skin.inverse_bind[j] = glm::make_mat4(m.data() + 16 * j);
+        }
+        m_skin_of[index] = int(m_rig->skins.size());
+        m_rig->skins.push_back(std::move(skin));
+        return m_skin_of[index];
+    }
+
+    void add_deformer(const PendingDeformer& pending) {
+        const tinygltf::Primitive& primitive = m_model.meshes[pending.mesh].primitives[pending.primitive];
+        const std::string place =
+            "meshes[" + std::to_string(pending.mesh) + "].primitives[" + std::to_string(pending.primitive) + "]";
+        const Mesh& mesh = m_scene.meshes[pending.scene_mesh];
+        const size_t n = mesh.positions.size();
+        MeshDeformer d;
+        d.mesh = pending.scene_mesh;
+        d.instance = pending.instance;
+        d.node = pending.node;
+        d.normals_from_file = primitive.attributes.count("NORMAL") != 0;
+        d.rest_positions.assign(mesh.positions.begin(), mesh.positions.end());
+        d.rest_normals.assign(mesh.normals.begin(), mesh.normals.end());
+        const auto vec3s = [&](int accessor, const std::string& where) {
+            const std::vector<double> v = doubles(accessor, where, TINYGLTF_TYPE_VEC3, 3, {TINYGLTF_COMPONENT_TYPE_FLOAT});
+            if (v.size() != 3 * n)
+                fail(where, std::to_string(v.size() / 3) + " elements for " + std::to_string(n) + " positions");
+            std::vector<Vec3> out(n);
+            for (size_t i = 0; i < n; ++i) out[i] = Vec3(float(v[3 * i]), float(v[3 * i + 1]), float(v[3 * i + 2]));
+            return out;
+        };
+        for (size_t t = 0; t < primitive.targets.size(); ++t) {
+            const std::string where = place + ".targets[" + std::to_string(t) + "]";
+            const auto& target = primitive.targets[t];
+            const auto position = target.find("POSITION"), normal = target.find("NORMAL");
+            d.target_positions.push_back(position != target.end() ? vec3s(position->second, where + ".POSITION")
+                                                                  : std::vector<Vec3>(n, Vec3(0.0f)));
+            d.target_normals.push_back(normal != target.end() ? vec3s(normal->second, where + ".NORMAL")
+                                                              : std::vector<Vec3>());
+        }
+        if (pending.skin >= 0) {
+            d.skin = skin_for(pending.skin);
+            const size_t joints = m_rig->skins[size_t(d.skin)].joints.size();
+            d.joints.assign(n, {});
+            d.weights.assign(n, {});
+            for (int set = 0; set < 2; ++set) {
+                const std::string joints_name = "JOINTS_" + std::to_string(set), weights_name = "WEIGHTS_" + std::to_string(set);
+                const auto j = primitive.attributes.find(joints_name), w = primitive.attributes.find(weights_name);
+                if (j == primitive.attributes.end() && w == primitive.attributes.end()) continue;
+                if (j == primitive.attributes.end() || w == primitive.attributes.end())
+                    fail(place, joints_name + " and " + weights_name + " come together");
+                const Elements je = elements(j->second, place + ".attributes." + joints_name, TINYGLTF_TYPE_VEC4,
+                                             {TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT});
+                const Elements we = elements(w->second, place + ".attributes." + weights_name, TINYGLTF_TYPE_VEC4,
+                                             {TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE,
+                                              TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT});
+                if (je.count != n || we.count != n)
+                    fail(place + ".attributes." + joints_name, std::to_string(je.count) + " joints and " +
+                                                                   std::to_string(we.count) + " weights for " +
+                                                                   std::to_string(n) + " positions");
+                for (size_t v = 0; v < n; ++v)
+                    for (int c = 0; c < 4; ++c) {
+                        const float joint = component(je, v, c), weight = component(we, v, c);
+                        if (!(weight >= 0.0f) || !std::isfinite(weight))
+                            fail(place + ".attributes." + weights_name,
+                                 "vertex " + std::to_string(v) + ": weight " + std::to_string(weight) +
+                                     " is not a finite number >= 0");
+                        if (weight > 0.0f && !(size_t(joint) < joints))
+                            fail(place + ".attributes." + joints_name,
+                                 "vertex " + std::to_string(v) + ": joint " + std::to_string(size_t(joint)) +
+                                     " out of range (skin '" + m_rig->skins[size_t(d.skin)].name + "' has " +
+                                     std::to_string(joints) + " joints)");
+                        d.joints[v][4 * set + c] = uint16_t(weight > 0.0f ? joint : 0.0f);
+                        d.weights[v][4 * set + c] = weight;
+                    }
+            }
+        }
+        m_rig->deformers.push_back(std::move(d));
+    }
+
+    void read_animation(size_t index) {
+        const tinygltf::Animation& source = m_model.animations[index];
+        Animation animation;
+        animation.name = !source.name.empty() ? source.name : "animation " + std::to_string(index);
+        const std::string prefix = "animations[" + std::to_string(index) + "] '" + animation.name + "'";
+        bool any = false;
+        for (size_t c = 0; c < source.channels.size(); ++c) {
+            const tinygltf::AnimationChannel& ch = source.channels[c];
+            std::string place = prefix + " channels[" + std::to_string(c) + "]";
+            if (ch.target_node < 0 || size_t(ch.target_node) >= m_model.nodes.size())
+                fail(place, "target node " + std::to_string(ch.target_node) + " out of range");
+            const int rig_node = m_rig_node_of[ch.target_node];
+            if (rig_node < 0) continue;  // animates a node outside the scene drawn
+            const SceneNode& node = m_rig->nodes[size_t(rig_node)];
+            place += " (" + ch.target_path + " of node '" + node.name + "')";
+            AnimationChannel channel;
+            channel.node = uint32_t(rig_node);
+            channel.place = place;
+            int type = TINYGLTF_TYPE_VEC3;
+            std::initializer_list<int> float_only = {TINYGLTF_COMPONENT_TYPE_FLOAT};
+            std::initializer_list<int> quantized = {TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_COMPONENT_TYPE_BYTE,
+                                                    TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_COMPONENT_TYPE_SHORT,
+                                                    TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT};
+            std::initializer_list<int> components = float_only;
+            if (ch.target_path == "translation") {
+                channel.path = AnimatedPath::Translation;
+                channel.width = 3;
+            } else if (ch.target_path == "rotation") {
+                channel.path = AnimatedPath::Rotation;
+                channel.width = 4;
+                type = TINYGLTF_TYPE_VEC4;
+                components = quantized;
+            } else if (ch.target_path == "scale") {
+                channel.path = AnimatedPath::Scale;
+                channel.width = 3;
+            } else if (ch.target_path == "weights") {
+                channel.path = AnimatedPath::Weights;
+                channel.width = uint32_t(morph_targets_of(ch.target_node));
+                type = TINYGLTF_TYPE_SCALAR;
+                components = quantized;
+                if (channel.width == 0) fail(place, "the node's mesh has no morph targets");
+            } else {
+                fail(place, "target path '" + ch.target_path + "' is not translation, rotation, scale or weights");
+            }
+            if (node.matrix && channel.path != AnimatedPath::Weights)
+                fail(place, "the node has a matrix, which cannot be animated (glTF 2.0, 3.11)");
+            if (ch.sampler < 0 || size_t(ch.sampler) >= source.samplers.size())
+                fail(place, "sampler " + std::to_string(ch.sampler) + " out of range (" +
+                                std::to_string(source.samplers.size()) + " samplers)");
+            const tinygltf::AnimationSampler& sampler = source.samplers[ch.sampler];
+            if (sampler.interpolation.empty() || sampler.interpolation == "LINEAR")
+                channel.interpolation = Interpolation::Linear;
+            else if (sampler.interpolation == "STEP")
+                channel.interpolation = Interpolation::Step;
+            else if (sampler.interpolation == "CUBICSPLINE")
+                channel.interpolation = Interpolation::CubicSpline;
+            else
+                fail(place, "interpolation '" + sampler.interpolation + "' is not LINEAR, STEP or CUBICSPLINE");
+            channel.times = doubles(sampler.input, place + " input", TINYGLTF_TYPE_SCALAR, 1, float_only);
+            if (channel.times.empty()) fail(place + " input", "no keys");
+            for (size_t k = 1; k < channel.times.size(); ++k)
+                if (!(channel.times[k] > channel.times[k - 1]))
+                    fail(place + " input", "key times not increasing: key " + std::to_string(k) + " at " +
+                                               std::to_string(channel.times[k]) + " s after " +
+                                               std::to_string(channel.times[k - 1]) + " s");
+            const size_t per_key = (channel.interpolation == Interpolation::CubicSpline ? 3 : 1) *
+                                   (channel.path == AnimatedPath::Weights ? channel.width : 1);
+            const size_t element_width = channel.path == AnimatedPath::Weights ? 1 : channel.width;
+            channel.values = doubles(sampler.output, place + " output", type, element_width, components);
+            const size_t elements_found = channel.values.size() / element_width;
+            if (elements_found != channel.times.size() * per_key)
+                fail(place + " output", std::to_string(elements_found) + " elements for " +
+                                            std::to_string(channel.times.size()) + " keys (" +
+                                            to_string(channel.interpolation) + " needs " +
+                                            std::to_string(channel.times.size() * per_key) + ")");
+            animation.start = any ? std::min(animation.start, channel.times.front()) : channel.times.front();
+            animation.end = any ? std::max(animation.end, channel.times.back()) : channel.times.back();
+            any = true;
+            animation.channels.push_back(std::move(channel));
+        }
+        m_rig->animations.push_back(std::move(animation));
+    }
+
+    // The morph target count of a node's mesh (the same for every primitive).
+    size_t morph_targets_of(int node) const {
+        const int mesh = m_model.nodes[node].mesh;
+        if (mesh < 0 || size_t(mesh) >= m_model.meshes.size() || m_model.meshes[mesh].primitives.empty()) return 0;
+        return m_model.meshes[mesh].primitives[0].targets.size();
     }
 
     uint32_t material_for(int index) {
@@ -532,6 +778,10 @@ private:
     std::vector<int> m_material_of, m_texture_of;
     std::vector<std::optional<std::vector<float>>> m_decoded;
     int m_default_material = -1;
+    std::shared_ptr<SceneRig> m_rig = std::make_shared<SceneRig>();
+    std::vector<int> m_rig_node_of;  // glTF node -> SceneRig::nodes index, -1 when not in the scene
+    std::vector<int> m_skin_of;      // glTF skin -> SceneRig::skins index
+    std::vector<PendingDeformer> m_pending;
 };
 
 // tinygltf's messages may span lines; a toonkit error is one line.

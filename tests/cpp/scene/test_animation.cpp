@@ -1,0 +1,359 @@
+// test_animation.cpp: glTF animations, skins and morph targets (toonkit/animation.h),
+// on small files built here: sampled values against hand-computed ones, at the
+// keys and between them, before the first and after the last, and the errors a
+// broken animation gives.
+#include "toonkit/animation.h"
+#include "toonkit/loaders.h"
+#include "toonkit/scene.h"
+
+#include "tests/cpp/support/test_util.h"
+
+#include <glm/gtc/constants.hpp>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+
+using namespace toonkit;
+using toonkit::testing::error_of;
+
+namespace {
+
+// A glTF file under construction: accessors are appended to one buffer,
+// written as a data URI.
+class GltfBuilder {
+public:
+    GltfBuilder() {
+        j["asset"] = {{"version", "2.0"}};
+        j["scenes"] = {{{"nodes", nlohmann::json::array()}}};
+        j["scene"] = 0;
+    }
+
+    int accessor(const std::vector<float>& values, const std::string& type, int count) {
+        return add(values.data(), values.size() * 4, 5126, type, count);
+    }
+    int accessor_u16(const std::vector<uint16_t>& values, const std::string& type, int count) {
+        return add(values.data(), values.size() * 2, 5123, type, count);
+    }
+    int node(const nlohmann::json& n, bool root = true) {
+        j["nodes"].push_back(n);
+        const int index = int(j["nodes"].size()) - 1;
+        if (root) j["scenes"][0]["nodes"].push_back(index);
+        return index;
+    }
+    // One triangle at the origin, in the XY plane, facing +Z; `extra` adds
+    // to the primitive, `attributes` to its attributes.
+    int triangle_mesh(const nlohmann::json& extra = nlohmann::json::object(),
+                      const nlohmann::json& attributes = nlohmann::json::object()) {
+        const int p = accessor({0, 0, 0, 1, 0, 0, 0, 1, 0}, "VEC3", 3);
+        const int n = accessor({0, 0, 1, 0, 0, 1, 0, 0, 1}, "VEC3", 3);
+        nlohmann::json primitive = {{"attributes", {{"POSITION", p}, {"NORMAL", n}}}};
+        primitive["attributes"].update(attributes);
+        primitive.update(extra);
+        j["meshes"].push_back({{"primitives", {primitive}}});
+        return int(j["meshes"].size()) - 1;
+    }
+    void animation(const std::string& name, const std::vector<nlohmann::json>& channels) {
+        nlohmann::json a = {{"name", name}, {"channels", nlohmann::json::array()}, {"samplers", nlohmann::json::array()}};
+        for (const auto& c : channels) {
+            a["samplers"].push_back(c["sampler"]);
+            a["channels"].push_back(
+                {{"sampler", int(a["samplers"].size()) - 1}, {"target", {{"node", c["node"]}, {"path", c["path"]}}}});
+        }
+        j["animations"].push_back(a);
+    }
+    nlohmann::json channel(int node, const std::string& path, const std::vector<float>& times,
+                           const std::vector<float>& values, const std::string& type,
+                           const std::string& interpolation = "LINEAR") {
+        const int components = type == "VEC4" ? 4 : type == "VEC3" ? 3 : 1;
+        const int in = accessor(times, "SCALAR", int(times.size()));
+        const int out = accessor(values, type, int(values.size()) / components);
+        return {{"node", node}, {"path", path}, {"sampler", {{"input", in}, {"output", out}, {"interpolation", interpolation}}}};
+    }
+
+    std::string write(const std::string& name) {
+        static const char* digits = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+        std::string b64;
+        for (size_t i = 0; i < m_bytes.size(); i += 3) {
+            const uint32_t v = uint32_t(m_bytes[i]) << 16 | (i + 1 < m_bytes.size() ? uint32_t(m_bytes[i + 1]) << 8 : 0) |
+                               (i + 2 < m_bytes.size() ? uint32_t(m_bytes[i + 2]) : 0);
+            b64 += digits[v >> 18 & 63];
+            b64 += digits[v >> 12 & 63];
+            b64 += i + 1 < m_bytes.size() ? digits[v >> 6 & 63] : '=';
+            b64 += i + 2 < m_bytes.size() ? digits[v & 63] : '=';
+        }
+        j["buffers"] = {{{"byteLength", m_bytes.size()}, {"uri", "data:application/octet-stream;base64," + b64}}};
+        const auto dir = std::filesystem::temp_directory_path() / "toonkit_test_animation";
+        std::filesystem::create_directories(dir);
+        const std::string path = (dir / name).string();
+        std::ofstream(path) << j.dump();
+        return path;
+    }
+
+    nlohmann::json j;
+
+private:
+    int add(const void* data, size_t bytes, int component_type, const std::string& type, int count) {
+        while (m_bytes.size() % 4) m_bytes.push_back(0);
+        const size_t offset = m_bytes.size();
+        m_bytes.resize(offset + bytes);
+        std::memcpy(m_bytes.data() + offset, data, bytes);
+        j["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", offset}, {"byteLength", bytes}});
+        j["accessors"].push_back({{"bufferView", int(j["bufferViews"].size()) - 1},
+                                  {"componentType", component_type},
+                                  {"type", type},
+                                  {"count", count}});
+        if (type == "VEC3" && component_type == 5126 && count > 0) {
+            std::vector<float> v(size_t(count) * 3);
+            std::memcpy(v.data(), data, v.size() * 4);
+            std::vector<float> lo(3, INFINITY), hi(3, -INFINITY);
+            for (size_t i = 0; i < v.size(); ++i) lo[i % 3] = std::min(lo[i % 3], v[i]), hi[i % 3] = std::max(hi[i % 3], v[i]);
+            j["accessors"].back()["min"] = lo;
+            j["accessors"].back()["max"] = hi;
+        }
+        return int(j["accessors"].size()) - 1;
+    }
+    std::vector<unsigned char> m_bytes;
+};
+
+constexpr float kTol = 1e-5f;
+
+#define EXPECT_VEC3_NEAR(a, b)                     \
+    do {                                           \
+        const Vec3 va = (a), vb = (b);             \
+        EXPECT_NEAR(va.x, vb.x, kTol) << #a;       \
+        EXPECT_NEAR(va.y, vb.y, kTol) << #a;       \
+        EXPECT_NEAR(va.z, vb.z, kTol) << #a;       \
+    } while (0)
+
+Vec3 origin_of(const Instance& instance) { return Vec3(instance.object_to_world[3]); }
+
+Scene posed(const Scene& rest, const std::string& which, double seconds) {
+    Scene s = rest;
+    pose_scene(s, &find_animation(s, which), seconds);
+    return s;
+}
+
+}  // namespace
+
+TEST(Animation, test01_linear_translation_between_keys_and_clamped_outside_them) {
+    GltfBuilder g;
+    const int mesh = g.triangle_mesh();
+    const int node = g.node({{"name", "Mover"}, {"mesh", mesh}, {"translation", {5, 0, 0}}});
+    g.animation("Slide", {g.channel(node, "translation", {1.0f, 2.0f}, {0, 0, 0, 4, 2, 0}, "VEC3")});
+    const Scene rest = load_gltf(g.write("linear.gltf"));
+    ASSERT_TRUE(rest.rig);
+    ASSERT_EQ(rest.rig->animations.size(), 1u);
+    EXPECT_EQ(rest.rig->animations[0].start, 1.0);
+    EXPECT_EQ(rest.rig->animations[0].end, 2.0);
+    // The still is the rest pose: the node's own translation, not the animation's.
+    EXPECT_VEC3_NEAR(origin_of(rest.instances[0]), Vec3(5, 0, 0));
+    EXPECT_VEC3_NEAR(origin_of(posed(rest, "Slide", 1.25).instances[0]), Vec3(1, 0.5f, 0));
+    EXPECT_VEC3_NEAR(origin_of(posed(rest, "Slide", 2.0).instances[0]), Vec3(4, 2, 0));   // on the last key
+    EXPECT_VEC3_NEAR(origin_of(posed(rest, "Slide", 0.0).instances[0]), Vec3(0, 0, 0));   // before the first
+    EXPECT_VEC3_NEAR(origin_of(posed(rest, "Slide", 9.0).instances[0]), Vec3(4, 2, 0));   // after the last
+    EXPECT_VEC3_NEAR(origin_of(posed(rest, "0", 1.5).instances[0]), Vec3(2, 1, 0));       // by index
+}
+
+TEST(Animation, test02_step_holds_each_key_until_the_next) {
+    GltfBuilder g;
+    const int node = g.node({{"mesh", g.triangle_mesh()}});
+    g.animation("Jump", {g.channel(node, "translation", {0.0f, 1.0f, 2.0f}, {0, 0, 0, 1, 0, 0, 2, 0, 0}, "VEC3", "STEP")});
+    const Scene rest = load_gltf(g.write("step.gltf"));
+    EXPECT_EQ(origin_of(posed(rest, "Jump", 0.999).instances[0]).x, 0.0f);
+    EXPECT_EQ(origin_of(posed(rest, "Jump", 1.0).instances[0]).x, 1.0f);  // exactly on a key: that key
+    EXPECT_EQ(origin_of(posed(rest, "Jump", 1.5).instances[0]).x, 1.0f);
+    EXPECT_EQ(origin_of(posed(rest, "Jump", 2.5).instances[0]).x, 2.0f);
+}
+
+TEST(Animation, test03_cubic_spline_is_the_hermite_curve_with_tangents_scaled_by_the_interval) {
+    GltfBuilder g;
+    const int node = g.node({{"mesh", g.triangle_mesh()}});
+    // Two keys 2 s apart: x from 0 to 1, out tangent of key 0 is 1 per s, in
+    // tangent of key 1 is 0. Per key: in tangent, value, out tangent.
+    g.animation("Ease", {g.channel(node, "translation", {0.0f, 2.0f},
+                                   {0, 0, 0, /**/ 0, 0, 0, /**/ 1, 0, 0, /**/ 0, 0, 0, /**/ 1, 0, 0, /**/ 0, 0, 0},
+                                   "VEC3", "CUBICSPLINE")});
+    const Scene rest = load_gltf(g.write("cubic.gltf"));
+    // u = 0.5: h00 = 0.5, h10 = 0.125, h01 = 0.5, h11 = -0.125; dt = 2:
+    // 0.5 * 0 + 0.125 * 2 * 1 + 0.5 * 1 + (-0.125) * 2 * 0 = 0.75.
+    EXPECT_NEAR(origin_of(posed(rest, "Ease", 1.0).instances[0]).x, 0.75f, kTol);
+    // u = 0.25: h10 = 0.140625, h01 = 0.15625: 0.28125 + 0.15625 = 0.4375.
+    EXPECT_NEAR(origin_of(posed(rest, "Ease", 0.5).instances[0]).x, 0.4375f, kTol);
+    EXPECT_NEAR(origin_of(posed(rest, "Ease", 2.0).instances[0]).x, 1.0f, kTol);
+}
+
+TEST(Animation, test04_rotation_slerps_and_a_parent_carries_its_children) {
+    GltfBuilder g;
+    const int child = g.node({{"name", "Arm"}, {"mesh", g.triangle_mesh()}, {"translation", {2, 0, 0}}}, false);
+    const int pivot = g.node({{"name", "Pivot"}, {"children", {child}}});
+    const float h = std::sqrt(0.5f);
+    // 0 to 90 degrees about +Y over one second (quaternions x, y, z, w).
+    g.animation("Turn", {g.channel(pivot, "rotation", {0.0f, 1.0f}, {0, 0, 0, 1, 0, h, 0, h}, "VEC4")});
+    const Scene rest = load_gltf(g.write("rotate.gltf"));
+    // Rotating +X by 90 degrees about +Y gives -Z; half way, 45 degrees.
+    EXPECT_VEC3_NEAR(origin_of(posed(rest, "Turn", 1.0).instances[0]), Vec3(0, 0, -2));
+    const float c = 2.0f * std::cos(glm::quarter_pi<float>());
+    EXPECT_VEC3_NEAR(origin_of(posed(rest, "Turn", 0.5).instances[0]), Vec3(c, 0, -c));
+    // Slerp keeps the radius (a linear blend of the quaternions would not, unnormalized).
+    EXPECT_NEAR(glm::length(origin_of(posed(rest, "Turn", 0.3).instances[0])), 2.0f, kTol);
+}
+
+TEST(Animation, test05_cameras_and_lights_follow_their_nodes) {
+    GltfBuilder g;
+    g.j["cameras"] = {{{"type", "perspective"}, {"perspective", {{"yfov", 0.8}, {"znear", 0.1}}}}};
+    g.j["extensionsUsed"] = {"KHR_lights_punctual"};
+    g.j["extensions"]["KHR_lights_punctual"]["lights"] = {{{"type", "directional"}, {"intensity", 2.0}}};
+    const int camera = g.node({{"name", "Cam"}, {"camera", 0}, {"translation", {0, 0, 5}}}, false);
+    const int rig = g.node({{"name", "Orbit"}, {"children", {camera}}});
+    const int sun = g.node({{"name", "Sun"}, {"extensions", {{"KHR_lights_punctual", {{"light", 0}}}}}});
+    g.node({{"mesh", g.triangle_mesh()}});
+    const float h = std::sqrt(0.5f);
+    g.animation("Shot", {g.channel(rig, "rotation", {0.0f, 1.0f}, {0, 0, 0, 1, 0, h, 0, h}, "VEC4"),
+                         // The sun turns from shining down -Z to shining down -X... 90 degrees about +Y.
+                         g.channel(sun, "rotation", {0.0f, 1.0f}, {0, 0, 0, 1, 0, h, 0, h}, "VEC4")});
+    const Scene rest = load_gltf(g.write("camera_light.gltf"));
+    const Scene end = posed(rest, "Shot", 1.0);
+    EXPECT_VEC3_NEAR(end.cameras[0].position(), Vec3(5, 0, 0));
+    EXPECT_VEC3_NEAR(end.cameras[0].forward(), Vec3(-1, 0, 0));  // still looking at the origin
+    EXPECT_VEC3_NEAR(end.lights[0].direction, Vec3(-1, 0, 0));
+    EXPECT_VEC3_NEAR(rest.lights[0].direction, Vec3(0, 0, -1));
+    EXPECT_FLOAT_EQ(end.lights[0].intensity, 2.0f);
+}
+
+TEST(Animation, test06_morph_target_weights_blend_positions_and_normals) {
+    GltfBuilder g;
+    const int dp = g.accessor({0, 0, 1, 0, 0, 1, 0, 0, 1}, "VEC3", 3);  // the whole triangle up +Z by 1
+    const int mesh = g.triangle_mesh({{"targets", {{{"POSITION", dp}}}}});
+    g.j["meshes"][mesh]["weights"] = {0.25};
+    const int node = g.node({{"name", "Blob"}, {"mesh", mesh}});
+    g.animation("Bulge", {g.channel(node, "weights", {0.0f, 1.0f}, {0, 1}, "SCALAR")});
+    const Scene rest = load_gltf(g.write("morph.gltf"));
+    ASSERT_EQ(rest.rig->deformers.size(), 1u);
+    // The rest pose is the mesh's default weights.
+    EXPECT_VEC3_NEAR(rest.meshes[rest.instances[0].mesh].positions[1], Vec3(1, 0, 0.25f));
+    const Scene mid = posed(rest, "Bulge", 0.5);
+    EXPECT_VEC3_NEAR(mid.meshes[mid.instances[0].mesh].positions[1], Vec3(1, 0, 0.5f));
+    EXPECT_VEC3_NEAR(mid.meshes[mid.instances[0].mesh].normals[1], Vec3(0, 0, 1));
+    EXPECT_EQ(mid.meshes[mid.instances[0].mesh].indices, rest.meshes[rest.instances[0].mesh].indices);
+}
+
+TEST(Animation, test07_linear_blend_skinning_moves_vertices_and_normals_by_their_joints) {
+    GltfBuilder g;
+    // Vertex 0 on joint 0, vertex 1 on joint 1, vertex 2 half on each.
+    const int joints = g.accessor_u16({0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0}, "VEC4", 3);
+    const int weights = g.accessor({1, 0, 0, 0, 1, 0, 0, 0, 0.5f, 0.5f, 0, 0}, "VEC4", 3);
+    const int mesh = g.triangle_mesh(nlohmann::json::object(), {{"JOINTS_0", joints}, {"WEIGHTS_0", weights}});
+    const int bone1 = g.node({{"name", "Bone1"}}, false);
+    const int bone0 = g.node({{"name", "Bone0"}, {"children", {bone1}}});
+    const int ibm = g.accessor({1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1,
+                                1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1}, "MAT4", 2);
+    g.j["skins"] = {{{"name", "Rig"}, {"joints", {bone0, bone1}}, {"inverseBindMatrices", ibm}}};
+    // The skinned node's own transform is ignored (glTF 2.0, 3.7.3.3).
+    g.node({{"name", "Skinned"}, {"mesh", mesh}, {"skin", 0}, {"translation", {100, 0, 0}}});
+    const float h = std::sqrt(0.5f);
+    g.animation("Bend", {g.channel(bone1, "rotation", {0.0f, 1.0f}, {0, 0, 0, 1, 0, 0, h, h}, "VEC4")});
+    const Scene rest = load_gltf(g.write("skin.gltf"));
+    const Mesh& at_rest = rest.meshes[rest.instances[0].mesh];
+    EXPECT_VEC3_NEAR(at_rest.positions[1], Vec3(1, 0, 0));
+    EXPECT_EQ(rest.instances[0].object_to_world, Mat4(1.0f));
+    // Bone1 turns 90 degrees about +Z: (1, 0, 0) -> (0, 1, 0); vertex 2,
+    // (0, 1, 0), half still and half turned to (-1, 0, 0): (-0.5, 0.5, 0).
+    const Scene bent = posed(rest, "Bend", 1.0);
+    const Mesh& m = bent.meshes[bent.instances[0].mesh];
+    EXPECT_VEC3_NEAR(m.positions[0], Vec3(0, 0, 0));
+    EXPECT_VEC3_NEAR(m.positions[1], Vec3(0, 1, 0));
+    EXPECT_VEC3_NEAR(m.positions[2], Vec3(-0.5f, 0.5f, 0));
+    EXPECT_VEC3_NEAR(m.normals[1], Vec3(0, 0, 1));  // +Z turns about +Z into itself
+}
+
+TEST(Animation, test08_broken_animations_name_the_animation_and_the_channel) {
+    const auto build = [](const std::function<void(GltfBuilder&, int)>& edit) {
+        GltfBuilder g;
+        const int node = g.node({{"name", "Box"}, {"mesh", g.triangle_mesh()}});
+        edit(g, node);
+        return g;
+    };
+    {
+        GltfBuilder g = build([](GltfBuilder& g, int node) {
+            g.animation("Walk", {g.channel(node, "translation", {0.0f, 1.0f, 1.0f}, std::vector<float>(9, 0.0f), "VEC3")});
+        });
+        const std::string path = g.write("times.gltf");
+        EXPECT_EQ(error_of([&] { load_gltf(path); }),
+                  path + ": animations[0] 'Walk' channels[0] (translation of node 'Box') input: key times not "
+                         "increasing: key 2 at 1.000000 s after 1.000000 s");
+    }
+    {
+        GltfBuilder g = build([](GltfBuilder& g, int node) {
+            g.animation("Walk", {g.channel(node, "translation", {0.0f, 1.0f}, std::vector<float>(9, 0.0f), "VEC3")});
+        });
+        const std::string path = g.write("count.gltf");
+        EXPECT_EQ(error_of([&] { load_gltf(path); }),
+                  path + ": animations[0] 'Walk' channels[0] (translation of node 'Box') output: 3 elements for 2 "
+                         "keys (LINEAR needs 2)");
+    }
+    {
+        GltfBuilder g = build([](GltfBuilder& g, int node) {
+            g.animation("Walk", {g.channel(node, "scale", {0.0f, 1.0f}, {1, 1, 1, 1, NAN, 1}, "VEC3")});
+        });
+        const std::string path = g.write("nan.gltf");
+        EXPECT_EQ(error_of([&] { load_gltf(path); }),
+                  path + ": animations[0] 'Walk' channels[0] (scale of node 'Box') output: element 1 is not a "
+                         "finite number");
+    }
+    {
+        GltfBuilder g = build([](GltfBuilder& g, int node) {
+            g.animation("Walk", {g.channel(node, "weights", {0.0f}, {1}, "SCALAR")});
+        });
+        const std::string path = g.write("weights.gltf");
+        EXPECT_EQ(error_of([&] { load_gltf(path); }),
+                  path + ": animations[0] 'Walk' channels[0] (weights of node 'Box'): the node's mesh has no morph "
+                         "targets");
+    }
+    {
+        GltfBuilder g;
+        const int joints = g.accessor_u16({0, 0, 0, 0, 3, 0, 0, 0, 0, 0, 0, 0}, "VEC4", 3);
+        const int weights = g.accessor({1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0}, "VEC4", 3);
+        const int mesh = g.triangle_mesh(nlohmann::json::object(), {{"JOINTS_0", joints}, {"WEIGHTS_0", weights}});
+        const int bone = g.node({{"name", "Bone"}});
+        g.j["skins"] = {{{"name", "Rig"}, {"joints", {bone}}}};
+        g.node({{"mesh", mesh}, {"skin", 0}});
+        const std::string path = g.write("joint.gltf");
+        EXPECT_EQ(error_of([&] { load_gltf(path); }),
+                  path + ": meshes[0].primitives[0].attributes.JOINTS_0: vertex 1: joint 3 out of range (skin 'Rig' "
+                         "has 1 joints)");
+    }
+}
+
+TEST(Animation, test09_an_unknown_animation_lists_the_ones_there_are) {
+    GltfBuilder g;
+    const int node = g.node({{"mesh", g.triangle_mesh()}});
+    g.animation("Idle", {g.channel(node, "translation", {0.0f}, {0, 0, 0}, "VEC3")});
+    g.animation("", {g.channel(node, "translation", {0.0f}, {1, 0, 0}, "VEC3")});
+    const std::string path = g.write("names.gltf");
+    const Scene rest = load_gltf(path);
+    EXPECT_EQ(find_animation(rest, "animation 1").name, "animation 1");
+    EXPECT_EQ(error_of([&] { find_animation(rest, "Run"); }),
+              path + ": animation: no animation 'Run' (animations: 0 'Idle', 1 'animation 1')");
+    EXPECT_EQ(error_of([&] { find_animation(rest, "2"); }),
+              path + ": animation: no animation '2' (animations: 0 'Idle', 1 'animation 1')");
+    const Scene teapot = make_teapot_scene(4);
+    EXPECT_EQ(error_of([&] { find_animation(teapot, "Idle"); }), "<teapot>: animation: no animation 'Idle' (the scene has none)");
+}
+
+TEST(Animation, test10_a_single_key_and_the_rest_pose_are_exact) {
+    GltfBuilder g;
+    const int node = g.node({{"mesh", g.triangle_mesh()}, {"translation", {1, 2, 3}}});
+    g.animation("Hold", {g.channel(node, "translation", {0.5f}, {7, 8, 9}, "VEC3")});
+    const Scene rest = load_gltf(g.write("single.gltf"));
+    for (double t : {0.0, 0.5, 3.0}) EXPECT_EQ(origin_of(posed(rest, "Hold", t).instances[0]), Vec3(7, 8, 9));
+    // Posing at rest again gives back the loaded scene exactly.
+    Scene again = posed(rest, "Hold", 0.5);
+    pose_scene(again, nullptr, 0.0);
+    EXPECT_EQ(again.instances[0].object_to_world, rest.instances[0].object_to_world);
+    EXPECT_EQ(frame_seconds(12, 24), 0.5);
+}
