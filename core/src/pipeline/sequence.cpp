@@ -1,0 +1,67 @@
+// sequence.cpp: frame ranges and frame-numbered paths (toonkit/sequence.h).
+#include "toonkit/sequence.h"
+
+#include "toonkit/error.h"
+
+#include <charconv>
+#include <cstdio>
+
+namespace toonkit {
+
+namespace {
+
+// A whole number from 0 up, all of `text`.
+bool parse_frame(const std::string& text, int& out) {
+    if (text.empty()) return false;
+    const char* end = text.data() + text.size();
+    const auto [at, ec] = std::from_chars(text.data(), end, out);
+    return ec == std::errc() && at == end && out >= 0;
+}
+
+}  // namespace
+
+std::vector<int> FrameRange::frames() const {
+    std::vector<int> out;
+    out.reserve(size());
+    for (int f = first; f <= last; f += step) {
+        out.push_back(f);
+        if (last - f < step) break;  // no overflow past INT_MAX
+    }
+    return out;
+}
+
+FrameRange parse_frame_range(const std::string& text, const std::string& place) {
+    const auto bad = [&](const std::string& why) -> FrameRange {
+        throw Error(located("", place, "'" + text + "' " + why + " (expected N, A-B or A-B:STEP, e.g. 1-240:2)"));
+    };
+    FrameRange range;
+    std::string frames = text;
+    if (const size_t colon = text.find(':'); colon != std::string::npos) {
+        frames = text.substr(0, colon);
+        if (!parse_frame(text.substr(colon + 1), range.step) || range.step == 0)
+            return bad("has a step that is not a whole number from 1 up");
+    }
+    const size_t dash = frames.find('-');
+    if (dash == std::string::npos) {
+        if (!parse_frame(frames, range.first)) return bad("is not a frame number from 0 up");
+        range.last = range.first;
+    } else if (!parse_frame(frames.substr(0, dash), range.first) || !parse_frame(frames.substr(dash + 1), range.last)) {
+        return bad("has a frame that is not a whole number from 0 up");
+    }
+    if (range.last < range.first) return bad("ends before it starts");
+    return range;
+}
+
+bool has_frame_number(const std::string& pattern) { return pattern.find('#') != std::string::npos; }
+
+std::string frame_path(const std::string& pattern, int frame) {
+    const size_t end = pattern.rfind('#');
+    if (end == std::string::npos) return pattern;
+    size_t begin = end;
+    while (begin > 0 && pattern[begin - 1] == '#') --begin;
+    char number[32];
+    std::snprintf(number, sizeof number, "%0*d", int(end - begin + 1), frame);
+    return pattern.substr(0, begin) + number + pattern.substr(end + 1);
+}
+
+}  // namespace toonkit
