@@ -40,6 +40,7 @@ int run_render(const RenderArgs& args) {
     auto t0 = Clock::now();
     Scene scene = args.scene.empty() ? make_teapot_scene() : load_scene(args.scene);
     const double load_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    for (const std::string& warning : scene.warnings) std::cerr << "toonkit: warning: " << warning << "\n";
     Style style = args.style.empty() ? Style::default_style(registry) : Style::load(args.style, registry);
 
     RenderOptions options;

@@ -12,8 +12,10 @@
 // keyed on it: line topology, shadow structure) stays as it was.
 //
 // Time is in seconds on the file's timeline; frame N of a shot is at
-// N / fps seconds (frame_seconds), Blender's convention (docs/design.md,
-// "Contracts of the second wave").
+// N / fps seconds (frame_seconds), which is how Blender 3.4's exporter writes
+// it (reference/animation/README.md). Blender writes one glTF animation per
+// action (an armature's, a shape key's, a light's), so a shot plays all of a
+// file's animations together unless one is chosen.
 #pragma once
 
 #include "toonkit/math.h"
@@ -77,17 +79,18 @@ struct Skin {
 };
 
 // The rest data of a mesh that moves by itself: morph targets and/or a skin.
-// Posing rewrites Scene::meshes[mesh] from it.
+// Posing rewrites Scene::meshes[mesh] from it: the positions morphed and
+// skinned, then the normals worked out again from the posed triangles, as
+// Blender does (skinning the file's normals instead, as glTF viewers do,
+// leaves them up to 20 degrees from Blender's on a bending limb;
+// reference/animation/README.md). Triangles keep their indices.
 struct MeshDeformer {
     uint32_t mesh = 0;      // index into Scene::meshes
     uint32_t instance = 0;  // index into Scene::instances: the one instance drawing that mesh
     uint32_t node = 0;      // the node whose weights (and skin) drive it
     int skin = -1;          // index into SceneRig::skins, or none
-    bool normals_from_file = true;  // false: recomputed from the posed positions
-    std::vector<Vec3> rest_positions, rest_normals;
-    // Per morph target, a displacement per vertex (normals: empty when the
-    // target has none).
-    std::vector<std::vector<Vec3>> target_positions, target_normals;
+    std::vector<Vec3> rest_positions;
+    std::vector<std::vector<Vec3>> target_positions;  // per morph target, a displacement per vertex
     // Per vertex, up to eight influences (JOINTS_0/WEIGHTS_0 and _1); a
     // weight of 0 is no influence. Joints index Skin::joints.
     std::vector<std::array<uint16_t, 8>> joints;
@@ -111,11 +114,14 @@ inline double frame_seconds(double frame, double fps) { return frame / fps; }
 // Throws toonkit::Error naming the scene and listing the animations when
 // none matches.
 const Animation& find_animation(const Scene& scene, const std::string& which);
+// What a shot plays: the animation `which` names, or every animation of the
+// scene when `which` is empty.
+std::vector<const Animation*> shot_animations(const Scene& scene, const std::string& which);
 
-// Poses `scene` in place at `seconds` on `animation`'s timeline (nullptr:
-// the rest pose, every node as the file gives it). The scene must carry
-// the rig it was loaded with (Scene::rig); a scene without one is left as it
-// is.
-void pose_scene(Scene& scene, const Animation* animation, double seconds);
+// Poses `scene` in place at `seconds`, each of `animations` sampled there
+// (a channel of a later one wins over an earlier one's on the same node and
+// property); none: the rest pose, every node as the file gives it. A scene
+// without a rig (Scene::rig) is left as it is.
+void pose_scene(Scene& scene, const std::vector<const Animation*>& animations, double seconds);
 
 }  // namespace toonkit

@@ -124,6 +124,11 @@ struct Scene {
     // targets: toonkit/animation.h); null for a scene with no node hierarchy
     // (a bare mesh, the teapot, one built in code). Shared by copies.
     std::shared_ptr<const SceneRig> rig;
+    // What the loader left out and why, one line each, naming the file and
+    // the place in it ("scene.gltf: images[0]: 'wood.png' not found (looked
+    // for /shots/wood.png); rendering without it"): the command line prints
+    // them, Python issues them as warnings.
+    std::vector<std::string> warnings;
 
     size_t triangle_count() const;
     // World-space bounds of every instance; (inf, -inf) when empty.

@@ -11,6 +11,7 @@
 
 #include "io/file_bytes.h"
 
+#include <nlohmann/json.hpp>
 #include <tiny_gltf.h>
 
 #include <glm/gtc/matrix_transform.hpp>
@@ -19,10 +20,12 @@
 
 #include <algorithm>
 #include <array>
+#include <deque>
 #include <cstring>
 #include <filesystem>
 #include <limits>
 #include <optional>
+#include <set>
 
 namespace toonkit {
 namespace {
@@ -73,20 +76,23 @@ Wrap wrap_mode(int gl) {
 
 class GltfReader {
 public:
-    GltfReader(const std::string& path, const tinygltf::Model& model) : m_path(path), m_model(model) {
+    GltfReader(const std::string& path, const std::string& base_dir, const tinygltf::Model& model)
+        : m_path(path), m_base_dir(base_dir), m_model(model) {
         m_mesh_of.resize(model.meshes.size());
         for (size_t i = 0; i < model.meshes.size(); ++i) m_mesh_of[i].assign(model.meshes[i].primitives.size(), -1);
         m_material_of.assign(model.materials.size(), -1);
-        m_texture_of.assign(model.textures.size(), -1);
+        m_texture_of.assign(model.textures.size(), kNotRead);
         m_decoded.resize(model.images.size());
         m_rig_node_of.assign(model.nodes.size(), -1);
         m_skin_of.assign(model.skins.size(), -1);
+        for (const auto* list : {&model.extensionsUsed, &model.extensionsRequired})
+            if (std::find(list->begin(), list->end(), "KHR_mesh_quantization") != list->end()) m_quantized = true;
     }
 
     Scene read() {
         m_scene.source = m_path;
         for (const std::string& ext : m_model.extensionsRequired)
-            if (ext != "KHR_lights_punctual" && ext != "KHR_materials_unlit")
+            if (ext != "KHR_lights_punctual" && ext != "KHR_materials_unlit" && ext != "KHR_mesh_quantization")
                 fail("extensionsRequired", "extension " + ext + " is required but toonkit does not support it");
         for (int root : roots()) visit(root, -1, 0);
         for (PendingDeformer& pending : m_pending) add_deformer(pending);
@@ -94,7 +100,7 @@ public:
         // Everything is placed by posing the rig at rest: the one place that
         // turns nodes into world transforms, for stills and shots alike.
         m_scene.rig = m_rig;
-        pose_scene(m_scene, nullptr, 0.0);
+        pose_scene(m_scene, {}, 0.0);
         if (m_scene.cameras.empty()) m_scene.cameras.push_back(m_scene.framing_camera());
         if (m_scene.lights.empty()) m_scene.lights.push_back(m_scene.default_light());
         return std::move(m_scene);
@@ -253,7 +259,6 @@ private:
         const std::string where = place + " (accessors[" + std::to_string(index) + "])";
         if (index < 0 || size_t(index) >= m_model.accessors.size()) fail(place, "accessor " + std::to_string(index) + " out of range");
         const tinygltf::Accessor& accessor = m_model.accessors[index];
-        if (accessor.sparse.isSparse) fail(where, "sparse accessors are not supported");
         if (accessor.type != type)
             fail(where, "type " + type_name(accessor.type) + ", expected " + type_name(type));
         if (std::find(component_types.begin(), component_types.end(), accessor.componentType) == component_types.end()) {
@@ -268,15 +273,47 @@ private:
         out.normalized = accessor.normalized;
         const size_t element_size = size_t(tinygltf::GetComponentSizeInBytes(accessor.componentType)) *
                                     size_t(tinygltf::GetNumComponentsInType(accessor.type));
-        // glTF reads an accessor without a view as zeros, to be filled by
-        // sparse values or an extension (Draco) that toonkit does not read:
-        // all its elements would be zero, and its count costs no bytes of the
-        // file, so a tiny file could ask for any number of them.
-        if (accessor.bufferView < 0)
-            fail(where, "no bufferView (an accessor of zeros; sparse accessors and compressed meshes are not supported)");
-        if (size_t(accessor.bufferView) >= m_model.bufferViews.size())
-            fail(where, "bufferView " + std::to_string(accessor.bufferView) + " out of range");
-        const tinygltf::BufferView& view = m_model.bufferViews[accessor.bufferView];
+        if (accessor.bufferView < 0) {
+            // An accessor without a view is zeros (glTF 2.0, 3.6.2.3), to be
+            // filled by sparse values. Its count costs no bytes of the file,
+            // so a tiny file could ask for any number of them: bounded here.
+            if (out.count > kMostZeroElementBytes / element_size)
+                fail(where, std::to_string(out.count) + " elements without a bufferView (zeros) is more than toonkit "
+                            "makes (" + std::to_string(kMostZeroElementBytes >> 20) + " MB)");
+            out.stride = element_size;
+            return dense_copy(out, accessor, nullptr, where);
+        }
+        const unsigned char* base = view_bytes(accessor.bufferView, accessor.byteOffset, element_size,
+                                               out.count, where, out.stride);
+        if (!accessor.sparse.isSparse) {
+            out.data = base;
+            return out;
+        }
+        return dense_copy(out, accessor, base, where);
+    }
+
+    static constexpr size_t kMostZeroElementBytes = size_t(256) << 20;
+
+    // The component types of vertex attributes: glTF 2.0's, and with
+    // KHR_mesh_quantization (what gltfpack and web pipelines write) also
+    // integers, normalized or not, for positions and texture coordinates
+    // and normalized signed ones for normals.
+    static constexpr std::initializer_list<int> kFloatType = {TINYGLTF_COMPONENT_TYPE_FLOAT};
+    static constexpr std::initializer_list<int> kTexcoordTypes = {
+        TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT};
+    static constexpr std::initializer_list<int> kQuantizedTypes = {
+        TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_COMPONENT_TYPE_BYTE, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE,
+        TINYGLTF_COMPONENT_TYPE_SHORT, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT};
+    static constexpr std::initializer_list<int> kQuantizedNormalTypes = {
+        TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_COMPONENT_TYPE_BYTE, TINYGLTF_COMPONENT_TYPE_SHORT};
+
+    // The bytes of `count` elements of `element_size` at `offset` in a buffer
+    // view, checked to lie inside it; sets the view's stride.
+    const unsigned char* view_bytes(int view_index, size_t offset, size_t element_size, size_t count,
+                                    const std::string& where, size_t& stride) const {
+        if (view_index < 0 || size_t(view_index) >= m_model.bufferViews.size())
+            fail(where, "bufferView " + std::to_string(view_index) + " out of range");
+        const tinygltf::BufferView& view = m_model.bufferViews[view_index];
         if (view.buffer < 0 || size_t(view.buffer) >= m_model.buffers.size())
             fail(where, "buffer " + std::to_string(view.buffer) + " out of range");
         const tinygltf::Buffer& buffer = m_model.buffers[view.buffer];
@@ -284,32 +321,76 @@ private:
         // file: every bound is checked by subtraction and division, never by
         // a sum or product that could wrap around.
         if (view.byteOffset > buffer.data.size() || view.byteLength > buffer.data.size() - view.byteOffset)
-            fail(where, "bufferViews[" + std::to_string(accessor.bufferView) + "] (offset " +
+            fail(where, "bufferViews[" + std::to_string(view_index) + "] (offset " +
                             std::to_string(view.byteOffset) + ", " + std::to_string(view.byteLength) +
                             " bytes) ends past the end of its buffer (" + std::to_string(buffer.data.size()) + " bytes)");
-        out.stride = view.byteStride != 0 ? view.byteStride : element_size;
-        if (out.stride < element_size)
-            fail(where, "byteStride " + std::to_string(out.stride) + " is smaller than an element (" +
+        stride = view.byteStride != 0 ? view.byteStride : element_size;
+        if (stride < element_size)
+            fail(where, "byteStride " + std::to_string(stride) + " is smaller than an element (" +
                             std::to_string(element_size) + " bytes)");
-        if (out.count > 0) {
-            const bool fits = accessor.byteOffset <= view.byteLength &&
-                              element_size <= view.byteLength - accessor.byteOffset &&
-                              out.count - 1 <= (view.byteLength - accessor.byteOffset - element_size) / out.stride;
+        if (count > 0) {
+            const bool fits = offset <= view.byteLength && element_size <= view.byteLength - offset &&
+                              count - 1 <= (view.byteLength - offset - element_size) / stride;
             if (!fits) {
                 // The bytes needed, saturated rather than wrapped.
                 const size_t most = std::numeric_limits<size_t>::max();
-                const size_t span = out.count - 1 > (most - element_size) / out.stride
-                                        ? most
-                                        : out.stride * (out.count - 1) + element_size;
-                const size_t end = span > most - accessor.byteOffset ? most : accessor.byteOffset + span;
-                fail(where, std::to_string(out.count) + " elements need " +
-                                (end == most ? "over 2^64" : std::to_string(end)) +
-                                " bytes but bufferViews[" + std::to_string(accessor.bufferView) + "] has " +
-                                std::to_string(view.byteLength));
+                const size_t span = count - 1 > (most - element_size) / stride ? most : stride * (count - 1) + element_size;
+                const size_t end = span > most - offset ? most : offset + span;
+                fail(where, std::to_string(count) + " elements need " +
+                                (end == most ? "over 2^64" : std::to_string(end)) + " bytes but bufferViews[" +
+                                std::to_string(view_index) + "] has " + std::to_string(view.byteLength));
             }
         }
-        out.data = buffer.data.data() + view.byteOffset + accessor.byteOffset;
-        return out;
+        return buffer.data.data() + view.byteOffset + offset;
+    }
+
+    // A tightly packed copy of an accessor's elements (zeros where `base` is
+    // null) with its sparse substitutions applied (glTF 2.0, 3.6.2.3); kept
+    // for as long as the reader.
+    Elements dense_copy(Elements e, const tinygltf::Accessor& accessor, const unsigned char* base,
+                        const std::string& where) const {
+        const size_t element_size = size_t(tinygltf::GetComponentSizeInBytes(accessor.componentType)) *
+                                    size_t(tinygltf::GetNumComponentsInType(accessor.type));
+        std::vector<unsigned char>& bytes = m_dense.emplace_back(e.count * element_size, 0);
+        if (base)
+            for (size_t i = 0; i < e.count; ++i) std::memcpy(bytes.data() + i * element_size, base + i * e.stride, element_size);
+        if (accessor.sparse.isSparse) {
+            const auto& sparse = accessor.sparse;
+            const std::string sparse_place = where + ".sparse";
+            if (sparse.count < 0 || size_t(sparse.count) > e.count)
+                fail(sparse_place, "count " + std::to_string(sparse.count) + " is more than the accessor's " +
+                                       std::to_string(e.count) + " elements");
+            const int index_type = sparse.indices.componentType;
+            if (index_type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE && index_type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
+                index_type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT)
+                fail(sparse_place + ".indices", "componentType " + component_type_name(index_type) +
+                                                    " is not an unsigned integer type");
+            const size_t index_size = size_t(tinygltf::GetComponentSizeInBytes(index_type));
+            size_t index_stride = 0, value_stride = 0;
+            const unsigned char* indices = view_bytes(sparse.indices.bufferView, size_t(sparse.indices.byteOffset),
+                                                      index_size, size_t(sparse.count), sparse_place + ".indices",
+                                                      index_stride);
+            const unsigned char* values = view_bytes(sparse.values.bufferView, size_t(sparse.values.byteOffset),
+                                                     element_size, size_t(sparse.count), sparse_place + ".values",
+                                                     value_stride);
+            // Sparse data is tightly packed whatever the views' strides say.
+            size_t previous = 0;
+            for (size_t k = 0; k < size_t(sparse.count); ++k) {
+                uint32_t i = 0;
+                if (index_size == 1) i = indices[k];
+                else if (index_size == 2) { uint16_t v; std::memcpy(&v, indices + 2 * k, 2); i = v; }
+                else std::memcpy(&i, indices + 4 * k, 4);
+                if (i >= e.count || (k > 0 && i <= previous))
+                    fail(sparse_place + ".indices", "index " + std::to_string(i) + " at " + std::to_string(k) +
+                                                        (i >= e.count ? " is out of range (" + std::to_string(e.count) + " elements)"
+                                                                      : " does not increase"));
+                previous = i;
+                std::memcpy(bytes.data() + size_t(i) * element_size, values + k * element_size, element_size);
+            }
+        }
+        e.data = bytes.data();
+        e.stride = element_size;
+        return e;
     }
 
     // Component `c` of element `i` as a float (normalized integers mapped to [0, 1]).
@@ -341,13 +422,14 @@ private:
         return 0.0f;
     }
 
-    // Every element of a float VEC3 accessor (POSITION, NORMAL), appended to
-    // `out`: one 12-byte copy each, with no per-component type switch (that
-    // switch was most of a 201k-vertex mesh's load).
+    // Every element of a VEC3 accessor (POSITION, NORMAL), appended to
+    // `out`. Floats by one 12-byte copy each, with no per-component type
+    // switch (that switch would be most of a large mesh's load); quantized
+    // ones (KHR_mesh_quantization) through component().
     static void append_vec3s(const Elements& e, MeshVector<Vec3>& out) {
         reserve_prefaulted(out, out.size() + e.count);
-        if (!e.data) {
-            out.resize(out.size() + e.count, Vec3(0.0f));  // no bufferView: zeros, as the spec says
+        if (e.component_type != TINYGLTF_COMPONENT_TYPE_FLOAT) {
+            for (size_t i = 0; i < e.count; ++i) out.emplace_back(component(e, i, 0), component(e, i, 1), component(e, i, 2));
             return;
         }
         for (size_t i = 0; i < e.count; ++i) {
@@ -397,14 +479,14 @@ private:
         const int position_accessor = attribute("POSITION");
         if (position_accessor < 0) fail(place, "no POSITION attribute");
         const Elements positions = elements(position_accessor, place + ".attributes.POSITION", TINYGLTF_TYPE_VEC3,
-                                            {TINYGLTF_COMPONENT_TYPE_FLOAT});
+                                            m_quantized ? kQuantizedTypes : kFloatType);
         const size_t n = positions.count;
         // Sized once: growing by doubling copies a 201k-vertex mesh's arrays
         // several times and faults in their pages again at each copy.
         append_vec3s(positions, mesh.positions);
         if (const int normal_accessor = attribute("NORMAL"); normal_accessor >= 0) {
             const Elements normals = elements(normal_accessor, place + ".attributes.NORMAL", TINYGLTF_TYPE_VEC3,
-                                              {TINYGLTF_COMPONENT_TYPE_FLOAT});
+                                              m_quantized ? kQuantizedNormalTypes : kFloatType);
             if (normals.count != n)
                 fail(place + ".attributes.NORMAL", std::to_string(normals.count) + " normals for " +
                                                       std::to_string(n) + " positions");
@@ -417,8 +499,7 @@ private:
         const std::string uv_name = "TEXCOORD_" + std::to_string(uv_set);
         if (const int uv_accessor = attribute(uv_name); uv_accessor >= 0) {
             const Elements uvs = elements(uv_accessor, place + ".attributes." + uv_name, TINYGLTF_TYPE_VEC2,
-                                          {TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE,
-                                           TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT});
+                                          m_quantized ? kQuantizedTypes : kTexcoordTypes);
             if (uvs.count != n)
                 fail(place + ".attributes." + uv_name,
                      std::to_string(uvs.count) + " texture coordinates for " + std::to_string(n) + " positions");
@@ -431,10 +512,7 @@ private:
                                               {TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT,
                                                TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT});
             reserve_prefaulted(order, indices.count);
-            if (!indices.data) {  // no bufferView: zeros
-                if (indices.count > 0 && n == 0) fail(place, "index 0 out of range (0 vertices)");
-                order.assign(indices.count, 0);
-            } else if (indices.component_type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE)
+            if (indices.component_type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE)
                 append_indices<uint8_t>(indices, n, place, order);
             else if (indices.component_type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT)
                 append_indices<uint16_t>(indices, n, place, order);
@@ -524,9 +602,7 @@ private:
         d.mesh = pending.scene_mesh;
         d.instance = pending.instance;
         d.node = pending.node;
-        d.normals_from_file = primitive.attributes.count("NORMAL") != 0;
         d.rest_positions.assign(mesh.positions.begin(), mesh.positions.end());
-        d.rest_normals.assign(mesh.normals.begin(), mesh.normals.end());
         const auto vec3s = [&](int accessor, const std::string& where) {
             const std::vector<double> v = doubles(accessor, where, TINYGLTF_TYPE_VEC3, 3, {TINYGLTF_COMPONENT_TYPE_FLOAT});
             if (v.size() != 3 * n)
@@ -538,11 +614,11 @@ private:
         for (size_t t = 0; t < primitive.targets.size(); ++t) {
             const std::string where = place + ".targets[" + std::to_string(t) + "]";
             const auto& target = primitive.targets[t];
-            const auto position = target.find("POSITION"), normal = target.find("NORMAL");
+            // NORMAL displacements are not read: posing works the normals
+            // out from the posed triangles (MeshDeformer).
+            const auto position = target.find("POSITION");
             d.target_positions.push_back(position != target.end() ? vec3s(position->second, where + ".POSITION")
                                                                   : std::vector<Vec3>(n, Vec3(0.0f)));
-            d.target_normals.push_back(normal != target.end() ? vec3s(normal->second, where + ".NORMAL")
-                                                              : std::vector<Vec3>());
         }
         if (pending.skin >= 0) {
             d.skin = skin_for(pending.skin);
@@ -707,7 +783,7 @@ private:
         if (size_t(index) >= m_model.textures.size())
             fail(place, "texture " + std::to_string(index) + " out of range (" +
                             std::to_string(m_model.textures.size()) + " textures)");
-        if (m_texture_of[index] >= 0) return m_texture_of[index];
+        if (m_texture_of[index] != kNotRead) return m_texture_of[index];
         const tinygltf::Texture& source = m_model.textures[index];
         const std::string texture_place = "textures[" + std::to_string(index) + "]";
         if (source.source < 0 || size_t(source.source) >= m_model.images.size())
@@ -717,7 +793,9 @@ private:
         texture.name = !image.uri.empty() ? image.uri : "<gltf image " + std::to_string(source.source) + ">";
         texture.width = image.width;
         texture.height = image.height;
-        texture.rgba = decoded(source.source);
+        const std::vector<float>* rgba = decoded(source.source);
+        if (!rgba) return m_texture_of[index] = -1;  // drawn without it: decoded() said so
+        texture.rgba = *rgba;
         if (source.sampler >= 0) {
             if (size_t(source.sampler) >= m_model.samplers.size())
                 fail(texture_place, "sampler " + std::to_string(source.sampler) + " out of range");
@@ -732,19 +810,33 @@ private:
         return m_texture_of[index];
     }
 
-    // The image as linear RGBA floats. Base colour textures are sRGB-encoded
-    // (glTF 2.0, 3.9.2); alpha is linear.
-    const std::vector<float>& decoded(int index) {
+    // The image as linear RGBA floats, or null when it is missing or cannot
+    // be decoded: the scene is drawn without it, with a warning naming it
+    // (a shot should not stop for one lost texture). Base colour textures
+    // are sRGB-encoded (glTF 2.0, 3.9.2); alpha is linear.
+    const std::vector<float>* decoded(int index) {
         std::optional<std::vector<float>>& cached = m_decoded[index];
-        if (cached) return *cached;
+        if (cached) return &*cached;
+        if (m_undecodable.count(index)) return nullptr;
         const tinygltf::Image& image = m_model.images[index];
         const std::string place = "images[" + std::to_string(index) + "]";
         const size_t pixels = size_t(std::max(image.width, 0)) * size_t(std::max(image.height, 0));
         const int channels = image.component, bytes = image.bits / 8;
         if (pixels == 0 || channels < 1 || channels > 4 || (bytes != 1 && bytes != 2) ||
-            image.image.size() < pixels * size_t(channels) * size_t(bytes))
-            fail(place, "no decodable pixel data (" + std::to_string(image.width) + "x" + std::to_string(image.height) +
-                            ", " + std::to_string(channels) + " channels of " + std::to_string(image.bits) + " bits)");
+            image.image.size() < pixels * size_t(channels) * size_t(bytes)) {
+            std::string why;
+            const bool external = !image.uri.empty() && image.uri.rfind("data:", 0) != 0;
+            const std::filesystem::path file = std::filesystem::path(m_base_dir) / image.uri;
+            if (external && !std::filesystem::exists(file))
+                why = "'" + image.uri + "' not found (looked for " + file.string() + ")";
+            else if (external)
+                why = "'" + image.uri + "' could not be decoded";
+            else
+                why = "the embedded image could not be decoded";
+            m_scene.warnings.push_back(located(m_path, place, why + "; rendering without it"));
+            m_undecodable.insert(index);
+            return nullptr;
+        }
         std::array<float, 256> srgb8;
         for (int v = 0; v < 256; ++v) srgb8[v] = srgb_to_linear(float(v) / 255.0f);
         auto value = [&](size_t i, int c, bool colour) {
@@ -768,10 +860,13 @@ private:
             }
         }
         cached = std::move(rgba);
-        return *cached;
+        return &*cached;
     }
 
+    static constexpr int kNotRead = -2;  // m_texture_of: not looked at yet (-1: drawn without)
+
     const std::string& m_path;
+    const std::string m_base_dir;
     const tinygltf::Model& m_model;
     Scene m_scene;
     std::vector<std::vector<int>> m_mesh_of;  // [mesh][primitive] -> Scene::meshes index
@@ -782,6 +877,9 @@ private:
     std::vector<int> m_rig_node_of;  // glTF node -> SceneRig::nodes index, -1 when not in the scene
     std::vector<int> m_skin_of;      // glTF skin -> SceneRig::skins index
     std::vector<PendingDeformer> m_pending;
+    mutable std::deque<std::vector<unsigned char>> m_dense;  // dense_copy's copies
+    bool m_quantized = false;  // KHR_mesh_quantization is used
+    std::set<int> m_undecodable;  // images drawn without
 };
 
 // tinygltf's messages may span lines; a toonkit error is one line.
@@ -789,6 +887,28 @@ std::string one_line(std::string text) {
     while (!text.empty() && (text.back() == '\n' || text.back() == ' ')) text.pop_back();
     for (size_t at = text.find('\n'); at != std::string::npos; at = text.find('\n', at)) text.replace(at, 1, "; ");
     return text;
+}
+
+// The glTF JSON with every buffer that has no uri and that no buffer view
+// reads given an empty data URI; empty when there is none (or the JSON does
+// not parse: tinygltf's own error stands then).
+std::string with_unread_buffers_emptied(const std::string& json_text) {
+    nlohmann::json j = nlohmann::json::parse(json_text, nullptr, false);
+    if (j.is_discarded() || !j.contains("buffers") || !j["buffers"].is_array()) return {};
+    std::set<int64_t> read;
+    if (j.contains("bufferViews") && j["bufferViews"].is_array())
+        for (const auto& view : j["bufferViews"])
+            if (view.is_object() && view.contains("buffer") && view["buffer"].is_number_integer())
+                read.insert(view["buffer"].get<int64_t>());
+    bool changed = false;
+    for (size_t i = 0; i < j["buffers"].size(); ++i) {
+        nlohmann::json& buffer = j["buffers"][i];
+        if (!buffer.is_object() || buffer.contains("uri") || read.count(int64_t(i))) continue;
+        buffer["uri"] = "data:application/octet-stream;base64,";
+        buffer["byteLength"] = 0;
+        changed = true;
+    }
+    return changed ? j.dump() : std::string();
 }
 
 }  // namespace
@@ -814,8 +934,22 @@ Scene load_gltf(const std::string& path) {
     const bool ok = binary ? loader.LoadBinaryFromMemory(&model, &error, &warning, data, unsigned(bytes.size()), base_dir)
                            : loader.LoadASCIIFromString(&model, &error, &warning, bytes.data(),
                                                         unsigned(bytes.size()), base_dir);
+    if (!ok && !binary && error.find("'uri' is missing") != std::string::npos) {
+        // glTF 2.0 lets a buffer have no uri where no view reads it (an
+        // exporter's leftover); tinygltf refuses every such buffer in a
+        // .gltf file, so those are given an empty data URI and read again.
+        const std::string patched = with_unread_buffers_emptied(bytes);
+        if (!patched.empty()) {
+            error.clear();
+            warning.clear();
+            model = tinygltf::Model();
+            const bool again = loader.LoadASCIIFromString(&model, &error, &warning, patched.data(),
+                                                          unsigned(patched.size()), base_dir);
+            if (again) return GltfReader(path, base_dir, model).read();
+        }
+    }
     if (!ok) throw Error(located(path, "", one_line(error.empty() ? "not a valid glTF file" : error)));
-    return GltfReader(path, model).read();
+    return GltfReader(path, base_dir, model).read();
 }
 
 }  // namespace toonkit

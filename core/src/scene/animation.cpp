@@ -6,7 +6,6 @@
 #include "toonkit/scene.h"
 
 #include <glm/gtc/matrix_transform.hpp>
-#include <glm/gtc/matrix_inverse.hpp>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
@@ -103,7 +102,6 @@ void deform(const MeshDeformer& d, const NodePose& driver, const SceneRig& rig, 
     // Joint matrices: world(joint) * inverse bind. The skinned node's own
     // transform does not apply (glTF 2.0, 3.7.3.3): the joints place the mesh.
     std::vector<DMat4> joint_matrix;
-    std::vector<glm::dmat3> joint_normal;
     if (d.skin >= 0) {
         const Skin& skin = rig.skins[size_t(d.skin)];
         joint_matrix.resize(skin.joints.size());
@@ -116,12 +114,8 @@ void deform(const MeshDeformer& d, const NodePose& driver, const SceneRig& rig, 
     tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 4096), [&](const tbb::blocked_range<size_t>& r) {
         for (size_t v = r.begin(); v != r.end(); ++v) {
             DVec3 p(d.rest_positions[v]);
-            DVec3 nrm(d.rest_normals.empty() ? Vec3(0.0f) : d.rest_normals[v]);
-            for (size_t k = 0; k < targets; ++k) {
-                if (w[k] == 0.0) continue;
-                p += w[k] * DVec3(d.target_positions[k][v]);
-                if (!d.target_normals[k].empty()) nrm += w[k] * DVec3(d.target_normals[k][v]);
-            }
+            for (size_t k = 0; k < targets; ++k)
+                if (w[k] != 0.0) p += w[k] * DVec3(d.target_positions[k][v]);
             if (d.skin >= 0) {
                 DMat4 m(0.0);
                 double total = 0.0;
@@ -133,19 +127,12 @@ void deform(const MeshDeformer& d, const NodePose& driver, const SceneRig& rig, 
                 }
                 // Weights that do not sum to one (rounding in the file) are
                 // taken relative to their sum; a vertex with none stays put.
-                if (total > 0.0) {
-                    m /= total;
-                    p = DVec3(m * glm::dvec4(p, 1.0));
-                    // Normals are covectors: the inverse transpose.
-                    nrm = glm::inverseTranspose(glm::dmat3(m)) * nrm;
-                }
+                if (total > 0.0) p = DVec3((m / total) * glm::dvec4(p, 1.0));
             }
             mesh.positions[v] = Vec3(p);
-            const double length = glm::length(nrm);
-            if (!d.rest_normals.empty() && length > 0.0) mesh.normals[v] = Vec3(nrm / length);
         }
     });
-    if (!d.normals_from_file) mesh.normals = angle_weighted_normals(mesh.positions, mesh.indices);
+    mesh.normals = angle_weighted_normals(mesh.positions, mesh.indices);
 }
 
 }  // namespace
@@ -187,6 +174,14 @@ void AnimationChannel::sample(double seconds, double* out) const {
     }
 }
 
+std::vector<const Animation*> shot_animations(const Scene& scene, const std::string& which) {
+    if (!which.empty()) return {&find_animation(scene, which)};
+    std::vector<const Animation*> all;
+    if (scene.rig)
+        for (const Animation& a : scene.rig->animations) all.push_back(&a);
+    return all;
+}
+
 const Animation& find_animation(const Scene& scene, const std::string& which) {
     const std::vector<Animation> none;
     const std::vector<Animation>& animations = scene.rig ? scene.rig->animations : none;
@@ -204,7 +199,7 @@ const Animation& find_animation(const Scene& scene, const std::string& which) {
                                                      ")"));
 }
 
-void pose_scene(Scene& scene, const Animation* animation, double seconds) {
+void pose_scene(Scene& scene, const std::vector<const Animation*>& animations, double seconds) {
     if (!scene.rig) return;
     const SceneRig& rig = *scene.rig;
     std::vector<NodePose> poses(rig.nodes.size());
@@ -215,7 +210,7 @@ void pose_scene(Scene& scene, const Animation* animation, double seconds) {
         poses[i].scale = node.scale;
         poses[i].weights = node.weights;
     }
-    if (animation) {
+    for (const Animation* animation : animations) {
         double v[4];
         for (const AnimationChannel& channel : animation->channels) {
             NodePose& pose = poses[channel.node];

@@ -6,6 +6,7 @@
 #include "toonkit/loaders.h"
 #include "toonkit/scene.h"
 
+#include "tests/cpp/support/gltf_builder.h"
 #include "tests/cpp/support/test_util.h"
 
 #include <glm/gtc/constants.hpp>
@@ -20,105 +21,9 @@
 
 using namespace toonkit;
 using toonkit::testing::error_of;
+using toonkit::testing::GltfBuilder;
 
 namespace {
-
-// A glTF file under construction: accessors are appended to one buffer,
-// written as a data URI.
-class GltfBuilder {
-public:
-    GltfBuilder() {
-        j["asset"] = {{"version", "2.0"}};
-        j["scenes"] = {{{"nodes", nlohmann::json::array()}}};
-        j["scene"] = 0;
-    }
-
-    int accessor(const std::vector<float>& values, const std::string& type, int count) {
-        return add(values.data(), values.size() * 4, 5126, type, count);
-    }
-    int accessor_u16(const std::vector<uint16_t>& values, const std::string& type, int count) {
-        return add(values.data(), values.size() * 2, 5123, type, count);
-    }
-    int node(const nlohmann::json& n, bool root = true) {
-        j["nodes"].push_back(n);
-        const int index = int(j["nodes"].size()) - 1;
-        if (root) j["scenes"][0]["nodes"].push_back(index);
-        return index;
-    }
-    // One triangle at the origin, in the XY plane, facing +Z; `extra` adds
-    // to the primitive, `attributes` to its attributes.
-    int triangle_mesh(const nlohmann::json& extra = nlohmann::json::object(),
-                      const nlohmann::json& attributes = nlohmann::json::object()) {
-        const int p = accessor({0, 0, 0, 1, 0, 0, 0, 1, 0}, "VEC3", 3);
-        const int n = accessor({0, 0, 1, 0, 0, 1, 0, 0, 1}, "VEC3", 3);
-        nlohmann::json primitive = {{"attributes", {{"POSITION", p}, {"NORMAL", n}}}};
-        primitive["attributes"].update(attributes);
-        primitive.update(extra);
-        j["meshes"].push_back({{"primitives", {primitive}}});
-        return int(j["meshes"].size()) - 1;
-    }
-    void animation(const std::string& name, const std::vector<nlohmann::json>& channels) {
-        nlohmann::json a = {{"name", name}, {"channels", nlohmann::json::array()}, {"samplers", nlohmann::json::array()}};
-        for (const auto& c : channels) {
-            a["samplers"].push_back(c["sampler"]);
-            a["channels"].push_back(
-                {{"sampler", int(a["samplers"].size()) - 1}, {"target", {{"node", c["node"]}, {"path", c["path"]}}}});
-        }
-        j["animations"].push_back(a);
-    }
-    nlohmann::json channel(int node, const std::string& path, const std::vector<float>& times,
-                           const std::vector<float>& values, const std::string& type,
-                           const std::string& interpolation = "LINEAR") {
-        const int components = type == "VEC4" ? 4 : type == "VEC3" ? 3 : 1;
-        const int in = accessor(times, "SCALAR", int(times.size()));
-        const int out = accessor(values, type, int(values.size()) / components);
-        return {{"node", node}, {"path", path}, {"sampler", {{"input", in}, {"output", out}, {"interpolation", interpolation}}}};
-    }
-
-    std::string write(const std::string& name) {
-        static const char* digits = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-        std::string b64;
-        for (size_t i = 0; i < m_bytes.size(); i += 3) {
-            const uint32_t v = uint32_t(m_bytes[i]) << 16 | (i + 1 < m_bytes.size() ? uint32_t(m_bytes[i + 1]) << 8 : 0) |
-                               (i + 2 < m_bytes.size() ? uint32_t(m_bytes[i + 2]) : 0);
-            b64 += digits[v >> 18 & 63];
-            b64 += digits[v >> 12 & 63];
-            b64 += i + 1 < m_bytes.size() ? digits[v >> 6 & 63] : '=';
-            b64 += i + 2 < m_bytes.size() ? digits[v & 63] : '=';
-        }
-        j["buffers"] = {{{"byteLength", m_bytes.size()}, {"uri", "data:application/octet-stream;base64," + b64}}};
-        const auto dir = std::filesystem::temp_directory_path() / "toonkit_test_animation";
-        std::filesystem::create_directories(dir);
-        const std::string path = (dir / name).string();
-        std::ofstream(path) << j.dump();
-        return path;
-    }
-
-    nlohmann::json j;
-
-private:
-    int add(const void* data, size_t bytes, int component_type, const std::string& type, int count) {
-        while (m_bytes.size() % 4) m_bytes.push_back(0);
-        const size_t offset = m_bytes.size();
-        m_bytes.resize(offset + bytes);
-        std::memcpy(m_bytes.data() + offset, data, bytes);
-        j["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", offset}, {"byteLength", bytes}});
-        j["accessors"].push_back({{"bufferView", int(j["bufferViews"].size()) - 1},
-                                  {"componentType", component_type},
-                                  {"type", type},
-                                  {"count", count}});
-        if (type == "VEC3" && component_type == 5126 && count > 0) {
-            std::vector<float> v(size_t(count) * 3);
-            std::memcpy(v.data(), data, v.size() * 4);
-            std::vector<float> lo(3, INFINITY), hi(3, -INFINITY);
-            for (size_t i = 0; i < v.size(); ++i) lo[i % 3] = std::min(lo[i % 3], v[i]), hi[i % 3] = std::max(hi[i % 3], v[i]);
-            j["accessors"].back()["min"] = lo;
-            j["accessors"].back()["max"] = hi;
-        }
-        return int(j["accessors"].size()) - 1;
-    }
-    std::vector<unsigned char> m_bytes;
-};
 
 constexpr float kTol = 1e-5f;
 
@@ -134,7 +39,7 @@ Vec3 origin_of(const Instance& instance) { return Vec3(instance.object_to_world[
 
 Scene posed(const Scene& rest, const std::string& which, double seconds) {
     Scene s = rest;
-    pose_scene(s, &find_animation(s, which), seconds);
+    pose_scene(s, {&find_animation(s, which)}, seconds);
     return s;
 }
 
@@ -268,7 +173,26 @@ TEST(Animation, test07_linear_blend_skinning_moves_vertices_and_normals_by_their
     EXPECT_VEC3_NEAR(m.positions[0], Vec3(0, 0, 0));
     EXPECT_VEC3_NEAR(m.positions[1], Vec3(0, 1, 0));
     EXPECT_VEC3_NEAR(m.positions[2], Vec3(-0.5f, 0.5f, 0));
-    EXPECT_VEC3_NEAR(m.normals[1], Vec3(0, 0, 1));  // +Z turns about +Z into itself
+    EXPECT_VEC3_NEAR(m.normals[1], Vec3(0, 0, 1));  // from the posed triangle, still in the XY plane
+}
+
+TEST(Animation, test11_a_shot_plays_every_animation_together_unless_one_is_named) {
+    GltfBuilder g;
+    const int a = g.node({{"name", "A"}, {"mesh", g.triangle_mesh()}});
+    const int b = g.node({{"name", "B"}, {"mesh", g.triangle_mesh()}});
+    // Blender writes one animation per action: here one moves A, one moves B.
+    g.animation("ActionA", {g.channel(a, "translation", {0.0f, 1.0f}, {0, 0, 0, 2, 0, 0}, "VEC3")});
+    g.animation("ActionB", {g.channel(b, "translation", {0.0f, 1.0f}, {0, 0, 0, 0, 4, 0}, "VEC3")});
+    const Scene rest = load_gltf(g.write("two_actions.gltf"));
+    Scene s = rest;
+    pose_scene(s, shot_animations(s, ""), 0.5);
+    EXPECT_VEC3_NEAR(origin_of(s.instances[0]), Vec3(1, 0, 0));
+    EXPECT_VEC3_NEAR(origin_of(s.instances[1]), Vec3(0, 2, 0));
+    Scene only_b = rest;
+    pose_scene(only_b, shot_animations(only_b, "ActionB"), 0.5);
+    EXPECT_VEC3_NEAR(origin_of(only_b.instances[0]), Vec3(0, 0, 0));
+    EXPECT_VEC3_NEAR(origin_of(only_b.instances[1]), Vec3(0, 2, 0));
+    EXPECT_TRUE(shot_animations(make_teapot_scene(4), "").empty());
 }
 
 TEST(Animation, test08_broken_animations_name_the_animation_and_the_channel) {
@@ -353,7 +277,7 @@ TEST(Animation, test10_a_single_key_and_the_rest_pose_are_exact) {
     for (double t : {0.0, 0.5, 3.0}) EXPECT_EQ(origin_of(posed(rest, "Hold", t).instances[0]), Vec3(7, 8, 9));
     // Posing at rest again gives back the loaded scene exactly.
     Scene again = posed(rest, "Hold", 0.5);
-    pose_scene(again, nullptr, 0.0);
+    pose_scene(again, {}, 0.0);
     EXPECT_EQ(again.instances[0].object_to_world, rest.instances[0].object_to_world);
     EXPECT_EQ(frame_seconds(12, 24), 0.5);
 }
