@@ -38,6 +38,8 @@
 #include "toonkit/error.h"
 #include "toonkit/raster.h"
 
+#include "composite/box_filter.h"
+
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
@@ -417,13 +419,10 @@ ImageRGBA downsample(const ImageRGBA& big, int factor) {
     tbb::parallel_for(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& rows) {
         for (int y = rows.begin(); y < rows.end(); ++y) {
             for (int x = 0; x < w; ++x) {
-                float sum[4] = {0, 0, 0, 0};
-                for (int j = 0; j < factor; ++j)
-                    for (int i = 0; i < factor; ++i) {
-                        const float* p = big.pixel(x * factor + i, y * factor + j);
-                        for (int c = 0; c < 3; ++c) sum[c] += p[c] * p[3];
-                        sum[3] += p[3];
-                    }
+                const Vec4 sum = box_sum<Vec4>(x, y, factor, [&](int sx, int sy) {
+                    const float* p = big.pixel(sx, sy);
+                    return Vec4(p[0] * p[3], p[1] * p[3], p[2] * p[3], p[3]);
+                });
                 float* o = out.pixel(x, y);
                 for (int c = 0; c < 3; ++c) o[c] = sum[3] > 0.0f ? sum[c] / sum[3] : 0.0f;
                 o[3] = sum[3] * inv;

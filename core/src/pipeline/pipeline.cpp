@@ -13,6 +13,7 @@
 #include "toonkit/raster.h"
 #include "toonkit/registry.h"
 
+#include "composite/box_filter.h"
 #include "memory/pixel_pool.h"
 
 #include <tbb/parallel_for.h>
@@ -212,20 +213,6 @@ std::vector<std::string> sorted_groups(const ChannelSet& s) {
     return out;
 }
 
-Plane downsample_plane(const Plane& big, int factor) {
-    if (factor == 1) return big;
-    Plane out(big.width() / factor, big.height() / factor);
-    const float norm = 1.0f / float(factor * factor);
-    for (int y = 0; y < out.height(); ++y)
-        for (int x = 0; x < out.width(); ++x) {
-            float sum = 0.0f;
-            for (int j = 0; j < factor; ++j)
-                for (int i = 0; i < factor; ++i) sum += big.at(x * factor + i, y * factor + j);
-            out.at(x, y) = sum * norm;
-        }
-    return out;
-}
-
 // A plugin may refuse values its parameter table allows (a ramp texture
 // that cannot be read, a size the schema cannot express): its message then
 // names the style file and the JSON path, like the parser's.
@@ -407,7 +394,7 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
     if (options.aovs) {
         frame.aovs = options.ssaa > 1 ? resolve_gbuffer(gbuffer, options.ssaa) : std::move(gbuffer);
         for (size_t i = 0; i < masks.size(); ++i)
-            frame.aovs.planes()[mask_names[i]] = downsample_plane(masks[i], options.ssaa);
+            frame.aovs.planes()[mask_names[i]] = box_downsample(masks[i], options.ssaa);
     } else {
         stats.skips.push_back({"resolve", "no AOV output asked for"});
     }

@@ -6,6 +6,8 @@
 
 #include "toonkit/error.h"
 
+#include "composite/box_filter.h"
+
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -80,8 +82,8 @@ GBuffer resolve_gbuffer(const GBuffer& big, int factor) {
                 }
                 for (auto [src, dst] : scalar[int(Rule::Coverage)]) dst->at(x, y) = float(a_sum / samples);
                 for (auto [src, dst] : scalar[int(Rule::Mean)]) {
-                    double sum = 0;
-                    for (int s = 0; s < samples; ++s) sum += sample_at(*src, x, y, s);
+                    const double sum =
+                        box_sum<double>(x, y, factor, [&](int sx, int sy) { return double(src->at(sx, sy)); });
                     dst->at(x, y) = float(sum / samples);
                 }
                 if (n_covered == 0) continue;  // every other channel keeps its background

@@ -5,6 +5,8 @@
 #include "toonkit/raster.h"
 #include "toonkit/svg.h"
 
+#include "composite/box_filter.h"
+
 #include <gtest/gtest.h>
 #include <tbb/task_arena.h>
 
@@ -324,6 +326,49 @@ TEST(Compositor, test08_sparse_masks_widened_by_runs_to_the_bit) {
             const Plane got = line_coverage(in);
             EXPECT_TRUE(same_bits(got.data(), expected.data(), got.size())) << width << " " << antialias;
         }
+}
+
+TEST(Compositor, test09_one_box_filter_for_masks_images_and_resolve) {
+    // Every supersampling box filter sums a block row by row, left to right:
+    // the mask downsample, the image's alpha and resolve_gbuffer's channels
+    // without a rule of their own give the same bits as that sum written out.
+    std::mt19937 rng(9);
+    std::uniform_real_distribution<float> value(0.0f, 1.0f);
+    for (int factor : {2, 3, 4}) {
+        const int w = 5, h = 3;
+        Plane big(w * factor, h * factor);
+        ImageRGBA image(w * factor, h * factor);
+        GBuffer g(w * factor, h * factor);
+        g.add_group("A");
+        g.planes().emplace("custom", Plane(w * factor, h * factor));
+        for (int y = 0; y < h * factor; ++y)
+            for (int x = 0; x < w * factor; ++x) {
+                const float v = value(rng);
+                big.at(x, y) = v;
+                image.pixel(x, y)[3] = v;
+                g.plane("custom").at(x, y) = v;
+            }
+        const Plane mask = box_downsample(big, factor);
+        const ImageRGBA small = downsample(image, factor);
+        const GBuffer resolved = resolve_gbuffer(g, factor);
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                float sum = 0.0f;
+                double wide = 0.0;
+                for (int j = 0; j < factor; ++j)
+                    for (int i = 0; i < factor; ++i) {
+                        sum += big.at(x * factor + i, y * factor + j);
+                        wide += big.at(x * factor + i, y * factor + j);
+                    }
+                const float mean = sum * (1.0f / float(factor * factor));
+                EXPECT_EQ(mask.at(x, y), mean) << factor << " at " << x << "," << y;
+                EXPECT_EQ(small.pixel(x, y)[3], mean) << factor << " at " << x << "," << y;
+                EXPECT_EQ(resolved.plane("custom").at(x, y), float(wide / (factor * factor)))
+                    << factor << " at " << x << "," << y;
+            }
+    }
+    const Plane one(3, 2, 0.5f);
+    EXPECT_EQ(box_downsample(one, 1).at(2, 1), 0.5f);
 }
 
 TEST(Svg, test01_polylines_written_with_style) {
