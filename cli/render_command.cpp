@@ -61,15 +61,7 @@ int run_render(const RenderArgs& args) {
     wo.png_compression = args.png_compression;
     wo.signed_values = frame.signed_fill;
     write_image(args.output, frame.image, wo);
-    if (!args.aovs.empty()) {
-        std::vector<std::pair<std::string, const Plane*>> channels;
-        for (const auto& g : channel_groups())
-            for (const auto& c : channels_of(g))
-                if (frame.aovs.has(c)) channels.push_back({c, &frame.aovs.plane(c)});
-        for (const auto& [name, plane] : frame.aovs.planes())
-            if (name.rfind("edges.", 0) == 0) channels.push_back({name, &plane});
-        write_exr(args.aovs, channels);
-    }
+    if (!args.aovs.empty()) write_exr(args.aovs, aov_channels(frame));
     if (!args.svg.empty()) write_svg(args.svg, frame.lines, args.width, args.height, style.lines);
     frame.stats.add_time("write", std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
 

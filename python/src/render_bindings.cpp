@@ -156,12 +156,7 @@ void bind_frame(py::module_& m) {
         [](const Frame& fr, const std::filesystem::path& path, const py::object& channels) {
             std::vector<std::pair<std::string, const Plane*>> out;
             if (channels.is_none()) {
-                // The command line's order (--aovs): groups in output order, then the edge masks.
-                for (const auto& g : channel_groups())
-                    for (const auto& c : channels_of(g))
-                        if (fr.aovs.has(c)) out.push_back({c, &fr.aovs.plane(c)});
-                for (const auto& [name, plane] : fr.aovs.planes())
-                    if (name.rfind("edges.", 0) == 0) out.push_back({name, &plane});
+                out = aov_channels(fr);  // the command line's (--aovs)
             } else {
                 for (const auto& name : channels.cast<std::vector<std::string>>()) {
                     aov_view(fr, name);  // raises KeyError naming the channels there are

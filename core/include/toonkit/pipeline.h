@@ -16,6 +16,7 @@
 #include "toonkit/style.h"
 
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace toonkit {
@@ -44,6 +45,12 @@ struct Frame {
     // values in [-1, 1]; write it with WriteOptions::signed_values.
     bool signed_fill = false;
 };
+
+// The frame's channels in the order of an AOV file (`toonkit render --aovs`,
+// Frame.write_aovs() in Python): the G-buffer's groups in channel_groups()
+// order, each group's channels in channels_of() order, then the edge masks
+// "edges.<k>_<plugin>" by name. Only the channels the frame holds.
+std::vector<std::pair<std::string, const Plane*>> aov_channels(const Frame& frame);
 
 // Throws toonkit::Error (bad options, unknown camera, a failing plugin named).
 Frame render(const Scene& scene, const Style& style, const RenderOptions& options,

@@ -427,6 +427,16 @@ Camera choose_camera(const Scene& scene, const std::string& name, float aspect) 
     return scene.framing_camera(aspect);
 }
 
+std::vector<std::pair<std::string, const Plane*>> aov_channels(const Frame& frame) {
+    std::vector<std::pair<std::string, const Plane*>> channels;
+    for (const auto& g : channel_groups())
+        for (const auto& c : channels_of(g))
+            if (frame.aovs.has(c)) channels.push_back({c, &frame.aovs.plane(c)});
+    for (const auto& [name, plane] : frame.aovs.planes())
+        if (name.rfind("edges.", 0) == 0) channels.push_back({name, &plane});
+    return channels;
+}
+
 Frame render(const Scene& scene, const Style& style, const RenderOptions& options, Registry& registry) {
     check_options(options);
     scene.check_renderable();

@@ -195,3 +195,19 @@ TEST(Pipeline, test09_buffers_reused_from_an_earlier_frame_give_the_bytes_of_new
         EXPECT_EQ(std::memcmp(reused.aovs.plane(name).data(), plane.data(), plane.size() * sizeof(float)), 0);
     }
 }
+
+TEST(Pipeline, test10_aov_channels_are_the_groups_in_order_then_the_edge_masks) {
+    Style s = style_of(R"({"shader": {"plugin": "flat"},
+                           "edges": [{"plugin": "sobel", "source": "Z"}, {"plugin": "id_boundary"}]})");
+    RenderOptions o = small();
+    o.extra_groups = {"N", "uv"};
+    const Frame f = render(teapot(), s, o, Registry::global());
+    std::vector<std::string> names;
+    for (const auto& [name, plane] : aov_channels(f)) {
+        EXPECT_EQ(plane, &f.aovs.plane(name)) << name;
+        names.push_back(name);
+    }
+    EXPECT_EQ(names, (std::vector<std::string>{"Z", "N.X", "N.Y", "N.Z", "albedo.R", "albedo.G", "albedo.B", "uv.U",
+                                               "uv.V", "id.object", "id.material", "A", "edges.0_sobel",
+                                               "edges.1_id_boundary"}));
+}
