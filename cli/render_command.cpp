@@ -27,10 +27,12 @@ int run_render(const RenderArgs& args) {
     if (!args.style.empty()) inputs.push_back(args.style);
     for (const auto& out : {args.output, args.aovs, args.svg})
         if (!out.empty()) refuse_overwriting_inputs(out, inputs);
-    if (args.png_bits != 8 && args.png_bits != 16)
-        throw Error("--png-bits: " + std::to_string(args.png_bits) + " must be 8 or 16");
-    if (args.png_compression < 0 || args.png_compression > 9)
-        throw Error("--png-compression: " + std::to_string(args.png_compression) + " must be in 0..9");
+    WriteOptions write_options;
+    write_options.bits = args.png_bits;
+    write_options.png_compression = args.png_compression;
+    if (const std::string problem = write_options_problem(write_options, {"--png-bits", "--png-compression"});
+        !problem.empty())
+        throw Error(problem);
 
     // --threads bounds every stage of the command, the load and the write
     // included, not only render()'s.
@@ -56,11 +58,8 @@ int run_render(const RenderArgs& args) {
     frame.stats.stage_ms.insert(frame.stats.stage_ms.begin(), {"load", load_ms});
 
     t0 = Clock::now();
-    WriteOptions wo;
-    wo.bits = args.png_bits;
-    wo.png_compression = args.png_compression;
-    wo.signed_values = frame.signed_fill;
-    write_image(args.output, frame.image, wo);
+    write_options.signed_values = frame.signed_fill;
+    write_image(args.output, frame.image, write_options);
     if (!args.aovs.empty()) write_exr(args.aovs, aov_channels(frame));
     if (!args.svg.empty()) write_svg(args.svg, frame.lines, args.width, args.height, style.lines);
     frame.stats.add_time("write", std::chrono::duration<double, std::milli>(Clock::now() - t0).count());

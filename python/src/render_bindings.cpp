@@ -134,21 +134,18 @@ void bind_frame(py::module_& m) {
     f.def(
         "write",
         [](const Frame& fr, const std::filesystem::path& path, int bits, int png_compression, int jpeg_quality) {
-            if (bits != 8 && bits != 16) throw py::value_error("bits: expected 8 or 16, got " + std::to_string(bits));
-            if (png_compression < 0 || png_compression > 9)
-                throw py::value_error("png_compression: expected 0..9, got " + std::to_string(png_compression));
-            if (jpeg_quality < 1 || jpeg_quality > 100)
-                throw py::value_error("jpeg_quality: expected 1..100, got " + std::to_string(jpeg_quality));
             WriteOptions options;
             options.bits = bits;
             options.png_compression = png_compression;
             options.jpeg_quality = jpeg_quality;
+            if (const std::string problem = write_options_problem(options); !problem.empty())
+                throw py::value_error(problem);
             options.signed_values = fr.signed_fill;  // as `toonkit render -o` writes it
             py::gil_scoped_release release;
             write_image(path.string(), fr.image, options);
         },
-        py::arg("path"), py::arg("bits") = 8, py::arg("png_compression") = WriteOptions{}.png_compression,
-        py::arg("jpeg_quality") = 95,
+        py::arg("path"), py::arg("bits") = WriteOptions{}.bits, py::arg("png_compression") = WriteOptions{}.png_compression,
+        py::arg("jpeg_quality") = WriteOptions{}.jpeg_quality,
         "Writes the image: .png .tif .jpg (sRGB-encoded) or .exr (linear float), atomically;\n"
         "a signed fill (see `signed_fill`) as the command line writes it.");
     f.def(

@@ -176,3 +176,12 @@ def test14_help_is_useful():
         assert obj.__doc__ and len(obj.__doc__.strip()) > 20, obj
     for prop in ("image", "stats", "channels", "lines"):
         assert getattr(toonkit.Frame, prop).__doc__
+
+
+@pytest.mark.parametrize("options, message", [(dict(bits=12), "bits: 12 must be 8 or 16"),
+                                              (dict(png_compression=10), "png_compression: 10 must be in 0..9"),
+                                              (dict(jpeg_quality=0), "jpeg_quality: 0 must be in 1..100")])
+def test15_bad_write_options_are_value_errors_with_the_librarys_message(frame, tmp_path, options, message):
+    with pytest.raises(ValueError, match=message):
+        frame.write(tmp_path / "x.png", **options)
+    assert list(tmp_path.iterdir()) == []

@@ -52,6 +52,7 @@ def test01_no_arguments_renders_the_cel_shaded_teapot(cli, tmp_path):
         (["render", "--style", "/no/such/style.json"], "/no/such/style.json: cannot open style file"),
         (["render", str(DATA_DIR / "scene.unknown")], "scene.unknown"),
         (["render", "--png-compression", "10"], "--png-compression: 10 must be in 0..9"),
+        (["render", "--png-bits", "12"], "--png-bits: 12 must be 8 or 16"),
     ],
 )
 def test02_bad_input_is_one_line_naming_the_file_and_exit_1(cli, tmp_path, args, message):

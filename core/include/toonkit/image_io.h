@@ -24,9 +24,8 @@ namespace toonkit {
 struct WriteOptions {
     int bits = 8;                 // PNG and TIFF: 8 or 16
     // zlib level 0..9. 2 by default: flat cel bands compress well at any
-    // level, and the time goes up faster than the size goes down (the 201k
-    // dragon's 640x480 toon frame: level 2, 5.7 ms and 62 KB; level 6, 11 ms
-    // and 46 KB, a tenth of its whole `toonkit render` run).
+    // level, and the time goes up faster than the size goes down
+    // (docs/performance.md, "PNG compression").
     int png_compression = 2;
     int jpeg_quality = 95;
     // The colour is signed, in [-1, 1] (a normal map, Frame::signed_fill): a
@@ -36,6 +35,20 @@ struct WriteOptions {
     // that says the codes are linear).
     bool signed_values = false;
 };
+
+// The names of WriteOptions' fields in a caller's own terms (a command-line
+// flag, a keyword argument), for the messages of write_options_problem.
+struct WriteOptionNames {
+    std::string bits = "bits";
+    std::string png_compression = "png_compression";
+    std::string jpeg_quality = "jpeg_quality";
+};
+
+// What is wrong with `options`, as "bits: 12 must be 8 or 16", or "" when
+// nothing is: the one check of the write options, which write_image makes
+// and the command line and Python make before they render (so that a bad
+// option costs no render).
+std::string write_options_problem(const WriteOptions& options, const WriteOptionNames& names = {});
 
 // Linear RGBA to a display file chosen by extension (.png .tif .tiff .jpg .jpeg)
 // or to .exr (linear float R G B A).

@@ -235,6 +235,15 @@ float decode(float v, const Transfer& t) {
 
 }  // namespace
 
+std::string write_options_problem(const WriteOptions& options, const WriteOptionNames& names) {
+    if (options.bits != 8 && options.bits != 16) return names.bits + ": " + std::to_string(options.bits) + " must be 8 or 16";
+    if (options.png_compression < 0 || options.png_compression > 9)
+        return names.png_compression + ": " + std::to_string(options.png_compression) + " must be in 0..9";
+    if (options.jpeg_quality < 1 || options.jpeg_quality > 100)
+        return names.jpeg_quality + ": " + std::to_string(options.jpeg_quality) + " must be in 1..100";
+    return "";
+}
+
 void write_image(const std::string& path, const ImageRGBA& image, const WriteOptions& options) {
     if (image.empty()) throw Error(located(path, "", "nothing to write: the image is empty"));
     const std::string ext = lower_extension(path);
@@ -254,12 +263,11 @@ void write_image(const std::string& path, const ImageRGBA& image, const WriteOpt
     if (options.signed_values && !png)
         throw Error(located(path, "", "a signed image (a normal map) is written to .png (0.5 + 0.5 v, linear) or .exr "
                                       "(as it is), not to '" + ext + "'"));
-    const int bits = jpeg ? 8 : options.bits;
-    if (bits != 8 && bits != 16) throw Error(located(path, "", "bits must be 8 or 16, got " + std::to_string(bits)));
-    if (options.png_compression < 0 || options.png_compression > 9)
-        throw Error(located(path, "", "png_compression must be in 0..9, got " + std::to_string(options.png_compression)));
-    if (options.jpeg_quality < 1 || options.jpeg_quality > 100)
-        throw Error(located(path, "", "jpeg_quality must be in 1..100, got " + std::to_string(options.jpeg_quality)));
+    WriteOptions checked = options;
+    if (jpeg) checked.bits = 8;  // a JPEG has 8 bits whatever `bits` asks for
+    if (const std::string problem = write_options_problem(checked); !problem.empty())
+        throw Error(located(path, "", problem));
+    const int bits = checked.bits;
     const int channels = jpeg ? 3 : 4;
     const auto with_codes = [&](const std::string& tmp, const auto& write_codes) {
         std::vector<uint8_t, UninitializedPixelAllocator<uint8_t>> codes8;

@@ -5,6 +5,7 @@
 #include "toonkit/image_io.h"
 #include "toonkit/math.h"
 #include "io/srgb8.h"
+#include "tests/cpp/support/test_util.h"
 
 #include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
@@ -19,6 +20,7 @@
 #include <iterator>
 
 using namespace toonkit;
+using toonkit::testing::error_of;
 namespace fs = std::filesystem;
 
 namespace {
@@ -381,6 +383,31 @@ TEST(ImageIO, test16_damaged_images_give_one_line_naming_the_file) {
             EXPECT_EQ(what.find('\n'), std::string::npos) << "one line: " << what;
         }
     }
+}
+
+TEST(ImageIO, test17_write_options_are_checked_once_in_the_callers_terms) {
+    EXPECT_EQ(write_options_problem(WriteOptions{}), "");
+    WriteOptions o;
+    o.bits = 12;
+    EXPECT_EQ(write_options_problem(o), "bits: 12 must be 8 or 16");
+    EXPECT_EQ(write_options_problem(o, {"--png-bits", "--png-compression", "--jpeg-quality"}),
+              "--png-bits: 12 must be 8 or 16");
+    o.bits = 16;
+    o.png_compression = 10;
+    EXPECT_EQ(write_options_problem(o), "png_compression: 10 must be in 0..9");
+    o.png_compression = 0;
+    o.jpeg_quality = 0;
+    EXPECT_EQ(write_options_problem(o), "jpeg_quality: 0 must be in 1..100");
+    // write_image makes the same check, naming the file; a JPEG has 8 bits
+    // whatever `bits` asks for, and EXR takes none of these options.
+    const fs::path dir = scratch("options");
+    ImageRGBA image(2, 2);
+    const std::string png = (dir / "x.png").string();
+    EXPECT_EQ(error_of([&] { write_image(png, image, o); }), png + ": jpeg_quality: 0 must be in 1..100");
+    WriteOptions twelve;
+    twelve.bits = 12;
+    EXPECT_NO_THROW(write_image((dir / "x.jpg").string(), image, twelve));
+    EXPECT_NO_THROW(write_image((dir / "x.exr").string(), image, o));
 }
 
 TEST(Srgb8, test01_table_matches_the_formula) {
