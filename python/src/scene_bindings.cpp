@@ -431,7 +431,7 @@ void bind_scene(py::module_& m) {
     s.def_property_readonly("textures", &part_list<TextureRef, Texture, &Scene::textures>,
                             "The textures (list of Texture).");
     s.def_property_readonly("triangle_count", &Scene::triangle_count, "Triangles over all instances.");
-    s.def_property_readonly("has_textures", &Scene::has_textures, "True when some material uses a texture.");
+    s.def_property_readonly("has_textures", &Scene::has_textures, "True when some material drawn on a mesh with texture coordinates has a texture.");
     s.def(
         "bounds",
         [](const Scene& scene) {

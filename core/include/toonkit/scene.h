@@ -12,6 +12,8 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <set>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -122,6 +124,13 @@ struct Scene {
     size_t triangle_count() const;
     // World-space bounds of every instance; (inf, -inf) when empty.
     void bounds(Vec3& lo, Vec3& hi) const;
+    // The materials `instance` draws (indices into `materials`, unchecked; see
+    // check_renderable): its own, or its mesh's per-triangle ones, one per
+    // triangle. Empty when its mesh index is out of range.
+    std::span<const uint32_t> materials_drawn_by(const Instance& instance) const;
+    // Every material some instance draws, each once.
+    std::set<uint32_t> drawn_materials() const;
+    // Whether some material drawn on a mesh with texture coordinates has a texture.
     bool has_textures() const;
     // A camera that frames the bounding box (used for bare meshes), looking
     // from the front and a little above, with the given aspect.

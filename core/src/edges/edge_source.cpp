@@ -99,20 +99,6 @@ void log_depth_rows(const Plane& depth, const Rect& a, Plane& out) {
 
 bool fills_background(EdgeSource source) { return source == EdgeSource::Albedo || source == EdgeSource::Uv; }
 
-// Materials a scene draws (indices into Scene::materials).
-std::set<uint32_t> drawn_materials(const Scene& scene) {
-    std::set<uint32_t> used;
-    for (const Instance& instance : scene.instances) {
-        if (instance.mesh >= scene.meshes.size()) continue;
-        const Mesh& mesh = scene.meshes[instance.mesh];
-        if (mesh.triangle_materials.empty())
-            used.insert(instance.material);
-        else
-            used.insert(mesh.triangle_materials.begin(), mesh.triangle_materials.end());
-    }
-    return used;
-}
-
 }  // namespace
 
 const std::vector<std::string>& edge_source_names() {
@@ -146,7 +132,7 @@ std::optional<std::string> edge_source_constant_reason(EdgeSource source, const 
     if (source == EdgeSource::Albedo) {
         if (scene.has_textures()) return std::nullopt;
         std::set<std::array<float, 3>> colours;
-        for (uint32_t m : drawn_materials(scene)) {
+        for (uint32_t m : scene.drawn_materials()) {
             const Vec4 c = m < scene.materials.size() ? scene.materials[m].base_color : Vec4(1.0f);
             colours.insert({c.x, c.y, c.z});
         }

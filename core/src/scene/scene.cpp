@@ -119,6 +119,22 @@ void Scene::bounds(Vec3& lo, Vec3& hi) const {
     hi = box.hi;
 }
 
+std::span<const uint32_t> Scene::materials_drawn_by(const Instance& instance) const {
+    if (instance.mesh >= meshes.size()) return {};
+    const Mesh& mesh = meshes[instance.mesh];
+    if (mesh.triangle_materials.empty()) return {&instance.material, 1};
+    return {mesh.triangle_materials.data(), mesh.triangle_materials.size()};
+}
+
+std::set<uint32_t> Scene::drawn_materials() const {
+    std::set<uint32_t> drawn;
+    for (const Instance& instance : instances) {
+        const std::span<const uint32_t> used = materials_drawn_by(instance);
+        drawn.insert(used.begin(), used.end());
+    }
+    return drawn;
+}
+
 bool Scene::has_textures() const {
     auto textured = [&](uint32_t material) {
         return material < materials.size() && materials[material].base_color_texture >= 0 &&
@@ -126,12 +142,9 @@ bool Scene::has_textures() const {
     };
     for (const Instance& instance : instances) {
         if (instance.mesh >= meshes.size()) continue;
-        const Mesh& mesh = meshes[instance.mesh];
-        if (mesh.uvs.empty()) continue;  // nothing to look the texture up with
-        if (mesh.triangle_materials.empty() ? textured(instance.material)
-                                            : std::any_of(mesh.triangle_materials.begin(),
-                                                          mesh.triangle_materials.end(), textured))
-            return true;
+        if (meshes[instance.mesh].uvs.empty()) continue;  // nothing to look the texture up with
+        const std::span<const uint32_t> used = materials_drawn_by(instance);
+        if (std::any_of(used.begin(), used.end(), textured)) return true;
     }
     return false;
 }

@@ -12,6 +12,7 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <set>
 
 using namespace toonkit;
 
@@ -326,6 +327,34 @@ TEST(SceneQueries, test03_default_light_comes_from_upper_left_front) {
     expect_vec3_near(in_camera, glm::normalize(Vec3(-1, 1, 1)), 1e-5f);
     ASSERT_EQ(scene.lights.size(), 1u);
     ASSERT_EQ(scene.cameras.size(), 1u);
+}
+
+TEST(SceneQueries, test04_materials_drawn_are_the_instances_or_their_triangles) {
+    Scene scene;
+    scene.meshes.push_back(make_cube_mesh(1.0f));  // 12 triangles, with uvs
+    scene.meshes.push_back(make_cube_mesh(1.0f));
+    scene.meshes[1].uvs.clear();
+    scene.materials.resize(4);
+    Instance own, per_triangle, stray;
+    own.material = 2;
+    per_triangle.mesh = 1;
+    per_triangle.material = 3;  // not drawn: its mesh gives each triangle's
+    scene.meshes[1].triangle_materials.assign(12, 0);
+    scene.meshes[1].triangle_materials[5] = 1;
+    stray.mesh = 7;  // no such mesh: draws nothing
+    stray.material = 3;
+    scene.instances = {own, per_triangle, stray};
+    const std::span<const uint32_t> a = scene.materials_drawn_by(scene.instances[0]);
+    EXPECT_EQ(std::vector<uint32_t>(a.begin(), a.end()), std::vector<uint32_t>{2});
+    EXPECT_EQ(scene.materials_drawn_by(scene.instances[1]).size(), 12u);
+    EXPECT_TRUE(scene.materials_drawn_by(scene.instances[2]).empty());
+    EXPECT_EQ(scene.drawn_materials(), (std::set<uint32_t>{0, 1, 2}));
+    // A texture counts where it is drawn on a mesh with uvs only.
+    scene.textures.push_back(Texture{});
+    scene.materials[1].base_color_texture = 0;
+    EXPECT_FALSE(scene.has_textures());
+    scene.materials[2].base_color_texture = 0;
+    EXPECT_TRUE(scene.has_textures());
 }
 
 TEST(Primitives, test01_sphere_normals_are_positions_over_radius_and_the_mesh_is_closed) {
