@@ -11,9 +11,12 @@
 #include "toonkit/filters.h"
 #include "toonkit/shading.h"
 
+#include "tests/cpp/support/line_coverage.h"
+
 #include <random>
 
 using namespace stress;
+using toonkit::testing::line_coverage;
 
 namespace {
 

@@ -29,12 +29,10 @@ struct CompositeInput {
     float line_width_px = 1.0f;               // in working pixels
 };
 
-// The combined line coverage in [0, 1] (image-space masks combined by max,
-// widened to the line width, polylines drawn with the same width).
-Plane line_coverage(const CompositeInput& input);
-
 // out = lines over (fill over background), straight (not premultiplied)
-// RGBA; alpha = line + (coverage + bg.a (1 - coverage)) (1 - line).
+// RGBA; alpha = line + (coverage + bg.a (1 - coverage)) (1 - line), where
+// line is the combined line coverage in [0, 1] (image-space masks combined by
+// max, widened to the line width, polylines drawn with the same width).
 ImageRGBA composite(const CompositeInput& input);
 // The same into `out`, which has the image's size and may be *input.fill
 // itself (composited in place, without a new image). Throws toonkit::Error

@@ -1,5 +1,5 @@
-// The compositor (compositor.h): line coverage, lines over fill over
-// background, and the supersampling box filter.
+// The compositor (compositor.h): lines over fill over background, and the
+// supersampling box filter of the image (composite/box_filter.h's kernel).
 //
 // Width. A line of width w working pixels covers w pixels across, whatever
 // made it:
@@ -195,7 +195,7 @@ struct BandScratch {
     // nonzero values: row r's are runs[run_start[r] .. run_start[r + 1]).
     std::vector<std::pair<int, int>> runs;
     std::vector<size_t> run_start;
-    std::vector<float> lines;           // the band's line coverage (composite only)
+    std::vector<float> lines;           // the band's line coverage
     std::vector<float> a;               // a row of the coverage A, clamped
     std::vector<float> black;           // the stand-in for a missing fill
 };
@@ -333,16 +333,6 @@ void for_each_band(int h, F&& f) {
 }
 
 }  // namespace
-
-Plane line_coverage(const CompositeInput& input) {
-    int w = 0, h = 0;
-    image_size(input, w, h);
-    const Coverage c = prepare_coverage(input, w, h);
-    Plane out(w, h, 0.0f);
-    if (!(c.width > 0.0f)) return out;
-    for_each_band(h, [&](int y0, int y1, BandScratch& scratch) { band_coverage(c, y0, y1, scratch, out.row(y0)); });
-    return out;
-}
 
 void composite(const CompositeInput& input, ImageRGBA& out) {
     int w = 0, h = 0;

@@ -6,6 +6,7 @@
 #include "toonkit/svg.h"
 
 #include "composite/box_filter.h"
+#include "tests/cpp/support/line_coverage.h"
 
 #include <gtest/gtest.h>
 #include <tbb/task_arena.h>
@@ -19,6 +20,7 @@
 #include <sstream>
 
 using namespace toonkit;
+using toonkit::testing::line_coverage;
 
 namespace {
 
