@@ -4,8 +4,10 @@
   compare_normals.py SCENE_DIR IMAGE_DIR [--json OUT.json]
 
 For the scene's images in IMAGE_DIR (reference/images/<scene>/) it compares, on interior
-pixels (covered in every image, and not within 1 px of the coverage edge or of a depth jump
-of more than 1 % between neighbours):
+pixels as `toonkit compare --mode normals` defines them (docs/design.md, "Metrics"): pixels
+covered in every image whose normals, in both images compared, have a length in [0.5, 1.5],
+and farther than 1 px from every pixel that is not such a pixel (an invalid left, right, upper
+or lower neighbour excludes a pixel, a diagonal one, sqrt(2) px away, does not):
   - POV-Ray's two-pass normal map N = I1 - I2 against Blender's Normal pass (converted from
     Blender's Z-up world to glTF's: glTF (x, y, z) = Blender (x, z, -y));
     (also on the pixels where Blender's normal faces the camera: POV-Ray turns every normal
@@ -14,7 +16,9 @@ of more than 1 % between neighbours):
   - when settings.json describes the scene analytically (sphere_plane: a uv_sphere and a
     plane), both normal references and Blender's Depth pass against the exact values of the
     sphere and the plane hit by the ray through each pixel centre.
-Angles in degrees; depth as relative error.
+Angles in degrees, as toonkit's: atan2(|a x b|, a . b) of the unit normals in double, the
+99th percentile by nearest rank; depth as relative error. normals_metrics() gives exactly
+toonkit.compare(..., mode="normals")'s numbers (tests/python/test_09_reference_normals.py).
 """
 import json
 import math
@@ -42,29 +46,58 @@ def read(path, channels=None):
     return np.stack([pixels[..., names.index(c)] for c in channels], axis=-1)
 
 
+def f64(x):
+    return np.asarray(x, dtype=np.float64)
+
+
 def angles(a, b):
+    """Degrees between the normals a and b (..., 3), as toonkit's normals mode measures them:
+    atan2(|a x b|, a . b) of the unit vectors, in double (an arccos of the dot product in
+    float32 cannot tell an angle below about 0.02 degrees from 0)."""
     np.seterr(invalid="ignore", divide="ignore")  # background pixels are masked out afterwards
+    a, b = f64(a), f64(b)
     a = a / np.linalg.norm(a, axis=-1, keepdims=True)
     b = b / np.linalg.norm(b, axis=-1, keepdims=True)
-    return np.degrees(np.arccos(np.clip((a * b).sum(-1), -1, 1)))
+    return np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), (a * b).sum(-1)))
 
 
 def stats(values):
-    return {"mean": float(values.mean()), "p99": float(np.percentile(values, 99)),
+    """Mean, 99th percentile (nearest rank, as toonkit's), max and count."""
+    ranked = np.sort(values)
+    k = min(max(math.ceil(0.99 * values.size), 1), values.size) - 1
+    return {"mean": float(values.mean()), "p99": float(ranked[k]),
             "max": float(values.max()), "pixels": int(values.size)}
 
 
-def erode(mask):
-    out = mask.copy()
-    out[1:, :] &= mask[:-1, :]
-    out[:-1, :] &= mask[1:, :]
-    out[:, 1:] &= mask[:, :-1]
-    out[:, :-1] &= mask[:, 1:]
-    out[1:, 1:] &= mask[:-1, :-1]
-    out[:-1, :-1] &= mask[1:, 1:]
-    out[1:, :-1] &= mask[:-1, 1:]
-    out[:-1, 1:] &= mask[1:, :-1]
+def has_normal(n, covered):
+    """Where a normal field holds a normal, as toonkit's normals mode reads one: covered, and
+    a vector whose length is finite and in [0.5, 1.5]."""
+    length = np.linalg.norm(f64(n), axis=-1)
+    with np.errstate(invalid="ignore"):
+        return covered & np.isfinite(length) & (length >= 0.5) & (length <= 1.5)
+
+
+def interior_of(valid):
+    """toonkit's interior: valid pixels farther than 1 px from every invalid one, so a pixel
+    with an invalid left, right, upper or lower neighbour is out and one with only an invalid
+    diagonal neighbour (sqrt(2) px away) is in. Outside the image is not an invalid pixel."""
+    out = valid.copy()
+    out[1:, :] &= valid[:-1, :]
+    out[:-1, :] &= valid[1:, :]
+    out[:, 1:] &= valid[:, :-1]
+    out[:, :-1] &= valid[:, 1:]
     return out
+
+
+def normals_metrics(a, b, covered_a, covered_b):
+    """toonkit.compare(a, b, mode="normals") on normal fields (H, W, 3) with their coverage
+    masks: ({"angle_mean_deg", "angle_p99_deg", "angle_max_deg", "component_mae", "pixels"},
+    the interior mask)."""
+    interior = interior_of(has_normal(a, covered_a) & has_normal(b, covered_b))
+    deg = stats(angles(a, b)[interior])
+    diff = np.abs(f64(a) - f64(b))[interior]
+    return ({"angle_mean_deg": deg["mean"], "angle_p99_deg": deg["p99"], "angle_max_deg": deg["max"],
+             "component_mae": float(diff.mean()), "pixels": float(deg["pixels"])}, interior)
 
 
 def pixel_rays(gltf, width, height):
@@ -134,31 +167,26 @@ def main():
     one = read(os.path.join(image_dir, "pov_one_pass.png"))
     neg = read(os.path.join(image_dir, "pov_negative_lights.exr"), ["R", "G", "B"])
     pov_n = i1[..., :3] - i2[..., :3]
-    covered = (alpha > 0.5) & (i1[..., 3] > 0.5) & (i2[..., 3] > 0.5)
+    pov_covered = (i1[..., 3] > 0.5) & (i2[..., 3] > 0.5)
+    blender_covered = alpha > 0.5
 
-    # interior: away from the coverage edge and from occlusion boundaries (depth jumps)
-    smooth = np.ones_like(covered)
-    z = np.where(covered, depth, np.inf)
-    for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1)):
-        a = z[max(dy, 0):, max(dx, 0):z.shape[1] + min(dx, 0)]
-        b = z[:z.shape[0] - dy, max(-dx, 0):z.shape[1] - max(dx, 0)]
-        with np.errstate(invalid="ignore"):
-            jump = ~(np.abs(a - b) <= 0.01 * np.minimum(a, b))
-        smooth[max(dy, 0):, max(dx, 0):z.shape[1] + min(dx, 0)] &= ~jump
-        smooth[:z.shape[0] - dy, max(-dx, 0):z.shape[1] - max(dx, 0)] &= ~jump
-    interior = erode(covered & smooth)
-
+    metrics, interior = normals_metrics(pov_n, blender_n, pov_covered, blender_covered)
     result = {"scene": settings["scene"], "interior_pixels": int(interior.sum()),
-              "pov_two_pass_vs_blender_normal_deg": stats(angles(pov_n, blender_n)[interior]),
-              "pov_two_pass_vs_blender_normal_abs": float(np.abs(pov_n - blender_n)[interior].mean()),
-              "pov_one_pass_vs_abs_blender_normal_abs": float(np.abs(one[..., :3] - np.abs(blender_n))[interior].mean()),
-              "pov_negative_lights_vs_blender_normal_abs": float(np.abs(neg - blender_n)[interior].mean()),
-              "pov_two_pass_unit_length_error": float(np.abs(np.linalg.norm(pov_n, axis=-1) - 1)[interior].mean())}
+              "pov_two_pass_vs_blender_normal_deg": {
+                  "mean": metrics["angle_mean_deg"], "p99": metrics["angle_p99_deg"],
+                  "max": metrics["angle_max_deg"], "pixels": int(metrics["pixels"])},
+              "pov_two_pass_vs_blender_normal_abs": metrics["component_mae"],
+              "pov_one_pass_vs_abs_blender_normal_abs":
+                  float(np.abs(f64(one[..., :3]) - np.abs(f64(blender_n)))[interior].mean()),
+              "pov_negative_lights_vs_blender_normal_abs": float(np.abs(f64(neg) - f64(blender_n))[interior].mean()),
+              "pov_two_pass_unit_length_error": float(np.abs(np.linalg.norm(f64(pov_n), axis=-1) - 1)[interior].mean())}
     # POV-Ray turns every normal toward the viewer; Blender keeps an interpolated normal that
-    # faces away (N.V < 0, on bumpy meshes near silhouettes): there the two are opposite
+    # faces away (N.V < 0, on bumpy meshes near silhouettes): there the two are opposite. The
+    # facing-camera figure leaves those pixels out of Blender's coverage, as the render tests
+    # do (tests/render/run_render_tests.py), so its interior keeps 1 px away from them too.
     _, d, _ = pixel_rays(gltf, width, height)
     facing_away = (blender_n * d).sum(-1) > 0
-    front = interior & ~facing_away
+    _, front = normals_metrics(pov_n, blender_n, pov_covered, blender_covered & ~facing_away)
     result["blender_normal_facing_away_interior_pixels"] = int((interior & facing_away).sum())
     result["pov_two_pass_vs_blender_normal_deg_facing_camera"] = stats(angles(pov_n, blender_n)[front])
     exact = analytic(settings, gltf, width, height)
