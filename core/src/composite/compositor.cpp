@@ -1,5 +1,5 @@
-// The compositor (compositor.h): line coverage, lines over fill over
-// background, and the supersampling box filter.
+// The compositor (compositor.h): lines over fill over background, and the
+// supersampling box filter of the image (composite/box_filter.h's kernel).
 //
 // Width. A line of width w working pixels covers w pixels across, whatever
 // made it:
@@ -37,6 +37,8 @@
 
 #include "toonkit/error.h"
 #include "toonkit/raster.h"
+
+#include "composite/box_filter.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
@@ -193,7 +195,7 @@ struct BandScratch {
     // nonzero values: row r's are runs[run_start[r] .. run_start[r + 1]).
     std::vector<std::pair<int, int>> runs;
     std::vector<size_t> run_start;
-    std::vector<float> lines;           // the band's line coverage (composite only)
+    std::vector<float> lines;           // the band's line coverage
     std::vector<float> a;               // a row of the coverage A, clamped
     std::vector<float> black;           // the stand-in for a missing fill
 };
@@ -332,16 +334,6 @@ void for_each_band(int h, F&& f) {
 
 }  // namespace
 
-Plane line_coverage(const CompositeInput& input) {
-    int w = 0, h = 0;
-    image_size(input, w, h);
-    const Coverage c = prepare_coverage(input, w, h);
-    Plane out(w, h, 0.0f);
-    if (!(c.width > 0.0f)) return out;
-    for_each_band(h, [&](int y0, int y1, BandScratch& scratch) { band_coverage(c, y0, y1, scratch, out.row(y0)); });
-    return out;
-}
-
 void composite(const CompositeInput& input, ImageRGBA& out) {
     int w = 0, h = 0;
     image_size(input, w, h);
@@ -417,13 +409,10 @@ ImageRGBA downsample(const ImageRGBA& big, int factor) {
     tbb::parallel_for(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& rows) {
         for (int y = rows.begin(); y < rows.end(); ++y) {
             for (int x = 0; x < w; ++x) {
-                float sum[4] = {0, 0, 0, 0};
-                for (int j = 0; j < factor; ++j)
-                    for (int i = 0; i < factor; ++i) {
-                        const float* p = big.pixel(x * factor + i, y * factor + j);
-                        for (int c = 0; c < 3; ++c) sum[c] += p[c] * p[3];
-                        sum[3] += p[3];
-                    }
+                const Vec4 sum = box_sum<Vec4>(x, y, factor, [&](int sx, int sy) {
+                    const float* p = big.pixel(sx, sy);
+                    return Vec4(p[0] * p[3], p[1] * p[3], p[2] * p[3], p[3]);
+                });
                 float* o = out.pixel(x, y);
                 for (int c = 0; c < 3; ++c) o[c] = sum[3] > 0.0f ? sum[c] / sum[3] : 0.0f;
                 o[3] = sum[3] * inv;
