@@ -10,6 +10,12 @@ namespace toonkit::cli {
 
 struct RenderArgs {
     std::string scene, style, output = "toonkit.png", camera, aovs, svg;
+    // A shot: the frame range (--frames, or --frame N as "N"), the flag it
+    // came from (for messages), its rate, the animation (empty: all of
+    // them) and the preview video.
+    std::string frames, frames_flag = "--frames", animation, video;
+    double fps = 24.0;
+    bool quiet = false;
     int width = 640, height = 480, ssaa = 1, threads = 0, png_bits = 8;
     int png_compression = WriteOptions{}.png_compression;
     std::vector<std::string> plugins;

@@ -33,6 +33,15 @@ int main(int argc, char** argv) {
     r->add_option("--png-bits", render.png_bits, "PNG/TIFF bit depth, 8 or 16")->capture_default_str();
     r->add_option("--png-compression", render.png_compression, "PNG zlib level, 0 (fastest) to 9 (smallest)")
         ->capture_default_str();
+    std::string one_frame;
+    r->add_option("--frames", render.frames,
+                  "Render a shot: frames A-B[:STEP] (Blender's numbers; frame N at N/fps s), one file a frame "
+                  "through a # run in -o, --aovs, --svg (f_####.png)");
+    r->add_option("--frame", one_frame, "Render one frame of the animation (Blender's number)")->excludes("--frames");
+    r->add_option("--fps", render.fps, "Frames a second of the shot's timeline")->capture_default_str();
+    r->add_option("--animation", render.animation, "Play this animation (name or index; default: all of them together)");
+    r->add_option("--video", render.video, "Also encode the shot's frames with ffmpeg: .mp4 or .gif");
+    r->add_flag("--quiet", render.quiet, "No progress line while a shot renders");
     r->add_flag("--stats", render.stats, "Print the time of each stage, counters and skips");
     r->add_flag("--explain", render.explain, "Print the pass graph that ran and why passes were skipped");
     r->add_flag("--stats-json", render.stats_json, "Print the statistics as JSON");
@@ -60,6 +69,10 @@ int main(int argc, char** argv) {
         // --help and --version are "errors" that exit 0; every real usage
         // error exits 2, whatever CLI11's own code for it.
         return app.exit(e) == 0 ? 0 : 2;
+    }
+    if (!one_frame.empty()) {
+        render.frames = one_frame;
+        render.frames_flag = "--frame";
     }
     try {
         if (*r) return toonkit::cli::run_render(render);

@@ -1,23 +1,196 @@
 // `toonkit render`.
 #include "commands.h"
 
+#include "toonkit/animation.h"
 #include "toonkit/error.h"
 #include "toonkit/image_io.h"
 #include "toonkit/loaders.h"
 #include "toonkit/pipeline.h"
 #include "toonkit/registry.h"
+#include "toonkit/sequence.h"
 #include "toonkit/svg.h"
 
 #include <tbb/global_control.h>
 
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <future>
+#include <iomanip>
 #include <iostream>
 #include <optional>
+#include <sstream>
 
 namespace toonkit::cli {
 
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+// The files one frame writes: -o, --aovs and --svg with the frame number in
+// their last run of '#'.
+struct FramePaths {
+    std::string image, aovs, svg;
+};
+
+FramePaths paths_of(const RenderArgs& args, int frame) {
+    return {frame_path(args.output, frame), args.aovs.empty() ? "" : frame_path(args.aovs, frame),
+            args.svg.empty() ? "" : frame_path(args.svg, frame)};
+}
+
+void write_frame(const Frame& frame, const FramePaths& paths, WriteOptions options, const RenderArgs& args,
+                 const Style& style) {
+    options.signed_values = frame.signed_fill;
+    write_image(paths.image, frame.image, options);
+    if (!paths.aovs.empty()) write_exr(paths.aovs, aov_channels(frame));
+    if (!paths.svg.empty()) write_svg(paths.svg, frame.lines, args.width, args.height, style.lines);
+}
+
+void print_stats(const RenderArgs& args, Frame& frame, std::optional<int> number) {
+    if (args.stats) {
+        if (number) std::cout << "frame " << *number << "\n";
+        std::cout << frame.stats.format_table();
+    }
+    if (args.explain) std::cout << frame.stats.format_graph();
+    if (args.stats_json) {
+        // One JSON object per line; a shot's carry their frame number.
+        std::string json = frame.stats.to_json();
+        if (number && json.size() > 1 && json[0] == '{')
+            json = "{\"frame\": " + std::to_string(*number) + (json[1] == '}' ? "" : ", ") + json.substr(1);
+        std::cout << json << "\n";
+    }
+}
+
+std::string clock_text(double seconds) {
+    const long s = long(std::lround(seconds));
+    char text[32];
+    std::snprintf(text, sizeof text, "%ld:%02ld", s / 60, s % 60);
+    return text;
+}
+
+double median(std::vector<double> values) {
+    if (values.empty()) return 0.0;
+    std::sort(values.begin(), values.end());
+    const size_t n = values.size();
+    return n % 2 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
+}
+
+// The command's path for `name`, or empty when none is on PATH.
+std::string find_program(const std::string& name) {
+    const char* path = std::getenv("PATH");
+    std::stringstream dirs(path ? path : "");
+    for (std::string dir; std::getline(dirs, dir, ':');) {
+        const std::filesystem::path candidate = std::filesystem::path(dir.empty() ? "." : dir) / name;
+        if (::access(candidate.c_str(), X_OK) == 0) return candidate.string();
+    }
+    return {};
+}
+
+// --video: the frames encoded by ffmpeg (H.264 in .mp4, or a GIF with its
+// own palette), through a temporary file renamed into place.
+void encode_video(const std::string& video, const std::vector<std::string>& frames, double fps) {
+    const std::string ffmpeg = find_program("ffmpeg");
+    if (ffmpeg.empty())
+        throw Error("--video: ffmpeg not found on PATH (Debian: apt-get install ffmpeg); the frames are written, "
+                    "the video is not");
+    const std::filesystem::path target(video);
+    const std::string extension = target.extension().string();
+    if (extension != ".mp4" && extension != ".gif")
+        throw Error("--video: '" + video + "' must end in .mp4 or .gif");
+    const std::filesystem::path partial = target.parent_path() / (target.stem().string() + ".partial" + extension);
+    const std::filesystem::path list = target.parent_path() / (target.stem().string() + ".frames.txt");
+    {
+        std::ofstream out(list);
+        for (const std::string& f : frames)
+            out << "file '" << std::filesystem::absolute(f).string() << "'\nduration " << 1.0 / fps << "\n";
+        if (!frames.empty()) out << "file '" << std::filesystem::absolute(frames.back()).string() << "'\n";
+        if (!out) throw Error("--video: cannot write " + list.string());
+    }
+    std::vector<std::string> argv = {ffmpeg, "-loglevel", "error", "-y", "-f", "concat", "-safe", "0", "-i", list.string(),
+                                     "-r", std::to_string(fps)};
+    if (extension == ".gif")
+        argv.insert(argv.end(), {"-vf", "split[a][b];[a]palettegen[p];[b][p]paletteuse"});
+    else  // yuv420p (what players take) wants even sides
+        argv.insert(argv.end(), {"-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-pix_fmt", "yuv420p"});
+    argv.push_back(partial.string());
+    std::string command;
+    for (const std::string& a : argv) command += (command.empty() ? "'" : " '") + a + "'";
+    const int status = std::system(command.c_str());
+    std::filesystem::remove(list);
+    if (status != 0) {
+        std::filesystem::remove(partial);
+        throw Error("--video: ffmpeg failed (exit status " + std::to_string(WEXITSTATUS(status)) + ") making " + video);
+    }
+    std::filesystem::rename(partial, target);
+}
+
+// A shot: every frame of the range posed, rendered and written; a frame's
+// files are written while the next one renders.
+int run_shot(const RenderArgs& args, const Scene& scene, const Style& style, const RenderOptions& options,
+             const WriteOptions& write_options, Registry& registry) {
+    const FrameRange range = parse_frame_range(args.frames, args.frames_flag);
+    const std::vector<int> numbers = range.frames();
+    if (numbers.size() > 1)
+        for (const auto& [flag, pattern] : {std::pair{"-o", args.output}, {"--aovs", args.aovs}, {"--svg", args.svg}})
+            if (!pattern.empty() && !has_frame_number(pattern))
+                throw Error(std::string(flag) + ": '" + pattern + "' has no # for the frame number (a shot of " +
+                            std::to_string(numbers.size()) + " frames writes one file a frame, e.g. out_####.png)");
+    if (!(args.fps > 0.0) || !std::isfinite(args.fps)) throw Error("--fps: must be a positive number of frames a second");
+    const std::vector<const Animation*> animations = shot_animations(scene, args.animation);
+    if (animations.empty() && !args.animation.empty())
+        throw Error(located(scene.source, "animation", "no animation '" + args.animation + "'"));
+
+    const bool progress = ::isatty(2) && !args.quiet;
+    Scene posed = scene;
+    std::future<void> writing;
+    std::vector<double> render_ms, write_ms;
+    std::vector<std::string> images;
+    const auto start = Clock::now();
+    for (size_t i = 0; i < numbers.size(); ++i) {
+        const int number = numbers[i];
+        auto t0 = Clock::now();
+        pose_scene(posed, animations, frame_seconds(number, args.fps));
+        Frame frame = render(posed, style, options, registry);
+        render_ms.push_back(ms_since(t0));
+        if (writing.valid()) writing.get();  // the previous frame's files, and its error if any
+        const FramePaths paths = paths_of(args, number);
+        images.push_back(paths.image);
+        print_stats(args, frame, number);
+        writing = std::async(std::launch::async, [&, paths, frame = std::move(frame)] {
+            const auto w0 = Clock::now();
+            write_frame(frame, paths, write_options, args, style);
+            write_ms.push_back(ms_since(w0));
+        });
+        if (progress) {
+            const double elapsed = ms_since(start) / 1000.0, rate = double(i + 1) / elapsed;
+            std::cerr << "\rtoonkit: frame " << number << "  " << i + 1 << "/" << numbers.size() << "  "
+                      << std::fixed << std::setprecision(1) << rate << " frames/s  "
+                      << clock_text(double(numbers.size() - i - 1) / rate) << " left   " << std::flush;
+        }
+    }
+    if (writing.valid()) writing.get();
+    const double seconds = ms_since(start) / 1000.0;
+    if (progress) std::cerr << "\n";
+    std::cerr << "toonkit: " << numbers.size() << " frames (" << args.frames << ") in " << std::fixed
+              << std::setprecision(2) << seconds << " s, " << std::setprecision(1) << double(numbers.size()) / seconds
+              << " frames/s; per frame (medians) render " << median(render_ms) << " ms, write " << median(write_ms)
+              << " ms, written while the next frame rendered\n";
+    if (!args.video.empty()) encode_video(args.video, images, args.fps / double(range.step));
+    return 0;
+}
+
+}  // namespace
+
 int run_render(const RenderArgs& args) {
-    using Clock = std::chrono::steady_clock;
     Registry& registry = Registry::global();
     for (const auto& p : args.plugins) registry.load_path(p);
 
@@ -25,7 +198,7 @@ int run_render(const RenderArgs& args) {
     std::vector<std::string> inputs;
     if (!args.scene.empty()) inputs.push_back(args.scene);
     if (!args.style.empty()) inputs.push_back(args.style);
-    for (const auto& out : {args.output, args.aovs, args.svg})
+    for (const auto& out : {args.output, args.aovs, args.svg, args.video})
         if (!out.empty()) refuse_overwriting_inputs(out, inputs);
     WriteOptions write_options;
     write_options.bits = args.png_bits;
@@ -33,6 +206,7 @@ int run_render(const RenderArgs& args) {
     if (const std::string problem = write_options_problem(write_options, {"--png-bits", "--png-compression"});
         !problem.empty())
         throw Error(problem);
+    if (!args.video.empty() && args.frames.empty()) throw Error("--video: needs --frames (a shot to encode)");
 
     // --threads bounds every stage of the command, the load and the write
     // included, not only render()'s.
@@ -41,7 +215,7 @@ int run_render(const RenderArgs& args) {
 
     auto t0 = Clock::now();
     Scene scene = args.scene.empty() ? make_teapot_scene() : load_scene(args.scene);
-    const double load_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    const double load_ms = ms_since(t0);
     for (const std::string& warning : scene.warnings) std::cerr << "toonkit: warning: " << warning << "\n";
     Style style = args.style.empty() ? Style::default_style(registry) : Style::load(args.style, registry);
 
@@ -55,19 +229,14 @@ int run_render(const RenderArgs& args) {
     if (options.aovs)
         for (const auto& g : channel_groups()) options.extra_groups.insert(g);
 
+    if (!args.frames.empty()) return run_shot(args, scene, style, options, write_options, registry);
+
     Frame frame = render(scene, style, options, registry);
     frame.stats.stage_ms.insert(frame.stats.stage_ms.begin(), {"load", load_ms});
-
     t0 = Clock::now();
-    write_options.signed_values = frame.signed_fill;
-    write_image(args.output, frame.image, write_options);
-    if (!args.aovs.empty()) write_exr(args.aovs, aov_channels(frame));
-    if (!args.svg.empty()) write_svg(args.svg, frame.lines, args.width, args.height, style.lines);
-    frame.stats.add_time("write", std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
-
-    if (args.stats) std::cout << frame.stats.format_table();
-    if (args.explain) std::cout << frame.stats.format_graph();
-    if (args.stats_json) std::cout << frame.stats.to_json() << "\n";
+    write_frame(frame, {args.output, args.aovs, args.svg}, write_options, args, style);
+    frame.stats.add_time("write", ms_since(t0));
+    print_stats(args, frame, std::nullopt);
     return 0;
 }
 

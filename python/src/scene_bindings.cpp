@@ -7,6 +7,9 @@
 // a ValueError, so a scene edited from Python is as sound as a loaded one.
 #include "bindings.h"
 
+#include "toonkit/animation.h"
+#include "toonkit/sequence.h"
+
 #include "toonkit/loaders.h"
 #include "toonkit/scene.h"
 
@@ -403,8 +406,14 @@ void bind_scene(py::module_& m) {
     s.def_static(
         "load",
         [](const std::filesystem::path& path) {
-            py::gil_scoped_release release;
-            return std::make_shared<Scene>(load_scene(path.string()));
+            std::shared_ptr<Scene> scene;
+            {
+                py::gil_scoped_release release;
+                scene = std::make_shared<Scene>(load_scene(path.string()));
+            }
+            for (const std::string& warning : scene->warnings)
+                if (PyErr_WarnEx(PyExc_UserWarning, warning.c_str(), 1) != 0) throw py::error_already_set();
+            return scene;
         },
         py::arg("path"),
         "Loads a scene file: .gltf .glb .ply .obj .stl. Bare meshes get a framing camera\n"
@@ -421,6 +430,58 @@ void bind_scene(py::module_& m) {
     s.def("copy", [](const Scene& scene) { return std::make_shared<Scene>(scene); },
           "A deep copy (edit it without changing this scene).");
     s.def_readonly("source", &Scene::source, "The file the scene came from, or '<teapot>'.");
+    m.def(
+        "frame_numbers", [](const std::string& text) { return parse_frame_range(text, "frames").frames(); },
+        py::arg("text"), "The frames of a range as the command line takes it: 'N', 'A-B' or 'A-B:STEP'.");
+    s.def_readonly("warnings", &Scene::warnings,
+                   "What the loader left out and why (a missing texture, ...), one line each; Scene.load\n"
+                   "also issues each as a Python warning.");
+    s.def_property_readonly(
+        "animations",
+        [](const Scene& scene) {
+            py::list out;
+            if (scene.rig)
+                for (const Animation& a : scene.rig->animations)
+                    out.append(py::dict(py::arg("name") = a.name, py::arg("start") = a.start, py::arg("end") = a.end,
+                                        py::arg("channels") = a.channels.size()));
+            return out;
+        },
+        "The file's animations, in order: dicts of name, start and end (seconds: the first and\n"
+        "last key) and the number of animated channels. Blender writes one per action.");
+    s.def(
+        "pose",
+        [](Scene& scene, double seconds, const std::string& animation) {
+            const std::vector<const Animation*> animations = shot_animations(scene, animation);
+            py::gil_scoped_release release;
+            pose_scene(scene, animations, seconds);
+        },
+        py::arg("seconds"), py::arg("animation") = "",
+        "Poses this scene in place at `seconds` on the file's timeline: every animation together,\n"
+        "or the one `animation` names (its name or index). Instances, cameras, lights and the\n"
+        "meshes skins and morph targets deform move; the rest is untouched.");
+    s.def(
+        "at_time",
+        [](const Scene& scene, double seconds, const std::string& animation) {
+            auto posed = std::make_shared<Scene>(scene);
+            const std::vector<const Animation*> animations = shot_animations(*posed, animation);
+            py::gil_scoped_release release;
+            pose_scene(*posed, animations, seconds);
+            return posed;
+        },
+        py::arg("seconds"), py::arg("animation") = "",
+        "A copy of this scene posed at `seconds` (see pose()).");
+    s.def(
+        "at_frame",
+        [](const Scene& scene, double frame, double fps, const std::string& animation) {
+            if (!(fps > 0.0)) throw py::value_error("fps: expected a positive number, got " + std::to_string(fps));
+            auto posed = std::make_shared<Scene>(scene);
+            const std::vector<const Animation*> animations = shot_animations(*posed, animation);
+            py::gil_scoped_release release;
+            pose_scene(*posed, animations, frame_seconds(frame, fps));
+            return posed;
+        },
+        py::arg("frame"), py::arg("fps") = 24.0, py::arg("animation") = "",
+        "A copy of this scene posed at frame `frame` (Blender's numbers: at frame / fps seconds).");
     s.def_property_readonly("cameras", &part_list<CameraRef, Camera, &Scene::cameras>, "The cameras (list of Camera).");
     s.def_property_readonly("lights", &part_list<LightRef, Light, &Scene::lights>, "The lights (list of Light).");
     s.def_property_readonly("materials", &part_list<MaterialRef, Material, &Scene::materials>,

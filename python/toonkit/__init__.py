@@ -35,6 +35,7 @@ from ._toonkit import (  # noqa: F401  (re-exported)
     channel_groups,
     channels_of,
     compare,
+    frame_numbers,
     plugin_scan_errors,
     render,
 )
@@ -42,8 +43,8 @@ from . import _toonkit
 
 __all__ = [
     "Camera", "Error", "Frame", "Instance", "Light", "Material", "Mesh", "PluginError", "PluginInfo",
-    "Scene", "Style", "Texture", "channel_groups", "channels_of", "compare", "load_plugin", "plugin",
-    "plugin_scan_errors", "plugins", "register_edge", "register_shader", "render",
+    "Scene", "Style", "Texture", "channel_groups", "channels_of", "compare", "frame_numbers", "load_plugin",
+    "plugin", "plugin_scan_errors", "plugins", "register_edge", "register_shader", "render", "render_sequence",
 ]
 
 
@@ -174,3 +175,26 @@ def register_shader(name, reads, fn, params=None, doc=""):
     compositor takes coverage from the G-buffer's A). Use it as {"shader": {"plugin": name}}.
     """
     return PluginInfo(_toonkit._register_plugin("shader", name, reads, fn, _normalize_params(name, params), doc))
+
+
+def render_sequence(scene, style, frames, fps=24.0, animation="", **options):
+    """Renders a shot: yields one Frame per frame number, in order.
+
+    `frames` is an iterable of frame numbers (Blender's: frame N is at N / fps
+    seconds on the file's timeline) or a range as the command line takes it
+    ('1-240', '1-240:2'). Every animation of the scene plays together, or the
+    one `animation` names. `options` are render()'s (width, height, ssaa,
+    camera, ...). The scene itself is not changed: a copy is posed for each
+    frame, and each render releases the GIL.
+
+        for n, frame in zip(toonkit.frame_numbers("1-48"), toonkit.render_sequence(scene, style, "1-48")):
+            frame.write(f"out/f_{n:04d}.png")
+    """
+    if not fps > 0:
+        raise ValueError(f"fps: expected a positive number, got {fps}")
+    numbers = frame_numbers(frames) if isinstance(frames, str) else list(frames)
+    posed = scene.copy()
+    for number in numbers:
+        posed.pose(number / fps, animation)
+        yield render(posed, style, **options)
+
