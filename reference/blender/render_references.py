@@ -403,8 +403,11 @@ def main():
     print(f"render_references.py: {which}: wrote {out_dir}")
 
 
-try:
-    main()
-except RenderError as e:
-    print(f"render_references.py: error: {e}", file=sys.stderr)
-    sys.exit(1)
+# run as a script (blender --python); imported (reference/animation/render_frames.py) it only
+# lends its functions
+if __name__ == "__main__":
+    try:
+        main()
+    except RenderError as e:
+        print(f"render_references.py: error: {e}", file=sys.stderr)
+        sys.exit(1)
