@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Regenerates the animation fixtures and their reference frames in one command: build each
-# fixture in Blender and export it (make_fixtures.py), then render its frames, one Blender run
-# per pass (render_frames.py: fill, lines, vector).
+# fixture in Blender and export it (make_fixtures.py), check the export against the Blender
+# scene frame by frame (check_export.py), then render its frames, one Blender run per pass
+# (render_frames.py: fill, lines, vector).
 #   reference/animation/regenerate.sh [--keep-scenes] [--passes LIST] [--frames LIST] [--output DIR] [FIXTURE ...]
 #     FIXTURE ...    only these (default: every folder of reference/animation with settings.json)
 #     --keep-scenes  do not export the glTF again (render only)
@@ -58,6 +59,10 @@ if [ $keep = 0 ]; then
   echo "regenerate.sh: making fixtures ${fixtures[*]}"
   run make_fixtures.log "${blender[@]}" "$here/make_fixtures.py" -- "${fixtures[@]}"
 fi
+# the exported glTF, evaluated at t = N/fps, against the Blender scene at frame N
+run check_export.log "${blender[@]}" "$here/check_export.py" -- "${fixtures[@]}"
+grep '^check_export.py' "$logs/check_export.log" | sed 's/^/  /'
+
 for f in "${fixtures[@]}"; do
   for p in $passes; do
     t0=$(date +%s)

@@ -88,7 +88,11 @@ def parse_args(argv):
 
 def setup_film(scene):
     """What render_references.import_scene sets after its import: transparent film, no dither,
-    the Standard view transform, a black world."""
+    the Standard view transform, a black world. And no stamp metadata in the files (date,
+    render time): a frame rendered again is then the same bytes, not only the same pixels."""
+    for attr in dir(scene.render):
+        if attr.startswith("use_stamp"):
+            setattr(scene.render, attr, False)
     scene.render.film_transparent = True
     scene.render.dither_intensity = 0.0
     vs = scene.view_settings
@@ -214,8 +218,10 @@ def keep_channels(full, out, position):
     if position:
         src += ["ViewLayer.Position.X", "ViewLayer.Position.Y", "ViewLayer.Position.Z"]
         dst += ["Position.X", "Position.Y", "Position.Z"]
-    cmd = ["oiiotool", full, "--ch", ",".join(src), "--chnames", ",".join(dst), "-d", "float",
-           "--compression", "piz", "-o", out]
+    # no attributes that change from run to run (Blender's render times, oiiotool's history)
+    cmd = ["oiiotool", "--nosoftwareattrib", full, "--ch", ",".join(src), "--chnames", ",".join(dst),
+           "--eraseattrib", "cycles.*", "--eraseattrib", "RenderTime", "--eraseattrib", "Date",
+           "-d", "float", "--compression", "piz", "-o", out]
     r = subprocess.run(cmd, capture_output=True, text=True)
     if r.returncode != 0:
         raise rr.RenderError(f"{' '.join(cmd)}: {r.stderr.strip()}")
