@@ -107,16 +107,19 @@ void encode_video(const std::string& video, const std::vector<std::string>& fram
     if (extension != ".mp4" && extension != ".gif")
         throw Error("--video: '" + video + "' must end in .mp4 or .gif");
     const std::filesystem::path partial = target.parent_path() / (target.stem().string() + ".partial" + extension);
-    const std::filesystem::path list = target.parent_path() / (target.stem().string() + ".frames.txt");
-    {
-        std::ofstream out(list);
-        for (const std::string& f : frames)
-            out << "file '" << std::filesystem::absolute(f).string() << "'\nduration " << 1.0 / fps << "\n";
-        if (!frames.empty()) out << "file '" << std::filesystem::absolute(frames.back()).string() << "'\n";
-        if (!out) throw Error("--video: cannot write " + list.string());
+    // ffmpeg reads a numbered sequence without gaps: the frames (of any
+    // step) are linked as 000000.png, 000001.png, ... in a folder of their own.
+    const std::filesystem::path links = target.parent_path() / (target.stem().string() + ".frames");
+    std::filesystem::remove_all(links);
+    std::filesystem::create_directories(links);
+    const std::string image_extension = frames.empty() ? ".png" : std::filesystem::path(frames[0]).extension().string();
+    for (size_t i = 0; i < frames.size(); ++i) {
+        char name[32];
+        std::snprintf(name, sizeof name, "%06zu", i);
+        std::filesystem::create_symlink(std::filesystem::absolute(frames[i]), links / (name + image_extension));
     }
-    std::vector<std::string> argv = {ffmpeg, "-loglevel", "error", "-y", "-f", "concat", "-safe", "0", "-i", list.string(),
-                                     "-r", std::to_string(fps)};
+    std::vector<std::string> argv = {ffmpeg, "-loglevel", "error", "-y", "-framerate", std::to_string(fps),
+                                     "-i", (links / ("%06d" + image_extension)).string()};
     if (extension == ".gif")
         argv.insert(argv.end(), {"-vf", "split[a][b];[a]palettegen[p];[b][p]paletteuse"});
     else  // yuv420p (what players take) wants even sides
@@ -125,7 +128,7 @@ void encode_video(const std::string& video, const std::vector<std::string>& fram
     std::string command;
     for (const std::string& a : argv) command += (command.empty() ? "'" : " '") + a + "'";
     const int status = std::system(command.c_str());
-    std::filesystem::remove(list);
+    std::filesystem::remove_all(links);
     if (status != 0) {
         std::filesystem::remove(partial);
         throw Error("--video: ffmpeg failed (exit status " + std::to_string(WEXITSTATUS(status)) + ") making " + video);
@@ -180,7 +183,7 @@ int run_shot(const RenderArgs& args, const Scene& scene, const Style& style, con
     if (writing.valid()) writing.get();
     const double seconds = ms_since(start) / 1000.0;
     if (progress) std::cerr << "\n";
-    std::cerr << "toonkit: " << numbers.size() << " frames (" << args.frames << ") in " << std::fixed
+    std::cerr << "toonkit: " << numbers.size() << (numbers.size() == 1 ? " frame (" : " frames (") << args.frames << ") in " << std::fixed
               << std::setprecision(2) << seconds << " s, " << std::setprecision(1) << double(numbers.size()) / seconds
               << " frames/s; per frame (medians) render " << median(render_ms) << " ms, write " << median(write_ms)
               << " ms, written while the next frame rendered\n";

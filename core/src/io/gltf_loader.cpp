@@ -904,8 +904,8 @@ std::string with_unread_buffers_emptied(const std::string& json_text) {
     for (size_t i = 0; i < j["buffers"].size(); ++i) {
         nlohmann::json& buffer = j["buffers"][i];
         if (!buffer.is_object() || buffer.contains("uri") || read.count(int64_t(i))) continue;
-        buffer["uri"] = "data:application/octet-stream;base64,";
-        buffer["byteLength"] = 0;
+        buffer["uri"] = "data:application/octet-stream;base64,AA==";  // one zero byte: tinygltf decodes no empty URI
+        buffer["byteLength"] = 1;
         changed = true;
     }
     return changed ? j.dump() : std::string();
@@ -926,6 +926,19 @@ Scene load_gltf(const std::string& path) {
                                return ok;
                            },
                            &tinygltf::WriteWholeFile, nullptr});
+    // An image that cannot be decoded is left empty instead of failing the
+    // whole file: the reader draws the scene without it and says so.
+    loader.SetImageLoader(
+        [](tinygltf::Image* image, const int index, std::string* err, std::string* warn, int width, int height,
+           const unsigned char* bytes, int size, void* user) {
+            std::string ignored;
+            if (tinygltf::LoadImageData(image, index, &ignored, warn, width, height, bytes, size, user)) return true;
+            (void)err;
+            image->image.clear();
+            image->width = image->height = image->component = image->bits = -1;
+            return true;
+        },
+        nullptr);
     tinygltf::Model model;
     std::string error, warning;
     const std::string base_dir = std::filesystem::path(path).parent_path().string();
