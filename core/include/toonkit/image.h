@@ -9,8 +9,6 @@
 // views of them without a copy (the view keeps the storage alive).
 #pragma once
 
-#include <sys/mman.h>
-
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
@@ -26,25 +24,16 @@ inline constexpr size_t kPrefaultFromBytes = size_t(64) << 10;
 
 // Faults in, writable, the whole pages inside [p, p + bytes) in one call,
 // instead of one page fault per 4 KiB page at first touch (PixelAllocator
-// says what that costs). A hint: a kernel without MADV_POPULATE_WRITE
-// (before Linux 5.14) ignores it.
-inline void prefault_pages(void* p, size_t bytes) {
-    constexpr uintptr_t kPage = 4096;
-    const uintptr_t begin = (reinterpret_cast<uintptr_t>(p) + kPage - 1) & ~(kPage - 1);
-    const uintptr_t end = (reinterpret_cast<uintptr_t>(p) + bytes) & ~(kPage - 1);
-    if (end > begin) madvise(reinterpret_cast<void*>(begin), end - begin, MADV_POPULATE_WRITE);
-}
+// says why that matters). A hint: a kernel without MADV_POPULATE_WRITE
+// (before Linux 5.14) ignores it. Out of line, so that this header (which
+// plugins include) does not bring in <sys/mman.h>.
+void prefault_pages(void* p, size_t bytes);
 
 // Marks for transparent huge pages the whole 2 MiB pages inside
 // [p, p + bytes), before they are touched: for storage that cannot come from
 // allocate_large_buffer (a std::vector another library fills), so that most
 // of it is faulted in 2 MiB at a time. A hint, like prefault_pages.
-inline void advise_huge_pages(void* p, size_t bytes) {
-    constexpr uintptr_t kHuge = uintptr_t(2) << 20;
-    const uintptr_t begin = (reinterpret_cast<uintptr_t>(p) + kHuge - 1) & ~(kHuge - 1);
-    const uintptr_t end = (reinterpret_cast<uintptr_t>(p) + bytes) & ~(kHuge - 1);
-    if (end > begin) madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
-}
+void advise_huge_pages(void* p, size_t bytes);
 
 // v.reserve(n), with the new storage's pages faulted in by one call when it
 // is large: for arrays of a mesh's size, written once (loaders, normals).
@@ -69,12 +58,11 @@ void* allocate_large_buffer(size_t bytes);
 void free_large_buffer(void* p, size_t bytes) noexcept;
 
 // Allocator of pixel buffers and of the arrays of a mesh's size. A 1920x1080
-// G-buffer is some fifteen 8 MB planes; their first touch costs a page fault
-// per 4 KiB page, and on this kind of virtual machine a fault costs some
-// 12 us: a fresh process touching 64 MB took 210 ms in 4 KiB pages,
-// 127-166 ms prefaulted in one call and 6 ms in 2 MiB pages (measured here).
-// So anything from kLargeBufferFromBytes comes from allocate_large_buffer,
-// on huge pages; smaller ones from malloc.
+// G-buffer is some fifteen 8 MB planes, and the first touch of fresh memory
+// costs a page fault per 4 KiB page, which on virtual machines costs more than
+// the frame's own writes to it (docs/performance.md, "Plugin SDK"). So
+// anything from kLargeBufferFromBytes comes from allocate_large_buffer, on
+// huge pages; smaller ones from malloc.
 template <typename T>
 struct PixelAllocator {
     using value_type = T;
@@ -105,8 +93,8 @@ struct PixelAllocator {
 // A PixelAllocator whose vectors leave the values a size alone gives them
 // uninitialised (`vector(n)`, `resize(n)`); `vector(n, value)` still fills.
 // Pixel storage is written whole before it is read (the pixel pool's
-// contract, pixel_pool.h), so zeroing it first was a wasted pass over every
-// new buffer: 8% of a first frame's time, end to end.
+// contract, pixel_pool.h), so zeroing it first would be a wasted pass over
+// every new buffer.
 template <typename T>
 struct UninitializedPixelAllocator : PixelAllocator<T> {
     template <typename U>
