@@ -17,6 +17,7 @@
 
 #include "toonkit/loaders.h"
 #include "toonkit/pipeline.h"
+#include "toonkit/plugin_host.h"
 #include "toonkit/registry.h"
 
 #include <tbb/parallel_for.h>
@@ -59,7 +60,7 @@ int main(int argc, char** argv) {
         RasterStats raster;
         const GBuffer gbuffer = rasterize_gbuffer(scene, camera, ro, &raster);
         PassReport report;
-        const RenderContext ctx{scene, camera, gbuffer, raster, w, h, 1, &report};
+        const RenderContext ctx{scene, camera, make_frame_view(gbuffer, raster), w, h, 1, &report};
         std::vector<Rect> tiles;  // every tile, so both sides do the whole frame
         for (int y = 0; y < h; y += kTileSize)
             for (int x = 0; x < w; x += kTileSize)

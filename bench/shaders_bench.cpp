@@ -20,6 +20,7 @@
 
 #include "toonkit/loaders.h"
 #include "toonkit/pipeline.h"
+#include "toonkit/plugin_host.h"
 #include "toonkit/registry.h"
 #include "toonkit/style.h"
 
@@ -110,7 +111,7 @@ int main(int argc, char** argv) try {
         for (const Case& c : cases()) {
             std::unique_ptr<Shader> shader = c.make();
             PassReport report;
-            const RenderContext ctx{scene, camera, gbuffer, raster, width, height, 1, &report};
+            const RenderContext ctx{scene, camera, make_frame_view(gbuffer, raster), width, height, 1, &report};
             // toon's shadows keep their Embree structure from frame to frame
             // (OcclusionCache): prepare is timed both building it afresh
             // each run and, as later frames of a scene run it, keeping it.

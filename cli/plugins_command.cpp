@@ -25,15 +25,18 @@ int run_plugins(const PluginsArgs& args) {
             j["path"] = h->path();
             j["doc"] = info.doc;
             j["parameters"] = nlohmann::ordered_json::array();
-            for (const auto& s : info.params)
+            for (const auto& s : info.params) {
+                nlohmann::ordered_json choices = s.choices;
+                if (s.type == ParamType::IntChoice) choices = s.int_choices;
                 j["parameters"].push_back({{"name", s.name},
                                            {"type", to_string(s.type)},
                                            {"default", s.required ? std::string("(required)") : format_value(s.default_value)},
                                            {"min", s.min},
                                            {"max", s.max},
                                            {"min_exclusive", s.min_exclusive},
-                                           {"choices", s.choices},
+                                           {"choices", choices},
                                            {"doc", s.doc}});
+            }
             out.push_back(j);
         }
         std::cout << out.dump(2) << "\n";
@@ -47,6 +50,9 @@ int run_plugins(const PluginsArgs& args) {
                 std::string range;
                 if (s.type == ParamType::Enum) {
                     for (size_t i = 0; i < s.choices.size(); ++i) range += (i ? "|" : "") + s.choices[i];
+                } else if (s.type == ParamType::IntChoice) {
+                    for (size_t i = 0; i < s.int_choices.size(); ++i)
+                        range += (i ? "|" : "") + std::to_string(s.int_choices[i]);
                 } else if (s.type != ParamType::Bool && s.type != ParamType::String && s.type != ParamType::Path) {
                     char buf[96];
                     std::snprintf(buf, sizeof buf, "%s%g, %g]", s.min_exclusive ? "(" : "[", s.min, s.max);

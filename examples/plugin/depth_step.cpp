@@ -21,7 +21,8 @@ public:
         toonkit::PluginInfo i;
         i.name = "depth_step";
         i.doc = "Relative depth steps between 4-neighbours (example out-of-tree plugin).";
-        i.params = {toonkit::param_float("ratio", 0.05, 0.0, 10.0, "relative depth step that counts as an edge", true)};
+        i.params = {toonkit::param_float("ratio", 0.05, 0.0, 10.0, "relative depth step that counts as an edge",
+                                         toonkit::LowerBound::Exclusive)};
         i.radius = 1;
         return i;
     }
@@ -31,7 +32,7 @@ public:
     }
 
     void detect(const toonkit::RenderContext& ctx, const toonkit::Rect& tile, toonkit::Plane& out) const override {
-        const toonkit::Plane& z = ctx.gbuffer.plane("Z");
+        const toonkit::Plane& z = ctx.frame.depth();
         for (int y = tile.y0; y < tile.y1; ++y)
             for (int x = tile.x0; x < tile.x1; ++x) {
                 const float here = z.at(x, y);

@@ -16,12 +16,11 @@ namespace {
 
 using namespace toonkit;
 
-class BorderLines final : public EdgeDetector {
+class BorderLines final : public LineGenerator {
 public:
     static PluginInfo info() {
         PluginInfo i;
         i.name = "border";
-        i.output = EdgeOutput::Lines;
         i.doc = "object-space borders: edges with one face, and material boundaries, visible parts";
         i.params = {
             param_bool("materials", true, "also draw edges between faces of different materials"),
@@ -40,7 +39,7 @@ public:
 
     void lines(const RenderContext& ctx, std::vector<Polyline>& out) const override {
         ObjectLineStats stats;
-        out = object_lines(ctx.scene, ctx.camera, ctx.gbuffer, ObjectEdgeKind::Border, m_options, &stats);
+        out = object_lines(ctx.scene, ctx.camera, ctx.frame.gbuffer(), ObjectEdgeKind::Border, m_options, &stats);
         if (ctx.report) ctx.report->count("border edges", int64_t(stats.selected));
     }
 

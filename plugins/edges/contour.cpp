@@ -37,10 +37,9 @@ public:
     static PluginInfo info() {
         PluginInfo i;
         i.name = "contour";
-        i.output = EdgeOutput::Image;
         i.doc = "the Decaudin/Saito contour filter: g, then p = ((gmax - gmin) / kp)^2";
         i.params = {
-            param_float("kp", 0.2, 0.0, 1.0, "detection threshold (the paper's 0.2)", true),
+            param_float("kp", 0.2, 0.0, 1.0, "detection threshold (the paper's 0.2)", LowerBound::Exclusive),
             param_enum("source", "normal_map", edge_source_names(), "the G-buffer source filtered"),
             param_enum("normal_map_mode", "two_pass", normal_map_mode_names(),
                        "light set of the normal_map source"),
@@ -66,7 +65,7 @@ public:
     }
 
     void detect(const RenderContext& ctx, const Rect& tile, Plane& out) const override {
-        const EdgeWindow window = make_edge_window(ctx.gbuffer, m_source, tile, 2);
+        const EdgeWindow window = make_edge_window(ctx.frame.gbuffer(), m_source, tile, 2);
         float* response = out.row(tile.y0) + tile.x0;
         const ptrdiff_t stride = out.width();
         contour(*window.sources[0], window.tile, m_kp, response, stride);
@@ -83,7 +82,7 @@ public:
                 }
             }
         }
-        mask_background(ctx.gbuffer, tile, out);
+        mask_background(ctx.frame.gbuffer(), tile, out);
     }
 
 private:

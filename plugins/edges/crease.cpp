@@ -16,16 +16,15 @@ namespace {
 
 using namespace toonkit;
 
-class CreaseLines final : public EdgeDetector {
+class CreaseLines final : public LineGenerator {
 public:
     static PluginInfo info() {
         PluginInfo i;
         i.name = "crease";
-        i.output = EdgeOutput::Lines;
         i.doc = "object-space creases: edges whose faces meet below a dihedral angle, visible parts";
         i.params = {
             param_float("angle", 134.43, 0.0, 180.0, "dihedral angle (degrees) below which an edge is a crease",
-                        true),
+                        LowerBound::Exclusive),
             param_float("depth_tolerance", 0.01, 0.0, 1.0, "relative depth margin of the visibility test"),
         };
         return i;
@@ -41,7 +40,7 @@ public:
 
     void lines(const RenderContext& ctx, std::vector<Polyline>& out) const override {
         ObjectLineStats stats;
-        out = object_lines(ctx.scene, ctx.camera, ctx.gbuffer, ObjectEdgeKind::Crease, m_options, &stats);
+        out = object_lines(ctx.scene, ctx.camera, ctx.frame.gbuffer(), ObjectEdgeKind::Crease, m_options, &stats);
         if (ctx.report) ctx.report->count("crease edges", int64_t(stats.selected));
     }
 

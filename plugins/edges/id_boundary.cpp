@@ -35,7 +35,6 @@ public:
     static PluginInfo info() {
         PluginInfo i;
         i.name = "id_boundary";
-        i.output = EdgeOutput::Image;
         i.doc = "object-id and material-id discontinuities, one pixel wide on the nearer side";
         i.params = {
             param_enum("ids", "both", {"object", "material", "both"}, "which ids make a boundary"),
@@ -77,11 +76,10 @@ public:
     }
 
     void detect(const RenderContext& ctx, const Rect& tile, Plane& out) const override {
-        const GBuffer& g = ctx.gbuffer;
-        const Plane& z = g.plane("Z");
-        const Plane& object = g.plane("id.object");
-        const Plane& material = g.plane("id.material");
-        const int w = g.width(), h = g.height();
+        const Plane& z = ctx.frame.depth();
+        const Plane& object = ctx.frame.object_id();
+        const Plane& material = ctx.frame.material_id();
+        const int w = ctx.frame.width(), h = ctx.frame.height();
         const int dx[4] = {1, -1, 0, 0}, dy[4] = {0, 0, 1, -1};
         for (int y = tile.y0; y < tile.y1; ++y) {
             for (int x = tile.x0; x < tile.x1; ++x) {

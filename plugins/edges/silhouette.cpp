@@ -15,12 +15,11 @@ namespace {
 
 using namespace toonkit;
 
-class SilhouetteLines final : public EdgeDetector {
+class SilhouetteLines final : public LineGenerator {
 public:
     static PluginInfo info() {
         PluginInfo i;
         i.name = "silhouette";
-        i.output = EdgeOutput::Lines;
         i.doc = "object-space silhouettes: edges between front- and back-facing faces, visible parts";
         i.params = {param_float("depth_tolerance", 0.01, 0.0, 1.0, "relative depth margin of the visibility test")};
         return i;
@@ -35,7 +34,7 @@ public:
 
     void lines(const RenderContext& ctx, std::vector<Polyline>& out) const override {
         ObjectLineStats stats;
-        out = object_lines(ctx.scene, ctx.camera, ctx.gbuffer, ObjectEdgeKind::Silhouette, m_options, &stats);
+        out = object_lines(ctx.scene, ctx.camera, ctx.frame.gbuffer(), ObjectEdgeKind::Silhouette, m_options, &stats);
         if (ctx.report) ctx.report->count("silhouette edges", int64_t(stats.selected));
     }
 

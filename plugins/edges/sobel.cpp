@@ -55,15 +55,14 @@ public:
     static PluginInfo info() {
         PluginInfo i;
         i.name = "sobel";
-        i.output = EdgeOutput::Image;
         i.doc = "the paper's Sobel operator (3x3 or 5x5) on depth, normals, albedo, uv or the normal map";
         i.params = {
-            param_int("size", 3, 3, 5, "kernel size: 3 or 5"),
+            param_int_choice("size", 3, {3, 5}, "kernel size"),
             param_enum("source", "Nv", edge_source_names(), "the G-buffer source filtered"),
             param_enum("magnitude", "l1", {"l1", "l2"}, "l1: |Gx| + |Gy| (the paper's); l2: Euclidean"),
             param_bool("luma", false, "greyscale a three-channel source first (0.3 R + 0.59 G + 0.11 B)"),
             param_float("threshold", 0.25, 0.0, 100.0, "step height in the source's units that makes an edge",
-                        true),
+                        LowerBound::Exclusive),
             param_enum("normal_map_mode", "two_pass", normal_map_mode_names(),
                        "light set of the normal_map source"),
         };
@@ -75,7 +74,6 @@ public:
 
     static std::unique_ptr<SobelEdges> create(const Params& p) {
         const int64_t size = p.get_int("size");
-        if (size != 3 && size != 5) throw Error(located("sobel", "size", "must be 3 or 5, got " + std::to_string(size)));
         EdgeSourceOptions source;
         source.source = parse_edge_source(p.get_string("source"), "sobel: source");
         source.grey = p.get_bool("luma");
@@ -97,12 +95,12 @@ public:
     }
 
     void detect(const RenderContext& ctx, const Rect& tile, Plane& out) const override {
-        const EdgeWindow window = make_edge_window(ctx.gbuffer, m_source, tile, m_size / 2);
+        const EdgeWindow window = make_edge_window(ctx.frame.gbuffer(), m_source, tile, m_size / 2);
         // The threshold and the background mask, on each row as soon as the
         // kernel has it: G >= threshold * 4 is G / 4 >= threshold without a
         // division; 0 where Z is the background.
         const float limit = m_threshold * kSobelUnitStep;
-        const Plane& depth = ctx.gbuffer.plane("Z");
+        const Plane& depth = ctx.frame.depth();
         const int x0 = tile.x0, n = tile.width();
         const int to_image = tile.y0 - window.tile.y0;  // the kernel's rows are the window's
         auto finish_row = [&, limit, x0, n, to_image](int window_y, float* o) {

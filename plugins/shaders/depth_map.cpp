@@ -22,7 +22,6 @@
 // Reads Z, A.
 #include "toonkit/error.h"
 #include "toonkit/plugin.h"
-#include "toonkit/raster.h"
 
 #include <algorithm>
 #include <cmath>
@@ -46,18 +45,11 @@ public:
     static std::unique_ptr<DepthMapShader> create(const Params&) { return std::make_unique<DepthMapShader>(); }
 
     void prepare(const RenderContext& ctx) override {
-        // The rasterizer reports each tile's depth range over its covered
-        // pixels. Scanning Z and A for it instead (once, before the tiles are
-        // shaded in parallel) took 3-4 ms of the depth-only style's 5 ms of
-        // shading on the 871k dragon at 1080p.
-        const RasterStats& r = ctx.raster;
-        if (r.tile_z_min.size() != r.tile_has_geometry.size() || r.tile_z_max.size() != r.tile_z_min.size())
-            throw Error("depth_map: the raster statistics have no per-tile depth range (measure_tile_depths makes them)");
-        float lo = std::numeric_limits<float>::infinity(), hi = -lo;
-        for (size_t t = 0; t < r.tile_z_min.size(); ++t) {
-            lo = std::min(lo, r.tile_z_min[t]);
-            hi = std::max(hi, r.tile_z_max[t]);
-        }
+        // The host's depth range (measured by the rasterizer as it writes Z),
+        // not a scan of Z and A: that scan, once before the tiles are shaded
+        // in parallel, would cost most of this shader's time.
+        const DepthRange range = ctx.frame.depth_range();
+        const float lo = range.nearest, hi = range.farthest;
         m_near = lo;
         m_far = hi;
         m_covered = lo <= hi;
@@ -68,8 +60,8 @@ public:
 
     void shade(const RenderContext& ctx, const Rect& tile, ImageRGBA& out) const override {
         if (!m_covered) return;
-        const Plane& a = ctx.gbuffer.plane("A");
-        const Plane& z = ctx.gbuffer.plane("Z");
+        const Plane& a = ctx.frame.coverage();
+        const Plane& z = ctx.frame.depth();
         for (int y = tile.y0; y < tile.y1; ++y) {
             for (int x = tile.x0; x < tile.x1; ++x) {
                 const float d = z.at(x, y);

@@ -26,9 +26,9 @@ public:
     static std::unique_ptr<FlatShader> create(const Params&) { return std::make_unique<FlatShader>(); }
 
     void shade(const RenderContext& ctx, const Rect& tile, ImageRGBA& out) const override {
-        const GBuffer& g = ctx.gbuffer;
-        const Plane& a = g.plane("A");
-        const Plane &r = g.plane("albedo.R"), &gr = g.plane("albedo.G"), &b = g.plane("albedo.B");
+        const Plane& a = ctx.frame.coverage();
+        const ColorPlanes albedo = ctx.frame.albedo();
+        const Plane &r = albedo.r, &gr = albedo.g, &b = albedo.b;
         for (int y = tile.y0; y < tile.y1; ++y) {
             for (int x = tile.x0; x < tile.x1; ++x) {
                 if (!(a.at(x, y) > 0.0f)) continue;

@@ -61,9 +61,9 @@ public:
     }
 
     void shade(const RenderContext& ctx, const Rect& tile, ImageRGBA& out) const override {
-        const GBuffer& g = ctx.gbuffer;
-        const Plane& a = g.plane("A");
-        const Plane &nx = g.plane(m_group + ".X"), &ny = g.plane(m_group + ".Y"), &nz = g.plane(m_group + ".Z");
+        const Plane& a = ctx.frame.coverage();
+        const VectorPlanes normal = m_group == "N" ? ctx.frame.normal() : ctx.frame.view_normal();
+        const Plane &nx = normal.x, &ny = normal.y, &nz = normal.z;
         for (int y = tile.y0; y < tile.y1; ++y) {
             for (int x = tile.x0; x < tile.x1; ++x) {
                 if (!(a.at(x, y) > 0.0f)) continue;

@@ -24,6 +24,7 @@
 // writes (raster.h), since reads() sees only the parameters.
 #include "toonkit/error.h"
 #include "toonkit/plugin.h"
+#include "toonkit/raster.h"  // PixelUnprojector
 #include "toonkit/shading.h"
 
 #include <cmath>
@@ -65,14 +66,14 @@ public:
         m_specular_active = m_ks > 0.0f;
         if (!m_specular_active) ctx.report->skip("specular", "no specular: ks is 0");
         m_need_surface = m_specular_active || has_point_light(m_lights);
-        if (m_need_surface && !ctx.gbuffer.has("Z"))
+        if (m_need_surface && !ctx.frame.has("Z"))
             throw Error("phong: the G-buffer has no Z, needed for the surface point (point lights, specular)");
-        if (m_specular_active && !ctx.gbuffer.has("id.material"))
+        if (m_specular_active && !ctx.frame.has("id.material"))
             throw Error("phong: the G-buffer has no id channels, needed for the materials' specular colours");
     }
 
     void shade(const RenderContext& ctx, const Rect& tile, ImageRGBA& out) const override {
-        const GBuffer& g = ctx.gbuffer;
+        const GBuffer& g = ctx.frame.gbuffer();
         const Plane& a = g.plane("A");
         const Plane &nx = g.plane("N.X"), &ny = g.plane("N.Y"), &nz = g.plane("N.Z");
         const Plane &r = g.plane("albedo.R"), &gr = g.plane("albedo.G"), &b = g.plane("albedo.B");

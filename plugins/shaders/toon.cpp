@@ -42,6 +42,7 @@
 #include "toonkit/fingerprint.h"
 #include "toonkit/image_io.h"
 #include "toonkit/plugin.h"
+#include "toonkit/raster.h"  // PixelUnprojector
 #include "toonkit/shading.h"
 
 #include <embree3/rtcore.h>
@@ -273,9 +274,9 @@ public:
             ctx.report->skip("specular", "no specular: every material's specular colour is black");
         }
         m_need_surface = m_specular_active || m_shadows || has_point_light(m_lights);
-        if (m_need_surface && !ctx.gbuffer.has("Z"))
+        if (m_need_surface && !ctx.frame.has("Z"))
             throw Error("toon: the G-buffer has no Z, needed for the surface point (point lights, specular, shadows)");
-        if (m_specular_active && !ctx.gbuffer.has("id.material"))
+        if (m_specular_active && !ctx.frame.has("id.material"))
             throw Error("toon: the G-buffer has no id channels, needed for the materials' specular colours");
         if (m_shadows) {
             bool reused = false;
@@ -287,7 +288,7 @@ public:
     }
 
     void shade(const RenderContext& ctx, const Rect& tile, ImageRGBA& out) const override {
-        const GBuffer& g = ctx.gbuffer;
+        const GBuffer& g = ctx.frame.gbuffer();
         const Plane& a = g.plane("A");
         const Plane *nx = &g.plane("N.X"), *ny = &g.plane("N.Y"), *nz = &g.plane("N.Z");
         const Plane *r = &g.plane("albedo.R"), *gr = &g.plane("albedo.G"), *b = &g.plane("albedo.B");

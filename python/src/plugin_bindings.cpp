@@ -3,7 +3,7 @@
 //
 // A Python plugin is a PluginHandle like a loaded library's: the registry,
 // style validation and `plugins()` cannot tell them apart. It is not tiled
-// (PluginInfo::tiled = false): the pipeline calls it once per frame, from the
+// (Tiling::WholeFrame): the pipeline calls it once per frame, from the
 // rendering thread, with the whole working-resolution G-buffer; it takes the
 // GIL for the call, hands the channels it reads to the function as read-only
 // numpy views, and checks the array it gets back.
@@ -11,6 +11,7 @@
 
 #include "toonkit/registry.h"
 
+#include <algorithm>
 #include <limits>
 #include <map>
 
@@ -30,11 +31,9 @@ std::map<uint64_t, py::object>& pending_exceptions() {
 }
 
 ParamType parse_param_type(const std::string& name, const std::string& where) {
-    for (ParamType t : {ParamType::Bool, ParamType::Int, ParamType::Float, ParamType::String, ParamType::Enum,
-                        ParamType::Color, ParamType::FloatList, ParamType::Ramp, ParamType::Path})
-        if (name == to_string(t)) return t;
-    throw py::value_error(where + ": unknown parameter type '" + name +
-                          "' (expected bool, int, float, string, enum, color, float list, ramp or path)");
+    if (const std::optional<ParamType> type = param_type_named(name)) return *type;
+    throw py::value_error(where + ": unknown parameter type '" + name + "' (expected " + param_type_names_text() +
+                          ")");
 }
 
 // A parameter default, converted strictly by the declared type.
@@ -56,6 +55,7 @@ ParamValue param_value(ParamType type, const py::handle& v, const std::string& w
             if (!py::isinstance<py::bool_>(v)) throw bad("True or False");
             return v.cast<bool>();
         case ParamType::Int:
+        case ParamType::IntChoice:
             if (py::isinstance<py::bool_>(v) || !py::isinstance<py::int_>(v)) throw bad("an int");
             return v.cast<int64_t>();
         case ParamType::Float:
@@ -105,6 +105,11 @@ void check_default_in_range(const ParamSpec& s, const std::string& where) {
         for (const auto& c : s.choices) found = found || c == def;
         if (!found) throw py::value_error(where + ": default '" + def + "' is not one of its choices");
     }
+    if (s.type == ParamType::IntChoice) {
+        const int64_t def = std::get<int64_t>(s.default_value);
+        if (std::find(s.int_choices.begin(), s.int_choices.end(), def) == s.int_choices.end())
+            throw py::value_error(where + ": default " + std::to_string(def) + " is not one of its choices");
+    }
 }
 
 // One parameter from the dict toonkit/__init__.py normalizes every
@@ -123,8 +128,13 @@ ParamSpec param_spec(const py::dict& d, const std::string& plugin) {
     if (!d["min"].is_none()) s.min = d["min"].cast<double>();
     if (!d["max"].is_none()) s.max = d["max"].cast<double>();
     s.min_exclusive = d["min_exclusive"].cast<bool>();
-    s.choices = d["choices"].cast<std::vector<std::string>>();
-    if (s.type == ParamType::Enum && s.choices.empty()) throw py::value_error(where + ": an enum needs choices");
+    if (s.type == ParamType::IntChoice) {
+        s.int_choices = d["choices"].cast<std::vector<int64_t>>();
+        if (s.int_choices.empty()) throw py::value_error(where + ": an int choice needs choices");
+    } else {
+        s.choices = d["choices"].cast<std::vector<std::string>>();
+        if (s.type == ParamType::Enum && s.choices.empty()) throw py::value_error(where + ": an enum needs choices");
+    }
     if (!s.required) {
         s.default_value = param_value(s.type, d["default"], where + " default");
         check_default_in_range(s, where);
@@ -231,7 +241,7 @@ private:
     py::dict channels(const RenderContext& ctx) const {
         py::dict out;
         for (const auto& group : m_reads)
-            for (const auto& c : channels_of(group)) out[py::str(c)] = plane_view(ctx.gbuffer.plane(c), false);
+            for (const auto& c : channels_of(group)) out[py::str(c)] = plane_view(ctx.frame.plane(c), false);
         return out;
     }
 
@@ -301,13 +311,14 @@ py::dict plugin_dict(const PluginHandle& h) {
         p["min"] = s.min;
         p["max"] = s.max;
         p["min_exclusive"] = s.min_exclusive;
-        p["choices"] = s.choices;
+        if (s.type == ParamType::IntChoice) p["choices"] = s.int_choices;
+        else p["choices"] = s.choices;
         p["doc"] = s.doc;
         p["required"] = s.required;
         params.append(p);
     }
     d["parameters"] = params;
-    d["tiled"] = info.tiled;
+    d["tiled"] = info.tiling == Tiling::PerTile;
     return d;
 }
 
@@ -347,6 +358,14 @@ void bind_plugins(py::module_& m) {
         },
         "Every known plugin (built-in folder, TOONKIT_PLUGIN_PATH, loaded by path, registered\n"
         "from Python) as dicts: name, kind, output, path, doc, parameters, tiled.");
+    m.def(
+        "param_type_names",
+        [] {
+            std::vector<std::string> out;
+            for (ParamType t : param_types()) out.push_back(to_string(t));
+            return out;
+        },
+        "The names of the parameter types a plugin's table can declare.");
     m.def("plugin_scan_errors", [] { return Registry::global().scan_errors(); },
           "Plugin files refused while scanning the plugin folders, with the reasons.");
     m.def(
@@ -367,10 +386,9 @@ void bind_plugins(py::module_& m) {
             if (kind == "shader") info.kind = PluginKind::Shader;
             else if (kind == "edge") info.kind = PluginKind::Edge;
             else throw py::value_error("unknown plugin kind '" + kind + "'");
-            info.output = EdgeOutput::Image;
             info.doc = doc;
             for (const auto& p : params) info.params.push_back(param_spec(p.cast<py::dict>(), name));
-            info.tiled = false;
+            info.tiling = Tiling::WholeFrame;
             info.radius = 0;
             auto handle = std::make_shared<PythonHandle>(std::move(info), fn, reads);
             return plugin_dict(Registry::global().add(std::move(handle)));

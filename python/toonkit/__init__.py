@@ -86,14 +86,14 @@ def load_plugin(path):
     return PluginInfo(_toonkit.load_plugin(path))
 
 
-_TYPE_NAMES = ("bool", "int", "float", "string", "enum", "color", "float list", "ramp", "path")
+_TYPE_NAMES = tuple(_toonkit.param_type_names())
 
 
 def _infer_type(default, choices):
     if isinstance(default, bool):
         return "bool"
     if isinstance(default, _numbers.Integral):
-        return "int"
+        return "int choice" if choices else "int"
     if isinstance(default, _numbers.Real):
         return "float"
     if isinstance(default, str):

@@ -258,3 +258,20 @@ def test12_a_shader_with_a_wrong_shape(teapot):
     with pytest.raises(ValueError, match=r"shape \(72, 96, 3\) or \(72, 96, 4\), got a float32 array of shape "
                                          r"\(72, 96, 2\)"):
         toonkit.render(teapot, toonkit.Style({"shader": {"plugin": name}}), width=W, height=H)
+
+
+def test13_an_int_choice_is_declared_listed_and_validated(teapot):
+    name = fresh("int_choice")
+    seen = []
+    info = toonkit.register_edge(name, reads=["Z"], fn=lambda ch, p: seen.append(p["size"]) or np.zeros_like(ch["Z"]),
+                                 params={"size": {"default": 3, "choices": [3, 5]}})
+    size = {p["name"]: p for p in info.parameters}["size"]
+    assert size["type"] == "int choice" and size["choices"] == [3, 5] and size["default"] == 3
+    style = {"shader": {"plugin": "flat"}, "edges": [{"plugin": name, "size": 5}]}
+    toonkit.render(teapot, toonkit.Style(style), width=W, height=H)
+    assert seen == [5]
+    style["edges"][0]["size"] = 4
+    with pytest.raises(toonkit.Error, match=r"edges\[0\]\.size: 4 is not one of 3, 5"):
+        toonkit.Style(style)
+    with pytest.raises(ValueError, match="default 4 is not one of its choices"):
+        toonkit.register_edge(fresh("bad_choice"), reads=["Z"], fn=print, params={"n": {"default": 4, "choices": [3]}})

@@ -1,10 +1,11 @@
 // toonkit/params.h: typed plugin parameters, their schema, and validation.
 //
-// A plugin declares a ParamSpec per parameter (name, type, default, range,
-// one-line doc). The host validates a style's JSON object against the specs
-// (unknown keys all reported at once with a "did you mean", wrong types,
-// values out of range), and hands the plugin a Params holding exactly one
-// typed value per declared parameter. Plugins read them with the typed getters.
+// A plugin declares a ParamSpec per parameter (name, type, default, range or
+// allowed values, one-line doc). The host validates a style's JSON object
+// against the specs (unknown keys all reported at once with a "did you mean",
+// wrong types, values out of range or not among the allowed ones), and hands
+// the plugin a Params holding exactly one typed value per declared parameter.
+// Plugins read them with the typed getters.
 #pragma once
 
 #include "toonkit/math.h"
@@ -13,6 +14,7 @@
 #include <cstdint>
 #include <limits>
 #include <map>
+#include <optional>
 #include <string>
 #include <variant>
 #include <vector>
@@ -29,8 +31,16 @@ enum class ParamType {
     FloatList,  // [x, ...]
     Ramp,       // [[index, shade], ...]: the paper's 1D ramp as steps
     Path,       // a file name; a relative one is resolved against the style file's folder
+    IntChoice,  // an integer, one of `int_choices`
 };
+// Every type, in declaration order: the one list of them and of their names
+// (`toonkit plugins`, the Python declarations and validation all use it).
+const std::vector<ParamType>& param_types();
 const char* to_string(ParamType type);
+// The type named `name` ("float list"), or nothing.
+std::optional<ParamType> param_type_named(const std::string& name);
+// "bool, int, ... or int choice", for messages.
+std::string param_type_names_text();
 
 using RampSteps = std::vector<std::array<double, 2>>;
 using ParamValue = std::variant<bool, int64_t, double, std::string, std::vector<double>, RampSteps>;
@@ -46,20 +56,25 @@ struct ParamSpec {
     double max = std::numeric_limits<double>::infinity();
     bool min_exclusive = false;
     std::vector<std::string> choices;  // Enum
+    std::vector<int64_t> int_choices;  // IntChoice
     bool required = false;             // no default: the style must give it
 };
 
 // Builders that read like a parameter table at the top of a plugin file.
 ParamSpec param_bool(std::string name, bool def, std::string doc);
 ParamSpec param_int(std::string name, int64_t def, int64_t lo, int64_t hi, std::string doc);
+// Whether a range's lower end belongs to it: [lo, hi] or (lo, hi].
+enum class LowerBound { Inclusive, Exclusive };
 ParamSpec param_float(std::string name, double def, double lo, double hi, std::string doc,
-                      bool lo_exclusive = false);
+                      LowerBound lower = LowerBound::Inclusive);
 ParamSpec param_string(std::string name, std::string def, std::string doc);
 // A file the plugin reads. The style parser makes a relative path absolute,
 // against the style file's folder (the working directory for a style that is
 // not a file), so a style and its textures can move together.
 ParamSpec param_path(std::string name, std::string def, std::string doc);
 ParamSpec param_enum(std::string name, std::string def, std::vector<std::string> choices, std::string doc);
+// An integer that is one of `choices` (a kernel size of 3 or 5), read with get_int.
+ParamSpec param_int_choice(std::string name, int64_t def, std::vector<int64_t> choices, std::string doc);
 ParamSpec param_color(std::string name, Vec3 def, std::string doc);
 ParamSpec param_ramp(std::string name, RampSteps def, std::string doc);
 ParamSpec param_float_list(std::string name, std::vector<double> def, double lo, double hi, std::string doc);

@@ -3,10 +3,12 @@
 // Discovery (OpenImageIO-style, but loud): the built-in plugin folder (next to
 // libtoonkit, `<libdir>/toonkit/plugins`), then each folder of
 // TOONKIT_PLUGIN_PATH (colon-separated), each file named `toonkit_*.so`; or a
-// path given to load_path(). Before calling anything, the ABI version symbol
-// is checked. Refusals name the file: wrong ABI version (found and expected),
-// not a toonkit plugin, a missing entry point (with dlerror()), two plugins of
-// one name (both paths).
+// path given to load_path(). Before calling anything, the ABI is checked: the
+// SDK's version, then the compiler's and the standard library's ABI and the
+// sizes of the structures that cross the boundary (PluginAbi). Refusals name
+// the file: each ABI value found and the one expected, not a toonkit plugin,
+// a missing entry point (with dlerror()), two plugins of one name (both
+// paths).
 #pragma once
 
 #include "toonkit/plugin.h"
@@ -48,9 +50,10 @@ public:
     // The process-wide registry, scanned on first use.
     static Registry& global();
 
-    // discover = false: a registry that never scans folders, holding only what
-    // is loaded by path or added (for tests and embedding).
-    explicit Registry(bool discover = true) : m_discover(discover) {}
+    // Discovery::LoadedOnly: a registry that never scans folders, holding
+    // only what is loaded by path or added (for tests and embedding).
+    enum class Discovery { ScanFolders, LoadedOnly };
+    explicit Registry(Discovery discovery = Discovery::ScanFolders) : m_discovery(discovery) {}
     Registry(const Registry&) = delete;
     Registry& operator=(const Registry&) = delete;
 
@@ -77,7 +80,7 @@ private:
     const PluginHandle& insert_locked(std::shared_ptr<PluginHandle> handle);
 
     std::recursive_mutex m_mutex;
-    bool m_discover = true;
+    Discovery m_discovery = Discovery::ScanFolders;
     bool m_scanned = false;
     std::map<std::string, std::shared_ptr<PluginHandle>> m_plugins;
     std::vector<std::string> m_scan_errors;

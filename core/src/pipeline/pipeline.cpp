@@ -10,6 +10,7 @@
 
 #include "toonkit/compositor.h"
 #include "toonkit/error.h"
+#include "toonkit/plugin_host.h"
 #include "toonkit/raster.h"
 #include "toonkit/registry.h"
 
@@ -86,7 +87,7 @@ TileSplit tiles_near_geometry(const RasterStats& raster, int width, int height, 
 // The tiles a plugin runs on: those near geometry when it is tiled, else the
 // whole image as one.
 TileSplit plugin_tiles(const PluginInfo& info, const RasterStats& raster, int width, int height, int radius) {
-    if (info.tiled) return tiles_near_geometry(raster, width, height, radius);
+    if (info.tiling == Tiling::PerTile) return tiles_near_geometry(raster, width, height, radius);
     TileSplit whole;
     whole.near.push_back(Rect{0, 0, width, height});
     return whole;
@@ -296,7 +297,7 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
     stats.graph.push_back({"raster", {"scene", "camera"}, sorted_groups(groups), true, ""});
 
     PassReport report;
-    RenderContext ctx{scene, camera, gbuffer, raster, W, H, options.ssaa, &report};
+    RenderContext ctx{scene, camera, make_frame_view(gbuffer, raster), W, H, options.ssaa, &report};
 
     // Shade.
     t0 = Clock::now();
@@ -313,7 +314,7 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
         run_plugins({{{fill.data(), W, 4}, style.shader.plugin, "shade",
                       [&](const Rect& tile) { shader->shade(ctx, tile, fill); }}},
                     tiles.near, {});
-        fill_is_tiled = shader_handle.info().tiled;
+        fill_is_tiled = shader_handle.info().tiling == Tiling::PerTile;
         stats.add_counter("shader_tiles_run", int64_t(tiles.near.size()));
         stats.add_counter("shader_tiles_skipped", int64_t(tiles.far.size()));
         if (!tiles.far.empty())
@@ -355,7 +356,7 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
             continue;
         }
         const int radius = std::max(info.radius, 0);
-        auto [it, added] = batches.try_emplace(info.tiled ? tile_reach(radius) : -1);
+        auto [it, added] = batches.try_emplace(info.tiling == Tiling::PerTile ? tile_reach(radius) : -1);
         Batch& batch = it->second;
         if (added) {
             batch.tiles = plugin_tiles(info, raster, W, H, radius);

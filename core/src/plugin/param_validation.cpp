@@ -122,6 +122,21 @@ Params validate_params(const std::vector<ParamSpec>& specs, const json& object, 
                 if (read_number(*spec, v, where, problems, d)) params.set(key, int64_t(d));
                 break;
             }
+            case ParamType::IntChoice: {
+                std::string allowed;
+                for (size_t i = 0; i < spec->int_choices.size(); ++i)
+                    allowed += (i ? ", " : "") + std::to_string(spec->int_choices[i]);
+                if (!v.is_number_integer()) {
+                    problems.push_back(where + ": expected one of " + allowed + ", got " + json_type_name(v));
+                    break;
+                }
+                const int64_t value = v.get<int64_t>();
+                if (std::find(spec->int_choices.begin(), spec->int_choices.end(), value) == spec->int_choices.end())
+                    problems.push_back(where + ": " + std::to_string(value) + " is not one of " + allowed);
+                else
+                    params.set(key, value);
+                break;
+            }
             case ParamType::Float: {
                 double d;
                 if (read_number(*spec, v, where, problems, d)) params.set(key, d);

@@ -4,23 +4,50 @@
 
 #include "toonkit/error.h"
 
+#include <iterator>
 #include <sstream>
 
 namespace toonkit {
 
+namespace {
+
+constexpr std::pair<ParamType, const char*> kParamTypeNames[] = {
+    {ParamType::Bool, "bool"},       {ParamType::Int, "int"},
+    {ParamType::Float, "float"},     {ParamType::String, "string"},
+    {ParamType::Enum, "enum"},       {ParamType::Color, "color"},
+    {ParamType::FloatList, "float list"}, {ParamType::Ramp, "ramp"},
+    {ParamType::Path, "path"},       {ParamType::IntChoice, "int choice"},
+};
+
+}  // namespace
+
+const std::vector<ParamType>& param_types() {
+    static const std::vector<ParamType> types = [] {
+        std::vector<ParamType> out;
+        for (const auto& [type, name] : kParamTypeNames) out.push_back(type);
+        return out;
+    }();
+    return types;
+}
+
 const char* to_string(ParamType type) {
-    switch (type) {
-        case ParamType::Bool: return "bool";
-        case ParamType::Int: return "int";
-        case ParamType::Float: return "float";
-        case ParamType::String: return "string";
-        case ParamType::Enum: return "enum";
-        case ParamType::Color: return "color";
-        case ParamType::FloatList: return "float list";
-        case ParamType::Ramp: return "ramp";
-        case ParamType::Path: return "path";
-    }
+    for (const auto& [t, name] : kParamTypeNames)
+        if (t == type) return name;
     return "?";
+}
+
+std::optional<ParamType> param_type_named(const std::string& name) {
+    for (const auto& [type, n] : kParamTypeNames)
+        if (name == n) return type;
+    return std::nullopt;
+}
+
+std::string param_type_names_text() {
+    std::string out;
+    const size_t count = std::size(kParamTypeNames);
+    for (size_t i = 0; i < count; ++i)
+        out += std::string(i == 0 ? "" : (i + 1 == count ? " or " : ", ")) + kParamTypeNames[i].second;
+    return out;
 }
 
 namespace {
@@ -48,11 +75,11 @@ ParamSpec param_int(std::string name, int64_t def, int64_t lo, int64_t hi, std::
     return s;
 }
 
-ParamSpec param_float(std::string name, double def, double lo, double hi, std::string doc, bool lo_exclusive) {
+ParamSpec param_float(std::string name, double def, double lo, double hi, std::string doc, LowerBound lower) {
     ParamSpec s = spec(std::move(name), ParamType::Float, def, std::move(doc));
     s.min = lo;
     s.max = hi;
-    s.min_exclusive = lo_exclusive;
+    s.min_exclusive = lower == LowerBound::Exclusive;
     return s;
 }
 
@@ -67,6 +94,12 @@ ParamSpec param_path(std::string name, std::string def, std::string doc) {
 ParamSpec param_enum(std::string name, std::string def, std::vector<std::string> choices, std::string doc) {
     ParamSpec s = spec(std::move(name), ParamType::Enum, std::move(def), std::move(doc));
     s.choices = std::move(choices);
+    return s;
+}
+
+ParamSpec param_int_choice(std::string name, int64_t def, std::vector<int64_t> choices, std::string doc) {
+    ParamSpec s = spec(std::move(name), ParamType::IntChoice, def, std::move(doc));
+    s.int_choices = std::move(choices);
     return s;
 }
 

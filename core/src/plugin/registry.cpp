@@ -90,6 +90,32 @@ private:
     PluginInfo m_info;
 };
 
+// "found X, expected Y" for each value of the plugin's ABI that differs
+// from the host's, joined by "; "; empty when they all agree.
+std::string abi_mismatches(const PluginAbi& found, const PluginAbi& expected) {
+    static constexpr std::pair<const char*, uint32_t PluginAbi::*> kFields[] = {
+        {"__GXX_ABI_VERSION", &PluginAbi::gxx_abi_version},
+        {"_GLIBCXX_USE_CXX11_ABI", &PluginAbi::cxx11_abi},
+        {"sizeof(RenderContext)", &PluginAbi::sizeof_render_context},
+        {"sizeof(FrameView)", &PluginAbi::sizeof_frame_view},
+        {"sizeof(PluginInfo)", &PluginAbi::sizeof_plugin_info},
+        {"sizeof(PluginEntry)", &PluginAbi::sizeof_plugin_entry},
+        {"sizeof(ParamSpec)", &PluginAbi::sizeof_param_spec},
+        {"sizeof(Params)", &PluginAbi::sizeof_params},
+        {"sizeof(Plane)", &PluginAbi::sizeof_plane},
+        {"sizeof(ImageRGBA)", &PluginAbi::sizeof_image_rgba},
+        {"sizeof(Polyline)", &PluginAbi::sizeof_polyline},
+        {"sizeof(PassReport)", &PluginAbi::sizeof_pass_report},
+        {"sizeof(std::string)", &PluginAbi::sizeof_string},
+    };
+    std::string out;
+    for (const auto& [name, field] : kFields)
+        if (found.*field != expected.*field)
+            out += std::string(out.empty() ? "" : "; ") + name + " " + std::to_string(found.*field) + ", expected " +
+                   std::to_string(expected.*field);
+    return out;
+}
+
 bool looks_like_plugin_file(const fs::path& p) {
     const std::string name = p.filename().string();
     return name.rfind("toonkit_", 0) == 0 && p.extension() == ".so";
@@ -115,6 +141,18 @@ std::shared_ptr<PluginHandle> open_library(const std::string& path) {
         dlclose(lib);
         throw Error(path + ": plugin ABI version " + std::to_string(found) + ", expected " +
                     std::to_string(kPluginAbiVersion) + " (rebuild the plugin against this toonkit)");
+    }
+    using AbiTableFn = const PluginAbi* (*)();
+    auto abi_table = reinterpret_cast<AbiTableFn>(dlsym(lib, "toonkit_plugin_abi"));
+    if (const char* err = dlerror(); err || !abi_table) {
+        std::string message = path + ": missing entry point toonkit_plugin_abi: " + std::string(err ? err : "null");
+        dlclose(lib);
+        throw Error(message);
+    }
+    if (const std::string mismatches = abi_mismatches(*abi_table(), plugin_abi_of_this_build()); !mismatches.empty()) {
+        dlclose(lib);
+        throw Error(path + ": built with another toolchain or SDK: " + mismatches +
+                    " (rebuild the plugin with the compiler and flags toonkit was built with)");
     }
     using EntryFn = const PluginEntry* (*)();
     auto entry_fn = reinterpret_cast<EntryFn>(dlsym(lib, "toonkit_plugin_entry"));
@@ -192,7 +230,7 @@ void Registry::rescan() {
 void Registry::scan_locked() {
     m_scanned = true;
     m_scan_errors.clear();
-    if (!m_discover) return;
+    if (m_discovery == Discovery::LoadedOnly) return;
     std::vector<std::string> folders{builtin_folder()};
     if (const char* env = std::getenv("TOONKIT_PLUGIN_PATH")) {
         std::stringstream ss(env);

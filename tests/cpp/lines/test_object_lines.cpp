@@ -8,6 +8,7 @@
 
 #include "toonkit/loaders.h"
 #include "toonkit/object_lines.h"
+#include "toonkit/plugin_host.h"
 #include "toonkit/raster.h"
 
 #include <gtest/gtest.h>
@@ -177,7 +178,7 @@ TEST(ObjectLines, test05_plugins_emit_their_kind) {
     const GBuffer g = render_depth(scene);
     RasterStats raster;
     PassReport report;
-    RenderContext ctx{scene, scene.cameras[0], g, raster, W, H, 1, &report};
+    RenderContext ctx{scene, scene.cameras[0], make_frame_view(g, raster), W, H, 1, &report};
     std::vector<Polyline> out;
     SilhouetteLines::create(default_params(SilhouetteLines::info().params))->lines(ctx, out);
     ASSERT_FALSE(out.empty());
@@ -191,7 +192,7 @@ TEST(ObjectLines, test05_plugins_emit_their_kind) {
     EXPECT_TRUE(out.empty());
     BorderLines::create(default_params(BorderLines::info().params))->lines(ctx, out);
     EXPECT_EQ(out.size(), 1u);
-    EXPECT_EQ(BorderLines::info().output, EdgeOutput::Lines);
+    EXPECT_EQ(plugin_info<BorderLines>().output, EdgeOutput::Lines);
 }
 
 namespace {

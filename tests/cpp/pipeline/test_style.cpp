@@ -30,7 +30,7 @@ private:
 
 Registry& test_registry() {
     static Registry* r = [] {
-        auto* reg = new Registry(/*discover=*/false);
+        auto* reg = new Registry(Registry::Discovery::LoadedOnly);
         PluginInfo shader;
         shader.name = "toon";
         shader.kind = PluginKind::Shader;
@@ -43,7 +43,7 @@ Registry& test_registry() {
         PluginInfo edge;
         edge.name = "contour";
         edge.kind = PluginKind::Edge;
-        edge.params = {param_float("kp", 0.2, 0.0, 1.0, "threshold", true),
+        edge.params = {param_float("kp", 0.2, 0.0, 1.0, "threshold", LowerBound::Exclusive),
                        param_enum("source", "Z", {"Z", "Nv", "albedo"}, "channel"),
                        param_int("size", 3, 3, 5, "kernel"), param_color("tint", Vec3(0.0f), "colour"),
                        param_path("mask", "", "an image file")};

@@ -4,8 +4,7 @@
 #pragma once
 
 #include "plugin/param_validation.h"
-#include "toonkit/plugin.h"
-#include "toonkit/raster.h"
+#include "toonkit/plugin_host.h"
 
 #include <glm/gtc/matrix_transform.hpp>
 #include <nlohmann/json.hpp>
@@ -52,7 +51,7 @@ struct ShaderFrame {
     // rasterizer would report measured from the planes).
     RenderContext context() {
         measure_tile_depths(gbuffer, raster);
-        return RenderContext{scene, camera, gbuffer, raster, width, height, 1, report.get()};
+        return RenderContext{scene, camera, make_frame_view(gbuffer, raster), width, height, 1, report.get()};
     }
 
     void set3(const std::string& group, const char* a, const char* b, const char* c, int x, int y, Vec3 v) {

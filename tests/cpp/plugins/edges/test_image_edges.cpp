@@ -7,6 +7,7 @@
 
 #include "plugin/param_validation.h"
 #include "toonkit/error.h"
+#include "toonkit/plugin_host.h"
 
 #include <gtest/gtest.h>
 
@@ -42,7 +43,8 @@ struct Frame {
 
 template <typename Plugin>
 Plane run(const Plugin& plugin, const GBuffer& g, Frame& frame) {
-    RenderContext ctx{frame.scene, frame.camera, g, frame.raster, g.width(), g.height(), 1, &frame.report};
+    RenderContext ctx{frame.scene, frame.camera, make_frame_view(g, frame.raster), g.width(), g.height(), 1,
+                      &frame.report};
     Plane out(g.width(), g.height(), -1.0f);
     // Two tiles, so the tile seams are crossed too.
     plugin.detect(ctx, Rect{0, 0, W / 2, H}, out);
@@ -90,10 +92,11 @@ TEST(Sobel, test02_parameters_out_of_range) {
     for (const auto& p : problems) all += p + "\n";
     for (const char* key : {"edges[0].size", "edges[0].threshold", "edges[0].source", "edges[0].magnitude"})
         EXPECT_NE(all.find(key), std::string::npos) << all;
-    // size 4 is in [3, 5] but is no kernel.
+    // size 4 is no kernel: the table allows 3 and 5, and the message lists them.
+    std::vector<std::string> four;
+    validate_params(SobelEdges::info().params, {{"size", 4}}, "edges[0]", four);
+    EXPECT_EQ(four, std::vector<std::string>{"edges[0].size: 4 is not one of 3, 5"});
     std::vector<std::string> none;
-    const Params four = validate_params(SobelEdges::info().params, {{"size", 4}}, "edges[0]", none);
-    EXPECT_THROW(SobelEdges::create(four), Error);
     // luma on a one-channel source names the parameter.
     const Params luma_z = validate_params(SobelEdges::info().params, {{"source", "Z"}, {"luma", true}}, "e", none);
     try {
@@ -211,7 +214,7 @@ TEST(Sobel, test09_skip_when_the_source_cannot_vary) {
     frame.scene.materials.push_back(Material{});
     frame.scene.instances.push_back(Instance{});
     const GBuffer g = depth_step(1.0f, 2.0f);
-    RenderContext ctx{frame.scene, frame.camera, g, frame.raster, W, H, 1, &frame.report};
+    RenderContext ctx{frame.scene, frame.camera, make_frame_view(g, frame.raster), W, H, 1, &frame.report};
     EXPECT_TRUE(make<SobelEdges>({{"source", "albedo"}, {"luma", true}})->skip_reason(ctx).has_value());
     EXPECT_TRUE(make<SobelEdges>({{"source", "uv"}})->skip_reason(ctx).has_value());
     EXPECT_FALSE(make<SobelEdges>({{"source", "Z"}})->skip_reason(ctx).has_value());
@@ -290,7 +293,7 @@ TEST(IdBoundary, test02_material_ids_and_skip) {
     expect_columns(run(*make<IdBoundaryEdges>({{"ids", "material"}}), g, frame), {0, 0, 0, 0, 1, 0, 0, 0});
     expect_columns(run(*make<IdBoundaryEdges>({{"ids", "object"}}), g, frame), std::vector<float>(8, 0.0f));
     frame.scene.instances.push_back(Instance{});
-    RenderContext ctx{frame.scene, frame.camera, g, frame.raster, W, H, 1, &frame.report};
+    RenderContext ctx{frame.scene, frame.camera, make_frame_view(g, frame.raster), W, H, 1, &frame.report};
     EXPECT_TRUE(make<IdBoundaryEdges>({{"ids", "object"}, {"background", false}})->skip_reason(ctx).has_value());
     EXPECT_FALSE(make<IdBoundaryEdges>({{"ids", "object"}})->skip_reason(ctx).has_value());
 }

@@ -1,0 +1,31 @@
+# The ctest plugin_sdk_includes: preprocesses a file that includes only
+# toonkit/plugin.h and fails when what it pulls in reaches past the SDK: the
+# rasterizer's header, the allocator's system calls or any of core/src.
+#   cmake -DCXX=<compiler> -DINCLUDE_DIR=<core/include> -DWORK_DIR=<dir> -P sdk_includes.cmake
+file(WRITE ${WORK_DIR}/sdk_only.cpp "#include \"toonkit/plugin.h\"\n")
+execute_process(COMMAND ${CXX} -std=c++20 -DGLM_FORCE_XYZW_ONLY -I${INCLUDE_DIR} -E ${WORK_DIR}/sdk_only.cpp
+                OUTPUT_VARIABLE preprocessed RESULT_VARIABLE status ERROR_VARIABLE errors)
+if(NOT status EQUAL 0)
+  message(FATAL_ERROR "preprocessing toonkit/plugin.h failed:\n${errors}")
+endif()
+string(REGEX MATCHALL "# [0-9]+ \"[^\"]*\"" markers "${preprocessed}")
+set(forbidden "toonkit/raster\\.h" "sys/mman\\.h" "/core/src/" "large_buffers\\.h" "pixel_pool\\.h")
+set(failures "")
+set(toonkit_headers "")
+foreach(marker ${markers})
+  string(REGEX REPLACE "# [0-9]+ \"([^\"]*)\"" "\\1" file "${marker}")
+  foreach(pattern ${forbidden})
+    if(file MATCHES "${pattern}")
+      list(APPEND failures "${file}")
+    endif()
+  endforeach()
+  if(file MATCHES "toonkit/[a-z_]+\\.h$")
+    list(APPEND toonkit_headers "${file}")
+  endif()
+endforeach()
+list(REMOVE_DUPLICATES toonkit_headers)
+list(REMOVE_DUPLICATES failures)
+if(failures)
+  message(FATAL_ERROR "toonkit/plugin.h pulls in what is not the plugin SDK: ${failures}")
+endif()
+message(STATUS "toonkit/plugin.h includes only: ${toonkit_headers}")
