@@ -153,8 +153,9 @@ def register_edge(name, reads, fn, params=None, doc=""):
             background); `params` holds the validated parameter values. H and W are the
             working size: the output size times ssaa.
     params  the parameter table: {name: default} or {name: {"default", "min", "max",
-            "min_exclusive", "choices", "doc", "type", "required"}}; style files are checked
-            against it exactly as for a C++ plugin.
+            "min_exclusive", "choices", "doc", "type", "required"}}; "choices" with a str
+            default make an "enum", with an int default an "int choice" (one of those
+            integers); style files are checked against it exactly as for a C++ plugin.
     doc     one line, shown by plugins().
 
     The registry, style validation and plugins() then treat it like a C++ plugin. It is

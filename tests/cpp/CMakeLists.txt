@@ -57,3 +57,8 @@ add_test(NAME plugin_sdk_includes
          COMMAND ${CMAKE_COMMAND} -DCXX=${CMAKE_CXX_COMPILER} -DINCLUDE_DIR=${PROJECT_SOURCE_DIR}/core/include
                  -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/plugin/sdk_includes.cmake)
 set_tests_properties(plugin_sdk_includes PROPERTIES LABELS unit)
+# Image-space detectors and line generators are separate bases: overriding the other's method does not compile.
+add_test(NAME plugin_sdk_wrong_method
+         COMMAND ${CMAKE_COMMAND} -DCXX=${CMAKE_CXX_COMPILER} -DINCLUDE_DIR=${PROJECT_SOURCE_DIR}/core/include
+                 -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/plugin/sdk_misuse.cmake)
+set_tests_properties(plugin_sdk_wrong_method PROPERTIES LABELS unit)
