@@ -80,7 +80,7 @@ int main(int argc, char** argv) {
             auto plugin = handle.create(params);
             // Both sides write the same plane while timed: with a plane each,
             // where the two landed (their cache sets against the inputs')
-            // showed as an "overhead" of -8.6% to +9.7% from run to run.
+            // showed as an "overhead" that swung either way from run to run.
             Plane out(w, h), direct_out(w, h), plugin_out(w, h);
             Json row;
             row["source"] = c.source;

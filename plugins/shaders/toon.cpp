@@ -81,8 +81,7 @@ public:
                 geometry, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), mesh.triangle_count()));
             const uint32_t last = uint32_t(mesh.positions.size());
             // In parallel: the copies are mostly first touches of Embree's
-            // fresh buffers (the 871k dragon's: 45 ms serial, 30 in parallel,
-            // under 1 ms once the allocator hands back recycled memory).
+            // fresh buffers, which fault in faster from several threads.
             tbb::parallel_for(tbb::blocked_range<size_t>(0, mesh.positions.size(), 1 << 14),
                               [&](const tbb::blocked_range<size_t>& r) {
                                   for (size_t i = r.begin(); i != r.end(); ++i) {
@@ -167,13 +166,13 @@ uint64_t occluder_fingerprint(const Scene& scene) {
 }
 
 // The occluders of the scene last shaded with shadows (with its bounding
-// box's diagonal, for the bias), kept for the frames after it. For the 871k
-// dragon at 1080p, prepare takes 208 ms building them and 1 ms keeping them
-// (bench_shaders), against 45 ms of shadow rays: a turntable or a moving
-// light would otherwise spend most of every frame rebuilding the same
-// structure. Keyed on occluder_fingerprint, so an edited mesh or a moved
-// instance is built afresh. One scene is kept: its BVH and world-space copy
-// of the triangles held 75 MB more of the process for that dragon.
+// box's diagonal, for the bias), kept for the frames after it: building them
+// costs several times a frame's shadow rays on a large mesh, so a turntable
+// or a moving light would otherwise spend most of every frame rebuilding the
+// same structure (docs/performance.md, "Plugin SDK"). Keyed on
+// occluder_fingerprint, so an edited mesh or a moved instance is built
+// afresh. One scene is kept: its BVH and world-space copy of the triangles
+// cost memory of the order of the mesh's own.
 // A miss builds outside the lock, so no render waits on another's build.
 class OcclusionCache {
 public:

@@ -100,9 +100,8 @@ TileSplit plugin_tiles(const PluginInfo& info, const RasterStats& raster, int wi
 // detectors of a batch read around a run (a 5x5 Sobel on Nv: three planes of
 // 36 rows, plus Z) within a core's 1 MiB L2, so the second detector finds Z
 // there (run_plugins); it also gives the threads more, smaller tasks to
-// balance. Measured on the 871k dragon at 1080p, default style: edge stage
-// 2.8-3.0 ms with runs of 16 tiles (512 pixels) and the detectors batched;
-// 3.2-3.5 ms with the cap alone; 3.7-4.4 ms with neither.
+// balance. Runs and batching together beat either alone
+// (docs/performance.md, "Plugin SDK").
 // `tiles` in row-major order, as above.
 constexpr int kRunTiles = 16;
 
@@ -308,9 +307,8 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
         const TileSplit tiles = plugin_tiles(shader_handle.info(), raster, W, H, 0);
         // The fill's tiles without geometry are left as they are, not
         // cleared: the compositor is told where the shader ran (fill_tiles
-        // below) and reads black elsewhere. On the 871k dragon at 1080p that
-        // is 73% of a 33 MB buffer not written and read back (no time the
-        // A/B could tell from noise: the clears were cheap).
+        // below) and reads black elsewhere: on a mesh that leaves much of the
+        // frame empty, most of the fill is neither written nor read back.
         run_plugins({{{fill.data(), W, 4}, style.shader.plugin, "shade",
                       [&](const Rect& tile) { shader->shade(ctx, tile, fill); }}},
                     tiles.near, {});
