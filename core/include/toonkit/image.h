@@ -9,8 +9,6 @@
 // views of them without a copy (the view keeps the storage alive).
 #pragma once
 
-#include <sys/mman.h>
-
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
@@ -26,25 +24,16 @@ inline constexpr size_t kPrefaultFromBytes = size_t(64) << 10;
 
 // Faults in, writable, the whole pages inside [p, p + bytes) in one call,
 // instead of one page fault per 4 KiB page at first touch (PixelAllocator
-// says what that costs). A hint: a kernel without MADV_POPULATE_WRITE
-// (before Linux 5.14) ignores it.
-inline void prefault_pages(void* p, size_t bytes) {
-    constexpr uintptr_t kPage = 4096;
-    const uintptr_t begin = (reinterpret_cast<uintptr_t>(p) + kPage - 1) & ~(kPage - 1);
-    const uintptr_t end = (reinterpret_cast<uintptr_t>(p) + bytes) & ~(kPage - 1);
-    if (end > begin) madvise(reinterpret_cast<void*>(begin), end - begin, MADV_POPULATE_WRITE);
-}
+// says why that matters). A hint: a kernel without MADV_POPULATE_WRITE
+// (before Linux 5.14) ignores it. Out of line, so that this header (which
+// plugins include) does not bring in <sys/mman.h>.
+void prefault_pages(void* p, size_t bytes);
 
 // Marks for transparent huge pages the whole 2 MiB pages inside
 // [p, p + bytes), before they are touched: for storage that cannot come from
 // allocate_large_buffer (a std::vector another library fills), so that most
 // of it is faulted in 2 MiB at a time. A hint, like prefault_pages.
-inline void advise_huge_pages(void* p, size_t bytes) {
-    constexpr uintptr_t kHuge = uintptr_t(2) << 20;
-    const uintptr_t begin = (reinterpret_cast<uintptr_t>(p) + kHuge - 1) & ~(kHuge - 1);
-    const uintptr_t end = (reinterpret_cast<uintptr_t>(p) + bytes) & ~(kHuge - 1);
-    if (end > begin) madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
-}
+void advise_huge_pages(void* p, size_t bytes);
 
 // v.reserve(n), with the new storage's pages faulted in by one call when it
 // is large: for arrays of a mesh's size, written once (loaders, normals).

@@ -10,6 +10,7 @@
 
 #include "toonkit/compositor.h"
 #include "toonkit/error.h"
+#include "toonkit/plugin_host.h"
 #include "toonkit/raster.h"
 #include "toonkit/registry.h"
 
@@ -87,7 +88,7 @@ TileSplit tiles_near_geometry(const RasterStats& raster, int width, int height, 
 // The tiles a plugin runs on: those near geometry when it is tiled, else the
 // whole image as one.
 TileSplit plugin_tiles(const PluginInfo& info, const RasterStats& raster, int width, int height, int radius) {
-    if (info.tiled) return tiles_near_geometry(raster, width, height, radius);
+    if (info.tiling == Tiling::PerTile) return tiles_near_geometry(raster, width, height, radius);
     TileSplit whole;
     whole.near.push_back(Rect{0, 0, width, height});
     return whole;
@@ -100,9 +101,8 @@ TileSplit plugin_tiles(const PluginInfo& info, const RasterStats& raster, int wi
 // detectors of a batch read around a run (a 5x5 Sobel on Nv: three planes of
 // 36 rows, plus Z) within a core's 1 MiB L2, so the second detector finds Z
 // there (run_plugins); it also gives the threads more, smaller tasks to
-// balance. Measured on the 871k dragon at 1080p, default style: edge stage
-// 2.8-3.0 ms with runs of 16 tiles (512 pixels) and the detectors batched;
-// 3.2-3.5 ms with the cap alone; 3.7-4.4 ms with neither.
+// balance. Runs and batching together beat either alone
+// (docs/performance.md, "Plugin SDK").
 // `tiles` in row-major order, as above.
 constexpr int kRunTiles = 16;
 
@@ -283,7 +283,7 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
     stats.graph.push_back({"raster", {"scene", "camera"}, sorted_groups(groups), true, ""});
 
     PassReport report;
-    RenderContext ctx{scene, camera, gbuffer, raster, W, H, options.ssaa, &report};
+    RenderContext ctx{scene, camera, make_frame_view(gbuffer, raster), W, H, options.ssaa, &report};
 
     // Shade.
     t0 = Clock::now();
@@ -294,13 +294,12 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
         const TileSplit tiles = plugin_tiles(shader_handle.info(), raster, W, H, 0);
         // The fill's tiles without geometry are left as they are, not
         // cleared: the compositor is told where the shader ran (fill_tiles
-        // below) and reads black elsewhere. On the 871k dragon at 1080p that
-        // is 73% of a 33 MB buffer not written and read back (no time the
-        // A/B could tell from noise: the clears were cheap).
+        // below) and reads black elsewhere: on a mesh that leaves much of the
+        // frame empty, most of the fill is neither written nor read back.
         run_plugins({{{fill.data(), W, 4}, style.shader.plugin, "shade",
                       [&](const Rect& tile) { shader->shade(ctx, tile, fill); }}},
                     tiles.near, {});
-        fill_is_tiled = shader_handle.info().tiled;
+        fill_is_tiled = shader_handle.info().tiling == Tiling::PerTile;
         stats.add_counter("shader_tiles_run", int64_t(tiles.near.size()));
         stats.add_counter("shader_tiles_skipped", int64_t(tiles.far.size()));
         if (!tiles.far.empty())
@@ -342,7 +341,7 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
             continue;
         }
         const int radius = std::max(info.radius, 0);
-        auto [it, added] = batches.try_emplace(info.tiled ? tile_reach(radius) : -1);
+        auto [it, added] = batches.try_emplace(info.tiling == Tiling::PerTile ? tile_reach(radius) : -1);
         Batch& batch = it->second;
         if (added) {
             batch.tiles = plugin_tiles(info, raster, W, H, radius);
