@@ -1,5 +1,7 @@
 # make_fixtures.py: writes the small loader fixtures of tests/cpp/io/test_loaders.cpp
-# (the binary PLY and STL files and the glTF scene with its buffer and texture).
+# (the binary PLY and STL files and the glTF scene with its buffer and texture)
+# and animated.gltf, a self-contained animated scene (skin, morph target with a
+# sparse accessor, every interpolation), which the glTF fuzzer starts from too.
 # The ascii fixtures (quad_ascii.ply, cube.obj, tetra_ascii.stl) are written by
 # hand. Run from anywhere: /usr/bin/python3 tests/data/make_fixtures.py
 import base64
@@ -129,3 +131,82 @@ write("tetra_le.ply", ply_binary("little"))
 write("tetra_be.ply", ply_binary("big"))
 write("tetra_binary.stl", stl_binary())
 gltf_scene()
+
+
+def gltf_animated():
+    """A strip of two quads skinned to two joints, with a morph target whose
+    displacements are a sparse accessor, and channels of every path and
+    interpolation; one buffer, as a data URI, so the file stands alone."""
+    chunks, views, accessors = [], [], []
+
+    def add(data, fmt, count, type_, component, **extra):
+        raw = struct.pack("<" + fmt, *data)
+        offset = sum(len(c) for c in chunks)
+        chunks.append(raw + b"\0" * ((4 - len(raw) % 4) % 4))
+        views.append({"buffer": 0, "byteOffset": offset, "byteLength": len(raw)})
+        accessors.append(dict({"bufferView": len(views) - 1, "componentType": component, "count": count,
+                               "type": type_}, **extra))
+        return len(accessors) - 1
+
+    positions = [0, 0, 0, 1, 0, 0, 0, 1, 0, 1, 1, 0, 0, 2, 0, 1, 2, 0]
+    pos = add(positions, "18f", 6, "VEC3", 5126, min=[0, 0, 0], max=[1, 2, 0])
+    nrm = add([0, 0, 1] * 6, "18f", 6, "VEC3", 5126)
+    idx = add([0, 1, 2, 2, 1, 3, 2, 3, 4, 4, 3, 5], "12H", 12, "SCALAR", 5123)
+    joints = add([0, 0, 0, 0] * 2 + [0, 1, 0, 0] * 2 + [1, 0, 0, 0] * 2, "24B", 6, "VEC4", 5121)
+    weights = add([1, 0, 0, 0] * 2 + [0.5, 0.5, 0, 0] * 2 + [1, 0, 0, 0] * 2, "24f", 6, "VEC4", 5126)
+    ibm = add([1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1] + [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, -1, 0, 1],
+              "32f", 2, "MAT4", 5126)
+    # The morph target: zeros but for vertices 4 and 5, pushed along +Z (sparse).
+    sparse_indices = add([4, 5], "2H", 2, "SCALAR", 5123)
+    sparse_values = add([0, 0, 0.5, 0, 0, 0.5], "6f", 2, "VEC3", 5126)
+    target = len(accessors)
+    accessors.append({"componentType": 5126, "count": 6, "type": "VEC3", "min": [0, 0, 0], "max": [0, 0, 0.5],
+                      "sparse": {"count": 2, "indices": {"bufferView": accessors[sparse_indices]["bufferView"],
+                                                         "componentType": 5123},
+                                 "values": {"bufferView": accessors[sparse_values]["bufferView"]}}})
+    times = add([0.0, 0.5, 1.0], "3f", 3, "SCALAR", 5126, min=[0.0], max=[1.0])
+    h = 0.7071067811865476
+    rot = add([0, 0, 0, 1, 0, 0, 0.3826834, 0.9238795, 0, 0, h, h], "12f", 3, "VEC4", 5126)
+    move = add([0, 0, 0, 0.5, 0, 0, 1, 0, 0], "9f", 3, "VEC3", 5126)
+    # CUBICSPLINE: per key an in tangent, the value and an out tangent.
+    grow = add([0, 0, 0, 1, 1, 1, 1, 1, 1] + [0, 0, 0, 1.5, 1.5, 1.5, 0, 0, 0] + [0, 0, 0, 1, 1, 1, 0, 0, 0],
+               "27f", 9, "VEC3", 5126)
+    bulge = add([0.0, 1.0, 0.0], "3f", 3, "SCALAR", 5126)
+    buffer = b"".join(chunks)
+    gltf = {
+        "asset": {"version": "2.0", "generator": "tests/data/make_fixtures.py"},
+        "scene": 0,
+        "scenes": [{"nodes": [0, 3, 4]}],
+        "nodes": [
+            {"name": "Root", "children": [1]},
+            {"name": "Tip", "translation": [0, 1, 0]},
+            {"name": "unused"},
+            {"name": "Strip", "mesh": 0, "skin": 0},
+            {"name": "Camera", "camera": 0, "translation": [0.5, 1, 5]},
+        ],
+        "cameras": [{"type": "perspective", "perspective": {"yfov": 0.8, "znear": 0.1, "zfar": 100}}],
+        "skins": [{"name": "Rig", "joints": [0, 1], "inverseBindMatrices": ibm}],
+        "meshes": [{"name": "Strip", "weights": [0.0],
+                    "primitives": [{"attributes": {"POSITION": pos, "NORMAL": nrm, "JOINTS_0": joints,
+                                                   "WEIGHTS_0": weights},
+                                    "indices": idx, "targets": [{"POSITION": target}]}]}],
+        "animations": [
+            {"name": "Bend", "samplers": [{"input": times, "output": rot, "interpolation": "LINEAR"},
+                                          {"input": times, "output": move, "interpolation": "STEP"},
+                                          {"input": times, "output": grow, "interpolation": "CUBICSPLINE"}],
+             "channels": [{"sampler": 0, "target": {"node": 1, "path": "rotation"}},
+                          {"sampler": 1, "target": {"node": 0, "path": "translation"}},
+                          {"sampler": 2, "target": {"node": 0, "path": "scale"}}]},
+            {"name": "Bulge", "samplers": [{"input": times, "output": bulge}],
+             "channels": [{"sampler": 0, "target": {"node": 3, "path": "weights"}}]},
+        ],
+        "accessors": accessors,
+        "bufferViews": views,
+        "buffers": [{"byteLength": len(buffer),
+                     "uri": "data:application/octet-stream;base64," + base64.b64encode(buffer).decode()}],
+    }
+    write("animated.gltf", (json.dumps(gltf, indent=1) + "\n").encode())
+
+
+gltf_animated()
+

@@ -75,12 +75,17 @@ def test03_a_style_error_names_the_json_path(cli, tmp_path):
     assert result.stderr.strip() == f"toonkit: {style}: edges[0].kp: 0 is out of range (0, 1]"
 
 
-def test04_a_scene_with_no_geometry_is_refused(cli, tmp_path):
+def test04_a_gltf_scene_with_nothing_to_draw_renders_its_background_with_a_warning(cli, tmp_path):
+    # A shot can have empty frames (issue 24); a bare mesh without a triangle
+    # stays an error (Ply and Scene tests).
     scene = tmp_path / "empty.gltf"
     scene.write_text(json.dumps({"asset": {"version": "2.0"}, "scenes": [{"nodes": []}], "scene": 0}))
-    result = cli("render", scene, "-o", tmp_path / "out.png")
-    assert result.returncode == 1
-    assert str(scene) in result.stderr and "nothing to draw" in result.stderr, result.stderr
+    result = cli("render", scene, "-o", tmp_path / "out.png", "--width", 64, "--height", 48)
+    assert result.returncode == 0, result.stderr
+    assert result.stderr == (f"toonkit: warning: {scene}: nothing to draw: the scene has no meshes; "
+                             "rendering the background\n")
+    px = read_rgba(tmp_path / "out.png")
+    assert np.all(px == 1.0)  # the default style's white background, opaque
 
 
 def test05_an_output_naming_an_input_is_refused_and_the_input_kept(cli, tmp_path):

@@ -149,7 +149,10 @@ struct Scene {
     // The light used when a file brings none: a directional key light from the
     // upper left front of the framing camera.
     Light default_light() const;
-    // Throws toonkit::Error naming `source` when the scene has nothing to draw.
+    // Throws toonkit::Error naming `source` when an instance names a mesh or
+    // material that is not there, or when a scene without a rig (a bare mesh,
+    // one built in code) has no triangle. A glTF scene with nothing to draw
+    // renders its background (its loader warns).
     void check_renderable() const;
 };
 

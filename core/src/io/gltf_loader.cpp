@@ -101,6 +101,10 @@ public:
         // turns nodes into world transforms, for stills and shots alike.
         m_scene.rig = m_rig;
         pose_scene(m_scene, {}, 0.0);
+        if (m_scene.triangle_count() == 0)
+            m_scene.warnings.push_back(located(m_path, "", std::string("nothing to draw: the scene has no ") +
+                                                               (m_scene.instances.empty() ? "meshes" : "triangles") +
+                                                               "; rendering the background"));
         if (m_scene.cameras.empty()) m_scene.cameras.push_back(m_scene.framing_camera());
         if (m_scene.lights.empty()) m_scene.lights.push_back(m_scene.default_light());
         return std::move(m_scene);

@@ -168,7 +168,10 @@ void Scene::check_renderable() const {
                                 "material " + std::to_string(instances[i].material) + " out of range (" +
                                     std::to_string(materials.size()) + " materials)"));
     }
-    if (triangle_count() == 0)
+    // A glTF scene (one with a rig) with nothing to draw renders its
+    // background: a shot can have empty frames, and the loader warns. A bare
+    // mesh or a scene built in code without a triangle is a mistake.
+    if (triangle_count() == 0 && !rig)
         throw Error(located(source, "", instances.empty() ? "nothing to draw: the scene has no meshes"
                                                           : "nothing to draw: the scene has no triangles"));
 }

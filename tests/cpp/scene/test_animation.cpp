@@ -281,3 +281,21 @@ TEST(Animation, test10_a_single_key_and_the_rest_pose_are_exact) {
     EXPECT_EQ(again.instances[0].object_to_world, rest.instances[0].object_to_world);
     EXPECT_EQ(frame_seconds(12, 24), 0.5);
 }
+
+TEST(Animation, test12_the_self_contained_fixture_poses_by_hand_computed_values) {
+    // tests/data/animated.gltf (tests/data/make_fixtures.py): at t = 0.5, on a
+    // key of every channel: Root moved to x = 0.5 (STEP) and scaled 1.5
+    // (CUBICSPLINE), Tip turned 45 degrees about +Z (LINEAR), the Bulge weight
+    // 1 (vertices 4 and 5 pushed 0.5 along +Z, a sparse target).
+    const Scene rest = load_gltf(std::string(TOONKIT_SOURCE_DIR) + "/tests/data/animated.gltf");
+    ASSERT_EQ(rest.rig->animations.size(), 2u);
+    ASSERT_EQ(rest.rig->deformers.size(), 1u);
+    Scene s = rest;
+    pose_scene(s, shot_animations(s, ""), 0.5);
+    const Mesh& m = s.meshes[s.instances[0].mesh];
+    EXPECT_VEC3_NEAR(m.positions[0], Vec3(0.5f, 0, 0));
+    // Vertex 4, (0, 2, 0) + (0, 0, 0.5), on Tip: T(0.5, 0, 0) S(1.5) T(0, 1, 0) R(45 deg) T(0, -1, 0).
+    const float r = std::sqrt(0.5f);
+    EXPECT_VEC3_NEAR(m.positions[4], Vec3(0.5f + 1.5f * -r, 1.5f * (1.0f + r), 0.75f));
+    EXPECT_VEC3_NEAR(s.cameras[0].position(), Vec3(0.5f, 1, 5));  // not under an animated node
+}
