@@ -22,9 +22,9 @@
 // Reads N, albedo, A; Z and id too when ks > 0 (the eye direction, the
 // material's specular colour). Point lights use Z, which the rasterizer always
 // writes (raster.h), since reads() sees only the parameters.
+#include "toonkit/camera.h"  // CameraProjection
 #include "toonkit/error.h"
 #include "toonkit/plugin.h"
-#include "toonkit/raster.h"  // PixelUnprojector
 #include "toonkit/shading.h"
 
 #include <cmath>
@@ -78,7 +78,7 @@ public:
         const Plane &nx = g.plane("N.X"), &ny = g.plane("N.Y"), &nz = g.plane("N.Z");
         const Plane &r = g.plane("albedo.R"), &gr = g.plane("albedo.G"), &b = g.plane("albedo.B");
         const Plane* z = m_need_surface ? &g.plane("Z") : nullptr;
-        const PixelUnprojector unproject(ctx.camera, ctx.width, ctx.height);
+        const CameraProjection projection(ctx.camera, ctx.width, ctx.height);
         const Plane* material = m_specular_active ? &g.plane("id.material") : nullptr;
         for (int y = tile.y0; y < tile.y1; ++y) {
             for (int x = tile.x0; x < tile.x1; ++x) {
@@ -86,7 +86,7 @@ public:
                 const Vec3 n = sanitize_normal(Vec3(nx.at(x, y), ny.at(x, y), nz.at(x, y)));
                 const Vec3 albedo(r.at(x, y), gr.at(x, y), b.at(x, y));
                 const SurfaceSample s =
-                    z ? surface_at(unproject, x, y, z->at(x, y)) : SurfaceSample{};
+                    z ? surface_at(projection, x, y, z->at(x, y)) : SurfaceSample{};
                 const Vec3 specular =
                     m_specular_active && s.valid ? specular_color_of(ctx.scene, material->at(x, y)) : Vec3(0.0f);
                 Vec3 colour = m_ka * albedo;

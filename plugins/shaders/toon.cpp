@@ -38,11 +38,11 @@
 // and id with specular (the material's specular colour). Point lights need
 // the surface point as well: they use Z, which the rasterizer always writes
 // (raster.h), since reads() sees only the parameters, not the scene.
+#include "toonkit/camera.h"  // CameraProjection
 #include "toonkit/error.h"
 #include "toonkit/fingerprint.h"
 #include "toonkit/image_io.h"
 #include "toonkit/plugin.h"
-#include "toonkit/raster.h"  // PixelUnprojector
 #include "toonkit/shading.h"
 
 #include <embree3/rtcore.h>
@@ -292,7 +292,7 @@ public:
         const Plane *nx = &g.plane("N.X"), *ny = &g.plane("N.Y"), *nz = &g.plane("N.Z");
         const Plane *r = &g.plane("albedo.R"), *gr = &g.plane("albedo.G"), *b = &g.plane("albedo.B");
         const Plane* z = m_need_surface ? &g.plane("Z") : nullptr;
-        const PixelUnprojector unproject(ctx.camera, ctx.width, ctx.height);
+        const CameraProjection projection(ctx.camera, ctx.width, ctx.height);
         const Plane* material = m_specular_active ? &g.plane("id.material") : nullptr;
         const float lowest = m_ramp.lowest();
         int64_t rays = 0, highlights = 0;
@@ -301,7 +301,7 @@ public:
                 if (!(a.at(x, y) > 0.0f)) continue;
                 const Vec3 n = sanitize_normal(Vec3(nx->at(x, y), ny->at(x, y), nz->at(x, y)));
                 const SurfaceSample s =
-                    z ? surface_at(unproject, x, y, z->at(x, y)) : SurfaceSample{};
+                    z ? surface_at(projection, x, y, z->at(x, y)) : SurfaceSample{};
                 Vec3 shade(0.0f);
                 for (const Light& light : m_lights) {
                     // Directional lights ignore the point; a point light

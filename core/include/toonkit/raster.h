@@ -7,7 +7,8 @@
 // mesh that shares edges covers every pixel exactly once) and
 // perspective-correct interpolation. The depth test is on linear view depth.
 // Tiles run in parallel (TBB), each tile writing only its own pixels, so the
-// output is identical for any thread count.
+// output is identical for any thread count. The camera model it projects
+// with is toonkit/camera.h's.
 #pragma once
 
 #include "toonkit/gbuffer.h"
@@ -45,46 +46,8 @@ struct RasterStats {
     std::vector<float> tile_z_min, tile_z_max;
     int tiles_x = 0, tiles_y = 0;
     bool avx512 = false;             // the passes with an AVX-512 version used it
-    // Wall time of each pass (raster.cpp), in milliseconds.
+    // Wall time of each pass (core/src/raster/), in milliseconds.
     double vertices_ms = 0, setup_ms = 0, binning_ms = 0, tiles_ms = 0;
-};
-
-// Sets raster.tile_z_min and tile_z_max from a G-buffer's Z over its covered
-// pixels (A > 0, Z finite), as rasterize_gbuffer reports them: for G-buffers
-// made some other way (tests, tools).
-void measure_tile_depths(const GBuffer& gbuffer, RasterStats& raster);
-
-// Projection matrix used by the rasterizer and by object-space line plugins,
-// mapping camera space to clip space for an image of the given aspect.
-Mat4 projection_matrix(const Camera& camera, float aspect);
-
-// Pixel-space position (x right, y down, pixel centres at +0.5) of a world
-// point in x, y; z is its NDC depth under projection_matrix, w its view depth
-// Z (w <= 0 means behind the camera).
-Vec4 project_to_pixel(const Camera& camera, int width, int height, const Vec3& world);
-
-// World-space point seen at pixel position (px, py) (pixel centres at +0.5)
-// at view depth z; and the unit direction from the surface towards the eye.
-Vec3 unproject_pixel(const Camera& camera, int width, int height, float px, float py, float z);
-Vec3 eye_direction(const Camera& camera, int width, int height, float px, float py, const Vec3& world);
-
-// The same two for many pixels of one camera and image size: what depends on
-// the camera alone (the projection's scale, its matrix in double precision,
-// the eye) is computed once, not per pixel, and the results are those of the
-// functions above bit for bit. A shader makes one per tile.
-class PixelUnprojector {
-public:
-    PixelUnprojector(const Camera& camera, int width, int height);
-    Vec3 position(float px, float py, float z) const;
-    Vec3 eye_direction(const Vec3& world) const;
-
-private:
-    bool m_perspective = true;
-    double m_width = 0, m_height = 0;
-    double m_sx = 1, m_sy = 1;  // camera x, y to clip x, y
-    DMat4 m_camera_to_world{1.0};
-    Vec3 m_eye{0.0f};
-    Vec3 m_view_axis{0.0f, 0.0f, 1.0f};  // orthographic: the unit direction towards the eye
 };
 
 GBuffer rasterize_gbuffer(const Scene& scene, const Camera& camera, const RasterOptions& options,

@@ -9,10 +9,10 @@
 // a ramp of one step or a texture one texel wide give a finite answer.
 #pragma once
 
+#include "toonkit/camera.h"
 #include "toonkit/image.h"
 #include "toonkit/math.h"
 #include "toonkit/params.h"
-#include "toonkit/raster.h"
 #include "toonkit/scene.h"
 
 #include <algorithm>
@@ -116,8 +116,8 @@ bool has_point_light(const std::vector<Light>& lights);
 
 // What a light model needs of a G-buffer pixel besides its normal: the world
 // point seen at the centre of pixel (x, y) at view depth z, and the unit
-// direction from it towards the eye (unproject_pixel, eye_direction of
-// raster.h). `valid` is false when z is not finite (no surface): the position
+// direction from it towards the eye (CameraProjection's unproject and
+// eye_direction). `valid` is false when z is not finite (no surface): the position
 // is then not usable and the eye direction is zero.
 struct SurfaceSample {
     Vec3 position{0.0f};
@@ -125,8 +125,8 @@ struct SurfaceSample {
     bool valid = false;
 };
 SurfaceSample surface_at(const Camera& camera, int width, int height, int x, int y, float z);
-// The same through a PixelUnprojector made once for many pixels (a tile).
-SurfaceSample surface_at(const PixelUnprojector& rays, int x, int y, float z);
+// The same through a CameraProjection made once for many pixels (a tile).
+SurfaceSample surface_at(const CameraProjection& projection, int x, int y, float z);
 
 // The specular colour of the material a G-buffer id.material value names
 // (material_id: index + 1); white for the background or an unknown id.

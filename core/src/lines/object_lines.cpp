@@ -14,7 +14,7 @@
 #include "toonkit/error.h"
 #include "toonkit/fingerprint.h"
 #include "toonkit/image.h"
-#include "toonkit/raster.h"
+#include "toonkit/camera.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -330,19 +330,6 @@ private:
 // ---------------------------------------------------------------------------
 // Per frame: projection, visibility, chaining.
 
-// Camera space to working pixels, as the rasterizer maps them.
-struct Projector {
-    bool perspective = true;
-    double sx = 1, sy = 1, znear = 0.01;
-    int width = 0, height = 0;
-
-    double w(const DVec3& c) const { return perspective ? -c.z : 1.0; }
-    Vec2 pixel(const DVec3& c) const {
-        const double ww = w(c);
-        return Vec2(float((c.x * sx / ww + 1.0) * 0.5 * width), float((1.0 - c.y * sy / ww) * 0.5 * height));
-    }
-};
-
 // A chain node made for one piece's end alone (a near-plane cut or the end of
 // a visible run inside an edge); numbered once the pieces are joined.
 constexpr uint64_t kFreshNode = ~uint64_t(0);
@@ -365,22 +352,22 @@ float farthest_around(const Plane& z, int x, int y) {
 
 class PieceCollector {
 public:
-    PieceCollector(const Plane& z, const Projector& proj, float tolerance, std::vector<Piece>& out)
+    PieceCollector(const Plane& z, const CameraProjection& proj, float tolerance, std::vector<Piece>& out)
         : m_z(z), m_proj(proj), m_tolerance(tolerance), m_out(out) {}
 
     // The camera-space segment c0-c1 between chain nodes n0 and n1.
     void add(DVec3 c0, DVec3 c1, uint64_t n0, uint64_t n1) {
         const double d0 = -c0.z, d1 = -c1.z;
-        if (d0 < m_proj.znear && d1 < m_proj.znear) return;
-        if (d0 < m_proj.znear) {
-            c0 = c0 + (c1 - c0) * ((m_proj.znear - d0) / (d1 - d0));
+        if (d0 < m_proj.znear() && d1 < m_proj.znear()) return;
+        if (d0 < m_proj.znear()) {
+            c0 = c0 + (c1 - c0) * ((m_proj.znear() - d0) / (d1 - d0));
             n0 = kFreshNode;
-        } else if (d1 < m_proj.znear) {
-            c1 = c0 + (c1 - c0) * ((m_proj.znear - d0) / (d1 - d0));
+        } else if (d1 < m_proj.znear()) {
+            c1 = c0 + (c1 - c0) * ((m_proj.znear() - d0) / (d1 - d0));
             n1 = kFreshNode;
         }
-        const Vec2 p0 = m_proj.pixel(c0), p1 = m_proj.pixel(c1);
-        const double w0 = m_proj.w(c0), w1 = m_proj.w(c1);
+        const Vec2 p0 = m_proj.pixel_through_matrix(c0), p1 = m_proj.pixel_through_matrix(c1);
+        const double w0 = m_proj.clip_w(c0), w1 = m_proj.clip_w(c1);
         const double z0 = -c0.z, z1 = -c1.z;
         const float length = glm::length(p1 - p0);
         if (!std::isfinite(length)) return;
@@ -463,7 +450,7 @@ private:
     }
 
     const Plane& m_z;
-    const Projector& m_proj;
+    const CameraProjection& m_proj;
     float m_tolerance;
     std::vector<Piece>& m_out;
 };
@@ -597,17 +584,17 @@ void add_normals(const Mesh& mesh, const MeshTopology& topology, ViewGeometry& v
 
 // One instance's selected, visible pieces (in edge order) into `pieces`.
 void instance_pieces(const Mesh& mesh, const Instance& instance, const MeshTopology& topology,
-                     const DMat4& world_to_camera, const Projector& proj, const Plane& depth, ObjectEdgeKind kind,
+                     const CameraProjection& proj, const Plane& depth, ObjectEdgeKind kind,
                      const ObjectLineOptions& options, uint64_t node_base, std::vector<Piece>& pieces,
                      ObjectLineStats& counts) {
-    const DMat4 to_camera = world_to_camera * DMat4(instance.object_to_world);
+    const DMat4 to_camera = proj.world_to_camera() * DMat4(instance.object_to_world);
     const double cos_crease = std::cos(M_PI - double(options.crease_angle_deg) * M_PI / 180.0);
     const size_t triangles = mesh.triangle_count();
     const bool need_normals = kind == ObjectEdgeKind::Crease;
-    std::unique_ptr<ViewGeometry> view_holder = topology.views.take(to_camera, proj.perspective);
+    std::unique_ptr<ViewGeometry> view_holder = topology.views.take(to_camera, proj.perspective());
     ViewGeometry& view = *view_holder;
-    if (!view.shows(to_camera, proj.perspective))
-        compute_view(mesh, topology, to_camera, proj.perspective, need_normals, view);
+    if (!view.shows(to_camera, proj.perspective()))
+        compute_view(mesh, topology, to_camera, proj.perspective(), need_normals, view);
     else if (need_normals && !view.has_normals)
         add_normals(mesh, topology, view);
     const MeshArray<DVec3>& points = view.points;
@@ -672,15 +659,7 @@ std::vector<Polyline> object_lines(const Scene& scene, const Camera& camera, con
                                    ObjectEdgeKind kind, const ObjectLineOptions& options, ObjectLineStats* stats) {
     if (!gbuffer.has("Z")) throw Error(located("", "object lines", "the G-buffer has no Z channel"));
     const Plane& depth = gbuffer.plane("Z");
-    Projector proj;
-    proj.perspective = camera.type == Camera::Type::Perspective;
-    proj.width = gbuffer.width();
-    proj.height = gbuffer.height();
-    const Mat4 projection = projection_matrix(camera, float(proj.width) / float(proj.height));
-    proj.sx = projection[0][0];
-    proj.sy = projection[1][1];
-    proj.znear = camera.znear;
-    const DMat4 world_to_camera = glm::inverse(DMat4(camera.camera_to_world));
+    const CameraProjection proj(camera, gbuffer.width(), gbuffer.height());
 
     std::vector<Piece> pieces;
     ObjectLineStats counts;
@@ -692,7 +671,7 @@ std::vector<Polyline> object_lines(const Scene& scene, const Camera& camera, con
         const Mesh& mesh = scene.meshes[instance.mesh];
         auto& topology = topologies[instance.mesh];
         if (!topology) topology = TopologyCache::global().get(mesh);
-        instance_pieces(mesh, instance, *topology, world_to_camera, proj, depth, kind, options, node_base, pieces,
+        instance_pieces(mesh, instance, *topology, proj, depth, kind, options, node_base, pieces,
                         counts);
         node_base += topology->first_position.size();
     }

@@ -20,6 +20,8 @@
 // fresh page costs more on first touch than the passes spend on it.
 #include "toonkit/raster.h"
 
+#include "toonkit/camera.h"
+
 #include "toonkit/error.h"
 
 #include <tbb/blocked_range.h>
@@ -84,70 +86,6 @@ enum : uint32_t {
     kRejectMask = kOutNear | kOutFar | kOutRight | kOutLeft | kOutTop | kOutBottom | kOutInvalid,
     kClipMask = kOutNear | kOutFar | kOutGuard,
 };
-
-// What the rasterizer and the public projection helpers share about a camera
-// and an image size.
-struct View {
-    bool perspective = true;
-    double width = 0, height = 0;
-    double sx = 1, sy = 1;   // camera x, y to clip x, y
-    double znear = 0, zfar = 0;
-    DMat4 world_to_camera{1.0};
-    glm::mat3 camera_normal{1.0f};  // world normal to camera normal
-
-    View(const Camera& camera, int w, int h) {
-        perspective = camera.type == Camera::Type::Perspective;
-        width = w;
-        height = h;
-        const double aspect = double(w) / double(h);
-        if (perspective) {
-            const double t = std::tan(0.5 * double(camera.yfov));
-            sx = 1.0 / (aspect * t);
-            sy = 1.0 / t;
-        } else {
-            sx = 1.0 / (aspect * double(camera.ymag));
-            sy = 1.0 / double(camera.ymag);
-        }
-        znear = camera.znear;
-        zfar = camera.zfar;
-        world_to_camera = glm::inverse(DMat4(camera.camera_to_world));
-        // Normals are covectors: the inverse transpose of world_to_camera's
-        // upper 3x3 is the transpose of camera_to_world's.
-        camera_normal = glm::transpose(glm::mat3(camera.camera_to_world));
-    }
-
-    // Camera-space point to (clip x, clip y, view depth, clip w).
-    glm::dvec4 clip(const DVec3& c) const {
-        const double depth = -c.z;
-        return {sx * c.x, sy * c.y, depth, perspective ? depth : 1.0};
-    }
-    // Pixel position of a clip-space point (x right, y down), given 1 / p.w
-    // (one division: the transform pass runs this for every vertex).
-    glm::dvec2 pixel(const glm::dvec4& p, double inv_w) const {
-        return {(0.5 + 0.5 * p.x * inv_w) * width, (0.5 - 0.5 * p.y * inv_w) * height};
-    }
-    glm::dvec2 pixel(const glm::dvec4& p) const { return pixel(p, 1.0 / p.w); }
-};
-
-void check_camera(const Scene& scene, const Camera& camera) {
-    const std::string place = "camera '" + camera.name + "'";
-    if (camera.type == Camera::Type::Perspective) {
-        if (!(camera.yfov > 0.0f && camera.yfov < 3.14159f))
-            throw Error(located(scene.source, place, "yfov must be in (0, pi), got " + std::to_string(camera.yfov)));
-        if (!(camera.znear > 0.0f) || !std::isfinite(camera.znear))
-            throw Error(located(scene.source, place, "znear must be positive, got " + std::to_string(camera.znear)));
-    } else {
-        if (!(camera.ymag > 0.0f) || !std::isfinite(camera.ymag))
-            throw Error(located(scene.source, place, "ymag must be positive, got " + std::to_string(camera.ymag)));
-        if (!(camera.znear >= 0.0f) || !std::isfinite(camera.znear))
-            throw Error(located(scene.source, place, "znear must not be negative, got " + std::to_string(camera.znear)));
-    }
-    if (!(camera.zfar == 0.0f || camera.zfar > camera.znear) || !std::isfinite(camera.zfar))
-        throw Error(located(scene.source, place, "zfar must be 0 (infinite) or beyond znear, got " +
-                                                     std::to_string(camera.zfar)));
-    if (!std::isfinite(glm::determinant(camera.camera_to_world)) || glm::determinant(camera.camera_to_world) == 0.0f)
-        throw Error(located(scene.source, place, "camera transform is singular"));
-}
 
 // What setup reads of a vertex, small so that the random reads of a large
 // mesh's vertices stay in cache. Vertices of triangles that need clipping
@@ -800,7 +738,7 @@ TOONKIT_AVX512 void transform_8(const VertexTransform& t, const Vec3* positions,
         const __m512d b = _mm512_add_pd(_mm512_mul_pd(_mm512_set1_pd(m[2][r]), z), _mm512_set1_pd(m[3][r]));
         return _mm512_add_pd(a, b);
     };
-    // View::clip.
+    // CameraProjection::clip.
     const __m512d px = _mm512_mul_pd(_mm512_set1_pd(t.sx), row(0)), py = _mm512_mul_pd(_mm512_set1_pd(t.sy), row(1));
     const __m512d pz = _mm512_sub_pd(_mm512_setzero_pd(), row(2));  // -c.z: the sign flipped, exactly
     const __m512d pw = t.perspective ? pz : _mm512_set1_pd(1.0);
@@ -827,7 +765,7 @@ TOONKIT_AVX512 void transform_8(const VertexTransform& t, const Vec3* positions,
         code = _mm256_mask_mov_epi32(code, mask, _mm256_or_si256(code, _mm256_set1_epi32(int32_t(bit))));
     const __mmask8 snapped = _mm256_testn_epi32_mask(code, _mm256_set1_epi32(int32_t(kClipMask | kOutInvalid)));
 
-    // View::pixel and snap.
+    // CameraProjection::pixel and snap.
     const __m512d half = _mm512_set1_pd(0.5), inv_w = _mm512_div_pd(_mm512_set1_pd(1.0), pw);
     const __m512d pixel_x =
         _mm512_mul_pd(_mm512_add_pd(half, _mm512_mul_pd(_mm512_mul_pd(half, px), inv_w)), _mm512_set1_pd(t.width));
@@ -858,7 +796,7 @@ TOONKIT_AVX512_WARNINGS_END
 class Rasterizer {
 public:
     Rasterizer(const Scene& scene, const Camera& camera, const RasterOptions& options, Scratch& scratch)
-        : m_scene(scene), m_options(options), m_view(camera, options.width, options.height),
+        : m_scene(scene), m_options(options), m_camera(camera, options.width, options.height),
           m_vertices(scratch.vertices), m_chunks(scratch.chunks), m_corners(scratch.corners),
           m_ranges(scratch.ranges), m_range_start(scratch.range_start), m_tile_ends(scratch.tile_ends),
           m_tile_results(scratch.tile_results), m_busy_tiles(scratch.busy_tiles) {
@@ -883,7 +821,7 @@ private:
     // a multiply and an add differently (core/CMakeLists.txt). Out of line,
     // it cost the transform pass a third of its time.
     glm::dvec4 clip_position(const InstanceSetup& inst, size_t vertex) const {
-        return m_view.clip(DVec3(inst.object_to_camera * glm::dvec4(DVec3(inst.mesh->positions[vertex]), 1.0)));
+        return m_camera.clip(DVec3(inst.object_to_camera * glm::dvec4(DVec3(inst.mesh->positions[vertex]), 1.0)));
     }
     // Outcodes and, where no plane needs clipping, the snapped position of a
     // clip-space vertex (transform_8 does the same for eight).
@@ -891,8 +829,8 @@ private:
         ClipVertex v;
         uint32_t code = 0;
         if (!(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z))) code |= kOutInvalid;
-        if (!(p.z >= m_view.znear)) code |= kOutNear;
-        if (m_view.zfar > 0 && p.z > m_view.zfar) code |= kOutFar;
+        if (!(p.z >= m_camera.znear())) code |= kOutNear;
+        if (m_camera.zfar() > 0 && p.z > m_camera.zfar()) code |= kOutFar;
         if (p.x > p.w) code |= kOutRight;
         if (p.x < -p.w) code |= kOutLeft;
         if (p.y > p.w) code |= kOutTop;
@@ -903,10 +841,10 @@ private:
         v.zw = 0;
         if ((code & (kClipMask | kOutInvalid)) == 0) {
             const double inv_w = 1.0 / p.w;  // perspective: w is the depth, so this is also 1/depth
-            const glm::dvec2 pixel = m_view.pixel(p, inv_w);
+            const glm::dvec2 pixel = m_camera.pixel(p, inv_w);
             v.fx = snap(pixel.x);
             v.fy = snap(pixel.y);
-            v.zw = m_view.perspective ? float(inv_w) : float(p.z);
+            v.zw = m_camera.perspective() ? float(inv_w) : float(p.z);
         }
         return v;
     }
@@ -941,7 +879,7 @@ private:
 
     const Scene& m_scene;
     const RasterOptions& m_options;
-    View m_view;
+    CameraProjection m_camera;
     int m_tiles_x = 0, m_tiles_y = 0;
     double m_guard = 1;
     std::vector<InstanceSetup> m_instances;
@@ -993,7 +931,7 @@ void Rasterizer::prepare_instances() {
         setup.mesh = &mesh;
         setup.first_triangle = m_triangle_count;
         setup.first_vertex = vertices;
-        setup.object_to_camera = m_view.world_to_camera * DMat4(instance.object_to_world);
+        setup.object_to_camera = m_camera.world_to_camera() * DMat4(instance.object_to_world);
         const glm::mat3 linear(instance.object_to_world);
         setup.mirrored = glm::determinant(linear) < 0.0f;
         setup.normal_to_world = glm::transpose(glm::inverse(linear));
@@ -1010,8 +948,9 @@ void Rasterizer::transform_vertices() {
         const size_t count = inst.mesh->positions.size();
         ClipVertex* out = m_vertices.data() + inst.first_vertex;
 #if defined(TOONKIT_HAVE_AVX512)
-        const VertexTransform vt{inst.object_to_camera, m_view.sx,  m_view.sy,    m_view.znear,      m_view.zfar,
-                                 m_guard,               m_view.width, m_view.height, m_view.perspective};
+        const VertexTransform vt{inst.object_to_camera, m_camera.scale_x(), m_camera.scale_y(), m_camera.znear(),
+                                 m_camera.zfar(),       m_guard,            m_camera.width(),   m_camera.height(),
+                                 m_camera.perspective()};
 #endif
         const Vec3* positions = inst.mesh->positions.data();
         tbb::parallel_for(tbb::blocked_range<size_t>(0, count, 4096), [&](const tbb::blocked_range<size_t>& r) {
@@ -1184,7 +1123,7 @@ void Rasterizer::clip_and_emit(const SetupRun& run, uint32_t triangle, ChunkResu
         clip[0][k] = clip_position(*run.inst, idx[k]);
         bary[0][k] = DVec3(k == 0, k == 1, k == 2);
     }
-    const double g = m_guard, n = m_view.znear, f = m_view.zfar;
+    const double g = m_guard, n = m_camera.znear(), f = m_camera.zfar();
     auto plane = [&](int which, const glm::dvec4& p) {
         switch (which) {
             case 0: return p.z - n;
@@ -1227,10 +1166,10 @@ void Rasterizer::emit_polygon(const SetupRun& run, uint32_t triangle, int count,
     ClipVertex snapped[12];
     for (int k = 0; k < count; ++k) {
         const glm::dvec4& p = clip[k];
-        const glm::dvec2 pixel = m_view.pixel(p);
+        const glm::dvec2 pixel = m_camera.pixel(p);
         snapped[k].fx = snap(pixel.x);
         snapped[k].fy = snap(pixel.y);
-        snapped[k].zw = m_view.perspective ? float(1.0 / p.z) : float(p.z);
+        snapped[k].zw = m_camera.perspective() ? float(1.0 / p.z) : float(p.z);
         snapped[k].code = 0;
     }
     for (int k = 1; k + 1 < count; ++k) {
@@ -1631,7 +1570,7 @@ void Rasterizer::write_normal(const InstanceSetup& inst, const ScreenTriangle& t
         o.n[2][out] = n.z;
     }
     if (o.nv[0]) {
-        const Vec3 nv = glm::normalize(m_view.camera_normal * n);
+        const Vec3 nv = glm::normalize(m_camera.camera_normal() * n);
         o.nv[0][out] = nv.x;
         o.nv[1][out] = nv.y;
         o.nv[2][out] = nv.z;
@@ -1652,7 +1591,7 @@ void Rasterizer::finish_normals(const PendingNormals& pending, const TileVisibil
     };
 #if defined(__SSE2__)
     const __m128i none = _mm_set1_epi32(int32_t(PendingNormals::kNone));
-    const glm::mat3& c = m_view.camera_normal;
+    const glm::mat3& c = m_camera.camera_normal();
     for (int p = 0; p < rows * kTileSize; p += 4) {
         const __m128i instance = _mm_load_si128(reinterpret_cast<const __m128i*>(pending.instance + p));
         const int idle = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(instance, none)));
@@ -1739,7 +1678,7 @@ TOONKIT_AVX512 void Rasterizer::finish_normals_avx512(const PendingNormals& pend
     };
     const __m512i none = _mm512_set1_epi32(int32_t(PendingNormals::kNone));
     const __m512 one = _mm512_set1_ps(1.0f);
-    const glm::mat3& c = m_view.camera_normal;
+    const glm::mat3& c = m_camera.camera_normal();
     static_assert(kTileSize % 16 == 0, "a tile's row is whole groups of sixteen");
     for (int p = 0; p < rows * kTileSize; p += 16) {
         const __m512i instance = _mm512_loadu_si512(pending.instance + p);
@@ -2036,7 +1975,7 @@ GBuffer Rasterizer::run(RasterStats* stats) {
                 continue;
             }
             const int tile = busy[size_t(item - m_tiles_y)];
-            if (m_view.perspective)
+            if (m_camera.perspective())
                 rasterize_tile<true>(tile, results[size_t(tile)]);
             else
                 rasterize_tile<false>(tile, results[size_t(tile)]);
@@ -2077,93 +2016,6 @@ GBuffer Rasterizer::run(RasterStats* stats) {
 
 }  // namespace
 
-Mat4 projection_matrix(const Camera& camera, float aspect) {
-    // glTF's camera matrices (column-major: m[column][row]).
-    Mat4 m(0.0f);
-    const float n = camera.znear, f = camera.zfar;
-    if (camera.type == Camera::Type::Perspective) {
-        const float t = std::tan(0.5f * camera.yfov);
-        m[0][0] = 1.0f / (aspect * t);
-        m[1][1] = 1.0f / t;
-        m[2][3] = -1.0f;
-        if (f > 0.0f) {
-            m[2][2] = (f + n) / (n - f);
-            m[3][2] = 2.0f * f * n / (n - f);
-        } else {
-            m[2][2] = -1.0f;
-            m[3][2] = -2.0f * n;
-        }
-    } else {
-        // glTF requires zfar for orthographic cameras; without one, a far
-        // plane a million units beyond the near one keeps z_ndc usable.
-        const float far = f > 0.0f ? f : n + 1.0e6f;
-        m[0][0] = 1.0f / (aspect * camera.ymag);
-        m[1][1] = 1.0f / camera.ymag;
-        m[2][2] = 2.0f / (n - far);
-        m[3][2] = (far + n) / (n - far);
-        m[3][3] = 1.0f;
-    }
-    return m;
-}
-
-Vec4 project_to_pixel(const Camera& camera, int width, int height, const Vec3& world) {
-    const View view(camera, width, height);
-    const DVec3 c(view.world_to_camera * glm::dvec4(DVec3(world), 1.0));
-    const glm::dvec4 p = view.clip(c);
-    const Vec4 ndc = projection_matrix(camera, float(width) / float(height)) * Vec4(Vec3(c), 1.0f);
-    const glm::dvec2 pixel = view.pixel(p);
-    return Vec4(float(pixel.x), float(pixel.y), ndc.z / ndc.w, float(p.z));
-}
-
-PixelUnprojector::PixelUnprojector(const Camera& camera, int width, int height)
-    : m_camera_to_world(DMat4(camera.camera_to_world)), m_eye(camera.position()) {
-    const View view(camera, width, height);
-    m_perspective = view.perspective;
-    m_width = width;
-    m_height = height;
-    m_sx = view.sx;
-    m_sy = view.sy;
-    if (!m_perspective) m_view_axis = glm::normalize(Vec3(camera.camera_to_world[2]));
-}
-
-Vec3 PixelUnprojector::position(float px, float py, float z) const {
-    const double nx = 2.0 * double(px) / m_width - 1.0, ny = 1.0 - 2.0 * double(py) / m_height;
-    const double w = m_perspective ? double(z) : 1.0;
-    const DVec3 c(nx * w / m_sx, ny * w / m_sy, -double(z));
-    return Vec3(m_camera_to_world * glm::dvec4(c, 1.0));
-}
-
-Vec3 PixelUnprojector::eye_direction(const Vec3& world) const {
-    // Perspective: the pixel's ray runs through `world` and the eye point, so
-    // the world point alone fixes the direction.
-    return m_perspective ? glm::normalize(m_eye - world) : m_view_axis;
-}
-
-Vec3 unproject_pixel(const Camera& camera, int width, int height, float px, float py, float z) {
-    return PixelUnprojector(camera, width, height).position(px, py, z);
-}
-
-Vec3 eye_direction(const Camera& camera, int width, int height, float px, float py, const Vec3& world) {
-    (void)px, (void)py;
-    return PixelUnprojector(camera, width, height).eye_direction(world);
-}
-
-void measure_tile_depths(const GBuffer& gbuffer, RasterStats& raster) {
-    const Plane& a = gbuffer.plane("A");
-    const Plane& z = gbuffer.plane("Z");
-    const int tiles_x = (a.width() + kTileSize - 1) / kTileSize, tiles_y = (a.height() + kTileSize - 1) / kTileSize;
-    raster.tile_z_min.assign(size_t(tiles_x) * size_t(tiles_y), std::numeric_limits<float>::infinity());
-    raster.tile_z_max.assign(size_t(tiles_x) * size_t(tiles_y), -std::numeric_limits<float>::infinity());
-    for (int y = 0; y < a.height(); ++y)
-        for (int x = 0; x < a.width(); ++x) {
-            const float d = z.at(x, y);
-            if (!(a.at(x, y) > 0.0f) || !std::isfinite(d)) continue;
-            const size_t tile = size_t(y / kTileSize) * size_t(tiles_x) + size_t(x / kTileSize);
-            raster.tile_z_min[tile] = std::min(raster.tile_z_min[tile], d);
-            raster.tile_z_max[tile] = std::max(raster.tile_z_max[tile], d);
-        }
-}
-
 GBuffer rasterize_gbuffer(const Scene& scene, const Camera& camera, const RasterOptions& options,
                           RasterStats* stats) {
     if (options.width <= 0 || options.height <= 0)
@@ -2172,7 +2024,7 @@ GBuffer rasterize_gbuffer(const Scene& scene, const Camera& camera, const Raster
                                                         std::to_string(options.height)));
     if (options.width > (1 << 16) || options.height > (1 << 16))
         throw Error(located(scene.source, "raster", "image size above 65536 pixels a side"));
-    check_camera(scene, camera);
+    check_camera(camera, scene.source);
     // Given back on success only: after an exception the pool simply makes
     // another one next time.
     std::unique_ptr<Scratch> scratch = scratch_pool().take();

@@ -95,18 +95,18 @@ bool has_point_light(const std::vector<Light>& lights) {
     return std::any_of(lights.begin(), lights.end(), [](const Light& l) { return l.type == Light::Type::Point; });
 }
 
-SurfaceSample surface_at(const PixelUnprojector& rays, int x, int y, float z) {
+SurfaceSample surface_at(const CameraProjection& projection, int x, int y, float z) {
     SurfaceSample s;
     if (!std::isfinite(z)) return s;
     const float px = float(x) + 0.5f, py = float(y) + 0.5f;
-    s.position = rays.position(px, py, z);
-    s.eye = rays.eye_direction(s.position);
+    s.position = projection.unproject(px, py, z);
+    s.eye = projection.eye_direction(s.position);
     s.valid = is_finite(s.position) && is_finite(s.eye);
     return s;
 }
 
 SurfaceSample surface_at(const Camera& camera, int width, int height, int x, int y, float z) {
-    return surface_at(PixelUnprojector(camera, width, height), x, y, z);
+    return surface_at(CameraProjection(camera, width, height), x, y, z);
 }
 
 Vec3 specular_color_of(const Scene& scene, float material_id) {

@@ -6,6 +6,8 @@
 #include "plugins/edges/crease.cpp"
 #include "plugins/edges/silhouette.cpp"
 
+#include "tests/cpp/support/projection.h"
+#include "toonkit/camera.h"
 #include "toonkit/loaders.h"
 #include "toonkit/object_lines.h"
 #include "toonkit/plugin_host.h"
@@ -19,6 +21,7 @@
 #include <thread>
 
 using namespace toonkit;
+using toonkit::test_support::project_to_pixel;
 
 namespace {
 
@@ -90,6 +93,7 @@ bool deep_inside(const GBuffer& g, Vec2 p, float id, int margin) {
 // a front-facing face (the visible ones of a convex solid).
 double visible_cube_edge_length(const Scene& scene) {
     const Camera& camera = scene.cameras[0];
+    const CameraProjection projection(camera, W, H);
     const Mat4& m = scene.instances[0].object_to_world;
     double sum = 0;
     for (int axis = 0; axis < 3; ++axis)
@@ -109,7 +113,7 @@ double visible_cube_edge_length(const Scene& scene) {
                     return glm::dot(Vec3(m * Vec4(n, 0)), camera.position() - mid) > 0.0f;
                 };
                 if (!faces_eye(n1) && !faces_eye(n2)) continue;
-                const Vec4 q0 = project_to_pixel(camera, W, H, w0), q1 = project_to_pixel(camera, W, H, w1);
+                const Vec4 q0 = project_to_pixel(projection, w0), q1 = project_to_pixel(projection, w1);
                 sum += glm::length(Vec2(q1) - Vec2(q0));
             }
     return sum;

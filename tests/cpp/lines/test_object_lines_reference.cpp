@@ -1,9 +1,11 @@
-// object_lines() against the straightforward version it replaced (kept here,
-// unchanged, as the reference: a hash-map weld and a sort of every half-edge
-// per call, serial): the same polylines, point for point, on meshes with
+// object_lines() against the straightforward version it replaced (kept here
+// as the reference, unchanged but for projecting through the library's
+// CameraProjection: a hash-map weld and a sort of every half-edge per call,
+// serial): the same polylines, point for point, on meshes with
 // split vertices, non-manifold and open edges, faces that are degenerate in
 // camera space, bad indices, several materials, mirrored and repeated
 // instances, near-plane cuts and an orthographic view, at 1 and 2 threads.
+#include "toonkit/camera.h"
 #include "toonkit/error.h"
 #include "toonkit/loaders.h"
 #include "toonkit/object_lines.h"
@@ -24,18 +26,6 @@
 using namespace toonkit;
 
 namespace reference {
-
-struct Projector {
-    bool perspective = true;
-    double sx = 1, sy = 1, znear = 0.01;
-    int width = 0, height = 0;
-
-    double w(const DVec3& c) const { return perspective ? -c.z : 1.0; }
-    Vec2 pixel(const DVec3& c) const {
-        const double ww = w(c);
-        return Vec2(float((c.x * sx / ww + 1.0) * 0.5 * width), float((1.0 - c.y * sy / ww) * 0.5 * height));
-    }
-};
 
 struct PositionKey {
     uint32_t bits[3];
@@ -63,23 +53,23 @@ float farthest_around(const Plane& z, int x, int y) {
 
 class PieceCollector {
 public:
-    PieceCollector(const Plane& z, const Projector& proj, float tolerance, std::vector<Piece>& out)
+    PieceCollector(const Plane& z, const CameraProjection& proj, float tolerance, std::vector<Piece>& out)
         : m_z(z), m_proj(proj), m_tolerance(tolerance), m_out(out) {}
 
     uint64_t fresh_node() { return m_next_fresh++; }
 
     void add(DVec3 c0, DVec3 c1, uint64_t n0, uint64_t n1) {
         const double d0 = -c0.z, d1 = -c1.z;
-        if (d0 < m_proj.znear && d1 < m_proj.znear) return;
-        if (d0 < m_proj.znear) {
-            c0 = c0 + (c1 - c0) * ((m_proj.znear - d0) / (d1 - d0));
+        if (d0 < m_proj.znear() && d1 < m_proj.znear()) return;
+        if (d0 < m_proj.znear()) {
+            c0 = c0 + (c1 - c0) * ((m_proj.znear() - d0) / (d1 - d0));
             n0 = fresh_node();
-        } else if (d1 < m_proj.znear) {
-            c1 = c0 + (c1 - c0) * ((m_proj.znear - d0) / (d1 - d0));
+        } else if (d1 < m_proj.znear()) {
+            c1 = c0 + (c1 - c0) * ((m_proj.znear() - d0) / (d1 - d0));
             n1 = fresh_node();
         }
-        const Vec2 p0 = m_proj.pixel(c0), p1 = m_proj.pixel(c1);
-        const double w0 = m_proj.w(c0), w1 = m_proj.w(c1);
+        const Vec2 p0 = m_proj.pixel_through_matrix(c0), p1 = m_proj.pixel_through_matrix(c1);
+        const double w0 = m_proj.clip_w(c0), w1 = m_proj.clip_w(c1);
         const double z0 = -c0.z, z1 = -c1.z;
         const float length = glm::length(p1 - p0);
         if (!std::isfinite(length)) return;
@@ -116,7 +106,7 @@ private:
     }
 
     const Plane& m_z;
-    const Projector& m_proj;
+    const CameraProjection& m_proj;
     float m_tolerance;
     std::vector<Piece>& m_out;
     uint64_t m_next_fresh = uint64_t(1) << 62;
@@ -165,14 +155,7 @@ std::vector<Polyline> chain(const std::vector<Piece>& pieces, const char* kind) 
 std::vector<Polyline> object_lines(const Scene& scene, const Camera& camera, const GBuffer& gbuffer,
                                    ObjectEdgeKind kind, const ObjectLineOptions& options, ObjectLineStats* stats) {
     const Plane& depth = gbuffer.plane("Z");
-    Projector proj;
-    proj.perspective = camera.type == Camera::Type::Perspective;
-    proj.width = gbuffer.width();
-    proj.height = gbuffer.height();
-    const Mat4 projection = projection_matrix(camera, float(proj.width) / float(proj.height));
-    proj.sx = projection[0][0];
-    proj.sy = projection[1][1];
-    proj.znear = camera.znear;
+    const CameraProjection proj(camera, gbuffer.width(), gbuffer.height());
     const double cos_crease = std::cos(M_PI - double(options.crease_angle_deg) * M_PI / 180.0);
     const DMat4 world_to_camera = glm::inverse(DMat4(camera.camera_to_world));
 
@@ -216,7 +199,7 @@ std::vector<Polyline> object_lines(const Scene& scene, const Camera& camera, con
             const double len = glm::length(n);
             if (!(len > 0.0)) continue;
             normal[t] = n / len;
-            front[t] = proj.perspective ? glm::dot(n, -points[v[0]]) > 0.0 : n.z > 0.0;
+            front[t] = proj.perspective() ? glm::dot(n, -points[v[0]]) > 0.0 : n.z > 0.0;
             for (int k = 0; k < 3; ++k) {
                 const uint32_t a = v[k], b = v[(k + 1) % 3];
                 half_edges.push_back({(uint64_t(std::min(a, b)) << 32) | std::max(a, b), uint32_t(t)});

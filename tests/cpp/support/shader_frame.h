@@ -4,6 +4,7 @@
 #pragma once
 
 #include "plugin/param_validation.h"
+#include "tests/cpp/support/tile_depths.h"
 #include "toonkit/plugin_host.h"
 
 #include <glm/gtc/matrix_transform.hpp>
@@ -50,7 +51,7 @@ struct ShaderFrame {
     // The context of the frame as it is now (the depth ranges the
     // rasterizer would report measured from the planes).
     RenderContext context() {
-        measure_tile_depths(gbuffer, raster);
+        test_support::measure_tile_depths(gbuffer, raster);
         return RenderContext{scene, camera, make_frame_view(gbuffer, raster), width, height, 1, report.get()};
     }
 
