@@ -11,6 +11,9 @@ namespace toonkit::raster_internal {
 
 TOONKIT_AVX512_WARNINGS_BEGIN
 
+// store_row and fill_row a cache line per store where the row is 64-byte
+// aligned (every tile's row is: tiles are 128 bytes wide, planes and their
+// rows 64-byte aligned), so a streaming store never leaves a line half written.
 TOONKIT_AVX512 void store_row_avx512(float* dst, const float* src, int n) {
     int i = 0;
     for (; i < n && (reinterpret_cast<uintptr_t>(dst + i) & 63) != 0; ++i) dst[i] = src[i];

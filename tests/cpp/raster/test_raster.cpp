@@ -671,7 +671,7 @@ TEST(Raster, test14_nearer_triangle_wins_and_ties_go_to_the_first_submitted) {
 TEST(Raster, test15_ties_go_to_the_first_submitted_across_chunks_and_for_small_triangles) {
     // Triangles a few pixels wide take the rasterizer's four-pixel path, and
     // 65536 off-screen triangles put the last one in a later chunk of setup
-    // (kChunkTriangles in raster.cpp is 16384):
+    // (kChunkTriangles in raster/rasterizer.h is 16384):
     // the tie must still go to the first submitted.
     const Vec3 a(-0.05f, -0.05f, -4.0f), b(0.05f, -0.05f, -4.0f), c(0.0f, 0.05f, -4.0f), farther(0, 0, -2.0f);
     Mesh mesh;
