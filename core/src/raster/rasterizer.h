@@ -8,8 +8,8 @@
 //      per instance;
 //   2. setup (setup.cpp): triangles in fixed chunks -> clipped, culled,
 //      snapped screen triangles (24.8 fixed point), counted per (chunk, tile)
-//      and sorted by tile into the chunk's bins (binning.cpp), in submission
-//      order within a tile;
+//      and sorted by tile into the chunk's bins, in submission order within
+//      a tile;
 //   3. binning (binning.cpp): every tile's list of ranges, one per chunk with
 //      triangles there, in chunk order, so a tile sees its triangles in
 //      submission order;
@@ -209,8 +209,10 @@ struct Outputs {
 };
 
 // Every plane pointer of `o` (null ones too), for code that treats them alike.
+// Inlined by force: the tile pass's write-out loops are its body, and a
+// header template's copy is otherwise left a call.
 template <typename O, typename F>
-void for_each_plane(O& o, F&& fn) {
+[[gnu::always_inline]] inline void for_each_plane(O& o, F&& fn) {
     fn(o.z);
     fn(o.a);
     for (auto& p : o.n) fn(p);

@@ -1,10 +1,15 @@
 // setup.cpp: the vertex pass (every instance's vertices to clip space and
 // snapped pixels) and the setup pass (triangles, chunk by chunk, clipped,
-// culled and snapped into screen triangles, counted per tile).
+// culled and snapped into screen triangles, counted per tile and sorted by
+// tile into the chunk's bins).
 #include "raster/rasterizer.h"
+
+#include "toonkit/error.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+
+#include <cstring>
 
 namespace toonkit::raster_internal {
 
@@ -103,8 +108,11 @@ SetupRun Rasterizer::setup_run(uint32_t instance_index) const {
     return run;
 }
 
-// Triangles [first, last) of one instance.
-void Rasterizer::setup_triangles(const SetupRun& run, uint32_t first, uint32_t last, ChunkResult& out) {
+// Triangles [first, last) of one instance. Inlined by force into
+// setup_chunk, its one caller, where `run` is a local: its fields then stay
+// in registers instead of being loaded again after every triangle's stores.
+[[gnu::always_inline]] inline void Rasterizer::setup_triangles(const SetupRun& run, uint32_t first, uint32_t last,
+                                                               ChunkResult& out) {
     const uint32_t* const indices = run.indices;
     const ClipVertex* const vertices = run.vertices;
     const size_t n = run.vertex_count;
@@ -242,6 +250,48 @@ void Rasterizer::emit_polygon(const SetupRun& run, uint32_t triangle, int count,
         const std::array<Vec3, 3> corners = {Vec3(bary[0]), Vec3(bary[k]), Vec3(bary[k + 1])};
         if (!add_triangle(run, triangle, fan, &corners, out)) culled = true;
     }
+}
+
+namespace {
+
+// Copies a triangle with streaming stores: the bins are read by the tile pass
+// only once setup is done with every chunk, from memory, so reading their
+// lines in before overwriting them (as ordinary stores do) is wasted traffic.
+// Successive triangles of a chunk mostly go to the same tile, one after the
+// other, so the write-combining buffers fill whole lines.
+inline void stream_copy(ScreenTriangle* dst, const ScreenTriangle& src) {
+#if defined(__SSE2__) && defined(__x86_64__)  // _mm_stream_si64 is x86-64 only
+    static_assert(sizeof(ScreenTriangle) % 8 == 0, "copied in 8-byte words");
+    long long words[sizeof(ScreenTriangle) / 8];
+    std::memcpy(words, &src, sizeof(words));
+    long long* const out = reinterpret_cast<long long*>(dst);
+    for (size_t k = 0; k < sizeof(words) / 8; ++k) _mm_stream_si64(out + k, words[k]);
+#else
+    *dst = src;
+#endif
+}
+
+}  // namespace
+
+// Copies a chunk's staged triangles into its bins, sorted by tile: the counts
+// become where each tile's triangles end. Inlined by force into setup_chunk,
+// its one caller, as setup_triangles is.
+[[gnu::always_inline]] inline void Rasterizer::sort_by_tile(const StagedTriangles& staged, ChunkResult& out) {
+    const size_t tiles = size_t(m_tiles_x) * size_t(m_tiles_y);
+    uint32_t* const ends = out.tile_ends;
+    size_t running = 0;
+    for (size_t tile = 0; tile < tiles; ++tile) {
+        const uint32_t n = ends[tile];
+        ends[tile] = uint32_t(running);  // the tile's start, its end once the copy is done
+        running += n;
+    }
+    if (running > UINT32_MAX)
+        throw Error(located(m_scene.source, "raster", "more than 2^32 triangle-tile pairs in a chunk of triangles"));
+    out.bins.resize(running);
+    ScreenTriangle* const bins = out.bins.data();
+    for (const ScreenTriangle& t : staged)
+        for_each_tile(t, m_tiles_x, [&](size_t tile) { stream_copy(bins + ends[tile]++, t); });
+    end_streaming();
 }
 
 void Rasterizer::setup_chunk(size_t chunk, ChunkResult& out) {
