@@ -25,8 +25,10 @@
 // fresh page costs more on first touch than the passes spend on it.
 //
 // Everything here is hidden in libtoonkit: not exported, so not
-// interposable, and the compiler may inline it within a file as it would a
-// file-local function.
+// interposable, and calls between the files are direct. What a hot loop
+// calls is inline here or file-local where it is called, and the passes'
+// one-caller helpers are inlined by force (GCC leaves a function with
+// external linkage a call where, file-local, it inlined it).
 #pragma once
 
 #include "toonkit/camera.h"
