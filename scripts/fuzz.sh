@@ -35,7 +35,7 @@ seeds_of() {
   case "$1" in
     fuzz_style) echo "$here/tests/stress/fuzz/seeds/style" ;;
     fuzz_params) echo "$here/tests/stress/fuzz/seeds/params" ;;
-    fuzz_gltf) echo "$data/scene.gltf $data/blender/blender_scene.gltf" ;;
+    fuzz_gltf) echo "$data/scene.gltf $data/blender/blender_scene.gltf $data/animated.gltf" ;;
     fuzz_ply) echo "$data/tetra_le.ply $data/tetra_be.ply $data/quad_ascii.ply" ;;
     fuzz_obj) echo "$data/cube.obj" ;;
   esac

@@ -12,9 +12,10 @@ broken JSON (glTF and style files), images that are not images (a texture and a
 ramp_texture), and style values of the wrong type or range.
 
 Each case says what is expected: "error" (the input is broken, so exit 1
-with one line on stderr naming the file), or "either" (a bit flip in a value
-may leave a valid file: then exit 0 with the whole image written, or a clean
-error). In every case: no signal, no hang (timeout), no sanitizer report, and
+with one line on stderr naming the file), "warning" (the render goes on
+without what is broken, exit 0 with the whole image written and a warning
+line naming the file), or "either" (a bit flip in a value may leave a valid
+file: then exit 0 with the whole image written, or a clean error). In every case: no signal, no hang (timeout), no sanitizer report, and
 after an error no output file (nor a temporary one) left in the output folder.
 Deterministic: the same seed files give the same corpus.
 """
@@ -136,12 +137,13 @@ def gltf_cases(corpus, rng):
             def m(d, a=a, typ=typ):
                 d["accessors"][a]["type"] = typ
             variant(f"gltf_acc{a}_type{typ}.gltf", m, "either")
-        # No view: zeros that cost no bytes, whatever the count.
+        # No view: zeros (glTF 2.0, 3.6.2.3), which cost no bytes: a count
+        # that matches the other attributes may load; a huge one is refused.
         for count in (4, 2**40):
             def m(d, a=a, count=count):
                 del d["accessors"][a]["bufferView"]
                 d["accessors"][a]["count"] = count
-            variant(f"gltf_acc{a}_noview{count}.gltf", m, "either" if a not in used else "error")
+            variant(f"gltf_acc{a}_noview{count}.gltf", m, "error" if a in used and count > 4 else "either")
     used_views = {doc["accessors"][a]["bufferView"] for a in used}
     for bv in range(len(doc["bufferViews"])):
         expect = "error" if bv in used_views else "either"
@@ -194,7 +196,7 @@ def gltf_cases(corpus, rng):
     for k, blob in enumerate([b"this is not a png\n", png[:40], b"", b"\x89PNG\r\n\x1a\n" + b"\0" * 64]):
         def m(d, k=k):
             d["images"][0]["uri"] = f"not_image{k}.png"
-        variant(f"gltf_notimage{k}.gltf", m, extra={f"not_image{k}.png": blob})
+        variant(f"gltf_notimage{k}.gltf", m, "warning", extra={f"not_image{k}.png": blob})
     for tex in (5, -1):
         def m(d, tex=tex):
             d["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["index"] = tex
@@ -220,8 +222,11 @@ def gltf_cases(corpus, rng):
         variant(f"gltf_top_{key}.gltf", m, "either" if key == "scenes" else "error")
     # Broken JSON.
     for k, broken in enumerate(["", "{", "[]", "null", text.replace("}", "", 1), text + "}", text.replace('"', "'"),
-                                "\ufeff" + text[:-3], "{\"asset\": {\"version\": \"2.0\"}}"]):
+                                "\ufeff" + text[:-3]]):
         corpus.add(f"gltf_broken{k}.gltf", broken, "error")
+    # Valid glTF with nothing to draw: the background, with a warning (a shot
+    # can have empty frames).
+    corpus.add("gltf_empty.gltf", "{\"asset\": {\"version\": \"2.0\"}}", "warning")
 
 
 def ply_cases(corpus, rng):
@@ -378,6 +383,8 @@ def check(out, toonkit):
                 problem = "sanitizer report: " + stderr.strip().splitlines()[0]
             elif r.returncode == 1:
                 counts["error"] += 1
+                if case["expect"] == "warning":
+                    problem = f"refused instead of rendering with a warning: {stderr.strip()[:300]!r}"
                 lines = stderr.strip().splitlines()
                 named = case.get("style") or case["scene"]
                 if len(lines) != 1:
@@ -388,8 +395,11 @@ def check(out, toonkit):
                     problem = f"left behind after the error: {left}"
             elif r.returncode == 0:
                 counts["rendered"] += 1
+                warnings = [l for l in stderr.strip().splitlines() if l.startswith("toonkit: warning: ")]
                 if case["expect"] == "error":
                     problem = "rendered a broken input without an error"
+                elif case["expect"] == "warning" and not any(case["scene"] in w for w in warnings):
+                    problem = f"rendered without a warning naming the file: {stderr.strip()[:300]!r}"
                 elif left != ["out.png"]:
                     problem = f"output folder holds {left}"
             else:

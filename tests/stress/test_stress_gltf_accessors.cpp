@@ -86,15 +86,22 @@ TEST_F(GltfAccessors, test04_view_offset_that_wraps_is_refused) {
                      "18446744073709551600, 48 bytes) ends past the end of its buffer (160 bytes)");
 }
 
-TEST_F(GltfAccessors, test05_accessor_without_view_is_refused_whatever_its_count) {
-    // Zeros cost no bytes: without this check 2^40 vertices would be allocated.
+TEST_F(GltfAccessors, test05_an_accessor_without_view_is_zeros_up_to_a_bound) {
+    // Zeros cost no bytes of the file: without the bound 2^40 vertices would
+    // be allocated. Within it they are read as the specification says.
     const std::string path = variant("noview.gltf", [](nlohmann::json& j) {
         j["accessors"][0].erase("bufferView");
         j["accessors"][0]["count"] = 1ull << 40;
     });
     EXPECT_EQ(error_of([&] { load_scene(path); }),
-              path + ": meshes[0].primitives[0].attributes.POSITION (accessors[0]): no bufferView (an accessor of "
-                     "zeros; sparse accessors and compressed meshes are not supported)");
+              path + ": meshes[0].primitives[0].attributes.POSITION (accessors[0]): 1099511627776 elements without "
+                     "a bufferView (zeros) is more than toonkit makes (256 MB)");
+    const std::string zeros = variant("noview_zeros.gltf", [](nlohmann::json& j) {
+        j["accessors"][1].erase("bufferView");  // the normals: zeros, then computed
+    });
+    const Scene s = load_scene(zeros);
+    ASSERT_FALSE(s.meshes.empty());
+    for (const Vec3& n : s.meshes[0].normals) EXPECT_NEAR(glm::length(n), 1.0f, 1e-5f);
 }
 
 TEST_F(GltfAccessors, test06_wrong_type_and_component_type_are_named) {

@@ -81,7 +81,8 @@ GBuffer resolve_gbuffer(const GBuffer& big, int factor) {
                     if (a > 0.0f) covered[size_t(n_covered++)] = s;
                 }
                 for (auto [src, dst] : scalar[int(Rule::Coverage)]) dst->at(x, y) = float(a_sum / samples);
-                for (auto [src, dst] : scalar[int(Rule::Mean)]) {
+                for (auto [source, dst] : scalar[int(Rule::Mean)]) {
+                    const Plane* src = source;  // (clang 14 lambdas cannot capture a structured binding)
                     const double sum =
                         box_sum<double>(x, y, factor, [&](int sx, int sy) { return double(src->at(sx, sy)); });
                     dst->at(x, y) = float(sum / samples);
