@@ -10,6 +10,7 @@
 #include "toonkit/loaders.h"
 
 #include "io/file_bytes.h"
+#include "io/gltf_accessors.h"
 
 #include <nlohmann/json.hpp>
 #include <tiny_gltf.h>
@@ -30,6 +31,9 @@
 namespace toonkit {
 namespace {
 
+using gltf::AccessorReader;
+using gltf::Elements;
+
 const char* mode_name(int mode) {
     switch (mode) {
         case TINYGLTF_MODE_POINTS: return "points";
@@ -37,32 +41,6 @@ const char* mode_name(int mode) {
         case TINYGLTF_MODE_LINE_LOOP: return "line loop";
         case TINYGLTF_MODE_LINE_STRIP: return "line strip";
         default: return "unknown";
-    }
-}
-
-// The names the glTF JSON uses, for messages.
-std::string type_name(int type) {
-    switch (type) {
-        case TINYGLTF_TYPE_SCALAR: return "SCALAR";
-        case TINYGLTF_TYPE_VEC2: return "VEC2";
-        case TINYGLTF_TYPE_VEC3: return "VEC3";
-        case TINYGLTF_TYPE_VEC4: return "VEC4";
-        case TINYGLTF_TYPE_MAT2: return "MAT2";
-        case TINYGLTF_TYPE_MAT3: return "MAT3";
-        case TINYGLTF_TYPE_MAT4: return "MAT4";
-        default: return std::to_string(type);
-    }
-}
-
-std::string component_type_name(int component_type) {
-    switch (component_type) {
-        case TINYGLTF_COMPONENT_TYPE_BYTE: return "5120 (BYTE)";
-        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return "5121 (UNSIGNED_BYTE)";
-        case TINYGLTF_COMPONENT_TYPE_SHORT: return "5122 (SHORT)";
-        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: return "5123 (UNSIGNED_SHORT)";
-        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: return "5125 (UNSIGNED_INT)";
-        case TINYGLTF_COMPONENT_TYPE_FLOAT: return "5126 (FLOAT)";
-        default: return std::to_string(component_type);
     }
 }
 
@@ -77,7 +55,7 @@ Wrap wrap_mode(int gl) {
 class GltfReader {
 public:
     GltfReader(const std::string& path, const std::string& base_dir, const tinygltf::Model& model)
-        : m_path(path), m_base_dir(base_dir), m_model(model) {
+        : m_path(path), m_base_dir(base_dir), m_model(model), m_accessors(path, model) {
         m_mesh_of.resize(model.meshes.size());
         for (size_t i = 0; i < model.meshes.size(); ++i) m_mesh_of[i].assign(model.meshes[i].primitives.size(), -1);
         m_material_of.assign(model.materials.size(), -1);
@@ -251,189 +229,16 @@ private:
         m_rig->light_node.push_back(rig_node);
     }
 
-    // One accessor's elements, checked against its buffer view and buffer.
-    struct Elements {
-        const unsigned char* data = nullptr;
-        size_t stride = 0, count = 0;
-        int component_type = 0;
-        bool normalized = false;
-    };
-
-    Elements elements(int index, const std::string& place, int type, std::initializer_list<int> component_types) const {
-        const std::string where = place + " (accessors[" + std::to_string(index) + "])";
-        if (index < 0 || size_t(index) >= m_model.accessors.size()) fail(place, "accessor " + std::to_string(index) + " out of range");
-        const tinygltf::Accessor& accessor = m_model.accessors[index];
-        if (accessor.type != type)
-            fail(where, "type " + type_name(accessor.type) + ", expected " + type_name(type));
-        if (std::find(component_types.begin(), component_types.end(), accessor.componentType) == component_types.end()) {
-            std::string allowed;
-            for (int c : component_types) allowed += (allowed.empty() ? "" : ", ") + component_type_name(c);
-            fail(where, "componentType " + component_type_name(accessor.componentType) + " is not allowed here (" +
-                            allowed + ")");
-        }
-        Elements out;
-        out.count = accessor.count;
-        out.component_type = accessor.componentType;
-        out.normalized = accessor.normalized;
-        const size_t element_size = size_t(tinygltf::GetComponentSizeInBytes(accessor.componentType)) *
-                                    size_t(tinygltf::GetNumComponentsInType(accessor.type));
-        if (accessor.bufferView < 0) {
-            // An accessor without a view is zeros (glTF 2.0, 3.6.2.3), to be
-            // filled by sparse values. Its count costs no bytes of the file,
-            // so a tiny file could ask for any number of them: bounded here.
-            if (out.count > kMostZeroElementBytes / element_size)
-                fail(where, std::to_string(out.count) + " elements without a bufferView (zeros) is more than toonkit "
-                            "makes (" + std::to_string(kMostZeroElementBytes >> 20) + " MB)");
-            out.stride = element_size;
-            return dense_copy(out, accessor, nullptr, where);
-        }
-        const unsigned char* base = view_bytes(accessor.bufferView, accessor.byteOffset, element_size,
-                                               out.count, where, out.stride);
-        if (!accessor.sparse.isSparse) {
-            out.data = base;
-            return out;
-        }
-        return dense_copy(out, accessor, base, where);
-    }
-
-    static constexpr size_t kMostZeroElementBytes = size_t(256) << 20;
-
-    // The component types of vertex attributes: glTF 2.0's, and with
-    // KHR_mesh_quantization (what gltfpack and web pipelines write) also
-    // integers, normalized or not, for positions and texture coordinates
-    // and normalized signed ones for normals.
-    static constexpr std::initializer_list<int> kFloatType = {TINYGLTF_COMPONENT_TYPE_FLOAT};
-    static constexpr std::initializer_list<int> kTexcoordTypes = {
-        TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT};
-    static constexpr std::initializer_list<int> kQuantizedTypes = {
-        TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_COMPONENT_TYPE_BYTE, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE,
-        TINYGLTF_COMPONENT_TYPE_SHORT, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT};
-    static constexpr std::initializer_list<int> kQuantizedNormalTypes = {
-        TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_COMPONENT_TYPE_BYTE, TINYGLTF_COMPONENT_TYPE_SHORT};
-
-    // The bytes of `count` elements of `element_size` at `offset` in a buffer
-    // view, checked to lie inside it; sets the view's stride.
-    const unsigned char* view_bytes(int view_index, size_t offset, size_t element_size, size_t count,
-                                    const std::string& where, size_t& stride) const {
-        if (view_index < 0 || size_t(view_index) >= m_model.bufferViews.size())
-            fail(where, "bufferView " + std::to_string(view_index) + " out of range");
-        const tinygltf::BufferView& view = m_model.bufferViews[view_index];
-        if (view.buffer < 0 || size_t(view.buffer) >= m_model.buffers.size())
-            fail(where, "buffer " + std::to_string(view.buffer) + " out of range");
-        const tinygltf::Buffer& buffer = m_model.buffers[view.buffer];
-        // Offsets, lengths and counts are unsigned 64-bit numbers from the
-        // file: every bound is checked by subtraction and division, never by
-        // a sum or product that could wrap around.
-        if (view.byteOffset > buffer.data.size() || view.byteLength > buffer.data.size() - view.byteOffset)
-            fail(where, "bufferViews[" + std::to_string(view_index) + "] (offset " +
-                            std::to_string(view.byteOffset) + ", " + std::to_string(view.byteLength) +
-                            " bytes) ends past the end of its buffer (" + std::to_string(buffer.data.size()) + " bytes)");
-        stride = view.byteStride != 0 ? view.byteStride : element_size;
-        if (stride < element_size)
-            fail(where, "byteStride " + std::to_string(stride) + " is smaller than an element (" +
-                            std::to_string(element_size) + " bytes)");
-        if (count > 0) {
-            const bool fits = offset <= view.byteLength && element_size <= view.byteLength - offset &&
-                              count - 1 <= (view.byteLength - offset - element_size) / stride;
-            if (!fits) {
-                // The bytes needed, saturated rather than wrapped.
-                const size_t most = std::numeric_limits<size_t>::max();
-                const size_t span = count - 1 > (most - element_size) / stride ? most : stride * (count - 1) + element_size;
-                const size_t end = span > most - offset ? most : offset + span;
-                fail(where, std::to_string(count) + " elements need " +
-                                (end == most ? "over 2^64" : std::to_string(end)) + " bytes but bufferViews[" +
-                                std::to_string(view_index) + "] has " + std::to_string(view.byteLength));
-            }
-        }
-        return buffer.data.data() + view.byteOffset + offset;
-    }
-
-    // A tightly packed copy of an accessor's elements (zeros where `base` is
-    // null) with its sparse substitutions applied (glTF 2.0, 3.6.2.3); kept
-    // for as long as the reader.
-    Elements dense_copy(Elements e, const tinygltf::Accessor& accessor, const unsigned char* base,
-                        const std::string& where) const {
-        const size_t element_size = size_t(tinygltf::GetComponentSizeInBytes(accessor.componentType)) *
-                                    size_t(tinygltf::GetNumComponentsInType(accessor.type));
-        std::vector<unsigned char>& bytes = m_dense.emplace_back(e.count * element_size, 0);
-        if (base)
-            for (size_t i = 0; i < e.count; ++i) std::memcpy(bytes.data() + i * element_size, base + i * e.stride, element_size);
-        if (accessor.sparse.isSparse) {
-            const auto& sparse = accessor.sparse;
-            const std::string sparse_place = where + ".sparse";
-            if (sparse.count < 0 || size_t(sparse.count) > e.count)
-                fail(sparse_place, "count " + std::to_string(sparse.count) + " is more than the accessor's " +
-                                       std::to_string(e.count) + " elements");
-            const int index_type = sparse.indices.componentType;
-            if (index_type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE && index_type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
-                index_type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT)
-                fail(sparse_place + ".indices", "componentType " + component_type_name(index_type) +
-                                                    " is not an unsigned integer type");
-            const size_t index_size = size_t(tinygltf::GetComponentSizeInBytes(index_type));
-            size_t index_stride = 0, value_stride = 0;
-            const unsigned char* indices = view_bytes(sparse.indices.bufferView, size_t(sparse.indices.byteOffset),
-                                                      index_size, size_t(sparse.count), sparse_place + ".indices",
-                                                      index_stride);
-            const unsigned char* values = view_bytes(sparse.values.bufferView, size_t(sparse.values.byteOffset),
-                                                     element_size, size_t(sparse.count), sparse_place + ".values",
-                                                     value_stride);
-            // Sparse data is tightly packed whatever the views' strides say.
-            size_t previous = 0;
-            for (size_t k = 0; k < size_t(sparse.count); ++k) {
-                uint32_t i = 0;
-                if (index_size == 1) i = indices[k];
-                else if (index_size == 2) { uint16_t v; std::memcpy(&v, indices + 2 * k, 2); i = v; }
-                else std::memcpy(&i, indices + 4 * k, 4);
-                if (i >= e.count || (k > 0 && i <= previous))
-                    fail(sparse_place + ".indices", "index " + std::to_string(i) + " at " + std::to_string(k) +
-                                                        (i >= e.count ? " is out of range (" + std::to_string(e.count) + " elements)"
-                                                                      : " does not increase"));
-                previous = i;
-                std::memcpy(bytes.data() + size_t(i) * element_size, values + k * element_size, element_size);
-            }
-        }
-        e.data = bytes.data();
-        e.stride = element_size;
-        return e;
-    }
-
-    // Component `c` of element `i` as a float (normalized integers mapped to [0, 1]).
-    static float component(const Elements& e, size_t i, int c) {
-        if (!e.data) return 0.0f;
-        const unsigned char* p = e.data + i * e.stride;
-        switch (e.component_type) {
-            case TINYGLTF_COMPONENT_TYPE_FLOAT: {
-                float v;
-                std::memcpy(&v, p + 4 * c, 4);
-                return v;
-            }
-            case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return float(p[c]) / (e.normalized ? 255.0f : 1.0f);
-            case TINYGLTF_COMPONENT_TYPE_BYTE: {
-                const float v = float(int8_t(p[c]));
-                return e.normalized ? std::max(v / 127.0f, -1.0f) : v;
-            }
-            case TINYGLTF_COMPONENT_TYPE_SHORT: {
-                int16_t v;
-                std::memcpy(&v, p + 2 * c, 2);
-                return e.normalized ? std::max(float(v) / 32767.0f, -1.0f) : float(v);
-            }
-            case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
-                uint16_t v;
-                std::memcpy(&v, p + 2 * c, 2);
-                return float(v) / (e.normalized ? 65535.0f : 1.0f);
-            }
-        }
-        return 0.0f;
-    }
-
     // Every element of a VEC3 accessor (POSITION, NORMAL), appended to
     // `out`. Floats by one 12-byte copy each, with no per-component type
     // switch (that switch would be most of a large mesh's load); quantized
-    // ones (KHR_mesh_quantization) through component().
+    // ones (KHR_mesh_quantization) through AccessorReader::component().
     static void append_vec3s(const Elements& e, MeshVector<Vec3>& out) {
         reserve_prefaulted(out, out.size() + e.count);
         if (e.component_type != TINYGLTF_COMPONENT_TYPE_FLOAT) {
-            for (size_t i = 0; i < e.count; ++i) out.emplace_back(component(e, i, 0), component(e, i, 1), component(e, i, 2));
+            for (size_t i = 0; i < e.count; ++i)
+                out.emplace_back(AccessorReader::component(e, i, 0), AccessorReader::component(e, i, 1),
+                                 AccessorReader::component(e, i, 2));
             return;
         }
         for (size_t i = 0; i < e.count; ++i) {
@@ -482,15 +287,17 @@ private:
         };
         const int position_accessor = attribute("POSITION");
         if (position_accessor < 0) fail(place, "no POSITION attribute");
-        const Elements positions = elements(position_accessor, place + ".attributes.POSITION", TINYGLTF_TYPE_VEC3,
-                                            m_quantized ? kQuantizedTypes : kFloatType);
+        const Elements positions =
+            m_accessors.elements(position_accessor, place + ".attributes.POSITION", TINYGLTF_TYPE_VEC3,
+                                 m_quantized ? AccessorReader::kQuantizedTypes : AccessorReader::kFloatType);
         const size_t n = positions.count;
         // Sized once: growing by doubling copies a 201k-vertex mesh's arrays
         // several times and faults in their pages again at each copy.
         append_vec3s(positions, mesh.positions);
         if (const int normal_accessor = attribute("NORMAL"); normal_accessor >= 0) {
-            const Elements normals = elements(normal_accessor, place + ".attributes.NORMAL", TINYGLTF_TYPE_VEC3,
-                                              m_quantized ? kQuantizedNormalTypes : kFloatType);
+            const Elements normals =
+                m_accessors.elements(normal_accessor, place + ".attributes.NORMAL", TINYGLTF_TYPE_VEC3,
+                                     m_quantized ? AccessorReader::kQuantizedNormalTypes : AccessorReader::kFloatType);
             if (normals.count != n)
                 fail(place + ".attributes.NORMAL", std::to_string(normals.count) + " normals for " +
                                                       std::to_string(n) + " positions");
@@ -502,17 +309,19 @@ private:
             uv_set = std::max(0, m_model.materials[primitive.material].pbrMetallicRoughness.baseColorTexture.texCoord);
         const std::string uv_name = "TEXCOORD_" + std::to_string(uv_set);
         if (const int uv_accessor = attribute(uv_name); uv_accessor >= 0) {
-            const Elements uvs = elements(uv_accessor, place + ".attributes." + uv_name, TINYGLTF_TYPE_VEC2,
-                                          m_quantized ? kQuantizedTypes : kTexcoordTypes);
+            const Elements uvs =
+                m_accessors.elements(uv_accessor, place + ".attributes." + uv_name, TINYGLTF_TYPE_VEC2,
+                                     m_quantized ? AccessorReader::kQuantizedTypes : AccessorReader::kTexcoordTypes);
             if (uvs.count != n)
                 fail(place + ".attributes." + uv_name,
                      std::to_string(uvs.count) + " texture coordinates for " + std::to_string(n) + " positions");
             reserve_prefaulted(mesh.uvs, n);
-            for (size_t i = 0; i < n; ++i) mesh.uvs.emplace_back(component(uvs, i, 0), component(uvs, i, 1));
+            for (size_t i = 0; i < n; ++i)
+                mesh.uvs.emplace_back(AccessorReader::component(uvs, i, 0), AccessorReader::component(uvs, i, 1));
         }
         MeshVector<uint32_t> order;
         if (primitive.indices >= 0) {
-            const Elements indices = elements(primitive.indices, place + ".indices", TINYGLTF_TYPE_SCALAR,
+            const Elements indices = m_accessors.elements(primitive.indices, place + ".indices", TINYGLTF_TYPE_SCALAR,
                                               {TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT,
                                                TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT});
             reserve_prefaulted(order, indices.count);
@@ -551,21 +360,6 @@ private:
         uint32_t node, instance, scene_mesh;
     };
 
-    // Every element of a float accessor as doubles, `components` per element.
-    std::vector<double> doubles(int accessor, const std::string& place, int type, size_t components,
-                                std::initializer_list<int> component_types) const {
-        const Elements e = elements(accessor, place, type, component_types);
-        std::vector<double> out(e.count * components);
-        for (size_t i = 0; i < e.count; ++i)
-            for (size_t c = 0; c < components; ++c) {
-                const float v = component(e, i, int(c));
-                if (!std::isfinite(v))
-                    fail(place, "element " + std::to_string(i) + " is not a finite number");
-                out[i * components + c] = v;
-            }
-        return out;
-    }
-
     int skin_for(int index) {
         if (m_skin_of[index] >= 0) return m_skin_of[index];
         const tinygltf::Skin& source = m_model.skins[index];
@@ -584,7 +378,7 @@ private:
         skin.inverse_bind.assign(skin.joints.size(), DMat4(1.0));
         if (source.inverseBindMatrices >= 0) {
             const std::string where = place + ".inverseBindMatrices";
-            const std::vector<double> m = doubles(source.inverseBindMatrices, where, TINYGLTF_TYPE_MAT4, 16,
+            const std::vector<double> m = m_accessors.doubles(source.inverseBindMatrices, where, TINYGLTF_TYPE_MAT4, 16,
                                                   {TINYGLTF_COMPONENT_TYPE_FLOAT});
             if (m.size() != 16 * skin.joints.size())
                 fail(where, std::to_string(m.size() / 16) + " matrices for " + std::to_string(skin.joints.size()) +
@@ -608,7 +402,7 @@ private:
         d.node = pending.node;
         d.rest_positions.assign(mesh.positions.begin(), mesh.positions.end());
         const auto vec3s = [&](int accessor, const std::string& where) {
-            const std::vector<double> v = doubles(accessor, where, TINYGLTF_TYPE_VEC3, 3, {TINYGLTF_COMPONENT_TYPE_FLOAT});
+            const std::vector<double> v = m_accessors.doubles(accessor, where, TINYGLTF_TYPE_VEC3, 3, {TINYGLTF_COMPONENT_TYPE_FLOAT});
             if (v.size() != 3 * n)
                 fail(where, std::to_string(v.size() / 3) + " elements for " + std::to_string(n) + " positions");
             std::vector<Vec3> out(n);
@@ -635,9 +429,9 @@ private:
                 if (j == primitive.attributes.end() && w == primitive.attributes.end()) continue;
                 if (j == primitive.attributes.end() || w == primitive.attributes.end())
                     fail(place, joints_name + " and " + weights_name + " come together");
-                const Elements je = elements(j->second, place + ".attributes." + joints_name, TINYGLTF_TYPE_VEC4,
+                const Elements je = m_accessors.elements(j->second, place + ".attributes." + joints_name, TINYGLTF_TYPE_VEC4,
                                              {TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT});
-                const Elements we = elements(w->second, place + ".attributes." + weights_name, TINYGLTF_TYPE_VEC4,
+                const Elements we = m_accessors.elements(w->second, place + ".attributes." + weights_name, TINYGLTF_TYPE_VEC4,
                                              {TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE,
                                               TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT});
                 if (je.count != n || we.count != n)
@@ -646,7 +440,8 @@ private:
                                                                    std::to_string(n) + " positions");
                 for (size_t v = 0; v < n; ++v)
                     for (int c = 0; c < 4; ++c) {
-                        const float joint = component(je, v, c), weight = component(we, v, c);
+                        const float joint = AccessorReader::component(je, v, c);
+                        const float weight = AccessorReader::component(we, v, c);
                         if (!(weight >= 0.0f) || !std::isfinite(weight))
                             fail(place + ".attributes." + weights_name,
                                  "vertex " + std::to_string(v) + ": weight " + std::to_string(weight) +
@@ -722,7 +517,7 @@ private:
                 channel.interpolation = Interpolation::CubicSpline;
             else
                 fail(place, "interpolation '" + sampler.interpolation + "' is not LINEAR, STEP or CUBICSPLINE");
-            channel.times = doubles(sampler.input, place + " input", TINYGLTF_TYPE_SCALAR, 1, float_only);
+            channel.times = m_accessors.doubles(sampler.input, place + " input", TINYGLTF_TYPE_SCALAR, 1, float_only);
             if (channel.times.empty()) fail(place + " input", "no keys");
             for (size_t k = 1; k < channel.times.size(); ++k)
                 if (!(channel.times[k] > channel.times[k - 1]))
@@ -732,7 +527,7 @@ private:
             const size_t per_key = (channel.interpolation == Interpolation::CubicSpline ? 3 : 1) *
                                    (channel.path == AnimatedPath::Weights ? channel.width : 1);
             const size_t element_width = channel.path == AnimatedPath::Weights ? 1 : channel.width;
-            channel.values = doubles(sampler.output, place + " output", type, element_width, components);
+            channel.values = m_accessors.doubles(sampler.output, place + " output", type, element_width, components);
             const size_t elements_found = channel.values.size() / element_width;
             if (elements_found != channel.times.size() * per_key)
                 fail(place + " output", std::to_string(elements_found) + " elements for " +
@@ -872,6 +667,7 @@ private:
     const std::string& m_path;
     const std::string m_base_dir;
     const tinygltf::Model& m_model;
+    AccessorReader m_accessors;
     Scene m_scene;
     std::vector<std::vector<int>> m_mesh_of;  // [mesh][primitive] -> Scene::meshes index
     std::vector<int> m_material_of, m_texture_of;
@@ -881,7 +677,6 @@ private:
     std::vector<int> m_rig_node_of;  // glTF node -> SceneRig::nodes index, -1 when not in the scene
     std::vector<int> m_skin_of;      // glTF skin -> SceneRig::skins index
     std::vector<PendingDeformer> m_pending;
-    mutable std::deque<std::vector<unsigned char>> m_dense;  // dense_copy's copies
     bool m_quantized = false;  // KHR_mesh_quantization is used
     std::set<int> m_undecodable;  // images drawn without
 };
