@@ -25,7 +25,8 @@ int main(int argc, char** argv) {
     r->add_option("--width", render.width, "Image width in pixels")->capture_default_str();
     r->add_option("--height", render.height, "Image height in pixels")->capture_default_str();
     r->add_option("--ssaa", render.ssaa, "Supersampling factor per axis, 1..8")->capture_default_str();
-    r->add_option("--camera", render.camera, "Camera name (default: the scene's first camera)");
+    r->add_option("--camera", render.camera,
+                  "Camera: its name or its glTF node's (Blender's camera object); default: the scene's first");
     r->add_option("--aovs", render.aovs, "Also write every G-buffer channel and edge mask to this EXR");
     r->add_option("--svg", render.svg, "Also write the object-space lines as SVG polylines");
     r->add_option("--threads", render.threads, "Worker threads (0: all cores)")->capture_default_str();

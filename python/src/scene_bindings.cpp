@@ -64,6 +64,12 @@ std::string vec_text(const Vec3& v) {
     return buf;
 }
 
+std::string number_text(float v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.6g", v);
+    return buf;
+}
+
 Vec3 checked_direction(const Vec3& v, const char* what) {
     const float len = glm::length(v);
     if (!(len > 0.0f)) throw py::value_error(std::string(what) + ": expected a non-zero direction");
@@ -232,7 +238,7 @@ void bind_light(py::module_& m) {
         const Light& l = r.get();
         return "<toonkit.Light '" + l.name + "' " + light_type_name(l.type) + " " +
                (l.type == Light::Type::Directional ? "along " + vec_text(l.direction) : "at " + vec_text(l.position)) +
-               " colour " + vec_text(l.color * l.intensity) + ">";
+               " colour " + vec_text(l.color) + " intensity " + number_text(l.intensity) + ">";
     });
 }
 

@@ -224,3 +224,9 @@ def test15_add_camera_and_light(teapot):
     assert len(teapot.lights) == 1
     with pytest.raises(IndexError, match="no longer in the scene"):
         light.intensity
+
+
+def test16_a_light_shows_its_colour_and_intensity_apart(teapot):
+    light = teapot.add_light("point", position=(1, 2, 3), color=(1.0, 0.5, 0.25), intensity=2050.0, name="Lamp")
+    text = repr(light)
+    assert "colour (1, 0.5, 0.25)" in text and "intensity 2050" in text, text

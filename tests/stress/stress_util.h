@@ -34,7 +34,7 @@ inline RenderOptions size_of(int w, int h, int ssaa = 1) {
     return o;
 }
 
-using toonkit::testing::error_of;
+using toonkit::test_support::error_of;
 
 // Colours may exceed 1 by the rounding of compositing's divide by alpha
 // (colour / alpha with both in [0, 1]): a few ulps of 1.

@@ -16,7 +16,7 @@
 #include <random>
 
 using namespace stress;
-using toonkit::testing::line_coverage;
+using toonkit::test_support::line_coverage;
 
 namespace {
 

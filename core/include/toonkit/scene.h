@@ -79,6 +79,7 @@ struct Material {
 struct Camera {
     enum class Type { Perspective, Orthographic };
     std::string name;
+    std::string node_name;  // the glTF node that holds it (Blender's camera object), or empty
     Type type = Type::Perspective;
     Mat4 camera_to_world{1.0f};  // columns: right, up, back (+Z), position
     float yfov = 0.6911f;        // radians, perspective

@@ -60,10 +60,9 @@ constexpr int kBandRows = 16;
 
 // The disc gather reads each combined mask row only over its runs of
 // nonzero values (a zero source adds nothing to a max of products that are
-// >= 0), runs closer than this many pixels taken as one. Edge masks are
-// sparse: against the row's whole nonzero span, the bunny at 640x480 with 4x
-// supersampling and Sobel lines (a 6-pixel line, 49 disc offsets) composites
-// in 18.0 ms instead of 19.6.
+// >= 0), runs closer than this many pixels taken as one: edge masks are
+// sparse, so most of a row's span is skipped (docs/performance.md,
+// "Compositor").
 constexpr int kRunGap = 16;
 
 void image_size(const CompositeInput& input, int& w, int& h) {
@@ -320,9 +319,9 @@ void composite_row(const float* fill, const float* a_row, const float* lines, in
 
 // Runs f(y0, y1, scratch) over the bands in parallel.
 // Each thread keeps one BandScratch for all the bands it runs: a new one per
-// band reallocated and zeroed its rows every time, in fresh pages (at 4x
-// supersampling, 2560 columns, some 0.5 MB a band; the bunny at 640x480
-// spent most of a 94 ms composite stage in page faults and memset).
+// band would reallocate and zero its rows every time, in fresh pages, which
+// can cost more than the compositing itself (docs/performance.md,
+// "Compositor").
 template <typename F>
 void for_each_band(int h, F&& f) {
     tbb::enumerable_thread_specific<BandScratch> scratches;

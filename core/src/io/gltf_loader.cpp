@@ -179,6 +179,7 @@ private:
         const std::string camera_place = "cameras[" + std::to_string(node.camera) + "]";
         Camera camera;
         camera.name = !source.name.empty() ? source.name : node.name;
+        camera.node_name = node.name;
         if (source.type == "perspective") {
             camera.type = Camera::Type::Perspective;
             camera.yfov = float(source.perspective.yfov);

@@ -414,10 +414,15 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
 
 Camera choose_camera(const Scene& scene, const std::string& name, float aspect) {
     if (!name.empty()) {
+        // By the camera's own name or by its node's: Blender users know the
+        // camera object's name, which the exporter gives the node.
         std::string names;
-        for (const auto& c : scene.cameras) {
+        for (const auto& c : scene.cameras)
             if (c.name == name) return c;
+        for (const auto& c : scene.cameras) {
+            if (c.node_name == name) return c;
             names += (names.empty() ? "'" : ", '") + c.name + "'";
+            if (!c.node_name.empty() && c.node_name != c.name) names += " (node '" + c.node_name + "')";
         }
         throw Error(scene.source + ": no camera named '" + name + "' (cameras: " +
                     (names.empty() ? std::string("none") : names) + ")");

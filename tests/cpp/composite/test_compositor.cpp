@@ -20,7 +20,7 @@
 #include <sstream>
 
 using namespace toonkit;
-using toonkit::testing::line_coverage;
+using toonkit::test_support::line_coverage;
 
 namespace {
 

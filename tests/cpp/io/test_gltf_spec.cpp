@@ -2,8 +2,10 @@
 // specification allows it: sparse accessors (with and without a bufferView),
 // a buffer without a uri that nothing reads, a data URI in a GLB,
 // KHR_mesh_quantization, and an image that is missing or cannot be decoded
-// (drawn without it, with a warning naming it).
+// (drawn without it, with a warning naming it); and cameras found by the
+// names Blender users know.
 #include "toonkit/loaders.h"
+#include "toonkit/pipeline.h"
 #include "toonkit/scene.h"
 
 #include "tests/cpp/support/gltf_builder.h"
@@ -16,8 +18,8 @@
 #include <fstream>
 
 using namespace toonkit;
-using toonkit::testing::error_of;
-using toonkit::testing::GltfBuilder;
+using toonkit::test_support::error_of;
+using toonkit::test_support::GltfBuilder;
 
 namespace {
 
@@ -146,4 +148,19 @@ TEST(GltfSpec, test05_a_missing_or_broken_image_is_drawn_without_with_a_warning)
     const Scene b = load_gltf(broken_path);
     ASSERT_EQ(b.warnings.size(), 1u);
     EXPECT_EQ(b.warnings[0], broken_path + ": images[1]: 'broken.png' could not be decoded; rendering without it");
+}
+
+TEST(GltfSpec, test06_a_camera_is_found_by_its_node_name_as_blender_users_know_it) {
+    GltfBuilder g;
+    g.node({{"mesh", g.triangle_mesh()}});
+    g.j["cameras"] = {{{"name", "Camera"}, {"type", "perspective"}, {"perspective", {{"yfov", 0.8}, {"znear", 0.1}}}},
+                      {{"name", "Camera.001"}, {"type", "perspective"}, {"perspective", {{"yfov", 0.5}, {"znear", 0.1}}}}};
+    g.node({{"name", "MainCam"}, {"camera", 0}, {"translation", {0, 0, 5}}});
+    g.node({{"name", "SideCam"}, {"camera", 1}, {"translation", {5, 0, 0}}});
+    const std::string path = g.write("camera_names.gltf");
+    const Scene s = load_gltf(path);
+    EXPECT_FLOAT_EQ(choose_camera(s, "SideCam", 1.0f).yfov, 0.5f);   // the node's name
+    EXPECT_FLOAT_EQ(choose_camera(s, "Camera.001", 1.0f).yfov, 0.5f);  // the camera's own
+    EXPECT_EQ(error_of([&] { choose_camera(s, "Top", 1.0f); }),
+              path + ": no camera named 'Top' (cameras: 'Camera' (node 'MainCam'), 'Camera.001' (node 'SideCam'))");
 }

@@ -20,7 +20,7 @@
 #include <iterator>
 
 using namespace toonkit;
-using toonkit::testing::error_of;
+using toonkit::test_support::error_of;
 namespace fs = std::filesystem;
 
 namespace {

@@ -14,7 +14,7 @@
 #include <cstring>
 
 using namespace toonkit;
-using toonkit::testing::error_of;
+using toonkit::test_support::error_of;
 
 namespace {
 

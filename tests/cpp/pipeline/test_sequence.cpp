@@ -8,7 +8,7 @@
 #include <climits>
 
 using namespace toonkit;
-using toonkit::testing::error_of;
+using toonkit::test_support::error_of;
 
 TEST(Sequence, test01_ranges_single_frames_and_steps) {
     EXPECT_EQ(parse_frame_range("7", "--frames").frames(), std::vector<int>({7}));

@@ -16,7 +16,7 @@
 
 namespace fs = std::filesystem;
 using namespace toonkit;
-using toonkit::testing::error_of;
+using toonkit::test_support::error_of;
 
 namespace {
 

@@ -20,8 +20,8 @@
 #include <functional>
 
 using namespace toonkit;
-using toonkit::testing::error_of;
-using toonkit::testing::GltfBuilder;
+using toonkit::test_support::error_of;
+using toonkit::test_support::GltfBuilder;
 
 namespace {
 

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-namespace toonkit::testing {
+namespace toonkit::test_support {
 
 class GltfBuilder {
 public:
@@ -125,4 +125,4 @@ private:
     std::vector<unsigned char> m_bytes;
 };
 
-}  // namespace toonkit::testing
+}  // namespace toonkit::test_support

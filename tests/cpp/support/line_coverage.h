@@ -7,7 +7,7 @@
 
 #include "toonkit/compositor.h"
 
-namespace toonkit::testing {
+namespace toonkit::test_support {
 
 inline Plane line_coverage(const CompositeInput& input) {
     CompositeInput lines_only = input;
@@ -29,4 +29,4 @@ inline Plane line_coverage(const CompositeInput& input) {
     return out;
 }
 
-}  // namespace toonkit::testing
+}  // namespace toonkit::test_support

@@ -6,7 +6,7 @@
 #include <functional>
 #include <string>
 
-namespace toonkit::testing {
+namespace toonkit::test_support {
 
 // The message of the toonkit::Error that `f` throws, or "(no error)": tests
 // assert the exact text users read.
@@ -19,4 +19,4 @@ inline std::string error_of(const std::function<void()>& f) {
     return "(no error)";
 }
 
-}  // namespace toonkit::testing
+}  // namespace toonkit::test_support
