@@ -104,32 +104,6 @@ def setup_film(scene):
     scene.world = world
 
 
-def add_highlight(tree, geo, colour, specular):
-    """White where max(N.E, 0)^power > threshold: render_references.fill_materials' highlight."""
-    ndote = tree.nodes.new("ShaderNodeVectorMath")
-    ndote.operation = "DOT_PRODUCT"
-    tree.links.new(geo.outputs["Normal"], ndote.inputs[0])
-    tree.links.new(geo.outputs["Incoming"], ndote.inputs[1])
-    clamp = tree.nodes.new("ShaderNodeMath")
-    clamp.operation = "MAXIMUM"
-    tree.links.new(ndote.outputs["Value"], clamp.inputs[0])
-    clamp.inputs[1].default_value = 0.0
-    power = tree.nodes.new("ShaderNodeMath")
-    power.operation = "POWER"
-    tree.links.new(clamp.outputs["Value"], power.inputs[0])
-    power.inputs[1].default_value = specular["power"]
-    above = tree.nodes.new("ShaderNodeMath")
-    above.operation = "GREATER_THAN"
-    tree.links.new(power.outputs["Value"], above.inputs[0])
-    above.inputs[1].default_value = specular["threshold"]
-    mix = tree.nodes.new("ShaderNodeMixRGB")
-    mix.blend_type = "MIX"
-    tree.links.new(above.outputs["Value"], mix.inputs["Fac"])
-    tree.links.new(colour, mix.inputs[1])
-    mix.inputs[2].default_value = (1, 1, 1, 1)
-    return mix.outputs["Color"]
-
-
 def fill_materials(steps, specular, lights):
     """render_references.fill_materials for several, moving lights. Returns update(): sets every
     material's light inputs from the lights' current world matrices (call after frame_set)."""
@@ -167,7 +141,7 @@ def fill_materials(steps, specular, lights):
         shade = rr.add_exact_ramp(tree, steps, fac)
         colour = rr.multiply_by_base(tree, shade, base_link, base_value).outputs["Color"]
         if specular is not None:
-            colour = add_highlight(tree, geo, colour, specular)
+            colour = rr.add_highlight(tree, geo, colour, specular)
         rr.emit(tree, colour)
 
     def update():

@@ -202,6 +202,33 @@ def emit(tree, colour_socket):
     tree.links.new(em.outputs["Emission"], out.inputs["Surface"])
 
 
+def add_highlight(tree, geo, colour, specular):
+    """White where max(N.E, 0)^power > threshold (E = Geometry.Incoming, toward the camera),
+    `colour` elsewhere: the seed's all-or-nothing highlight as nodes."""
+    ndote = tree.nodes.new("ShaderNodeVectorMath")
+    ndote.operation = "DOT_PRODUCT"
+    tree.links.new(geo.outputs["Normal"], ndote.inputs[0])
+    tree.links.new(geo.outputs["Incoming"], ndote.inputs[1])
+    clamp = tree.nodes.new("ShaderNodeMath")
+    clamp.operation = "MAXIMUM"
+    tree.links.new(ndote.outputs["Value"], clamp.inputs[0])
+    clamp.inputs[1].default_value = 0.0
+    power = tree.nodes.new("ShaderNodeMath")
+    power.operation = "POWER"
+    tree.links.new(clamp.outputs["Value"], power.inputs[0])
+    power.inputs[1].default_value = specular["power"]
+    above = tree.nodes.new("ShaderNodeMath")
+    above.operation = "GREATER_THAN"
+    tree.links.new(power.outputs["Value"], above.inputs[0])
+    above.inputs[1].default_value = specular["threshold"]
+    mix = tree.nodes.new("ShaderNodeMixRGB")
+    mix.blend_type = "MIX"
+    tree.links.new(above.outputs["Value"], mix.inputs["Fac"])
+    tree.links.new(colour, mix.inputs[1])
+    mix.inputs[2].default_value = (1, 1, 1, 1)
+    return mix.outputs["Color"]
+
+
 def fill_materials(steps, specular, toward_light):
     for mat in bpy.data.materials:
         if not mat.use_nodes:
@@ -217,28 +244,7 @@ def fill_materials(steps, specular, toward_light):
         shade = add_exact_ramp(tree, steps, ndotl.outputs["Value"])
         colour = multiply_by_base(tree, shade, base_link, base_value).outputs["Color"]
         if specular is not None:
-            ndote = tree.nodes.new("ShaderNodeVectorMath")
-            ndote.operation = "DOT_PRODUCT"
-            tree.links.new(geo.outputs["Normal"], ndote.inputs[0])
-            tree.links.new(geo.outputs["Incoming"], ndote.inputs[1])
-            clamp = tree.nodes.new("ShaderNodeMath")
-            clamp.operation = "MAXIMUM"
-            tree.links.new(ndote.outputs["Value"], clamp.inputs[0])
-            clamp.inputs[1].default_value = 0.0
-            power = tree.nodes.new("ShaderNodeMath")
-            power.operation = "POWER"
-            tree.links.new(clamp.outputs["Value"], power.inputs[0])
-            power.inputs[1].default_value = specular["power"]
-            above = tree.nodes.new("ShaderNodeMath")
-            above.operation = "GREATER_THAN"
-            tree.links.new(power.outputs["Value"], above.inputs[0])
-            above.inputs[1].default_value = specular["threshold"]
-            mix = tree.nodes.new("ShaderNodeMixRGB")
-            mix.blend_type = "MIX"
-            tree.links.new(above.outputs["Value"], mix.inputs["Fac"])
-            tree.links.new(colour, mix.inputs[1])
-            mix.inputs[2].default_value = (1, 1, 1, 1)
-            colour = mix.outputs["Color"]
+            colour = add_highlight(tree, geo, colour, specular)
         emit(tree, colour)
 
 
