@@ -30,8 +30,12 @@ foreach(variant gxx_abi cxx11_abi sizeof_render_context sizeof_frame_view sizeof
   target_link_libraries(${target} PRIVATE toonkit)
   set_target_properties(${target} PROPERTIES PREFIX "" OUTPUT_NAME toonkit_other_${variant}
     LIBRARY_OUTPUT_DIRECTORY ${TOONKIT_TEST_PLUGIN_DIR}/other_${variant} CXX_VISIBILITY_PRESET hidden)
-  if(variant STREQUAL "gxx_abi")
+  if(variant STREQUAL "gxx_abi" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
     target_compile_options(${target} PRIVATE -fabi-version=11 -Wno-abi)
+  elseif(variant STREQUAL "gxx_abi")
+    # Clang (the sanitizer builds) has no -fabi-version: the fixture states
+    # the same value GCC's -fabi-version=11 gives.
+    target_compile_options(${target} PRIVATE -U__GXX_ABI_VERSION -D__GXX_ABI_VERSION=1011 -Wno-builtin-macro-redefined)
   elseif(variant STREQUAL "cxx11_abi")
     target_compile_definitions(${target} PRIVATE _GLIBCXX_USE_CXX11_ABI=0)
   else()
