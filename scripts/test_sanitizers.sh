@@ -50,7 +50,7 @@ run_asan() {
 # shared topology cache (ObjectLines, ObjectLinesReference), the
 # same-bytes-at-any-thread-count invariants (StressInvariants), and the region
 # every large buffer comes from, used by threads at once (LargeBuffers).
-tsan_targets=(test_raster test_pipeline test_stress_invariants test_compositor test_object_lines
+tsan_targets=(test_raster test_camera test_resolve test_pipeline test_stress_invariants test_compositor test_object_lines
               test_object_lines_reference test_large_buffers)
 tsan_tests='^(Raster|Projection|Resolve|GBufferChannels|Pipeline|StressInvariants|Compositor|ObjectLines|ObjectLinesReference|LargeBuffers)\.'
 

@@ -1,8 +1,10 @@
 // test_raster.cpp: the rasterizer against answers known in closed form:
 // planar depth, analytic sphere normals, the clipped polygon of a triangle
 // crossing the near plane, exact-once coverage of a mesh, determinism over
-// thread counts, culling, and the supersampling resolve rules.
+// thread counts, culling (test_camera.cpp holds the projection's tests,
+// test_resolve.cpp the supersampling resolve's).
 #include "tests/cpp/support/projection.h"
+#include "tests/cpp/support/test_cameras.h"
 #include "tests/cpp/support/tile_depths.h"
 #include "toonkit/camera.h"
 #include "toonkit/error.h"
@@ -21,7 +23,8 @@
 
 using namespace toonkit;
 using toonkit::test_support::measure_tile_depths;
-using toonkit::test_support::project_to_pixel;
+using toonkit::test_support::orthographic;
+using toonkit::test_support::perspective;
 
 namespace {
 
@@ -78,26 +81,6 @@ Mesh sphere_mesh(Vec3 centre, float radius, int segments, int rings) {
         }
     }
     return mesh;
-}
-
-Camera perspective(float yfov, Mat4 camera_to_world = Mat4(1.0f), float znear = 0.1f) {
-    Camera c;
-    c.name = "test";
-    c.type = Camera::Type::Perspective;
-    c.yfov = yfov;
-    c.znear = znear;
-    c.camera_to_world = camera_to_world;
-    return c;
-}
-
-Camera orthographic(float ymag, float znear = 0.0f) {
-    Camera c;
-    c.name = "test";
-    c.type = Camera::Type::Orthographic;
-    c.ymag = ymag;
-    c.znear = znear;
-    c.zfar = 100.0f;
-    return c;
 }
 
 RasterOptions options(int w, int h, ChannelSet groups = {}) {
@@ -823,173 +806,4 @@ TEST(Raster, test20_non_finite_corners_are_skipped_not_rasterized) {
     const GBuffer g = rasterize_gbuffer(scene_of(mesh), perspective(1.0f), options(8, 8), &stats);
     EXPECT_EQ(stats.pixels_covered, 0u);
     for (size_t p = 0; p < 64; ++p) EXPECT_TRUE(std::isinf(g.plane("Z").data()[p]));
-}
-
-TEST(Projection, test01_matrices_follow_gltf) {
-    // The images' aspects: 2 (200x100) and 1.5 (300x200).
-    Camera cam = perspective(float(kPi / 2), Mat4(1.0f), 0.5f);
-    Mat4 m = CameraProjection(cam, 200, 100).matrix();
-    EXPECT_FLOAT_EQ(m[0][0], 0.5f);
-    EXPECT_FLOAT_EQ(m[1][1], 1.0f);
-    EXPECT_FLOAT_EQ(m[2][2], -1.0f);   // infinite far plane
-    EXPECT_FLOAT_EQ(m[3][2], -1.0f);   // -2 znear
-    EXPECT_FLOAT_EQ(m[2][3], -1.0f);
-    cam.zfar = 10.0f;
-    m = CameraProjection(cam, 200, 100).matrix();
-    const Vec4 at_near = m * Vec4(0, 0, -0.5f, 1), at_far = m * Vec4(0, 0, -10, 1);
-    EXPECT_FLOAT_EQ(at_near.z / at_near.w, -1.0f);
-    EXPECT_FLOAT_EQ(at_far.z / at_far.w, 1.0f);
-    Camera ortho = orthographic(2.0f, 1.0f);
-    m = CameraProjection(ortho, 300, 200).matrix();
-    EXPECT_FLOAT_EQ(m[0][0], 1.0f / 3.0f);
-    EXPECT_FLOAT_EQ(m[1][1], 0.5f);
-    EXPECT_FLOAT_EQ((m * Vec4(0, 0, -1, 1)).z, -1.0f);
-    EXPECT_FLOAT_EQ((m * Vec4(0, 0, -100, 1)).z, 1.0f);
-}
-
-TEST(Projection, test02_pixel_round_trip) {
-    // 90 degree camera, 200x100: (1, 0.5, -2) is at x = (0.5 + 0.5 * 0.25) * 200.
-    const Mat4 c2w = glm::translate(Mat4(1.0f), Vec3(3, 0, 0));
-    const Camera cam = perspective(float(kPi / 2), c2w);
-    const CameraProjection projection(cam, 200, 100);
-    const Vec4 p = project_to_pixel(projection, Vec3(4, 0.5f, -2));
-    EXPECT_FLOAT_EQ(p.x, 125.0f);
-    EXPECT_FLOAT_EQ(p.y, 37.5f);
-    EXPECT_FLOAT_EQ(p.w, 2.0f);
-    EXPECT_LE(project_to_pixel(projection, Vec3(3, 0, 1)).w, 0.0f);  // behind
-    const Vec3 back = projection.unproject(125.0f, 37.5f, 2.0f);
-    EXPECT_NEAR(back.x, 4.0f, 1e-6f);
-    EXPECT_NEAR(back.y, 0.5f, 1e-6f);
-    EXPECT_NEAR(back.z, -2.0f, 1e-6f);
-    const Vec3 eye = projection.eye_direction(back);
-    EXPECT_NEAR(glm::length(eye - glm::normalize(Vec3(-1, -0.5f, 2))), 0.0f, 1e-6f);
-
-    const Camera ortho = orthographic(2.0f);
-    const CameraProjection ortho_projection(ortho, 100, 50);
-    const Vec4 q = project_to_pixel(ortho_projection, Vec3(2, -1, -7));  // xmag 4: x = 2 -> 3/4 of the width
-    EXPECT_FLOAT_EQ(q.x, 75.0f);
-    EXPECT_FLOAT_EQ(q.y, 37.5f);
-    EXPECT_FLOAT_EQ(q.w, 7.0f);
-    const Vec3 r = ortho_projection.unproject(75.0f, 37.5f, 7.0f);
-    EXPECT_NEAR(glm::length(r - Vec3(2, -1, -7)), 0.0f, 1e-6f);
-    EXPECT_EQ(ortho_projection.eye_direction(r), Vec3(0, 0, 1));
-}
-
-TEST(Projection, test03_one_unprojector_for_many_pixels_round_trips) {
-    // What a shader does per tile: one CameraProjection, many pixels. Every
-    // point projected to its pixel comes back to itself, and the eye
-    // direction points at the eye (perspective) or along the view axis
-    // (orthographic), for a camera turned and moved off the origin.
-    Mat4 c2w = glm::translate(Mat4(1.0f), Vec3(1, -2, 5));
-    c2w = glm::rotate(c2w, 0.4f, glm::normalize(Vec3(1, 2, 0.5f)));
-    const Camera persp = perspective(0.9f, c2w);
-    Camera ortho = orthographic(3.0f);
-    ortho.camera_to_world = c2w;
-    uint32_t state = 12345;
-    auto uniform = [&] {
-        state = state * 1664525u + 1013904223u;
-        return float(state >> 8) / float(1 << 24);
-    };
-    for (const Camera* cam : {&persp, static_cast<const Camera*>(&ortho)}) {
-        const CameraProjection projection(*cam, 320, 200);
-        for (int i = 0; i < 200; ++i) {
-            const Vec3 camera_point(uniform() * 2 - 1, uniform() * 1.2f - 0.6f, -(1.0f + 9.0f * uniform()));
-            const Vec3 world(cam->camera_to_world * Vec4(camera_point, 1.0f));
-            const Vec4 p = project_to_pixel(projection, world);
-            const Vec3 back = projection.unproject(p.x, p.y, p.w);
-            EXPECT_NEAR(glm::length(back - world), 0.0f, 2e-5f * glm::length(world - cam->position()));
-            const Vec3 eye = projection.eye_direction(back);
-            const Vec3 expected = cam->type == Camera::Type::Perspective
-                                      ? glm::normalize(cam->position() - back)
-                                      : glm::normalize(Vec3(cam->camera_to_world[2]));
-            EXPECT_NEAR(glm::length(eye - expected), 0.0f, 1e-6f);
-            // One made for this pixel alone (surface_at of a camera) gives the same bits.
-            EXPECT_EQ(CameraProjection(*cam, 320, 200).unproject(p.x, p.y, p.w), back);
-        }
-    }
-}
-
-namespace {
-
-GBuffer block(int w, int h, const std::vector<float>& a, const std::vector<float>& z) {
-    GBuffer g(w, h);
-    for (const std::string& group : channel_groups()) g.add_group(group);
-    std::copy(a.begin(), a.end(), g.plane("A").data());
-    std::copy(z.begin(), z.end(), g.plane("Z").data());
-    return g;
-}
-
-}  // namespace
-
-TEST(Resolve, test01_two_by_two_blocks_follow_the_rules) {
-    const float inf = std::numeric_limits<float>::infinity();
-    // A 4x2 buffer: the left 2x2 block has three covered samples, the right one.
-    GBuffer g = block(4, 2, {0, 0, 0, 0, 0, 0, 0, 0}, {inf, inf, inf, inf, inf, inf, inf, inf});
-    auto put = [&](int x, int y, float z, Vec3 n, float albedo, float object, float material) {
-        g.plane("A").at(x, y) = 1.0f;
-        g.plane("Z").at(x, y) = z;
-        g.plane("N.X").at(x, y) = n.x;
-        g.plane("N.Y").at(x, y) = n.y;
-        g.plane("N.Z").at(x, y) = n.z;
-        g.plane("albedo.R").at(x, y) = albedo;
-        g.plane("id.object").at(x, y) = object;
-        g.plane("id.material").at(x, y) = material;
-    };
-    put(0, 0, 5, {1, 0, 0}, 0.2f, 2, 5);
-    put(1, 0, 3, {0, 1, 0}, 0.4f, 3, 5);
-    put(0, 1, 4, {0, 1, 0}, 0.6f, 3, 4);
-    g.plane("albedo.R").at(1, 1) = 9.0f;  // on an uncovered sample: must not count
-    put(3, 1, 4, {0, 0, 1}, 0.8f, 6, 1);
-    const GBuffer r = resolve_gbuffer(g, 2);
-    ASSERT_EQ(r.width(), 2);
-    ASSERT_EQ(r.height(), 1);
-    EXPECT_FLOAT_EQ(r.plane("A").at(0, 0), 0.75f);
-    EXPECT_FLOAT_EQ(r.plane("A").at(1, 0), 0.25f);
-    EXPECT_EQ(r.plane("Z").at(0, 0), 3.0f);  // nearest covered
-    EXPECT_EQ(r.plane("Z").at(1, 0), 4.0f);
-    // (1,0,0) + 2 (0,1,0), renormalized.
-    EXPECT_FLOAT_EQ(r.plane("N.X").at(0, 0), float(1 / std::sqrt(5.0)));
-    EXPECT_FLOAT_EQ(r.plane("N.Y").at(0, 0), float(2 / std::sqrt(5.0)));
-    EXPECT_FLOAT_EQ(r.plane("N.Z").at(0, 0), 0.0f);
-    EXPECT_FLOAT_EQ(r.plane("N.Z").at(1, 0), 1.0f);
-    EXPECT_FLOAT_EQ(r.plane("albedo.R").at(0, 0), (0.2f + 0.4f + 0.6f) / 3);
-    EXPECT_FLOAT_EQ(r.plane("albedo.R").at(1, 0), 0.8f);
-    EXPECT_EQ(r.plane("id.object").at(0, 0), 3.0f);    // 3 twice, 2 once
-    EXPECT_EQ(r.plane("id.material").at(0, 0), 5.0f);  // 5 twice, 4 once
-    EXPECT_EQ(r.plane("id.object").at(1, 0), 6.0f);
-
-    // Ties go to the smallest id; nothing covered leaves the background.
-    GBuffer t = block(2, 2, {1, 1, 0, 0}, {2, 2, inf, inf});
-    t.plane("id.object").at(0, 0) = 9.0f;
-    t.plane("id.object").at(1, 0) = 4.0f;
-    EXPECT_EQ(resolve_gbuffer(t, 2).plane("id.object").at(0, 0), 4.0f);
-    const GBuffer empty = resolve_gbuffer(block(2, 2, {0, 0, 0, 0}, {inf, inf, inf, inf}), 2);
-    EXPECT_TRUE(std::isinf(empty.plane("Z").at(0, 0)));
-    EXPECT_EQ(empty.plane("A").at(0, 0), 0.0f);
-    EXPECT_EQ(empty.plane("N.X").at(0, 0), 0.0f);
-
-    // Opposite normals cancel: the nearest sample's normal is kept, never NaN.
-    GBuffer o = block(2, 2, {1, 1, 0, 0}, {3, 2, inf, inf});
-    o.plane("N.X").at(0, 0) = 1.0f;
-    o.plane("N.X").at(1, 0) = -1.0f;
-    EXPECT_EQ(resolve_gbuffer(o, 2).plane("N.X").at(0, 0), -1.0f);
-
-    EXPECT_THROW(resolve_gbuffer(block(3, 2, {0, 0, 0, 0, 0, 0}, {0, 0, 0, 0, 0, 0}), 2), Error);
-}
-
-TEST(GBufferChannels, test01_groups_and_backgrounds) {
-    EXPECT_EQ(channel_groups(), (std::vector<std::string>{"Z", "N", "Nv", "albedo", "uv", "id", "A"}));
-    EXPECT_EQ(channels_of("Nv"), (std::vector<std::string>{"Nv.X", "Nv.Y", "Nv.Z"}));
-    EXPECT_EQ(channels_of("id"), (std::vector<std::string>{"id.object", "id.material"}));
-    EXPECT_TRUE(is_channel_group("uv"));
-    EXPECT_FALSE(is_channel_group("uv.U"));
-    EXPECT_THROW(channels_of("normal"), Error);
-    GBuffer g(3, 2);
-    g.add_group("Z");
-    g.add_group("uv");
-    EXPECT_TRUE(g.has_group("uv"));
-    EXPECT_FALSE(g.has_group("N"));
-    EXPECT_TRUE(std::isinf(g.plane("Z").at(2, 1)));
-    EXPECT_EQ(g.plane("uv.V").at(2, 1), 0.0f);
-    EXPECT_THROW(g.plane("N.X"), Error);
 }
