@@ -9,7 +9,12 @@ src=$1; build=$2
 work=$(mktemp -d); trap 'rm -rf "$work"' EXIT
 prefix=$work/prefix
 cmake --install "$build" --prefix "$prefix" >/dev/null
-cmake -S "$src/examples/plugin" -B "$work/plugin" -G Ninja -DCMAKE_PREFIX_PATH="$prefix" >/dev/null
+# The plugin is built with toonkit's own compiler: the registry refuses a
+# plugin whose compiler ABI differs (clang's __GXX_ABI_VERSION is not GCC's),
+# as it would a user's built with another toolchain.
+cxx=$(sed -n 's/^CMAKE_CXX_COMPILER:[A-Z]*=//p' "$build/CMakeCache.txt")
+cmake -S "$src/examples/plugin" -B "$work/plugin" -G Ninja -DCMAKE_PREFIX_PATH="$prefix" \
+  ${cxx:+-DCMAKE_CXX_COMPILER="$cxx"} >/dev/null
 cmake --build "$work/plugin" >/dev/null
 lib=$work/plugin/toonkit_depth_step.so
 test -f "$lib"
