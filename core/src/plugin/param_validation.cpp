@@ -119,7 +119,16 @@ Params validate_params(const std::vector<ParamSpec>& specs, const json& object, 
                     break;
                 }
                 double d;
-                if (read_number(*spec, v, where, problems, d)) params.set(key, int64_t(d));
+                if (!read_number(*spec, v, where, problems, d)) break;
+                // An integer parameter declared without bounds (from Python)
+                // takes any number the range check lets through: converting
+                // one past int64_t would be undefined behaviour.
+                if (!(d >= -0x1p63 && d < 0x1p63)) {
+                    problems.push_back(where + ": " + number_text(d) +
+                                       " is beyond the integers toonkit holds (-2^63 to 2^63 - 1)");
+                    break;
+                }
+                params.set(key, int64_t(d));
                 break;
             }
             case ParamType::IntChoice: {

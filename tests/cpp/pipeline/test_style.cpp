@@ -8,6 +8,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <limits>
 
 using namespace toonkit;
 
@@ -199,4 +200,26 @@ TEST(Style, test12_paths_in_a_parsed_style_resolve_against_the_working_directory
     EXPECT_EQ(s.edges[0].params.get_string("mask"), (std::filesystem::current_path() / "b.png").string());
     EXPECT_EQ(error_of(R"({"edges": [{"plugin": "contour", "mask": [1]}]})"),
               "style.json: edges[0].mask: expected a file name (a string), got an array");
+}
+
+TEST(Style, test13_an_unbounded_integer_parameter_refuses_numbers_past_int64) {
+    // What a parameter table declared from Python gives: an integer with no
+    // min or max (issue 22: 1e300 was converted to int64_t, undefined).
+    ParamSpec count;
+    count.name = "count";
+    count.type = ParamType::Int;
+    count.default_value = int64_t(1);
+    for (const char* text : {"1e300", "-1e300", "9223372036854775808", "18446744073709551615"}) {
+        std::vector<std::string> problems;
+        const nlohmann::json object = nlohmann::json::parse(std::string("{\"count\": ") + text + "}");
+        validate_params({count}, object, "edges[0]", problems);
+        ASSERT_EQ(problems.size(), 1u) << text;
+        EXPECT_NE(problems[0].find("edges[0].count: "), std::string::npos) << problems[0];
+        EXPECT_NE(problems[0].find(" is beyond the integers toonkit holds (-2^63 to 2^63 - 1)"), std::string::npos)
+            << problems[0];
+    }
+    std::vector<std::string> problems;
+    const Params ok = validate_params({count}, nlohmann::json::parse("{\"count\": -9223372036854775808}"), "e", problems);
+    EXPECT_TRUE(problems.empty());
+    EXPECT_EQ(ok.get_int("count"), std::numeric_limits<int64_t>::min());
 }
