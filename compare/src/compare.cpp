@@ -162,9 +162,24 @@ struct Side {
 int width_of(const Side& s) { return s.planes.begin()->second.width(); }
 int height_of(const Side& s) { return s.planes.begin()->second.height(); }
 
+// Every plane of one image has that image's size: the metrics index all of
+// them with one width and height.
+void check_plane_sizes(const Side& side) {
+    const auto& [first_name, first] = *side.planes.begin();
+    for (const auto& [name, plane] : side.planes)
+        if (plane.width() != first.width() || plane.height() != first.height())
+            throw Error(located(side.name, "", "channel '" + name + "' is " + std::to_string(plane.width()) + "x" +
+                                                   std::to_string(plane.height()) + " but '" + first_name + "' is " +
+                                                   std::to_string(first.width()) + "x" +
+                                                   std::to_string(first.height()) +
+                                                   ": the channels of one image must have one size"));
+}
+
 void check_sizes(const Side& ours, const Side& ref) {
     if (ours.planes.empty()) ours.missing("channels at all");
     if (ref.planes.empty()) ref.missing("channels at all");
+    check_plane_sizes(ours);
+    check_plane_sizes(ref);
     const int w = width_of(ours), h = height_of(ours);
     if (w != width_of(ref) || h != height_of(ref))
         throw Error(located(ours.name, "",

@@ -450,3 +450,17 @@ TEST(CompareErrors, test01_sizes_and_channels_name_the_image) {
     EXPECT_NE(nothing.find("nothing to compare"), std::string::npos) << nothing;
     EXPECT_NE(message_of([] { parse_compare_mode("colour"); }).find("colour"), std::string::npos);
 }
+
+TEST(CompareErrors, test02_a_channel_of_another_size_is_named_not_read_past) {
+    // Issue 22: the metrics indexed every plane with the first one's size.
+    for (const CompareMode m : {CompareMode::Fill, CompareMode::Lines, CompareMode::Normals, CompareMode::Depth}) {
+        PlaneSet odd = solid_levels(4, 4, 0);
+        odd["G"] = Plane(2, 2, 0.0f);
+        const std::string ours = message_of([&] { compare_images(odd, solid_levels(4, 4, 0), mode(m)); });
+        EXPECT_NE(ours.find("ours: channel 'G' is 2x2 but 'A' is 4x4: the channels of one image must have one size"),
+                  std::string::npos)
+            << ours;
+        const std::string reference = message_of([&] { compare_images(solid_levels(4, 4, 0), odd, mode(m)); });
+        EXPECT_NE(reference.find("channel 'G' is 2x2"), std::string::npos) << reference;
+    }
+}
