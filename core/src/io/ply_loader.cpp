@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <bit>
 #include <cmath>
+#include <charconv>
 #include <cstring>
 #include <sstream>
 
@@ -110,10 +111,21 @@ private:
         size_t end = m_pos;
         while (end < m_bytes.size() && !std::isspace(static_cast<unsigned char>(m_bytes[end]))) ++end;
         const std::string token = m_bytes.substr(m_pos, end - m_pos);
-        char* stop = nullptr;
-        const double value = std::strtod(token.c_str(), &stop);
-        if (stop != token.c_str() + token.size())
+        // from_chars, not strtod: the file's decimal point is '.' whatever
+        // the process's locale (a host that set de_DE's ',' read "0.5" as 0).
+        const char* first = token.data() + (token.size() > 1 && token[0] == '+' ? 1 : 0);
+        const char* last = token.data() + token.size();
+        double value = 0.0;
+        const auto [stop, ec] = std::from_chars(first, last, value);
+        if ((ec != std::errc() && ec != std::errc::result_out_of_range) || stop != last)
             fail(element + " " + std::to_string(item) + ": expected a number, found '" + token + "'");
+        if (ec == std::errc::result_out_of_range) {
+            // As strtod reads it: past the largest double, infinity (which
+            // the mesh cleanup then drops); below the smallest, zero.
+            const size_t e = token.find_first_of("eE");
+            const bool tiny = e != std::string::npos && e + 1 < token.size() && token[e + 1] == '-';
+            value = tiny ? 0.0 : (token[0] == '-' ? -HUGE_VAL : HUGE_VAL);
+        }
         m_pos = end;
         return value;
     }

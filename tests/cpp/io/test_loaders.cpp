@@ -8,7 +8,9 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <clocale>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -185,6 +187,29 @@ TEST(Ply, test03_malformed_files_name_the_line_or_byte) {
     const std::string two_path = scratch.write("two.ply", two);
     EXPECT_CONTAINS(error_of([&] { load_ply(two_path); }),
                     two_path + ": byte " + std::to_string(header + 4 * 13 + 13) + ": face 1 has 2 vertices");
+}
+
+TEST(Ply, test04_an_ascii_ply_loads_the_same_under_a_comma_decimal_locale) {
+    // Issue 22: a host that sets a German locale (Blender, a notebook) made
+    // strtod stop at the '.' of "0.25". The locale is built here with
+    // Debian's localedef into a folder of the test's own (LOCPATH), so no
+    // system locale is needed.
+    const std::filesystem::path dir = std::filesystem::temp_directory_path() / "toonkit_test_locale";
+    std::filesystem::create_directories(dir);
+    const std::string build = "localedef -i de_DE -f UTF-8 '" + (dir / "de_DE.UTF-8").string() + "' >/dev/null 2>&1";
+    if (std::system(build.c_str()) != 0 && !std::filesystem::exists(dir / "de_DE.UTF-8"))
+        GTEST_SKIP() << "localedef could not build de_DE.UTF-8 (Debian's locales package)";
+    setenv("LOCPATH", dir.c_str(), 1);
+    if (!std::setlocale(LC_NUMERIC, "de_DE.UTF-8")) GTEST_SKIP() << "de_DE.UTF-8 built but not loadable";
+    ASSERT_EQ(std::strtod("0,25", nullptr), 0.25);  // the locale is in force
+    const std::string path = kData + "quad_ascii.ply";
+    const Scene german = load_ply(path);
+    std::setlocale(LC_NUMERIC, "C");
+    const Scene c = load_ply(path);
+    ASSERT_EQ(german.meshes[0].uvs.size(), c.meshes[0].uvs.size());
+    EXPECT_EQ(german.meshes[0].uvs[4], Vec2(1.0f, 0.75f));
+    EXPECT_EQ(german.meshes[0].positions, c.meshes[0].positions);
+    EXPECT_EQ(german.meshes[0].normals, c.meshes[0].normals);
 }
 
 TEST(Obj, test01_quads_negative_indices_and_vertex_splits) {
