@@ -93,15 +93,7 @@ def setup_film(scene):
     for attr in dir(scene.render):
         if attr.startswith("use_stamp"):
             setattr(scene.render, attr, False)
-    scene.render.film_transparent = True
-    scene.render.dither_intensity = 0.0
-    vs = scene.view_settings
-    vs.view_transform, vs.look, vs.exposure, vs.gamma = "Standard", "None", 0.0, 1.0
-    scene.display_settings.display_device = "sRGB"
-    world = bpy.data.worlds.new("black")
-    world.use_nodes = False
-    world.color = (0, 0, 0)
-    scene.world = world
+    rr.setup_film(scene)
 
 
 def fill_materials(steps, specular, lights):

@@ -83,6 +83,20 @@ def specular_settings(style, path):
     return spec
 
 
+def setup_film(scene):
+    """Transparent film, no dither (no noise added to 8-bit outputs), the Standard view
+    transform, a black world: what every reference pass renders with."""
+    scene.render.film_transparent = True
+    scene.render.dither_intensity = 0.0
+    vs = scene.view_settings
+    vs.view_transform, vs.look, vs.exposure, vs.gamma = "Standard", "None", 0.0, 1.0
+    scene.display_settings.display_device = "sRGB"
+    world = bpy.data.worlds.new("black")
+    world.use_nodes = False
+    world.color = (0, 0, 0)
+    scene.world = world
+
+
 def import_scene(scene_dir, settings):
     bpy.ops.wm.read_factory_settings(use_empty=True)
     path = os.path.join(scene_dir, "scene.gltf")
@@ -100,15 +114,7 @@ def import_scene(scene_dir, settings):
     scene.render.resolution_x = settings["image"]["width"]
     scene.render.resolution_y = settings["image"]["height"]
     scene.render.resolution_percentage = 100
-    scene.render.film_transparent = True
-    scene.render.dither_intensity = 0.0  # no noise added to 8-bit outputs
-    vs = scene.view_settings
-    vs.view_transform, vs.look, vs.exposure, vs.gamma = "Standard", "None", 0.0, 1.0
-    scene.display_settings.display_device = "sRGB"
-    world = bpy.data.worlds.new("black")
-    world.use_nodes = False
-    world.color = (0, 0, 0)
-    scene.world = world
+    setup_film(scene)
     # a sun shines along its local -Z; L points toward it
     toward_light = (suns[0].matrix_world.to_3x3() @ mathutils.Vector((0, 0, 1))).normalized()
     return scene, suns[0], toward_light
