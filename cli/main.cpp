@@ -56,8 +56,8 @@ int main(int argc, char** argv) {
     CLI::App* c = app.add_subcommand("compare", "Compare an image with a reference (metrics of docs/design.md)");
     c->add_option("a", compare.a, "Our image (PNG or EXR)")->required();
     c->add_option("b", compare.b, "Reference image (PNG or EXR)")->required();
-    c->add_option("--mode", compare.mode, "fill | lines | normals | depth")
-        ->check(CLI::IsMember({"fill", "lines", "normals", "depth"}))
+    c->add_option("--mode", compare.mode, "fill | lines | normals | depth | motion")
+        ->check(CLI::IsMember({"fill", "lines", "normals", "depth", "motion"}))
         ->capture_default_str();
     c->add_flag("--json", compare.json, "Machine-readable output");
     c->add_option("--report", compare.report, "Write a page with both images and their difference here");

@@ -153,7 +153,10 @@ int run_shot(const RenderArgs& args, const Scene& scene, const Style& style, con
         throw Error(located(scene.source, "animation", "no animation '" + args.animation + "'"));
 
     const bool progress = ::isatty(2) && !args.quiet;
-    Scene posed = scene;
+    RenderOptions shot_options = options;
+    // A shot's AOVs have its motion too (a still's have none to give).
+    if (options.aovs) shot_options.extra_groups.insert("motion");
+    Shot shot(scene, animations, args.fps, shot_options);
     std::future<void> writing;
     std::vector<double> render_ms, write_ms;
     std::vector<std::string> images;
@@ -161,8 +164,7 @@ int run_shot(const RenderArgs& args, const Scene& scene, const Style& style, con
     for (size_t i = 0; i < numbers.size(); ++i) {
         const int number = numbers[i];
         auto t0 = Clock::now();
-        pose_scene(posed, animations, frame_seconds(number, args.fps));
-        Frame frame = render(posed, style, options, registry);
+        Frame frame = shot.render(number, style, registry);
         render_ms.push_back(ms_since(t0));
         if (writing.valid()) writing.get();  // the previous frame's files, and its error if any
         const FramePaths paths = paths_of(args, number);
@@ -210,6 +212,13 @@ int run_render(const RenderArgs& args) {
         !problem.empty())
         throw Error(problem);
     if (!args.video.empty() && args.frames.empty()) throw Error("--video: needs --frames (a shot to encode)");
+    // The folders the outputs go to are made, as Blender makes a shot's.
+    for (const auto& out : {args.output, args.aovs, args.svg, args.video}) {
+        const std::filesystem::path folder = std::filesystem::path(out).parent_path();
+        std::error_code failed;
+        if (!out.empty() && !folder.empty()) std::filesystem::create_directories(folder, failed);
+        if (failed) throw Error(located(out, "", "cannot make its folder " + folder.string() + ": " + failed.message()));
+    }
 
     // --threads bounds every stage of the command, the load and the write
     // included, not only render()'s.
@@ -230,7 +239,8 @@ int run_render(const RenderArgs& args) {
     options.threads = args.threads;
     options.aovs = !args.aovs.empty();
     if (options.aovs)
-        for (const auto& g : channel_groups()) options.extra_groups.insert(g);
+        for (const auto& g : channel_groups())
+            if (g != "motion") options.extra_groups.insert(g);  // a shot adds it (run_shot)
 
     if (!args.frames.empty()) return run_shot(args, scene, style, options, write_options, registry);
 

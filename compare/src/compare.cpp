@@ -43,6 +43,7 @@
 #include "toonkit/math.h"
 
 #include <algorithm>
+#include <array>
 #include <cctype>
 #include <cmath>
 #include <filesystem>
@@ -59,7 +60,8 @@ CompareMode parse_compare_mode(const std::string& name) {
     if (name == "lines") return CompareMode::Lines;
     if (name == "normals") return CompareMode::Normals;
     if (name == "depth") return CompareMode::Depth;
-    throw Error(located("", "--mode", "unknown comparison mode '" + name + "' (fill, lines, normals, depth)"));
+    if (name == "motion") return CompareMode::Motion;
+    throw Error(located("", "--mode", "unknown comparison mode '" + name + "' (fill, lines, normals, depth, motion)"));
 }
 
 namespace compare_detail {
@@ -585,6 +587,84 @@ Comparison compare_depth(const Side& ours, const Side& ref, bool with_pictures) 
     return c;
 }
 
+// ---- motion ----------------------------------------------------------------
+
+// toonkit's motion.X/Y/Z/W or Blender's Vector.X/Y/Z/W: the same convention
+// (toonkit/motion.h).
+std::array<const Plane*, 4> motion_of(const Side& s) {
+    for (const char* prefix : {"motion.", "Vector."}) {
+        std::array<const Plane*, 4> p{};
+        int found = 0;
+        for (int k = 0; k < 4; ++k) found += (p[size_t(k)] = s.find(prefix + std::string(1, "XYZW"[k]))) != nullptr;
+        if (found == 4) return p;
+    }
+    s.missing("motion channels (motion.X/Y/Z/W or Vector.X/Y/Z/W)");
+}
+
+Comparison compare_motion(const Side& ours, const Side& ref, bool with_pictures) {
+    const int w = width_of(ours), h = height_of(ours);
+    const size_t n = size_t(w) * h;
+    const std::array<const Plane*, 4> a = motion_of(ours), b = motion_of(ref);
+    const Mask interior = interior_of(both(alpha_coverage(ours, n), alpha_coverage(ref, n)), w, h);
+    // End-point errors of the vector to the previous frame (X, Y) and of the
+    // one to the next (Z, W), pooled.
+    std::vector<double> errors;
+    double magnitude_sum = 0.0;
+    Comparison c;
+    if (with_pictures) c.pictures.difference = ImageRGBA(w, h);
+    for (size_t i = 0; i < n; ++i) {
+        if (!interior[i]) {
+            if (with_pictures) set_pixel(c.pictures.difference, i, kUnmeasured[0], kUnmeasured[1], kUnmeasured[2]);
+            continue;
+        }
+        double worst = 0.0;
+        for (int k = 0; k < 4; k += 2) {
+            const double dx = double(a[size_t(k)]->data()[i]) - b[size_t(k)]->data()[i];
+            const double dy = double(a[size_t(k) + 1]->data()[i]) - b[size_t(k) + 1]->data()[i];
+            const double e = std::hypot(dx, dy);
+            errors.push_back(std::isfinite(e) ? e : kInf);
+            worst = std::max(worst, errors.back());
+            magnitude_sum += std::hypot(double(b[size_t(k)]->data()[i]), double(b[size_t(k) + 1]->data()[i]));
+        }
+        if (with_pictures) {
+            const float grey = float(std::min(1.0, worst / 0.5));
+            set_pixel(c.pictures.difference, i, grey, grey, grey);
+        }
+    }
+    if (errors.empty())
+        throw Error(located(ours.name, "", "no interior pixel is covered in both it and " + ref.name +
+                                               ": nothing to compare in motion mode"));
+    double sum = 0.0, largest = 0.0;
+    size_t within = 0;
+    for (double e : errors) {
+        sum += e;
+        largest = std::max(largest, e);
+        within += e <= 0.1;
+    }
+    c.metrics["endpoint_error_mean_px"] = sum / double(errors.size());
+    c.metrics["endpoint_error_p95_px"] = nearest_rank(errors, 0.95);
+    c.metrics["endpoint_error_p99_px"] = nearest_rank(errors, 0.99);
+    c.metrics["endpoint_error_max_px"] = largest;
+    c.metrics["within_0.1px"] = double(within) / double(errors.size());
+    c.metrics["reference_motion_mean_px"] = magnitude_sum / double(errors.size());
+    c.metrics["pixels"] = double(errors.size() / 2);
+    if (with_pictures) {
+        // Each side's vector to the next frame as a colour: x in red, y in
+        // green, 0 at mid grey, +-8 px at the ends.
+        for (int s = 0; s < 2; ++s) {
+            const std::array<const Plane*, 4>& m = s == 0 ? a : b;
+            ImageRGBA img(w, h);
+            for (size_t i = 0; i < n; ++i)
+                set_pixel(img, i, float(std::clamp(0.5 - m[2]->data()[i] / 16.0, 0.0, 1.0)),
+                          float(std::clamp(0.5 - m[3]->data()[i] / 16.0, 0.0, 1.0)), 0.5f);
+            (s == 0 ? c.pictures.ours : c.pictures.reference) = std::move(img);
+        }
+        c.pictures.legend = "grey: the larger end-point error of a pixel's two vectors, 0.5 px or more is white; "
+                            "dark blue: not an interior pixel of both";
+    }
+    return c;
+}
+
 }  // namespace
 
 bool is_display_file(const std::string& path) {
@@ -603,6 +683,7 @@ Comparison compare_named(const PlaneSet& ours, const std::string& ours_name, boo
     case CompareMode::Lines: return compare_lines(a, b, options.line_tolerance_px, with_pictures);
     case CompareMode::Normals: return compare_normals(a, b, options, with_pictures);
     case CompareMode::Depth: return compare_depth(a, b, with_pictures);
+    case CompareMode::Motion: return compare_motion(a, b, with_pictures);
     }
     throw Error("compare: unknown mode");
 }

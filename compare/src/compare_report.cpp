@@ -23,6 +23,7 @@ const char* mode_name(CompareMode mode) {
     case CompareMode::Lines: return "lines";
     case CompareMode::Normals: return "normals";
     case CompareMode::Depth: return "depth";
+    case CompareMode::Motion: return "motion";
     }
     return "?";
 }

@@ -8,6 +8,7 @@
 #include "toonkit/image_io.h"
 #include "toonkit/pipeline.h"
 #include "toonkit/registry.h"
+#include "toonkit/sequence.h"
 
 #include <cstdio>
 
@@ -42,12 +43,15 @@ py::array aov_view(const Frame& frame, const std::string& name) {
     return plane_view(frame.aovs.plane(name), true);
 }
 
-ChannelSet aov_groups(const py::object& aovs) {
+// `aovs` as render() takes it. Every group means every group but motion for
+// a still (it has none: 0 everywhere), and all of them in a shot.
+ChannelSet aov_groups(const py::object& aovs, bool shot) {
     ChannelSet groups;
     if (aovs.is_none() || (py::isinstance<py::bool_>(aovs) && !aovs.cast<bool>())) return groups;
     if ((py::isinstance<py::bool_>(aovs) && aovs.cast<bool>()) ||
         (py::isinstance<py::str>(aovs) && aovs.cast<std::string>() == "all")) {
-        for (const auto& g : channel_groups()) groups.insert(g);
+        for (const auto& g : channel_groups())
+            if (shot || g != "motion") groups.insert(g);
         return groups;
     }
     if (py::isinstance<py::str>(aovs))
@@ -176,30 +180,69 @@ void bind_frame(py::module_& m) {
     });
 }
 
+RenderOptions render_options(const Scene& scene, int width, int height, int ssaa, const py::object& camera,
+                             int threads, const py::object& aovs, bool shot) {
+    RenderOptions options;
+    options.width = width;
+    options.height = height;
+    options.ssaa = ssaa;
+    options.camera = camera_name(scene, camera);
+    options.threads = threads;
+    options.extra_groups = aov_groups(aovs, shot);
+    return options;
+}
+
+// A render with the GIL released; a Python plugin's failure is raised as the
+// exception it stashed.
+template <typename F>
+FramePtr render_released(F&& render_frame) {
+    try {
+        py::gil_scoped_release release;
+        return std::make_shared<Frame>(render_frame());
+    } catch (const PythonPluginFailure& failure) {
+        raise_stashed(failure);  // the GIL is back: `release` is gone
+    }
+}
+
+std::shared_ptr<Style> style_or_default(const std::shared_ptr<Style>& style) {
+    return style ? style : std::make_shared<Style>(Style::default_style(Registry::global()));
+}
+
+// toonkit.render_sequence's engine (toonkit/sequence.h's Shot).
+void bind_shot(py::module_& m) {
+    py::class_<Shot, std::shared_ptr<Shot>>(m, "_Shot")
+        .def(py::init([](const std::shared_ptr<Scene>& scene, double fps, const std::string& animation, int width,
+                         int height, int ssaa, const py::object& camera, int threads, const py::object& aovs) {
+                 if (!scene) throw py::type_error("render_sequence: scene is None");
+                 if (!(fps > 0.0)) throw py::value_error("fps: expected a positive number, got " + std::to_string(fps));
+                 return std::make_shared<Shot>(*scene, shot_animations(*scene, animation), fps,
+                                               render_options(*scene, width, height, ssaa, camera, threads, aovs, true));
+             }),
+             py::arg("scene"), py::arg("fps"), py::arg("animation"), py::arg("width") = 640, py::arg("height") = 480,
+             py::arg("ssaa") = 1, py::arg("camera") = py::none(), py::arg("threads") = 0,
+             py::arg("aovs") = py::none())
+        .def(
+            "render",
+            [](Shot& shot, int number, const std::shared_ptr<Style>& style) {
+                const std::shared_ptr<Style> used = style_or_default(style);
+                return render_released([&] { return shot.render(number, *used, Registry::global()); });
+            },
+            py::arg("number"), py::arg("style") = py::none());
+}
+
 }  // namespace
 
 void bind_render(py::module_& m) {
     bind_frame(m);
+    bind_shot(m);
     m.def(
         "render",
         [](const std::shared_ptr<Scene>& scene, const std::shared_ptr<Style>& style, int width, int height, int ssaa,
             const py::object& camera, int threads, const py::object& aovs) {
             if (!scene) throw py::type_error("render: scene is None");
-            Registry& registry = Registry::global();
-            RenderOptions options;
-            options.width = width;
-            options.height = height;
-            options.ssaa = ssaa;
-            options.camera = camera_name(*scene, camera);
-            options.threads = threads;
-            options.extra_groups = aov_groups(aovs);
-            std::shared_ptr<Style> used = style ? style : std::make_shared<Style>(Style::default_style(registry));
-            try {
-                py::gil_scoped_release release;
-                return std::make_shared<Frame>(render(*scene, *used, options, registry));
-            } catch (const PythonPluginFailure& failure) {
-                raise_stashed(failure);  // the GIL is back: `release` is gone
-            }
+            const RenderOptions options = render_options(*scene, width, height, ssaa, camera, threads, aovs, false);
+            const std::shared_ptr<Style> used = style_or_default(style);
+            return render_released([&] { return render(*scene, *used, options, Registry::global()); });
         },
         py::arg("scene"), py::arg("style") = py::none(), py::arg("width") = 640, py::arg("height") = 480,
         py::arg("ssaa") = 1, py::arg("camera") = py::none(), py::arg("threads") = 0, py::arg("aovs") = py::none(),
@@ -210,7 +253,8 @@ void bind_render(py::module_& m) {
         "           (or one framing the scene)\n"
         "  threads  worker threads; 0: all cores\n"
         "  aovs     extra channel groups to rasterize for Frame.aov(): True or 'all' for every\n"
-        "           group, or a list such as ['N', 'uv']; by default only what the style reads\n\n"
+        "           group but motion (a still has none; render_sequence gives it), or a list\n"
+        "           such as ['N', 'uv']; by default only what the style reads\n\n"
         "The GIL is released while rendering, so several threads can render at once.\n"
         "Raises toonkit.Error with the command line's message (bad options, unknown camera,\n"
         "a failing plugin named); toonkit.PluginError when a Python plugin's function\n"

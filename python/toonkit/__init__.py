@@ -185,8 +185,10 @@ def render_sequence(scene, style, frames, fps=24.0, animation="", **options):
     seconds on the file's timeline) or a range as the command line takes it
     ('1-240', '1-240:2'). Every animation of the scene plays together, or the
     one `animation` names. `options` are render()'s (width, height, ssaa,
-    camera, ...). The scene itself is not changed: a copy is posed for each
-    frame, and each render releases the GIL.
+    camera, aovs, ...); aovs=True includes the `motion` group, Blender's
+    Vector pass (docs/design.md, "Animation"), which a still does not have.
+    The scene itself is not changed: a copy is posed for each frame, and each
+    render releases the GIL.
 
         for n, frame in zip(toonkit.frame_numbers("1-48"), toonkit.render_sequence(scene, style, "1-48")):
             frame.write(f"out/f_{n:04d}.png")
@@ -194,8 +196,7 @@ def render_sequence(scene, style, frames, fps=24.0, animation="", **options):
     if not fps > 0:
         raise ValueError(f"fps: expected a positive number, got {fps}")
     numbers = frame_numbers(frames) if isinstance(frames, str) else list(frames)
-    posed = scene.copy()
+    shot = _toonkit._Shot(scene, fps, animation, **options)
     for number in numbers:
-        posed.pose(number / fps, animation)
-        yield render(posed, style, **options)
+        yield shot.render(number, style)
 

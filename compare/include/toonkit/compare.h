@@ -10,6 +10,9 @@
 //            converse, F1; mean chamfer distance. t = 1.5 px by default.
 //   normals: mean and 99th-percentile angle (degrees) on interior pixels.
 //   depth:   mean and max relative error on interior pixels.
+//   motion:  end-point error (px) of the vectors to the previous and the next
+//            frame (toonkit's motion.*, Blender's Vector.*: one convention,
+//            toonkit/motion.h) on interior pixels: mean, p95, p99, max.
 #pragma once
 
 #include "toonkit/image.h"
@@ -20,7 +23,7 @@
 
 namespace toonkit {
 
-enum class CompareMode { Fill, Lines, Normals, Depth };
+enum class CompareMode { Fill, Lines, Normals, Depth, Motion };
 CompareMode parse_compare_mode(const std::string& name);  // throws on unknown
 
 // The images as named planes (read_image_planes' naming): R G B A for display

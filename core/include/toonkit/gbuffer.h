@@ -1,8 +1,10 @@
 // toonkit/gbuffer.h: the rasterizer's output, one Plane per channel.
 //
 // Channel names are EXR layer-style (docs/design.md): Z, N.X N.Y N.Z, Nv.X Nv.Y
-// Nv.Z, albedo.R albedo.G albedo.B, uv.U uv.V, id.object, id.material, A.
-// Plugins ask for channel *groups* ("Z", "N", "Nv", "albedo", "uv", "id", "A");
+// Nv.Z, albedo.R albedo.G albedo.B, uv.U uv.V, id.object, id.material,
+// motion.X motion.Y motion.Z motion.W (toonkit/motion.h), A.
+// Plugins ask for channel *groups* ("Z", "N", "Nv", "albedo", "uv", "id",
+// "motion", "A");
 // a group stands for all of its channels. Ids are stored as floats holding
 // exact integers (exact up to 2^24).
 #pragma once

@@ -11,6 +11,7 @@
 #include "toonkit/gbuffer.h"
 #include "toonkit/image.h"
 #include "toonkit/lines.h"
+#include "toonkit/motion.h"
 #include "toonkit/scene.h"
 #include "toonkit/stats.h"
 #include "toonkit/style.h"
@@ -34,6 +35,9 @@ struct RenderOptions {
     // to the output resolution). The command line asks only with --aovs:
     // with supersampling the filter is a pass over every plane.
     bool aovs = true;
+    // The poses of the frames before and after, for the motion group
+    // (toonkit/motion.h); null: motion is 0 everywhere (a still). Not owned.
+    const FrameMotion* motion = nullptr;
 };
 
 struct Frame {

@@ -12,6 +12,7 @@
 #pragma once
 
 #include "toonkit/gbuffer.h"
+#include "toonkit/motion.h"
 #include "toonkit/scene.h"
 
 #include <cstdint>
@@ -29,6 +30,9 @@ struct RasterOptions {
     // the same bits either way); false keeps to the portable code, to check
     // that or to compare their speeds.
     bool allow_avx512 = true;
+    // The poses of the frames before and after, for the motion group
+    // (toonkit/motion.h); null: motion is 0 everywhere (a still).
+    const FrameMotion* motion = nullptr;
 };
 
 struct RasterStats {
@@ -56,8 +60,9 @@ GBuffer rasterize_gbuffer(const Scene& scene, const Camera& camera, const Raster
 // Supersampling resolve: filters an (N*W) x (N*H) G-buffer down to W x H.
 // A: mean coverage. Z: minimum over covered samples (the nearest surface in
 // the pixel; inf where none). N, Nv: mean of covered samples, renormalized.
-// albedo, uv: coverage-weighted mean. id: the most frequent covered sample's id
-// (ties: the smallest id), 0 where nothing is covered.
+// albedo, uv: coverage-weighted mean. motion: the same, divided by N (it is
+// in pixels). id: the most frequent covered sample's id (ties: the smallest
+// id), 0 where nothing is covered.
 GBuffer resolve_gbuffer(const GBuffer& big, int factor);
 
 }  // namespace toonkit

@@ -268,6 +268,7 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
     ro.width = W;
     ro.height = H;
     ro.groups = groups;
+    ro.motion = options.motion;
     RasterStats raster;
     GBuffer gbuffer = rasterize_gbuffer(scene, camera, ro, &raster);
     stats.add_time("raster", ms_since(t0));

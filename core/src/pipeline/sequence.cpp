@@ -2,8 +2,10 @@
 #include "toonkit/sequence.h"
 
 #include "toonkit/error.h"
+#include "toonkit/pipeline.h"
 
 #include <charconv>
+#include <cmath>
 #include <cstdio>
 
 namespace toonkit {
@@ -62,6 +64,51 @@ std::string frame_path(const std::string& pattern, int frame) {
     char number[32];
     std::snprintf(number, sizeof number, "%0*d", int(end - begin + 1), frame);
     return pattern.substr(0, begin) + number + pattern.substr(end + 1);
+}
+
+}  // namespace toonkit
+
+namespace toonkit {
+
+Shot::Shot(const Scene& scene, std::vector<const Animation*> animations, double fps, RenderOptions options)
+    : m_posed(scene), m_animations(std::move(animations)), m_fps(fps), m_options(std::move(options)) {
+    if (!(fps > 0.0) || !std::isfinite(fps))
+        throw Error(located(scene.source, "shot", "fps must be a positive number of frames a second"));
+    m_motion = m_options.extra_groups.count("motion") != 0;
+    m_options.motion = nullptr;
+}
+
+void Shot::pose(int number) {
+    if (m_posed_at == number) return;
+    pose_scene(m_posed, m_animations, frame_seconds(number, m_fps));
+    m_posed_at = number;
+}
+
+const ScenePose& Shot::pose_of(int number) {
+    if (auto found = m_poses.find(number); found != m_poses.end()) return found->second;
+    pose(number);
+    const float aspect = float(m_options.width) / float(m_options.height);
+    const Camera camera = choose_camera(m_posed, m_options.camera, aspect);
+    return m_poses.emplace(number, capture_pose(m_posed, camera)).first->second;
+}
+
+Frame Shot::render(int number, const Style& style, Registry& registry) {
+    if (!m_motion) {
+        pose(number);
+        return toonkit::render(m_posed, style, m_options, registry);
+    }
+    // What a later frame of a forward run can still use: this frame's pose
+    // and the next one's.
+    for (auto it = m_poses.begin(); it != m_poses.end();)
+        it = it->first < number - 1 || it->first > number + 1 ? m_poses.erase(it) : std::next(it);
+    FrameMotion motion;
+    motion.previous = pose_of(number - 1);
+    motion.next = pose_of(number + 1);
+    pose_of(number);  // kept for the next frame's motion.previous
+    pose(number);
+    RenderOptions options = m_options;
+    options.motion = &motion;
+    return toonkit::render(m_posed, style, options, registry);
 }
 
 }  // namespace toonkit

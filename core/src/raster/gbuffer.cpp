@@ -26,6 +26,7 @@ const GroupTable& group_table() {
             {"albedo", {"albedo.R", "albedo.G", "albedo.B"}},
             {"uv", {"uv.U", "uv.V"}},
             {"id", {"id.object", "id.material"}},
+            {"motion", {"motion.X", "motion.Y", "motion.Z", "motion.W"}},
             {"A", {"A"}},
         };
         for (const auto& [group, channels] : rows) {

@@ -43,6 +43,8 @@ Outputs outputs_of(GBuffer& g) {
     o.uv[1] = get("uv.V");
     o.id[0] = get("id.object");
     o.id[1] = get("id.material");
+    const char* motion[] = {"motion.X", "motion.Y", "motion.Z", "motion.W"};
+    for (int k = 0; k < 4; ++k) o.motion[k] = get(motion[k]);
     return o;
 }
 
@@ -118,6 +120,27 @@ void Rasterizer::prepare_instances() {
         vertices += mesh.positions.size();
     }
     m_vertices.resize(vertices);
+    if (m_options.motion && m_out.motion[0]) prepare_motion();
+}
+
+void Rasterizer::prepare_motion() {
+    const FrameMotion& motion = *m_options.motion;
+    check_pose(m_scene, motion.previous, "previous");
+    check_pose(m_scene, motion.next, "next");
+    check_camera(motion.previous.camera, m_scene.source);
+    check_camera(motion.next.camera, m_scene.source);
+    m_camera_before.emplace(motion.previous.camera, m_options.width, m_options.height);
+    m_camera_after.emplace(motion.next.camera, m_options.width, m_options.height);
+    m_motion.resize(m_instances.size());
+    for (size_t i = 0; i < m_instances.size(); ++i) {
+        const uint32_t mesh = m_scene.instances[i].mesh;
+        const Vec3* own = m_scene.meshes[mesh].positions.data();
+        InstanceMotion& m = m_motion[i];
+        m.positions_before = motion.previous.positions[mesh].empty() ? own : motion.previous.positions[mesh].data();
+        m.positions_after = motion.next.positions[mesh].empty() ? own : motion.next.positions[mesh].data();
+        m.to_camera_before = m_camera_before->world_to_camera() * DMat4(motion.previous.object_to_world[i]);
+        m.to_camera_after = m_camera_after->world_to_camera() * DMat4(motion.next.object_to_world[i]);
+    }
 }
 
 GBuffer Rasterizer::run(RasterStats* stats) {

@@ -32,6 +32,7 @@
 #pragma once
 
 #include "toonkit/camera.h"
+#include "toonkit/motion.h"
 #include "toonkit/raster.h"
 
 #include <tbb/concurrent_vector.h>
@@ -41,6 +42,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <vector>
 
 #if defined(__SSE2__)
@@ -109,6 +111,14 @@ struct InstanceSetup {
     glm::mat3 normal_to_world{1.0f};
     DMat4 object_to_camera{1.0};
     const Vec3* normals = nullptr;  // the mesh's per-vertex normals, null when it has none
+};
+
+// Where an instance is one frame before and one frame after (RasterOptions::
+// motion), for the motion channels.
+struct InstanceMotion {
+    const Vec3* positions_before = nullptr;  // object space, the mesh's vertices
+    const Vec3* positions_after = nullptr;
+    DMat4 to_camera_before{1.0}, to_camera_after{1.0};  // object to that frame's camera space
 };
 
 // A triangle ready for the tile loop: snapped corners, counter-clockwise in
@@ -208,6 +218,7 @@ struct Outputs {
     float* albedo[3] = {};
     float* uv[2] = {};
     float* id[2] = {};
+    float* motion[4] = {};
 };
 
 // Every plane pointer of `o` (null ones too), for code that treats them alike.
@@ -222,8 +233,9 @@ template <typename O, typename F>
     for (auto& p : o.albedo) fn(p);
     for (auto& p : o.uv) fn(p);
     for (auto& p : o.id) fn(p);
+    for (auto& p : o.motion) fn(p);
 }
-constexpr int kChannelCount = 15;
+constexpr int kChannelCount = 19;
 
 // The background of the k-th plane in for_each_plane's order: Z's is +inf
 // (no surface), every other plane's 0. The visibility buffer starts at Z's, so
@@ -336,6 +348,7 @@ public:
 
 private:
     void prepare_instances();
+    void prepare_motion();
     // (clip x, clip y, view depth, clip w) of a mesh vertex. The transform
     // pass and the clipper must get the same bits from it (a clipped
     // triangle's unclipped corners must snap where its neighbours' do), so
@@ -384,6 +397,7 @@ private:
     // No triangle reaches the tile (after bin()).
     bool tile_is_empty(size_t tile) const { return m_range_start[tile] == m_range_start[tile + 1]; }
     void fill_empty_tiles(int tile_row);
+    void write_motion(const ScreenTriangle& t, const Vec3& bary, const Outputs& o, size_t out) const;
     void write_normal(const InstanceSetup& inst, const ScreenTriangle& t, const Vec3* interpolated, const Outputs& o,
                       size_t out) const;
     void finish_normals(const PendingNormals& pending, const TileVisibility& vis, const ScreenTriangle* const* triangles,
@@ -405,6 +419,10 @@ private:
     int m_tiles_x = 0, m_tiles_y = 0;
     double m_guard = 1;
     std::vector<InstanceSetup> m_instances;
+    // With RasterOptions::motion: per instance, and the cameras of the frames
+    // before and after.
+    std::vector<InstanceMotion> m_motion;
+    std::optional<CameraProjection> m_camera_before, m_camera_after;
     size_t m_triangle_count = 0;
     std::vector<ClipVertex, UninitializedPixelAllocator<ClipVertex>>& m_vertices;
     std::vector<ChunkResult>& m_chunks;

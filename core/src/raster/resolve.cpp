@@ -20,13 +20,14 @@ namespace toonkit {
 
 namespace {
 
-enum class Rule { Coverage, Depth, Weighted, Id, Mean };
+enum class Rule { Coverage, Depth, Weighted, Id, Mean, Motion };
 
 Rule rule_of(const std::string& channel) {
     if (channel == "A") return Rule::Coverage;
     if (channel == "Z") return Rule::Depth;
     if (channel.rfind("id.", 0) == 0) return Rule::Id;
     if (channel.rfind("albedo.", 0) == 0 || channel.rfind("uv.", 0) == 0) return Rule::Weighted;
+    if (channel.rfind("motion.", 0) == 0) return Rule::Motion;
     return Rule::Mean;  // anything else a caller added: a plain box filter
 }
 
@@ -49,7 +50,7 @@ GBuffer resolve_gbuffer(const GBuffer& big, int factor) {
     const int samples = factor * factor;
 
     // Directions are resolved as triples, everything else channel by channel.
-    std::vector<std::pair<const Plane*, Plane*>> scalar[5];
+    std::vector<std::pair<const Plane*, Plane*>> scalar[6];
     std::vector<std::array<std::pair<const Plane*, Plane*>, 3>> directions;
     for (const char* group : {"N", "Nv"}) {
         if (!big.has_group(group)) continue;
@@ -93,14 +94,18 @@ GBuffer resolve_gbuffer(const GBuffer& big, int factor) {
                     for (int i = 0; i < n_covered; ++i) z = std::min(z, sample_at(*src, x, y, covered[size_t(i)]));
                     dst->at(x, y) = z;
                 }
-                for (auto [src, dst] : scalar[int(Rule::Weighted)]) {
+                auto weighted_mean = [&](const Plane& src) {
                     double sum = 0;
                     for (int i = 0; i < n_covered; ++i) {
                         const int s = covered[size_t(i)];
-                        sum += double(sample_at(coverage, x, y, s)) * sample_at(*src, x, y, s);
+                        sum += double(sample_at(coverage, x, y, s)) * sample_at(src, x, y, s);
                     }
-                    dst->at(x, y) = float(sum / a_sum);
-                }
+                    return sum / a_sum;
+                };
+                for (auto [src, dst] : scalar[int(Rule::Weighted)]) dst->at(x, y) = float(weighted_mean(*src));
+                // Motion is in pixels: weighted like albedo, then in output pixels.
+                for (auto [src, dst] : scalar[int(Rule::Motion)])
+                    dst->at(x, y) = float(weighted_mean(*src) / factor);
                 for (auto [src, dst] : scalar[int(Rule::Id)]) {
                     for (int i = 0; i < n_covered; ++i) votes[size_t(i)] = sample_at(*src, x, y, covered[size_t(i)]);
                     std::sort(votes.begin(), votes.begin() + n_covered);

@@ -12,7 +12,7 @@ namespace toonkit::raster_internal {
 // One tile's channel values, kTileSize floats a row, computed pixel by pixel
 // and then copied to the planes one plane at a time. Writing one pixel of
 // every plane at once is several times slower: the planes are 2 MiB-aligned,
-// so a pixel's 15 values all fall in one cache set. The odd channel stride
+// so a pixel's values all fall in one cache set. The odd channel stride
 // keeps them apart here.
 struct TileChannels {
     static constexpr int kStride = kTileSize * kTileSize + 16;
@@ -70,6 +70,7 @@ struct PendingNormals {
 // of the pixel loop.
 struct TileConstants {
     bool albedo = false, uv = false, id = false;
+    bool motion = false;  // no FrameMotion: 0 everywhere
     float albedo_value[3] = {}, id_value[2] = {};
 };
 

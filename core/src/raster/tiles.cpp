@@ -215,6 +215,7 @@ CoveragePlanes coverage_planes(const Outputs& o, const TileConstants& k) {
     for (int i = 0; i < 3; ++i) add(o.albedo[i], k.albedo, k.albedo_value[i]);
     for (float* p : o.uv) add(p, k.uv, 0.0f);
     for (int i = 0; i < 2; ++i) add(o.id[i], k.id, k.id_value[i]);
+    for (float* p : o.motion) add(p, k.motion, 0.0f);
     return c;
 }
 
@@ -249,6 +250,42 @@ TileCoverage write_coverage_portable(const TileVisibility& vis, const Outputs& o
 }
 
 }  // namespace
+
+// The motion channels at one pixel of triangle t (toonkit/motion.h). The
+// surface point is the same barycentric mix of the triangle's corners in
+// every frame, so it is found in the frames before and after from their
+// vertex positions, and projected through their cameras; the point here is
+// projected too, rather than taken as the pixel centre, so that a surface
+// nothing moves gets exactly 0.
+void Rasterizer::write_motion(const ScreenTriangle& t, const Vec3& bary, const Outputs& o, size_t out) const {
+    const InstanceSetup& inst = m_instances[t.instance];
+    const InstanceMotion& motion = m_motion[t.instance];
+    const uint32_t* idx = t.vertex;
+    // Pixel position of the point, or none behind that frame's camera.
+    auto project = [&](const Vec3* positions, const DMat4& to_camera, const CameraProjection& camera,
+                       glm::dvec2& pixel) {
+        const DVec3 p = double(bary.x) * DVec3(positions[idx[0]]) + double(bary.y) * DVec3(positions[idx[1]]) +
+                        double(bary.z) * DVec3(positions[idx[2]]);
+        const glm::dvec4 clip = camera.clip(DVec3(to_camera * glm::dvec4(p, 1.0)));
+        if (!(clip.w > 0.0)) return false;
+        pixel = camera.pixel(clip);
+        return std::isfinite(pixel.x) && std::isfinite(pixel.y);
+    };
+    glm::dvec2 now, before, after;
+    float v[4] = {0.0f, 0.0f, 0.0f, 0.0f};
+    if (project(inst.mesh->positions.data(), inst.object_to_camera, m_camera, now)) {
+        // Blender's convention: y up, so a row further down is a smaller y.
+        if (project(motion.positions_before, motion.to_camera_before, *m_camera_before, before)) {
+            v[0] = float(before.x - now.x);
+            v[1] = float(now.y - before.y);
+        }
+        if (project(motion.positions_after, motion.to_camera_after, *m_camera_after, after)) {
+            v[2] = float(now.x - after.x);
+            v[3] = float(after.y - now.y);
+        }
+    }
+    for (int k = 0; k < 4; ++k) o.motion[k][out] = v[k];
+}
 
 // N and Nv at one pixel of triangle t from its interpolated object-space
 // normal (null: the mesh has none).
@@ -449,6 +486,7 @@ void Rasterizer::rasterize_tile(int tile, TileResult& result) {
     const Outputs o = local.view_of(m_out);
     const int rows = y1 - y0 + 1;
     TileConstants constant;
+    constant.motion = !m_options.motion;
     if (tile_instance != UINT32_MAX && !mixed_instances) {
         const InstanceSetup& inst = m_instances[tile_instance];
         const Mesh& mesh = *inst.mesh;
@@ -477,6 +515,7 @@ void Rasterizer::rasterize_tile(int tile, TileResult& result) {
 #endif
     const bool write_uv = o.uv[0] && !constant.uv, write_albedo = o.albedo[0] && !constant.albedo;
     const bool write_id = o.id[0] && !constant.id;
+    const bool want_motion = o.motion[0] && !constant.motion;
     PendingNormals pending;
     if (want_normal) pending.clear();
     for (int y = 0; y < rows; ++y) {
@@ -516,6 +555,7 @@ void Rasterizer::rasterize_tile(int tile, TileResult& result) {
                     write_normal(inst, *t, nullptr, o, out);
                 }
             }
+            if (want_motion) write_motion(*t, bary, o, out);
             if (!write_uv && !write_albedo && !write_id) continue;
             const uint32_t material = material_of(inst, t->triangle);
             Vec2 uv(0.0f);
