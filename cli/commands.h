@@ -33,6 +33,9 @@ struct CompareArgs {
     std::string a, b, mode = "fill", report;
     bool json = false;
     double tolerance = 1.5;
+    bool tolerance_given = false;
+    // --mode temporal
+    std::string aovs, reference_aovs, frames, bands;
 };
 int run_compare(const CompareArgs& args);
 

@@ -1,7 +1,12 @@
-// `toonkit compare A B --mode fill|lines|normals|depth`.
+// `toonkit compare A B --mode fill|lines|normals|depth|motion`, and
+// `toonkit compare SEQ [REF_SEQ] --mode temporal --aovs AOV_SEQ --frames A-B`.
 #include "commands.h"
 
 #include "toonkit/compare.h"
+#include "toonkit/error.h"
+#include "toonkit/registry.h"
+#include "toonkit/sequence.h"
+#include "toonkit/style.h"
 
 #include <nlohmann/json.hpp>
 
@@ -10,7 +15,82 @@
 
 namespace toonkit::cli {
 
+namespace {
+
+// The toon ramp of a style file, for band flicker.
+RampSteps ramp_of_style(const std::string& path) {
+    const Style style = Style::load(path, Registry::global());
+    if (style.shader.plugin != "toon")
+        throw Error(located(path, "shader.plugin", "is '" + style.shader.plugin +
+                                                       "': band flicker needs the toon shader's ramp"));
+    return style.shader.params.get_ramp("ramp");
+}
+
+nlohmann::ordered_json pair_json(const TemporalPair& p, TemporalMeasure measure) {
+    nlohmann::ordered_json j;
+    j["frame"] = p.frame;
+    if (measure == TemporalMeasure::Lines) {
+        j["line_flicker"] = p.line_flicker;
+        j["vanished"] = p.vanished;
+        j["appeared"] = p.appeared;
+        j["lines"] = p.lines;
+        j["lines_next"] = p.lines_next;
+    } else {
+        j["band_flicker"] = p.band_flicker;
+        j["band_points"] = p.band_points;
+    }
+    return j;
+}
+
+int run_temporal(const CompareArgs& args) {
+    if (args.aovs.empty()) throw Error("--mode temporal: needs --aovs, the frames' AOVs with motion vectors");
+    if (args.frames.empty()) throw Error("--mode temporal: needs --frames, e.g. --frames 1-48");
+    TemporalOptions options;
+    options.measure = args.bands.empty() ? TemporalMeasure::Lines : TemporalMeasure::Bands;
+    options.tolerance_px = args.tolerance_given ? args.tolerance : 1.0;
+    if (!args.bands.empty()) options.ramp = ramp_of_style(args.bands);
+    const std::vector<int> frames = parse_frame_range(args.frames, "--frames").frames();
+    std::vector<std::string> labels{args.a};
+    std::vector<TemporalResult> results{temporal_coherence(args.a, args.aovs, frames, options)};
+    if (!args.b.empty()) {
+        labels.push_back(args.b);
+        results.push_back(temporal_coherence(
+            args.b, args.reference_aovs.empty() ? args.aovs : args.reference_aovs, frames, options));
+    }
+    if (!args.report.empty()) write_temporal_report(args.report, labels, results, options);
+    if (args.json) {
+        nlohmann::ordered_json j;
+        j["mode"] = "temporal";
+        j["measure"] = options.measure == TemporalMeasure::Lines ? "lines" : "bands";
+        j["frames"] = args.frames;
+        for (size_t s = 0; s < results.size(); ++s) {
+            nlohmann::ordered_json side;
+            side["images"] = labels[s];
+            for (const auto& [k, v] : results[s].summary) side["summary"][k] = v;
+            side["pairs"] = nlohmann::ordered_json::array();
+            for (const TemporalPair& p : results[s].pairs) side["pairs"].push_back(pair_json(p, options.measure));
+            j[s == 0 ? "ours" : "reference"] = side;
+        }
+        std::cout << j.dump(2) << "\n";
+        return 0;
+    }
+    std::cout << "temporal " << (options.measure == TemporalMeasure::Lines ? "lines" : "bands") << ", frames "
+              << args.frames << "\n";
+    for (size_t s = 0; s < results.size(); ++s) {
+        std::cout << (s == 0 ? "ours: " : "reference: ") << labels[s] << "\n";
+        for (const auto& [k, v] : results[s].summary) std::printf("  %-26s %.6g\n", k.c_str(), v);
+    }
+    return 0;
+}
+
+}  // namespace
+
 int run_compare(const CompareArgs& args) {
+    if (args.mode == "temporal") return run_temporal(args);
+    if (args.b.empty()) throw Error("compare: needs the reference image B (only --mode temporal takes one sequence)");
+    for (const auto& [flag, value] : {std::pair{"--aovs", args.aovs}, {"--reference-aovs", args.reference_aovs},
+                                      {"--frames", args.frames}, {"--bands", args.bands}})
+        if (!value.empty()) throw Error(std::string(flag) + ": only for --mode temporal");
     CompareOptions options;
     options.mode = parse_compare_mode(args.mode);
     options.line_tolerance_px = args.tolerance;

@@ -54,15 +54,21 @@ int main(int argc, char** argv) {
 
     toonkit::cli::CompareArgs compare;
     CLI::App* c = app.add_subcommand("compare", "Compare an image with a reference (metrics of docs/design.md)");
-    c->add_option("a", compare.a, "Our image (PNG or EXR)")->required();
-    c->add_option("b", compare.b, "Reference image (PNG or EXR)")->required();
-    c->add_option("--mode", compare.mode, "fill | lines | normals | depth | motion")
-        ->check(CLI::IsMember({"fill", "lines", "normals", "depth", "motion"}))
+    c->add_option("a", compare.a, "Our image (PNG or EXR); temporal: our frames, a pattern (lines_####.png)")
+        ->required();
+    c->add_option("b", compare.b, "Reference image; temporal: the reference's frames (optional)");
+    c->add_option("--mode", compare.mode, "fill | lines | normals | depth | motion | temporal")
+        ->check(CLI::IsMember({"fill", "lines", "normals", "depth", "motion", "temporal"}))
         ->capture_default_str();
     c->add_flag("--json", compare.json, "Machine-readable output");
     c->add_option("--report", compare.report, "Write a page with both images and their difference here");
-    c->add_option("--tolerance", compare.tolerance, "Lines: distance in pixels that still counts as a match")
-        ->capture_default_str();
+    c->add_option("--tolerance", compare.tolerance,
+                  "Lines: distance in pixels that still counts as a match (default 1.5; temporal: 1)");
+    c->add_option("--aovs", compare.aovs, "Temporal: the frames' AOVs with motion (render --frames ... --aovs)");
+    c->add_option("--reference-aovs", compare.reference_aovs, "Temporal: the reference's AOVs (default: --aovs)");
+    c->add_option("--frames", compare.frames, "Temporal: the frames to compare, e.g. 1-48");
+    c->add_option("--bands", compare.bands,
+                  "Temporal: measure band flicker of fills instead of line flicker, with this style's toon ramp");
 
     try {
         app.parse(argc, argv);
@@ -78,7 +84,10 @@ int main(int argc, char** argv) {
     try {
         if (*r) return toonkit::cli::run_render(render);
         if (*p) return toonkit::cli::run_plugins(plugins);
-        if (*c) return toonkit::cli::run_compare(compare);
+        if (*c) {
+            compare.tolerance_given = c->count("--tolerance") > 0;
+            return toonkit::cli::run_compare(compare);
+        }
     } catch (const toonkit::Error& e) {
         std::cerr << "toonkit: " << e.what() << "\n";
         return 1;

@@ -63,7 +63,7 @@ void print_stats(const RenderArgs& args, Frame& frame, std::optional<int> number
     if (args.explain) std::cout << frame.stats.format_graph();
     if (args.stats_json) {
         // One JSON object per line; a shot's carry their frame number.
-        std::string json = frame.stats.to_json();
+        std::string json = frame.stats.to_json(number ? -1 : 2);
         if (number && json.size() > 1 && json[0] == '{')
             json = "{\"frame\": " + std::to_string(*number) + (json[1] == '}' ? "" : ", ") + json.substr(1);
         std::cout << json << "\n";

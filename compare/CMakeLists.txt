@@ -1,7 +1,7 @@
 # libtoonkit_compare: the metrics of `toonkit compare` and its HTML report
 # (docs/design.md, "Metrics"), a tool on top of the core: the render library
 # does not need it, the command line, the Python module and the tests do.
-add_library(toonkit_compare SHARED src/compare.cpp src/compare_report.cpp)
+add_library(toonkit_compare SHARED src/compare.cpp src/compare_report.cpp src/temporal.cpp)
 add_library(toonkit::compare ALIAS toonkit_compare)
 target_include_directories(toonkit_compare PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

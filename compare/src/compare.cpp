@@ -332,6 +332,17 @@ Plane line_strength(const Side& s, int w, int h) {
     s.missing("line channels (edges.*, R G B or A) to compare in lines mode");
 }
 
+}  // namespace
+
+Plane line_strength(const PlaneSet& planes, const std::string& name) {
+    if (planes.empty()) throw Error(located(name, "", "no channels at all"));
+    const Side side{planes, name, false};
+    check_plane_sizes(side);
+    return line_strength(side, width_of(side), height_of(side));
+}
+
+namespace {
+
 Comparison compare_lines(const Side& ours, const Side& ref, double tolerance, bool with_pictures) {
     if (!(tolerance >= 0.0) || !std::isfinite(tolerance))
         throw Error(located("", "--tolerance", "must be a finite distance >= 0 px, not " + std::to_string(tolerance)));

@@ -20,6 +20,11 @@ using Mask = std::vector<uint8_t>;
 // is empty.
 Plane distance_to(const Mask& sites, int width, int height);
 
+// How strongly each pixel of an image is a line, as the lines mode reads it:
+// the largest of its edges.* planes; else (1 - luminance) x alpha of R G B;
+// else alpha. Errors name `name`.
+Plane line_strength(const PlaneSet& planes, const std::string& name);
+
 // The pictures are display-referred values in [0, 1] (what the PNG shows);
 // compare_report.cpp turns them back into linear for write_image.
 struct ComparisonPictures {

@@ -91,4 +91,79 @@ void write_compare_report(const std::string& dir, const std::string& ours, const
     write_file_atomic(dir + "/index.html", page);
 }
 
+void write_temporal_report(const std::string& dir, const std::vector<std::string>& labels,
+                           const std::vector<TemporalResult>& results, const TemporalOptions& options) {
+    std::error_code ec;
+    std::filesystem::create_directories(dir, ec);
+    if (ec) throw Error(located(dir, "", "cannot create the report folder: " + ec.message()));
+    const bool lines = options.measure == TemporalMeasure::Lines;
+    auto value_of = [&](const TemporalPair& p) { return lines ? p.line_flicker : p.band_flicker; };
+    auto number = [](double v) {
+        char buffer[64];
+        std::snprintf(buffer, sizeof buffer, "%.6g", v);
+        return std::string(buffer);
+    };
+    std::string page;
+    page += "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>toonkit compare: temporal</title>\n"
+            "<style>body{font-family:sans-serif;margin:1em}td,th{padding:0 1em 0 0;text-align:right}"
+            "th:first-child,td:first-child{text-align:left}</style></head><body>\n";
+    page += "<h1>toonkit compare, temporal " + std::string(lines ? "line" : "band") + " flicker</h1>\n";
+    page += lines ? "<p>line_flicker: the share of tracked line pixels, frame t to t + 1 and back, with no line "
+                    "pixel of the other frame within " + number(options.tolerance_px) +
+                        " px of where they were carried (disoccluded pixels left out).</p>\n"
+                  : "<p>band_flicker: of the tracked surface points whose N.L stayed within one step of the ramp, "
+                    "the share whose band changed.</p>\n";
+    // Summaries side by side.
+    page += "<table><tr><th>metric</th>";
+    for (const auto& label : labels) page += "<th>" + html_escaped(label) + "</th>";
+    page += "</tr>\n";
+    for (const auto& [name, v] : results.front().summary) {
+        page += "<tr><td>" + html_escaped(name) + "</td>";
+        for (const auto& r : results) {
+            auto it = r.summary.find(name);
+            page += "<td>" + (it == r.summary.end() ? std::string("") : number(it->second)) + "</td>";
+        }
+        page += "</tr>\n";
+    }
+    page += "</table>\n";
+    // Chart: per pair, each sequence's flicker.
+    const size_t pairs = results.front().pairs.size();
+    double top = 1e-6;
+    for (const auto& r : results)
+        for (const auto& p : r.pairs) top = std::max(top, value_of(p));
+    const double width = 720, height = 240, left = 50, bottom = 30;
+    const char* colours[] = {"#c0392b", "#2c3e50", "#27ae60", "#8e44ad"};
+    page += "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" + number(width + left + 10) + "\" height=\"" +
+            number(height + bottom + 10) + "\">\n";
+    page += "<line x1=\"" + number(left) + "\" y1=\"" + number(height) + "\" x2=\"" + number(left + width) +
+            "\" y2=\"" + number(height) + "\" stroke=\"#888\"/>\n";
+    page += "<text x=\"0\" y=\"12\" font-size=\"11\">" + number(top) + "</text><text x=\"0\" y=\"" +
+            number(height) + "\" font-size=\"11\">0</text>\n";
+    for (size_t s = 0; s < results.size(); ++s) {
+        std::string points;
+        for (size_t k = 0; k < results[s].pairs.size(); ++k) {
+            const double x = left + (pairs > 1 ? width * double(k) / double(pairs - 1) : 0.0);
+            const double y = height - height * value_of(results[s].pairs[k]) / top;
+            points += number(x) + "," + number(y) + " ";
+        }
+        page += "<polyline fill=\"none\" stroke-width=\"1.5\" stroke=\"" + std::string(colours[s % 4]) +
+                "\" points=\"" + points + "\"/>\n";
+        page += "<text x=\"" + number(left + 10 + 200.0 * double(s)) + "\" y=\"" + number(height + 22) +
+                "\" font-size=\"12\" fill=\"" + colours[s % 4] + "\">" + html_escaped(labels[s]) + "</text>\n";
+    }
+    page += "</svg>\n";
+    // Per pair.
+    page += "<table><tr><th>frames</th>";
+    for (const auto& label : labels) page += "<th>" + html_escaped(label) + "</th>";
+    page += "</tr>\n";
+    for (size_t k = 0; k < pairs; ++k) {
+        const TemporalPair& first = results.front().pairs[k];
+        page += "<tr><td>" + std::to_string(first.frame) + " to next</td>";
+        for (const auto& r : results) page += "<td>" + (k < r.pairs.size() ? number(value_of(r.pairs[k])) : "") + "</td>";
+        page += "</tr>\n";
+    }
+    page += "</table>\n</body></html>\n";
+    write_file_atomic(dir + "/index.html", page);
+}
+
 }  // namespace toonkit

@@ -40,7 +40,7 @@ public:
     void lines(const RenderContext& ctx, std::vector<Polyline>& out) const override {
         ObjectLineStats stats;
         out = object_lines(ctx.scene, ctx.camera, ctx.frame.gbuffer(), ObjectEdgeKind::Border, m_options, &stats);
-        if (ctx.report) ctx.report->count("border edges", int64_t(stats.selected));
+        if (ctx.report) report_object_lines(*ctx.report, "border", stats);
     }
 
 private:

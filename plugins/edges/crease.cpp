@@ -41,7 +41,7 @@ public:
     void lines(const RenderContext& ctx, std::vector<Polyline>& out) const override {
         ObjectLineStats stats;
         out = object_lines(ctx.scene, ctx.camera, ctx.frame.gbuffer(), ObjectEdgeKind::Crease, m_options, &stats);
-        if (ctx.report) ctx.report->count("crease edges", int64_t(stats.selected));
+        if (ctx.report) report_object_lines(*ctx.report, "crease", stats);
     }
 
 private:

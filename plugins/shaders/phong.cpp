@@ -91,8 +91,7 @@ public:
                     m_specular_active && s.valid ? specular_color_of(ctx.scene, material->at(x, y)) : Vec3(0.0f);
                 Vec3 colour = m_ka * albedo;
                 for (const Light& light : m_lights) {
-                    const Vec3 l = light.type == Light::Type::Directional || s.valid ? light.to_light(s.position)
-                                                                                    : Vec3(0.0f);
+                    const Vec3 l = light_direction(light, s);
                     const float n_dot_l = clamped_cosine(n, l);
                     if (n_dot_l == 0.0f) continue;
                     Vec3 lit = m_kd * albedo * n_dot_l;

@@ -304,10 +304,7 @@ public:
                     z ? surface_at(projection, x, y, z->at(x, y)) : SurfaceSample{};
                 Vec3 shade(0.0f);
                 for (const Light& light : m_lights) {
-                    // Directional lights ignore the point; a point light
-                    // without a valid surface point lights nothing.
-                    const Vec3 l = light.type == Light::Type::Directional || s.valid ? light.to_light(s.position)
-                                                                                    : Vec3(0.0f);
+                    const Vec3 l = light_direction(light, s);
                     float band = m_ramp.lookup(clamped_cosine(n, l));
                     if (m_shadows && s.valid && band != lowest) {
                         ++rays;

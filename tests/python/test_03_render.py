@@ -59,9 +59,10 @@ def test04_channels_follow_what_the_style_reads(teapot, frame):
     assert {"what": "raster: uv", "why": "no active plugin or output reads it"} in frame.stats["skips"]
     some = toonkit.render(teapot, toonkit.Style(STYLE), width=W, height=H, aovs=["uv"])
     assert {"uv.U", "uv.V"} <= set(some.channels)
+    # Every group a still has: motion comes with a shot (render_sequence).
     every = toonkit.render(teapot, toonkit.Style(STYLE), width=W, height=H, aovs=True)
     for group in toonkit.channel_groups():
-        assert set(toonkit.channels_of(group)) <= set(every.channels)
+        assert (set(toonkit.channels_of(group)) <= set(every.channels)) == (group != "motion"), group
 
 
 def test05_unknown_channel_is_a_key_error(frame):

@@ -18,18 +18,23 @@ STYLE = {"shader": {"plugin": "toon"},
 
 def test01_the_gil_is_released_while_rendering(teapot):
     """While one thread renders, another keeps running Python. With the GIL
-    held through the render, the other thread would stall for the whole
-    render: its longest pause would be about the render's duration."""
+    held through a render, the other thread would stall for the whole render:
+    its longest pause would be about one render's duration. The worker renders
+    until 0.3 s have passed, however fast the machine, so that the pauses are
+    measured over many renders and the shortest one is long enough to tell
+    the two cases apart."""
     style = toonkit.Style(STYLE)
     inside = threading.Event()
     done = threading.Event()
-    duration = {}
+    durations = []
 
     def render():
         inside.set()
         start = time.perf_counter()
-        toonkit.render(teapot, style, width=1280, height=960)
-        duration["render"] = time.perf_counter() - start
+        while time.perf_counter() - start < 0.3:
+            t0 = time.perf_counter()
+            toonkit.render(teapot, style, width=1280, height=960)
+            durations.append(time.perf_counter() - t0)
         done.set()
 
     worker = threading.Thread(target=render)
@@ -40,8 +45,7 @@ def test01_the_gil_is_released_while_rendering(teapot):
         stamps.append(time.perf_counter())
     worker.join()
     longest_pause = max(np.diff(stamps))
-    assert duration["render"] > 0.05  # long enough to tell the two cases apart
-    assert longest_pause < duration["render"] / 2, (longest_pause, duration["render"])
+    assert longest_pause < min(durations) / 2, (longest_pause, durations)
 
 
 def test02_two_threads_render_at_once_and_agree_with_one(teapot):

@@ -16,6 +16,7 @@
 #pragma once
 
 #include "toonkit/image.h"
+#include "toonkit/params.h"
 
 #include <map>
 #include <string>
@@ -43,6 +44,64 @@ using Metrics = std::map<std::string, double>;
 
 Metrics compare_images(const PlaneSet& ours, const PlaneSet& reference, const CompareOptions& options);
 Metrics compare_files(const std::string& ours, const std::string& reference, const CompareOptions& options);
+
+// ---- temporal coherence -----------------------------------------------------
+//
+// How much a shot flickers, frame t against frame t + 1 for every pair of
+// consecutive frames, pixels carried between the two by the motion AOV
+// (toonkit/motion.h), the disoccluded ones left out (temporal.cpp):
+//   lines: the share of frame t's tracked line pixels with no line pixel of
+//          t + 1 within the tolerance of where they went ("vanished"), of
+//          t + 1's with none of t's near where they came from ("appeared"),
+//          and both pooled ("line_flicker");
+//   bands: of the tracked interior surface points whose N.L (the NdotL AOV)
+//          stayed within one step of the toon ramp, the share whose shown
+//          band changed ("band_flicker").
+
+enum class TemporalMeasure { Lines, Bands };
+
+struct TemporalOptions {
+    TemporalMeasure measure = TemporalMeasure::Lines;
+    double tolerance_px = 1.0;  // lines: a line pixel this near a carried one is matched
+    double occlusion_px = 1.0;  // a pixel whose way back misses by more is disoccluded
+    RampSteps ramp;             // bands: toon's [[index, shade], ...]
+};
+
+// One frame of a sequence: its picture (lines: line art, binarized as the
+// lines mode does; bands: the fill) and its AOVs (motion, A, Z; for bands
+// also albedo and NdotL), with their file names for messages.
+struct TemporalFrameData {
+    const PlaneSet* image = nullptr;
+    std::string image_name;
+    const PlaneSet* aovs = nullptr;
+    std::string aovs_name;
+};
+
+struct TemporalPair {
+    int frame = 0;                       // t: the pair is (t, t + 1)
+    size_t lines = 0, lines_next = 0;    // tracked line pixels of t and of t + 1
+    double vanished = 0, appeared = 0, line_flicker = 0;
+    size_t band_points = 0;
+    double band_flicker = 0;
+};
+
+struct TemporalResult {
+    std::vector<TemporalPair> pairs;
+    Metrics summary;  // pooled over every pair, and its worst pair
+};
+
+TemporalPair temporal_pair(int frame, const TemporalFrameData& now, const TemporalFrameData& next,
+                           const TemporalOptions& options);
+// `images` and `aovs` are frame patterns (toonkit/sequence.h's frame_path:
+// "lines_####.png"), read two frames at a time.
+TemporalResult temporal_coherence(const std::string& images, const std::string& aovs, const std::vector<int>& frames,
+                                  const TemporalOptions& options);
+
+// Writes DIR/index.html: each sequence's summary side by side, and per pair
+// of frames its flicker, as a table and a chart. `labels` name the
+// sequences (ours first).
+void write_temporal_report(const std::string& dir, const std::vector<std::string>& labels,
+                           const std::vector<TemporalResult>& results, const TemporalOptions& options);
 
 // Writes DIR/index.html with ours, the reference and an amplified difference
 // side by side (PNG files next to it).

@@ -2,9 +2,11 @@
 //
 // Channel names are EXR layer-style (docs/design.md): Z, N.X N.Y N.Z, Nv.X Nv.Y
 // Nv.Z, albedo.R albedo.G albedo.B, uv.U uv.V, id.object, id.material,
-// motion.X motion.Y motion.Z motion.W (toonkit/motion.h), A.
+// motion.X motion.Y motion.Z motion.W (toonkit/motion.h), NdotL, A.
+// NdotL is not rasterized: the pipeline works it out from N and Z and the
+// scene's lights (light_cosine_plane, toonkit/shading.h).
 // Plugins ask for channel *groups* ("Z", "N", "Nv", "albedo", "uv", "id",
-// "motion", "A");
+// "motion", "NdotL", "A");
 // a group stands for all of its channels. Ids are stored as floats holding
 // exact integers (exact up to 2^24).
 #pragma once
@@ -18,12 +20,14 @@
 
 namespace toonkit {
 
-// The channel groups the rasterizer can write, in output order.
+// The channel groups a G-buffer can hold, in output order.
 const std::vector<std::string>& channel_groups();
 // "N" -> {"N.X", "N.Y", "N.Z"}; throws toonkit::Error for an unknown group.
 const std::vector<std::string>& channels_of(const std::string& group);
 // True when `name` is a group name.
 bool is_channel_group(const std::string& name);
+// True for the groups the rasterizer writes: every one but NdotL.
+bool is_rasterized(const std::string& group);
 
 using ChannelSet = std::set<std::string>;  // of group names
 

@@ -25,14 +25,17 @@
 //
 // The welded edge adjacency of a mesh is built once and kept in a process-wide
 // cache keyed on a fingerprint of the mesh's positions and indices, so later
-// frames and the other kinds reuse it and an edited mesh is rebuilt. Calls may
-// run concurrently; the output is the same for any thread count.
+// frames and the other kinds reuse it and an edited mesh is rebuilt; a mesh a
+// rig deforms (skin, morph targets) is keyed on its rest positions and
+// indices, so a shot builds its topology once although its positions move.
+// Calls may run concurrently; the output is the same for any thread count.
 #pragma once
 
 #include "toonkit/gbuffer.h"
 #include "toonkit/lines.h"
 #include "toonkit/scene.h"
 
+#include <string>
 #include <vector>
 
 namespace toonkit {
@@ -50,6 +53,9 @@ struct ObjectLineStats {
     size_t edges = 0;          // welded edges of all instances
     size_t selected = 0;       // of the kind asked for
     size_t segments_visible = 0;  // visible runs before chaining
+    // Meshes whose welded topology came from the cache (an earlier frame, or
+    // another kind of this one) and those whose topology was built.
+    size_t topologies_reused = 0, topologies_built = 0;
 };
 
 // Polylines in working pixel coordinates of `gbuffer` (its Z is the depth
@@ -57,6 +63,11 @@ struct ObjectLineStats {
 std::vector<Polyline> object_lines(const Scene& scene, const Camera& camera, const GBuffer& gbuffer,
                                    ObjectEdgeKind kind, const ObjectLineOptions& options,
                                    ObjectLineStats* stats = nullptr);
+
+class PassReport;
+// A line plugin's counters for --stats: "<kind> edges" (selected), and
+// "<kind> topology reused" / "<kind> topology built" (meshes).
+void report_object_lines(PassReport& report, const std::string& kind, const ObjectLineStats& stats);
 
 // The topology cache, for tests and diagnostics.
 struct ObjectLineCacheStats {

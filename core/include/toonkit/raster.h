@@ -24,7 +24,10 @@ constexpr int kTileSize = 32;
 
 struct RasterOptions {
     int width = 640, height = 480;   // of the G-buffer (already multiplied by ssaa)
-    ChannelSet groups;               // channel groups to write; "A" and "Z" always come
+    // Channel groups to write; "A" and "Z" always come. A group that is not
+    // rasterized (is_rasterized: NdotL, which render() works out after the
+    // rasterizer) is left out.
+    ChannelSet groups;
     int threads = 0;                 // 0: TBB's default
     // Where the processor has AVX-512, some passes use it (the G-buffer is
     // the same bits either way); false keeps to the portable code, to check
@@ -60,7 +63,7 @@ GBuffer rasterize_gbuffer(const Scene& scene, const Camera& camera, const Raster
 // Supersampling resolve: filters an (N*W) x (N*H) G-buffer down to W x H.
 // A: mean coverage. Z: minimum over covered samples (the nearest surface in
 // the pixel; inf where none). N, Nv: mean of covered samples, renormalized.
-// albedo, uv: coverage-weighted mean. motion: the same, divided by N (it is
+// albedo, uv, NdotL: coverage-weighted mean. motion: the same, divided by N (it is
 // in pixels). id: the most frequent covered sample's id (ties: the smallest
 // id), 0 where nothing is covered.
 GBuffer resolve_gbuffer(const GBuffer& big, int factor);

@@ -10,6 +10,7 @@
 #pragma once
 
 #include "toonkit/camera.h"
+#include "toonkit/gbuffer.h"
 #include "toonkit/image.h"
 #include "toonkit/math.h"
 #include "toonkit/params.h"
@@ -127,6 +128,18 @@ struct SurfaceSample {
 SurfaceSample surface_at(const Camera& camera, int width, int height, int x, int y, float z);
 // The same through a CameraProjection made once for many pixels (a tile).
 SurfaceSample surface_at(const CameraProjection& projection, int x, int y, float z);
+
+// The unit direction from a surface point towards `light`; zero for a point
+// light when the sample has no valid position (it then lights nothing).
+inline Vec3 light_direction(const Light& light, const SurfaceSample& s) {
+    return light.type == Light::Type::Directional || s.valid ? light.to_light(s.position) : Vec3(0.0f);
+}
+
+// The NdotL channel group: per covered pixel of `gbuffer` (N, Z, A), the
+// largest clamped N.L over the scene's shading lights, which is the toon
+// ramp's index under white lights; 0 on the background. `projection` is the
+// render's camera at the G-buffer's size.
+Plane light_cosine_plane(const GBuffer& gbuffer, const Scene& scene, const CameraProjection& projection);
 
 // The specular colour of the material a G-buffer id.material value names
 // (material_id: index + 1); white for the background or an unknown id.

@@ -27,7 +27,9 @@ struct Stats {
     void add_counter(const std::string& name, int64_t value);
     int64_t counter(const std::string& name) const;  // 0 when absent
     double time(const std::string& stage) const;     // 0 when absent
-    std::string to_json() const;
+    // Indented by `indent` spaces a level; -1: on one line (a shot's frames,
+    // one object a line).
+    std::string to_json(int indent = 2) const;
     std::string format_table() const;    // --stats
     std::string format_graph() const;    // --explain
 };

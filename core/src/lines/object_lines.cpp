@@ -11,8 +11,10 @@
 // the same for any thread count; chaining is serial.
 #include "toonkit/object_lines.h"
 
+#include "toonkit/animation.h"
 #include "toonkit/error.h"
 #include "toonkit/fingerprint.h"
+#include "toonkit/plugin.h"
 #include "toonkit/image.h"
 #include "toonkit/camera.h"
 
@@ -65,6 +67,7 @@ constexpr uint8_t kFaceFront = 2;  // faces the camera
 // so the three kinds of a frame compute it once and share it.
 struct ViewGeometry {
     bool valid = false;
+    uint64_t content = 0;  // mesh_fingerprint of the mesh it was computed from
     DMat4 to_camera{1.0};
     bool perspective = true;
     bool has_normals = false;
@@ -72,7 +75,11 @@ struct ViewGeometry {
     MeshArray<uint8_t> face;  // kFaceValid | kFaceFront
     MeshArray<DVec3> normal;  // per triangle, when has_normals (set on valid faces only)
 
-    bool shows(const DMat4& m, bool persp) const { return valid && persp == perspective && m == to_camera; }
+    // A topology can outlive its mesh's positions (a deforming mesh keeps its
+    // topology, topology_key): the view is of this content, too.
+    bool shows(const DMat4& m, bool persp, uint64_t of) const {
+        return valid && persp == perspective && m == to_camera && of == content;
+    }
     size_t bytes() const {
         return (points.capacity() + normal.capacity()) * sizeof(DVec3) + face.capacity();
     }
@@ -83,11 +90,11 @@ struct ViewGeometry {
 // and gives it back, so concurrent calls never share one.
 class ViewPool {
 public:
-    std::unique_ptr<ViewGeometry> take(const DMat4& to_camera, bool perspective) {
+    std::unique_ptr<ViewGeometry> take(const DMat4& to_camera, bool perspective, uint64_t content) {
         std::lock_guard<std::mutex> lock(m_mutex);
         if (m_views.empty()) return std::make_unique<ViewGeometry>();
         auto it = std::find_if(m_views.begin(), m_views.end(),
-                               [&](const auto& v) { return v->shows(to_camera, perspective); });
+                               [&](const auto& v) { return v->shows(to_camera, perspective, content); });
         if (it == m_views.end()) it = m_views.end() - 1;  // the least recently used, to refill
         std::unique_ptr<ViewGeometry> view = std::move(*it);
         m_views.erase(it);
@@ -256,6 +263,25 @@ std::shared_ptr<const MeshTopology> build_topology(const Mesh& mesh) {
     return topology;
 }
 
+// What a mesh's topology is cached under: its content (positions and
+// indices); for a mesh a rig deforms, its rest positions and its indices
+// instead. Its positions change every frame while its connectivity does not,
+// and what welding by position joins at rest (the copies of a vertex at a UV
+// or normal seam, which an exporter gives the same skin weights and morph
+// displacements) stays joined in every pose: a shot builds its topology once.
+MeshKey topology_key(const Scene& scene, uint32_t mesh_index, uint64_t content) {
+    if (!scene.rig) return content;
+    for (const MeshDeformer& d : scene.rig->deformers) {
+        if (d.mesh != mesh_index) continue;
+        const Mesh& mesh = scene.meshes[mesh_index];
+        if (d.rest_positions.size() != mesh.positions.size()) return content;  // edited since: its own
+        uint64_t h = fingerprint_combine(0x7265737400000000ull, mesh.indices.size());  // "rest"
+        h = fingerprint_combine(h, fingerprint_bytes(d.rest_positions.data(), d.rest_positions.size() * sizeof(Vec3)));
+        return fingerprint_combine(h, fingerprint_bytes(mesh.indices.data(), mesh.indices.size() * sizeof(uint32_t)));
+    }
+    return content;
+}
+
 // Topologies of recently used meshes, least recently used dropped first once
 // they hold more than kBudget bytes. A miss builds outside the lock (two
 // threads missing the same mesh at once both build; one result is kept), so
@@ -267,15 +293,18 @@ public:
         return cache;
     }
 
-    std::shared_ptr<const MeshTopology> get(const Mesh& mesh) {
-        const MeshKey key = mesh_fingerprint(mesh);
+    // The topology of `mesh` under `key` (topology_key), and whether it was
+    // there already.
+    std::shared_ptr<const MeshTopology> get(const Mesh& mesh, MeshKey key, bool& reused) {
         {
             std::lock_guard<std::mutex> lock(m_mutex);
             if (auto found = find_locked(key)) {
                 ++m_stats.hits;
+                reused = true;
                 return found;
             }
         }
+        reused = false;
         std::shared_ptr<const MeshTopology> built = build_topology(mesh);
         std::lock_guard<std::mutex> lock(m_mutex);
         ++m_stats.builds;
@@ -529,8 +558,9 @@ bool face_normal(const Mesh& mesh, const MeshTopology& topology, const MeshArray
 // Fills `view` with the instance's points and faces seen through to_camera,
 // and the faces' unit normals when asked for (or later, by add_normals).
 void compute_view(const Mesh& mesh, const MeshTopology& topology, const DMat4& to_camera, bool perspective,
-                  bool normals, ViewGeometry& view) {
+                  uint64_t content, bool normals, ViewGeometry& view) {
     view.valid = false;
+    view.content = content;
     const size_t vertices = topology.first_position.size(), triangles = mesh.triangle_count();
     view.points.resize(vertices);
     tbb::parallel_for(tbb::blocked_range<size_t>(0, vertices), [&](const tbb::blocked_range<size_t>& r) {
@@ -583,7 +613,7 @@ void add_normals(const Mesh& mesh, const MeshTopology& topology, ViewGeometry& v
 }
 
 // One instance's selected, visible pieces (in edge order) into `pieces`.
-void instance_pieces(const Mesh& mesh, const Instance& instance, const MeshTopology& topology,
+void instance_pieces(const Mesh& mesh, uint64_t content, const Instance& instance, const MeshTopology& topology,
                      const CameraProjection& proj, const Plane& depth, ObjectEdgeKind kind,
                      const ObjectLineOptions& options, uint64_t node_base, std::vector<Piece>& pieces,
                      ObjectLineStats& counts) {
@@ -591,10 +621,10 @@ void instance_pieces(const Mesh& mesh, const Instance& instance, const MeshTopol
     const double cos_crease = std::cos(M_PI - double(options.crease_angle_deg) * M_PI / 180.0);
     const size_t triangles = mesh.triangle_count();
     const bool need_normals = kind == ObjectEdgeKind::Crease;
-    std::unique_ptr<ViewGeometry> view_holder = topology.views.take(to_camera, proj.perspective());
+    std::unique_ptr<ViewGeometry> view_holder = topology.views.take(to_camera, proj.perspective(), content);
     ViewGeometry& view = *view_holder;
-    if (!view.shows(to_camera, proj.perspective()))
-        compute_view(mesh, topology, to_camera, proj.perspective(), need_normals, view);
+    if (!view.shows(to_camera, proj.perspective(), content))
+        compute_view(mesh, topology, to_camera, proj.perspective(), content, need_normals, view);
     else if (need_normals && !view.has_normals)
         add_normals(mesh, topology, view);
     const MeshArray<DVec3>& points = view.points;
@@ -665,13 +695,24 @@ std::vector<Polyline> object_lines(const Scene& scene, const Camera& camera, con
     ObjectLineStats counts;
     uint64_t node_base = 0;
     // Each mesh's topology looked up once per call, however many instances use it.
-    std::map<uint32_t, std::shared_ptr<const MeshTopology>> topologies;
+    struct MeshEntry {
+        std::shared_ptr<const MeshTopology> topology;
+        uint64_t content = 0;
+    };
+    std::map<uint32_t, MeshEntry> topologies;
     for (const Instance& instance : scene.instances) {
         if (instance.mesh >= scene.meshes.size()) continue;
         const Mesh& mesh = scene.meshes[instance.mesh];
-        auto& topology = topologies[instance.mesh];
-        if (!topology) topology = TopologyCache::global().get(mesh);
-        instance_pieces(mesh, instance, *topology, proj, depth, kind, options, node_base, pieces,
+        MeshEntry& entry = topologies[instance.mesh];
+        if (!entry.topology) {
+            entry.content = mesh_fingerprint(mesh);
+            bool reused = false;
+            entry.topology =
+                TopologyCache::global().get(mesh, topology_key(scene, instance.mesh, entry.content), reused);
+            ++(reused ? counts.topologies_reused : counts.topologies_built);
+        }
+        const MeshTopology* topology = entry.topology.get();
+        instance_pieces(mesh, entry.content, instance, *topology, proj, depth, kind, options, node_base, pieces,
                         counts);
         node_base += topology->first_position.size();
     }
@@ -682,6 +723,12 @@ std::vector<Polyline> object_lines(const Scene& scene, const Camera& camera, con
     counts.segments_visible = pieces.size();
     if (stats) *stats = counts;
     return chain(pieces, to_string(kind));
+}
+
+void report_object_lines(PassReport& report, const std::string& kind, const ObjectLineStats& stats) {
+    report.count(kind + " edges", int64_t(stats.selected));
+    if (stats.topologies_reused) report.count(kind + " topology reused", int64_t(stats.topologies_reused));
+    if (stats.topologies_built) report.count(kind + " topology built", int64_t(stats.topologies_built));
 }
 
 ObjectLineCacheStats object_line_cache_stats() { return TopologyCache::global().stats(); }

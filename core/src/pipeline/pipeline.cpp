@@ -13,6 +13,7 @@
 #include "toonkit/plugin_host.h"
 #include "toonkit/raster.h"
 #include "toonkit/registry.h"
+#include "toonkit/shading.h"
 
 #include "composite/box_filter.h"
 #include "memory/pixel_pool.h"
@@ -269,8 +270,12 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
     ro.height = H;
     ro.groups = groups;
     ro.motion = options.motion;
+    // NdotL comes from N and Z after the rasterizer.
+    const bool light_cosines = groups.count("NdotL") != 0;
+    if (light_cosines) ro.groups.insert("N");
     RasterStats raster;
     GBuffer gbuffer = rasterize_gbuffer(scene, camera, ro, &raster);
+    if (light_cosines) gbuffer.planes()["NdotL"] = light_cosine_plane(gbuffer, scene, CameraProjection(camera, W, H));
     stats.add_time("raster", ms_since(t0));
     stats.add_counter("triangles", int64_t(raster.triangles_in));
     stats.add_counter("triangles_culled", int64_t(raster.triangles_culled));

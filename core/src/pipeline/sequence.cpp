@@ -5,6 +5,7 @@
 #include "toonkit/pipeline.h"
 
 #include <charconv>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 
@@ -93,9 +94,20 @@ const ScenePose& Shot::pose_of(int number) {
 }
 
 Frame Shot::render(int number, const Style& style, Registry& registry) {
+    using Clock = std::chrono::steady_clock;
+    const Clock::time_point t0 = Clock::now();
+    Clock::time_point pose_done = t0;
+    // The frame's stats start with the posing (skins, morphs, the normals
+    // of what they moved), the frames beside it included.
+    auto with_pose_time = [&](Frame frame) {
+        const double ms = std::chrono::duration<double, std::milli>(pose_done - t0).count();
+        frame.stats.stage_ms.insert(frame.stats.stage_ms.begin(), {"pose", ms});
+        return frame;
+    };
     if (!m_motion) {
         pose(number);
-        return toonkit::render(m_posed, style, m_options, registry);
+        pose_done = Clock::now();
+        return with_pose_time(toonkit::render(m_posed, style, m_options, registry));
     }
     // What a later frame of a forward run can still use: this frame's pose
     // and the next one's.
@@ -106,9 +118,10 @@ Frame Shot::render(int number, const Style& style, Registry& registry) {
     motion.next = pose_of(number + 1);
     pose_of(number);  // kept for the next frame's motion.previous
     pose(number);
+    pose_done = Clock::now();
     RenderOptions options = m_options;
     options.motion = &motion;
-    return toonkit::render(m_posed, style, options, registry);
+    return with_pose_time(toonkit::render(m_posed, style, options, registry));
 }
 
 }  // namespace toonkit

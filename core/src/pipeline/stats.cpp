@@ -32,7 +32,7 @@ double Stats::time(const std::string& stage) const {
     return 0.0;
 }
 
-std::string Stats::to_json() const {
+std::string Stats::to_json(int indent) const {
     nlohmann::ordered_json j;
     j["stage_ms"] = nlohmann::ordered_json::object();
     for (const auto& s : stage_ms) j["stage_ms"][s.first] = s.second;
@@ -44,7 +44,7 @@ std::string Stats::to_json() const {
     for (const auto& n : graph)
         j["graph"].push_back({{"name", n.name}, {"reads", n.reads}, {"writes", n.writes}, {"ran", n.ran},
                               {"skipped_because", n.skipped_because}});
-    return j.dump(2);
+    return j.dump(indent);
 }
 
 std::string Stats::format_table() const {

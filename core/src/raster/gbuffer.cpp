@@ -27,6 +27,7 @@ const GroupTable& group_table() {
             {"uv", {"uv.U", "uv.V"}},
             {"id", {"id.object", "id.material"}},
             {"motion", {"motion.X", "motion.Y", "motion.Z", "motion.W"}},
+            {"NdotL", {"NdotL"}},
             {"A", {"A"}},
         };
         for (const auto& [group, channels] : rows) {
@@ -54,6 +55,8 @@ const std::vector<std::string>& channels_of(const std::string& group) {
 }
 
 bool is_channel_group(const std::string& name) { return group_table().channels.count(name) != 0; }
+
+bool is_rasterized(const std::string& group) { return group != "NdotL"; }
 
 void GBuffer::add_group(const std::string& group) {
     for (const std::string& channel : channels_of(group)) {

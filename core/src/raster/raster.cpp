@@ -144,11 +144,12 @@ void Rasterizer::prepare_motion() {
 }
 
 GBuffer Rasterizer::run(RasterStats* stats) {
+    for (const std::string& group : m_options.groups) channels_of(group);  // unknown names throw
     GBuffer gbuffer(m_options.width, m_options.height);
     for (const std::string& group : channel_groups()) {
-        if (group == "A" || group == "Z" || m_options.groups.count(group)) gbuffer.add_group_for_overwrite(group);
+        if (group == "A" || group == "Z" || (m_options.groups.count(group) && is_rasterized(group)))
+            gbuffer.add_group_for_overwrite(group);
     }
-    for (const std::string& group : m_options.groups) channels_of(group);  // unknown names throw
     m_out = outputs_of(gbuffer);
     using Clock = std::chrono::steady_clock;
     const Clock::time_point t0 = Clock::now();

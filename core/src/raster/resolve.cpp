@@ -26,7 +26,7 @@ Rule rule_of(const std::string& channel) {
     if (channel == "A") return Rule::Coverage;
     if (channel == "Z") return Rule::Depth;
     if (channel.rfind("id.", 0) == 0) return Rule::Id;
-    if (channel.rfind("albedo.", 0) == 0 || channel.rfind("uv.", 0) == 0) return Rule::Weighted;
+    if (channel.rfind("albedo.", 0) == 0 || channel.rfind("uv.", 0) == 0 || channel == "NdotL") return Rule::Weighted;
     if (channel.rfind("motion.", 0) == 0) return Rule::Motion;
     return Rule::Mean;  // anything else a caller added: a plain box filter
 }

@@ -4,6 +4,9 @@
 
 #include "toonkit/error.h"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <cmath>
 
@@ -93,6 +96,26 @@ std::vector<Light> shading_lights(const Scene& scene) {
 
 bool has_point_light(const std::vector<Light>& lights) {
     return std::any_of(lights.begin(), lights.end(), [](const Light& l) { return l.type == Light::Type::Point; });
+}
+
+Plane light_cosine_plane(const GBuffer& gbuffer, const Scene& scene, const CameraProjection& projection) {
+    const std::vector<Light> lights = shading_lights(scene);
+    const Plane& a = gbuffer.plane("A");
+    const Plane &nx = gbuffer.plane("N.X"), &ny = gbuffer.plane("N.Y"), &nz = gbuffer.plane("N.Z");
+    const Plane& z = gbuffer.plane("Z");
+    Plane out(gbuffer.width(), gbuffer.height(), 0.0f);
+    tbb::parallel_for(tbb::blocked_range<int>(0, gbuffer.height()), [&](const tbb::blocked_range<int>& rows) {
+        for (int y = rows.begin(); y != rows.end(); ++y)
+            for (int x = 0; x < gbuffer.width(); ++x) {
+                if (!(a.at(x, y) > 0.0f)) continue;
+                const Vec3 n = sanitize_normal(Vec3(nx.at(x, y), ny.at(x, y), nz.at(x, y)));
+                const SurfaceSample s = surface_at(projection, x, y, z.at(x, y));
+                float largest = 0.0f;
+                for (const Light& light : lights) largest = std::max(largest, clamped_cosine(n, light_direction(light, s)));
+                out.at(x, y) = largest;
+            }
+    });
+    return out;
 }
 
 SurfaceSample surface_at(const CameraProjection& projection, int x, int y, float z) {

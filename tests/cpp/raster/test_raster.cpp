@@ -511,7 +511,7 @@ TEST(Raster, test11_output_is_identical_for_any_thread_count) {
     const GBuffer two = rasterize_gbuffer(scene, cam, o);
     o.threads = 0;
     const GBuffer dflt = rasterize_gbuffer(scene, cam, o);
-    ASSERT_EQ(one.planes().size(), 15u);
+    ASSERT_EQ(one.planes().size(), 19u);  // every rasterized channel (NdotL is not)
     for (const auto& [name, plane] : one.planes()) {
         ASSERT_EQ(0, std::memcmp(plane.data(), two.plane(name).data(), plane.size() * sizeof(float))) << name;
         ASSERT_EQ(0, std::memcmp(plane.data(), dflt.plane(name).data(), plane.size() * sizeof(float))) << name;
@@ -596,7 +596,7 @@ TEST(Raster, test12_avx512_passes_give_the_portable_bits) {
         EXPECT_EQ(wide.tile_has_geometry, portable.tile_has_geometry);
         EXPECT_EQ(wide.tile_z_min, portable.tile_z_min);
         EXPECT_EQ(wide.tile_z_max, portable.tile_z_max);
-        ASSERT_EQ(a.planes().size(), 15u);
+        ASSERT_EQ(a.planes().size(), 19u);
         for (const auto& [name, plane] : a.planes())
             ASSERT_EQ(0, std::memcmp(plane.data(), b.plane(name).data(), plane.size() * sizeof(float))) << name;
     }

@@ -81,7 +81,10 @@ TEST(Resolve, test01_two_by_two_blocks_follow_the_rules) {
 }
 
 TEST(GBufferChannels, test01_groups_and_backgrounds) {
-    EXPECT_EQ(channel_groups(), (std::vector<std::string>{"Z", "N", "Nv", "albedo", "uv", "id", "A"}));
+    EXPECT_EQ(channel_groups(),
+              (std::vector<std::string>{"Z", "N", "Nv", "albedo", "uv", "id", "motion", "NdotL", "A"}));
+    EXPECT_TRUE(is_rasterized("motion"));
+    EXPECT_FALSE(is_rasterized("NdotL"));
     EXPECT_EQ(channels_of("Nv"), (std::vector<std::string>{"Nv.X", "Nv.Y", "Nv.Z"}));
     EXPECT_EQ(channels_of("id"), (std::vector<std::string>{"id.object", "id.material"}));
     EXPECT_TRUE(is_channel_group("uv"));
