@@ -14,6 +14,7 @@
 #include "plugins/shaders/flat.cpp"
 #include "plugins/shaders/normal_map.cpp"
 #include "plugins/shaders/phong.cpp"
+#include "plugins/shaders/occlusion.cpp"
 #include "plugins/shaders/toon.cpp"
 
 #include "bench_util.h"
@@ -119,7 +120,7 @@ int main(int argc, char** argv) try {
             std::vector<double> building_ms;
             if (keeps_occluders)
                 building_ms = time_runs(runs, 1, [&] {
-                    OcclusionCache::global().clear();
+                    occlusion::OcclusionCache::global().clear();
                     shader->prepare(ctx);
                 });
             const auto prepare_ms = time_runs(runs, 1, [&] { shader->prepare(ctx); });

@@ -1,5 +1,6 @@
 # One line per shader plugin.
 toonkit_add_plugin(toon toon.cpp)
+target_sources(toonkit_plugin_toon PRIVATE occlusion.cpp)  # its shadow rays
 toonkit_add_plugin(flat flat.cpp)
 toonkit_add_plugin(phong phong.cpp)
 toonkit_add_plugin(depth_map depth_map.cpp)

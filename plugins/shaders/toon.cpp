@@ -14,7 +14,7 @@
 // | specular           | bool   | false                                 | the paper's highlight; an object {"power": .., "threshold": ..} turns it on and sets the two below |
 // | specular.power     | float  | 40                                    | exponent of N.E, in [0, 1e6] |
 // | specular.threshold | float  | 0.9                                   | (N.E)^power above this shows the highlight, in [0, 1]; 1 can never be exceeded (reported as a skip) |
-// | shadows            | bool   | false                                 | cast shadows as a band of their own: a pixel another surface hides from a light takes the ramp's lowest step for that light (Embree ray queries; their structure is kept for the next frame of the same geometry, see OcclusionCache); an object {"bias": ..} turns them on |
+// | shadows            | bool   | false                                 | cast shadows as a band of their own: a pixel another surface hides from a light takes the ramp's lowest step for that light (Embree ray queries; their structure is kept for the next frame, and in a shot only what moved is refitted or rebuilt: occlusion.h); an object {"bias": ..} turns them on |
 // | shadows.bias       | float  | 1e-4                                  | shadow-ray start offset along the normal, as a fraction of the scene's bounding-box diagonal, in [0, 0.1] |
 //
 // Several lights (Scene::lights, or Scene::default_light() when the scene has
@@ -40,177 +40,23 @@
 // (raster.h), since reads() sees only the parameters, not the scene.
 #include "toonkit/camera.h"  // CameraProjection
 #include "toonkit/error.h"
-#include "toonkit/fingerprint.h"
 #include "toonkit/image_io.h"
 #include "toonkit/plugin.h"
 #include "toonkit/shading.h"
 
-#include <embree3/rtcore.h>
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
+#include "occlusion.h"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <memory>
-#include <mutex>
-#include <optional>
 #include <vector>
 
 namespace {
 
 using namespace toonkit;
-
-// The scene's triangles in world space, for shadow rays. Every triangle
-// occludes, whichever way it faces. Built once, then only queried
-// (rtcOccluded1 on a committed scene is safe from any number of threads).
-class OcclusionScene {
-public:
-    explicit OcclusionScene(const Scene& scene) {
-        m_device = rtcNewDevice(nullptr);
-        if (!m_device) throw Error("toon: shadows: Embree device could not be created");
-        m_scene = rtcNewScene(m_device);
-        for (const Instance& instance : scene.instances) {
-            if (instance.mesh >= scene.meshes.size()) continue;
-            const Mesh& mesh = scene.meshes[instance.mesh];
-            if (mesh.triangle_count() == 0) continue;
-            RTCGeometry geometry = rtcNewGeometry(m_device, RTC_GEOMETRY_TYPE_TRIANGLE);
-            auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(
-                geometry, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), mesh.positions.size()));
-            auto* indices = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
-                geometry, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), mesh.triangle_count()));
-            const uint32_t last = uint32_t(mesh.positions.size());
-            // In parallel: the copies are mostly first touches of Embree's
-            // fresh buffers, which fault in faster from several threads.
-            tbb::parallel_for(tbb::blocked_range<size_t>(0, mesh.positions.size(), 1 << 14),
-                              [&](const tbb::blocked_range<size_t>& r) {
-                                  for (size_t i = r.begin(); i != r.end(); ++i) {
-                                      const Vec3 p = Vec3(instance.object_to_world * Vec4(mesh.positions[i], 1.0f));
-                                      vertices[3 * i + 0] = p.x;
-                                      vertices[3 * i + 1] = p.y;
-                                      vertices[3 * i + 2] = p.z;
-                                  }
-                              });
-            tbb::parallel_for(tbb::blocked_range<size_t>(0, mesh.indices.size(), 1 << 15),
-                              [&](const tbb::blocked_range<size_t>& r) {
-                                  for (size_t i = r.begin(); i != r.end(); ++i)
-                                      // An index out of range (a mesh not through finalize_mesh)
-                                      // collapses its triangle onto vertex 0 rather than reading
-                                      // past the buffer; Embree skips degenerate triangles.
-                                      indices[i] = mesh.indices[i] < last ? mesh.indices[i] : 0u;
-                              });
-            rtcCommitGeometry(geometry);
-            rtcAttachGeometry(m_scene, geometry);
-            rtcReleaseGeometry(geometry);
-        }
-        rtcCommitScene(m_scene);
-        if (rtcGetDeviceError(m_device) != RTC_ERROR_NONE) {
-            release();
-            throw Error("toon: shadows: Embree could not build the scene's ray-query structure");
-        }
-        Vec3 lo, hi;
-        scene.bounds(lo, hi);
-        m_diagonal = glm::length(hi - lo);
-    }
-    OcclusionScene(const OcclusionScene&) = delete;
-    OcclusionScene& operator=(const OcclusionScene&) = delete;
-    ~OcclusionScene() { release(); }
-
-    // True when something lies on the segment from `origin` along unit `dir`
-    // between t = 0 and t = t_far.
-    bool occluded(const Vec3& origin, const Vec3& dir, float t_far) const {
-        RTCIntersectContext context;
-        rtcInitIntersectContext(&context);
-        RTCRay ray{};
-        ray.org_x = origin.x;
-        ray.org_y = origin.y;
-        ray.org_z = origin.z;
-        ray.dir_x = dir.x;
-        ray.dir_y = dir.y;
-        ray.dir_z = dir.z;
-        ray.tnear = 0.0f;
-        ray.tfar = t_far;
-        ray.mask = 0xFFFFFFFFu;
-        rtcOccluded1(m_scene, &context, &ray);
-        return ray.tfar < 0.0f;  // Embree sets it to -inf on a hit
-    }
-
-    // Of the scene's bounding box (inf or NaN when it has no triangles).
-    float diagonal() const { return m_diagonal; }
-
-private:
-    void release() {
-        if (m_scene) rtcReleaseScene(m_scene);
-        if (m_device) rtcReleaseDevice(m_device);
-        m_scene = nullptr;
-        m_device = nullptr;
-    }
-    RTCDevice m_device = nullptr;
-    RTCScene m_scene = nullptr;
-    float m_diagonal = 0.0f;
-};
-
-// What a scene's occluders are made of: every instance's mesh content and
-// transform, in order.
-uint64_t occluder_fingerprint(const Scene& scene) {
-    std::vector<std::optional<uint64_t>> mesh_fingerprints(scene.meshes.size());
-    uint64_t h = fingerprint_combine(0, scene.instances.size());
-    for (const Instance& instance : scene.instances) {
-        if (instance.mesh >= scene.meshes.size()) continue;
-        std::optional<uint64_t>& mesh = mesh_fingerprints[instance.mesh];
-        if (!mesh) mesh = mesh_fingerprint(scene.meshes[instance.mesh]);
-        h = fingerprint_combine(h, *mesh);
-        h = fingerprint_combine(h, fingerprint_bytes(&instance.object_to_world, sizeof(instance.object_to_world)));
-    }
-    return h;
-}
-
-// The occluders of the scene last shaded with shadows (with its bounding
-// box's diagonal, for the bias), kept for the frames after it: building them
-// costs several times a frame's shadow rays on a large mesh, so a turntable
-// or a moving light would otherwise spend most of every frame rebuilding the
-// same structure (docs/performance.md, "Plugin SDK"). Keyed on
-// occluder_fingerprint, so an edited mesh or a moved instance is built
-// afresh. One scene is kept: its BVH and world-space copy of the triangles
-// cost memory of the order of the mesh's own.
-// A miss builds outside the lock, so no render waits on another's build.
-class OcclusionCache {
-public:
-    // Never destroyed: Embree's threads must not be torn down during exit,
-    // after the libraries they use may be gone.
-    static OcclusionCache& global() {
-        static OcclusionCache* const cache = new OcclusionCache;
-        return *cache;
-    }
-
-    std::shared_ptr<const OcclusionScene> get(const Scene& scene, bool& reused) {
-        const uint64_t key = occluder_fingerprint(scene);
-        {
-            std::lock_guard<std::mutex> lock(m_mutex);
-            if (m_scene && m_key == key) {
-                reused = true;
-                return m_scene;
-            }
-        }
-        reused = false;
-        auto built = std::make_shared<const OcclusionScene>(scene);
-        std::lock_guard<std::mutex> lock(m_mutex);
-        m_key = key;
-        m_scene = built;
-        return built;
-    }
-
-    // Drops the kept scene (bench_shaders times the build with it).
-    void clear() {
-        std::lock_guard<std::mutex> lock(m_mutex);
-        m_scene.reset();
-    }
-
-private:
-    std::mutex m_mutex;
-    uint64_t m_key = 0;
-    std::shared_ptr<const OcclusionScene> m_scene;
-};
+using occlusion::OcclusionCache;
+using occlusion::OcclusionScene;
 
 class ToonShader final : public Shader {
 public:
@@ -278,9 +124,18 @@ public:
         if (m_specular_active && !ctx.frame.has("id.material"))
             throw Error("toon: the G-buffer has no id channels, needed for the materials' specular colours");
         if (m_shadows) {
-            bool reused = false;
-            m_occluders = OcclusionCache::global().get(ctx.scene, reused);
-            ctx.report->count(reused ? "toon.shadow_occluders_reused" : "toon.shadow_occluders_built", 1);
+            OcclusionCache::Outcome outcome;
+            occlusion::PartCounts parts;
+            m_occluders = OcclusionCache::global().get(ctx.scene, outcome, parts);
+            ctx.report->count(outcome == OcclusionCache::Outcome::Reused    ? "toon.shadow_occluders_reused"
+                              : outcome == OcclusionCache::Outcome::Updated ? "toon.shadow_occluders_updated"
+                                                                            : "toon.shadow_occluders_built",
+                              1);
+            if (outcome == OcclusionCache::Outcome::Updated) {
+                ctx.report->count("toon.shadow_parts_kept", int64_t(parts.kept));
+                ctx.report->count("toon.shadow_parts_refit", int64_t(parts.refit));
+                ctx.report->count("toon.shadow_parts_rebuilt", int64_t(parts.rebuilt));
+            }
             const float diagonal = m_occluders->diagonal();
             m_bias = std::isfinite(diagonal) ? m_shadow_bias * diagonal : 0.0f;
         }

@@ -2,9 +2,11 @@
 // paper's ramp, the all-or-nothing highlight, several lights, cast shadows,
 // its parameter table, on G-buffers made by hand.
 #define TOONKIT_PLUGIN_STATIC
+#include "plugins/shaders/occlusion.cpp"  // toon.cpp's shadow rays
 #include "plugins/shaders/toon.cpp"
 
 #include "tests/cpp/support/shader_frame.h"
+#include "toonkit/animation.h"
 #include "toonkit/image_io.h"
 #include "toonkit/loaders.h"
 
@@ -14,6 +16,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <limits>
+#include <map>
 
 using namespace toonkit;
 using namespace toonkit::shader_test;
@@ -487,4 +490,65 @@ TEST(Toon, test19_ramp_texture_one_texel_and_non_power_of_two) {
 
 TEST(Toon, test20_missing_ramp_texture_is_an_error) {
     EXPECT_THROW(make_toon(R"({"ramp_texture": "/nonexistent/ramp.png"})"), Error);
+}
+
+namespace {
+
+// One shadowed frame of `s` and the shader's shadow counters.
+ImageRGBA shade_counted(SphereOverPlane& s, std::map<std::string, int64_t>& counters) {
+    s.f.report = std::make_unique<PassReport>();
+    auto toon = make_toon(R"({"shadows": true})");
+    ImageRGBA out = shade_frame(*toon, s.f);
+    counters.clear();
+    for (const auto& [name, value] : s.f.report->counters()) counters[name] = value;
+    return out;
+}
+
+}  // namespace
+
+// In a shot (a scene a rig animates) the occluders are two-level: the next
+// frame keeps the parts that did not move, refits those whose vertices moved
+// over the same triangles and rebuilds the others, and shadows as a
+// structure built afresh does.
+TEST(Toon, test21_a_shots_occluders_are_refitted_for_what_moved) {
+    SphereOverPlane s;
+    auto rig = std::make_shared<SceneRig>();
+    rig->animations.push_back(Animation{"orbit", {}, 0.0, 1.0});
+    s.f.scene.rig = rig;
+    occlusion::OcclusionCache::global().clear();
+    std::map<std::string, int64_t> c;
+    shade_counted(s, c);
+    EXPECT_EQ(c["toon.shadow_occluders_built"], 1);
+
+    // The sphere moves a little: the plane's part is kept, the sphere's refitted.
+    s.f.scene.instances[1].object_to_world = glm::translate(Mat4(1.0f), Vec3(0.1f, 0, SphereOverPlane::kHeight));
+    const ImageRGBA refitted = shade_counted(s, c);
+    EXPECT_EQ(c["toon.shadow_occluders_updated"], 1);
+    EXPECT_EQ(c["toon.shadow_parts_kept"], 1);
+    EXPECT_EQ(c["toon.shadow_parts_refit"], 1);
+    EXPECT_EQ(c["toon.shadow_parts_rebuilt"], 0);
+    occlusion::OcclusionCache::global().clear();
+    EXPECT_TRUE(same_pixels(refitted, shade_counted(s, c)));
+    EXPECT_EQ(c["toon.shadow_occluders_built"], 1);
+
+    // The sphere's vertices shrunk in place (a deformation): refitted again.
+    for (Vec3& p : s.f.scene.meshes[1].positions) p *= 0.5f;
+    const ImageRGBA shrunk = shade_counted(s, c);
+    EXPECT_EQ(c["toon.shadow_parts_refit"], 1);
+    occlusion::OcclusionCache::global().clear();
+    EXPECT_TRUE(same_pixels(shrunk, shade_counted(s, c)));
+
+    // Other triangles (half of them dropped): that part is rebuilt.
+    shade_counted(s, c);
+    Mesh& sphere = s.f.scene.meshes[1];
+    sphere.indices.resize(sphere.indices.size() / 2);
+    const ImageRGBA halved = shade_counted(s, c);
+    EXPECT_EQ(c["toon.shadow_parts_rebuilt"], 1);
+    EXPECT_EQ(c["toon.shadow_parts_kept"], 1);
+    occlusion::OcclusionCache::global().clear();
+    EXPECT_TRUE(same_pixels(halved, shade_counted(s, c)));
+
+    // The same frame again: reused whole.
+    shade_counted(s, c);
+    EXPECT_EQ(c["toon.shadow_occluders_reused"], 1);
 }
