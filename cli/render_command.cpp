@@ -136,6 +136,17 @@ void encode_video(const std::string& video, const std::vector<std::string>& fram
     std::filesystem::rename(partial, target);
 }
 
+// The folders the outputs go to, made as Blender makes a shot's; called
+// once the options are checked, so that a refused command leaves nothing.
+void make_output_folders(const RenderArgs& args) {
+    for (const auto& out : {args.output, args.aovs, args.svg, args.video}) {
+        const std::filesystem::path folder = std::filesystem::path(out).parent_path();
+        std::error_code failed;
+        if (!out.empty() && !folder.empty()) std::filesystem::create_directories(folder, failed);
+        if (failed) throw Error(located(out, "", "cannot make its folder " + folder.string() + ": " + failed.message()));
+    }
+}
+
 // A shot: every frame of the range posed, rendered and written; a frame's
 // files are written while the next one renders.
 int run_shot(const RenderArgs& args, const Scene& scene, const Style& style, const RenderOptions& options,
@@ -157,6 +168,7 @@ int run_shot(const RenderArgs& args, const Scene& scene, const Style& style, con
     // A shot's AOVs have its motion too (a still's have none to give).
     if (options.aovs) shot_options.extra_groups.insert("motion");
     Shot shot(scene, animations, args.fps, shot_options);
+    make_output_folders(args);
     std::future<void> writing;
     std::vector<double> render_ms, write_ms;
     std::vector<std::string> images;
@@ -212,13 +224,6 @@ int run_render(const RenderArgs& args) {
         !problem.empty())
         throw Error(problem);
     if (!args.video.empty() && args.frames.empty()) throw Error("--video: needs --frames (a shot to encode)");
-    // The folders the outputs go to are made, as Blender makes a shot's.
-    for (const auto& out : {args.output, args.aovs, args.svg, args.video}) {
-        const std::filesystem::path folder = std::filesystem::path(out).parent_path();
-        std::error_code failed;
-        if (!out.empty() && !folder.empty()) std::filesystem::create_directories(folder, failed);
-        if (failed) throw Error(located(out, "", "cannot make its folder " + folder.string() + ": " + failed.message()));
-    }
 
     // --threads bounds every stage of the command, the load and the write
     // included, not only render()'s.
@@ -246,6 +251,7 @@ int run_render(const RenderArgs& args) {
 
     Frame frame = render(scene, style, options, registry);
     frame.stats.stage_ms.insert(frame.stats.stage_ms.begin(), {"load", load_ms});
+    make_output_folders(args);
     t0 = Clock::now();
     write_frame(frame, {args.output, args.aovs, args.svg}, write_options, args, style);
     frame.stats.add_time("write", ms_since(t0));

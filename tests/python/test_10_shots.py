@@ -71,6 +71,9 @@ def test03_bad_shot_options_are_one_line_and_write_nothing(cli, tmp_path, monkey
     monkeypatch.chdir(tmp_path)  # (the relative outputs would land here)
     assert cli_error(cli("render", ORBIT, *args)) == message
     assert list(tmp_path.iterdir()) == []
+    # Nor the folder a shot's files would go to, which a good command makes.
+    assert cli_error(cli("render", ORBIT, *[a.replace("f_#", "out/f_#") for a in args])) == message
+    assert list(tmp_path.iterdir()) == []
 
 
 def test04_an_unknown_animation_lists_the_ones_there_are(cli, tmp_path):
@@ -153,3 +156,124 @@ def test08_video_through_ffmpeg_or_a_clear_message(cli, tmp_path):
     stream = json.loads(probe.stdout)["streams"][0]
     assert int(stream["nb_read_frames"]) == 4 and int(stream["width"]) == 64
     assert not list(tmp_path.glob("*.partial.*")) and not list(tmp_path.glob("*.frames"))
+
+
+MOTION_FRAMES = [("bending_tube", 1), ("bending_tube", 13), ("bending_tube", 24), ("camera_orbit", 1),
+                 ("camera_orbit", 13), ("camera_orbit", 24), ("moving_light", 13)]
+
+
+@pytest.mark.parametrize("fixture, frame", MOTION_FRAMES)
+def test09_the_motion_aov_is_blenders_vector_pass(cli, tmp_path, fixture, frame):
+    """Camera, skinned and morphed motion against Cycles' Vector pass of the same
+    frame (reference/animation/README.md: its convention, measured). Bound: a
+    hundredth of a pixel at the 99th percentile and on average. Both are the
+    projections of the same points through the same cameras a frame apart;
+    what is left is float rounding (about 1e-4 px) and the few pixels whose
+    centre sees another surface in one renderer than in the other (interior
+    occlusion edges), far under 1% of the pixels."""
+    scene = FIXTURES / fixture / "scene.gltf"
+    result = cli("render", scene, "--frame", frame, "--width", 320, "--height", 240,
+                 "-o", tmp_path / "f.png", "--aovs", tmp_path / "aovs.exr")
+    assert result.returncode == 0, result.stderr
+    result = cli("compare", tmp_path / "aovs.exr", FIXTURES / fixture / "frames" / f"vector_{frame:04d}.exr",
+                 "--mode", "motion", "--json")
+    assert result.returncode == 0, result.stderr
+    m = json.loads(result.stdout)["metrics"]
+    assert m["endpoint_error_p99_px"] <= 0.01, m
+    assert m["endpoint_error_mean_px"] <= 0.01, m
+    assert m["pixels"] > 5000, m
+    if fixture == "moving_light":  # only the lights move: no motion at all
+        assert m["reference_motion_mean_px"] == 0.0 and m["endpoint_error_max_px"] == 0.0, m
+
+
+def lines_alone(scene, style_dict, frames, size, aovs=False):
+    """Each frame's line coverage (white lines minus black lines: the composite is
+    linear, tests/render/run_render_tests.py) and, with `aovs`, its Frame."""
+    black = dict(style_dict, lines=dict(style_dict["lines"], color=[0, 0, 0]))
+    white = dict(style_dict, lines=dict(style_dict["lines"], color=[1, 1, 1]))
+    shots = [toonkit.render_sequence(scene, toonkit.Style(s), frames, width=size[0], height=size[1], aovs=aovs)
+             for s in (black, white)]
+    for on_black, on_white in zip(*shots):
+        yield np.clip(on_white.image[..., 0] - on_black.image[..., 0], 0, 1), on_black
+
+
+def write_line_art(path, coverage):
+    art = np.ones(coverage.shape + (4,), np.float32)
+    art[..., :3] = (1.0 - coverage)[..., None]
+    out = oiio.ImageOutput.create(str(path))
+    assert out.open(str(path), oiio.ImageSpec(coverage.shape[1], coverage.shape[0], 4, oiio.FLOAT))
+    out.write_image(art)
+    out.close()
+
+
+@pytest.mark.parametrize("fixture, frames", [("camera_orbit", [1, 17, 33]), ("moving_light", [1, 9, 17])])
+def test10_the_orbit_and_the_moving_light_match_blenders_frames(cli, tmp_path, fixture, frames):
+    """Fill against Cycles' at the still frames' bounds (coverage IoU >= 0.995,
+    band disagreement <= 0.005: tests/render/*_fill), and the object-space lines
+    against Freestyle's at theirs (F1 >= 0.9 at 1.5 px: tests/render/*_lines_object)."""
+    scene_path = FIXTURES / fixture / "scene.gltf"
+    style = fill_style(fixture, tmp_path)
+    for n in frames:
+        assert cli("render", scene_path, "--style", style, "--frame", n, "--width", 320, "--height", 240,
+                   "-o", tmp_path / f"fill_{n:04d}.png").returncode == 0
+        result = cli("compare", tmp_path / f"fill_{n:04d}.png", FIXTURES / fixture / "frames" / f"fill_{n:04d}.png",
+                     "--mode", "fill", "--json")
+        m = json.loads(result.stdout)["metrics"]
+        assert m["coverage_iou"] >= 0.995 and m["band_disagreement"] <= 0.005, (n, m)
+    scene = toonkit.Scene.load(str(scene_path))
+    style_dict = json.loads((FIXTURES / fixture / "style.json").read_text())
+    for n, (coverage, _) in zip(frames, lines_alone(scene, style_dict, frames, (320, 240))):
+        write_line_art(tmp_path / f"lines_{n:04d}.exr", coverage)
+        m = toonkit.compare(str(tmp_path / f"lines_{n:04d}.exr"),
+                            str(FIXTURES / fixture / "frames" / f"lines_{n:04d}.png"), mode="lines", tolerance=1.5)
+        assert m["f1"] >= 0.9, (n, m)
+
+
+def test11_line_flicker_of_a_short_shot_beside_freestyles(cli, tmp_path):
+    """`compare --mode temporal` on eight frames: the moving light moves no line
+    (Freestyle's frames are all one picture, and so are toonkit's); on the
+    orbit both sequences are measured with toonkit's motion vectors, pair by
+    pair, and a sequence against itself flickers as much as itself."""
+    for fixture, frames in (("moving_light", "1-8"), ("camera_orbit", "1-8")):
+        scene = toonkit.Scene.load(str(FIXTURES / fixture / "scene.gltf"))
+        style_dict = json.loads((FIXTURES / fixture / "style.json").read_text())
+        numbers = toonkit.frame_numbers(frames)
+        for n, (coverage, frame) in zip(numbers, lines_alone(scene, style_dict, numbers, (320, 240), aovs=True)):
+            write_line_art(tmp_path / f"{fixture}_lines_{n:04d}.exr", coverage)
+            frame.write_aovs(str(tmp_path / f"{fixture}_aov_{n:04d}.exr"))
+        result = cli("compare", "--mode", "temporal", tmp_path / f"{fixture}_lines_####.exr",
+                     FIXTURES / fixture / "frames" / "lines_####.png", "--aovs", tmp_path / f"{fixture}_aov_####.exr",
+                     "--frames", frames, "--json", "--report", tmp_path / f"{fixture}_report")
+        assert result.returncode == 0, result.stderr
+        j = json.loads(result.stdout)
+        assert len(j["ours"]["pairs"]) == len(j["reference"]["pairs"]) == 7
+        assert (tmp_path / f"{fixture}_report" / "index.html").exists()
+        ours, freestyle = j["ours"]["summary"], j["reference"]["summary"]
+        if fixture == "moving_light":
+            assert ours["line_flicker"] == 0.0 and freestyle["line_flicker"] == 0.0, (ours, freestyle)
+        else:
+            assert ours["line_pixels_tracked"] > 1000 and freestyle["line_pixels_tracked"] > 1000
+            assert 0.0 < freestyle["line_flicker"] < 1.0
+    same = cli("compare", "--mode", "temporal", tmp_path / "camera_orbit_lines_####.exr",
+               tmp_path / "camera_orbit_lines_####.exr", "--aovs", tmp_path / "camera_orbit_aov_####.exr",
+               "--frames", "1-8", "--json")
+    j = json.loads(same.stdout)
+    assert j["ours"]["summary"] == j["reference"]["summary"]
+    assert cli_error(cli("compare", "--mode", "temporal", tmp_path / "x_####.png", "--frames", "1-2")) == \
+        "--mode temporal: needs --aovs, the frames' AOVs with motion vectors"
+
+
+def test12_render_sequence_gives_the_motion_group_and_a_still_does_not(tmp_path):
+    scene = toonkit.Scene.load(str(TUBE))
+    frame = next(toonkit.render_sequence(scene, None, [13], width=80, height=60, aovs=True))
+    assert {"motion.X", "motion.Y", "motion.Z", "motion.W", "NdotL"} <= set(frame.channels)
+    assert np.abs(frame.aov("motion.Z")).max() > 0.1
+    still = toonkit.render(scene.at_frame(13), None, width=80, height=60, aovs=True)
+    assert "motion.X" not in still.channels and "NdotL" in still.channels
+
+def test13_a_shot_makes_the_folder_its_files_go_to(cli, tmp_path):
+    result = cli("render", ORBIT, "--frames", "1-2", "--width", 32, "--height", 24,
+                 "-o", tmp_path / "new" / "deeper" / "f_#.png", "--quiet")
+    assert result.returncode == 0, result.stderr
+    assert sorted(p.name for p in (tmp_path / "new" / "deeper").iterdir()) == ["f_1.png", "f_2.png"]
+
