@@ -1,8 +1,10 @@
-"""Blender 3.4's side of the benchmarks: one frame of a mesh or a glTF scene, timed from inside.
+"""Blender 3.4's side of the benchmarks: one frame of a mesh or a glTF scene, or a few frames
+of a glTF scene's animation, timed from inside.
 
   blender -b --factory-startup -noaudio --python bench/blender_frame.py -- \
-      (--ply MESH.ply --view VIEW.json | --gltf SCENE.gltf) [--width W] [--height H]
-      [--samples N] [--freestyle] [--crease-degrees A] [--out IMAGE.png] [--json OUT.json]
+      (--ply MESH.ply --view VIEW.json | --gltf SCENE.gltf [--frames N,N,...]) [--width W]
+      [--height H] [--samples N] [--freestyle] [--crease-degrees A] [--out IMAGE.png]
+      [--json OUT.json]
 
 --view is a JSON object {"camera": {...}, "light": {...}} as bench_gbuffer prints them for
 each row: the camera `toonkit render` uses for the mesh (a row-major camera-to-world matrix,
@@ -18,13 +20,22 @@ pixel filter, a black transparent world; --freestyle adds Freestyle lines (silho
 crease; 1 px, black) to the same render.
 
 Times (time.perf_counter, seconds) are printed as one JSON line `blender_frame.py: {...}` and
-written to --json: import (the importer call alone), smooth (PLY only: shade smooth, as toonkit
-interpolates vertex normals), setup, render (bpy.ops.render.render alone: scene sync, BVH,
+written to --json: import (the importer call alone), smooth (shade smooth, as toonkit
+interpolates vertex normals: a PLY's faces, a glTF's meshes that came without normals), setup, render (bpy.ops.render.render alone: scene sync, BVH,
 sampling, Freestyle, compositing) and write (saving the image, when --out is given).
+
+--frames (glTF only) renders those frames of the imported animation instead of the scene as it
+is after import: for each, scene.frame_set(N) and then bpy.ops.render.render(), each render timed
+alone. The importer puts glTF time t at frame t * 24 (the scene's 24 fps), so frame N is the one
+`toonkit render --frame N` draws. The result then has "frames": {"N": render seconds, ...} in
+place of times_s' render and write, and "camera_to_world": {"N": the scene camera's world
+matrix, row-major}, to check which view each frame had; with --out, a # run in it stands for the
+frame number (f_####.png), and each frame's write is timed in "frames_write".
 """
 import argparse
 import json
 import math
+import re
 import sys
 import time
 
@@ -45,6 +56,7 @@ def parse_args():
     src.add_argument("--ply")
     src.add_argument("--gltf")
     p.add_argument("--view", help="camera and light JSON (with --ply)")
+    p.add_argument("--frames", help="glTF only: render these frames of the animation (comma list)")
     p.add_argument("--width", type=int, default=1920)
     p.add_argument("--height", type=int, default=1080)
     p.add_argument("--samples", type=int, default=1)
@@ -56,7 +68,29 @@ def parse_args():
     a = p.parse_args(argv)
     if a.ply and not a.view:
         p.error("--ply needs --view")
+    if a.frames is not None:
+        if a.ply:
+            p.error("--frames is for a glTF scene's animation (--gltf)")
+        try:
+            a.frames = [int(n) for n in a.frames.split(",")]
+        except ValueError:
+            p.error(f"--frames {a.frames}: expected a comma list of frame numbers")
     return a
+
+
+def numbered(path, number):
+    """path with its (last) run of # replaced by the zero-padded frame number, as toonkit's -o."""
+    run = max(re.findall("#+", path), key=len, default="")
+    if not run:
+        return path
+    at = path.rfind(run)
+    return path[:at] + str(number).zfill(len(run)) + path[at + len(run):]
+
+
+def save_image(scene, path):
+    scene.render.image_settings.file_format = "PNG"
+    scene.render.image_settings.color_mode = "RGBA"
+    bpy.data.images["Render Result"].save_render(path)
 
 
 def toon_emission_material(toward_light, base=(1.0, 1.0, 1.0)):
@@ -170,6 +204,14 @@ def main():
         bpy.ops.import_scene.gltf(filepath=a.gltf, import_shading="NORMALS")
         times["import"] = time.perf_counter() - t0
         t0 = time.perf_counter()
+        # A primitive without NORMAL comes in flat shaded; toonkit gives it smooth (angle-weighted)
+        # vertex normals, so shade it smooth as the PLY path does.
+        for o in scene.objects:
+            if o.type == "MESH" and not o.data.has_custom_normals:
+                o.data.polygons.foreach_set("use_smooth", [True] * len(o.data.polygons))
+                o.data.update()
+        times["smooth"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
         cams = [o for o in scene.objects if o.type == "CAMERA"]
         suns = [o for o in scene.objects if o.type == "LIGHT" and o.data.type == "SUN"]
         if not cams or not suns:
@@ -188,18 +230,36 @@ def main():
     setup_render(scene, a)
     times["setup"] = time.perf_counter() - t0
 
-    t0 = time.perf_counter()
-    bpy.ops.render.render()
-    times["render"] = time.perf_counter() - t0
-    if a.out:
+    frames = {}
+    if a.frames is None:
         t0 = time.perf_counter()
-        scene.render.image_settings.file_format = "PNG"
-        scene.render.image_settings.color_mode = "RGBA"
-        bpy.data.images["Render Result"].save_render(a.out)
-        times["write"] = time.perf_counter() - t0
+        bpy.ops.render.render()
+        times["render"] = time.perf_counter() - t0
+        if a.out:
+            t0 = time.perf_counter()
+            save_image(scene, a.out)
+            times["write"] = time.perf_counter() - t0
+    else:
+        cameras, writes = {}, {}
+        for number in a.frames:
+            # frame_set evaluates the animation (the depsgraph update) before the render, so the
+            # render's time holds what it holds for a single frame.
+            scene.frame_set(number)
+            cameras[str(number)] = [list(row) for row in scene.camera.matrix_world]
+            t0 = time.perf_counter()
+            bpy.ops.render.render()
+            frames[str(number)] = time.perf_counter() - t0
+            if a.out:
+                t0 = time.perf_counter()
+                save_image(scene, numbered(a.out, number))
+                writes[str(number)] = time.perf_counter() - t0
     result = {"times_s": times, "width": a.width, "height": a.height, "samples": a.samples,
               "freestyle": a.freestyle, "source": a.ply or a.gltf, "mesh": mesh_info, "threads": scene.render.threads,
               "blender": bpy.app.version_string}
+    if a.frames is not None:
+        result.update(frames=frames, camera_to_world=cameras, fps=scene.render.fps / scene.render.fps_base)
+        if a.out:
+            result["frames_write"] = writes
     print("blender_frame.py: " + json.dumps(result), flush=True)
     if a.json:
         with open(a.json, "w") as f:

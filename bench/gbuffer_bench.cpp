@@ -129,7 +129,10 @@ int main(int argc, char** argv) {
 
     ChannelSet groups;
     if (groups_text.empty()) {
-        for (const auto& g : channel_groups()) groups.insert(g);
+        // A still's channels, the ones the rasterizer writes (the same
+        // planes as before the motion and NdotL groups came).
+        for (const auto& g : all_aov_groups(false))
+            if (is_rasterized(g)) groups.insert(g);
     } else {
         std::istringstream in(groups_text);
         for (std::string g; std::getline(in, g, ',');) {

@@ -96,7 +96,8 @@ int main(int argc, char** argv) try {
         RasterOptions options;
         options.width = width;
         options.height = height;
-        for (const std::string& g : channel_groups()) options.groups.insert(g);
+        for (const std::string& g : all_aov_groups(false))
+            if (is_rasterized(g)) options.groups.insert(g);
         RasterStats raster;
         const GBuffer gbuffer = rasterize_gbuffer(scene, camera, options, &raster);
         const std::vector<Rect> tiles = tiles_of(width, height);

@@ -243,9 +243,7 @@ int run_render(const RenderArgs& args) {
     options.camera = args.camera;
     options.threads = args.threads;
     options.aovs = !args.aovs.empty();
-    if (options.aovs)
-        for (const auto& g : channel_groups())
-            if (g != "motion") options.extra_groups.insert(g);  // a shot adds it (run_shot)
+    if (options.aovs) options.extra_groups = all_aov_groups(false);  // a shot adds motion (run_shot)
 
     if (!args.frames.empty()) return run_shot(args, scene, style, options, write_options, registry);
 

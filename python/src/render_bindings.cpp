@@ -50,9 +50,7 @@ ChannelSet aov_groups(const py::object& aovs, bool shot) {
     if (aovs.is_none() || (py::isinstance<py::bool_>(aovs) && !aovs.cast<bool>())) return groups;
     if ((py::isinstance<py::bool_>(aovs) && aovs.cast<bool>()) ||
         (py::isinstance<py::str>(aovs) && aovs.cast<std::string>() == "all")) {
-        for (const auto& g : channel_groups())
-            if (shot || g != "motion") groups.insert(g);
-        return groups;
+        return all_aov_groups(shot);
     }
     if (py::isinstance<py::str>(aovs))
         throw py::value_error("aovs: expected True, 'all' or a list of channel groups, got '" +

@@ -58,6 +58,13 @@ bool is_channel_group(const std::string& name) { return group_table().channels.c
 
 bool is_rasterized(const std::string& group) { return group != "NdotL"; }
 
+ChannelSet all_aov_groups(bool shot) {
+    ChannelSet groups;
+    for (const std::string& g : channel_groups())
+        if (shot || g != "motion") groups.insert(g);
+    return groups;
+}
+
 void GBuffer::add_group(const std::string& group) {
     for (const std::string& channel : channels_of(group)) {
         if (!has(channel)) m_planes.emplace(channel, Plane(m_width, m_height, background_value(channel)));
