@@ -21,8 +21,9 @@ crease; 1 px, black) to the same render.
 
 Times (time.perf_counter, seconds) are printed as one JSON line `blender_frame.py: {...}` and
 written to --json: import (the importer call alone), smooth (shade smooth, as toonkit
-interpolates vertex normals: a PLY's faces, a glTF's meshes that came without normals), setup, render (bpy.ops.render.render alone: scene sync, BVH,
-sampling, Freestyle, compositing) and write (saving the image, when --out is given).
+interpolates vertex normals: a PLY's faces, and a glTF's meshes that came without normals),
+setup, render (bpy.ops.render.render alone: scene sync, BVH, sampling, Freestyle, compositing)
+and write (saving the image, when --out is given).
 
 --frames (glTF only) renders those frames of the imported animation instead of the scene as it
 is after import: for each, scene.frame_set(N) and then bpy.ops.render.render(), each render timed
@@ -242,8 +243,8 @@ def main():
     else:
         cameras, writes = {}, {}
         for number in a.frames:
-            # frame_set evaluates the animation (the depsgraph update) before the render, so the
-            # render's time holds what it holds for a single frame.
+            # frame_set evaluates the animation (a depsgraph update) outside the timed render: a
+            # single frame's render also starts from a scene already evaluated.
             scene.frame_set(number)
             cameras[str(number)] = [list(row) for row in scene.camera.matrix_world]
             t0 = time.perf_counter()

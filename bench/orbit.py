@@ -9,9 +9,12 @@ Blender's per-frame time for the same frames (Cycles toon emission + Freestyle).
 Steps:
   scene    reference/meshes/dragon_201k.ply to OUT/work/orbit.gltf (+ .bin): the mesh, a light
            grey material, a sun from above-front, a perspective camera (yfov 40 degrees, 16:9)
-           on a child of the empty node "orbit" at the mesh's bounding-box centre, and the
-           animation "orbitAction": orbit's rotation about +Y sampled once a frame as Blender's
-           exporter writes it (frame N at N/24 s, frames 1..241, 360 degrees from 1 to 241)
+           on a child of the empty node "orbit" at the mesh's bounding-box centre, a little
+           above it and looking at it, 2.2 bounding-sphere radii away or as much farther as
+           keeps the whole dragon in frame at every angle; and the animation "orbitAction":
+           orbit's rotation about +Y sampled once a frame as Blender's exporter writes it
+           (frame N at N/24 s, frames 1..241, 360 degrees from 1 to 241). Frame 1 is rendered
+           small to check the camera sees the dragon.
   toonkit  `toonkit render OUT/work/orbit.gltf --frames 1-240 --width 1920 --height 1080
            -o OUT/work/frames/f_####.png --quiet`: the whole process's wall time (frames/s =
            frames / wall time) and the per-frame render and write medians of its summary line
@@ -23,7 +26,9 @@ Steps:
 With --runs N toonkit runs N times and the medians are reported (every sample is kept in the
 JSON); Blender's runs (--blender-runs, default 1) alternate with toonkit's, so a change of load
 hits both. Writes OUT/orbit.json and OUT/orbit.md (default OUT: bench/results/orbit) and prints
-the table. The full benchmark takes a few minutes, most of it Blender; a small check:
+the table; the frames and the scene go to OUT/work/. Needs numpy and OpenImageIO (Debian's
+python3; scripts/setup.sh) and Blender 3.4 (scripts/setup.sh --references; or --no-blender).
+Most of a full run's time is Blender's; a small check:
 
   bench/orbit.py --frames 1-12 --width 640 --height 360 --blender-frames 1,7
 """
@@ -99,7 +104,8 @@ def read_ply(path):
                 continue
             if words[0] == "format":
                 if words[1] != "binary_little_endian":
-                    raise BenchError(f"{path}: format {words[1]}; reference/convert_mesh.py writes binary_little_endian")
+                    raise BenchError(f"{path}: format {words[1]}; reference/convert_mesh.py writes "
+                                     "binary_little_endian")
             elif words[0] == "element":
                 elements.append([words[1], int(words[2]), []])
             elif words[0] == "property":
@@ -292,7 +298,8 @@ def write_scene(gltf_path, ply_path):
         f.write("\n")
     return {"path": gltf_path, "mesh": ply_path, "vertices": len(positions), "triangles": len(triangles),
             "normals": "from the PLY" if normals is not None else "toonkit's angle-weighted",
-            "centre": centre.tolist(), "radius": radius, "camera_distance": float(np.linalg.norm(eye)), "camera_distance_radii": distance}
+            "centre": centre.tolist(), "radius": radius, "camera_distance": float(np.linalg.norm(eye)),
+            "camera_distance_radii": distance}
 
 
 def check_scene(toonkit, gltf, work):
@@ -385,6 +392,15 @@ def blender_version():
         return None
 
 
+def cpu_model():
+    """The processor's name for the report's machine line (Linux's /proc/cpuinfo)."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            return next((l.split(":", 1)[1].strip() for l in f if l.startswith("model name")), "?")
+    except OSError:
+        return "?"
+
+
 def git_commit():
     done = subprocess.run(["git", "-C", ROOT, "rev-parse", "--short", "HEAD"], capture_output=True, text=True)
     return done.stdout.strip() or "?"
@@ -392,8 +408,15 @@ def git_commit():
 
 # ---- report ----------------------------------------------------------------------------------
 
+def shown(path):
+    """A path as the report shows it: from the repository's root when it lies inside, so the
+    commands run as they are written from there."""
+    path = str(path)
+    return os.path.relpath(path, ROOT) if path.startswith(ROOT + os.sep) else path
+
+
 def quote(cmd):
-    return " ".join(str(c) for c in cmd)
+    return " ".join(shown(c) for c in cmd)
 
 
 def markdown(res):
@@ -403,12 +426,12 @@ def markdown(res):
              f"{res['date']}, toonkit {res['commit']}, {res['machine']['cores']} cores ({res['machine']['cpu']}), "
              f"1-minute load average {res['load']['start']:.2f} at the start, {res['load']['end']:.2f} at the end; "
              f"{res['blender_version'] or 'Blender not run'}.", "",
-             f"Scene: `{res['scene']['path']}` from `{os.path.relpath(res['scene']['mesh'], ROOT)}` "
+             f"Scene: `{shown(res['scene']['path'])}` from `{shown(res['scene']['mesh'])}` "
              f"({res['scene']['vertices']} vertices, {res['scene']['triangles']} triangles, normals "
              f"{res['scene']['normals']}); the camera {res['scene']['camera_distance']:.4g} from the centre "
              f"({res['scene']['camera_distance_radii']:.2f} bounding-sphere radii, the whole dragon in frame at "
-             f"every angle), {CAMERA_ELEVATION_DEGREES:g} degrees above it, yfov {YFOV_DEGREES:g} degrees, orbiting once in "
-             f"{ORBIT_FRAMES} frames.", "",
+             f"every angle), {CAMERA_ELEVATION_DEGREES:g} degrees above it, yfov {YFOV_DEGREES:g} degrees, "
+             f"orbiting once in {ORBIT_FRAMES} frames.", "",
              "Commands:", "", "```", quote(tk["command"])]
     if bl:
         lines.append(quote(bl["command"]))
@@ -453,6 +476,8 @@ def main():
     p.add_argument("--blender-frames", default="1,80,160", help="the frames Blender renders, a comma list")
     p.add_argument("--no-blender", action="store_true")
     a = p.parse_args()
+    if a.runs < 1 or a.blender_runs < 1:
+        p.error("--runs and --blender-runs need at least 1")
     try:
         frames = frame_count(a.frames)
         toonkit = os.path.join(a.build, "bin", "toonkit")
@@ -465,7 +490,11 @@ def main():
                 raise BenchError("blender is not on PATH: scripts/setup.sh --references installs it "
                                  "(or --no-blender runs toonkit alone)")
         work = os.path.join(a.out, "work")
-        os.makedirs(os.path.join(work, "frames"), exist_ok=True)
+        frames_dir = os.path.join(work, "frames")
+        os.makedirs(frames_dir, exist_ok=True)
+        for name in os.listdir(frames_dir):  # a longer earlier run's frames would look like this run's
+            if re.fullmatch(r"f_\d+\.png", name):
+                os.remove(os.path.join(frames_dir, name))
         load_start = os.getloadavg()[0]
 
         gltf = os.path.join(work, "orbit.gltf")
@@ -475,7 +504,7 @@ def main():
               f"{100 * scene['check_coverage']:.1f}% of the image", flush=True)
 
         tk_cmd = [toonkit, "render", gltf, "--frames", a.frames, "--width", a.width, "--height", a.height,
-                  "-o", os.path.join(work, "frames", "f_####.png"), "--quiet"]
+                  "-o", os.path.join(frames_dir, "f_####.png"), "--quiet"]
         bl_cmd = blender_command(gltf, a)
         tk_runs, bl_runs = [], []
         for k in range(max(a.runs, 0 if a.no_blender else a.blender_runs)):
@@ -485,8 +514,8 @@ def main():
                       flush=True)
             if not a.no_blender and k < a.blender_runs:
                 bl_runs.append(blender_run(bl_cmd))
-                print(f"blender run {k + 1}: " + ", ".join(f"frame {f} {s:.2f} s" for f, s in bl_runs[-1]["frames"].items()),
-                      flush=True)
+                renders = ", ".join(f"frame {f} {s:.2f} s" for f, s in bl_runs[-1]["frames"].items())
+                print(f"blender run {k + 1}: {renders}", flush=True)
 
         wall = median([r["wall_s"] for r in tk_runs])
         res = {
@@ -535,14 +564,6 @@ def main():
     with open(os.path.join(a.out, "orbit.md"), "w") as f:
         f.write(md)
     print(md)
-
-
-def cpu_model():
-    try:
-        with open("/proc/cpuinfo") as f:
-            return next((l.split(":", 1)[1].strip() for l in f if l.startswith("model name")), "?")
-    except OSError:
-        return "?"
 
 
 if __name__ == "__main__":
