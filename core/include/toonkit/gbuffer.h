@@ -28,11 +28,13 @@ const std::vector<std::string>& channels_of(const std::string& group);
 bool is_channel_group(const std::string& name);
 // True for the groups the rasterizer writes: every one but NdotL.
 bool is_rasterized(const std::string& group);
+
+
+using ChannelSet = std::set<std::string>;  // of group names
+
 // What "every channel" is for an AOV file (--aovs, Python's aovs=True): every
 // group, but motion for a still (it has none: 0 everywhere; a shot has it).
 ChannelSet all_aov_groups(bool shot);
-
-using ChannelSet = std::set<std::string>;  // of group names
 
 class GBuffer {
 public:
