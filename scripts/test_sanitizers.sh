@@ -47,12 +47,14 @@ run_asan() {
 # The threaded parts under TSan: the rasterizer (Raster, Projection, Resolve,
 # GBufferChannels), the pipeline with its parallel edge-stage runs
 # (Pipeline), the compositor's bands (Compositor), the object lines and their
-# shared topology cache (ObjectLines, ObjectLinesReference), the
+# shared topology cache (ObjectLines, ObjectLinesReference), the motion
+# channels written by the tile pass and a shot's reuse of topology and poses
+# (Motion, ShotReuse), the
 # same-bytes-at-any-thread-count invariants (StressInvariants), and the region
 # every large buffer comes from, used by threads at once (LargeBuffers).
 tsan_targets=(test_raster test_camera test_resolve test_pipeline test_stress_invariants test_compositor test_object_lines
-              test_object_lines_reference test_large_buffers)
-tsan_tests='^(Raster|Projection|Resolve|GBufferChannels|Pipeline|StressInvariants|Compositor|ObjectLines|ObjectLinesReference|LargeBuffers)\.'
+              test_object_lines_reference test_large_buffers test_motion test_shot_reuse)
+tsan_tests='^(Raster|Projection|Resolve|GBufferChannels|Pipeline|StressInvariants|Compositor|ObjectLines|ObjectLinesReference|LargeBuffers|Motion|ShotReuse)\.'
 
 run_tsan() {
   local b start=$SECONDS start_cpu tbb t

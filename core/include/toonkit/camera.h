@@ -72,11 +72,19 @@ public:
                     float((1.0 - c.y * m_matrix_sy / w) * 0.5 * m_height));
     }
 
-    // World point seen at pixel position (px, py) at view depth z.
-    Vec3 unproject(float px, float py, float z) const;
+    // World point seen at pixel position (px, py) at view depth z. Inline,
+    // as eye_direction: shaders call both for every pixel from their plugins.
+    Vec3 unproject(float px, float py, float z) const {
+        const double nx = 2.0 * double(px) / m_width - 1.0, ny = 1.0 - 2.0 * double(py) / m_height;
+        const double w = m_perspective ? double(z) : 1.0;
+        const DVec3 c(nx * w / m_sx, ny * w / m_sy, -double(z));
+        return Vec3(m_camera_to_world * glm::dvec4(c, 1.0));
+    }
     // The unit direction from a world point towards the eye: towards the eye
-    // point (perspective), along the view axis (orthographic).
-    Vec3 eye_direction(const Vec3& world) const;
+    // point (perspective), along the view axis (orthographic). Perspective:
+    // the pixel's ray runs through `world` and the eye point, so the world
+    // point alone fixes the direction.
+    Vec3 eye_direction(const Vec3& world) const { return m_perspective ? glm::normalize(m_eye - world) : m_view_axis; }
 
 private:
     bool m_perspective = true;

@@ -126,8 +126,17 @@ struct SurfaceSample {
     bool valid = false;
 };
 SurfaceSample surface_at(const Camera& camera, int width, int height, int x, int y, float z);
-// The same through a CameraProjection made once for many pixels (a tile).
-SurfaceSample surface_at(const CameraProjection& projection, int x, int y, float z);
+// The same through a CameraProjection made once for many pixels (a tile);
+// inline, since a shader calls it for every pixel.
+inline SurfaceSample surface_at(const CameraProjection& projection, int x, int y, float z) {
+    SurfaceSample s;
+    if (!std::isfinite(z)) return s;
+    const float px = float(x) + 0.5f, py = float(y) + 0.5f;
+    s.position = projection.unproject(px, py, z);
+    s.eye = projection.eye_direction(s.position);
+    s.valid = is_finite(s.position) && is_finite(s.eye);
+    return s;
+}
 
 // The unit direction from a surface point towards `light`; zero for a point
 // light when the sample has no valid position (it then lights nothing).

@@ -7,6 +7,7 @@
 #include "io/oiio_module.h"
 #include "io/png_writer.h"
 #include "io/srgb8.h"
+#include "memory/pixel_pool.h"
 #include "toonkit/error.h"
 #include "toonkit/math.h"
 
@@ -23,6 +24,7 @@
 #include <atomic>
 #include <cctype>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -161,24 +163,42 @@ float clamp01(float v) { return v > 0.0f ? std::min(v, 1.0f) : 0.0f; }
 // Colour is display-encoded (sRGB), or a signed value v stored as
 // 0.5 + 0.5 v; alpha is a coverage, never encoded. Every code is
 // lround(value * max); 8-bit sRGB colour takes it from Srgb8Table, which
-// gives the same code without a powf.
+// gives the same code without a powf, and a pixel equal to the one before it
+// (most of a cel-shaded frame: the background, flat bands) takes that one's
+// codes. The codes go into pixel storage from the pool (pixel_pool.h): a
+// fresh buffer of a frame's size costs its page faults at every write.
+struct Codes {
+    std::shared_ptr<PixelStorage> storage;  // floats holding the codes' bytes
+    const void* data() const { return storage->data(); }
+};
+
 template <typename T>
-std::vector<T, UninitializedPixelAllocator<T>> quantize(const ImageRGBA& image, int channels, bool signed_values) {
+Codes quantize(const ImageRGBA& image, int channels, bool signed_values) {
     const double scale = double(std::numeric_limits<T>::max());
     // lround(x) for x in [0, max]: x + 0.5 is exact in a double, so truncation rounds half up alike.
     const auto code = [scale](float v) { return T(double(v) * scale + 0.5); };
-    std::vector<T, UninitializedPixelAllocator<T>> out(size_t(image.width()) * image.height() * channels);
-    const float* src = image.data();
     const size_t n = size_t(image.width()) * image.height();
+    const size_t bytes = n * size_t(channels) * sizeof(T);
+    Codes codes{reusable_storage((bytes + sizeof(float) - 1) / sizeof(float))};
+    T* out = reinterpret_cast<T*>(codes.storage->data());
+    const float* src = image.data();
     // In parallel over runs of pixels: on a 640x480 frame this was a third of
     // the PNG write, on the critical path of a one-frame command.
     tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 16384), [&](const tbb::blocked_range<size_t>& r) {
         if constexpr (sizeof(T) == 1) {
             if (!signed_values) {
                 const Srgb8Table& srgb8 = Srgb8Table::get();
+                const float* last = nullptr;  // the pixel whose codes are at out + (p - 1) * channels
                 for (size_t p = r.begin(); p != r.end(); ++p) {
-                    for (int c = 0; c < 3; ++c) out[p * channels + c] = srgb8(src[p * 4 + c]);
-                    if (channels == 4) out[p * 4 + 3] = code(clamp01(src[p * 4 + 3]));
+                    const float* px = src + p * 4;
+                    T* o = out + p * size_t(channels);
+                    if (last && std::memcmp(px, last, 4 * sizeof(float)) == 0) {
+                        for (int c = 0; c < channels; ++c) o[c] = o[c - channels];
+                        continue;
+                    }
+                    for (int c = 0; c < 3; ++c) o[c] = srgb8(px[c]);
+                    if (channels == 4) o[3] = code(clamp01(px[3]));
+                    last = px;
                 }
                 return;
             }
@@ -186,12 +206,12 @@ std::vector<T, UninitializedPixelAllocator<T>> quantize(const ImageRGBA& image, 
         for (size_t p = r.begin(); p != r.end(); ++p) {
             for (int c = 0; c < channels; ++c) {
                 const float v = src[p * 4 + c];
-                out[p * channels + c] =
+                out[p * size_t(channels) + size_t(c)] =
                     code(c == 3 ? clamp01(v) : signed_values ? clamp01(0.5f + 0.5f * v) : linear_to_srgb(v));
             }
         }
     });
-    return out;
+    return codes;
 }
 
 // A path as a comparison key: canonical as far as it exists.
@@ -270,18 +290,10 @@ void write_image(const std::string& path, const ImageRGBA& image, const WriteOpt
     const int bits = checked.bits;
     const int channels = jpeg ? 3 : 4;
     const auto with_codes = [&](const std::string& tmp, const auto& write_codes) {
-        std::vector<uint8_t, UninitializedPixelAllocator<uint8_t>> codes8;
-        std::vector<uint16_t, UninitializedPixelAllocator<uint16_t>> codes16;
-        const void* pixels;
-        if (bits == 8) {
-            codes8 = quantize<uint8_t>(image, channels, options.signed_values);
-            pixels = codes8.data();
-        } else {
-            codes16 = quantize<uint16_t>(image, channels, options.signed_values);
-            pixels = codes16.data();
-        }
+        const Codes codes = bits == 8 ? quantize<uint8_t>(image, channels, options.signed_values)
+                                      : quantize<uint16_t>(image, channels, options.signed_values);
         std::string error;
-        if (!write_codes(tmp, pixels, error)) throw Error(located(path, "", "cannot write: " + error));
+        if (!write_codes(tmp, codes.data(), error)) throw Error(located(path, "", "cannot write: " + error));
     };
     if (png) {
         png::Image out;

@@ -81,17 +81,4 @@ CameraProjection::CameraProjection(const Camera& camera, int width, int height)
     m_matrix_sy = m_matrix[1][1];
 }
 
-Vec3 CameraProjection::unproject(float px, float py, float z) const {
-    const double nx = 2.0 * double(px) / m_width - 1.0, ny = 1.0 - 2.0 * double(py) / m_height;
-    const double w = m_perspective ? double(z) : 1.0;
-    const DVec3 c(nx * w / m_sx, ny * w / m_sy, -double(z));
-    return Vec3(m_camera_to_world * glm::dvec4(c, 1.0));
-}
-
-Vec3 CameraProjection::eye_direction(const Vec3& world) const {
-    // Perspective: the pixel's ray runs through `world` and the eye point, so
-    // the world point alone fixes the direction.
-    return m_perspective ? glm::normalize(m_eye - world) : m_view_axis;
-}
-
 }  // namespace toonkit

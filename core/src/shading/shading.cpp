@@ -118,16 +118,6 @@ Plane light_cosine_plane(const GBuffer& gbuffer, const Scene& scene, const Camer
     return out;
 }
 
-SurfaceSample surface_at(const CameraProjection& projection, int x, int y, float z) {
-    SurfaceSample s;
-    if (!std::isfinite(z)) return s;
-    const float px = float(x) + 0.5f, py = float(y) + 0.5f;
-    s.position = projection.unproject(px, py, z);
-    s.eye = projection.eye_direction(s.position);
-    s.valid = is_finite(s.position) && is_finite(s.eye);
-    return s;
-}
-
 SurfaceSample surface_at(const Camera& camera, int width, int height, int x, int y, float z) {
     return surface_at(CameraProjection(camera, width, height), x, y, z);
 }
