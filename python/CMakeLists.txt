@@ -29,10 +29,16 @@ set_target_properties(toonkit_python PROPERTIES
   OUTPUT_NAME _toonkit
   LIBRARY_OUTPUT_DIRECTORY ${TOONKIT_PYTHON_PACKAGE_DIR})
 target_compile_definitions(toonkit_python PRIVATE TOONKIT_VERSION_STRING="${PROJECT_VERSION}")
+# Frame.to_srgb8 quantizes with the PNG writer's table (core/src/io/srgb8.h,
+# header-only), so its codes are the written file's.
+target_include_directories(toonkit_python PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
 
-# The pure-Python part of the package, copied into the build tree at build
-# time (so an edited .py file is picked up by the next build).
-file(GLOB TOONKIT_PYTHON_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/toonkit/*.py)
+# The pure-Python part of the package, its type stubs (.pyi) and the PEP 561
+# marker (py.typed, so mypy and editors read the stubs of an installed
+# package), copied into the build tree at build time (so an edited file is
+# picked up by the next build).
+file(GLOB TOONKIT_PYTHON_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/toonkit/*.py
+     ${CMAKE_CURRENT_SOURCE_DIR}/toonkit/*.pyi ${CMAKE_CURRENT_SOURCE_DIR}/toonkit/py.typed)
 set(copied)
 foreach(file ${TOONKIT_PYTHON_FILES})
   get_filename_component(name ${file} NAME)

@@ -1,7 +1,8 @@
-// Numpy views of toonkit's buffers, checks on arrays coming in, and
+// Numpy views of toonkit's buffers, the conversion of arrays coming in, and
 // parameter values as Python objects.
 #include "bindings.h"
 
+#include <optional>
 #include <sstream>
 
 namespace toonkit::python {
@@ -46,6 +47,29 @@ py::array image_view(const ImageRGBA& image, bool writable) {
                       writable);
 }
 
+namespace {
+
+py::module_ numpy() { return py::module_::import("numpy"); }
+
+bool is_number_dtype(const py::array& a) {
+    const char kind = a.dtype().kind();
+    return kind == 'b' || kind == 'i' || kind == 'u' || kind == 'f';
+}
+
+// The shape numpy.asarray gives `object`, or nothing when it gives no array
+// of numbers (for messages).
+std::optional<std::vector<py::ssize_t>> number_shape(py::handle object) {
+    try {
+        py::array a = numpy().attr("asarray")(object);
+        if (!is_number_dtype(a)) return std::nullopt;
+        return std::vector<py::ssize_t>(a.shape(), a.shape() + a.ndim());
+    } catch (py::error_already_set&) {
+        return std::nullopt;
+    }
+}
+
+}  // namespace
+
 std::string describe_object(py::handle object) {
     if (py::isinstance<py::array>(object)) {
         auto a = py::reinterpret_borrow<py::array>(object);
@@ -54,26 +78,52 @@ std::string describe_object(py::handle object) {
         return "a " + contiguity + py::str(a.dtype()).cast<std::string>() + " array of shape " +
                shape_text(shape, false);
     }
-    return "a " + py::str(py::type::handle_of(object).attr("__name__")).cast<std::string>();
+    std::string text = "a " + py::str(py::type::handle_of(object).attr("__name__")).cast<std::string>();
+    if (py::isinstance<py::list>(object) || py::isinstance<py::tuple>(object))
+        if (auto shape = number_shape(object)) text += " of shape " + shape_text(*shape, false);
+    return text;
 }
 
-py::array checked_float_array(py::handle object, const std::vector<std::vector<py::ssize_t>>& shapes,
-                              const std::string& what) {
-    bool ok = py::isinstance<py::array>(object);
+py::array number_array(py::handle object, const std::string& what) {
     py::array a;
-    if (ok) {
+    if (py::isinstance<py::array>(object)) {
         a = py::reinterpret_borrow<py::array>(object);
-        ok = a.dtype().is(py::dtype::of<float>()) && (a.flags() & py::array::c_style);
-        bool shape_ok = false;
-        for (const auto& s : shapes) shape_ok = shape_ok || shape_matches(a, s);
-        ok = ok && shape_ok;
+    } else if (!object.is_none() && !PyUnicode_Check(object.ptr()) && !PyBytes_Check(object.ptr())) {
+        try {
+            a = numpy().attr("asarray")(object);
+        } catch (py::error_already_set&) {
+            // A ragged list, an object numpy cannot read: said below.
+        }
     }
-    if (ok) return a;
+    if (!a || !is_number_dtype(a)) throw py::value_error(what + ", got " + describe_object(object));
+    return a;
+}
+
+std::vector<double> numbers_from(py::handle object, size_t count, const std::string& what) {
+    const std::string expected = what + "expected " + std::to_string(count) + " numbers";
+    py::array a = number_array(object, expected);
+    if (a.ndim() != 1 || size_t(a.shape(0)) != count) throw py::value_error(expected + ", got " + describe_object(object));
+    auto d = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(a);
+    std::vector<double> out(count);
+    for (size_t i = 0; i < count; ++i) {
+        out[i] = d.at(py::ssize_t(i));
+        if (!std::isfinite(out[i]))
+            throw py::value_error(what + "expected finite numbers, got " + py::repr(py::float_(out[i])).cast<std::string>());
+    }
+    return out;
+}
+
+py::array float_array(py::handle object, const std::vector<std::vector<py::ssize_t>>& shapes,
+                      const std::string& what) {
     std::string expected;
-    for (size_t i = 0; i < shapes.size(); ++i)
-        expected += (i ? " or " : "") + shape_text(shapes[i], true);
-    throw py::value_error(what + ": expected a C-contiguous float32 array of shape " + expected + ", got " +
-                          describe_object(object));
+    for (size_t i = 0; i < shapes.size(); ++i) expected += (i ? " or " : "") + shape_text(shapes[i], true);
+    const std::string message = what + ": expected an array of numbers of shape " + expected;
+    py::array a = number_array(object, message);
+    bool shape_ok = false;
+    for (const auto& s : shapes) shape_ok = shape_ok || shape_matches(a, s);
+    if (!shape_ok) throw py::value_error(message + ", got " + describe_object(object));
+    // The array itself when it is C-contiguous float32 already, else a copy.
+    return py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(a);
 }
 
 py::object param_to_python(const ParamValue& value) {

@@ -20,7 +20,7 @@ Plane plane_from(const float* src, int width, int height, int step, int offset) 
 // (N.X N.Y N.Z for normals); (H, W) is Z for depth, grey (R = G = B)
 // otherwise.
 PlaneSet planes_from_array(const py::handle& object, CompareMode mode, const std::string& what) {
-    py::array a = checked_float_array(object, {{-1, -1}, {-1, -1, 3}, {-1, -1, 4}}, what);
+    py::array a = float_array(object, {{-1, -1}, {-1, -1, 3}, {-1, -1, 4}}, what);
     const int h = int(a.shape(0)), w = int(a.shape(1));
     const float* src = static_cast<const float*>(a.data());
     PlaneSet out;
@@ -55,10 +55,10 @@ PlaneSet planes_from(const py::handle& object, CompareMode mode, const std::stri
     if (is_path(object)) {
         const std::string path = path_of(object);
         py::gil_scoped_release release;
-        return read_image_planes(path);
+        return reading({path}, [&] { return read_image_planes(path); });
     }
-    if (py::isinstance<Frame>(object)) {
-        const Frame& frame = *object.cast<std::shared_ptr<Frame>>();
+    if (py::isinstance<PythonFrame>(object)) {
+        const Frame& frame = *object.cast<std::shared_ptr<PythonFrame>>();
         const ImageRGBA& img = frame.image;
         PlaneSet out;
         const char* const rgba[] = {"R", "G", "B", "A"};
@@ -73,14 +73,16 @@ PlaneSet planes_from(const py::handle& object, CompareMode mode, const std::stri
         py::ssize_t w = -1, h = -1;
         for (const auto& [key, value] : object.cast<py::dict>()) {
             const std::string name = key.cast<std::string>();
-            py::array a = checked_float_array(value, {{h, w}}, what + "['" + name + "']");
+            py::array a = float_array(value, {{h, w}}, what + "['" + name + "']");
             h = a.shape(0);
             w = a.shape(1);
             out[name] = plane_from(static_cast<const float*>(a.data()), int(w), int(h), 1, 0);
         }
         return out;
     }
-    if (py::isinstance<py::array>(object)) return planes_from_array(object, mode, what);
+    if (py::isinstance<py::array>(object) || py::isinstance<py::list>(object) || py::isinstance<py::tuple>(object) ||
+        py::hasattr(object, "__array__"))
+        return planes_from_array(object, mode, what);
     throw py::type_error(what + ": expected a file path, a toonkit.Frame, a numpy array or a dict of (H, W) arrays, got " +
                          describe_object(object));
 }
@@ -100,7 +102,7 @@ void bind_compare(py::module_& m) {
                 // Both files: exactly what `toonkit compare A B` computes.
                 const std::string pa = path_of(a), pb = path_of(b);
                 py::gil_scoped_release release;
-                return compare_files(pa, pb, options);
+                return reading({pa, pb}, [&] { return compare_files(pa, pb, options); });
             }
             PlaneSet ours = planes_from(a, options.mode, "compare: a");
             PlaneSet reference = planes_from(b, options.mode, "compare: b");
@@ -112,10 +114,10 @@ void bind_compare(py::module_& m) {
         "compare(a, b, mode='fill', tolerance=1.5, blender_axes=True) -> dict of metrics\n\n"
         "The metrics of `toonkit compare` (docs/design.md, 'Metrics') between `a` (ours) and `b`\n"
         "(the reference). Each is a file path (PNG, EXR, ...), a toonkit.Frame (its image and\n"
-        "channels, like an AOV EXR: in 'lines' mode its edges.* masks give the line pixels), a C-contiguous\n"
-        "float32 numpy array ((H, W, 4) or (H, W, 3) linear colour, normals for mode='normals';\n"
-        "(H, W): depth for mode='depth', grey otherwise) or a dict of named (H, W) planes\n"
-        "('R', 'Z', 'N.X', 'Depth.V', ...).\n\n"
+        "channels, like an AOV EXR: in 'lines' mode its edges.* masks give the line pixels), an\n"
+        "array of numbers, converted to float32 ((H, W, 4) or (H, W, 3) linear colour, normals for\n"
+        "mode='normals'; (H, W): depth for mode='depth', grey otherwise) or a dict of named (H, W)\n"
+        "planes ('R', 'Z', 'N.X', 'Depth.V', ...). A missing file raises toonkit.MissingFileError.\n\n"
         "  mode          'fill', 'lines', 'normals' or 'depth'\n"
         "  tolerance     lines: distance in pixels that still counts as a match\n"
         "  blender_axes  normals: read Normal.X/Y/Z channels as Blender's Z-up world");

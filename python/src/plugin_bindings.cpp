@@ -6,7 +6,18 @@
 // (Tiling::WholeFrame): the pipeline calls it once per frame, from the
 // rendering thread, with the whole working-resolution G-buffer; it takes the
 // GIL for the call, hands the channels it reads to the function as read-only
-// numpy views, and checks the array it gets back.
+// numpy views, and converts and checks the array it gets back.
+//
+// Why not per tile, releasing the GIL between tiles: only one thread runs
+// Python at a time, so the workers' tiles would queue for the GIL, and numpy
+// lets it go only inside its own loops, which on a tile's small arrays are a
+// small part of each call (the rest is interpreter work per call). One call
+// on whole-frame arrays does the same arithmetic in the fewest, longest numpy
+// loops; the C++ stages before and after still run on every core.
+//
+// Registering a name again from Python replaces the plugin registered under
+// it (Registry::Replace::Added; toonkit/__init__.py warns); a render already
+// running keeps the handle it began with.
 #include "bindings.h"
 
 #include "toonkit/registry.h"
@@ -202,7 +213,7 @@ public:
         py::gil_scoped_acquire gil;
         call_python(m_name, "detect", [&] {
             py::object result = m_fn(channels(ctx), m_params);
-            py::array a = checked_float_array(result, {{ctx.height, ctx.width}},
+            py::array a = float_array(result, {{ctx.height, ctx.width}},
                                               "plugin '" + m_name + "': the edge strength fn returned");
             const float* src = static_cast<const float*>(a.data());
             float lo = std::numeric_limits<float>::infinity(), hi = -lo;
@@ -225,7 +236,7 @@ public:
         py::gil_scoped_acquire gil;
         call_python(m_name, "shade", [&] {
             py::object result = m_fn(channels(ctx), m_params);
-            py::array a = checked_float_array(result, {{ctx.height, ctx.width, 3}, {ctx.height, ctx.width, 4}},
+            py::array a = float_array(result, {{ctx.height, ctx.width, 3}, {ctx.height, ctx.width, 4}},
                                               "plugin '" + m_name + "': the colour fn returned");
             const float* src = static_cast<const float*>(a.data());
             const int step = int(a.shape(2));
@@ -370,7 +381,11 @@ void bind_plugins(py::module_& m) {
           "Plugin files refused while scanning the plugin folders, with the reasons.");
     m.def(
         "load_plugin",
-        [](const std::filesystem::path& path) { return plugin_dict(Registry::global().load_path(path.string())); },
+        [](const std::filesystem::path& path) {
+            return plugin_dict(reading({path.string()}, [&]() -> const PluginHandle& {
+                return Registry::global().load_path(path.string());
+            }));
+        },
         py::arg("path"),
         "Loads a plugin library by path and returns its description. Raises toonkit.Error\n"
         "naming the file for anything that is not a loadable toonkit plugin of this ABI version.");
@@ -391,10 +406,15 @@ void bind_plugins(py::module_& m) {
             info.tiling = Tiling::WholeFrame;
             info.radius = 0;
             auto handle = std::make_shared<PythonHandle>(std::move(info), fn, reads);
-            return plugin_dict(Registry::global().add(std::move(handle)));
+            // A name registered from Python before is taken over (the cell
+            // that defines a plugin is run again); a library's never is.
+            bool replaced = false;
+            const PluginHandle& added = Registry::global().add(std::move(handle), Registry::Replace::Added, &replaced);
+            return py::make_tuple(plugin_dict(added), replaced);
         },
         py::arg("kind"), py::arg("name"), py::arg("reads"), py::arg("fn"), py::arg("params"), py::arg("doc"),
-        "Registers a Python plugin (use register_edge / register_shader).");
+        "Registers a Python plugin (use register_edge / register_shader); returns (its description,\n"
+        "whether it replaced one registered from Python under that name).");
 }
 
 }  // namespace toonkit::python

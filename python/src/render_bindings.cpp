@@ -10,17 +10,47 @@
 #include "toonkit/registry.h"
 #include "toonkit/sequence.h"
 
+#include "io/srgb8.h"
+
+#include <algorithm>
 #include <cstdio>
 
 namespace toonkit::python {
 
 namespace {
 
-using FramePtr = std::shared_ptr<Frame>;
+using FramePtr = std::shared_ptr<PythonFrame>;
 
-py::object stats_dict(const Stats& stats) {
-    // The same document as `toonkit render --stats-json`.
-    return py::module_::import("json").attr("loads")(stats.to_json());
+// The same document as `toonkit render --stats-json`, parsed at the first
+// read and kept: a loop reading frame.stats[...] does not parse it again.
+py::object stats_dict(PythonFrame& frame) {
+    if (!frame.stats_dict) frame.stats_dict = py::module_::import("json").attr("loads")(frame.stats.to_json());
+    return frame.stats_dict;
+}
+
+// Frame.to_srgb8: the codes Frame.write gives an 8-bit PNG (image_io.cpp's
+// quantize: sRGB colour by the same table, a signed fill as 0.5 + 0.5 v,
+// alpha never encoded; every code lround(value * 255)).
+py::array srgb8_codes(const Frame& frame, bool alpha) {
+    const ImageRGBA& image = frame.image;
+    const int channels = alpha ? 4 : 3;
+    py::array_t<uint8_t> out({py::ssize_t(image.height()), py::ssize_t(image.width()), py::ssize_t(channels)});
+    uint8_t* dst = out.mutable_data();
+    const float* src = image.data();
+    const size_t pixels = size_t(image.width()) * size_t(image.height());
+    const bool signed_fill = frame.signed_fill;
+    {
+        py::gil_scoped_release release;
+        const Srgb8Table& srgb8 = Srgb8Table::get();
+        const auto code = [](float v) { return uint8_t(double(v > 0.0f ? std::min(v, 1.0f) : 0.0f) * 255.0 + 0.5); };
+        for (size_t p = 0; p < pixels; ++p) {
+            const float* px = src + p * 4;
+            uint8_t* o = dst + p * size_t(channels);
+            for (int c = 0; c < 3; ++c) o[c] = signed_fill ? code(0.5f + 0.5f * px[c]) : srgb8(px[c]);
+            if (alpha) o[3] = code(px[3]);
+        }
+    }
+    return out;
 }
 
 std::string channel_list(const Frame& frame) {
@@ -74,26 +104,27 @@ std::string camera_name(const Scene& scene, const py::object& camera) {
 }
 
 void bind_frame(py::module_& m) {
-    py::class_<Frame, FramePtr> f(m, "Frame",
+    py::class_<PythonFrame, FramePtr> f(m, "Frame",
                                   "The result of render(): the image, the G-buffer channels (AOVs), the\n"
                                   "object-space lines and the statistics. `image` and `aov()` are numpy views\n"
                                   "of the frame's buffers: no copy, and writing to them changes the frame.");
-    f.def_property_readonly("width", [](const Frame& fr) { return fr.image.width(); }, "Width in pixels.");
-    f.def_property_readonly("height", [](const Frame& fr) { return fr.image.height(); }, "Height in pixels.");
+    f.def_property_readonly("width", [](const PythonFrame& fr) { return fr.image.width(); }, "Width in pixels.");
+    f.def_property_readonly("height", [](const PythonFrame& fr) { return fr.image.height(); }, "Height in pixels.");
     f.def_property_readonly(
-        "signed_fill", [](const Frame& fr) { return fr.signed_fill; },
+        "signed_fill", [](const PythonFrame& fr) { return fr.signed_fill; },
         "True when the shader's fill is signed (a normal map in [-1, 1]): write() then stores\n"
         "0.5 + 0.5 v in a PNG, as the command line does.");
     f.def_property_readonly(
-        "image", [](const Frame& fr) { return image_view(fr.image, true); },
+        "image", [](const PythonFrame& fr) { return image_view(fr.image, true); },
         "(H, W, 4) float32 linear RGBA, a view of the frame's image (no copy).");
-    f.def("aov", &aov_view, py::arg("name"),
+    f.def(
+        "aov", [](const PythonFrame& fr, const std::string& name) { return aov_view(fr, name); }, py::arg("name"),
           "aov(name) -> (H, W) float32 view of one channel: 'Z', 'N.X', 'albedo.R', 'id.object',\n"
           "'A', 'edges.0_sobel', ... (see `channels`). Raises KeyError for a channel the\n"
           "frame does not have.");
     f.def_property_readonly(
         "channels",
-        [](const Frame& fr) {
+        [](const PythonFrame& fr) {
             std::vector<std::string> names;
             for (const auto& [name, plane] : fr.aovs.planes()) names.push_back(name);
             return names;
@@ -102,7 +133,7 @@ void bind_frame(py::module_& m) {
         "groups asked for with render(aovs=...)), and the edge masks 'edges.<i>_<plugin>'.");
     f.def_property_readonly(
         "aovs",
-        [](const Frame& fr) {
+        [](const PythonFrame& fr) {
             py::dict out;
             for (const auto& [name, plane] : fr.aovs.planes()) out[py::str(name)] = plane_view(plane, true);
             return out;
@@ -110,7 +141,7 @@ void bind_frame(py::module_& m) {
         "Every channel as a dict of (H, W) views.");
     f.def_property_readonly(
         "lines",
-        [](const Frame& fr) {
+        [](const PythonFrame& fr) {
             py::list out;
             for (const auto& l : fr.lines) {
                 py::array_t<float> pts({py::ssize_t(l.points.size()), py::ssize_t(2)});
@@ -129,13 +160,19 @@ void bind_frame(py::module_& m) {
         "Object-space lines: a list of {'kind': 'silhouette'|..., 'points': (N, 2) array}\n"
         "in output pixel coordinates (x right, y down, pixel centres at +0.5).");
     f.def_property_readonly(
-        "stats", [](const Frame& fr) { return stats_dict(fr.stats); },
+        "stats", [](PythonFrame& fr) { return stats_dict(fr); },
         "What the render did, as `toonkit render --stats-json` prints it: {'stage_ms': {stage:\n"
         "ms}, 'counters': {name: n}, 'skips': [{'what', 'why'}], 'graph': [{'name', 'reads',\n"
-        "'writes', 'ran', 'skipped_because'}]}.");
+        "'writes', 'ran', 'skipped_because'}]}. Parsed at the first read; every read returns that\n"
+        "same dict.");
+    f.def(
+        "to_srgb8", [](const PythonFrame& fr, bool alpha) { return srgb8_codes(fr, alpha); }, py::arg("alpha") = true,
+          "to_srgb8(alpha=True) -> (H, W, 4) uint8 array (a new one): display-ready pixels, the\n"
+          "codes write() puts in an 8-bit PNG. Colour is sRGB-encoded (`image` is linear), or\n"
+          "0.5 + 0.5 v for a signed fill; alpha is coverage, not encoded; alpha=False: (H, W, 3).");
     f.def(
         "write",
-        [](const Frame& fr, const std::filesystem::path& path, int bits, int png_compression, int jpeg_quality) {
+        [](const PythonFrame& fr, const std::filesystem::path& path, int bits, int png_compression, int jpeg_quality) {
             WriteOptions options;
             options.bits = bits;
             options.png_compression = png_compression;
@@ -152,7 +189,7 @@ void bind_frame(py::module_& m) {
         "a signed fill (see `signed_fill`) as the command line writes it.");
     f.def(
         "write_aovs",
-        [](const Frame& fr, const std::filesystem::path& path, const py::object& channels) {
+        [](const PythonFrame& fr, const std::filesystem::path& path, const py::object& channels) {
             std::vector<std::pair<std::string, const Plane*>> out;
             if (channels.is_none()) {
                 out = aov_channels(fr);  // the command line's (--aovs)
@@ -168,7 +205,7 @@ void bind_frame(py::module_& m) {
         py::arg("path"), py::arg("channels") = py::none(),
         "Writes channels to a float EXR (all of them, as `toonkit render --aovs` does, or the\n"
         "names given).");
-    f.def("__repr__", [](const Frame& fr) {
+    f.def("__repr__", [](const PythonFrame& fr) {
         double total = 0.0;
         for (const auto& s : fr.stats.stage_ms) total += s.second;
         char ms[32];
@@ -196,14 +233,10 @@ template <typename F>
 FramePtr render_released(F&& render_frame) {
     try {
         py::gil_scoped_release release;
-        return std::make_shared<Frame>(render_frame());
+        return std::make_shared<PythonFrame>(render_frame());
     } catch (const PythonPluginFailure& failure) {
         raise_stashed(failure);  // the GIL is back: `release` is gone
     }
-}
-
-std::shared_ptr<Style> style_or_default(const std::shared_ptr<Style>& style) {
-    return style ? style : std::make_shared<Style>(Style::default_style(Registry::global()));
 }
 
 // toonkit.render_sequence's engine (toonkit/sequence.h's Shot).
@@ -221,8 +254,8 @@ void bind_shot(py::module_& m) {
              py::arg("aovs") = py::none())
         .def(
             "render",
-            [](Shot& shot, int number, const std::shared_ptr<Style>& style) {
-                const std::shared_ptr<Style> used = style_or_default(style);
+            [](Shot& shot, int number, const py::object& style) {
+                const std::shared_ptr<Style> used = style_from(style, "render_sequence: style");
                 return render_released([&] { return shot.render(number, *used, Registry::global()); });
             },
             py::arg("number"), py::arg("style") = py::none());
@@ -235,17 +268,18 @@ void bind_render(py::module_& m) {
     bind_shot(m);
     m.def(
         "render",
-        [](const std::shared_ptr<Scene>& scene, const std::shared_ptr<Style>& style, int width, int height, int ssaa,
+        [](const std::shared_ptr<Scene>& scene, const py::object& style, int width, int height, int ssaa,
             const py::object& camera, int threads, const py::object& aovs) {
             if (!scene) throw py::type_error("render: scene is None");
             const RenderOptions options = render_options(*scene, width, height, ssaa, camera, threads, aovs, false);
-            const std::shared_ptr<Style> used = style_or_default(style);
+            const std::shared_ptr<Style> used = style_from(style, "render: style");
             return render_released([&] { return render(*scene, *used, options, Registry::global()); });
         },
         py::arg("scene"), py::arg("style") = py::none(), py::arg("width") = 640, py::arg("height") = 480,
         py::arg("ssaa") = 1, py::arg("camera") = py::none(), py::arg("threads") = 0, py::arg("aovs") = py::none(),
         "render(scene, style=None, width=640, height=480, ssaa=1, camera=None, threads=0, aovs=None) -> Frame\n\n"
-        "Renders `scene` with `style` (None: the default cel style) to a width x height frame.\n\n"
+        "Renders `scene` with `style` to a width x height frame: a toonkit.Style, a dict as\n"
+        "Style(dict) takes it, or None for the default cel style.\n\n"
         "  ssaa     supersampling factor per axis, 1..8 (plugins run at the supersampled size)\n"
         "  camera   a camera name or a toonkit.Camera of the scene; None: its first camera\n"
         "           (or one framing the scene)\n"

@@ -142,7 +142,8 @@ py::array mesh_view(const ScenePtr& scene, const MeshVector<Elem>& data, py::ssi
 void bind_camera(py::module_& m) {
     py::class_<CameraRef> c(m, "Camera",
                             "A camera of a Scene (a reference: changing it changes the scene).\n\n"
-                            "Cameras look down their local -Z with +Y up (glTF's convention).");
+                            "Cameras look down their local -Z with +Y up (glTF's convention). Vectors read\n"
+                            "as new read-only float32 numpy arrays and are set from any array-like.");
     field(c, "name", &Camera::name, "Name, as used by render(camera=...).");
     c.def_property(
         "type", [](const CameraRef& r) { return camera_type_name(r.get().type); },
@@ -159,9 +160,9 @@ void bind_camera(py::module_& m) {
     c.def_property(
         "position", [](const CameraRef& r) { return r.get().position(); },
         [](const CameraRef& r, const Vec3& p) { r.get().camera_to_world[3] = Vec4(p, 1.0f); },
-        "World position (setting it moves the camera, keeping its orientation).");
+        "World position, a (3,) array (setting it moves the camera, keeping its orientation).");
     c.def_property_readonly(
-        "forward", [](const CameraRef& r) { return r.get().forward(); }, "Unit viewing direction in world space.");
+        "forward", [](const CameraRef& r) { return r.get().forward(); }, "Unit viewing direction in world space, a (3,) array.");
     c.def(
         "look_at",
         [](const CameraRef& r, const Vec3& eye, const Vec3& target, const Vec3& up) {
@@ -221,7 +222,7 @@ void bind_light(py::module_& m) {
         "'directional' or 'point'.");
     c.def_property(
         "color", [](const LightRef& r) { return r.get().color; },
-        [](const LightRef& r, const Vec3& v) { r.get().color = checked_color(v, "color"); }, "Linear RGB colour.");
+        [](const LightRef& r, const Vec3& v) { r.get().color = checked_color(v, "color"); }, "Linear RGB colour, a (3,) array.");
     c.def_property(
         "intensity", [](const LightRef& r) { return r.get().intensity; },
         [](const LightRef& r, float v) {
@@ -229,11 +230,12 @@ void bind_light(py::module_& m) {
             r.get().intensity = v;
         },
         "Intensity (multiplies the colour).");
-    field(c, "position", &Light::position, "World position (point lights).");
+    field(c, "position", &Light::position, "World position (point lights), a (3,) array.");
     c.def_property(
         "direction", [](const LightRef& r) { return r.get().direction; },
         [](const LightRef& r, const Vec3& v) { r.get().direction = checked_direction(v, "direction"); },
-        "Unit world direction the light travels (directional lights); normalized when set.");
+        "Unit world direction the light travels (directional lights), a (3,) array; normalized\n"
+        "when set.");
     c.def("__repr__", [](const LightRef& r) {
         const Light& l = r.get();
         return "<toonkit.Light '" + l.name + "' " + light_type_name(l.type) + " " +
@@ -247,20 +249,23 @@ void bind_material(py::module_& m) {
     field(c, "name", &Material::name, "Name.");
     c.def_property(
         "base_color", [](const MaterialRef& r) { return r.get().base_color; },
-        [](const MaterialRef& r, const py::sequence& rgba) {
-            if (rgba.size() != 3 && rgba.size() != 4)
-                throw py::value_error("base_color: expected (r, g, b) or (r, g, b, a), got " +
-                                      std::to_string(rgba.size()) + " numbers");
+        [](const MaterialRef& r, const py::object& rgba) {
+            const py::array a = number_array(rgba, "base_color: expected (r, g, b) or (r, g, b, a)");
+            const size_t n = a.ndim() == 1 ? size_t(a.shape(0)) : 0;
+            if (n != 3 && n != 4)
+                throw py::value_error("base_color: expected (r, g, b) or (r, g, b, a), got " + describe_object(rgba));
+            const std::vector<double> values = numbers_from(a, n, "base_color: ");
             Vec4 c(1.0f);
-            for (size_t i = 0; i < rgba.size(); ++i) {
-                const double v = rgba[i].cast<double>();
+            for (size_t i = 0; i < n; ++i) {
+                const double v = values[i];
                 if (!(v >= 0.0 && v <= 1.0))
                     throw py::value_error("base_color: expected components in [0, 1], got " + std::to_string(v));
                 c[int(i)] = float(v);
             }
             r.get().base_color = c;
         },
-        "Linear RGBA base colour factor (multiplies the texture).");
+        "Linear RGBA base colour factor (multiplies the texture), a (4,) array; set it from 3\n"
+        "numbers (alpha 1) or 4.");
     c.def_property(
         "base_color_texture", [](const MaterialRef& r) { return r.get().base_color_texture; },
         [](const MaterialRef& r, int index) {
@@ -274,7 +279,7 @@ void bind_material(py::module_& m) {
     c.def_property(
         "specular_color", [](const MaterialRef& r) { return r.get().specular_color; },
         [](const MaterialRef& r, const Vec3& v) { r.get().specular_color = checked_color(v, "specular_color"); },
-        "Linear RGB colour of the specular highlight.");
+        "Linear RGB colour of the specular highlight, a (3,) array.");
     c.def("__repr__", [](const MaterialRef& r) {
         const Material& mat = r.get();
         return "<toonkit.Material '" + mat.name + "' base colour " + vec_text(Vec3(mat.base_color)) +
@@ -415,7 +420,7 @@ void bind_scene(py::module_& m) {
             std::shared_ptr<Scene> scene;
             {
                 py::gil_scoped_release release;
-                scene = std::make_shared<Scene>(load_scene(path.string()));
+                scene = reading({path.string()}, [&] { return std::make_shared<Scene>(load_scene(path.string())); });
             }
             for (const std::string& warning : scene->warnings)
                 if (PyErr_WarnEx(PyExc_UserWarning, warning.c_str(), 1) != 0) throw py::error_already_set();
@@ -423,7 +428,8 @@ void bind_scene(py::module_& m) {
         },
         py::arg("path"),
         "Loads a scene file: .gltf .glb .ply .obj .stl. Bare meshes get a framing camera\n"
-        "and a default light. Raises toonkit.Error naming the file and the place in it.");
+        "and a default light. Raises toonkit.Error naming the file and the place in it\n"
+        "(toonkit.MissingFileError, also a FileNotFoundError, when there is no such file).");
     s.def_static(
         "teapot", [](int divisions) {
             if (divisions < 1 || divisions > 256)
@@ -506,7 +512,7 @@ void bind_scene(py::module_& m) {
             scene.bounds(lo, hi);
             return py::make_tuple(lo, hi);
         },
-        "World-space bounding box of every instance, as (lo, hi).");
+        "World-space bounding box of every instance, as (lo, hi), two (3,) arrays.");
     s.def(
         "add_camera",
         [](const ScenePtr& scene, const std::string& name, const Vec3& eye, const Vec3& target, const Vec3& up,
@@ -553,7 +559,7 @@ void bind_scene(py::module_& m) {
         "add_texture",
         [](Scene& scene, const py::object& pixels, const std::string& name, const std::string& wrap,
            const std::string& filter) {
-            py::array a = checked_float_array(pixels, {{-1, -1, 4}, {-1, -1, 3}}, "add_texture");
+            py::array a = float_array(pixels, {{-1, -1, 4}, {-1, -1, 3}}, "add_texture");
             if (a.shape(0) < 1 || a.shape(1) < 1) throw py::value_error("add_texture: the image is empty");
             Texture t;
             t.name = name;
@@ -571,9 +577,9 @@ void bind_scene(py::module_& m) {
         },
         py::arg("pixels"), py::arg("name") = "<python texture>", py::arg("wrap") = "repeat",
         py::arg("filter") = "linear",
-        "Adds a texture from an (H, W, 4) or (H, W, 3) C-contiguous float32 array of\n"
-        "linear colour (row 0 is the top of the image); returns its index, for\n"
-        "Material.base_color_texture.");
+        "Adds a texture from an (H, W, 4) or (H, W, 3) array of linear colour (any\n"
+        "array-like of numbers, converted to float32; row 0 is the top of the image);\n"
+        "returns its index, for Material.base_color_texture.");
     s.def("__repr__", [](const Scene& scene) { return scene_repr(scene); });
 }
 

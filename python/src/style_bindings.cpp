@@ -11,7 +11,18 @@ namespace {
 
 using StylePtr = std::shared_ptr<Style>;
 
-// A dict as JSON text. numpy values (a ramp as an array, a float32 scalar)
+py::object json_loads(const std::string& text) { return py::module_::import("json").attr("loads")(text); }
+
+py::dict use_dict(const PluginUse& use) {
+    py::dict d;
+    d["plugin"] = use.plugin;
+    for (const auto& [name, value] : use.params.values()) d[py::str(name)] = param_to_python(value);
+    return d;
+}
+
+}  // namespace
+
+// A dict as JSON text (bindings.h). numpy values (a ramp as an array, a float32 scalar)
 // become lists and numbers; NaN and infinity are refused, since JSON has
 // neither.
 std::string dict_to_json(const py::dict& spec) {
@@ -25,16 +36,15 @@ std::string dict_to_json(const py::dict& spec) {
         .cast<std::string>();
 }
 
-py::object json_loads(const std::string& text) { return py::module_::import("json").attr("loads")(text); }
-
-py::dict use_dict(const PluginUse& use) {
-    py::dict d;
-    d["plugin"] = use.plugin;
-    for (const auto& [name, value] : use.params.values()) d[py::str(name)] = param_to_python(value);
-    return d;
+std::shared_ptr<Style> style_from(const py::object& style, const char* what) {
+    Registry& registry = Registry::global();
+    if (style.is_none()) return std::make_shared<Style>(Style::default_style(registry));
+    if (py::isinstance<Style>(style)) return style.cast<StylePtr>();
+    if (py::isinstance<py::dict>(style))
+        return std::make_shared<Style>(Style::parse(dict_to_json(style.cast<py::dict>()), "<style dict>", registry));
+    throw py::type_error(std::string(what) + ": expected a toonkit.Style, a dict shaped like a style file or None, got " +
+                         describe_object(style) + "; use toonkit.Style.load(path) for a file");
 }
-
-}  // namespace
 
 void bind_style(py::module_& m) {
     py::class_<Style, StylePtr> s(
@@ -50,7 +60,7 @@ void bind_style(py::module_& m) {
               if (!py::isinstance<py::dict>(spec))
                   throw py::type_error("Style: expected a dict (or None for the default style), got " +
                                        describe_object(spec) + "; use Style.load(path) for a file");
-              std::string text = dict_to_json(spec.cast<py::dict>());
+              const std::string text = dict_to_json(spec.cast<py::dict>());
               return std::make_shared<Style>(Style::parse(text, source, registry));
           }),
           py::arg("spec") = py::none(), py::arg("source") = "<style dict>",
@@ -59,9 +69,12 @@ void bind_style(py::module_& m) {
     s.def_static(
         "load",
         [](const std::filesystem::path& path) {
-            return std::make_shared<Style>(Style::load(path.string(), Registry::global()));
+            return reading({path.string()},
+                           [&] { return std::make_shared<Style>(Style::load(path.string(), Registry::global())); });
         },
-        py::arg("path"), "Reads a style file (JSON).");
+        py::arg("path"),
+        "Reads a style file (JSON); toonkit.MissingFileError (also a FileNotFoundError) when there\n"
+        "is no such file.");
     s.def_static(
         "parse",
         [](const std::string& text, const std::string& source) {
@@ -87,7 +100,7 @@ void bind_style(py::module_& m) {
             return py::object(doc["lines"]);
         },
         "The line look: {'color', 'width', 'width_unit', 'antialias'}.");
-    s.def_property_readonly("background", [](const Style& st) { return st.background; }, "Linear RGBA background.");
+    s.def_property_readonly("background", [](const Style& st) { return st.background; }, "Linear RGBA background, a (4,) array.");
     s.def("to_json", &Style::to_json, "The style as JSON text, every parameter written out.");
     s.def(
         "to_dict", [](const Style& st) { return json_loads(st.to_json()); },

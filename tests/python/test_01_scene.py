@@ -59,7 +59,7 @@ def test03_camera_position_and_look_at(teapot):
     assert m[1, 1] > 0  # the camera's up has a positive world-Y component
 
     cam.camera_to_world = np.eye(4)
-    assert cam.position == (0.0, 0.0, 0.0) and cam.forward == pytest.approx((0.0, 0.0, -1.0))
+    assert np.array_equal(cam.position, (0.0, 0.0, 0.0)) and cam.forward == pytest.approx((0.0, 0.0, -1.0))
 
 
 @pytest.mark.parametrize("setter, message", [
@@ -152,7 +152,7 @@ def test11_missing_scene_file_has_the_command_line_message(cli, tmp_path):
     missing = tmp_path / "missing.obj"
     with pytest.raises(toonkit.Error) as info:
         toonkit.Scene.load(missing)
-    assert isinstance(info.value, RuntimeError)
+    assert isinstance(info.value, FileNotFoundError)  # toonkit.MissingFileError
     assert str(missing) in str(info.value)
     style_path = write_json(tmp_path / "flat.json", FLAT)
     assert str(info.value) == cli_error(cli("render", missing, "--style", style_path, "-o", tmp_path / "x.png"))
@@ -176,17 +176,16 @@ def test12_mesh_arrays_are_read_only_views_that_keep_the_scene_alive():
     assert np.array_equal(positions, saved)
 
 
-def test13_add_texture_checks_its_array():
+def test13_add_texture_converts_array_likes_and_checks_the_shape():
     scene = toonkit.Scene.load(DATA_DIR / "scene.gltf")
     good = np.zeros((8, 8, 3), np.float32)
-    with pytest.raises(ValueError, match=r"float32 array of shape \(H, W, 4\) or \(H, W, 3\), got a float64 array"):
-        scene.add_texture(good.astype(np.float64))
-    with pytest.raises(ValueError, match=r"got a float32 array of shape \(8, 8, 2\)"):
+    with pytest.raises(ValueError, match=r"add_texture: expected an array of numbers of shape \(H, W, 4\) or "
+                                         r"\(H, W, 3\), got a float32 array of shape \(8, 8, 2\)"):
         scene.add_texture(np.zeros((8, 8, 2), np.float32))
-    with pytest.raises(ValueError, match="non-contiguous"):
-        scene.add_texture(np.zeros((8, 16, 3), np.float32)[:, ::2])
-    with pytest.raises(ValueError, match="got a list"):
+    with pytest.raises(ValueError, match=r"got a list of shape \(1, 3\)"):
         scene.add_texture([[0.0, 0.0, 0.0]])
+    with pytest.raises(ValueError, match="got a str"):
+        scene.add_texture("texture.png")
     with pytest.raises(ValueError, match="wrap"):
         scene.add_texture(good, wrap="tile")
 

@@ -42,7 +42,7 @@ def test03_properties_hold_every_parameter():
     assert [e["plugin"] for e in style.edges] == ["sobel", "contour"]
     assert style.edges[0]["size"] == 5 and style.edges[1]["kp"] == pytest.approx(0.2)
     assert style.lines["width"] == pytest.approx(1.5)
-    assert style.background == (1.0, 1.0, 1.0, 1.0)
+    assert np.array_equal(style.background, (1.0, 1.0, 1.0, 1.0))
     again = toonkit.Style(style.to_dict())
     assert again.to_json() == style.to_json()
 

@@ -4,6 +4,7 @@ results and failures checked. Includes the paper's contour filter in numpy
 against the C++ `contour` plugin."""
 
 import itertools
+import re
 
 import numpy as np
 import pytest
@@ -15,7 +16,7 @@ _names = itertools.count()
 
 
 def fresh(prefix):
-    """Plugin names are unique for the life of the process: one per test."""
+    """A new plugin name for each test (registering a name again replaces the plugin)."""
     return f"{prefix}_{next(_names)}"
 
 
@@ -125,10 +126,10 @@ def test03_registered_plugin_is_listed_like_a_cpp_one():
                                  doc="listed")
     assert info.name == name and info.kind == "edge" and info.output == "image" and info.path == "<python>"
     assert info.tiled is False
-    params = {p["name"]: p for p in info.parameters}
-    assert params["gain"]["type"] == "float" and params["gain"]["default"] == 0.5
-    assert params["steps"]["type"] == "int" and params["mode"]["type"] == "enum"
-    assert params["tint"]["type"] == "color" and params["tint"]["default"] == [1.0, 0.0, 0.0]
+    params = {p.name: p for p in info.parameters}
+    assert params["gain"].type == "float" and params["gain"].default == 0.5
+    assert params["steps"].type == "int" and params["mode"].type == "enum"
+    assert params["tint"].type == "color" and params["tint"].default == [1.0, 0.0, 0.0]
     assert toonkit.plugin(name) == info
     assert name in [p.name for p in toonkit.plugins()]
     assert repr(info) == f"<toonkit plugin '{name}' (edge, image) from <python>: parameters [gain, steps, mode, tint]>"
@@ -197,11 +198,10 @@ def test08_writing_to_an_input_fails_in_fn(teapot):
 
 
 @pytest.mark.parametrize("make, fragment", [
-    (lambda z: np.zeros(z.shape, np.float64), r"got a float64 array of shape \(72, 96\)"),
     (lambda z: np.zeros((H, W + 1), np.float32), r"got a float32 array of shape \(72, 97\)"),
-    (lambda z: np.asfortranarray(np.zeros(z.shape, np.float32)), "got a non-contiguous float32"),
-    (lambda z: np.zeros(z.shape, np.float32).tolist(), "got a list"),
+    (lambda z: np.zeros((H, W, 1), np.float64), r"got a float64 array of shape \(72, 96, 1\)"),
     (lambda z: None, "got a NoneType"),
+    (lambda z: np.full(z.shape, "x"), "got a <U1 array"),
     (lambda z: np.full(z.shape, 1.5, np.float32), r"must lie in \[0, 1\], got values in \[1.5"),
     (lambda z: np.full(z.shape, np.nan, np.float32), "non-finite"),
 ])
@@ -211,15 +211,11 @@ def test09_a_wrong_result_is_a_value_error_saying_what_was_expected(teapot, make
     with pytest.raises(ValueError, match=f"plugin '{name}'") as info:
         toonkit.render(teapot, edge_style(name), width=W, height=H)
     message = str(info.value)
-    assert "expected a C-contiguous float32 array of shape (72, 96)" in message or "[0, 1]" in message
-    assert pytest.importorskip("re").search(fragment, message), message
+    assert "expected an array of numbers of shape (72, 96)" in message or "[0, 1]" in message
+    assert re.search(fragment, message), message
 
 
 def test10_registration_errors():
-    name = fresh("dup")
-    toonkit.register_edge(name, reads=["Z"], fn=lambda ch, p: np.zeros_like(ch["Z"]))
-    with pytest.raises(toonkit.Error, match=f"two plugins named '{name}': <python> and <python>"):
-        toonkit.register_edge(name, reads=["Z"], fn=lambda ch, p: None)
     with pytest.raises(toonkit.Error, match="two plugins named 'sobel'"):
         toonkit.register_edge("sobel", reads=["Z"], fn=lambda ch, p: None)
     with pytest.raises(ValueError, match="unknown channel group 'depth'"):
@@ -244,7 +240,7 @@ def test11_a_python_shader_fills_the_covered_pixels(teapot):
         return out
 
     info = toonkit.register_shader(name, reads=["A"], fn=fn, params={"gain": 1.0})
-    assert info.kind == "shader" and "output" not in info
+    assert info.kind == "shader" and info.output is None
     frame = toonkit.render(teapot, toonkit.Style({"shader": {"plugin": name}, "edges": []}), width=W, height=H)
     covered = frame.aov("A") == 1.0
     assert covered.sum() > 100
@@ -265,8 +261,8 @@ def test13_an_int_choice_is_declared_listed_and_validated(teapot):
     seen = []
     info = toonkit.register_edge(name, reads=["Z"], fn=lambda ch, p: seen.append(p["size"]) or np.zeros_like(ch["Z"]),
                                  params={"size": {"default": 3, "choices": [3, 5]}})
-    size = {p["name"]: p for p in info.parameters}["size"]
-    assert size["type"] == "int choice" and size["choices"] == [3, 5] and size["default"] == 3
+    size = info.parameter("size")
+    assert size.type == "int choice" and size.choices == (3, 5) and size.default == 3
     style = {"shader": {"plugin": "flat"}, "edges": [{"plugin": name, "size": 5}]}
     toonkit.render(teapot, toonkit.Style(style), width=W, height=H)
     assert seen == [5]

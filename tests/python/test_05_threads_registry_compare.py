@@ -96,8 +96,8 @@ def test04_plugins_are_the_command_lines(cli):
     for entry in from_cli:
         ours = listed[entry["name"]]
         assert ours.kind == entry["kind"] and ours.path == entry["path"] and ours.doc == entry["doc"]
-        assert [p["name"] for p in ours.parameters] == [p["name"] for p in entry["parameters"]]
-        assert [p["type"] for p in ours.parameters] == [p["type"] for p in entry["parameters"]]
+        assert [p.name for p in ours.parameters] == [p["name"] for p in entry["parameters"]]
+        assert [p.type for p in ours.parameters] == [p["type"] for p in entry["parameters"]]
     assert {"toon", "sobel", "contour"} <= set(listed)
     assert set(e["name"] for e in from_cli) == {n for n, p in listed.items() if p.path != "<python>"}
 
@@ -127,9 +127,11 @@ def test06_compare_frames_and_arrays(teapot):
     assert toonkit.compare(image, image, mode="lines")["f1"] == 1.0
     normals = np.ascontiguousarray(np.stack([frame.aov(f"N.{c}") for c in "XYZ"], axis=-1))
     assert toonkit.compare(frame, normals, mode="normals")["angle_max_deg"] == 0.0
-    with pytest.raises(ValueError, match=r"compare: b: expected a C-contiguous float32 array of shape \(H, W\) or "
-                                         r"\(H, W, 3\) or \(H, W, 4\), got a float64 array"):
-        toonkit.compare(frame, frame.image.astype(np.float64))
+    # Any array of numbers is converted (a float64 copy, a strided view).
+    assert toonkit.compare(frame.image.astype(np.float64), np.asfortranarray(frame.image))["mae_8bit"] == 0.0
+    with pytest.raises(ValueError, match=r"compare: b: expected an array of numbers of shape \(H, W\) or "
+                                         r"\(H, W, 3\) or \(H, W, 4\), got a float64 array of shape \(4, 4, 2\)"):
+        toonkit.compare(frame, np.zeros((4, 4, 2)))
     with pytest.raises(toonkit.Error, match="unknown"):
         toonkit.compare(frame, frame, mode="colour")
 

@@ -17,6 +17,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -62,8 +63,15 @@ public:
     void rescan();
     // Loads one library; throws toonkit::Error with the refusal.
     const PluginHandle& load_path(const std::string& path);
-    // Adds a plugin made in-process (Python); its name must be new.
-    const PluginHandle& add(std::shared_ptr<PluginHandle> handle);
+    // Adds a plugin made in-process (Python); its name must be new, or, with
+    // Replace::Added, the name of another plugin added this way, which it
+    // then replaces (a notebook cell run again re-registers its plugin). A
+    // library's name is never taken over. `replaced`, when given, tells
+    // whether one was. The replaced handle lives as long as the registry:
+    // a render that began with it may still hold it.
+    enum class Replace { Never, Added };
+    const PluginHandle& add(std::shared_ptr<PluginHandle> handle, Replace replace = Replace::Never,
+                            bool* replaced = nullptr);
     // By name; nullptr when unknown.
     const PluginHandle* find(const std::string& name);
     // Throws toonkit::Error "unknown plugin 'x' (did you mean 'y'?); known: ...".
@@ -83,6 +91,8 @@ private:
     Discovery m_discovery = Discovery::ScanFolders;
     bool m_scanned = false;
     std::map<std::string, std::shared_ptr<PluginHandle>> m_plugins;
+    std::set<std::string> m_added;  // names of the plugins add() made
+    std::vector<std::shared_ptr<PluginHandle>> m_replaced;
     std::vector<std::string> m_scan_errors;
 };
 

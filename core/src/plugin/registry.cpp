@@ -276,10 +276,20 @@ const PluginHandle& Registry::load_path(const std::string& path) {
     return insert_locked(open_library(canonical));
 }
 
-const PluginHandle& Registry::add(std::shared_ptr<PluginHandle> handle) {
+const PluginHandle& Registry::add(std::shared_ptr<PluginHandle> handle, Replace replace, bool* replaced) {
     std::lock_guard<std::recursive_mutex> lock(m_mutex);
     scan();
-    return insert_locked(std::move(handle));
+    const std::string name = handle->info().name;
+    auto it = m_plugins.find(name);
+    const bool replacing = replace == Replace::Added && it != m_plugins.end() && m_added.count(name) > 0;
+    if (replaced) *replaced = replacing;
+    if (replacing) {
+        m_replaced.push_back(std::move(it->second));
+        m_plugins.erase(it);
+    }
+    const PluginHandle& added = insert_locked(std::move(handle));
+    m_added.insert(name);
+    return added;
 }
 
 const PluginHandle* Registry::find(const std::string& name) {

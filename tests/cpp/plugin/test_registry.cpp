@@ -201,3 +201,47 @@ TEST(Registry, test14_refuses_each_boundary_structure_of_another_size) {
         EXPECT_TRUE(r.list().empty()) << name;
     }
 }
+
+namespace {
+
+// A plugin made in-process, as Python's are.
+class AddedHandle final : public PluginHandle {
+public:
+    AddedHandle(const std::string& name, const std::string& doc) {
+        m_info.name = name;
+        m_info.kind = PluginKind::Edge;
+        m_info.doc = doc;
+    }
+    const PluginInfo& info() const override { return m_info; }
+    const std::string& path() const override { return m_path; }
+    ChannelSet reads(const Params&) const override { return {"Z"}; }
+    std::unique_ptr<PluginInstance> create(const Params&) const override { return nullptr; }
+
+private:
+    PluginInfo m_info;
+    std::string m_path = "<added>";
+};
+
+}  // namespace
+
+TEST(Registry, test15_an_added_plugin_replaces_an_added_one_but_never_a_library) {
+    Registry r(Registry::Discovery::LoadedOnly);
+    bool replaced = true;
+    const PluginHandle& first = r.add(std::make_shared<AddedHandle>("mine", "first"), Registry::Replace::Added, &replaced);
+    EXPECT_FALSE(replaced);
+    // Without Replace::Added the name stays taken.
+    EXPECT_EQ(error_of([&] { r.add(std::make_shared<AddedHandle>("mine", "again")); }),
+              "two plugins named 'mine': <added> and <added>");
+    const PluginHandle& second = r.add(std::make_shared<AddedHandle>("mine", "second"), Registry::Replace::Added, &replaced);
+    EXPECT_TRUE(replaced);
+    EXPECT_EQ(r.find("mine"), &second);
+    EXPECT_EQ(r.list().size(), 1u);
+    // The replaced handle is still alive: a render that began with it may hold it.
+    EXPECT_EQ(first.info().doc, "first");
+    // A library's name is not taken over.
+    const std::string a = plugin_file("duplicate_a");
+    r.load_path(a);
+    EXPECT_EQ(error_of([&] { r.add(std::make_shared<AddedHandle>("test_duplicate", "x"), Registry::Replace::Added); }),
+              "two plugins named 'test_duplicate': " + a + " and <added>");
+    EXPECT_EQ(r.find("test_duplicate")->path(), a);
+}

@@ -1,0 +1,86 @@
+# Type stubs of the toonkit package (python/toonkit/__init__.py); the
+# compiled part's are in _toonkit.pyi. tests/python/test_12_stubs.py holds
+# both against the module.
+import dataclasses
+import os
+from typing import Any, Callable, Iterable, Iterator, Mapping, Sequence
+
+from . import _toonkit as _toonkit
+from ._toonkit import (
+    Camera as Camera,
+    Error as Error,
+    Frame as Frame,
+    Instance as Instance,
+    Light as Light,
+    Material as Material,
+    Mesh as Mesh,
+    MissingFileError as MissingFileError,
+    PluginError as PluginError,
+    Scene as Scene,
+    Style as Style,
+    Texture as Texture,
+    __version__ as __version__,
+    channel_groups as channel_groups,
+    channels_of as channels_of,
+    compare as compare,
+    frame_numbers as frame_numbers,
+    plugin_scan_errors as plugin_scan_errors,
+    render as render,
+)
+
+__all__ = [
+    "Camera", "Error", "Frame", "Instance", "Light", "Material", "Mesh", "MissingFileError", "ParamInfo",
+    "PluginError", "PluginInfo", "Scene", "Style", "Texture", "channel_groups", "channels_of", "compare",
+    "frame_numbers", "load_plugin", "plugin", "plugin_scan_errors", "plugins", "register_edge",
+    "register_shader", "render", "render_sequence",
+]
+
+_Reads = Sequence[str] | Callable[[dict[str, Any]], Sequence[str]]
+_Params = Mapping[str, Any] | None
+
+@dataclasses.dataclass(frozen=True)
+class ParamInfo:
+    name: str
+    type: str
+    default: object
+    min: float
+    max: float
+    min_exclusive: bool
+    choices: tuple[Any, ...]
+    doc: str
+    required: bool
+    @classmethod
+    def _from_dict(cls, d: Mapping[str, Any]) -> ParamInfo: ...
+    def to_dict(self) -> dict[str, Any]: ...
+
+@dataclasses.dataclass(frozen=True)
+class PluginInfo:
+    name: str
+    kind: str
+    output: str | None
+    path: str
+    doc: str
+    parameters: tuple[ParamInfo, ...]
+    tiled: bool
+    @classmethod
+    def _from_dict(cls, d: Mapping[str, Any]) -> PluginInfo: ...
+    def parameter(self, name: str) -> ParamInfo: ...
+    def to_dict(self) -> dict[str, Any]: ...
+
+def plugins() -> list[PluginInfo]: ...
+def plugin(name: str) -> PluginInfo: ...
+def load_plugin(path: str | os.PathLike[str]) -> PluginInfo: ...
+def register_edge(
+    name: str, reads: _Reads, fn: Callable[[dict[str, Any], dict[str, Any]], Any], params: _Params = None, doc: str = ""
+) -> PluginInfo: ...
+def register_shader(
+    name: str, reads: _Reads, fn: Callable[[dict[str, Any], dict[str, Any]], Any], params: _Params = None, doc: str = ""
+) -> PluginInfo: ...
+def render_sequence(
+    scene: Scene,
+    style: Style | dict[str, Any] | None,
+    frames: str | Iterable[int],
+    fps: float = 24.0,
+    animation: str = "",
+    **options: Any,
+) -> Iterator[Frame]: ...
