@@ -47,7 +47,8 @@ add_subdirectory(stress)
 # package, extension included, in <build>/python/toonkit. Needs the module,
 # the toonkit command and the plugins built.
 if(TOONKIT_PYTHON)
-  add_test(NAME python_tests COMMAND /usr/bin/python3 -m pytest -q ${PROJECT_SOURCE_DIR}/tests/python)
+  # -rs: pytest's summary names each skipped test and why (skip_reasons.py repeats it after ctest's).
+  add_test(NAME python_tests COMMAND /usr/bin/python3 -m pytest -q -rs ${PROJECT_SOURCE_DIR}/tests/python)
   set_tests_properties(python_tests PROPERTIES TIMEOUT 1200 ENVIRONMENT
     "PYTHONPATH=${PROJECT_BINARY_DIR}/python;TOONKIT_CLI=$<TARGET_FILE:toonkit_cli>;TOONKIT_BUILD_DIR=${PROJECT_BINARY_DIR};TOONKIT_PLUGIN_PATH=")
 endif()
@@ -61,3 +62,10 @@ if(TOONKIT_BLENDER)
 else()
   message(WARNING "blender not found: the exr_in_blender test is not registered (scripts/setup.sh --references installs it)")
 endif()
+
+# A skipped test says why: ctest shows only "Skipped" (and counts pytest's
+# skips inside python_tests as a pass), so after every run skip_reasons.py
+# prints each skip's reason from the tests' output in LastTest.log.
+file(WRITE ${PROJECT_BINARY_DIR}/CTestCustom.cmake
+     "set(CTEST_CUSTOM_POST_TEST \"/usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/skip_reasons.py "
+     "${PROJECT_BINARY_DIR}/Testing/Temporary/LastTest.log\")\n")

@@ -33,11 +33,17 @@ def test01_image_is_a_view_of_the_frame(frame):
     assert np.array_equal(frame.image[0, 0], [0.25, 0.5, 0.75, 1.0])
 
 
-def test02_views_outlive_the_frame(frame):
+def test02_views_outlive_the_frame(teapot, frame):
     image, depth = frame.image, frame.aov("Z")
     saved_image, saved_depth = image.copy(), depth.copy()
     del frame
     gc.collect()
+    # A frame of the same size, another view: buffers given back to the pool
+    # too early (while a view still holds them) would be reused, and written
+    # over, by this render.
+    teapot.cameras[0].position = teapot.cameras[0].position * 1.5
+    other = toonkit.render(teapot, toonkit.Style(STYLE), width=W, height=H)
+    assert not np.array_equal(other.image, saved_image)
     assert np.array_equal(image, saved_image) and np.array_equal(depth, saved_depth)
 
 

@@ -30,6 +30,9 @@ def test02_installed_package_imports_and_renders(tmp_path):
     subprocess.run(["cmake", "--install", BUILD_DIR, "--prefix", str(prefix)], check=True, capture_output=True)
     package_dir = prefix / cache_value("TOONKIT_PYTHON_INSTALL_DIR")
     module = next((package_dir / "toonkit").glob("_toonkit*.so"))
+    # The type stubs and the PEP 561 marker go with the code.
+    for name in ("py.typed", "__init__.pyi", "_toonkit.pyi"):
+        assert (package_dir / "toonkit" / name).is_file(), name
     runpath = subprocess.run(["readelf", "-d", str(module)], capture_output=True, text=True, check=True).stdout
     assert "$ORIGIN/" in runpath
     script = (
