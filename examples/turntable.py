@@ -8,8 +8,6 @@ import math
 import pathlib
 import sys
 
-import numpy as np
-
 import toonkit
 
 
@@ -37,9 +35,9 @@ def main():
 
     # Orbit about the vertical axis through the centre of the bounds, at the
     # camera's own distance and height.
-    lo, hi = (np.array(v) for v in scene.bounds())
+    lo, hi = scene.bounds()  # vectors are numpy arrays
     centre = (lo + hi) / 2
-    offset = np.array(camera.position) - centre
+    offset = camera.position - centre
     radius, lift = math.hypot(offset[0], offset[2]), offset[1]
     start = math.atan2(offset[2], offset[0])
 

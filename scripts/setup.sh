@@ -18,6 +18,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   python3-dev pybind11-dev python3-pybind11 python3-numpy python3-pytest
   python3-matplotlib python3-opencv time
+  mypy  # stubtest: tests/python/test_12_stubs.py holds the type stubs to the module
   locales  # localedef: a test builds a comma-decimal locale of its own
 )
 # npm fetches the meshes (reference/fetch_meshes.sh). A machine may have

@@ -88,6 +88,56 @@ def contour_plugin_fn(channels, params):
     return p
 
 
+# The paper's Sobel operator as the `sobel` plugin computes it (filters.cpp's
+# separable passes, in the same order, in float32, on planes with their
+# border extended): per channel a vertical pass s (smoothing) and d
+# (differencing), then gx and gy across; the strength is the largest |gx| +
+# |gy| (l1) or sqrt(gx^2 + gy^2) (l2) over the channels, over 12 for the 5x5
+# kernel, and an edge is strength >= 4 * threshold on a surface pixel.
+def sobel_strength(planes, size, l2):
+    f32 = np.float32
+    pad = size // 2
+    strength = None
+    for plane in planes:
+        p = np.pad(plane.astype(np.float32), pad, mode="edge")
+        h, w = plane.shape
+        rows = [p[k:k + h, :] for k in range(size)]  # rows y - pad .. y + pad
+        if size == 3:
+            s = rows[0] + f32(2.0) * rows[1] + rows[2]
+            d = rows[0] - rows[2]
+        else:
+            s = rows[0] + f32(4.0) * (rows[1] + rows[3]) + f32(6.0) * rows[2] + rows[4]
+            d = (rows[0] - rows[4]) + f32(2.0) * (rows[1] - rows[3])
+        sc = [s[:, k:k + w] for k in range(size)]  # columns x - pad .. x + pad
+        dc = [d[:, k:k + w] for k in range(size)]
+        if size == 3:
+            gx = sc[0] - sc[2]
+            gy = dc[0] + f32(2.0) * dc[1] + dc[2]
+        else:
+            gx = (sc[0] - sc[4]) + f32(2.0) * (sc[1] - sc[3])
+            gy = dc[0] + f32(4.0) * (dc[1] + dc[3]) + f32(6.0) * dc[2] + dc[4]
+        g = np.sqrt(gx * gx + gy * gy) if l2 else np.abs(gx) + np.abs(gy)
+        strength = g if strength is None else np.maximum(strength, g)
+    return f32(1.0 / 12.0) * strength if size == 5 else strength
+
+
+def sobel_plugin_fn(channels, params):
+    source = params["source"]
+    planes = [log_depth(channels["Z"])] if source == "Z" else [channels[f"{source}.{c}"] for c in "XYZ"]
+    strength = sobel_strength(planes, params["size"], params["magnitude"] == "l2")
+    limit = np.float32(params["threshold"]) * np.float32(4.0)
+    return ((strength >= limit) & (channels["Z"] < np.inf)).astype(np.float32)
+
+
+SOBEL_PARAMS = {"size": {"default": 3, "choices": [3, 5]}, "source": {"default": "Nv", "choices": ["Z", "Nv", "N"]},
+                "magnitude": {"default": "l1", "choices": ["l1", "l2"]},
+                "threshold": {"default": 0.25, "min": 0.0, "max": 100.0, "min_exclusive": True}}
+
+
+def sobel_reads(params):
+    return ["Z"] if params["source"] == "Z" else ["Z", params["source"]]
+
+
 @pytest.mark.parametrize("source", ["Z", "Nv"])
 def test01_numpy_contour_agrees_with_the_cpp_plugin(teapot, source):
     # The C++ plugin on the teapot, its input channels and its mask from one frame.
@@ -271,3 +321,19 @@ def test13_an_int_choice_is_declared_listed_and_validated(teapot):
         toonkit.Style(style)
     with pytest.raises(ValueError, match="default 4 is not one of its choices"):
         toonkit.register_edge(fresh("bad_choice"), reads=["Z"], fn=print, params={"n": {"default": 4, "choices": [3]}})
+
+
+@pytest.mark.parametrize("size, source, magnitude, threshold", [
+    (3, "Nv", "l1", 0.25), (5, "Nv", "l1", 0.4), (3, "N", "l2", 0.3), (5, "Z", "l2", 0.1), (3, "Z", "l1", 0.05)])
+def test14_the_numpy_sobel_as_a_plugin_agrees_with_the_cpp_one(teapot, size, source, magnitude, threshold):
+    """python/bench/measure_overhead.py times this twin against the C++ plugin:
+    the figure counts only if both compute the same mask."""
+    name = fresh("sobel_py")
+    toonkit.register_edge(name, reads=sobel_reads, fn=sobel_plugin_fn, params=SOBEL_PARAMS)
+    params = dict(size=size, source=source, magnitude=magnitude, threshold=threshold)
+    frame = toonkit.render(teapot, toonkit.Style({"shader": {"plugin": "flat"},
+                                                  "edges": [dict(plugin="sobel", **params), dict(plugin=name, **params)]}),
+                           width=W, height=H, ssaa=2)
+    cpp, py = frame.aov("edges.0_sobel"), frame.aov(f"edges.1_{name}")
+    assert np.count_nonzero(cpp) > 50
+    assert np.array_equal(py, cpp)
