@@ -201,21 +201,31 @@ EdgeWindow make_edge_window(const GBuffer& gbuffer, const EdgeSourceOptions& opt
     if (fills_background(source)) {
         // Each background pixel takes the nearest covered pixel's value
         // (Chebyshev rings out to the margin, which is as far as the kernels
-        // read from the tile); farther ones are read by no tile pixel.
+        // read from the tile; farther ones are read by no tile pixel; the
+        // first in ring order among equally near ones). The search reads the
+        // whole G-buffer, not the window: a pixel at the window's edge then
+        // gets the value it gets in any other window, so a tile's lines do
+        // not depend on how its tiles were merged into runs (which follows
+        // the geometry elsewhere in the row) or on the thread count.
         const int reach = std::max(margin, 1);
+        std::vector<const Plane*> full;
+        for (const std::string& channel : channels) full.push_back(&gbuffer.plane(channel));
+        const int gw = gbuffer.width(), gh = gbuffer.height();
         for (int y = 0; y < h; ++y) {
-            const float* z = depth.row(a.y0 + y) + a.x0;
+            const int gy = a.y0 + y;
+            const float* z = depth.row(gy) + a.x0;
             for (int x = 0; x < w; ++x) {
                 if (z[x] < INFINITY) continue;
+                const int gx = a.x0 + x;
                 bool found = false;
                 for (int r = 1; r <= reach && !found; ++r) {
                     for (int dy = -r; dy <= r && !found; ++dy) {
                         for (int dx = -r; dx <= r && !found; ++dx) {
                             if (std::max(std::abs(dx), std::abs(dy)) != r) continue;
-                            const int sx = x + dx, sy = y + dy;
-                            if (sx < 0 || sy < 0 || sx >= w || sy >= h) continue;
-                            if (!(depth.at(a.x0 + sx, a.y0 + sy) < INFINITY)) continue;
-                            for (Plane& p : planes) p.at(x, y) = p.at(sx, sy);
+                            const int sx = gx + dx, sy = gy + dy;
+                            if (sx < 0 || sy < 0 || sx >= gw || sy >= gh) continue;
+                            if (!(depth.at(sx, sy) < INFINITY)) continue;
+                            for (size_t k = 0; k < planes.size(); ++k) planes[k].at(x, y) = full[k]->at(sx, sy);
                             found = true;
                         }
                     }

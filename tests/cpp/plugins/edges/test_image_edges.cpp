@@ -331,3 +331,64 @@ TEST(EdgeSource, test01_log_depth_is_ln_z_to_a_few_ulp) {
     g.plane("Z").data()[0] = NAN;
     EXPECT_TRUE(std::isnan(make_edge_window(g, options, all, 0).sources[0]->data()[0]));
 }
+
+TEST(EdgeSource, test02_background_fill_does_not_depend_on_the_window) {
+    // albedo: a covered column at x = 5 (red 0.7), background elsewhere. A
+    // window for the tile [6, 8) with margin 2 spans [4, 8); one for the run
+    // [2, 8) spans [0, 8). The background pixel x = 6 is one ring from the
+    // covered x = 5 in both; x = 4's covered neighbour x = 5 is inside both
+    // windows. Before, a window starting at x = 6 (tile [6, 8), margin 0,
+    // reach 1) could not see x = 5 and left x = 6 at 0.
+    GBuffer g = make_gbuffer({"Z", "albedo", "A"}, [](const std::string& c, int x, int) {
+        if (c == "Z") return x == 5 ? 2.0f : INFINITY;
+        if (c == "albedo.R") return x == 5 ? 0.7f : 0.0f;
+        return x == 5 ? 1.0f : 0.0f;
+    });
+    EdgeSourceOptions options;
+    options.source = EdgeSource::Albedo;
+    auto value_at = [&](const Rect& tile, int margin, int x, int y) {
+        const EdgeWindow w = make_edge_window(g, options, tile, margin);
+        return w.sources[0]->at(x - w.area.x0, y - w.area.y0);
+    };
+    for (int y = 0; y < H; ++y) {
+        EXPECT_EQ(value_at(Rect{6, 0, 8, H}, 0, 6, y), 0.7f) << y;  // its window starts at 6
+        EXPECT_EQ(value_at(Rect{6, 0, 8, H}, 2, 6, y), 0.7f);
+        EXPECT_EQ(value_at(Rect{2, 0, 8, H}, 2, 6, y), 0.7f);
+        EXPECT_EQ(value_at(Rect{0, 0, 4, H}, 0, 3, y), 0.0f);  // two rings away at reach 1: left alone
+    }
+}
+
+TEST(EdgeSource, test03_sobel_on_albedo_is_the_same_for_any_split_into_runs) {
+    // Dark on the left, light on the right, a one-pixel background column
+    // between them at x = 17. The whole image's fill gives that column the
+    // dark neighbour's value (the first in ring order), so Sobel finds the
+    // step at x = 18; a window starting at x = 17 used to see only the light
+    // side and fill it light: no edge there. Sobel 3x3 and 5x5 over the
+    // whole image in one call, in tiles of 1 to 11 columns, must agree.
+    const int w = 37, h = 9;
+    GBuffer g(w, h);
+    for (const char* group : {"Z", "albedo", "A"}) g.add_group(group);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const bool covered = x != 17;
+            g.plane("Z").at(x, y) = covered ? 1.0f : INFINITY;
+            g.plane("A").at(x, y) = covered ? 1.0f : 0.0f;
+            for (const char* c : {"albedo.R", "albedo.G", "albedo.B"})
+                g.plane(c).at(x, y) = covered ? (x < 17 ? 0.2f : 0.9f) : 0.0f;
+        }
+    Frame frame;
+    RenderContext ctx{frame.scene, frame.camera, make_frame_view(g, frame.raster), w, h, 1, &frame.report};
+    for (int size : {3, 5}) {
+        const auto sobel = make<SobelEdges>({{"source", "albedo"}, {"size", size}, {"threshold", 0.05}});
+        Plane whole(w, h, -1.0f);
+        sobel->detect(ctx, Rect{0, 0, w, h}, whole);
+        for (int step : {1, 2, 3, 4, 5, 11}) {
+            Plane tiled(w, h, -1.0f);
+            for (int x0 = 0; x0 < w; x0 += step) sobel->detect(ctx, Rect{x0, 0, std::min(w, x0 + step), h}, tiled);
+            for (int y = 0; y < h; ++y)
+                for (int x = 0; x < w; ++x)
+                    ASSERT_EQ(tiled.at(x, y), whole.at(x, y)) << "size " << size << " step " << step << " at " << x
+                                                              << "," << y;
+        }
+    }
+}
