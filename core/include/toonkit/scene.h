@@ -41,14 +41,25 @@ struct Mesh {
 };
 
 // Cleans a mesh as the rest of toonkit expects it, and says what it did:
-// drops triangles with an index out of range, a non-finite corner or zero
-// area; computes angle-weighted normals when there are none; renormalizes
-// non-unit normals and replaces zero or non-finite ones by the computed ones.
+// drops triangles with an index out of range, a non-finite corner, or a
+// height on their longest edge of at most 1e-6 of that edge's length (zero
+// area, and the slivers whose face normal is float noise: docs/design.md,
+// "Scenes"); computes angle-weighted normals when there are none;
+// renormalizes non-unit normals and replaces zero or non-finite ones by the
+// computed ones.
 struct MeshCleanup {
     size_t dropped_out_of_range = 0;
-    size_t dropped_degenerate = 0;
+    size_t dropped_degenerate = 0;  // a non-finite corner, or a sliver as above
     size_t normals_computed = 0;    // vertices whose normal was computed
     size_t normals_repaired = 0;    // zero, non-finite or non-unit normals fixed
+
+    MeshCleanup& operator+=(const MeshCleanup& o) {
+        dropped_out_of_range += o.dropped_out_of_range;
+        dropped_degenerate += o.dropped_degenerate;
+        normals_computed += o.normals_computed;
+        normals_repaired += o.normals_repaired;
+        return *this;
+    }
 };
 MeshCleanup finalize_mesh(Mesh& mesh);
 // Angle-weighted vertex normals of the mesh's triangles.
@@ -132,6 +143,9 @@ struct Scene {
     // for /shots/wood.png); rendering without it"): the command line prints
     // them, Python issues them as warnings.
     std::vector<std::string> warnings;
+    // What the loader's mesh cleanup did (finalize_mesh), summed over the
+    // meshes; `--stats` counts it.
+    MeshCleanup cleanup;
 
     size_t triangle_count() const;
     // World-space bounds of every instance; (inf, -inf) when empty.

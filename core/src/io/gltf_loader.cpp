@@ -78,6 +78,7 @@ public:
         // Everything is placed by posing the rig at rest: the one place that
         // turns nodes into world transforms, for stills and shots alike.
         m_scene.rig = m_rig;
+        m_scene.cleanup = m_cleanup;
         pose_scene(m_scene, {}, 0.0);
         if (m_scene.triangle_count() == 0)
             m_scene.warnings.push_back(located(m_path, "", std::string("nothing to draw: the scene has no ") +
@@ -350,7 +351,7 @@ private:
                     mesh.indices.insert(mesh.indices.end(), {order[i + 1], order[i + 2], order[0]});
             }
         }
-        finalize_mesh(mesh);
+        m_cleanup += finalize_mesh(mesh);
         return mesh;
     }
 
@@ -670,6 +671,9 @@ private:
     const tinygltf::Model& m_model;
     AccessorReader m_accessors;
     Scene m_scene;
+    // build_mesh is const (it only reads the model); what its cleanup did is
+    // summed here and handed to m_scene at the end.
+    mutable MeshCleanup m_cleanup;
     std::vector<std::vector<int>> m_mesh_of;  // [mesh][primitive] -> Scene::meshes index
     std::vector<int> m_material_of, m_texture_of;
     std::vector<std::optional<std::vector<float>>> m_decoded;

@@ -254,6 +254,13 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
     ChannelSet groups = shader_reads;
     for (const auto& e : edges) groups.insert(e.reads.begin(), e.reads.end());
     groups.insert(options.extra_groups.begin(), options.extra_groups.end());
+    // What the loader's cleanup of the meshes did, when it did something.
+    for (const auto& [name, count] :
+         {std::pair{"mesh_triangles_dropped_degenerate", scene.cleanup.dropped_degenerate},
+          {"mesh_triangles_dropped_out_of_range", scene.cleanup.dropped_out_of_range},
+          {"mesh_normals_computed", scene.cleanup.normals_computed},
+          {"mesh_normals_repaired", scene.cleanup.normals_repaired}})
+        if (count) stats.add_counter(name, int64_t(count));
     groups.insert("A");
     groups.insert("Z");
     for (const auto& g : channel_groups())

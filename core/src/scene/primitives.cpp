@@ -104,7 +104,7 @@ Mesh make_cube_mesh(float size) {
 Scene make_single_mesh_scene(Mesh mesh, const std::string& source) {
     Scene scene;
     scene.source = source;
-    finalize_mesh(mesh);
+    scene.cleanup = finalize_mesh(mesh);
     Material material;
     material.name = "default";
     scene.materials.push_back(material);

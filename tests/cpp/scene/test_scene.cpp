@@ -2,7 +2,10 @@
 // Scene queries, the analytic primitives and the Utah teapot.
 #include "toonkit/error.h"
 #include "toonkit/loaders.h"
+#include "toonkit/pipeline.h"
+#include "toonkit/registry.h"
 #include "toonkit/scene.h"
+#include "toonkit/style.h"
 
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
@@ -10,6 +13,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <map>
 #include <set>
@@ -181,6 +185,36 @@ TEST(FinalizeMesh, test03_mismatched_attribute_counts_are_errors) {
     } catch (const Error& e) {
         EXPECT_NE(std::string(e.what()).find("bad.obj: 1 normals for 3 positions"), std::string::npos) << e.what();
     }
+}
+
+TEST(FinalizeMesh, test04_a_sliver_goes_at_its_documented_height_and_the_render_counts_it) {
+    // Kept only if its height on the longest edge exceeds 1e-6 of that
+    // edge's length (scene.h, docs/design.md): a 1e-7 sliver goes, a 1e-5
+    // one stays, though neither has zero area.
+    Mesh m;
+    m.name = "slivers";
+    m.positions = {{0, 0, 0}, {1, 0, 0}, {0.5f, 1e-7f, 0}, {0.5f, 1e-5f, 0}, {0, 1, 0}};
+    m.indices = {0, 1, 2, 0, 1, 3, 0, 1, 4};
+    const MeshCleanup r = finalize_mesh(m);
+    EXPECT_EQ(r.dropped_degenerate, 1u);
+    EXPECT_EQ(m.indices, (MeshVector<uint32_t>{0, 1, 3, 0, 1, 4}));
+    // A loaded file's cleanup is the scene's, and --stats counts it.
+    const std::string path = ::testing::TempDir() + "/slivers.obj";
+    {
+        std::FILE* f = std::fopen(path.c_str(), "w");
+        ASSERT_TRUE(f);
+        std::fputs("v 0 0 0\nv 1 0 0\nv 0.5 1e-7 0\nv 0 1 0\nf 1 2 3\nf 1 2 4\n", f);
+        std::fclose(f);
+    }
+    const Scene scene = load_scene(path);
+    EXPECT_EQ(scene.cleanup.dropped_degenerate, 1u);
+    Registry& registry = Registry::global();
+    RenderOptions options;
+    options.width = 32;
+    options.height = 24;
+    const Frame frame = render(scene, Style::default_style(registry), options, registry);
+    EXPECT_EQ(frame.stats.counter("mesh_triangles_dropped_degenerate"), 1);
+    EXPECT_EQ(frame.stats.counter("mesh_triangles_dropped_out_of_range"), 0);  // not there: nothing was
 }
 
 TEST(Texture, test01_bilinear_at_texel_centres_and_between) {
