@@ -14,6 +14,7 @@ packages=(
   libopenimageio-dev openimageio-tools libopenexr-dev libpng-dev python3-openimageio
   libopencv-core-dev  # OpenImageIO's CMake targets name /usr/include/opencv4
   libglm-dev libtbb-dev libtinygltf-dev libstb-dev nlohmann-json3-dev libcli11-dev
+  libxxhash-dev  # XXH3-128 for the caches' content fingerprints (toonkit/fingerprint.h)
   libassimp-dev libembree-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   python3-dev pybind11-dev python3-pybind11 python3-numpy python3-pytest

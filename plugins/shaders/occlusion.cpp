@@ -29,12 +29,12 @@ void write_world_vertices(const Mesh& mesh, const Instance& instance, float* ver
                       });
 }
 
-uint64_t part_content(uint64_t mesh, const Instance& instance) {
+Fingerprint part_content(const Fingerprint& mesh, const Instance& instance) {
     return fingerprint_combine(mesh, fingerprint_bytes(&instance.object_to_world, sizeof(instance.object_to_world)));
 }
 
-uint64_t part_shape(const Mesh& mesh) {
-    const uint64_t h = fingerprint_combine(mesh.positions.size(), mesh.indices.size());
+Fingerprint part_shape(const Mesh& mesh) {
+    const Fingerprint h = fingerprint_combine(Fingerprint{mesh.positions.size(), 0}, mesh.indices.size());
     return fingerprint_combine(h, fingerprint_bytes(mesh.indices.data(), mesh.indices.size() * sizeof(uint32_t)));
 }
 
@@ -50,14 +50,14 @@ OcclusionScene::OcclusionScene(const Scene& scene) : m_two_level(animated(scene)
     // Two-level: each part has a structure of its own, refitted or rebuilt
     // alone, and the top level over them is rebuilt at each commit.
     if (m_two_level) rtcSetSceneBuildQuality(m_scene, RTC_BUILD_QUALITY_LOW);
-    std::vector<std::optional<uint64_t>> mesh_fingerprints(scene.meshes.size());
+    std::vector<std::optional<Fingerprint>> mesh_fingerprints(scene.meshes.size());
     m_parts.resize(scene.instances.size());
     for (size_t i = 0; i < scene.instances.size(); ++i) {
         const Instance& instance = scene.instances[i];
         if (instance.mesh >= scene.meshes.size()) continue;
         const Mesh& mesh = scene.meshes[instance.mesh];
         if (m_two_level) {
-            std::optional<uint64_t>& fp = mesh_fingerprints[instance.mesh];
+            std::optional<Fingerprint>& fp = mesh_fingerprints[instance.mesh];
             if (!fp) fp = mesh_fingerprint(mesh);
             m_parts[i].content = part_content(*fp, instance);
             m_parts[i].shape = part_shape(mesh);
@@ -107,7 +107,7 @@ void OcclusionScene::commit(const Scene& scene) {
 
 bool OcclusionScene::update(const Scene& scene, PartCounts& counts) {
     if (!m_two_level || scene.instances.size() != m_parts.size()) return false;
-    std::vector<std::optional<uint64_t>> mesh_fingerprints(scene.meshes.size());
+    std::vector<std::optional<Fingerprint>> mesh_fingerprints(scene.meshes.size());
     for (size_t i = 0; i < scene.instances.size(); ++i) {
         const Instance& instance = scene.instances[i];
         Part& part = m_parts[i];
@@ -118,14 +118,14 @@ bool OcclusionScene::update(const Scene& scene, PartCounts& counts) {
             continue;
         }
         const Mesh& mesh = scene.meshes[instance.mesh];
-        std::optional<uint64_t>& fp = mesh_fingerprints[instance.mesh];
+        std::optional<Fingerprint>& fp = mesh_fingerprints[instance.mesh];
         if (!fp) fp = mesh_fingerprint(mesh);
-        const uint64_t content = part_content(*fp, instance);
+        const Fingerprint content = part_content(*fp, instance);
         if (content == part.content) {
             ++counts.kept;
             continue;
         }
-        const uint64_t shape = part_shape(mesh);
+        const Fingerprint shape = part_shape(mesh);
         if (shape == part.shape && part.id != RTC_INVALID_GEOMETRY_ID) {
             RTCGeometry geometry = rtcGetGeometry(m_scene, part.id);
             write_world_vertices(mesh, instance,
@@ -169,12 +169,12 @@ void OcclusionScene::release() {
     m_device = nullptr;
 }
 
-uint64_t occluder_fingerprint(const Scene& scene) {
-    std::vector<std::optional<uint64_t>> mesh_fingerprints(scene.meshes.size());
-    uint64_t h = fingerprint_combine(0, scene.instances.size());
+Fingerprint occluder_fingerprint(const Scene& scene) {
+    std::vector<std::optional<Fingerprint>> mesh_fingerprints(scene.meshes.size());
+    Fingerprint h = fingerprint_combine(Fingerprint{}, scene.instances.size());
     for (const Instance& instance : scene.instances) {
         if (instance.mesh >= scene.meshes.size()) continue;
-        std::optional<uint64_t>& mesh = mesh_fingerprints[instance.mesh];
+        std::optional<Fingerprint>& mesh = mesh_fingerprints[instance.mesh];
         if (!mesh) mesh = mesh_fingerprint(scene.meshes[instance.mesh]);
         h = fingerprint_combine(h, *mesh);
         h = fingerprint_combine(h, fingerprint_bytes(&instance.object_to_world, sizeof(instance.object_to_world)));
@@ -188,7 +188,7 @@ OcclusionCache& OcclusionCache::global() {
 }
 
 std::shared_ptr<const OcclusionScene> OcclusionCache::get(const Scene& scene, Outcome& outcome, PartCounts& counts) {
-    const uint64_t key = occluder_fingerprint(scene);
+    const Fingerprint key = occluder_fingerprint(scene);
     std::shared_ptr<OcclusionScene> mine;
     {
         std::lock_guard<std::mutex> lock(m_mutex);

@@ -11,6 +11,7 @@
 // which traces faster.
 #pragma once
 
+#include "toonkit/fingerprint.h"
 #include "toonkit/scene.h"
 
 #include <embree3/rtcore.h>
@@ -52,7 +53,7 @@ private:
     // (vertex count and triangles: what a refit must keep).
     struct Part {
         unsigned id = RTC_INVALID_GEOMETRY_ID;
-        uint64_t content = 0, shape = 0;
+        Fingerprint content, shape;
     };
     unsigned add_part(const Mesh& mesh, const Instance& instance);
     void commit(const Scene& scene);
@@ -67,7 +68,7 @@ private:
 
 // What a scene's occluders are made of: every instance's mesh content and
 // transform, in order.
-uint64_t occluder_fingerprint(const Scene& scene);
+Fingerprint occluder_fingerprint(const Scene& scene);
 
 // The occluders of the scene last shaded with shadows (with its bounding
 // box's diagonal, for the bias), kept for the frames after it: building them
@@ -94,7 +95,7 @@ public:
 
 private:
     std::mutex m_mutex;
-    uint64_t m_key = 0;
+    Fingerprint m_key;
     std::shared_ptr<OcclusionScene> m_scene;
 };
 

@@ -54,8 +54,8 @@ namespace {
 template <typename T>
 using MeshArray = std::vector<T, UninitializedPixelAllocator<T>>;
 
-// A mesh's key in the cache: mesh_fingerprint (which folds in the sizes).
-using MeshKey = uint64_t;
+// A mesh's key in the cache: topology_key (mesh_fingerprint's, which folds in the sizes).
+using MeshKey = Fingerprint;
 
 // Per-triangle flags of one view.
 constexpr uint8_t kFaceValid = 1;  // has edges and a nonzero camera-space normal
@@ -67,7 +67,7 @@ constexpr uint8_t kFaceFront = 2;  // faces the camera
 // so the three kinds of a frame compute it once and share it.
 struct ViewGeometry {
     bool valid = false;
-    uint64_t content = 0;  // mesh_fingerprint of the mesh it was computed from
+    Fingerprint content;  // mesh_fingerprint of the mesh it was computed from
     DMat4 to_camera{1.0};
     bool perspective = true;
     bool has_normals = false;
@@ -77,7 +77,7 @@ struct ViewGeometry {
 
     // A topology can outlive its mesh's positions (a deforming mesh keeps its
     // topology, topology_key): the view is of this content, too.
-    bool shows(const DMat4& m, bool persp, uint64_t of) const {
+    bool shows(const DMat4& m, bool persp, const Fingerprint& of) const {
         return valid && persp == perspective && m == to_camera && of == content;
     }
     size_t bytes() const {
@@ -90,7 +90,7 @@ struct ViewGeometry {
 // and gives it back, so concurrent calls never share one.
 class ViewPool {
 public:
-    std::unique_ptr<ViewGeometry> take(const DMat4& to_camera, bool perspective, uint64_t content) {
+    std::unique_ptr<ViewGeometry> take(const DMat4& to_camera, bool perspective, const Fingerprint& content) {
         std::lock_guard<std::mutex> lock(m_mutex);
         if (m_views.empty()) return std::make_unique<ViewGeometry>();
         auto it = std::find_if(m_views.begin(), m_views.end(),
@@ -269,13 +269,13 @@ std::shared_ptr<const MeshTopology> build_topology(const Mesh& mesh) {
 // and what welding by position joins at rest (the copies of a vertex at a UV
 // or normal seam, which an exporter gives the same skin weights and morph
 // displacements) stays joined in every pose: a shot builds its topology once.
-MeshKey topology_key(const Scene& scene, uint32_t mesh_index, uint64_t content) {
+MeshKey topology_key(const Scene& scene, uint32_t mesh_index, const Fingerprint& content) {
     if (!scene.rig) return content;
     for (const MeshDeformer& d : scene.rig->deformers) {
         if (d.mesh != mesh_index) continue;
         const Mesh& mesh = scene.meshes[mesh_index];
         if (d.rest_positions.size() != mesh.positions.size()) return content;  // edited since: its own
-        uint64_t h = fingerprint_combine(0x7265737400000000ull, mesh.indices.size());  // "rest"
+        Fingerprint h = fingerprint_combine(Fingerprint{0x7265737400000000ull, 0}, mesh.indices.size());  // "rest"
         h = fingerprint_combine(h, fingerprint_bytes(d.rest_positions.data(), d.rest_positions.size() * sizeof(Vec3)));
         return fingerprint_combine(h, fingerprint_bytes(mesh.indices.data(), mesh.indices.size() * sizeof(uint32_t)));
     }
@@ -558,7 +558,7 @@ bool face_normal(const Mesh& mesh, const MeshTopology& topology, const MeshArray
 // Fills `view` with the instance's points and faces seen through to_camera,
 // and the faces' unit normals when asked for (or later, by add_normals).
 void compute_view(const Mesh& mesh, const MeshTopology& topology, const DMat4& to_camera, bool perspective,
-                  uint64_t content, bool normals, ViewGeometry& view) {
+                  const Fingerprint& content, bool normals, ViewGeometry& view) {
     view.valid = false;
     view.content = content;
     const size_t vertices = topology.first_position.size(), triangles = mesh.triangle_count();
@@ -613,7 +613,7 @@ void add_normals(const Mesh& mesh, const MeshTopology& topology, ViewGeometry& v
 }
 
 // One instance's selected, visible pieces (in edge order) into `pieces`.
-void instance_pieces(const Mesh& mesh, uint64_t content, const Instance& instance, const MeshTopology& topology,
+void instance_pieces(const Mesh& mesh, const Fingerprint& content, const Instance& instance, const MeshTopology& topology,
                      const CameraProjection& proj, const Plane& depth, ObjectEdgeKind kind,
                      const ObjectLineOptions& options, uint64_t node_base, std::vector<Piece>& pieces,
                      ObjectLineStats& counts) {
@@ -697,7 +697,7 @@ std::vector<Polyline> object_lines(const Scene& scene, const Camera& camera, con
     // Each mesh's topology looked up once per call, however many instances use it.
     struct MeshEntry {
         std::shared_ptr<const MeshTopology> topology;
-        uint64_t content = 0;
+        Fingerprint content;
     };
     std::map<uint32_t, MeshEntry> topologies;
     for (const Instance& instance : scene.instances) {
