@@ -92,6 +92,17 @@ enum : uint32_t {
     kClipMask = kOutNear | kOutFar | kOutGuard,
 };
 
+// m * (p, 1), rows in this order: (m[0][r] x + m[1][r] y) + (m[2][r] z +
+// m[3][r]), the order transform_8 computes eight vertices at a time. Written
+// out, not left to glm's operator*, so that the two paths' bits depend on
+// this code alone and not on the order GLM's internals happen to use
+// (Raster.test21 checks it on every processor, test12 the kernel against it
+// where there is AVX-512).
+inline DVec3 transform_point(const DMat4& m, const DVec3& p) {
+    auto row = [&](int r) { return (m[0][r] * p.x + m[1][r] * p.y) + (m[2][r] * p.z + m[3][r]); };
+    return {row(0), row(1), row(2)};
+}
+
 // What setup reads of a vertex, small so that the random reads of a large
 // mesh's vertices stay in cache. Vertices of triangles that need clipping
 // have their clip-space position computed again (clip_position).
@@ -356,7 +367,7 @@ private:
     // a multiply and an add differently (core/CMakeLists.txt). Inline: the
     // transform pass runs it for every vertex.
     glm::dvec4 clip_position(const InstanceSetup& inst, size_t vertex) const {
-        return m_camera.clip(DVec3(inst.object_to_camera * glm::dvec4(DVec3(inst.mesh->positions[vertex]), 1.0)));
+        return m_camera.clip(transform_point(inst.object_to_camera, DVec3(inst.mesh->positions[vertex])));
     }
     // Outcodes and, where no plane needs clipping, the snapped position of a
     // clip-space vertex (transform_8 does the same for eight).

@@ -3,6 +3,7 @@
 // crossing the near plane, exact-once coverage of a mesh, determinism over
 // thread counts, culling (test_camera.cpp holds the projection's tests,
 // test_resolve.cpp the supersampling resolve's).
+#include "raster/rasterizer.h"
 #include "tests/cpp/support/projection.h"
 #include "tests/cpp/support/test_cameras.h"
 #include "tests/cpp/support/tile_depths.h"
@@ -806,4 +807,31 @@ TEST(Raster, test20_non_finite_corners_are_skipped_not_rasterized) {
     const GBuffer g = rasterize_gbuffer(scene_of(mesh), perspective(1.0f), options(8, 8), &stats);
     EXPECT_EQ(stats.pixels_covered, 0u);
     for (size_t p = 0; p < 64; ++p) EXPECT_TRUE(std::isinf(g.plane("Z").data()[p]));
+}
+
+TEST(Raster, test21_the_vertex_transform_has_one_written_order_on_every_processor) {
+    // The vertex pass's m * (p, 1) is transform_point's order, which the
+    // AVX-512 kernel (transform_8) repeats eight at a time; test12 holds the
+    // kernel to the portable bits where the processor has AVX-512, this one
+    // holds the portable code to the written order everywhere. The values
+    // are drawn until the other groupings of the sum give other doubles, so
+    // any change of order shows.
+    std::mt19937_64 random(7);
+    std::uniform_real_distribution<double> u(-3.0, 3.0);
+    int distinguishing = 0;
+    for (int trial = 0; trial < 2000 && distinguishing < 200; ++trial) {
+        DMat4 m;
+        for (int c = 0; c < 4; ++c)
+            for (int r = 0; r < 4; ++r) m[c][r] = u(random);
+        const DVec3 p(u(random), u(random), u(random));
+        const DVec3 got = toonkit::raster_internal::transform_point(m, p);
+        for (int r = 0; r < 3; ++r) {
+            const double written = (m[0][r] * p.x + m[1][r] * p.y) + (m[2][r] * p.z + m[3][r]);
+            const double left = ((m[0][r] * p.x + m[1][r] * p.y) + m[2][r] * p.z) + m[3][r];
+            const double right = m[0][r] * p.x + (m[1][r] * p.y + (m[2][r] * p.z + m[3][r]));
+            ASSERT_EQ(got[r], written) << "row " << r;
+            if (left != written || right != written) ++distinguishing;
+        }
+    }
+    EXPECT_GE(distinguishing, 200);
 }
