@@ -221,8 +221,14 @@ private:
             light.type = Light::Type::Directional;
         } else if (source.type == "point" || source.type == "spot") {
             // A spot light is drawn as a point light: the toon models use only
-            // the direction to the light, and a cone would only cut it off.
+            // the direction to the light. Its cone is not drawn, so say so.
             light.type = Light::Type::Point;
+            if (source.type == "spot")
+                m_scene.warnings.push_back(located(
+                    m_path, "KHR_lights_punctual.lights[" + std::to_string(index) + "] '" + light.name + "'",
+                    "a spot light is lit as a point light: its cone (outer angle " +
+                        std::to_string(int(std::lround(source.spot.outerConeAngle * 180.0 / M_PI))) +
+                        " degrees) is not drawn"));
         } else {
             fail("KHR_lights_punctual.lights[" + std::to_string(index) + "]",
                  "unknown light type '" + source.type + "'");

@@ -164,3 +164,22 @@ TEST(GltfSpec, test06_a_camera_is_found_by_its_node_name_as_blender_users_know_i
     EXPECT_EQ(error_of([&] { choose_camera(s, "Top", 1.0f); }),
               path + ": no camera named 'Top' (cameras: 'Camera' (node 'MainCam'), 'Camera.001' (node 'SideCam'))");
 }
+
+TEST(GltfSpec, test07_a_spot_light_is_a_point_light_with_a_warning) {
+    GltfBuilder g;
+    g.node({{"mesh", g.triangle_mesh()}});
+    g.j["extensionsUsed"] = {"KHR_lights_punctual"};
+    g.j["extensions"]["KHR_lights_punctual"]["lights"] = {
+        {{"name", "Key"}, {"type", "spot"}, {"spot", {{"innerConeAngle", 0.2}, {"outerConeAngle", 0.7853981634}}}},
+        {{"name", "Fill"}, {"type", "point"}}};
+    g.node({{"name", "KeyNode"}, {"extensions", {{"KHR_lights_punctual", {{"light", 0}}}}}, {"translation", {0, 2, 0}}});
+    g.node({{"name", "FillNode"}, {"extensions", {{"KHR_lights_punctual", {{"light", 1}}}}}});
+    const std::string path = g.write("spot.gltf");
+    const Scene s = load_gltf(path);
+    ASSERT_EQ(s.lights.size(), 2u);
+    EXPECT_EQ(s.lights[0].type, Light::Type::Point);
+    EXPECT_FLOAT_EQ(s.lights[0].position.y, 2.0f);
+    ASSERT_EQ(s.warnings.size(), 1u);  // the point light is not warned about
+    EXPECT_EQ(s.warnings[0], path + ": KHR_lights_punctual.lights[0] 'Key': a spot light is lit as a point light: "
+                                    "its cone (outer angle 45 degrees) is not drawn");
+}
