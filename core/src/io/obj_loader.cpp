@@ -1,12 +1,18 @@
 // obj_loader.cpp: Wavefront OBJ meshes: v, vn, vt and f (every index form,
-// negative ones included); polygons are fan-triangulated. Materials (mtllib,
-// usemtl), groups and free-form geometry are not read.
+// negative ones included); polygons are fan-triangulated. Materials: mtllib
+// and usemtl, with each .mtl material's diffuse colour (Kd, linear, as
+// Blender writes its base colour) and diffuse texture (map_Kd, sRGB, as a
+// glTF base-colour texture); a missing .mtl or texture is a warning and the
+// render goes on without it. Groups and free-form geometry are not read.
 #include "toonkit/error.h"
+#include "toonkit/image_io.h"
 #include "toonkit/loaders.h"
 
 #include "io/file_bytes.h"
 
 #include <charconv>
+#include <filesystem>
+#include <map>
 #include <string_view>
 #include <unordered_map>
 
@@ -75,6 +81,89 @@ private:
     size_t m_pos = 0;
 };
 
+// The materials of the .mtl files an OBJ names, by name, with the textures
+// they read (a texture read once however many materials use it).
+struct MtlLibrary {
+    std::vector<Material> materials;
+    std::map<std::string, uint32_t> by_name;
+    std::vector<Texture> textures;
+    std::map<std::string, int> texture_of;  // by resolved path
+    std::vector<std::string> warnings;
+
+    int texture(const std::filesystem::path& file, const std::string& place) {
+        const std::string key = file.string();
+        if (auto found = texture_of.find(key); found != texture_of.end()) return found->second;
+        int index = -1;
+        std::error_code ec;
+        if (!std::filesystem::exists(file, ec)) {
+            warnings.push_back(place + ": '" + file.filename().string() + "' not found (looked for " + key +
+                               "); rendering without it");
+        } else {
+            try {
+                const ImageRGBA image = read_image_rgba(key);
+                Texture t;
+                t.name = key;
+                t.width = image.width();
+                t.height = image.height();
+                t.rgba.assign(image.data(), image.data() + size_t(image.width()) * size_t(image.height()) * 4);
+                index = int(textures.size());
+                textures.push_back(std::move(t));
+            } catch (const Error& e) {
+                warnings.push_back(place + ": " + e.what() + "; rendering without it");
+            }
+        }
+        texture_of[key] = index;
+        return index;
+    }
+
+    void read(const std::filesystem::path& file, const std::string& obj_place) {
+        std::error_code ec;
+        if (!std::filesystem::exists(file, ec)) {
+            warnings.push_back(obj_place + ": mtllib '" + file.filename().string() + "' not found (looked for " +
+                               file.string() + "); its materials are left out");
+            return;
+        }
+        const std::string path = file.string();
+        const std::string bytes = read_file_bytes(path);
+        Material* current = nullptr;
+        size_t line = 0;
+        for (size_t pos = 0; pos < bytes.size();) {
+            size_t end = bytes.find('\n', pos);
+            if (end == std::string::npos) end = bytes.size();
+            std::string_view text(bytes.data() + pos, end - pos);
+            pos = end + 1;
+            ++line;
+            if (!text.empty() && text.back() == '\r') text.remove_suffix(1);
+            LineParser parser(path, line, text);
+            const std::string_view keyword = parser.word();
+            if (keyword == "newmtl") {
+                const std::string name(parser.word());
+                if (name.empty()) parser.fail("newmtl needs a name");
+                by_name[name] = uint32_t(materials.size());
+                Material m;
+                m.name = name;
+                materials.push_back(m);
+                current = &materials.back();
+            } else if (keyword == "Kd" || keyword == "map_Kd") {
+                if (!current) parser.fail(std::string(keyword) + " before any newmtl");
+                if (keyword == "Kd") {
+                    float kd[3];
+                    parser.numbers(kd, 3, 3, "a diffuse colour");
+                    current->base_color = Vec4(kd[0], kd[1], kd[2], current->base_color.w);
+                } else {
+                    // Options (-s, -o, ...) come first; the file name is the last word.
+                    std::string_view name, w;
+                    while (!(w = parser.word()).empty()) name = w;
+                    if (name.empty()) parser.fail("map_Kd needs a file name");
+                    const std::string place = located(path, "line " + std::to_string(line), "map_Kd");
+                    current->base_color_texture = texture(file.parent_path() / std::string(name), place);
+                }
+            }
+            // Everything else (Ka, Ks, Ns, d, illum, ...) has no part in a cel look.
+        }
+    }
+};
+
 }  // namespace
 
 Scene load_obj(const std::string& path) {
@@ -85,6 +174,11 @@ Scene load_obj(const std::string& path) {
     std::vector<Corner> corners;  // one per output vertex
     MeshVector<uint32_t> indices;
     std::vector<uint32_t> polygon;
+    MtlLibrary library;
+    MeshVector<uint32_t> triangle_materials;  // per triangle: index into library.materials, or kNoMaterial
+    constexpr uint32_t kNoMaterial = UINT32_MAX;
+    uint32_t material = kNoMaterial;
+    const std::filesystem::path folder = std::filesystem::path(path).parent_path();
     size_t line = 0;
     for (size_t pos = 0; pos < bytes.size();) {
         size_t end = bytes.find('\n', pos);
@@ -128,10 +222,27 @@ Scene load_obj(const std::string& path) {
             }
             if (polygon.size() < 3)
                 parser.fail("a face needs at least 3 vertices, found " + std::to_string(polygon.size()));
-            for (size_t i = 1; i + 1 < polygon.size(); ++i)
+            for (size_t i = 1; i + 1 < polygon.size(); ++i) {
                 indices.insert(indices.end(), {polygon[0], polygon[i], polygon[i + 1]});
+                triangle_materials.push_back(material);
+            }
+        } else if (keyword == "mtllib") {
+            const std::string place = located(path, "line " + std::to_string(line), "");
+            for (std::string_view w = parser.word(); !w.empty(); w = parser.word())
+                library.read(folder / std::string(w), place);
+        } else if (keyword == "usemtl") {
+            const std::string name(parser.word());
+            auto found = library.by_name.find(name);
+            if (found == library.by_name.end()) {
+                library.warnings.push_back(located(path, "line " + std::to_string(line),
+                                                   "usemtl '" + name + "': no such material in the mtllib files; "
+                                                   "its faces get the default material"));
+                material = kNoMaterial;
+            } else {
+                material = found->second;
+            }
         }
-        // Everything else (o, g, s, usemtl, mtllib, l, p, comments) draws no triangle.
+        // Everything else (o, g, s, l, p, comments) draws no triangle.
     }
 
     Mesh mesh;
@@ -149,7 +260,29 @@ Scene load_obj(const std::string& path) {
         if (any_uv) mesh.uvs.push_back(c.uv >= 0 ? uvs[c.uv] : Vec2(0.0f));
     }
     mesh.indices = std::move(indices);
-    return make_single_mesh_scene(std::move(mesh), path);
+    // Materials: the .mtl ones the faces use, in the library's order, and the
+    // default one (white) for faces before any usemtl or naming none.
+    std::vector<Material> materials;
+    bool any_material = false, any_default = false;
+    for (uint32_t m : triangle_materials) (m == kNoMaterial ? any_default : any_material) = true;
+    if (any_material) {
+        if (any_default) {
+            Material fallback;
+            fallback.name = "default";
+            materials.push_back(fallback);
+        }
+        const uint32_t offset = any_default ? 1 : 0;
+        for (const Material& m : library.materials) materials.push_back(m);
+        for (uint32_t& m : triangle_materials) m = m == kNoMaterial ? 0 : m + offset;
+        mesh.triangle_materials = std::move(triangle_materials);
+    }
+    Scene scene = make_single_mesh_scene(std::move(mesh), path);
+    if (any_material) {
+        scene.materials = std::move(materials);
+        scene.textures = std::move(library.textures);
+    }
+    scene.warnings = std::move(library.warnings);
+    return scene;
 }
 
 }  // namespace toonkit

@@ -3,6 +3,7 @@
 // 3.4 with tests/data/make_blender_fixture.py), and on malformed copies of
 // them, whose errors must name the file and the place.
 #include "toonkit/error.h"
+#include "toonkit/image_io.h"
 #include "toonkit/loaders.h"
 
 #include <gtest/gtest.h>
@@ -261,6 +262,56 @@ TEST(Obj, test02_malformed_files_name_the_line) {
     EXPECT_CONTAINS(error_of([&] { load_obj(short_vertex); }), short_vertex + ": line 4: expected 3 numbers in a vertex");
     const std::string two = scratch.write("two.obj", "v 0 0 0\nv 1 0 0\nf 1 2\n");
     EXPECT_CONTAINS(error_of([&] { load_obj(two); }), two + ": line 3: a face needs at least 3 vertices");
+}
+
+TEST(Obj, test03_mtl_diffuse_colours_and_textures_and_what_is_missing) {
+    Scratch scratch;
+    // A 2x1 texture: red then blue (display values, decoded to linear on read).
+    ImageRGBA texels(2, 1);
+    const float texel[8] = {1, 0, 0, 1, 0, 0, 1, 1};
+    std::copy(texel, texel + 8, texels.data());
+    const std::string png = scratch.write("wood.png", "");
+    write_image(png, texels);
+    scratch.write("looks.mtl",
+                  "# two looks\nnewmtl Red\nKd 0.8 0.1 0.1\nKs 1 1 1\n"
+                  "newmtl Wood\nKd 1 1 1\nmap_Kd -s 1 1 1 wood.png\n"
+                  "newmtl Gone\nmap_Kd nowhere.png\n");
+    const std::string obj = scratch.write(
+        "looks.obj",
+        "mtllib looks.mtl missing.mtl\n"
+        "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
+        "f 1 2 3\n"                       // before any usemtl: the default material
+        "usemtl Red\nf 1 3 4\n"
+        "usemtl Wood\nf 1/1 2/2 3/3 4/4\n"  // a quad: two triangles
+        "usemtl Nope\nf 2 3 4\n");
+    const Scene scene = load_obj(obj);
+    ASSERT_EQ(scene.materials.size(), 4u);  // default, then Red, Wood, Gone in the library's order
+    EXPECT_EQ(scene.materials[0].name, "default");
+    EXPECT_EQ(scene.materials[1].name, "Red");
+    EXPECT_FLOAT_EQ(scene.materials[1].base_color.x, 0.8f);  // Kd as it is: linear
+    EXPECT_FLOAT_EQ(scene.materials[1].base_color.y, 0.1f);
+    EXPECT_EQ(scene.materials[1].base_color_texture, -1);
+    ASSERT_EQ(scene.textures.size(), 1u);
+    EXPECT_EQ(scene.materials[2].base_color_texture, 0);
+    EXPECT_EQ(scene.textures[0].width, 2);
+    EXPECT_FLOAT_EQ(scene.textures[0].rgba[0], 1.0f);
+    EXPECT_FLOAT_EQ(scene.textures[0].rgba[6], 1.0f);
+    EXPECT_EQ(scene.materials[3].base_color_texture, -1);  // its texture is missing
+    const Mesh& mesh = scene.meshes[0];
+    EXPECT_EQ(mesh.triangle_materials, (MeshVector<uint32_t>{0, 1, 2, 2, 0}));
+    ASSERT_EQ(scene.warnings.size(), 3u);
+    const std::string dir = fs::path(obj).parent_path().string();
+    EXPECT_EQ(scene.warnings[0], dir + "/looks.mtl: line 9: map_Kd: 'nowhere.png' not found (looked for " + dir +
+                                     "/nowhere.png); rendering without it");
+    EXPECT_EQ(scene.warnings[1], obj + ": line 1: mtllib 'missing.mtl' not found (looked for " + dir +
+                                     "/missing.mtl); its materials are left out");
+    EXPECT_EQ(scene.warnings[2],
+              obj + ": line 15: usemtl 'Nope': no such material in the mtllib files; its faces get the default material");
+    // Without any usemtl the scene is as before: one white material, no per-triangle ones.
+    const Scene plain = load_obj(scratch.write("plain.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"));
+    EXPECT_EQ(plain.materials.size(), 1u);
+    EXPECT_TRUE(plain.meshes[0].triangle_materials.empty());
+    EXPECT_TRUE(plain.warnings.empty());
 }
 
 TEST(Stl, test01_ascii_and_binary_give_the_same_welded_tetrahedron) {
