@@ -10,6 +10,8 @@ namespace toonkit::cli {
 
 struct RenderArgs {
     std::string scene, style, output = "toonkit.png", camera, aovs, svg;
+    std::string up = "y";  // a bare mesh's up axis (--up)
+    double scale = 1.0;    // and its scale (--scale)
     // A shot: the frame range (--frames, or --frame N as "N"), the flag it
     // came from (for messages), its rate, the animation (empty: all of
     // them) and the preview video.

@@ -21,6 +21,9 @@ int main(int argc, char** argv) {
     CLI::App* r = app.add_subcommand("render", "Render a scene (the built-in teapot when none is given)");
     r->add_option("scene", render.scene, "Scene file: .gltf .glb .ply .obj .stl (default: the built-in teapot)");
     r->add_option("--style", render.style, "Style file (JSON); default: the built-in cel style");
+    r->add_option("--up", render.up, "A bare mesh's up axis: y, or z (Blender's PLY and STL exports)")
+        ->capture_default_str();
+    r->add_option("--scale", render.scale, "A bare mesh's uniform scale")->capture_default_str();
     r->add_option("-o,--output", render.output, "Image to write: .png .tif .jpg .exr")->capture_default_str();
     r->add_option("--width", render.width, "Image width in pixels")->capture_default_str();
     r->add_option("--height", render.height, "Image height in pixels")->capture_default_str();

@@ -231,7 +231,12 @@ int run_render(const RenderArgs& args) {
     if (args.threads > 0) thread_limit.emplace(tbb::global_control::max_allowed_parallelism, size_t(args.threads));
 
     auto t0 = Clock::now();
-    Scene scene = args.scene.empty() ? make_teapot_scene() : load_scene(args.scene);
+    MeshPlacement placement;
+    placement.up = parse_up_axis(args.up, "--up");
+    placement.scale = float(args.scale);
+    if (args.scene.empty() && (placement.up != MeshPlacement::Up::Y || args.scale != 1.0))
+        throw Error("--up and --scale place a scene file's bare mesh; the built-in teapot is placed already");
+    Scene scene = args.scene.empty() ? make_teapot_scene() : load_scene(args.scene, placement);
     const double load_ms = ms_since(t0);
     for (const std::string& warning : scene.warnings) std::cerr << "toonkit: warning: " << warning << "\n";
     Style style = args.style.empty() ? Style::default_style(registry) : Style::load(args.style, registry);

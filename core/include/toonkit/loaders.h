@@ -11,8 +11,21 @@
 
 namespace toonkit {
 
+// How a bare mesh file (PLY, OBJ, STL) is placed: which of its axes is up
+// (toonkit's, as glTF's, is +Y; Blender exports PLY and STL, and OBJ when
+// told, with +Z up) and a uniform scale, both as the instance's transform,
+// so the framing camera follows. A glTF scene has its own frame: asking it
+// for another up axis or a scale is an error.
+struct MeshPlacement {
+    enum class Up { Y, Z };
+    Up up = Up::Y;
+    float scale = 1.0f;
+};
+// "y" or "z"; throws toonkit::Error naming `place` otherwise.
+MeshPlacement::Up parse_up_axis(const std::string& name, const std::string& place);
+
 // Dispatches on the extension: .gltf .glb .ply .obj .stl (case-insensitive).
-Scene load_scene(const std::string& path);
+Scene load_scene(const std::string& path, const MeshPlacement& placement = {});
 
 Scene load_gltf(const std::string& path);
 Scene load_ply(const std::string& path);

@@ -314,6 +314,33 @@ TEST(Obj, test03_mtl_diffuse_colours_and_textures_and_what_is_missing) {
     EXPECT_TRUE(plain.warnings.empty());
 }
 
+TEST(Placement, test01_a_z_up_mesh_stands_up_and_scales_and_a_gltf_refuses_both) {
+    Scratch scratch;
+    // A stick along +Z from 0 to 4, thin in X and Y: how Blender writes an
+    // upright object to OBJ or STL with +Z up.
+    const std::string obj = scratch.write("stick.obj", "v -0.1 -0.1 0\nv 0.1 -0.1 0\nv 0 0.1 4\nf 1 2 3\n");
+    Vec3 lo, hi;
+    load_scene(obj).bounds(lo, hi);
+    EXPECT_FLOAT_EQ(hi.z, 4.0f);  // as in the file: lying along Z
+    MeshPlacement z_up;
+    z_up.up = MeshPlacement::Up::Z;
+    load_scene(obj, z_up).bounds(lo, hi);
+    EXPECT_FLOAT_EQ(hi.y, 4.0f);  // standing along +Y
+    EXPECT_FLOAT_EQ(lo.y, 0.0f);
+    EXPECT_NEAR(hi.z, 0.1f, 1e-6f);  // the file's -Y is toonkit's +Z: (x, y, z) -> (x, z, -y)
+    z_up.scale = 2.0f;
+    load_scene(obj, z_up).bounds(lo, hi);
+    EXPECT_FLOAT_EQ(hi.y, 8.0f);
+    MeshPlacement bad;
+    bad.scale = 0.0f;
+    EXPECT_CONTAINS(error_of([&] { load_scene(obj, bad); }), obj + ": scale: must be a positive number");
+    const std::string gltf = scratch.copy("scene.gltf");
+    scratch.copy("scene.bin");
+    EXPECT_CONTAINS(error_of([&] { load_scene(gltf, z_up); }),
+                    gltf + ": a glTF scene is placed by its own nodes (+Y up, in metres)");
+    EXPECT_EQ(error_of([&] { parse_up_axis("x", "--up"); }), "--up: 'x' is not an up axis (y or z)");
+}
+
 TEST(Stl, test01_ascii_and_binary_give_the_same_welded_tetrahedron) {
     for (const char* name : {"tetra_ascii.stl", "tetra_binary.stl"}) {
         SCOPED_TRACE(name);
