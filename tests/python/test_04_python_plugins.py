@@ -4,6 +4,7 @@ results and failures checked. Includes the paper's contour filter in numpy
 against the C++ `contour` plugin."""
 
 import itertools
+import re
 
 import numpy as np
 import pytest
@@ -15,7 +16,7 @@ _names = itertools.count()
 
 
 def fresh(prefix):
-    """Plugin names are unique for the life of the process: one per test."""
+    """A new plugin name for each test (registering a name again replaces the plugin)."""
     return f"{prefix}_{next(_names)}"
 
 
@@ -87,6 +88,56 @@ def contour_plugin_fn(channels, params):
     return p
 
 
+# The paper's Sobel operator as the `sobel` plugin computes it (filters.cpp's
+# separable passes, in the same order, in float32, on planes with their
+# border extended): per channel a vertical pass s (smoothing) and d
+# (differencing), then gx and gy across; the strength is the largest |gx| +
+# |gy| (l1) or sqrt(gx^2 + gy^2) (l2) over the channels, over 12 for the 5x5
+# kernel, and an edge is strength >= 4 * threshold on a surface pixel.
+def sobel_strength(planes, size, l2):
+    f32 = np.float32
+    pad = size // 2
+    strength = None
+    for plane in planes:
+        p = np.pad(plane.astype(np.float32), pad, mode="edge")
+        h, w = plane.shape
+        rows = [p[k:k + h, :] for k in range(size)]  # rows y - pad .. y + pad
+        if size == 3:
+            s = rows[0] + f32(2.0) * rows[1] + rows[2]
+            d = rows[0] - rows[2]
+        else:
+            s = rows[0] + f32(4.0) * (rows[1] + rows[3]) + f32(6.0) * rows[2] + rows[4]
+            d = (rows[0] - rows[4]) + f32(2.0) * (rows[1] - rows[3])
+        sc = [s[:, k:k + w] for k in range(size)]  # columns x - pad .. x + pad
+        dc = [d[:, k:k + w] for k in range(size)]
+        if size == 3:
+            gx = sc[0] - sc[2]
+            gy = dc[0] + f32(2.0) * dc[1] + dc[2]
+        else:
+            gx = (sc[0] - sc[4]) + f32(2.0) * (sc[1] - sc[3])
+            gy = dc[0] + f32(4.0) * (dc[1] + dc[3]) + f32(6.0) * dc[2] + dc[4]
+        g = np.sqrt(gx * gx + gy * gy) if l2 else np.abs(gx) + np.abs(gy)
+        strength = g if strength is None else np.maximum(strength, g)
+    return f32(1.0 / 12.0) * strength if size == 5 else strength
+
+
+def sobel_plugin_fn(channels, params):
+    source = params["source"]
+    planes = [log_depth(channels["Z"])] if source == "Z" else [channels[f"{source}.{c}"] for c in "XYZ"]
+    strength = sobel_strength(planes, params["size"], params["magnitude"] == "l2")
+    limit = np.float32(params["threshold"]) * np.float32(4.0)
+    return ((strength >= limit) & (channels["Z"] < np.inf)).astype(np.float32)
+
+
+SOBEL_PARAMS = {"size": {"default": 3, "choices": [3, 5]}, "source": {"default": "Nv", "choices": ["Z", "Nv", "N"]},
+                "magnitude": {"default": "l1", "choices": ["l1", "l2"]},
+                "threshold": {"default": 0.25, "min": 0.0, "max": 100.0, "min_exclusive": True}}
+
+
+def sobel_reads(params):
+    return ["Z"] if params["source"] == "Z" else ["Z", params["source"]]
+
+
 @pytest.mark.parametrize("source", ["Z", "Nv"])
 def test01_numpy_contour_agrees_with_the_cpp_plugin(teapot, source):
     # The C++ plugin on the teapot, its input channels and its mask from one frame.
@@ -125,10 +176,10 @@ def test03_registered_plugin_is_listed_like_a_cpp_one():
                                  doc="listed")
     assert info.name == name and info.kind == "edge" and info.output == "image" and info.path == "<python>"
     assert info.tiled is False
-    params = {p["name"]: p for p in info.parameters}
-    assert params["gain"]["type"] == "float" and params["gain"]["default"] == 0.5
-    assert params["steps"]["type"] == "int" and params["mode"]["type"] == "enum"
-    assert params["tint"]["type"] == "color" and params["tint"]["default"] == [1.0, 0.0, 0.0]
+    params = {p.name: p for p in info.parameters}
+    assert params["gain"].type == "float" and params["gain"].default == 0.5
+    assert params["steps"].type == "int" and params["mode"].type == "enum"
+    assert params["tint"].type == "color" and params["tint"].default == [1.0, 0.0, 0.0]
     assert toonkit.plugin(name) == info
     assert name in [p.name for p in toonkit.plugins()]
     assert repr(info) == f"<toonkit plugin '{name}' (edge, image) from <python>: parameters [gain, steps, mode, tint]>"
@@ -197,11 +248,10 @@ def test08_writing_to_an_input_fails_in_fn(teapot):
 
 
 @pytest.mark.parametrize("make, fragment", [
-    (lambda z: np.zeros(z.shape, np.float64), r"got a float64 array of shape \(72, 96\)"),
     (lambda z: np.zeros((H, W + 1), np.float32), r"got a float32 array of shape \(72, 97\)"),
-    (lambda z: np.asfortranarray(np.zeros(z.shape, np.float32)), "got a non-contiguous float32"),
-    (lambda z: np.zeros(z.shape, np.float32).tolist(), "got a list"),
+    (lambda z: np.zeros((H, W, 1), np.float64), r"got a float64 array of shape \(72, 96, 1\)"),
     (lambda z: None, "got a NoneType"),
+    (lambda z: np.full(z.shape, "x"), "got a <U1 array"),
     (lambda z: np.full(z.shape, 1.5, np.float32), r"must lie in \[0, 1\], got values in \[1.5"),
     (lambda z: np.full(z.shape, np.nan, np.float32), "non-finite"),
 ])
@@ -211,15 +261,11 @@ def test09_a_wrong_result_is_a_value_error_saying_what_was_expected(teapot, make
     with pytest.raises(ValueError, match=f"plugin '{name}'") as info:
         toonkit.render(teapot, edge_style(name), width=W, height=H)
     message = str(info.value)
-    assert "expected a C-contiguous float32 array of shape (72, 96)" in message or "[0, 1]" in message
-    assert pytest.importorskip("re").search(fragment, message), message
+    assert "expected an array of numbers of shape (72, 96)" in message or "[0, 1]" in message
+    assert re.search(fragment, message), message
 
 
 def test10_registration_errors():
-    name = fresh("dup")
-    toonkit.register_edge(name, reads=["Z"], fn=lambda ch, p: np.zeros_like(ch["Z"]))
-    with pytest.raises(toonkit.Error, match=f"two plugins named '{name}': <python> and <python>"):
-        toonkit.register_edge(name, reads=["Z"], fn=lambda ch, p: None)
     with pytest.raises(toonkit.Error, match="two plugins named 'sobel'"):
         toonkit.register_edge("sobel", reads=["Z"], fn=lambda ch, p: None)
     with pytest.raises(ValueError, match="unknown channel group 'depth'"):
@@ -244,7 +290,7 @@ def test11_a_python_shader_fills_the_covered_pixels(teapot):
         return out
 
     info = toonkit.register_shader(name, reads=["A"], fn=fn, params={"gain": 1.0})
-    assert info.kind == "shader" and "output" not in info
+    assert info.kind == "shader" and info.output is None
     frame = toonkit.render(teapot, toonkit.Style({"shader": {"plugin": name}, "edges": []}), width=W, height=H)
     covered = frame.aov("A") == 1.0
     assert covered.sum() > 100
@@ -265,8 +311,8 @@ def test13_an_int_choice_is_declared_listed_and_validated(teapot):
     seen = []
     info = toonkit.register_edge(name, reads=["Z"], fn=lambda ch, p: seen.append(p["size"]) or np.zeros_like(ch["Z"]),
                                  params={"size": {"default": 3, "choices": [3, 5]}})
-    size = {p["name"]: p for p in info.parameters}["size"]
-    assert size["type"] == "int choice" and size["choices"] == [3, 5] and size["default"] == 3
+    size = info.parameter("size")
+    assert size.type == "int choice" and size.choices == (3, 5) and size.default == 3
     style = {"shader": {"plugin": "flat"}, "edges": [{"plugin": name, "size": 5}]}
     toonkit.render(teapot, toonkit.Style(style), width=W, height=H)
     assert seen == [5]
@@ -275,3 +321,19 @@ def test13_an_int_choice_is_declared_listed_and_validated(teapot):
         toonkit.Style(style)
     with pytest.raises(ValueError, match="default 4 is not one of its choices"):
         toonkit.register_edge(fresh("bad_choice"), reads=["Z"], fn=print, params={"n": {"default": 4, "choices": [3]}})
+
+
+@pytest.mark.parametrize("size, source, magnitude, threshold", [
+    (3, "Nv", "l1", 0.25), (5, "Nv", "l1", 0.4), (3, "N", "l2", 0.3), (5, "Z", "l2", 0.1), (3, "Z", "l1", 0.05)])
+def test14_the_numpy_sobel_as_a_plugin_agrees_with_the_cpp_one(teapot, size, source, magnitude, threshold):
+    """python/bench/measure_overhead.py times this twin against the C++ plugin:
+    the figure counts only if both compute the same mask."""
+    name = fresh("sobel_py")
+    toonkit.register_edge(name, reads=sobel_reads, fn=sobel_plugin_fn, params=SOBEL_PARAMS)
+    params = dict(size=size, source=source, magnitude=magnitude, threshold=threshold)
+    frame = toonkit.render(teapot, toonkit.Style({"shader": {"plugin": "flat"},
+                                                  "edges": [dict(plugin="sobel", **params), dict(plugin=name, **params)]}),
+                           width=W, height=H, ssaa=2)
+    cpp, py = frame.aov("edges.0_sobel"), frame.aov(f"edges.1_{name}")
+    assert np.count_nonzero(cpp) > 50
+    assert np.array_equal(py, cpp)
