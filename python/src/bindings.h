@@ -210,6 +210,36 @@ uint64_t stash_python_exception(py::object exception);
 // and throws py::error_already_set.
 [[noreturn]] void raise_stashed(const PythonPluginFailure& failure);
 
+// A scene a render reads while the GIL is released must not change under it:
+// while one does, Python's edits of that scene (its parts' setters, pose(),
+// add_* and remove_*) raise toonkit.Error, and a render does not start on a
+// scene pose() is rewriting. Counted with the GIL held, so no other lock is
+// needed. Construct one, with the GIL, around the released render.
+class SceneInUse {
+public:
+    explicit SceneInUse(const Scene& scene);  // raises toonkit.Error while pose() rewrites the scene
+    ~SceneInUse();
+    SceneInUse(const SceneInUse&) = delete;
+    SceneInUse& operator=(const SceneInUse&) = delete;
+
+private:
+    const Scene* m_scene;
+};
+// Raises toonkit.Error naming `what` when a render is reading `scene`.
+void check_editable(const Scene& scene, const std::string& what);
+// Marks `scene` as being rewritten by pose() (GIL released), as SceneInUse
+// marks a render: renders refuse to start on it meanwhile.
+class SceneBeingPosed {
+public:
+    explicit SceneBeingPosed(const Scene& scene);  // raises toonkit.Error while a render reads it
+    ~SceneBeingPosed();
+    SceneBeingPosed(const SceneBeingPosed&) = delete;
+    SceneBeingPosed& operator=(const SceneBeingPosed&) = delete;
+
+private:
+    const Scene* m_scene;
+};
+
 void bind_scene(py::module_& m);
 void bind_style(py::module_& m);
 void bind_render(py::module_& m);

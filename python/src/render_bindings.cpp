@@ -246,6 +246,7 @@ void bind_shot(py::module_& m) {
                          int height, int ssaa, const py::object& camera, int threads, const py::object& aovs) {
                  if (!scene) throw py::type_error("render_sequence: scene is None");
                  if (!(fps > 0.0)) throw py::value_error("fps: expected a positive number, got " + std::to_string(fps));
+                 const SceneInUse reading(*scene);  // the shot copies it: not while pose() rewrites it
                  return std::make_shared<Shot>(*scene, shot_animations(*scene, animation), fps,
                                                render_options(*scene, width, height, ssaa, camera, threads, aovs, true));
              }),
@@ -273,6 +274,8 @@ void bind_render(py::module_& m) {
             if (!scene) throw py::type_error("render: scene is None");
             const RenderOptions options = render_options(*scene, width, height, ssaa, camera, threads, aovs, false);
             const std::shared_ptr<Style> used = style_from(style, "render: style");
+            // Python's edits of the scene are refused while the GIL is released.
+            const SceneInUse reading(*scene);
             return render_released([&] { return render(*scene, *used, options, Registry::global()); });
         },
         py::arg("scene"), py::arg("style") = py::none(), py::arg("width") = 640, py::arg("height") = 480,
@@ -287,7 +290,8 @@ void bind_render(py::module_& m) {
         "  aovs     extra channel groups to rasterize for Frame.aov(): True or 'all' for every\n"
         "           group but motion (a still has none; render_sequence gives it), or a list\n"
         "           such as ['N', 'uv']; by default only what the style reads\n\n"
-        "The GIL is released while rendering, so several threads can render at once.\n"
+        "The GIL is released while rendering, so several threads can render at once; while\n"
+        "one renders a scene, edits of that scene from Python raise toonkit.Error.\n"
         "Raises toonkit.Error with the command line's message (bad options, unknown camera,\n"
         "a failing plugin named); toonkit.PluginError when a Python plugin's function\n"
         "raised (the original exception is its __cause__); ValueError when a Python plugin\n"

@@ -14,9 +14,55 @@
 #include "toonkit/scene.h"
 
 #include <cstdio>
+#include <unordered_map>
+#include <unordered_set>
 #include <numbers>
 
 namespace toonkit::python {
+
+namespace {
+
+// Renders in flight and poses under way, per scene (bindings.h, SceneInUse).
+// Touched only with the GIL held.
+std::unordered_map<const Scene*, int>& renders_in_flight() {
+    static auto* renders = new std::unordered_map<const Scene*, int>;
+    return *renders;
+}
+std::unordered_set<const Scene*>& poses_under_way() {
+    static auto* poses = new std::unordered_set<const Scene*>;
+    return *poses;
+}
+
+}  // namespace
+
+SceneInUse::SceneInUse(const Scene& scene) : m_scene(&scene) {
+    if (poses_under_way().count(m_scene))
+        throw Error(located(scene.source, "render",
+                            "the scene is being posed by another thread (Scene.pose); render it once pose() "
+                            "returns, or render a scene.copy()"));
+    ++renders_in_flight()[m_scene];
+}
+
+SceneInUse::~SceneInUse() {
+    auto it = renders_in_flight().find(m_scene);
+    if (it != renders_in_flight().end() && --it->second == 0) renders_in_flight().erase(it);
+}
+
+void check_editable(const Scene& scene, const std::string& what) {
+    if (renders_in_flight().count(&scene) || poses_under_way().count(&scene))
+        throw Error(located(scene.source, what,
+                            std::string("the scene is being ") +
+                                (renders_in_flight().count(&scene) ? "rendered" : "posed") +
+                                " by another thread; edit it once that returns, or render a scene.copy() "
+                                "while editing this one"));
+}
+
+SceneBeingPosed::SceneBeingPosed(const Scene& scene) : m_scene(&scene) {
+    check_editable(scene, "pose");
+    poses_under_way().insert(m_scene);
+}
+
+SceneBeingPosed::~SceneBeingPosed() { poses_under_way().erase(m_scene); }
 
 namespace {
 
@@ -33,6 +79,11 @@ struct PartRef {
         if (index >= parts.size())
             throw py::index_error("this part (index " + std::to_string(index) + ") is no longer in the scene");
         return parts[index];
+    }
+    // For a setter: refused while a render reads the scene (SceneInUse).
+    T& edit() const {
+        check_editable(*scene, "edit");
+        return get();
     }
 };
 
@@ -55,7 +106,7 @@ template <typename Ref, typename T, typename F>
 void field(py::class_<Ref>& cls, const char* name, F T::*member, const char* doc) {
     cls.def_property(
         name, [member](const Ref& r) { return r.get().*member; },
-        [member](const Ref& r, F value) { r.get().*member = std::move(value); }, doc);
+        [member](const Ref& r, F value) { r.edit().*member = std::move(value); }, doc);
 }
 
 std::string vec_text(const Vec3& v) {
@@ -148,25 +199,25 @@ void bind_camera(py::module_& m) {
     c.def_property(
         "type", [](const CameraRef& r) { return camera_type_name(r.get().type); },
         [](const CameraRef& r, const std::string& t) {
-            if (t == "perspective") r.get().type = Camera::Type::Perspective;
-            else if (t == "orthographic") r.get().type = Camera::Type::Orthographic;
+            if (t == "perspective") r.edit().type = Camera::Type::Perspective;
+            else if (t == "orthographic") r.edit().type = Camera::Type::Orthographic;
             else throw py::value_error("type: expected 'perspective' or 'orthographic', got '" + t + "'");
         },
         "'perspective' or 'orthographic'.");
     c.def_property(
         "camera_to_world", [](const CameraRef& r) { return r.get().camera_to_world; },
-        [](const CameraRef& r, const Mat4& mat) { r.get().camera_to_world = checked_rigid(mat, "camera_to_world"); },
+        [](const CameraRef& r, const Mat4& mat) { r.edit().camera_to_world = checked_rigid(mat, "camera_to_world"); },
         "4x4 camera-to-world matrix (columns: right, up, back, position).");
     c.def_property(
         "position", [](const CameraRef& r) { return r.get().position(); },
-        [](const CameraRef& r, const Vec3& p) { r.get().camera_to_world[3] = Vec4(p, 1.0f); },
+        [](const CameraRef& r, const Vec3& p) { r.edit().camera_to_world[3] = Vec4(p, 1.0f); },
         "World position, a (3,) array (setting it moves the camera, keeping its orientation).");
     c.def_property_readonly(
         "forward", [](const CameraRef& r) { return r.get().forward(); }, "Unit viewing direction in world space, a (3,) array.");
     c.def(
         "look_at",
         [](const CameraRef& r, const Vec3& eye, const Vec3& target, const Vec3& up) {
-            r.get().camera_to_world = look_at_matrix(eye, target, up);
+            r.edit().camera_to_world = look_at_matrix(eye, target, up);
         },
         py::arg("eye"), py::arg("target"), py::arg("up") = Vec3(0.0f, 1.0f, 0.0f),
         "Places the camera at `eye` looking at `target`, with `up` pointing up in the image.");
@@ -175,28 +226,28 @@ void bind_camera(py::module_& m) {
         [](const CameraRef& r, float v) {
             if (!(v > 0.0f && v < float(std::numbers::pi)))
                 throw py::value_error("yfov: expected radians in (0, pi), got " + std::to_string(v));
-            r.get().yfov = v;
+            r.edit().yfov = v;
         },
         "Vertical field of view in radians (perspective).");
     c.def_property(
         "ymag", [](const CameraRef& r) { return r.get().ymag; },
         [](const CameraRef& r, float v) {
             if (!(v > 0.0f)) throw py::value_error("ymag: expected a positive half height, got " + std::to_string(v));
-            r.get().ymag = v;
+            r.edit().ymag = v;
         },
         "Half height of the view (orthographic).");
     c.def_property(
         "znear", [](const CameraRef& r) { return r.get().znear; },
         [](const CameraRef& r, float v) {
             if (!(v > 0.0f)) throw py::value_error("znear: expected a positive distance, got " + std::to_string(v));
-            r.get().znear = v;
+            r.edit().znear = v;
         },
         "Near clipping distance.");
     c.def_property(
         "zfar", [](const CameraRef& r) { return r.get().zfar; },
         [](const CameraRef& r, float v) {
             if (!(v >= 0.0f)) throw py::value_error("zfar: expected a distance >= 0 (0: infinite), got " + std::to_string(v));
-            r.get().zfar = v;
+            r.edit().zfar = v;
         },
         "Far clipping distance (0: infinite).");
     field(c, "aspect", &Camera::aspect, "Aspect ratio from the file, or None (the image size wins when they differ).");
@@ -215,25 +266,25 @@ void bind_light(py::module_& m) {
     c.def_property(
         "type", [](const LightRef& r) { return light_type_name(r.get().type); },
         [](const LightRef& r, const std::string& t) {
-            if (t == "directional") r.get().type = Light::Type::Directional;
-            else if (t == "point") r.get().type = Light::Type::Point;
+            if (t == "directional") r.edit().type = Light::Type::Directional;
+            else if (t == "point") r.edit().type = Light::Type::Point;
             else throw py::value_error("type: expected 'directional' or 'point', got '" + t + "'");
         },
         "'directional' or 'point'.");
     c.def_property(
         "color", [](const LightRef& r) { return r.get().color; },
-        [](const LightRef& r, const Vec3& v) { r.get().color = checked_color(v, "color"); }, "Linear RGB colour, a (3,) array.");
+        [](const LightRef& r, const Vec3& v) { r.edit().color = checked_color(v, "color"); }, "Linear RGB colour, a (3,) array.");
     c.def_property(
         "intensity", [](const LightRef& r) { return r.get().intensity; },
         [](const LightRef& r, float v) {
             if (!(v >= 0.0f)) throw py::value_error("intensity: expected a value >= 0, got " + std::to_string(v));
-            r.get().intensity = v;
+            r.edit().intensity = v;
         },
         "Intensity (multiplies the colour).");
     field(c, "position", &Light::position, "World position (point lights), a (3,) array.");
     c.def_property(
         "direction", [](const LightRef& r) { return r.get().direction; },
-        [](const LightRef& r, const Vec3& v) { r.get().direction = checked_direction(v, "direction"); },
+        [](const LightRef& r, const Vec3& v) { r.edit().direction = checked_direction(v, "direction"); },
         "Unit world direction the light travels (directional lights), a (3,) array; normalized\n"
         "when set.");
     c.def("__repr__", [](const LightRef& r) {
@@ -262,7 +313,7 @@ void bind_material(py::module_& m) {
                     throw py::value_error("base_color: expected components in [0, 1], got " + std::to_string(v));
                 c[int(i)] = float(v);
             }
-            r.get().base_color = c;
+            r.edit().base_color = c;
         },
         "Linear RGBA base colour factor (multiplies the texture), a (4,) array; set it from 3\n"
         "numbers (alpha 1) or 4.");
@@ -272,13 +323,13 @@ void bind_material(py::module_& m) {
             if (index < -1 || index >= int(r.scene->textures.size()))
                 throw py::value_error("base_color_texture: expected -1 (none) or an index below " +
                                       std::to_string(r.scene->textures.size()) + ", got " + std::to_string(index));
-            r.get().base_color_texture = index;
+            r.edit().base_color_texture = index;
         },
         "Index into Scene.textures, or -1 for none.");
     field(c, "double_sided", &Material::double_sided, "False: back faces are culled.");
     c.def_property(
         "specular_color", [](const MaterialRef& r) { return r.get().specular_color; },
-        [](const MaterialRef& r, const Vec3& v) { r.get().specular_color = checked_color(v, "specular_color"); },
+        [](const MaterialRef& r, const Vec3& v) { r.edit().specular_color = checked_color(v, "specular_color"); },
         "Linear RGB colour of the specular highlight, a (3,) array.");
     c.def("__repr__", [](const MaterialRef& r) {
         const Material& mat = r.get();
@@ -294,7 +345,7 @@ void bind_instance(py::module_& m) {
         "mesh", [](const InstanceRef& r) { return r.get().mesh; },
         [](const InstanceRef& r, uint32_t i) {
             if (i >= r.scene->meshes.size()) throw py::value_error("mesh: index " + std::to_string(i) + " out of range");
-            r.get().mesh = i;
+            r.edit().mesh = i;
         },
         "Index into Scene.meshes.");
     c.def_property(
@@ -302,18 +353,18 @@ void bind_instance(py::module_& m) {
         [](const InstanceRef& r, uint32_t i) {
             if (i >= r.scene->materials.size())
                 throw py::value_error("material: index " + std::to_string(i) + " out of range");
-            r.get().material = i;
+            r.edit().material = i;
         },
         "Index into Scene.materials.");
     c.def_property(
         "object_to_world", [](const InstanceRef& r) { return r.get().object_to_world; },
-        [](const InstanceRef& r, const Mat4& mat) { r.get().object_to_world = checked_rigid(mat, "object_to_world"); },
+        [](const InstanceRef& r, const Mat4& mat) { r.edit().object_to_world = checked_rigid(mat, "object_to_world"); },
         "4x4 object-to-world matrix.");
     c.def_property(
         "object_id", [](const InstanceRef& r) { return r.get().object_id; },
         [](const InstanceRef& r, uint32_t id) {
             if (id == 0 || id > (1u << 24)) throw py::value_error("object_id: expected an id in [1, 2^24] (0 is background)");
-            r.get().object_id = id;
+            r.edit().object_id = id;
         },
         "Id written to the id.object channel (0 is the background).");
     c.def("__repr__", [](const InstanceRef& r) {
@@ -362,26 +413,36 @@ void bind_texture(py::module_& m) {
     c.def_property_readonly("name", [](const TextureRef& r) { return r.get().name; }, "Name (file or <gltf image N>).");
     c.def_property_readonly("width", [](const TextureRef& r) { return r.get().width; }, "Width in pixels.");
     c.def_property_readonly("height", [](const TextureRef& r) { return r.get().height; }, "Height in pixels.");
-    c.def_property_readonly(
+    c.def_property(
         "rgba",
         [](const TextureRef& r) {
             Texture& t = r.get();
             auto* holder = new ScenePtr(r.scene);
             py::capsule base(holder, [](void* p) { delete static_cast<ScenePtr*>(p); });
-            return py::array(py::dtype::of<float>(), {py::ssize_t(t.height), py::ssize_t(t.width), py::ssize_t(4)},
-                             t.rgba.data(), base);
+            py::array view(py::dtype::of<float>(), {py::ssize_t(t.height), py::ssize_t(t.width), py::ssize_t(4)},
+                           t.rgba.data(), base);
+            // Read-only: a render on another thread may be sampling it (SceneInUse).
+            py::detail::array_proxy(view.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
+            return view;
         },
-        "(H, W, 4) float32 linear RGBA, a writable view: writing to it changes the texture.");
+        [](const TextureRef& r, const py::object& pixels) {
+            Texture& t = r.edit();
+            py::array a = float_array(pixels, {{t.height, t.width, 4}}, "rgba");
+            const float* src = static_cast<const float*>(a.data());
+            std::copy(src, src + t.rgba.size(), t.rgba.begin());
+        },
+        "(H, W, 4) float32 linear RGBA: a read-only view of the texture (no copy); assign an array of\n"
+        "the same shape to change it (refused while a render reads the scene).");
     c.def_property(
         "wrap", [](const TextureRef& r) { return py::make_tuple(wrap_name(r.get().wrap_s), wrap_name(r.get().wrap_t)); },
         [](const TextureRef& r, const std::pair<std::string, std::string>& w) {
-            r.get().wrap_s = parse_wrap(w.first);
-            r.get().wrap_t = parse_wrap(w.second);
+            r.edit().wrap_s = parse_wrap(w.first);
+            r.edit().wrap_t = parse_wrap(w.second);
         },
         "(wrap_s, wrap_t), each 'repeat', 'clamp' or 'mirror'.");
     c.def_property(
         "filter", [](const TextureRef& r) { return r.get().filter == Filter::Linear ? "linear" : "nearest"; },
-        [](const TextureRef& r, const std::string& f) { r.get().filter = parse_filter(f); },
+        [](const TextureRef& r, const std::string& f) { r.edit().filter = parse_filter(f); },
         "'linear' or 'nearest'.");
     c.def("__repr__", [](const TextureRef& r) {
         const Texture& t = r.get();
@@ -439,7 +500,10 @@ void bind_scene(py::module_& m) {
         py::arg("divisions") = 16,
         "The built-in scene: the Utah teapot (Newell's Bezier patches, `divisions` segments\n"
         "per patch side), a camera and a key light.");
-    s.def("copy", [](const Scene& scene) { return std::make_shared<Scene>(scene); },
+    s.def("copy", [](const Scene& scene) {
+              const SceneInUse reading(scene);  // not copied while pose() rewrites it
+              return std::make_shared<Scene>(scene);
+          },
           "A deep copy (edit it without changing this scene).");
     s.def_readonly("source", &Scene::source, "The file the scene came from, or '<teapot>'.");
     m.def(
@@ -464,6 +528,7 @@ void bind_scene(py::module_& m) {
         "pose",
         [](Scene& scene, double seconds, const std::string& animation) {
             const std::vector<const Animation*> animations = shot_animations(scene, animation);
+            const SceneBeingPosed posing(scene);  // no render reads it meanwhile
             py::gil_scoped_release release;
             pose_scene(scene, animations, seconds);
         },
@@ -474,6 +539,7 @@ void bind_scene(py::module_& m) {
     s.def(
         "at_time",
         [](const Scene& scene, double seconds, const std::string& animation) {
+            const SceneInUse reading(scene);  // not copied while pose() rewrites it
             auto posed = std::make_shared<Scene>(scene);
             const std::vector<const Animation*> animations = shot_animations(*posed, animation);
             py::gil_scoped_release release;
@@ -486,6 +552,7 @@ void bind_scene(py::module_& m) {
         "at_frame",
         [](const Scene& scene, double frame, double fps, const std::string& animation) {
             if (!(fps > 0.0)) throw py::value_error("fps: expected a positive number, got " + std::to_string(fps));
+            const SceneInUse reading(scene);  // not copied while pose() rewrites it
             auto posed = std::make_shared<Scene>(scene);
             const std::vector<const Animation*> animations = shot_animations(*posed, animation);
             py::gil_scoped_release release;
@@ -523,6 +590,7 @@ void bind_scene(py::module_& m) {
             cam.name = name;
             cam.camera_to_world = look_at_matrix(eye, target, up);
             cam.yfov = yfov;
+            check_editable(*scene, "add_camera");
             scene->cameras.push_back(cam);
             return CameraRef{scene, scene->cameras.size() - 1};
         },
@@ -542,6 +610,7 @@ void bind_scene(py::module_& m) {
             l.color = checked_color(color, "color");
             if (!(intensity >= 0.0f)) throw py::value_error("intensity: expected a value >= 0");
             l.intensity = intensity;
+            check_editable(*scene, "add_light");
             scene->lights.push_back(l);
             return LightRef{scene, scene->lights.size() - 1};
         },
@@ -552,6 +621,7 @@ void bind_scene(py::module_& m) {
         "remove_light",
         [](Scene& scene, size_t index) {
             if (index >= scene.lights.size()) throw py::index_error("no light " + std::to_string(index));
+            check_editable(scene, "remove_light");
             scene.lights.erase(scene.lights.begin() + std::ptrdiff_t(index));
         },
         py::arg("index"), "Removes a light (with none, a render uses the default light).");
@@ -572,6 +642,7 @@ void bind_scene(py::module_& m) {
                 for (int k = 0; k < 4; ++k) t.rgba[p * 4 + k] = k < channels ? src[p * channels + k] : 1.0f;
             t.wrap_s = t.wrap_t = parse_wrap(wrap);
             t.filter = parse_filter(filter);
+            check_editable(scene, "add_texture");
             scene.textures.push_back(std::move(t));
             return int(scene.textures.size() - 1);
         },
