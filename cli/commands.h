@@ -9,7 +9,9 @@
 namespace toonkit::cli {
 
 struct RenderArgs {
-    std::string scene, style, output = "toonkit.png", camera, aovs, svg;
+    // `output` empty: toonkit.png, unless --aovs or --svg is given; then
+    // only those are written.
+    std::string scene, style, output, camera, aovs, svg;
     // A shot: the frame range (--frames, or --frame N as "N"), the flag it
     // came from (for messages), its rate, the animation (empty: all of
     // them) and the preview video.
@@ -28,6 +30,13 @@ struct PluginsArgs {
     std::vector<std::string> plugins;
 };
 int run_plugins(const PluginsArgs& args);
+
+struct StyleArgs {
+    std::string style;  // empty: the default style
+    bool default_style = false;  // --default, said outright
+    std::vector<std::string> plugins;
+};
+int run_style(const StyleArgs& args);
 
 struct CompareArgs {
     std::string a, b, mode = "fill", report;

@@ -21,7 +21,8 @@ int main(int argc, char** argv) {
     CLI::App* r = app.add_subcommand("render", "Render a scene (the built-in teapot when none is given)");
     r->add_option("scene", render.scene, "Scene file: .gltf .glb .ply .obj .stl (default: the built-in teapot)");
     r->add_option("--style", render.style, "Style file (JSON); default: the built-in cel style");
-    r->add_option("-o,--output", render.output, "Image to write: .png .tif .jpg .exr")->capture_default_str();
+    r->add_option("-o,--output", render.output,
+                  "Image to write: .png .tif .jpg .exr (default: toonkit.png, or none when --aovs or --svg is given)");
     r->add_option("--width", render.width, "Image width in pixels")->capture_default_str();
     r->add_option("--height", render.height, "Image height in pixels")->capture_default_str();
     r->add_option("--ssaa", render.ssaa, "Supersampling factor per axis, 1..8")->capture_default_str();
@@ -51,6 +52,13 @@ int main(int argc, char** argv) {
     CLI::App* p = app.add_subcommand("plugins", "List the plugins found, with their parameters");
     p->add_flag("--json", plugins.json, "Machine-readable output");
     p->add_option("--plugin", plugins.plugins, "Load a plugin library by path (repeatable)");
+
+    toonkit::cli::StyleArgs style;
+    CLI::App* s = app.add_subcommand(
+        "style", "Print a style with every parameter filled in (the default style without a file)");
+    s->add_option("style", style.style, "Style file (JSON) to print as toonkit reads it");
+    s->add_flag("--default", style.default_style, "Print the default style, the one `render` uses without --style")->excludes("style");
+    s->add_option("--plugin", style.plugins, "Load a plugin library by path (repeatable)");
 
     toonkit::cli::CompareArgs compare;
     CLI::App* c = app.add_subcommand("compare", "Compare an image with a reference (metrics of docs/design.md)");
@@ -84,6 +92,7 @@ int main(int argc, char** argv) {
     try {
         if (*r) return toonkit::cli::run_render(render);
         if (*p) return toonkit::cli::run_plugins(plugins);
+        if (*s) return toonkit::cli::run_style(style);
         if (*c) {
             compare.tolerance_given = c->count("--tolerance") > 0;
             return toonkit::cli::run_compare(compare);

@@ -43,14 +43,14 @@ struct FramePaths {
 };
 
 FramePaths paths_of(const RenderArgs& args, int frame) {
-    return {frame_path(args.output, frame), args.aovs.empty() ? "" : frame_path(args.aovs, frame),
-            args.svg.empty() ? "" : frame_path(args.svg, frame)};
+    return {args.output.empty() ? "" : frame_path(args.output, frame),
+            args.aovs.empty() ? "" : frame_path(args.aovs, frame), args.svg.empty() ? "" : frame_path(args.svg, frame)};
 }
 
 void write_frame(const Frame& frame, const FramePaths& paths, WriteOptions options, const RenderArgs& args,
                  const Style& style) {
     options.signed_values = frame.signed_fill;
-    write_image(paths.image, frame.image, options);
+    if (!paths.image.empty()) write_image(paths.image, frame.image, options);
     if (!paths.aovs.empty()) write_exr(paths.aovs, aov_channels(frame));
     if (!paths.svg.empty()) write_svg(paths.svg, frame.lines, args.width, args.height, style.lines);
 }
@@ -180,7 +180,7 @@ int run_shot(const RenderArgs& args, const Scene& scene, const Style& style, con
         render_ms.push_back(ms_since(t0));
         if (writing.valid()) writing.get();  // the previous frame's files, and its error if any
         const FramePaths paths = paths_of(args, number);
-        images.push_back(paths.image);
+        if (!paths.image.empty()) images.push_back(paths.image);
         print_stats(args, frame, number);
         writing = std::async(std::launch::async, [&, paths, frame = std::move(frame)] {
             const auto w0 = Clock::now();
@@ -207,7 +207,24 @@ int run_shot(const RenderArgs& args, const Scene& scene, const Style& style, con
 
 }  // namespace
 
-int run_render(const RenderArgs& args) {
+int run_render(const RenderArgs& given) {
+    RenderArgs args = given;
+    if (args.output.empty() && args.aovs.empty() && args.svg.empty()) args.output = "toonkit.png";
+    if (!args.video.empty() && args.output.empty())
+        throw Error("--video: needs -o, the frames to encode (out/f_####.png)");
+    if (!args.output.empty()) {
+        // Checked before any work: a render is not spent on a file that
+        // cannot be written. Outputs are renamed into place, so a device
+        // (-o /dev/null) is no target.
+        std::error_code ec;
+        const auto status = std::filesystem::status(args.output, ec);
+        if (std::filesystem::exists(status) && !std::filesystem::is_regular_file(status))
+            throw Error("-o " + args.output +
+                        ": not a regular file (each output is written beside its target and renamed into place); "
+                        "to write only --aovs or --svg, leave -o out");
+        if (const std::string problem = image_extension_problem(args.output); !problem.empty())
+            throw Error(located(args.output, "", problem));
+    }
     Registry& registry = Registry::global();
     for (const auto& p : args.plugins) registry.load_path(p);
 

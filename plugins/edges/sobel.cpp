@@ -78,9 +78,8 @@ public:
         source.source = parse_edge_source(p.get_string("source"), "sobel: source");
         source.grey = p.get_bool("luma");
         if (source.grey && edge_source_channel_count(source.source) != 3)
-            throw Error(located("sobel", "luma",
-                                "needs a three-channel source (Nv, N, albedo, normal_map), not '" +
-                                    p.get_string("source") + "'"));
+            throw ParamError("luma", "needs a three-channel source (Nv, N, albedo, normal_map), not '" +
+                                         p.get_string("source") + "'");
         source.normal_map_mode = parse_normal_map_mode(p.get_string("normal_map_mode"), "sobel: normal_map_mode");
         const GradientMagnitude magnitude =
             p.get_string("magnitude") == "l2" ? GradientMagnitude::L2 : GradientMagnitude::L1;

@@ -50,6 +50,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <vector>
 
 namespace {
@@ -94,9 +95,17 @@ public:
     static std::unique_ptr<ToonShader> create(const Params& p) {
         const RampInterpolation interpolation = parse_ramp_interpolation(p.get_string("interpolation"), "interpolation");
         const std::string& texture = p.get_string("ramp_texture");
-        Ramp ramp = texture.empty() ? Ramp::from_steps(p.get_ramp("ramp"), interpolation)
-                                    : Ramp::from_image(read_image_rgba(texture), texture, interpolation);
-        return std::make_unique<ToonShader>(std::move(ramp), p.get_bool("specular"), float(p.get_float("specular.power")),
+        std::optional<Ramp> ramp;
+        if (texture.empty()) {
+            ramp = Ramp::from_steps(p.get_ramp("ramp"), interpolation);
+        } else {
+            try {
+                ramp = Ramp::from_image(read_image_rgba(texture), texture, interpolation);
+            } catch (const Error& e) {
+                throw ParamError("ramp_texture", e.what());
+            }
+        }
+        return std::make_unique<ToonShader>(std::move(*ramp), p.get_bool("specular"), float(p.get_float("specular.power")),
                                             float(p.get_float("specular.threshold")), p.get_bool("shadows"),
                                             float(p.get_float("shadows.bias")));
     }

@@ -39,6 +39,12 @@ ImageRGBA composite(const CompositeInput& input);
 // for another size.
 void composite(const CompositeInput& input, ImageRGBA& out);
 
+// The coverage the compositor gives `lines` alone (capsules of the width,
+// in working pixels, hard or soft as `antialias` says), as a plane of
+// `width` x `height`: an object-space detector's edge mask for the AOVs.
+Plane line_coverage(const std::vector<Polyline>& lines, int width, int height, float line_width_px,
+                    bool antialias);
+
 // Box-filters a working-resolution image down by `factor` per axis
 // (averaging premultiplied colour). Factor 1 gives the image as it is (the
 // rvalue overload then returns it without a copy).

@@ -50,6 +50,10 @@ struct WriteOptionNames {
 // option costs no render).
 std::string write_options_problem(const WriteOptions& options, const WriteOptionNames& names = {});
 
+// What write_image would refuse in `path`'s extension, as "unknown image
+// extension '.bmp' (use .png, ...)", or "" when it takes it.
+std::string image_extension_problem(const std::string& path);
+
 // Linear RGBA to a display file chosen by extension (.png .tif .tiff .jpg .jpeg)
 // or to .exr (linear float R G B A).
 void write_image(const std::string& path, const ImageRGBA& image, const WriteOptions& options = {});

@@ -42,7 +42,11 @@ struct RenderOptions {
 
 struct Frame {
     ImageRGBA image;   // linear RGBA, output resolution
-    GBuffer aovs;      // resolved channels at output resolution, plus "edges.<n>" planes (empty when not asked for)
+    // Resolved channels at output resolution, plus one "edges.<i>_<plugin>"
+    // plane per detector of the style, i its index there: an image-space
+    // detector's mask, an object-space one's line coverage, zeros for a
+    // skipped one (empty when not asked for).
+    GBuffer aovs;
     std::vector<Polyline> lines;  // object-space lines, output pixel coordinates
     Stats stats;
     // The shader's fill is signed (PassReport::set_signed_fill): `image` holds
@@ -53,7 +57,7 @@ struct Frame {
 // The frame's channels in the order of an AOV file (`toonkit render --aovs`,
 // Frame.write_aovs() in Python): the G-buffer's groups in channel_groups()
 // order, each group's channels in channels_of() order, then the edge masks
-// "edges.<k>_<plugin>" by name. Only the channels the frame holds.
+// "edges.<i>_<plugin>" by name. Only the channels the frame holds.
 std::vector<std::pair<std::string, const Plane*>> aov_channels(const Frame& frame);
 
 // Throws toonkit::Error (bad options, unknown camera, a failing plugin named).

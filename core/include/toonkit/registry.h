@@ -17,6 +17,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -67,7 +68,11 @@ public:
     // By name; nullptr when unknown.
     const PluginHandle* find(const std::string& name);
     // Throws toonkit::Error "unknown plugin 'x' (did you mean 'y'?); known: ...".
-    const PluginHandle& get(const std::string& name, const std::string& place = "");
+    // With `kind`, the suggestion and the list are of the plugins of that
+    // kind (a style's edges[i].plugin lists edge plugins, not shaders); a
+    // known plugin of another kind is still returned, for the caller to say so.
+    const PluginHandle& get(const std::string& name, const std::string& place = "",
+                            std::optional<PluginKind> kind = std::nullopt);
     std::vector<const PluginHandle*> list();
     // Problems met while scanning (refused files); they do not stop a scan.
     std::vector<std::string> scan_errors();

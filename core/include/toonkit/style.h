@@ -53,8 +53,11 @@ struct Style {
     static Style load(const std::string& path, Registry& registry);
     static Style parse(const std::string& json_text, const std::string& source, Registry& registry,
                        const std::string& base_dir = {});
-    // The default cel style: toon ramp with specular, Sobel on normals and depth.
+    // The default cel style: toon's ramp (toon's defaults: no highlight),
+    // Sobel on normals and the contour filter on depth.
     static Style default_style(Registry& registry);
+    // Every parameter written out, nested as a style file has them
+    // ("specular": {"power": 40, ...}), so it parses back to the same style.
     std::string to_json() const;
 };
 

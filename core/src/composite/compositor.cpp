@@ -384,6 +384,22 @@ void composite(const CompositeInput& input, ImageRGBA& out) {
     });
 }
 
+Plane line_coverage(const std::vector<Polyline>& lines, int width, int height, float line_width_px,
+                    bool antialias) {
+    CompositeInput input;
+    input.lines = &lines;
+    input.line_style.antialias = antialias;
+    input.line_width_px = line_width_px;
+    const Coverage c = prepare_coverage(input, width, height);
+    Plane out(width, height);
+    // The bands' rows are the plane's rows: one band's coverage is written
+    // straight into them.
+    for_each_band(height, [&](int y0, int y1, BandScratch& scratch) {
+        band_coverage(c, y0, y1, scratch, out.row(y0));
+    });
+    return out;
+}
+
 ImageRGBA composite(const CompositeInput& input) {
     int w = 0, h = 0;
     image_size(input, w, h);

@@ -264,13 +264,20 @@ std::string write_options_problem(const WriteOptions& options, const WriteOption
     return "";
 }
 
+std::string image_extension_problem(const std::string& path) {
+    const std::string ext = lower_extension(path);
+    for (const char* known : {".png", ".tif", ".tiff", ".jpg", ".jpeg", ".exr"})
+        if (ext == known) return "";
+    return "unknown image extension '" + ext + "' (use .png, .tif, .tiff, .jpg, .jpeg or .exr)";
+}
+
 void write_image(const std::string& path, const ImageRGBA& image, const WriteOptions& options) {
     if (image.empty()) throw Error(located(path, "", "nothing to write: the image is empty"));
     const std::string ext = lower_extension(path);
     const bool png = ext == ".png", tiff = ext == ".tif" || ext == ".tiff", jpeg = ext == ".jpg" || ext == ".jpeg";
     const bool exr = ext == ".exr";
-    if (!png && !tiff && !jpeg && !exr)
-        throw Error(located(path, "", "unknown image extension '" + ext + "' (use .png, .tif, .tiff, .jpg, .jpeg or .exr)"));
+    if (const std::string problem = image_extension_problem(path); !problem.empty())
+        throw Error(located(path, "", problem));
     if (exr) {
         const size_t x_stride = 4 * sizeof(float), y_stride = x_stride * size_t(image.width());
         std::vector<ExrChannel> channels;

@@ -29,6 +29,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 
 namespace toonkit {
 
@@ -221,6 +222,8 @@ std::unique_ptr<PluginInstance> create_named(const PluginHandle& handle, const P
                                              const std::string& source) {
     try {
         return handle.create(use.params);
+    } catch (const ParamError& e) {
+        throw Error(source + ": " + use.path + "." + e.parameter() + ": " + e.message());
     } catch (const Error& e) {
         throw Error(source + ": " + use.path + ": " + e.what());
     }
@@ -234,7 +237,7 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
 
     // Instantiate the plugins and pull their channel groups.
     auto t0 = Clock::now();
-    const PluginHandle& shader_handle = registry.get(style.shader.plugin, style.source + ": shader.plugin");
+    const PluginHandle& shader_handle = registry.get(style.shader.plugin, style.source + ": shader.plugin", PluginKind::Shader);
     auto shader = create_named(shader_handle, style.shader, style.source);
     ChannelSet shader_reads = shader_handle.reads(style.shader.params);
 
@@ -247,7 +250,7 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
     std::vector<ActiveEdge> edges;
     for (size_t i = 0; i < style.edges.size(); ++i) {
         const PluginUse& use = style.edges[i];
-        const PluginHandle& h = registry.get(use.plugin, style.source + ": " + use.path + ".plugin");
+        const PluginHandle& h = registry.get(use.plugin, style.source + ": " + use.path + ".plugin", PluginKind::Edge);
         edges.push_back({&h, create_named(h, use, style.source), h.reads(use.params),
                          "edge[" + std::to_string(i) + "]:" + use.plugin});
     }
@@ -329,9 +332,20 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
         std::vector<size_t> edges, masks;  // indices into `edges` and `masks`
     };
     std::map<int, Batch> batches;  // by tiles reached (-1: untiled, the whole image)
+    // What each detector gives the AOVs, in the style's order: its mask, its
+    // polylines (drawn into a mask at resolve), or nothing (skipped: zeros).
+    // The plane of edges[i] is edges.<i>_<plugin> whatever the others are.
+    struct DetectorOutput {
+        std::string name;
+        std::optional<size_t> mask;                  // into `masks`
+        std::optional<std::pair<size_t, size_t>> polylines;  // [begin, end) of `lines`
+    };
+    std::vector<DetectorOutput> outputs;
     for (size_t i = 0; i < edges.size(); ++i) {
         auto& e = edges[i];
         const PluginInfo& info = e.handle->info();
+        const std::string name = "edges." + std::to_string(i) + "_" + info.name;
+        outputs.push_back({name, std::nullopt, std::nullopt});
         if (auto why = e.instance->skip_reason(ctx)) {
             stats.skips.push_back({e.label, *why});
             stats.graph.push_back({e.label, sorted_groups(e.reads), {}, false, *why});
@@ -342,6 +356,7 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
             std::vector<Polyline> mine;
             e.instance->lines(ctx, mine);
             stats.add_counter(e.label + ".polylines", int64_t(mine.size()));
+            outputs.back().polylines = std::pair{lines.size(), lines.size() + mine.size()};
             lines.insert(lines.end(), std::make_move_iterator(mine.begin()), std::make_move_iterator(mine.end()));
             stats.graph.push_back({e.label, sorted_groups(e.reads), {"lines"}, true, ""});
             continue;
@@ -355,7 +370,7 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
         }
         batch.edges.push_back(i);
         batch.masks.push_back(masks.size());
-        const std::string name = "edges." + std::to_string(masks.size()) + "_" + info.name;
+        outputs.back().mask = masks.size();
         stats.graph.push_back({e.label, sorted_groups(e.reads), {name}, true, ""});
         masks.push_back(reusable_plane(W, H));
         mask_names.push_back(name);
@@ -398,8 +413,23 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
     t0 = Clock::now();
     if (options.aovs) {
         frame.aovs = options.ssaa > 1 ? resolve_gbuffer(gbuffer, options.ssaa) : std::move(gbuffer);
-        for (size_t i = 0; i < masks.size(); ++i)
-            frame.aovs.planes()[mask_names[i]] = box_downsample(masks[i], options.ssaa);
+        // An object-space detector's mask is its lines' coverage as the
+        // compositor drew them (capsules of the line width), so every
+        // detector's mask tells where its lines are in the image.
+        for (const DetectorOutput& out : outputs) {
+            Plane plane;
+            if (out.mask) {
+                plane = box_downsample(masks[*out.mask], options.ssaa);
+            } else if (out.polylines) {
+                const std::vector<Polyline> mine(lines.begin() + ptrdiff_t(out.polylines->first),
+                                                 lines.begin() + ptrdiff_t(out.polylines->second));
+                plane = box_downsample(line_coverage(mine, W, H, ci.line_width_px, style.lines.antialias),
+                                       options.ssaa);
+            } else {
+                plane = Plane(options.width, options.height, 0.0f);
+            }
+            frame.aovs.planes()[out.name] = std::move(plane);
+        }
     } else {
         stats.skips.push_back({"resolve", "no AOV output asked for"});
     }

@@ -7,6 +7,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <charconv>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -73,7 +75,7 @@ PluginUse parse_plugin_use(const json& v, const std::string& path, PluginKind ki
     use.plugin = v["plugin"].get<std::string>();
     const PluginHandle* handle = nullptr;
     try {
-        handle = &registry.get(use.plugin, path + ".plugin");
+        handle = &registry.get(use.plugin, path + ".plugin", kind);
     } catch (const Error& e) {
         problems.push_back(e.what());
         return use;
@@ -83,7 +85,7 @@ PluginUse parse_plugin_use(const json& v, const std::string& path, PluginKind ki
                            " plugin, expected " + a_kind(kind) + " plugin");
         return use;
     }
-    use.params = validate_params(handle->info().params, v, path, problems, {"plugin"}, base_dir);
+    use.params = validate_params(handle->info().params, v, path, problems, {"plugin"}, base_dir, use.plugin);
     return use;
 }
 
@@ -208,13 +210,15 @@ Style Style::load(const std::string& path, Registry& registry) {
 }
 
 Style Style::default_style(Registry& registry) {
-    // The paper's look: a three-step ramp with an all-or-nothing highlight,
-    // outlines from normal discontinuities (5x5 Sobel, as the paper prefers)
-    // and depth discontinuities (the contour filter), combined.
+    // The paper's look: a three-step ramp, outlines from normal
+    // discontinuities (5x5 Sobel, as the paper prefers) and depth
+    // discontinuities (the contour filter), combined. The shader is toon as
+    // its table has it, so that the default style and {"plugin": "toon"}
+    // shade alike: without the highlight, which is asked for
+    // (docs/design.md, "Style file", says why).
     const char* text = R"({
       "shader": {"plugin": "toon",
-                 "ramp": [[0.0, 0.3], [0.35, 0.6], [0.75, 1.0]],
-                 "specular": {"power": 40, "threshold": 0.9}},
+                 "ramp": [[0.0, 0.3], [0.35, 0.6], [0.75, 1.0]]},
       "edges": [
         {"plugin": "sobel",   "source": "Nv", "size": 5, "threshold": 0.4},
         {"plugin": "contour", "source": "Z",  "kp": 0.2}
@@ -225,26 +229,88 @@ Style Style::default_style(Registry& registry) {
     return parse(text, "<default style>", registry);
 }
 
-std::string Style::to_json() const {
-    auto value_json = [](const ParamValue& v) {
-        return std::visit([](const auto& x) { return json(x); }, v);
+namespace {
+
+// JSON as a style file is written by hand: an object a key a line, an array
+// that holds no object on one line ([[0.0, 0.3], [0.35, 0.6]]).
+void write_json(const nlohmann::ordered_json& v, int depth, std::string& out) {
+    const auto flat = [](const nlohmann::ordered_json& a, const auto& self) -> std::string {
+        if (!a.is_array()) return a.dump();
+        std::string text = "[";
+        for (size_t i = 0; i < a.size(); ++i) text += (i ? ", " : "") + self(a[i], self);
+        return text + "]";
     };
+    const std::string pad(size_t(2 * (depth + 1)), ' '), close(size_t(2 * depth), ' ');
+    if (v.is_object() && !v.empty()) {
+        out += "{\n";
+        size_t i = 0;
+        for (auto it = v.begin(); it != v.end(); ++it, ++i) {
+            out += pad + nlohmann::ordered_json(it.key()).dump() + ": ";
+            write_json(it.value(), depth + 1, out);
+            out += i + 1 < v.size() ? ",\n" : "\n";
+        }
+        out += close + "}";
+    } else if (v.is_array() && std::any_of(v.begin(), v.end(), [](const auto& e) { return e.is_object(); })) {
+        out += "[\n";
+        for (size_t i = 0; i < v.size(); ++i) {
+            out += pad;
+            write_json(v[i], depth + 1, out);
+            out += i + 1 < v.size() ? ",\n" : "\n";
+        }
+        out += close + "]";
+    } else {
+        out += flat(v, flat);
+    }
+}
+
+}  // namespace
+
+std::string Style::to_json() const {
+    using ordered = nlohmann::ordered_json;
+    auto value_json = [](const ParamValue& v) {
+        return std::visit([](const auto& x) { return ordered(x); }, v);
+    };
+    // A float as the shortest decimal that reads back as the same float, so
+    // a width of 1.5 or a colour of 0.1 is written as such.
+    auto short_float = [](float v) {
+        char text[32];
+        const auto end = std::to_chars(text, text + sizeof text, v).ptr;  // shortest, any locale
+        double shortest = double(v);
+        std::from_chars(text, end, shortest);
+        return ordered(shortest);
+    };
+    // Written as a style file is: a parameter named "group.key" under the
+    // object "group" ({"specular": {"power": 40, ...}}), which also turns the
+    // group's flag on; a flag that is off is written alone ("specular":
+    // false), its group's values then being unused.
     auto use_json = [&](const PluginUse& u) {
-        json j;
+        ordered j;
         j["plugin"] = u.plugin;
-        for (const auto& [k, v] : u.params.values()) j[k] = value_json(v);
+        for (const auto& [k, v] : u.params.values())
+            if (k.find('.') == std::string::npos) j[k] = value_json(v);
+        for (const auto& [k, v] : u.params.values()) {
+            const size_t dot = k.find('.');
+            if (dot == std::string::npos) continue;
+            ordered& head = j[k.substr(0, dot)];
+            if (head.is_boolean() && !head.get<bool>()) continue;
+            if (!head.is_object()) head = ordered::object();
+            head[k.substr(dot + 1)] = value_json(v);
+        }
         return j;
     };
-    json j;
+    ordered j;
     j["shader"] = use_json(shader);
-    j["edges"] = json::array();
+    j["edges"] = ordered::array();
     for (const auto& e : edges) j["edges"].push_back(use_json(e));
-    j["lines"] = {{"color", {lines.color.x, lines.color.y, lines.color.z}},
-                  {"width", lines.width},
-                  {"width_unit", lines.unit == LineStyle::Unit::Pixels ? "px" : "height"},
-                  {"antialias", lines.antialias}};
-    j["background"] = {background.x, background.y, background.z, background.w};
-    return j.dump(2);
+    j["lines"]["color"] = {short_float(lines.color.x), short_float(lines.color.y), short_float(lines.color.z)};
+    j["lines"]["width"] = short_float(lines.width);
+    j["lines"]["width_unit"] = lines.unit == LineStyle::Unit::Pixels ? "px" : "height";
+    j["lines"]["antialias"] = lines.antialias;
+    j["background"] = {short_float(background.x), short_float(background.y), short_float(background.z),
+                       short_float(background.w)};
+    std::string out;
+    write_json(j, 0, out);
+    return out;
 }
 
 }  // namespace toonkit

@@ -66,7 +66,7 @@ bool read_number(const ParamSpec& s, const json& v, const std::string& where, st
 
 Params validate_params(const std::vector<ParamSpec>& specs, const json& object, const std::string& path,
                        std::vector<std::string>& problems, const std::set<std::string>& ignore_keys,
-                       const std::filesystem::path& base_dir) {
+                       const std::filesystem::path& base_dir, const std::string& owner) {
     Params params = default_params(specs);
     if (!object.is_object()) {
         problems.push_back(path + ": expected an object, got " + json_type_name(object));
@@ -98,7 +98,7 @@ Params validate_params(const std::vector<ParamSpec>& specs, const json& object, 
                     inner.push_back(s);
                     inner.back().name = s.name.substr(key.size() + 1);
                 }
-            Params group = validate_params(inner, v, path + "." + key, problems, {}, base_dir);
+            Params group = validate_params(inner, v, path + "." + key, problems, {}, base_dir, owner);
             for (const auto& [name, value] : group.values()) params.set(key + "." + name, value);
             if (spec && spec->type == ParamType::Bool) params.set(key, true);
             continue;
@@ -210,7 +210,7 @@ Params validate_params(const std::vector<ParamSpec>& specs, const json& object, 
             case ParamType::Ramp: {
                 if (!v.is_array() || v.empty()) {
                     problems.push_back(where + ": expected a non-empty array of [index, shade] steps, got " +
-                                       json_type_name(v));
+                                       (v.is_array() ? std::string("an empty array") : json_type_name(v)));
                     break;
                 }
                 RampSteps steps;
@@ -250,7 +250,10 @@ Params validate_params(const std::vector<ParamSpec>& specs, const json& object, 
             auto close = close_matches(unknown[i], names);
             if (!close.empty()) msg += " (did you mean '" + close.front() + "'?)";
         }
-        msg += "; known: " + quoted_list(names);
+        if (names.empty())
+            msg += "; " + (owner.empty() ? std::string("it") : "'" + owner + "'") + " takes no parameters";
+        else
+            msg += "; known: " + quoted_list(names);
         problems.push_back(msg);
     }
     for (const auto& s : specs)

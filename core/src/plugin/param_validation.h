@@ -18,10 +18,11 @@ namespace toonkit {
 // to `problems` as "<path>.<key>: <what is wrong>"; unknown keys are reported
 // all at once, with a "did you mean" when one is close. A relative Path
 // value is made absolute against `base_dir` (the style file's folder; empty:
-// the working directory).
+// the working directory). `owner` names the plugin in the message for a
+// table without parameters ("'flat' takes no parameters").
 Params validate_params(const std::vector<ParamSpec>& specs, const nlohmann::json& object, const std::string& path,
                        std::vector<std::string>& problems, const std::set<std::string>& ignore_keys = {"plugin"},
-                       const std::filesystem::path& base_dir = {});
+                       const std::filesystem::path& base_dir = {}, const std::string& owner = {});
 
 // "a", "b" and "c" -> "'a', 'b', 'c'".
 std::string quoted_list(const std::vector<std::string>& words);

@@ -80,7 +80,16 @@ public:
     std::unique_ptr<PluginInstance> create(const Params& params) const override {
         std::string error;
         void* object = m_entry->create(params, error);
-        if (!object) throw Error("plugin '" + m_info.name + "': create failed: " + error);
+        if (!object) {
+            // A ParamError's text, "<parameter>: <message>", is all that
+            // crosses the boundary: it is known again by the parameter's name.
+            const ParamSpec* named = nullptr;
+            for (const ParamSpec& spec : m_info.params)
+                if (error.rfind(spec.name + ": ", 0) == 0 && (!named || spec.name.size() > named->name.size()))
+                    named = &spec;
+            if (named) throw ParamError(named->name, error.substr(named->name.size() + 2));
+            throw Error("plugin '" + m_info.name + "': create failed: " + error);
+        }
         return std::make_unique<LibraryInstance>(m_entry, object, m_info.name);
     }
 
@@ -289,13 +298,14 @@ const PluginHandle* Registry::find(const std::string& name) {
     return it == m_plugins.end() ? nullptr : it->second.get();
 }
 
-const PluginHandle& Registry::get(const std::string& name, const std::string& place) {
+const PluginHandle& Registry::get(const std::string& name, const std::string& place, std::optional<PluginKind> kind) {
     if (const PluginHandle* h = find(name)) return *h;
     std::vector<std::string> names;
     size_t refused = 0;
     {
         std::lock_guard<std::recursive_mutex> lock(m_mutex);
-        for (const auto& [n, h] : m_plugins) names.push_back(n);
+        for (const auto& [n, h] : m_plugins)
+            if (!kind || h->info().kind == *kind) names.push_back(n);
         refused = m_scan_errors.size();
     }
     std::string msg = (place.empty() ? "" : place + ": ") + "unknown plugin '" + name + "'";
@@ -304,7 +314,8 @@ const PluginHandle& Registry::get(const std::string& name, const std::string& pl
     std::string known;
     for (size_t i = 0; i < names.size(); ++i) known += (i ? ", " : "") + names[i];
     if (known.empty()) known = "none";
-    msg += "; known: " + known;
+    msg += std::string("; known") + (!kind ? "" : *kind == PluginKind::Shader ? " shaders" : " edge plugins") + ": " +
+           known;
     if (refused)
         msg += " (" + std::to_string(refused) + " plugin file" + (refused > 1 ? "s were" : " was") +
                " refused: `toonkit plugins` says why)";

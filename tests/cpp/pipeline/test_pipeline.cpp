@@ -211,3 +211,74 @@ TEST(Pipeline, test10_aov_channels_are_the_groups_in_order_then_the_edge_masks) 
                                                "uv.V", "id.object", "id.material", "A", "edges.0_sobel",
                                                "edges.1_id_boundary"}));
 }
+
+TEST(Pipeline, test11_every_detector_has_a_mask_numbered_as_the_style_numbers_it) {
+    // Issue 28: masks were numbered by the image-space ones that ran, so
+    // edges[2] of the style was edges.1_contour in the file, and the
+    // object-space and skipped detectors had none.
+    Style s = style_of(R"({"shader": {"plugin": "flat"},
+                           "edges": [{"plugin": "silhouette"}, {"plugin": "sobel", "source": "albedo"},
+                                     {"plugin": "contour", "source": "Z"}],
+                           "lines": {"width": 2}})");
+    RenderOptions o = small();
+    o.ssaa = 2;
+    const Frame f = render(teapot(), s, o, Registry::global());
+    ASSERT_TRUE(has_skip(f.stats, "edge[1]:sobel", "albedo cannot vary"));
+    for (const char* name : {"edges.0_silhouette", "edges.1_sobel", "edges.2_contour"}) {
+        ASSERT_TRUE(f.aovs.has(name)) << name;
+        EXPECT_EQ(f.aovs.plane(name).width(), 160) << name;
+    }
+    EXPECT_FALSE(f.aovs.has("edges.0_contour"));
+    // The skipped detector found nothing.
+    const Plane& skipped = f.aovs.plane("edges.1_sobel");
+    EXPECT_TRUE(std::all_of(skipped.data(), skipped.data() + skipped.size(), [](float v) { return v == 0.0f; }));
+    // The object-space one's mask is its lines' coverage: nonzero at every
+    // polyline vertex (output pixels), in [0, 1], and zero far from them.
+    const Plane& silhouette = f.aovs.plane("edges.0_silhouette");
+    ASSERT_FALSE(f.lines.empty());
+    size_t vertices = 0;
+    for (const Polyline& line : f.lines)
+        for (const Vec2& p : line.points) {
+            const int x = std::clamp(int(p.x), 0, 159), y = std::clamp(int(p.y), 0, 119);
+            EXPECT_GT(silhouette.at(x, y), 0.0f) << p.x << ", " << p.y;
+            ++vertices;
+        }
+    EXPECT_GT(vertices, 10u);
+    size_t on = 0;
+    for (size_t i = 0; i < silhouette.size(); ++i) {
+        EXPECT_LE(silhouette.data()[i], 1.0f);
+        on += silhouette.data()[i] > 0.5f;
+    }
+    EXPECT_GT(on, vertices / 4);
+    EXPECT_LT(on, silhouette.size() / 4);  // lines, not the teapot's area
+    EXPECT_EQ(silhouette.at(0, 0), 0.0f);
+}
+
+TEST(Pipeline, test12_a_value_a_plugin_refuses_in_create_is_named_by_its_json_path) {
+    // Issue 28: a missing ramp_texture was "test.json: shader: plugin 'toon':
+    // create failed: ...", without the parameter.
+    const std::string texture = error_of(
+        [] { render(teapot(), style_of(R"({"shader": {"plugin": "toon", "ramp_texture": "/no/such/ramp.png"}})"),
+                    small(), Registry::global()); });
+    EXPECT_EQ(texture.rfind("test.json: shader.ramp_texture: /no/such/ramp.png: ", 0), 0u) << texture;
+    const std::string luma = error_of(
+        [] { render(teapot(), style_of(R"({"edges": [{"plugin": "sobel", "source": "Z", "luma": true}]})"), small(),
+                    Registry::global()); });
+    EXPECT_EQ(luma, "test.json: edges[0].luma: needs a three-channel source (Nv, N, albedo, normal_map), not 'Z'");
+}
+
+TEST(Pipeline, test13_the_default_style_and_a_bare_toon_shader_shade_alike) {
+    // Issue 28: Style() had the highlight on and {"plugin": "toon"} off.
+    const Style default_style = Style::default_style(Registry::global());
+    const Style bare = style_of(R"({"shader": {"plugin": "toon"}})");
+    EXPECT_EQ(default_style.shader.params.get_bool("specular"), bare.shader.params.get_bool("specular"));
+    EXPECT_FALSE(bare.shader.params.get_bool("specular"));
+    Style fill_only = default_style;
+    fill_only.edges.clear();
+    const Frame a = render(teapot(), fill_only, small(), Registry::global());
+    const Frame b = render(teapot(), bare, small(), Registry::global());
+    ASSERT_EQ(a.image.width(), b.image.width());
+    EXPECT_EQ(std::memcmp(a.image.data(), b.image.data(), size_t(a.image.width()) * a.image.height() * 4 * sizeof(float)),
+              0);
+    EXPECT_EQ(a.stats.counter("toon.highlight_pixels"), 0);
+}

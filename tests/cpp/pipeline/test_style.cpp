@@ -49,6 +49,10 @@ Registry& test_registry() {
                        param_int("size", 3, 3, 5, "kernel"), param_color("tint", Vec3(0.0f), "colour"),
                        param_path("mask", "", "an image file")};
         reg->add(std::make_shared<FakeHandle>(edge));
+        PluginInfo bare;  // a shader without parameters
+        bare.name = "flat";
+        bare.kind = PluginKind::Shader;
+        reg->add(std::make_shared<FakeHandle>(bare));
         return reg;
     }();
     return *r;
@@ -116,7 +120,7 @@ TEST(Style, test04_ramp_steps_checked) {
               "style.json: shader.ramp[1][0]: step index 0.5 must be greater than the previous step's 0.5 "
               "(steps in increasing order)");
     EXPECT_EQ(error_of(R"({"shader": {"plugin": "toon", "ramp": []}})"),
-              "style.json: shader.ramp: expected a non-empty array of [index, shade] steps, got an array");
+              "style.json: shader.ramp: expected a non-empty array of [index, shade] steps, got an empty array");
     EXPECT_EQ(error_of(R"({"shader": {"plugin": "toon", "ramp": [[1.5, 1]]}})"),
               "style.json: shader.ramp[0][0]: 1.5 is out of range [0, 1]");
 }
@@ -125,7 +129,7 @@ TEST(Style, test05_several_problems_one_line_each) {
     EXPECT_EQ(error_of(R"({"edges": [{"plugin": "contour", "kp": 3}, {"plugin": "sobelx"}],
                            "lines": {"width": -1, "colour": [0, 0, 0]}})"),
               "style.json: edges[0].kp: 3 is out of range (0, 1]\n"
-              "style.json: edges[1].plugin: unknown plugin 'sobelx'; known: contour, toon\n"
+              "style.json: edges[1].plugin: unknown plugin 'sobelx'; known edge plugins: contour\n"
               "style.json: lines: unknown key 'colour' (did you mean 'color'?); known: 'color', 'width', "
               "'width_unit', 'antialias'\n"
               "style.json: lines.width: expected a number in (0, 64] (pixels)");
@@ -222,4 +226,47 @@ TEST(Style, test13_an_unbounded_integer_parameter_refuses_numbers_past_int64) {
     const Params ok = validate_params({count}, nlohmann::json::parse("{\"count\": -9223372036854775808}"), "e", problems);
     EXPECT_TRUE(problems.empty());
     EXPECT_EQ(ok.get_int("count"), std::numeric_limits<int64_t>::min());
+}
+
+TEST(Style, test14_a_plugin_without_parameters_says_so) {
+    // Issue 28: "unknown key 'specular'; known: " with an empty list.
+    EXPECT_EQ(error_of(R"({"shader": {"plugin": "flat", "specular": true}})"),
+              "style.json: shader: unknown key 'specular'; 'flat' takes no parameters");
+}
+
+TEST(Style, test15_an_unknown_plugin_lists_the_plugins_of_its_kind) {
+    // Issue 28: the list for an unknown edge plugin named the shaders too.
+    EXPECT_EQ(error_of(R"({"edges": [{"plugin": "contur"}]})"),
+              "style.json: edges[0].plugin: unknown plugin 'contur' (did you mean 'contour'?); known edge plugins: "
+              "contour");
+    EXPECT_EQ(error_of(R"({"shader": {"plugin": "tonn"}})"),
+              "style.json: shader.plugin: unknown plugin 'tonn' (did you mean 'toon'?); known shaders: flat, toon");
+    // A plugin of the other kind is still found, and named as such.
+    EXPECT_EQ(error_of(R"({"edges": [{"plugin": "toon"}]})"),
+              "style.json: edges[0].plugin: 'toon' is a shader plugin, expected an edge plugin");
+}
+
+TEST(Style, test16_to_json_writes_groups_nested_as_a_style_file_has_them) {
+    // Issue 28: to_json wrote "specular.power", a key no style file has.
+    const Style on = Style::parse(R"({"shader": {"plugin": "toon", "specular": {"power": 12}}})", "style.json",
+                                  test_registry());
+    const nlohmann::json j = nlohmann::json::parse(on.to_json());
+    EXPECT_EQ(j["shader"]["specular"], nlohmann::json({{"power", 12.0}, {"threshold", 0.9}}));
+    EXPECT_FALSE(j["shader"].contains("specular.power"));
+    EXPECT_EQ(j["shader"]["plugin"], "toon");
+    const Style again = Style::parse(on.to_json(), "again.json", test_registry());
+    EXPECT_TRUE(again.shader.params.get_bool("specular"));
+    EXPECT_DOUBLE_EQ(again.shader.params.get_float("specular.power"), 12.0);
+    EXPECT_EQ(again.to_json(), on.to_json());
+    // A flag that is off is written alone.
+    const Style off = Style::parse(R"({"shader": {"plugin": "toon"}, "lines": {"width": 1.5, "color": [0.1, 0, 0]}})",
+                                   "style.json", test_registry());
+    const nlohmann::json k = nlohmann::json::parse(off.to_json());
+    EXPECT_EQ(k["shader"]["specular"], false);
+    EXPECT_FALSE(k["shader"].contains("specular.threshold"));
+    // Keys in the documented order; floats as written, not as float-to-double noise.
+    EXPECT_EQ(off.to_json().find("\"shader\""), 4u);
+    EXPECT_LT(off.to_json().find("\"edges\""), off.to_json().find("\"lines\""));
+    EXPECT_NE(off.to_json().find("\"color\": [0.1, 0.0, 0.0]"), std::string::npos) << off.to_json();
+    EXPECT_NE(off.to_json().find("\"ramp\": [[0.0, 0.5], [0.5, 1.0]]"), std::string::npos) << off.to_json();
 }

@@ -81,7 +81,7 @@ TEST(Toon, test03_every_parameter_out_of_range_is_rejected) {
         {R"({"ramp": [[-0.1, 0.5]]})", "shader.ramp[0][0]: -0.1 is out of range [0, 1]"},
         {R"({"ramp": [[0.5, 0.5], [0.2, 0.6]]})",
          "shader.ramp[1][0]: step index 0.2 must be greater than the previous step's 0.5 (steps in increasing order)"},
-        {R"({"ramp": []})", "shader.ramp: expected a non-empty array of [index, shade] steps, got an array"},
+        {R"({"ramp": []})", "shader.ramp: expected a non-empty array of [index, shade] steps, got an empty array"},
         {R"({"ramp_texture": 3})", "shader.ramp_texture: expected a file name (a string), got an integer"},
         {R"({"interpolation": "cubic"})", "shader.interpolation: 'cubic' is not one of 'constant', 'linear'"},
         {R"({"specular": 1})", "shader.specular: expected true or false, got an integer"},
