@@ -43,6 +43,9 @@ struct CompareArgs {
     bool json = false;
     double tolerance = 1.5;
     bool tolerance_given = false;
+    // --mode lines: the renders without lines, and the lines' colour
+    std::string twin, reference_twin;
+    std::vector<float> line_color;
     // --mode temporal
     std::string aovs, reference_aovs, frames, bands;
 };

@@ -91,9 +91,23 @@ int run_compare(const CompareArgs& args) {
     for (const auto& [flag, value] : {std::pair{"--aovs", args.aovs}, {"--reference-aovs", args.reference_aovs},
                                       {"--frames", args.frames}, {"--bands", args.bands}})
         if (!value.empty()) throw Error(std::string(flag) + ": only for --mode temporal");
+    if (args.mode != "lines")
+        for (const auto& [flag, given] : {std::pair{"--twin", !args.twin.empty()},
+                                          {"--reference-twin", !args.reference_twin.empty()},
+                                          {"--line-color", !args.line_color.empty()}})
+            if (given) throw Error(std::string(flag) + ": only for --mode lines");
     CompareOptions options;
     options.mode = parse_compare_mode(args.mode);
     options.line_tolerance_px = args.tolerance;
+    options.our_twin = args.twin;
+    options.reference_twin = args.reference_twin;
+    if (!args.line_color.empty()) {
+        for (const float c : args.line_color)
+            if (!(c >= 0.0f && c <= 1.0f)) throw Error("--line-color: each of R,G,B must be in [0, 1] (linear)");
+        if (args.twin.empty() && args.reference_twin.empty())
+            throw Error("--line-color: the lines' colour is read only against a twin (--twin, --reference-twin)");
+        options.line_color = Vec3(args.line_color[0], args.line_color[1], args.line_color[2]);
+    }
     Metrics metrics = compare_files(args.a, args.b, options);
     if (!args.report.empty()) write_compare_report(args.report, args.a, args.b, options, metrics);
     if (args.json) {
@@ -101,10 +115,14 @@ int run_compare(const CompareArgs& args) {
         j["mode"] = args.mode;
         j["a"] = args.a;
         j["b"] = args.b;
+        if (!args.twin.empty()) j["twin"] = args.twin;
+        if (!args.reference_twin.empty()) j["reference_twin"] = args.reference_twin;
         for (const auto& [k, v] : metrics) j["metrics"][k] = v;
         std::cout << j.dump(2) << "\n";
     } else {
-        std::cout << args.mode << ": " << args.a << " against " << args.b << "\n";
+        std::cout << args.mode << ": " << args.a << (args.twin.empty() ? "" : " (twin " + args.twin + ")")
+                  << " against " << args.b << (args.reference_twin.empty() ? "" : " (twin " + args.reference_twin + ")")
+                  << "\n";
         for (const auto& [k, v] : metrics) std::printf("  %-22s %.6g\n", k.c_str(), v);
     }
     return 0;

@@ -72,6 +72,14 @@ int main(int argc, char** argv) {
     c->add_option("--report", compare.report, "Write a page with both images and their difference here");
     c->add_option("--tolerance", compare.tolerance,
                   "Lines: distance in pixels that still counts as a match (default 1.5; temporal: 1)");
+    c->add_option("--twin", compare.twin,
+                  "Lines: our render without lines (the style with no edges); our lines are then their coverage "
+                  "over the fill, found from the difference");
+    c->add_option("--reference-twin", compare.reference_twin, "Lines: the reference render without lines");
+    c->add_option("--line-color", compare.line_color,
+                  "Lines with a twin: the lines' colour, linear R,G,B as the style's lines.color (default 0,0,0)")
+        ->delimiter(',')
+        ->expected(3);
     c->add_option("--aovs", compare.aovs, "Temporal: the frames' AOVs with motion (render --frames ... --aovs)");
     c->add_option("--reference-aovs", compare.reference_aovs, "Temporal: the reference's AOVs (default: --aovs)");
     c->add_option("--frames", compare.frames, "Temporal: the frames to compare, e.g. 1-48");

@@ -31,7 +31,10 @@ frame.write_aovs(out / "teapot.exr")
 
 scene.materials[0].base_color = (0.9, 0.4, 0.1)   # edit the scene, render again
 scene.cameras[0].position = (6.0, 4.0, 10.0)
-toonkit.render(scene, style, width=width, height=height).write(out / "teapot_orange.png")
+orange = toonkit.render(scene, style, width=width, height=height)
+orange.write(out / "teapot_orange.png"); orange.write_aovs(out / "teapot_orange.exr")
 
 print([p.name for p in toonkit.plugins()])
-print(toonkit.compare(out / "teapot.png", out / "teapot_orange.png", mode="lines"))
+# How far the lines moved with the camera: from the AOVs' edge masks (a
+# render with its fill is refused in lines mode: its dark bands are not lines).
+print(toonkit.compare(out / "teapot.exr", out / "teapot_orange.exr", mode="lines"))

@@ -48,6 +48,8 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
+#include <optional>
+#include <cstdio>
 
 namespace toonkit {
 
@@ -135,6 +137,8 @@ struct Side {
     const PlaneSet& planes;
     const std::string& name;
     bool display;  // read from a display file (PNG ...): R G B normals are encoded
+    const PlaneSet* twin = nullptr;  // lines: the same render without lines
+    std::string twin_name;
 
     const Plane* find(const std::string& channel) const {
         auto it = planes.find(channel);
@@ -188,6 +192,17 @@ void check_sizes(const Side& ours, const Side& ref) {
                             "is " + std::to_string(w) + "x" + std::to_string(h) + " but " + ref.name + " is " +
                                 std::to_string(width_of(ref)) + "x" + std::to_string(height_of(ref)) +
                                 ": images of different sizes cannot be compared"));
+    for (const Side* side : {&ours, &ref}) {
+        if (!side->twin) continue;
+        const Side twin{*side->twin, side->twin_name, side->display, nullptr, {}};
+        if (twin.planes.empty()) twin.missing("channels at all");
+        check_plane_sizes(twin);
+        if (width_of(twin) != w || height_of(twin) != h)
+            throw Error(located(twin.name, "",
+                                "is " + std::to_string(width_of(twin)) + "x" + std::to_string(height_of(twin)) +
+                                    " but " + side->name + ", whose no-lines twin it is, is " + std::to_string(w) +
+                                    "x" + std::to_string(h)));
+    }
 }
 
 // A covered where alpha is over 0.5, or everywhere when there is no alpha.
@@ -259,10 +274,13 @@ Comparison compare_fill(const Side& ours, const Side& ref, bool with_pictures) {
 
     Comparison c;
     if (with_pictures) c.pictures.difference = ImageRGBA(w, h);
-    size_t measured = 0, disagreeing = 0;
+    size_t measured = 0, disagreeing = 0, uncovered = 0, near_lines = 0;
     double sum_abs = 0.0;
     for (size_t i = 0; i < n; ++i) {
-        const bool counted = cov_ours[i] && cov_ref[i] && line_distance.data()[i] > 1.0f;
+        const bool covered = cov_ours[i] && cov_ref[i];
+        const bool counted = covered && line_distance.data()[i] > 1.0f;
+        uncovered += !covered;
+        near_lines += covered && !counted;
         if (!counted) {
             if (with_pictures) set_pixel(c.pictures.difference, i, kUnmeasured[0], kUnmeasured[1], kUnmeasured[2]);
             continue;
@@ -301,16 +319,76 @@ Comparison compare_fill(const Side& ours, const Side& ref, bool with_pictures) {
                           float(encoded(b[s]->data()[i])), a ? std::clamp(a->data()[i], 0.0f, 1.0f) : 1.0f);
             (s == 0 ? c.pictures.ours : c.pictures.reference) = std::move(img);
         }
+        // The legend says what was left out of this comparison, and why, or
+        // that nothing was: a display image without alpha is covered
+        // everywhere and has no line pixels, so its background and its lines
+        // are measured as fill.
         c.pictures.legend = "grey: largest channel difference, 16/255 or more is white; red: more than 2/255 "
-                            "(band disagreement); dark blue: not measured (uncovered or near a line)";
+                            "(band disagreement); ";
+        if (uncovered + near_lines == 0) {
+            c.pictures.legend += "every pixel was measured: neither image has alpha marking its background nor "
+                                 "edges.* masks marking its lines, so its background and any lines count as fill "
+                                 "(render the fills without lines and over a transparent background, \"background\": "
+                                 "[1, 1, 1, 0], to leave them out)";
+        } else {
+            std::string why;
+            if (uncovered) why += std::to_string(uncovered) + " px not covered in both (alpha 0.5 or less)";
+            if (near_lines)
+                why += (why.empty() ? "" : ", ") + std::to_string(near_lines) +
+                       " px within 1 px of a line of an edges.* mask";
+            c.pictures.legend += "dark blue: not measured (" + why + ")";
+        }
     }
     return c;
 }
 
 // ---- lines -----------------------------------------------------------------
 
-Plane line_strength(const Side& s, int w, int h) {
+// Where a side's line strength came from.
+enum class LineSource { Masks, Twin, Darkness, Alpha };
+
+// The line coverage of a render from its no-lines twin. Compositing is
+// linear: with premultiplied colour and alpha as one 4-vector, the render is
+// O = L K + (1 - L) U, U the twin (the fill over the background) and K the
+// line colour at alpha 1, so U - O = L (U - K) and L is the projection of
+// U - O on U - K. Where the twin has the line's own colour there is nothing
+// to see a line by, and L is 0.
+Plane twin_coverage(const Side& s, Vec3 ink, int w, int h) {
     const size_t n = size_t(w) * h;
+    const Side twin{*s.twin, s.twin_name, s.display, nullptr, {}};
+    const Plane *r[2], *g[2], *b[2];
+    if (!s.rgb(r[0], g[0], b[0])) s.missing("colour channels R G B to find its lines against its twin");
+    if (!twin.rgb(r[1], g[1], b[1])) twin.missing("colour channels R G B to find the lines of " + s.name);
+    const Plane* a[2] = {s.alpha(), twin.alpha()};
+    Plane out(w, h, 0.0f);
+    for (size_t i = 0; i < n; ++i) {
+        double o[4], u[4];
+        for (int k = 0; k < 2; ++k) {
+            double* v = k == 0 ? o : u;
+            v[3] = a[k] ? double(a[k]->data()[i]) : 1.0;
+            v[0] = double(r[k]->data()[i]) * v[3];
+            v[1] = double(g[k]->data()[i]) * v[3];
+            v[2] = double(b[k]->data()[i]) * v[3];
+        }
+        const double e[4] = {u[0] - ink.x, u[1] - ink.y, u[2] - ink.z, u[3] - 1.0};
+        double along = 0.0, norm = 0.0;
+        for (int c = 0; c < 4; ++c) {
+            along += (u[c] - o[c]) * e[c];
+            norm += e[c] * e[c];
+        }
+        // Below about 1/100 of the way from the line colour: not enough
+        // contrast to say how much line there is.
+        if (norm > 1e-4) out.data()[i] = float(std::clamp(along / norm, 0.0, 1.0));
+    }
+    return out;
+}
+
+Plane line_strength(const Side& s, int w, int h, Vec3 ink, LineSource& source) {
+    const size_t n = size_t(w) * h;
+    if (s.twin) {
+        source = LineSource::Twin;
+        return twin_coverage(s, ink, w, h);
+    }
     Plane out(w, h, 0.0f);
     bool from_edges = false;
     for (const auto& [k, p] : s.planes) {
@@ -318,7 +396,10 @@ Plane line_strength(const Side& s, int w, int h) {
         from_edges = true;
         for (size_t i = 0; i < n; ++i) out.data()[i] = std::max(out.data()[i], p.data()[i]);
     }
-    if (from_edges) return out;
+    if (from_edges) {
+        source = LineSource::Masks;
+        return out;
+    }
     const Plane *r, *g, *b;
     const Plane* a = s.alpha();
     if (s.rgb(r, g, b)) {
@@ -326,33 +407,75 @@ Plane line_strength(const Side& s, int w, int h) {
             const float y = 0.2126f * r->data()[i] + 0.7152f * g->data()[i] + 0.0722f * b->data()[i];
             out.data()[i] = (a ? a->data()[i] : 1.0f) * (1.0f - y);
         }
+        source = LineSource::Darkness;
         return out;
     }
-    if (a) return *a;
+    if (a) {
+        source = LineSource::Alpha;
+        return *a;
+    }
     s.missing("line channels (edges.*, R G B or A) to compare in lines mode");
+}
+
+// A line is thin: a picture of lines on a plain background has few line
+// pixels deep inside a dark area, a render with its fill has its dark bands
+// and ground there. Darker than half is a line pixel in lines mode; one more
+// than kDeepPx from every lighter pixel lies in a dark area at least
+// 2 kDeepPx + 1 px across, which a line of any width the compositor draws at
+// up to about twice that still leaves rare.
+constexpr float kDeepPx = 4.0f;
+
+void refuse_a_filled_render(const Side& s, const Mask& line, int w, int h) {
+    Mask light(line.size());
+    size_t lines = 0;
+    for (size_t i = 0; i < line.size(); ++i) {
+        light[i] = !line[i];
+        lines += line[i];
+    }
+    if (lines == 0) return;
+    const Plane d = distance_to(light, w, h);
+    size_t deep = 0;
+    for (size_t i = 0; i < line.size(); ++i) deep += line[i] && d.data()[i] > kDeepPx;
+    if (2 * deep <= lines) return;
+    char share[32];
+    std::snprintf(share, sizeof share, "%.0f%%", 100.0 * double(deep) / double(lines));
+    throw Error(located(s.name, "",
+                        std::string("looks like a render with its fill, not lines: ") + share + " of its " +
+                            std::to_string(lines) + " dark pixels (what lines mode takes for lines) lie more than " +
+                            std::to_string(int(kDeepPx)) +
+                            " px inside a dark area. Lines mode reads lines on a plain light background, an alpha "
+                            "line pass or an AOV EXR's edges.* masks; for a render with its fill, give the same "
+                            "render without lines too (--twin for ours, --reference-twin for the reference)"));
 }
 
 }  // namespace
 
 Plane line_strength(const PlaneSet& planes, const std::string& name) {
     if (planes.empty()) throw Error(located(name, "", "no channels at all"));
-    const Side side{planes, name, false};
+    const Side side{planes, name, false, nullptr, {}};
     check_plane_sizes(side);
-    return line_strength(side, width_of(side), height_of(side));
+    LineSource source;
+    return line_strength(side, width_of(side), height_of(side), Vec3(0.0f), source);
 }
 
 namespace {
 
-Comparison compare_lines(const Side& ours, const Side& ref, double tolerance, bool with_pictures) {
+Comparison compare_lines(const Side& ours, const Side& ref, const CompareOptions& options, bool with_pictures) {
+    const double tolerance = options.line_tolerance_px;
     if (!(tolerance >= 0.0) || !std::isfinite(tolerance))
         throw Error(located("", "--tolerance", "must be a finite distance >= 0 px, not " + std::to_string(tolerance)));
     const int w = width_of(ours), h = height_of(ours);
     const size_t n = size_t(w) * h;
-    const Plane strength[2] = {line_strength(ours, w, h), line_strength(ref, w, h)};
+    LineSource source[2];
+    const Plane strength[2] = {line_strength(ours, w, h, options.line_color, source[0]),
+                               line_strength(ref, w, h, options.line_color, source[1])};
     Mask line[2] = {Mask(n), Mask(n)};
     size_t count[2] = {0, 0};
     for (int s = 0; s < 2; ++s)
         for (size_t i = 0; i < n; ++i) count[s] += line[s][i] = strength[s].data()[i] > 0.5f;
+    // Darkness is the lines only where nothing else is dark.
+    for (int s = 0; s < 2; ++s)
+        if (source[s] == LineSource::Darkness) refuse_a_filled_render(s == 0 ? ours : ref, line[s], w, h);
     const Plane distance[2] = {distance_to(line[0], w, h), distance_to(line[1], w, h)};
     const double diagonal = std::hypot(double(w), double(h));
 
@@ -684,14 +807,16 @@ bool is_display_file(const std::string& path) {
     return ext != ".exr" && !ext.empty();
 }
 
-Comparison compare_named(const PlaneSet& ours, const std::string& ours_name, bool ours_display,
-                         const PlaneSet& reference, const std::string& reference_name, bool reference_display,
-                         const CompareOptions& options, bool with_pictures) {
-    const Side a{ours, ours_name, ours_display}, b{reference, reference_name, reference_display};
+Comparison compare_named(const ComparedImage& ours, const ComparedImage& reference, const CompareOptions& options,
+                         bool with_pictures) {
+    if (options.mode != CompareMode::Lines && (ours.twin || reference.twin))
+        throw Error(located("", "--twin", "a render's no-lines twin is for --mode lines only"));
+    const Side a{ours.planes, ours.name, ours.display, ours.twin, ours.twin_name};
+    const Side b{reference.planes, reference.name, reference.display, reference.twin, reference.twin_name};
     check_sizes(a, b);
     switch (options.mode) {
     case CompareMode::Fill: return compare_fill(a, b, with_pictures);
-    case CompareMode::Lines: return compare_lines(a, b, options.line_tolerance_px, with_pictures);
+    case CompareMode::Lines: return compare_lines(a, b, options, with_pictures);
     case CompareMode::Normals: return compare_normals(a, b, options, with_pictures);
     case CompareMode::Depth: return compare_depth(a, b, with_pictures);
     case CompareMode::Motion: return compare_motion(a, b, with_pictures);
@@ -699,18 +824,31 @@ Comparison compare_named(const PlaneSet& ours, const std::string& ours_name, boo
     throw Error("compare: unknown mode");
 }
 
+Comparison compare_file_pair(const std::string& ours, const std::string& reference, const CompareOptions& options,
+                             bool with_pictures) {
+    const PlaneSet a = read_image_planes(ours), b = read_image_planes(reference);
+    const std::optional<PlaneSet> a_twin = options.our_twin.empty() ? std::nullopt
+                                                                     : std::optional(read_image_planes(options.our_twin));
+    const std::optional<PlaneSet> b_twin =
+        options.reference_twin.empty() ? std::nullopt : std::optional(read_image_planes(options.reference_twin));
+    return compare_named({a, ours, is_display_file(ours), a_twin ? &*a_twin : nullptr, options.our_twin},
+                         {b, reference, is_display_file(reference), b_twin ? &*b_twin : nullptr,
+                          options.reference_twin},
+                         options, with_pictures);
+}
+
 }  // namespace compare_detail
 
-Metrics compare_images(const PlaneSet& ours, const PlaneSet& reference, const CompareOptions& options) {
-    return compare_detail::compare_named(ours, "ours", false, reference, "reference", false, options, false).metrics;
+Metrics compare_images(const PlaneSet& ours, const PlaneSet& reference, const CompareOptions& options,
+                       const PlaneSet* our_twin, const PlaneSet* reference_twin) {
+    return compare_detail::compare_named({ours, "ours", false, our_twin, "ours' twin"},
+                                         {reference, "reference", false, reference_twin, "the reference's twin"},
+                                         options, false)
+        .metrics;
 }
 
 Metrics compare_files(const std::string& ours, const std::string& reference, const CompareOptions& options) {
-    using compare_detail::is_display_file;
-    return compare_detail::compare_named(read_image_planes(ours), ours, is_display_file(ours),
-                                         read_image_planes(reference), reference, is_display_file(reference), options,
-                                         false)
-        .metrics;
+    return compare_detail::compare_file_pair(ours, reference, options, false).metrics;
 }
 
 }  // namespace toonkit

@@ -40,11 +40,25 @@ struct Comparison {
 // True unless the file is an EXR: its R G B normals are encoded 0.5 + 0.5 n.
 bool is_display_file(const std::string& path);
 
+// One image of a comparison: its planes, its name for messages, whether it
+// was read from a display file, and (lines) its no-lines twin and the twin's
+// name.
+struct ComparedImage {
+    const PlaneSet& planes;
+    std::string name;
+    bool display = false;
+    const PlaneSet* twin = nullptr;
+    std::string twin_name;
+};
+
 // compare_images with names for the messages ("<name>: no channel ..."),
-// whether each side was read from a display file, and, when
-// `with_pictures`, the pictures.
-Comparison compare_named(const PlaneSet& ours, const std::string& ours_name, bool ours_display,
-                         const PlaneSet& reference, const std::string& reference_name, bool reference_display,
-                         const CompareOptions& options, bool with_pictures);
+// and, when `with_pictures`, the pictures.
+Comparison compare_named(const ComparedImage& ours, const ComparedImage& reference, const CompareOptions& options,
+                         bool with_pictures);
+
+// compare_files, with the pictures when asked for: reads both files and the
+// twins the options name.
+Comparison compare_file_pair(const std::string& ours, const std::string& reference, const CompareOptions& options,
+                             bool with_pictures);
 
 }  // namespace toonkit::compare_detail

@@ -1,5 +1,6 @@
 // compare_report.cpp: `toonkit compare --report DIR`, a page to look at rather
-// than read: ours, the reference and the amplified difference side by side
+// than read: ours, the reference and the amplified difference side by side,
+// in one row at any window width
 // (DIR/ours.png, DIR/reference.png, DIR/difference.png) under the metrics, in
 // DIR/index.html. The pictures come from compare.cpp, drawn from the masks
 // the metrics were measured on.
@@ -60,10 +61,7 @@ void write_display_png(const std::string& path, const ImageRGBA& display) {
 
 void write_compare_report(const std::string& dir, const std::string& ours, const std::string& reference,
                           const CompareOptions& options, const Metrics& metrics) {
-    using compare_detail::is_display_file;
-    const compare_detail::Comparison c =
-        compare_detail::compare_named(read_image_planes(ours), ours, is_display_file(ours), read_image_planes(reference),
-                                      reference, is_display_file(reference), options, true);
+    const compare_detail::Comparison c = compare_detail::compare_file_pair(ours, reference, options, true);
     std::error_code ec;
     std::filesystem::create_directories(dir, ec);
     if (ec) throw Error(located(dir, "", "cannot create the report folder: " + ec.message()));
@@ -71,23 +69,39 @@ void write_compare_report(const std::string& dir, const std::string& ours, const
     write_display_png(dir + "/reference.png", c.pictures.reference);
     write_display_png(dir + "/difference.png", c.pictures.difference);
 
+    // The three pictures share the page's width in one row, each scaled to a
+    // third of it (a click opens it at full size), so the difference is
+    // beside the two images it compares at any window width, not below
+    // them off screen; they stay pixelated, not smoothed, when scaled up.
     std::string page;
     page += "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>toonkit compare: " +
             html_escaped(ours) + "</title>\n<style>body{font-family:sans-serif;margin:1em}"
-            "figure{display:inline-block;margin:0 1em 1em 0;vertical-align:top}"
-            "img{border:1px solid #888;background:repeating-conic-gradient(#ccc 0 25%,#fff 0 50%) 0 0/16px 16px;"
+            ".pictures{display:grid;grid-template-columns:repeat(3,minmax(0,1fr));gap:1em;margin:1em 0}"
+            "figure{margin:0;min-width:0}figure a{display:block}"
+            "img{display:block;width:100%;height:auto;box-sizing:border-box;border:1px solid #888;"
+            "background:repeating-conic-gradient(#ccc 0 25%,#fff 0 50%) 0 0/16px 16px;"
             "image-rendering:pixelated}td{padding:0 1em 0 0}</style></head><body>\n";
     page += "<h1>toonkit compare, mode " + std::string(mode_name(options.mode)) + "</h1>\n";
-    page += "<p>ours: " + html_escaped(ours) + "<br>reference: " + html_escaped(reference) + "</p>\n<table>\n";
+    page += "<p>ours: " + html_escaped(ours) +
+            (options.our_twin.empty() ? "" : " (lines against its no-lines twin " + html_escaped(options.our_twin) + ")") +
+            "<br>reference: " + html_escaped(reference) +
+            (options.reference_twin.empty()
+                 ? ""
+                 : " (lines against its no-lines twin " + html_escaped(options.reference_twin) + ")") +
+            "</p>\n<table>\n";
     for (const auto& [name, value] : metrics) {
         char buffer[64];
         std::snprintf(buffer, sizeof buffer, "%.6g", value);
         page += "<tr><td>" + html_escaped(name) + "</td><td>" + buffer + "</td></tr>\n";
     }
-    page += "</table>\n";
-    for (const char* which : {"ours", "reference", "difference"})
-        page += "<figure><img src=\"" + std::string(which) + ".png\"><figcaption>" + which + "</figcaption></figure>\n";
-    page += "<p>difference: " + html_escaped(c.pictures.legend) + ".</p>\n</body></html>\n";
+    page += "</table>\n<div class=\"pictures\">\n";
+    for (const char* which : {"ours", "reference", "difference"}) {
+        const std::string file = std::string(which) + ".png";
+        page += "<figure><a href=\"" + file + "\"><img src=\"" + file + "\" alt=\"" + which + "\" width=\"" +
+                std::to_string(c.pictures.ours.width()) + "\" height=\"" + std::to_string(c.pictures.ours.height()) +
+                "\"></a><figcaption>" + which + "</figcaption></figure>\n";
+    }
+    page += "</div>\n<p>difference: " + html_escaped(c.pictures.legend) + ".</p>\n</body></html>\n";
     write_file_atomic(dir + "/index.html", page);
 }
 

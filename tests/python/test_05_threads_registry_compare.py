@@ -123,8 +123,15 @@ def test06_compare_frames_and_arrays(teapot):
     assert lines["f1"] == 1.0 and lines["chamfer_px"] == 0.0
     assert lines["our_line_pixels"] == np.count_nonzero(np.maximum(frame.aov("edges.0_sobel"),
                                                                    frame.aov("edges.1_contour")) > 0.5)
+    # A bare image's lines are its darkness: lines on a plain background...
+    mask = np.maximum(frame.aov("edges.0_sobel"), frame.aov("edges.1_contour"))
+    picture = np.ones(frame.image.shape, np.float32)
+    picture[..., :3] -= mask[..., None]
+    assert toonkit.compare(picture, picture, mode="lines")["f1"] == 1.0
+    # ... and a render with its fill, whose dark bands are not lines, is refused.
     image = frame.image.copy()
-    assert toonkit.compare(image, image, mode="lines")["f1"] == 1.0
+    with pytest.raises(toonkit.Error, match="ours: looks like a render with its fill, not lines"):
+        toonkit.compare(image, image, mode="lines")
     normals = np.ascontiguousarray(np.stack([frame.aov(f"N.{c}") for c in "XYZ"], axis=-1))
     assert toonkit.compare(frame, normals, mode="normals")["angle_max_deg"] == 0.0
     with pytest.raises(ValueError, match=r"compare: b: expected a C-contiguous float32 array of shape \(H, W\) or "
@@ -140,9 +147,12 @@ def test07_compare_files_is_the_command_lines(cli, teapot, tmp_path):
     b = toonkit.render(teapot, toonkit.Style(STYLE), width=96, height=72)
     a.write(tmp_path / "a.png")
     b.write(tmp_path / "b.png")
-    for mode in ("fill", "lines"):
-        ours = toonkit.compare(tmp_path / "a.png", str(tmp_path / "b.png"), mode=mode)
-        theirs = json.loads(cli("compare", tmp_path / "a.png", tmp_path / "b.png", "--mode", mode, "--json",
+    a.write_aovs(tmp_path / "a.exr")
+    b.write_aovs(tmp_path / "b.exr")
+    # Lines from the AOVs' masks: a render with its fill is refused in lines mode.
+    for mode, ext in (("fill", "png"), ("lines", "exr")):
+        ours = toonkit.compare(tmp_path / f"a.{ext}", str(tmp_path / f"b.{ext}"), mode=mode)
+        theirs = json.loads(cli("compare", tmp_path / f"a.{ext}", tmp_path / f"b.{ext}", "--mode", mode, "--json",
                                 check=True).stdout)["metrics"]
         assert ours == pytest.approx(theirs, rel=1e-12)
-    assert toonkit.compare(tmp_path / "a.png", tmp_path / "b.png", mode="lines")["f1"] < 1.0
+    assert toonkit.compare(tmp_path / "a.exr", tmp_path / "b.exr", mode="lines")["f1"] < 1.0

@@ -5,9 +5,14 @@
 //   fill:    on pixels covered in both images and farther than 1 px from any
 //            line in either: mean absolute error (8-bit units), the fraction
 //            differing by more than 2/255 ("band disagreement"); coverage IoU.
-//   lines:   both binarized (alpha or darkness over 0.5); precision = share of
+//   lines:   both binarized (line strength over 0.5); precision = share of
 //            our line pixels within t px of a reference line pixel, recall the
-//            converse, F1; mean chamfer distance. t = 1.5 px by default.
+//            converse, F1; mean chamfer distance. t = 1.5 px by default. The
+//            strength is toonkit's edges.* masks (an AOV EXR), else the
+//            coverage worked out from a render and its no-lines twin, else
+//            the darkness of lines on a plain light background or an alpha
+//            line pass; a render with its fill (dark areas wider than a line)
+//            is refused, since its darkness is not lines.
 //   normals: mean and 99th-percentile angle (degrees) on interior pixels.
 //   depth:   mean and max relative error on interior pixels.
 //   motion:  end-point error (px) of the vectors to the previous and the next
@@ -16,6 +21,7 @@
 #pragma once
 
 #include "toonkit/image.h"
+#include "toonkit/math.h"
 #include "toonkit/params.h"
 
 #include <map>
@@ -37,12 +43,23 @@ struct CompareOptions {
     // Normals given in Blender's Z-up world are turned into glTF's Y-up
     // ((x, y, z)_gltf = (x, z, -y)_blender) when the channels are Normal.*.
     bool convert_blender_axes = true;
+    // Lines: the files of the same renders without lines (compare_files and
+    // the report read them; compare_images takes the planes). A side with a
+    // twin has the line coverage its lines of `line_color` (linear, the
+    // style's lines.color) give over its fill: compositing is linear, so
+    // render - twin = coverage x (line colour - twin), exactly, whatever the
+    // fill (compare.cpp).
+    std::string our_twin, reference_twin;
+    Vec3 line_color{0.0f, 0.0f, 0.0f};
 };
 
 // Metric name -> value, plus "pixels" (how many pixels were measured).
 using Metrics = std::map<std::string, double>;
 
-Metrics compare_images(const PlaneSet& ours, const PlaneSet& reference, const CompareOptions& options);
+// `our_twin` and `reference_twin` (lines mode; null: none) are the planes of
+// the same renders without lines.
+Metrics compare_images(const PlaneSet& ours, const PlaneSet& reference, const CompareOptions& options,
+                       const PlaneSet* our_twin = nullptr, const PlaneSet* reference_twin = nullptr);
 Metrics compare_files(const std::string& ours, const std::string& reference, const CompareOptions& options);
 
 // ---- temporal coherence -----------------------------------------------------

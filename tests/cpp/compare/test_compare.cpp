@@ -218,6 +218,81 @@ TEST(CompareLines, test08_rejects_negative_tolerance) {
               std::string::npos);
 }
 
+TEST(CompareLines, test09_a_render_with_its_fill_is_refused_not_binarized_by_darkness) {
+    // Issue 28: two filled renders gave F1 0.28, the whole dark ground taken
+    // for lines. Here the reference's left 30 columns are a dark band of a
+    // fill, and the light is to their right.
+    PlaneSet filled = solid_levels(40, 30, 255);
+    for (int y = 0; y < 30; ++y)
+        for (int x = 0; x < 30; ++x) set_levels(filled, x, y, 40);
+    const std::string wide = message_of([&] { compare_images(black_on_white(40, 30, column(35, 30)), filled,
+                                                             mode(CompareMode::Lines)); });
+    // 30 x 30 dark: the pixels more than 4 px from the light columns 30..39
+    // and with no frame edge counted: columns 0..25, 26 x 30 = 780 of 900.
+    EXPECT_EQ(wide.rfind("reference: looks like a render with its fill, not lines: 87% of its 900 dark pixels", 0),
+              0u)
+        << wide;
+    EXPECT_NE(wide.find("--twin"), std::string::npos) << wide;
+    // Lines of any usual width pass: a band 8 px wide has no pixel 5 px inside.
+    PlaneSet band = solid_levels(40, 30, 255);
+    for (int y = 0; y < 30; ++y)
+        for (int x = 10; x < 18; ++x) set_levels(band, x, y, 0);
+    EXPECT_DOUBLE_EQ(compare_images(band, band, mode(CompareMode::Lines)).at("f1"), 1.0);
+    // An AOV's masks are lines whatever their shape, and so is an alpha pass.
+    PlaneSet masks{{"edges.0_silhouette", Plane(40, 30, 1.0f)}};
+    EXPECT_DOUBLE_EQ(compare_images(masks, masks, mode(CompareMode::Lines)).at("f1"), 1.0);
+}
+
+TEST(CompareLines, test10_a_render_and_its_no_lines_twin_give_the_line_coverage_exactly) {
+    // Composited as toonkit does, linear: out = L ink + (1 - L) fill, over a
+    // fill of two bands, one of them darker than the line strength would
+    // take for a line. The twin recovers L wherever the fill differs from the
+    // ink, and the metrics are those of L binarized.
+    const int w = 24, h = 16;
+    const Vec3 ink(0.1f, 0.0f, 0.0f);
+    PlaneSet fill{{"R", Plane(w, h)}, {"G", Plane(w, h)}, {"B", Plane(w, h)}, {"A", Plane(w, h, 1.0f)}};
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const float v = x < 12 ? 0.05f : 0.7f;  // a dark band and a light one
+            fill.at("R").at(x, y) = v;
+            fill.at("G").at(x, y) = v * 0.8f;
+            fill.at("B").at(x, y) = v * 0.5f;
+        }
+    auto with_lines = [&](int column_x) {
+        // New planes: a Plane's copy shares its pixels.
+        PlaneSet out{{"R", Plane(w, h)}, {"G", Plane(w, h)}, {"B", Plane(w, h)}, {"A", Plane(w, h, 1.0f)}};
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                // An anti-aliased line: coverage 1 on the column, 0.3 beside it.
+                const float l = x == column_x ? 1.0f : (std::abs(x - column_x) == 1 ? 0.3f : 0.0f);
+                out.at("R").at(x, y) = l * ink.x + (1.0f - l) * fill.at("R").at(x, y);
+                out.at("G").at(x, y) = l * ink.y + (1.0f - l) * fill.at("G").at(x, y);
+                out.at("B").at(x, y) = l * ink.z + (1.0f - l) * fill.at("B").at(x, y);
+            }
+        return out;
+    };
+    CompareOptions o = mode(CompareMode::Lines);
+    o.line_color = ink;
+    const PlaneSet ours = with_lines(5), theirs = with_lines(18);
+    const Metrics m = compare_images(ours, theirs, o, &fill, &fill);
+    EXPECT_DOUBLE_EQ(m.at("our_line_pixels"), 16.0);        // the column; the 0.3 rims are not over 0.5
+    EXPECT_DOUBLE_EQ(m.at("reference_line_pixels"), 16.0);
+    EXPECT_DOUBLE_EQ(m.at("f1"), 0.0);
+    EXPECT_NEAR(m.at("chamfer_px"), 13.0, 1e-6);
+    const Metrics same = compare_images(ours, ours, o, &fill, &fill);
+    EXPECT_DOUBLE_EQ(same.at("f1"), 1.0);
+    // Without the twin the dark band is refused as a fill.
+    EXPECT_NE(message_of([&] { compare_images(ours, ours, mode(CompareMode::Lines)); }).find("with its fill"),
+              std::string::npos);
+    // A twin of another size is named; twins are for lines mode only.
+    const PlaneSet small = solid_levels(4, 4, 255);
+    EXPECT_NE(message_of([&] { compare_images(ours, ours, o, &small, nullptr); })
+                  .find("ours' twin: is 4x4 but ours, whose no-lines twin it is, is 24x16"),
+              std::string::npos);
+    EXPECT_NE(message_of([&] { compare_images(ours, ours, mode(CompareMode::Fill), &fill, nullptr); }).find("--twin"),
+              std::string::npos);
+}
+
 // ---- fill ------------------------------------------------------------------
 
 TEST(CompareFill, test01_coverage_iou_of_known_masks) {
@@ -291,6 +366,33 @@ TEST(CompareFill, test05_mae_is_in_display_levels) {
     EXPECT_DOUBLE_EQ(m.at("band_disagreement"), 1.0);
 }
 
+TEST(CompareFill, test06_the_legend_says_what_was_left_out_and_why) {
+    // Issue 28: the legend promised "dark blue: not measured (near a line)"
+    // for two display images, where every pixel is measured and none is blue.
+    auto picture_of = [](const PlaneSet& a, const PlaneSet& b) {
+        return compare_detail::compare_named({a, "a.png", true, nullptr, {}}, {b, "b.png", true, nullptr, {}},
+                                             mode(CompareMode::Fill), true);
+    };
+    const PlaneSet plain = solid_levels(6, 6, 100);
+    const compare_detail::Comparison all = picture_of(plain, plain);
+    EXPECT_DOUBLE_EQ(all.metrics.at("pixels"), 36.0);
+    EXPECT_EQ(all.pictures.legend.find("dark blue"), std::string::npos) << all.pictures.legend;
+    EXPECT_NE(all.pictures.legend.find("every pixel was measured"), std::string::npos) << all.pictures.legend;
+    // One pixel uncovered and a line column: both named, with their counts, and blue.
+    PlaneSet ours = solid_levels(6, 6, 100);
+    ours.at("A").at(0, 0) = 0.0f;
+    ours["edges.1_sobel"] = Plane(6, 6, 0.0f);
+    for (int y = 0; y < 6; ++y) ours.at("edges.1_sobel").at(4, y) = 1.0f;
+    const compare_detail::Comparison some = picture_of(ours, plain);
+    EXPECT_DOUBLE_EQ(some.metrics.at("pixels"), 36.0 - 1.0 - 18.0);
+    EXPECT_NE(some.pictures.legend.find("dark blue: not measured (1 px not covered in both (alpha 0.5 or less), 18 px "
+                                        "within 1 px of a line of an edges.* mask)"),
+              std::string::npos)
+        << some.pictures.legend;
+    const float* blue = some.pictures.difference.pixel(4, 2);
+    EXPECT_LT(blue[0], blue[2]);
+}
+
 // ---- normals ---------------------------------------------------------------
 
 TEST(CompareNormals, test01_angle_of_known_vectors) {
@@ -354,8 +456,9 @@ TEST(CompareNormals, test06_display_normal_map_is_decoded_and_exr_is_signed) {
     // A display normal map stores 0.5 + 0.5 n: n = (0.6, 0, 0.8) is (0.8, 0.5, 0.9).
     const PlaneSet map{{"R", Plane(4, 4, 0.8f)}, {"G", Plane(4, 4, 0.5f)}, {"B", Plane(4, 4, 0.9f)}};
     const PlaneSet nv = normals("Nv.", 4, 4, DVec3(0.6, 0.0, 0.8));
-    const Metrics m = compare_detail::compare_named(nv, "ours.exr", false, map, "map.png", true,
-                                                    mode(CompareMode::Normals), false)
+    const Metrics m = compare_detail::compare_named({nv, "ours.exr", false, nullptr, {}},
+                                                    {map, "map.png", true, nullptr, {}}, mode(CompareMode::Normals),
+                                                    false)
                           .metrics;
     EXPECT_NEAR(m.at("angle_max_deg"), 0.0, 1e-4);
     EXPECT_NEAR(m.at("component_mae"), 0.0, 1e-6);
