@@ -87,3 +87,24 @@ configure_package_config_file(cmake/toonkitConfig.cmake.in ${CMAKE_BINARY_DIR}/t
 write_basic_package_version_file(${CMAKE_BINARY_DIR}/toonkitConfigVersion.cmake COMPATIBILITY SameMinorVersion)
 install(FILES ${CMAKE_BINARY_DIR}/toonkitConfig.cmake ${CMAKE_BINARY_DIR}/toonkitConfigVersion.cmake
   cmake/ToonkitPlugin.cmake DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/toonkit)
+
+# The last install step: `cmake --install` then writes install_manifest.txt
+# into the build tree, and fails there, every file already installed, when
+# the tree is read-only (a package build, a build shared read-only or owned
+# by another user). There the manifest is left out, said so, and the install
+# succeeds; a writable build tree gets it as before.
+install(CODE "set(toonkit_build_dir \"${CMAKE_BINARY_DIR}\")" ALL_COMPONENTS)
+install(CODE [[
+  if(CMAKE_INSTALL_COMPONENT)
+    set(toonkit_manifest "install_manifest_${CMAKE_INSTALL_COMPONENT}.txt")
+  else()
+    set(toonkit_manifest "install_manifest.txt")
+  endif()
+  execute_process(
+    COMMAND sh -c "if [ -e \"$1/$2\" ]; then test -w \"$1/$2\"; else test -w \"$1\"; fi" sh "${toonkit_build_dir}" "${toonkit_manifest}"
+    RESULT_VARIABLE toonkit_manifest_unwritable)
+  if(toonkit_manifest_unwritable)
+    message(STATUS "Not writing ${toonkit_build_dir}/${toonkit_manifest}: the build tree is read-only (the install is complete)")
+    return()
+  endif()
+]] ALL_COMPONENTS)

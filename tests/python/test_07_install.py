@@ -47,3 +47,32 @@ def test02_installed_package_imports_and_renders(tmp_path):
     assert file.startswith(str(package_dir))
     assert plugin.startswith(str(prefix)) and "/toonkit/plugins/toonkit_flat.so" in plugin
     assert shape == "(24, 32, 4)"
+
+
+def test03_an_install_from_a_read_only_build_tree_succeeds(tmp_path):
+    # Issue 28: `cmake --install` wrote install_manifest.txt into the build
+    # tree, so an install to a prefix failed at its very end from a tree it
+    # may only read. Run as nobody, for whom this (root's) build tree is
+    # read-only, into a prefix nobody may write.
+    import shutil
+    import stat
+    import tempfile
+    if os.geteuid() != 0 or not shutil.which("setpriv"):
+        pytest.skip("needs root and setpriv to install as nobody, for whom the build tree is read-only")
+    if os.stat(BUILD_DIR).st_mode & stat.S_IWOTH:
+        pytest.skip("the build tree is writable by everyone")
+    manifest = pathlib.Path(BUILD_DIR) / "install_manifest.txt"
+    before = manifest.read_bytes() if manifest.exists() else None
+    with tempfile.TemporaryDirectory(dir="/tmp") as top:
+        os.chmod(top, 0o755)
+        prefix = pathlib.Path(top) / "prefix"
+        prefix.mkdir(mode=0o777)
+        os.chmod(prefix, 0o777)
+        done = subprocess.run(["setpriv", "--reuid=nobody", "--regid=nogroup", "--clear-groups",
+                               "cmake", "--install", BUILD_DIR, "--prefix", str(prefix)],
+                              capture_output=True, text=True, cwd="/", env={"PATH": os.environ["PATH"]})
+        assert done.returncode == 0, done.stdout[-2000:] + done.stderr
+        assert f"Not writing {BUILD_DIR}/install_manifest.txt: the build tree is read-only" in done.stdout
+        assert (prefix / "bin" / "toonkit").exists()
+        assert list((prefix / "lib").rglob("toonkit_flat.so"))
+    assert (manifest.read_bytes() if manifest.exists() else None) == before
