@@ -33,7 +33,7 @@ def test01_no_arguments_renders_the_cel_shaded_teapot(cli, tmp_path):
     assert background.mean() > 0.3                  # on the style's white background
     assert dark.sum() > 300                         # with outlines
     # The fill is banded: on covered, non-line pixels only a few distinct
-    # colours (the ramp's steps times one glaze, plus the white highlight).
+    # colours (the ramp's steps times one glaze; the default style has no highlight).
     fill = px[covered & ~dark][:, :3]
     levels = np.unique(np.round(fill * 255).astype(int), axis=0)
     counts = [(np.all(np.round(fill * 255).astype(int) == lv, axis=1)).sum() for lv in levels]
