@@ -57,7 +57,8 @@ int main(int argc, char** argv) {
     CLI::App* s = app.add_subcommand(
         "style", "Print a style with every parameter filled in (the default style without a file)");
     s->add_option("style", style.style, "Style file (JSON) to print as toonkit reads it");
-    s->add_flag("--default", style.default_style, "Print the default style, the one `render` uses without --style")->excludes("style");
+    s->add_flag("--default", style.default_style, "Print the default style, the one `render` uses without --style")
+        ->excludes("style");
     s->add_option("--plugin", style.plugins, "Load a plugin library by path (repeatable)");
 
     toonkit::cli::CompareArgs compare;

@@ -16,13 +16,18 @@
 //   through float decoding, is not counted). The pixels measured are covered
 //   in both and farther than 1 px from a line pixel of either image; a line
 //   pixel is known only from toonkit's `edges.*` planes (an AOV EXR), so a
-//   display image contributes none: compare a fill rendered without lines.
-// - Line strength: the largest `edges.*` plane when there is one (toonkit's
-//   AOV EXR), else A x (1 - Y) with Y the linear Rec. 709 luminance of R G B
-//   (A = 1 when absent: black lines on any light fill), else A alone (lines
-//   in alpha, as a Freestyle pass over a transparent film). A line pixel has a
-//   strength over 0.5. Precision is the share of our line pixels at most t px
-//   from a reference line pixel, recall the converse, F1 their harmonic mean;
+//   display image contributes none: compare a fill rendered without lines
+//   (the report's legend says what was left out, or that nothing was).
+// - Line strength: with the side's no-lines twin, the coverage of its lines
+//   worked out from the two (twin_coverage); else the largest `edges.*` plane
+//   when there is one (toonkit's AOV EXR: a plane for every detector), else
+//   A x (1 - Y) with Y the linear Rec. 709 luminance of R G B (A = 1 when
+//   absent: black lines on a plain light background), else A alone (lines in
+//   alpha, as a Freestyle pass over a transparent film). A line pixel has a
+//   strength over 0.5. Darkness is refused where it cannot be lines: when
+//   most line pixels lie deep inside dark areas (refuse_a_filled_render).
+//   Precision is the share of our line pixels at most t px from a reference
+//   line pixel, recall the converse, F1 their harmonic mean;
 //   the chamfer distance is the mean of the two directed mean distances. Two
 //   empty line sets agree perfectly; the distance to an empty set is the
 //   image diagonal (a finite stand-in for "no match anywhere").
@@ -807,8 +812,8 @@ bool is_display_file(const std::string& path) {
     return ext != ".exr" && !ext.empty();
 }
 
-Comparison compare_named(const ComparedImage& ours, const ComparedImage& reference, const CompareOptions& options,
-                         bool with_pictures) {
+Comparison compare_named(const ComparedImage& ours, const ComparedImage& reference,
+                         const CompareOptions& options, bool with_pictures) {
     if (options.mode != CompareMode::Lines && (ours.twin || reference.twin))
         throw Error(located("", "--twin", "a render's no-lines twin is for --mode lines only"));
     const Side a{ours.planes, ours.name, ours.display, ours.twin, ours.twin_name};
@@ -827,10 +832,10 @@ Comparison compare_named(const ComparedImage& ours, const ComparedImage& referen
 Comparison compare_file_pair(const std::string& ours, const std::string& reference, const CompareOptions& options,
                              bool with_pictures) {
     const PlaneSet a = read_image_planes(ours), b = read_image_planes(reference);
-    const std::optional<PlaneSet> a_twin = options.our_twin.empty() ? std::nullopt
-                                                                     : std::optional(read_image_planes(options.our_twin));
-    const std::optional<PlaneSet> b_twin =
-        options.reference_twin.empty() ? std::nullopt : std::optional(read_image_planes(options.reference_twin));
+    auto twin_of = [](const std::string& path) {
+        return path.empty() ? std::nullopt : std::optional(read_image_planes(path));
+    };
+    const std::optional<PlaneSet> a_twin = twin_of(options.our_twin), b_twin = twin_of(options.reference_twin);
     return compare_named({a, ours, is_display_file(ours), a_twin ? &*a_twin : nullptr, options.our_twin},
                          {b, reference, is_display_file(reference), b_twin ? &*b_twin : nullptr,
                           options.reference_twin},

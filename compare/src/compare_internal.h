@@ -20,9 +20,10 @@ using Mask = std::vector<uint8_t>;
 // is empty.
 Plane distance_to(const Mask& sites, int width, int height);
 
-// How strongly each pixel of an image is a line, as the lines mode reads it:
-// the largest of its edges.* planes; else (1 - luminance) x alpha of R G B;
-// else alpha. Errors name `name`.
+// How strongly each pixel of an image is a line, as the lines mode reads an
+// image without a twin: the largest of its edges.* planes; else (1 -
+// luminance) x alpha of R G B; else alpha. Errors name `name`. (Temporal
+// measures line passes with it, and does not refuse a filled one.)
 Plane line_strength(const PlaneSet& planes, const std::string& name);
 
 // The pictures are display-referred values in [0, 1] (what the PNG shows);
@@ -53,8 +54,8 @@ struct ComparedImage {
 
 // compare_images with names for the messages ("<name>: no channel ..."),
 // and, when `with_pictures`, the pictures.
-Comparison compare_named(const ComparedImage& ours, const ComparedImage& reference, const CompareOptions& options,
-                         bool with_pictures);
+Comparison compare_named(const ComparedImage& ours, const ComparedImage& reference,
+                         const CompareOptions& options, bool with_pictures);
 
 // compare_files, with the pictures when asked for: reads both files and the
 // twins the options name.

@@ -83,7 +83,8 @@ void write_compare_report(const std::string& dir, const std::string& ours, const
             "image-rendering:pixelated}td{padding:0 1em 0 0}</style></head><body>\n";
     page += "<h1>toonkit compare, mode " + std::string(mode_name(options.mode)) + "</h1>\n";
     page += "<p>ours: " + html_escaped(ours) +
-            (options.our_twin.empty() ? "" : " (lines against its no-lines twin " + html_escaped(options.our_twin) + ")") +
+            (options.our_twin.empty() ? ""
+                                      : " (lines against its no-lines twin " + html_escaped(options.our_twin) + ")") +
             "<br>reference: " + html_escaped(reference) +
             (options.reference_twin.empty()
                  ? ""

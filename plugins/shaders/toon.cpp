@@ -105,7 +105,8 @@ public:
                 throw ParamError("ramp_texture", e.what());
             }
         }
-        return std::make_unique<ToonShader>(std::move(*ramp), p.get_bool("specular"), float(p.get_float("specular.power")),
+        return std::make_unique<ToonShader>(std::move(*ramp), p.get_bool("specular"),
+                                            float(p.get_float("specular.power")),
                                             float(p.get_float("specular.threshold")), p.get_bool("shadows"),
                                             float(p.get_float("shadows.bias")));
     }

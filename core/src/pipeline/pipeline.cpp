@@ -237,7 +237,8 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
 
     // Instantiate the plugins and pull their channel groups.
     auto t0 = Clock::now();
-    const PluginHandle& shader_handle = registry.get(style.shader.plugin, style.source + ": shader.plugin", PluginKind::Shader);
+    const PluginHandle& shader_handle =
+        registry.get(style.shader.plugin, style.source + ": shader.plugin", PluginKind::Shader);
     auto shader = create_named(shader_handle, style.shader, style.source);
     ChannelSet shader_reads = shader_handle.reads(style.shader.params);
 
@@ -250,7 +251,8 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
     std::vector<ActiveEdge> edges;
     for (size_t i = 0; i < style.edges.size(); ++i) {
         const PluginUse& use = style.edges[i];
-        const PluginHandle& h = registry.get(use.plugin, style.source + ": " + use.path + ".plugin", PluginKind::Edge);
+        const PluginHandle& h =
+            registry.get(use.plugin, style.source + ": " + use.path + ".plugin", PluginKind::Edge);
         edges.push_back({&h, create_named(h, use, style.source), h.reads(use.params),
                          "edge[" + std::to_string(i) + "]:" + use.plugin});
     }
@@ -337,7 +339,7 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
     // The plane of edges[i] is edges.<i>_<plugin> whatever the others are.
     struct DetectorOutput {
         std::string name;
-        std::optional<size_t> mask;                  // into `masks`
+        std::optional<size_t> mask;                          // into `masks`
         std::optional<std::pair<size_t, size_t>> polylines;  // [begin, end) of `lines`
     };
     std::vector<DetectorOutput> outputs;

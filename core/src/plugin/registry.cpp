@@ -298,7 +298,8 @@ const PluginHandle* Registry::find(const std::string& name) {
     return it == m_plugins.end() ? nullptr : it->second.get();
 }
 
-const PluginHandle& Registry::get(const std::string& name, const std::string& place, std::optional<PluginKind> kind) {
+const PluginHandle& Registry::get(const std::string& name, const std::string& place,
+                                  std::optional<PluginKind> kind) {
     if (const PluginHandle* h = find(name)) return *h;
     std::vector<std::string> names;
     size_t refused = 0;

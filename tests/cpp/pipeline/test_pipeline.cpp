@@ -278,7 +278,7 @@ TEST(Pipeline, test13_the_default_style_and_a_bare_toon_shader_shade_alike) {
     const Frame a = render(teapot(), fill_only, small(), Registry::global());
     const Frame b = render(teapot(), bare, small(), Registry::global());
     ASSERT_EQ(a.image.width(), b.image.width());
-    EXPECT_EQ(std::memcmp(a.image.data(), b.image.data(), size_t(a.image.width()) * a.image.height() * 4 * sizeof(float)),
-              0);
+    const size_t bytes = size_t(a.image.width()) * size_t(a.image.height()) * 4 * sizeof(float);
+    EXPECT_EQ(std::memcmp(a.image.data(), b.image.data(), bytes), 0);
     EXPECT_EQ(a.stats.counter("toon.highlight_pixels"), 0);
 }
