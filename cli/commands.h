@@ -9,7 +9,9 @@
 namespace toonkit::cli {
 
 struct RenderArgs {
-    std::string scene, style, output = "toonkit.png", camera, aovs, svg;
+    // `output` empty: toonkit.png, unless --aovs or --svg is given; then
+    // only those are written.
+    std::string scene, style, output, camera, aovs, svg;
     std::string up = "y";  // a bare mesh's up axis (--up)
     double scale = 1.0;    // and its scale (--scale)
     // A shot: the frame range (--frames, or --frame N as "N"), the flag it
@@ -31,11 +33,21 @@ struct PluginsArgs {
 };
 int run_plugins(const PluginsArgs& args);
 
+struct StyleArgs {
+    std::string style;  // empty: the default style
+    bool default_style = false;  // --default, said outright
+    std::vector<std::string> plugins;
+};
+int run_style(const StyleArgs& args);
+
 struct CompareArgs {
     std::string a, b, mode = "fill", report;
     bool json = false;
     double tolerance = 1.5;
     bool tolerance_given = false;
+    // --mode lines: the renders without lines, and the lines' colour
+    std::string twin, reference_twin;
+    std::vector<float> line_color;
     // --mode temporal
     std::string aovs, reference_aovs, frames, bands;
 };

@@ -24,7 +24,8 @@ int main(int argc, char** argv) {
     r->add_option("--up", render.up, "A bare mesh's up axis: y, or z (Blender's PLY and STL exports)")
         ->capture_default_str();
     r->add_option("--scale", render.scale, "A bare mesh's uniform scale")->capture_default_str();
-    r->add_option("-o,--output", render.output, "Image to write: .png .tif .jpg .exr")->capture_default_str();
+    r->add_option("-o,--output", render.output,
+                  "Image to write: .png .tif .jpg .exr (default: toonkit.png, or none when --aovs or --svg is given)");
     r->add_option("--width", render.width, "Image width in pixels")->capture_default_str();
     r->add_option("--height", render.height, "Image height in pixels")->capture_default_str();
     r->add_option("--ssaa", render.ssaa, "Supersampling factor per axis, 1..8")->capture_default_str();
@@ -55,6 +56,14 @@ int main(int argc, char** argv) {
     p->add_flag("--json", plugins.json, "Machine-readable output");
     p->add_option("--plugin", plugins.plugins, "Load a plugin library by path (repeatable)");
 
+    toonkit::cli::StyleArgs style;
+    CLI::App* s = app.add_subcommand(
+        "style", "Print a style with every parameter filled in (the default style without a file)");
+    s->add_option("style", style.style, "Style file (JSON) to print as toonkit reads it");
+    s->add_flag("--default", style.default_style, "Print the default style, the one `render` uses without --style")
+        ->excludes("style");
+    s->add_option("--plugin", style.plugins, "Load a plugin library by path (repeatable)");
+
     toonkit::cli::CompareArgs compare;
     CLI::App* c = app.add_subcommand("compare", "Compare an image with a reference (metrics of docs/design.md)");
     c->add_option("a", compare.a, "Our image (PNG or EXR); temporal: our frames, a pattern (lines_####.png)")
@@ -67,6 +76,14 @@ int main(int argc, char** argv) {
     c->add_option("--report", compare.report, "Write a page with both images and their difference here");
     c->add_option("--tolerance", compare.tolerance,
                   "Lines: distance in pixels that still counts as a match (default 1.5; temporal: 1)");
+    c->add_option("--twin", compare.twin,
+                  "Lines: our render without lines (the style with no edges); our lines are then their coverage "
+                  "over the fill, found from the difference");
+    c->add_option("--reference-twin", compare.reference_twin, "Lines: the reference render without lines");
+    c->add_option("--line-color", compare.line_color,
+                  "Lines with a twin: the lines' colour, linear R,G,B as the style's lines.color (default 0,0,0)")
+        ->delimiter(',')
+        ->expected(3);
     c->add_option("--aovs", compare.aovs, "Temporal: the frames' AOVs with motion (render --frames ... --aovs)");
     c->add_option("--reference-aovs", compare.reference_aovs, "Temporal: the reference's AOVs (default: --aovs)");
     c->add_option("--frames", compare.frames, "Temporal: the frames to compare, e.g. 1-48");
@@ -87,6 +104,7 @@ int main(int argc, char** argv) {
     try {
         if (*r) return toonkit::cli::run_render(render);
         if (*p) return toonkit::cli::run_plugins(plugins);
+        if (*s) return toonkit::cli::run_style(style);
         if (*c) {
             compare.tolerance_given = c->count("--tolerance") > 0;
             return toonkit::cli::run_compare(compare);
