@@ -3,7 +3,6 @@ command line sees it, and compare()."""
 
 import json
 import threading
-import time
 
 import numpy as np
 import pytest
@@ -17,35 +16,33 @@ STYLE = {"shader": {"plugin": "toon"},
 
 
 def test01_the_gil_is_released_while_rendering(teapot):
-    """While one thread renders, another keeps running Python. With the GIL
-    held through a render, the other thread would stall for the whole render:
-    its longest pause would be about one render's duration. The worker renders
-    until 0.3 s have passed, however fast the machine, so that the pauses are
-    measured over many renders and the shortest one is long enough to tell
-    the two cases apart."""
+    """While one thread renders, another keeps running Python. The other
+    thread counts as fast as it can; the renderer reads the count just before
+    and just after each render. With the GIL held through a render the count
+    cannot move between the two reads (the counting thread needs the GIL for
+    every step); with it released it moves while the render runs. No clock:
+    the worker renders until one render saw the count move by a thousand
+    steps, or gives up after fifty renders, which only a held GIL explains."""
     style = toonkit.Style(STYLE)
-    inside = threading.Event()
-    done = threading.Event()
-    durations = []
+    count = [0]
+    stop = threading.Event()
+    moved = []
 
     def render():
-        inside.set()
-        start = time.perf_counter()
-        while time.perf_counter() - start < 0.3:
-            t0 = time.perf_counter()
-            toonkit.render(teapot, style, width=1280, height=960)
-            durations.append(time.perf_counter() - t0)
-        done.set()
+        for _ in range(50):
+            before = count[0]
+            toonkit.render(teapot, style, width=640, height=480)
+            moved.append(count[0] - before)
+            if moved[-1] >= 1000:
+                break
+        stop.set()
 
     worker = threading.Thread(target=render)
     worker.start()
-    inside.wait()
-    stamps = [time.perf_counter()]
-    while not done.is_set():
-        stamps.append(time.perf_counter())
+    while not stop.is_set():
+        count[0] += 1
     worker.join()
-    longest_pause = max(np.diff(stamps))
-    assert longest_pause < min(durations) / 2, (longest_pause, durations)
+    assert max(moved) >= 1000, moved
 
 
 def test02_two_threads_render_at_once_and_agree_with_one(teapot):
