@@ -552,11 +552,14 @@ def main():
     except BenchError as e:
         sys.exit(f"bench/orbit.py: {e}")
 
-    def stringify(x):  # the commands as text in the JSON
-        return [str(c) for c in x]
+    def stringify(x):  # the commands as text in the JSON, paths as shown() gives them
+        return [shown(c) for c in x]
     res["toonkit"]["command"] = stringify(res["toonkit"]["command"])
     if "blender" in res:
         res["blender"]["command"] = stringify(res["blender"]["command"])
+    for key in ("path", "mesh"):  # the scene's files, not this machine's paths
+        if key in res.get("scene", {}):
+            res["scene"][key] = shown(res["scene"][key])
     with open(os.path.join(a.out, "orbit.json"), "w") as f:
         json.dump(res, f, indent=1)
         f.write("\n")

@@ -81,6 +81,21 @@ private:
     size_t m_pos = 0;
 };
 
+// Calls fn(line number from 1, the line without its end) for each line of
+// `bytes` (LF or CRLF).
+template <typename F>
+void for_each_line(const std::string& bytes, F&& fn) {
+    size_t line = 0;
+    for (size_t pos = 0; pos < bytes.size();) {
+        size_t end = bytes.find('\n', pos);
+        if (end == std::string::npos) end = bytes.size();
+        std::string_view text(bytes.data() + pos, end - pos);
+        pos = end + 1;
+        if (!text.empty() && text.back() == '\r') text.remove_suffix(1);
+        fn(++line, text);
+    }
+}
+
 // The materials of the .mtl files an OBJ names, by name, with the textures
 // they read (a texture read once however many materials use it).
 struct MtlLibrary {
@@ -126,14 +141,7 @@ struct MtlLibrary {
         const std::string path = file.string();
         const std::string bytes = read_file_bytes(path);
         Material* current = nullptr;
-        size_t line = 0;
-        for (size_t pos = 0; pos < bytes.size();) {
-            size_t end = bytes.find('\n', pos);
-            if (end == std::string::npos) end = bytes.size();
-            std::string_view text(bytes.data() + pos, end - pos);
-            pos = end + 1;
-            ++line;
-            if (!text.empty() && text.back() == '\r') text.remove_suffix(1);
+        for_each_line(bytes, [&](size_t line, std::string_view text) {
             LineParser parser(path, line, text);
             const std::string_view keyword = parser.word();
             if (keyword == "newmtl") {
@@ -160,7 +168,7 @@ struct MtlLibrary {
                 }
             }
             // Everything else (Ka, Ks, Ns, d, illum, ...) has no part in a cel look.
-        }
+        });
     }
 };
 
@@ -179,14 +187,7 @@ Scene load_obj(const std::string& path) {
     constexpr uint32_t kNoMaterial = UINT32_MAX;
     uint32_t material = kNoMaterial;
     const std::filesystem::path folder = std::filesystem::path(path).parent_path();
-    size_t line = 0;
-    for (size_t pos = 0; pos < bytes.size();) {
-        size_t end = bytes.find('\n', pos);
-        if (end == std::string::npos) end = bytes.size();
-        std::string_view text(bytes.data() + pos, end - pos);
-        pos = end + 1;
-        ++line;
-        if (!text.empty() && text.back() == '\r') text.remove_suffix(1);
+    for_each_line(bytes, [&](size_t line, std::string_view text) {
         LineParser parser(path, line, text);
         const std::string_view keyword = parser.word();
         float v[4];
@@ -243,7 +244,7 @@ Scene load_obj(const std::string& path) {
             }
         }
         // Everything else (o, g, s, l, p, comments) draws no triangle.
-    }
+    });
 
     Mesh mesh;
     mesh.name = path;
