@@ -477,20 +477,26 @@ void bind_scene(py::module_& m) {
                                   "materials, ...) are references: edit them and render again.");
     s.def_static(
         "load",
-        [](const std::filesystem::path& path) {
+        [](const std::filesystem::path& path, const std::string& up, double scale) {
+            MeshPlacement placement;
+            placement.up = parse_up_axis(up, "up");
+            placement.scale = float(scale);
             std::shared_ptr<Scene> scene;
             {
                 py::gil_scoped_release release;
-                scene = reading({path.string()}, [&] { return std::make_shared<Scene>(load_scene(path.string())); });
+                scene = reading({path.string()},
+                                [&] { return std::make_shared<Scene>(load_scene(path.string(), placement)); });
             }
             for (const std::string& warning : scene->warnings)
                 if (PyErr_WarnEx(PyExc_UserWarning, warning.c_str(), 1) != 0) throw py::error_already_set();
             return scene;
         },
-        py::arg("path"),
+        py::arg("path"), py::arg("up") = "y", py::arg("scale") = 1.0,
         "Loads a scene file: .gltf .glb .ply .obj .stl. Bare meshes get a framing camera\n"
-        "and a default light. Raises toonkit.Error naming the file and the place in it\n"
-        "(toonkit.MissingFileError, also a FileNotFoundError, when there is no such file).");
+        "and a default light; `up` ('y', or 'z' for Blender's PLY and STL exports) and `scale`\n"
+        "place a bare mesh (the command line's --up and --scale; a glTF refuses them). Raises\n"
+        "toonkit.Error naming the file and the place in it (toonkit.MissingFileError, also a\n"
+        "FileNotFoundError, when there is no such file).");
     s.def_static(
         "teapot", [](int divisions) {
             if (divisions < 1 || divisions > 256)

@@ -229,3 +229,14 @@ def test16_a_light_shows_its_colour_and_intensity_apart(teapot):
     light = teapot.add_light("point", position=(1, 2, 3), color=(1.0, 0.5, 0.25), intensity=2050.0, name="Lamp")
     text = repr(light)
     assert "colour (1, 0.5, 0.25)" in text and "intensity 2050" in text, text
+
+
+def test17_a_z_up_mesh_stands_up_as_the_command_line_places_it(tmp_path):
+    stick = tmp_path / "stick.obj"
+    stick.write_text("v -0.1 -0.1 0\nv 0.1 -0.1 0\nv 0 0.1 4\nf 1 2 3\n")
+    lo, hi = toonkit.Scene.load(stick).bounds()
+    assert hi[2] == pytest.approx(4.0)
+    lo, hi = toonkit.Scene.load(stick, up="z", scale=2.0).bounds()
+    assert hi[1] == pytest.approx(8.0) and lo[1] == pytest.approx(0.0)
+    with pytest.raises(toonkit.Error, match="'x' is not an up axis"):
+        toonkit.Scene.load(stick, up="x")
