@@ -14,6 +14,7 @@
 // | specular           | bool   | false                                 | the paper's highlight; an object {"power": .., "threshold": ..} turns it on and sets the two below |
 // | specular.power     | float  | 40                                    | exponent of N.E, in [0, 1e6] |
 // | specular.threshold | float  | 0.9                                   | (N.E)^power above this shows the highlight, in [0, 1]; 1 can never be exceeded (reported as a skip) |
+// | specular.toward    | enum   | eye                                   | eye: the paper's (N.E)^power, a highlight that stays where the eye looks; light: Blinn's (N.H)^power, H halfway between each light and the eye, on a light's lit and unshadowed side: it moves with the light (a turntable's highlight stays with the lamp) |
 // | shadows            | bool   | false                                 | cast shadows as a band of their own: a pixel another surface hides from a light takes the ramp's lowest step for that light (Embree ray queries; their structure is kept for the next frame, and in a shot only what moved is refitted or rebuilt: occlusion.h); an object {"bias": ..} turns them on |
 // | shadows.bias       | float  | 1e-4                                  | shadow-ray start offset along the normal, as a fraction of the scene's bounding-box diagonal, in [0, 0.1] |
 //
@@ -78,6 +79,8 @@ public:
             param_bool("specular", false, "the paper's all-or-nothing highlight (N.E)^power > threshold"),
             param_float("specular.power", 40.0, 0.0, 1e6, "exponent of N.E"),
             param_float("specular.threshold", 0.9, 0.0, 1.0, "(N.E)^power above this shows the highlight"),
+            param_enum("specular.toward", "eye", {"eye", "light"},
+                       "eye: the paper's (N.E)^power; light: Blinn's (N.H)^power, per light, moving with it"),
             param_bool("shadows", false, "cast shadows: a hidden pixel takes the ramp's lowest step for that light"),
             param_float("shadows.bias", 1e-4, 0.0, 0.1,
                         "shadow-ray offset along the normal, as a fraction of the scene's diagonal"),
@@ -108,13 +111,15 @@ public:
         return std::make_unique<ToonShader>(std::move(*ramp), p.get_bool("specular"),
                                             float(p.get_float("specular.power")),
                                             float(p.get_float("specular.threshold")), p.get_bool("shadows"),
-                                            float(p.get_float("shadows.bias")));
+                                            float(p.get_float("shadows.bias")),
+                                            p.get_string("specular.toward") == "light");
     }
 
     ToonShader(Ramp ramp, bool specular, float specular_power, float specular_threshold, bool shadows,
-               float shadow_bias)
+               float shadow_bias, bool toward_light = false)
         : m_ramp(std::move(ramp)), m_specular(specular), m_threshold(specular_threshold),
-          m_highlight(specular_power, specular_threshold), m_shadows(shadows), m_shadow_bias(shadow_bias) {}
+          m_highlight(specular_power, specular_threshold), m_toward_light(toward_light), m_shadows(shadows),
+          m_shadow_bias(shadow_bias) {}
 
     void prepare(const RenderContext& ctx) override {
         m_lights = shading_lights(ctx.scene);
@@ -168,19 +173,28 @@ public:
                 const SurfaceSample s =
                     z ? surface_at(projection, x, y, z->at(x, y)) : SurfaceSample{};
                 Vec3 shade(0.0f);
+                // Blinn's highlight (specular.toward "light"): from any light
+                // that lights the point, through the half vector.
+                bool blinn = false;
                 for (const Light& light : m_lights) {
                     const Vec3 l = light_direction(light, s);
-                    float band = m_ramp.lookup(clamped_cosine(n, l));
+                    const float n_dot_l = clamped_cosine(n, l);
+                    float band = m_ramp.lookup(n_dot_l);
+                    bool shadowed = false;
                     if (m_shadows && s.valid && band != lowest) {
                         ++rays;
-                        if (in_shadow(s.position, n, l, light)) band = lowest;
+                        shadowed = in_shadow(s.position, n, l, light);
+                        if (shadowed) band = lowest;
                     }
                     shade = glm::max(shade, light.color * band);
+                    if (m_toward_light && m_specular_active && s.valid && n_dot_l > 0.0f && !shadowed)
+                        blinn = blinn || m_highlight(clamped_cosine(n, glm::normalize(l + s.eye)));
                 }
                 Vec3 colour = Vec3(r->at(x, y), gr->at(x, y), b->at(x, y)) * shade;
                 if (m_specular_active && s.valid) {
                     const Vec3 specular = specular_color_of(ctx.scene, material->at(x, y));
-                    if (specular != Vec3(0.0f) && m_highlight(clamped_cosine(n, s.eye))) {
+                    const bool lit = m_toward_light ? blinn : m_highlight(clamped_cosine(n, s.eye));
+                    if (specular != Vec3(0.0f) && lit) {
                         colour = glm::min(colour + specular, Vec3(1.0f));
                         ++highlights;
                     }
@@ -206,7 +220,8 @@ private:
     Ramp m_ramp;
     bool m_specular;
     float m_threshold;
-    ToonSpecular m_highlight;  // (N.E)^power > threshold
+    ToonSpecular m_highlight;  // (N.E)^power > threshold, or (N.H)^power
+    bool m_toward_light;       // Blinn's N.H instead of the paper's N.E
     bool m_shadows;
     float m_shadow_bias;
     // Per frame (prepare):

@@ -252,7 +252,7 @@ def test13_style_prints_the_default_style_nested_as_documented(cli, tmp_path):
     assert np.array_equal(read_rgba(tmp_path / "a.png"), read_rgba(tmp_path / "b.png"))
     # A group turned on is an object of its values.
     path.write_text(json.dumps({"shader": {"plugin": "toon", "specular": {"power": 12}}}))
-    assert json.loads(cli("style", path).stdout)["shader"]["specular"] == {"power": 12.0, "threshold": 0.9}
+    assert json.loads(cli("style", path).stdout)["shader"]["specular"] == {"power": 12.0, "threshold": 0.9, "toward": "eye"}
 
 
 def test14_one_style_default_for_the_highlight(cli, tmp_path):

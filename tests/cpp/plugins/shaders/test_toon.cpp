@@ -54,7 +54,7 @@ TEST(Toon, test01_create_with_defaults) {
     std::vector<std::string> names;
     for (const auto& s : info.params) names.push_back(s.name);
     EXPECT_EQ(names, (std::vector<std::string>{"ramp", "ramp_texture", "interpolation", "specular", "specular.power",
-                                               "specular.threshold", "shadows", "shadows.bias"}));
+                                               "specular.threshold", "specular.toward", "shadows", "shadows.bias"}));
     EXPECT_NE(ToonShader::create(default_params(info.params)), nullptr);
 }
 
@@ -551,4 +551,35 @@ TEST(Toon, test21_a_shots_occluders_are_refitted_for_what_moved) {
     // The same frame again: reused whole.
     shade_counted(s, c);
     EXPECT_EQ(c["toon.shadow_occluders_reused"], 1);
+}
+
+TEST(Toon, test22_blinns_highlight_follows_the_light) {
+    // Eye along +Z (orthographic). A light 60 degrees from +Z in the XZ plane:
+    // H = normalize(L + E) is 30 degrees from +Z. Pixel 0 faces the eye
+    // (N.H = cos 30 = 0.866, N.E = 1); pixel 1 faces H (N.H = 1, N.E = 0.866);
+    // pixel 2 faces away from the light (N.L = 0: no highlight from it).
+    const float c30 = std::cos(float(M_PI) / 6.0f), s30 = std::sin(float(M_PI) / 6.0f);
+    ShaderFrame f(3, 1);
+    f.cover(0, 0, Vec3(0, 0, 1), kAlbedo);
+    f.cover(1, 0, Vec3(s30, 0, c30), kAlbedo);
+    f.cover(2, 0, glm::normalize(Vec3(-1, 0, 0.2f)), kAlbedo);
+    f.add_directional_light(Vec3(std::sin(float(M_PI) / 3.0f), 0, std::cos(float(M_PI) / 3.0f)));
+    auto eye = make_toon(R"({"specular": {"power": 1, "threshold": 0.9}})");
+    ImageRGBA out = shade_frame(*eye, f);
+    expect_rgb(rgb(out, 0, 0), Vec3(1.0f), "eye: N.E = 1 > 0.9");
+    EXPECT_LT(rgb(out, 1, 0).x, 1.0f) << "eye: N.E = 0.866 < 0.9";
+    auto light = make_toon(R"({"specular": {"power": 1, "threshold": 0.9, "toward": "light"}})");
+    out = shade_frame(*light, f);
+    EXPECT_LT(rgb(out, 0, 0).x, 1.0f) << "light: N.H = 0.866 < 0.9";
+    expect_rgb(rgb(out, 1, 0), Vec3(1.0f), "light: N.H = 1 > 0.9");
+    EXPECT_LT(rgb(out, 2, 0).x, 1.0f) << "light: unlit side";
+    // A threshold under cos 30: both lit by Blinn's.
+    auto low = make_toon(R"({"specular": {"power": 1, "threshold": 0.85, "toward": "light"}})");
+    out = shade_frame(*low, f);
+    expect_rgb(rgb(out, 0, 0), Vec3(1.0f), "light: 0.866 > 0.85");
+    std::vector<std::string> problems;
+    validate_params(ToonShader::info().params, nlohmann::json::parse(R"({"specular": {"toward": "sun"}})"), "shader",
+                    problems);
+    ASSERT_EQ(problems.size(), 1u);
+    EXPECT_NE(problems[0].find("specular.toward"), std::string::npos) << problems[0];
 }
