@@ -226,7 +226,8 @@ def main():
     cli = os.path.join(args.build, "bin", "toonkit")
     work = os.path.join(args.out, "work")
     os.makedirs(work, exist_ok=True)
-    results = {"machine": {"cores": os.cpu_count()}, "toonkit": toonkit.__version__ if hasattr(toonkit, "__version__") else ""}
+    commit = subprocess.run(["git", "-C", ROOT, "rev-parse", "--short", "HEAD"], capture_output=True, text=True)
+    results = {"machine": {"cores": os.cpu_count()}, "toonkit": commit.stdout.strip()}
     for section in args.only.split(","):
         if section == "temporal":
             results["temporal"] = temporal_section(args, toonkit, cli, work)
