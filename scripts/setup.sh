@@ -20,6 +20,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   python3-dev pybind11-dev python3-pybind11 python3-numpy python3-pytest
   python3-matplotlib python3-opencv time
+  librsvg2-bin  # rsvg-convert: the tests rasterize --svg output against the PNG's lines
   mypy  # stubtest: tests/python/test_12_stubs.py holds the type stubs to the module
   locales  # localedef: a test builds a comma-decimal locale of its own
 )

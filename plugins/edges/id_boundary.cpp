@@ -17,6 +17,7 @@
 // |------|------|---------|---------|
 // | ids | enum | both | object, material, or both |
 // | background | bool | true | also mark the boundary between an object and the background |
+// | thin | bool | true | centre lines at the line width; false: the marks as a mask |
 //
 // Reads Z, id. Skipped when no such boundary can exist: one object and
 // `ids` = object without background, one material and `ids` = material
@@ -39,6 +40,7 @@ public:
         i.params = {
             param_enum("ids", "both", {"object", "material", "both"}, "which ids make a boundary"),
             param_bool("background", true, "also mark boundaries between an object and the background"),
+            param_thin(),
         };
         i.radius = 1;
         return i;
@@ -48,11 +50,22 @@ public:
 
     static std::unique_ptr<IdBoundaryEdges> create(const Params& p) {
         const std::string& ids = p.get_string("ids");
-        return std::make_unique<IdBoundaryEdges>(ids != "material", ids != "object", p.get_bool("background"));
+        EdgeResponse response;
+        if (p.get_bool("thin")) {
+            // The marks are 0 or 1: any threshold in (0, 1] traces them all.
+            response.strength = true;
+            response.threshold = 1.0f;
+            response.low = 1.0f;
+            response.source = "id_boundary:" + ids;
+        }
+        return std::make_unique<IdBoundaryEdges>(ids != "material", ids != "object", p.get_bool("background"),
+                                                 response);
     }
 
-    IdBoundaryEdges(bool objects, bool materials, bool background)
-        : m_objects(objects), m_materials(materials), m_background(background) {}
+    IdBoundaryEdges(bool objects, bool materials, bool background, EdgeResponse response)
+        : m_objects(objects), m_materials(materials), m_background(background), m_response(std::move(response)) {}
+
+    EdgeResponse response() const override { return m_response; }
 
     std::optional<std::string> skip_reason(const RenderContext& ctx) const override {
         if (m_background) return std::nullopt;
@@ -111,6 +124,7 @@ private:
     }
 
     bool m_objects, m_materials, m_background;
+    EdgeResponse m_response;
 };
 
 }  // namespace

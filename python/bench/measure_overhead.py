@@ -109,7 +109,8 @@ def plugin_costs(args, scene, width, height):
              ("sobel", {"source": "Nv", "size": 3}), ("sobel", {"source": "Nv", "size": 5})]
     print(f"threads: {os.cpu_count()} cores; edges stage at {width}x{height}, median of {args.repeats}")
     for plugin, params in cases:
-        cpp = edges_ms(scene, plugin, params, width, height, args.repeats)
+        # The C++ plugin as the paper draws it ("thin": false): the mask the twin computes.
+        cpp = edges_ms(scene, plugin, {**params, "thin": False}, width, height, args.repeats)
         py = edges_ms(scene, plugin + "_numpy", params, width, height, args.repeats)
         text = " ".join(f"{k}={v}" for k, v in params.items())
         print(f"{plugin} {text}: C++ plugin {cpp:.2f} ms, numpy plugin {py:.2f} ms ({py / cpp:.1f}x)")

@@ -19,6 +19,17 @@ namespace toonkit::python {
 
 namespace {
 
+// A polyline's points as a new (N, 2) float32 array.
+py::array_t<float> polyline_points(const Polyline& l) {
+    py::array_t<float> pts({py::ssize_t(l.points.size()), py::ssize_t(2)});
+    auto w = pts.mutable_unchecked<2>();
+    for (size_t i = 0; i < l.points.size(); ++i) {
+        w(py::ssize_t(i), 0) = l.points[i].x;
+        w(py::ssize_t(i), 1) = l.points[i].y;
+    }
+    return pts;
+}
+
 using FramePtr = std::shared_ptr<PythonFrame>;
 
 // The same document as `toonkit render --stats-json`, parsed at the first
@@ -144,21 +155,33 @@ void bind_frame(py::module_& m) {
         [](const PythonFrame& fr) {
             py::list out;
             for (const auto& l : fr.lines) {
-                py::array_t<float> pts({py::ssize_t(l.points.size()), py::ssize_t(2)});
-                auto w = pts.mutable_unchecked<2>();
-                for (size_t i = 0; i < l.points.size(); ++i) {
-                    w(py::ssize_t(i), 0) = l.points[i].x;
-                    w(py::ssize_t(i), 1) = l.points[i].y;
-                }
                 py::dict d;
                 d["kind"] = l.kind;
-                d["points"] = pts;
+                d["detector"] = l.detector;
+                d["points"] = polyline_points(l);
                 out.append(d);
             }
             return out;
         },
-        "Object-space lines: a list of {'kind': 'silhouette'|..., 'points': (N, 2) array}\n"
-        "in output pixel coordinates (x right, y down, pixel centres at +0.5).");
+        "Every detector's lines: a list of {'kind', 'detector', 'points'}: 'kind' says what\n"
+        "made them ('silhouette', 'crease', ... for object-space lines, 'sobel:Nv' and the like\n"
+        "for an image-space detector's centre lines), 'detector' is the detector's index in the\n"
+        "style's edges, 'points' an (N, 2) float32 array in output pixel coordinates (x right,\n"
+        "y down, pixel centres at +0.5): the polylines the image's lines and the SVG are drawn\n"
+        "from.");
+    f.def_property_readonly(
+        "lines_by_detector",
+        [](const PythonFrame& fr) {
+            py::dict out;
+            for (const auto& l : fr.lines) {
+                py::int_ key(l.detector);
+                if (!out.contains(key)) out[key] = py::list();
+                out[key].cast<py::list>().append(polyline_points(l));
+            }
+            return out;
+        },
+        "The lines' points grouped by detector: {index in the style's edges: [(N, 2) float32\n"
+        "array, ...]}; detectors that drew no line are absent.");
     f.def_property_readonly(
         "stats", [](PythonFrame& fr) { return stats_dict(fr); },
         "What the render did, as `toonkit render --stats-json` prints it: {'stage_ms': {stage:\n"

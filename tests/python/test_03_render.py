@@ -87,7 +87,7 @@ def test06_repr_and_size(frame):
 def test07_stats_are_the_command_lines(cli, teapot, tmp_path):
     frame = toonkit.render(teapot, toonkit.Style(STYLE), width=W, height=H)
     stats = frame.stats
-    assert set(stats) == {"stage_ms", "counters", "skips", "graph"}
+    assert set(stats) == {"stage_ms", "counters", "values", "skips", "graph"}
     assert {"raster", "shade", "edges", "composite"} <= set(stats["stage_ms"])
     style_path = write_json(tmp_path / "style.json", STYLE)
     run = cli("render", "--style", style_path, "--width", W, "--height", H, "-o", tmp_path / "cli.png",

@@ -140,9 +140,10 @@ def sobel_reads(params):
 
 @pytest.mark.parametrize("source", ["Z", "Nv"])
 def test01_numpy_contour_agrees_with_the_cpp_plugin(teapot, source):
-    # The C++ plugin on the teapot, its input channels and its mask from one frame.
+    # The C++ plugin on the teapot, its input channels and its mask from one frame
+    # (the paper's p: "thin": false, the mask the twin computes).
     style = toonkit.Style({"shader": {"plugin": "toon"},
-                           "edges": [{"plugin": "contour", "source": source, "kp": 0.2}]})
+                           "edges": [{"plugin": "contour", "source": source, "kp": 0.2, "thin": False}]})
     frame = toonkit.render(teapot, style, width=W, height=H, aovs=["Z", "Nv"])
     cpp = frame.aov("edges.0_contour")
     ours = contour_plugin_fn(frame.aovs, {"source": source, "kp": 0.2})
@@ -160,7 +161,7 @@ def test02_the_python_twin_as_a_plugin_agrees_too(teapot):
                                   "source": {"default": "Z", "choices": ["Z", "Nv", "N"]}},
                           doc="the paper's contour filter in numpy")
     style = toonkit.Style({"shader": {"plugin": "toon"},
-                           "edges": [{"plugin": "contour", "source": "Nv", "kp": 0.3},
+                           "edges": [{"plugin": "contour", "source": "Nv", "kp": 0.3, "thin": False},
                                      {"plugin": name, "source": "Nv", "kp": 0.3}]})
     frame = toonkit.render(teapot, style, width=W, height=H)
     cpp, py = frame.aov("edges.0_contour"), frame.aov(f"edges.1_{name}")
@@ -332,7 +333,8 @@ def test14_the_numpy_sobel_as_a_plugin_agrees_with_the_cpp_one(teapot, size, sou
     toonkit.register_edge(name, reads=sobel_reads, fn=sobel_plugin_fn, params=SOBEL_PARAMS)
     params = dict(size=size, source=source, magnitude=magnitude, threshold=threshold)
     frame = toonkit.render(teapot, toonkit.Style({"shader": {"plugin": "flat"},
-                                                  "edges": [dict(plugin="sobel", **params), dict(plugin=name, **params)]}),
+                                                  "edges": [dict(plugin="sobel", thin=False, **params),
+                                                            dict(plugin=name, **params)]}),
                            width=W, height=H, ssaa=2)
     cpp, py = frame.aov("edges.0_sobel"), frame.aov(f"edges.1_{name}")
     assert np.count_nonzero(cpp) > 50

@@ -211,7 +211,7 @@ def test15_stats_are_parsed_once(teapot):
     frame = toonkit.render(teapot, FLAT, width=W, height=H)
     first = frame.stats
     assert frame.stats is first  # not parsed again at each read
-    assert set(first) == {"stage_ms", "counters", "skips", "graph"}
+    assert set(first) == {"stage_ms", "counters", "values", "skips", "graph"}
     assert toonkit.render(teapot, FLAT, width=W, height=H).stats is not first  # one per frame
 
 

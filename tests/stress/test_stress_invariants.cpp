@@ -29,8 +29,18 @@ const Scene& teapot() {
     return s;
 }
 
+// The default style with its detectors drawn as the paper draws them
+// ("thin": false). A pixel of a mask flips only where a sub-pixel shift moves
+// the strength across the threshold, next to an edge of the image, which is
+// what these invariants allow; centre lines' hysteresis can keep or drop a
+// whole weak branch for the same shift, a change of what is drawn rather than
+// of where, so they are checked apart (test06).
 const Style& cel() {
-    static Style s = Style::default_style(Registry::global());
+    static Style s = [] {
+        Style style = Style::default_style(Registry::global());
+        for (PluginUse& e : style.edges) e.params.set("thin", false);
+        return style;
+    }();
     return s;
 }
 

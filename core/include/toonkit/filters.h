@@ -80,6 +80,9 @@ void contour_response(const Plane& g, const Rect& rect, float kp, Plane& out);
 
 // Both stages over `rect` (g is computed one pixel around it).
 void contour(const Plane& src, const Rect& rect, float kp, float* out, ptrdiff_t out_stride);
+// Both stages without kp: gmax - gmin, the strength that p = min((. / kp)^2, 1)
+// maps (centre lines and "kp": "auto" threshold it after the fact).
+void contour_range(const Plane& src, const Rect& rect, float* out, ptrdiff_t out_stride);
 void contour(const Plane& src, const Rect& rect, float kp, Plane& out);
 
 }  // namespace toonkit

@@ -58,6 +58,9 @@ struct ParamSpec {
     std::vector<std::string> choices;  // Enum
     std::vector<int64_t> int_choices;  // IntChoice
     bool required = false;             // no default: the style must give it
+    // Float: the string "auto" is also accepted (the plugin sets the value
+    // from the frame; Params::is_auto).
+    bool allow_auto = false;
 };
 
 // Builders that read like a parameter table at the top of a plugin file.
@@ -67,6 +70,9 @@ ParamSpec param_int(std::string name, int64_t def, int64_t lo, int64_t hi, std::
 enum class LowerBound { Inclusive, Exclusive };
 ParamSpec param_float(std::string name, double def, double lo, double hi, std::string doc,
                       LowerBound lower = LowerBound::Inclusive);
+// A float that may also be "auto" (def: a number or "auto").
+ParamSpec param_float_or_auto(std::string name, ParamValue def, double lo, double hi, std::string doc,
+                              LowerBound lower = LowerBound::Inclusive);
 ParamSpec param_string(std::string name, std::string def, std::string doc);
 // A file the plugin reads. The style parser makes a relative path absolute,
 // against the style file's folder (the working directory for a style that is
@@ -91,6 +97,8 @@ public:
     bool get_bool(const std::string& name) const;
     int64_t get_int(const std::string& name) const;
     double get_float(const std::string& name) const;  // also accepts an Int value
+    // A float parameter declared with allow_auto that holds "auto".
+    bool is_auto(const std::string& name) const;
     const std::string& get_string(const std::string& name) const;  // String, Enum and Path
     Vec3 get_color(const std::string& name) const;
     const std::vector<double>& get_float_list(const std::string& name) const;

@@ -52,8 +52,9 @@ namespace toonkit {
 // passes' times; 6: large pixel buffers come from allocate_large_buffer and
 // go back to free_large_buffer (image.h), not malloc and free; 7: plugins see
 // a FrameView, not the G-buffer and RasterStats; EdgeDetector and
-// LineGenerator are separate bases; ParamType::IntChoice; PluginAbi.
-constexpr uint32_t kPluginAbiVersion = 7;
+// LineGenerator are separate bases; ParamType::IntChoice; PluginAbi;
+// 8: EdgeDetector::response (EdgeResponse), Polyline::detector, ParamSpec::allow_auto.
+constexpr uint32_t kPluginAbiVersion = 8;
 
 enum class PluginKind { Shader, Edge };
 const char* to_string(PluginKind kind);
@@ -216,10 +217,44 @@ public:
     virtual void shade(const RenderContext& ctx, const Rect& tile, ImageRGBA& out) const = 0;
 };
 
-// An image-space edge plugin: a strength per pixel, composited as a mask.
+// What an image-space detector's plane holds and how the host finishes it
+// (docs/design.md, "Centre lines").
+enum class RawMask {
+    Step,    // s >= T: 1, else 0 (sobel)
+    Square,  // min((s / T)^2, 1): the paper's contour p
+};
+struct EdgeResponse {
+    // false: detect() wrote a mask in [0, 1], drawn as it is (every detector
+    // that says nothing else, and a detector's raw look at a set threshold).
+    // true: detect() wrote a strength s >= 0 in the detector's own units, 0
+    // on the background, and the host finishes it as below.
+    bool strength = false;
+    float threshold = 0.0f;    // T > 0; 0: set from the frame (docs/design.md, "Automatic thresholds")
+    bool thin = true;          // centre lines, drawn as polylines of the line width
+    float low = 0.5f;          // hysteresis: a line goes on down to s >= low * T, in (0, 1]
+    RawMask raw = RawMask::Step;  // thin false: the mask the host makes of s
+    std::string source;        // what found the lines, "sobel:Nv": the SVG's data-source
+};
+
+// The parameters of a detector's centre lines, shared by the built-in ones:
+// `thin` (centre lines, or the thresholded strength as the paper draws it)
+// and `low` (the hysteresis' low threshold, a fraction of the threshold).
+inline ParamSpec param_thin() {
+    return param_bool("thin", true,
+                      "one centre line per edge at the line width (false: the thresholded strength, the paper's look)");
+}
+inline ParamSpec param_low() {
+    return param_float("low", 0.5, 0.0, 1.0, "hysteresis: a centre line goes on down to low x the threshold",
+                       LowerBound::Exclusive);
+}
+
+// An image-space edge plugin: a strength per pixel, composited as a mask or
+// traced to centre lines (response()).
 class EdgeDetector {
 public:
     virtual ~EdgeDetector() = default;
+    // What detect() writes; the default is a mask drawn as it is.
+    virtual EdgeResponse response() const { return {}; }
     // A reason to skip this detector for the whole frame (for example, its
     // source cannot vary in this scene), or nothing.
     virtual std::optional<std::string> skip_reason(const RenderContext& /*ctx*/) const { return std::nullopt; }
@@ -269,6 +304,7 @@ struct PluginEntry {
     bool (*shade)(void* instance, const RenderContext& ctx, const Rect& tile, ImageRGBA& out, std::string& error);
     bool (*detect)(void* instance, const RenderContext& ctx, const Rect& tile, Plane& out, std::string& error);
     bool (*lines)(void* instance, const RenderContext& ctx, std::vector<Polyline>& out, std::string& error);
+    bool (*response)(void* instance, EdgeResponse& out, std::string& error);
 };
 
 // What a plugin was built with, behind `toonkit_plugin_abi`: a plugin built
@@ -380,6 +416,12 @@ PluginEntry make_entry() {
     e.lines = [](void* instance, const RenderContext& ctx, std::vector<Polyline>& out, std::string& error) {
         return guarded(error, [&] {
             if constexpr (is_generator) static_cast<Class*>(instance)->lines(ctx, out);
+        });
+    };
+    e.response = [](void* instance, EdgeResponse& out, std::string& error) {
+        return guarded(error, [&] {
+            if constexpr (is_detector) out = static_cast<Class*>(instance)->response();
+            else out = EdgeResponse{};
         });
     };
     return e;

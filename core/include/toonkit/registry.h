@@ -35,6 +35,8 @@ public:
     virtual void shade(const RenderContext& ctx, const Rect& tile, ImageRGBA& out) = 0;
     virtual void detect(const RenderContext& ctx, const Rect& tile, Plane& out) = 0;
     virtual void lines(const RenderContext& ctx, std::vector<Polyline>& out) = 0;
+    // An image-space detector's EdgeResponse (a mask, unless it says otherwise).
+    virtual EdgeResponse response() { return {}; }
 };
 
 // One known plugin: its description and how to make instances.

@@ -33,6 +33,8 @@ struct LineStyle {
     float width = 1.0f;            // in `unit`
     Unit unit = Unit::Pixels;
     bool antialias = true;
+    // Douglas-Peucker tolerance of image-space centre lines, output pixels.
+    float simplify = 0.2f;
     // Width in pixels of an output image of the given height.
     float width_pixels(int image_height) const {
         return unit == Unit::Pixels ? width : width * float(image_height);

@@ -1,9 +1,13 @@
-// toonkit/svg.h: object-space lines as an SVG drawing (`--svg OUT.svg`).
+// toonkit/svg.h: a frame's lines as an SVG drawing (`--svg OUT.svg`): the
+// object-space lines and the image-space detectors' centre lines.
 //
 // One <polyline> per Polyline, in the image's pixel coordinates (x right, y
-// down: SVG's own), grouped by kind (<g id="silhouette">, ...), stroked with
-// the style's colour (sRGB-encoded, as a display image) and width, with round
-// caps and joins: the same capsules the compositor draws.
+// down: SVG's own), grouped by detector and kind (<g id="silhouette"
+// data-source="silhouette" data-detector="0">, <g id="sobel_Nv"
+// data-source="sobel:Nv" data-detector="1">; an id two groups would share
+// gets "-<detector>"), stroked with the style's colour (sRGB-encoded, as a
+// display image) and width, with round caps and joins: the same capsules the
+// compositor draws.
 #pragma once
 
 #include "toonkit/lines.h"

@@ -175,6 +175,15 @@ void contour_response_row(const float* __restrict lo, const float* __restrict hi
     }
 }
 
+TOONKIT_VECTOR_CLONES
+void contour_range_row(const float* __restrict lo, const float* __restrict hi, int n, float* __restrict out) {
+    for (int i = 0; i < n; ++i) {
+        const float gmin = std::min(std::min(lo[i], lo[i + 1]), lo[i + 2]);
+        const float gmax = std::max(std::max(hi[i], hi[i + 1]), hi[i + 2]);
+        out[i] = gmax - gmin;
+    }
+}
+
 float* out_row(float* out, ptrdiff_t stride, int y, const Rect& rect) { return out + (y - rect.y0) * stride; }
 
 }  // namespace
@@ -273,7 +282,7 @@ void contour_gradient(const Plane& src, const Rect& rect, Plane& out) {
 
 namespace {
 
-// p over `rect` of a w x h plane of g at `g` (rows of w values).
+// p over `rect` of a w x h plane of g at `g` (rows of w values); kp 0: gmax - gmin.
 void contour_response_of(const float* g, int w, int h, const Rect& rect, float kp, float* out, ptrdiff_t out_stride) {
     const int n = rect.width();
     float* rows[3] = {scratch(0, size_t(n + 2)).data(), scratch(1, size_t(n + 2)).data(),
@@ -283,11 +292,14 @@ void contour_response_of(const float* g, int w, int h, const Rect& rect, float k
     auto g_row = [&](int y) { return g + size_t(clamp_index(y, h)) * size_t(w); };
     padded_row(g_row(rect.y0 - 1), w, rect.x0, rect.x1, 1, rows[0]);
     padded_row(g_row(rect.y0), w, rect.x0, rect.x1, 1, rows[1]);
-    const float inv_kp = 1.0f / kp;
+    const float inv_kp = kp > 0.0f ? 1.0f / kp : 0.0f;
     for (int y = rect.y0; y < rect.y1; ++y) {
         padded_row(g_row(y + 1), w, rect.x0, rect.x1, 1, rows[2]);
         min_max_vertical(rows[0], rows[1], rows[2], n + 2, lo, hi);
-        contour_response_row(lo, hi, n, inv_kp, out_row(out, out_stride, y, rect));
+        if (kp > 0.0f)
+            contour_response_row(lo, hi, n, inv_kp, out_row(out, out_stride, y, rect));
+        else
+            contour_range_row(lo, hi, n, out_row(out, out_stride, y, rect));
         std::rotate(rows, rows + 1, rows + 3);
     }
 }
@@ -313,20 +325,35 @@ void contour_response(const Plane& g, const Rect& rect, float kp, Plane& out) {
     contour_response(g, rect, kp, out.row(rect.y0) + rect.x0, out.width());
 }
 
-void contour(const Plane& src, const Rect& rect, float kp, float* out, ptrdiff_t out_stride) {
-    check_rect(src, rect, "contour");
-    if (rect.empty()) return;
+namespace {
+
+// Both stages over `rect`, kp 0 giving gmax - gmin (contour_response_of).
+void contour_stages(const Plane& src, const Rect& rect, float kp, float* out, ptrdiff_t out_stride) {
     // g one pixel around the rect (clipped to the image: beyond it the
     // response clamps, as the source does).
     const Rect around{std::max(rect.x0 - 1, 0), std::max(rect.y0 - 1, 0), std::min(rect.x1 + 1, src.width()),
                       std::min(rect.y1 + 1, src.height())};
-    check_kp(kp);
     // g in a scratch buffer of this thread's (scratch rows 0-4 are the
     // stages' own), not a new plane per call.
     float* g = scratch(5, size_t(around.width()) * size_t(around.height())).data();
     contour_gradient(src, around, g, around.width());
     const Rect inner{rect.x0 - around.x0, rect.y0 - around.y0, rect.x1 - around.x0, rect.y1 - around.y0};
     contour_response_of(g, around.width(), around.height(), inner, kp, out, out_stride);
+}
+
+}  // namespace
+
+void contour(const Plane& src, const Rect& rect, float kp, float* out, ptrdiff_t out_stride) {
+    check_rect(src, rect, "contour");
+    if (rect.empty()) return;
+    check_kp(kp);
+    contour_stages(src, rect, kp, out, out_stride);
+}
+
+void contour_range(const Plane& src, const Rect& rect, float* out, ptrdiff_t out_stride) {
+    check_rect(src, rect, "contour_range");
+    if (rect.empty()) return;
+    contour_stages(src, rect, 0.0f, out, out_stride);
 }
 
 void contour(const Plane& src, const Rect& rect, float kp, Plane& out) {

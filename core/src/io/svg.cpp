@@ -30,6 +30,21 @@ std::string xml_id(const std::string& kind) {
     return id;
 }
 
+// Text for an attribute value: the XML specials escaped.
+std::string xml_text(const std::string& text) {
+    std::string out;
+    for (char c : text) {
+        switch (c) {
+            case '&': out += "&amp;"; break;
+            case '<': out += "&lt;"; break;
+            case '>': out += "&gt;"; break;
+            case '"': out += "&quot;"; break;
+            default: out += c;
+        }
+    }
+    return out;
+}
+
 }  // namespace
 
 std::string svg_text(const std::vector<Polyline>& lines, int width, int height, const LineStyle& style) {
@@ -38,13 +53,21 @@ std::string svg_text(const std::vector<Polyline>& lines, int width, int height, 
     out << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
         << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << width << "\" height=\"" << height
         << "\" viewBox=\"0 0 " << width << " " << height << "\">\n";
-    std::map<std::string, std::vector<const Polyline*>> by_kind;
+    // One group per detector and kind, in the style's order (a detector's
+    // lines may be of several kinds: silhouette, crease...).
+    std::map<std::pair<int, std::string>, std::vector<const Polyline*>> groups;
     for (const Polyline& line : lines)
-        if (!line.points.empty()) by_kind[xml_id(line.kind)].push_back(&line);
-    for (const auto& [kind, group] : by_kind) {
-        out << "  <g id=\"" << kind << "\" fill=\"none\" stroke=\"" << hex_colour(style.color)
-            << "\" stroke-width=\"" << style.width_pixels(height) << "\" stroke-linecap=\"round\""
-            << " stroke-linejoin=\"round\">\n";
+        if (!line.points.empty()) groups[{line.detector, line.kind}].push_back(&line);
+    std::map<std::string, int> ids;  // how often an id was used: a repeat gets the detector's index
+    for (const auto& [key, group] : groups) ++ids[xml_id(key.second)];
+    for (const auto& [key, group] : groups) {
+        const auto& [detector, kind] = key;
+        std::string id = xml_id(kind);
+        if (ids[id] > 1 && detector >= 0) id += "-" + std::to_string(detector);
+        out << "  <g id=\"" << id << "\" data-source=\"" << xml_text(kind.empty() ? "lines" : kind) << "\"";
+        if (detector >= 0) out << " data-detector=\"" << detector << "\"";
+        out << " fill=\"none\" stroke=\"" << hex_colour(style.color) << "\" stroke-width=\""
+            << style.width_pixels(height) << "\" stroke-linecap=\"round\" stroke-linejoin=\"round\">\n";
         for (const Polyline* line : group) {
             out << "    <polyline points=\"";
             for (size_t i = 0; i < line->points.size(); ++i)

@@ -8,6 +8,7 @@
 // run only on tiles with geometry (for filters: geometry within their radius).
 #include "toonkit/pipeline.h"
 
+#include "toonkit/centre_lines.h"
 #include "toonkit/compositor.h"
 #include "toonkit/error.h"
 #include "toonkit/plugin_host.h"
@@ -18,6 +19,7 @@
 #include "composite/box_filter.h"
 #include "memory/pixel_pool.h"
 
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
@@ -229,6 +231,32 @@ std::unique_ptr<PluginInstance> create_named(const PluginHandle& handle, const P
     }
 }
 
+// An image-space detector's EdgeResponse, checked: a plugin's mistake is
+// named here, not found as odd lines.
+EdgeResponse checked_response(PluginInstance& instance, const std::string& label) {
+    EdgeResponse r = instance.response();
+    if (!r.strength) return r;
+    if (!(r.threshold >= 0.0f) || !std::isfinite(r.threshold) || !(r.low > 0.0f && r.low <= 1.0f))
+        throw Error(label + ": response: the threshold must be >= 0 (0: auto) and low in (0, 1]; got threshold " +
+                    std::to_string(r.threshold) + ", low " + std::to_string(r.low));
+    if (r.source.empty()) r.source = label.substr(label.find(':') + 1);
+    return r;
+}
+
+// A detector's raw look from its strength (EdgeResponse::raw), in place.
+void strength_to_mask(Plane& strength, float threshold, RawMask raw) {
+    const float inv = 1.0f / threshold;
+    tbb::parallel_for(tbb::blocked_range<int>(0, strength.height(), 16), [&](const tbb::blocked_range<int>& rows) {
+        for (int y = rows.begin(); y < rows.end(); ++y) {
+            float* s = strength.row(y);
+            for (int x = 0; x < strength.width(); ++x) {
+                const float q = s[x] * inv;
+                s[x] = raw == RawMask::Step ? (q >= 1.0f ? 1.0f : 0.0f) : std::min(q * q, 1.0f);
+            }
+        }
+    });
+}
+
 Frame render_in_arena(const Scene& scene, const Style& style, const RenderOptions& options, Registry& registry) {
     Frame frame;
     Stats& stats = frame.stats;
@@ -247,14 +275,17 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
         std::unique_ptr<PluginInstance> instance;
         ChannelSet reads;
         std::string label;
+        EdgeResponse response;  // image-space detectors'
     };
     std::vector<ActiveEdge> edges;
     for (size_t i = 0; i < style.edges.size(); ++i) {
         const PluginUse& use = style.edges[i];
         const PluginHandle& h =
             registry.get(use.plugin, style.source + ": " + use.path + ".plugin", PluginKind::Edge);
-        edges.push_back({&h, create_named(h, use, style.source), h.reads(use.params),
-                         "edge[" + std::to_string(i) + "]:" + use.plugin});
+        ActiveEdge e{&h, create_named(h, use, style.source), h.reads(use.params),
+                     "edge[" + std::to_string(i) + "]:" + use.plugin, {}};
+        if (h.info().output == EdgeOutput::Image) e.response = checked_response(*e.instance, e.label);
+        edges.push_back(std::move(e));
     }
     ChannelSet groups = shader_reads;
     for (const auto& e : edges) groups.insert(e.reads.begin(), e.reads.end());
@@ -348,6 +379,7 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
         std::string name;
         std::optional<size_t> mask;                          // into `masks`
         std::optional<std::pair<size_t, size_t>> polylines;  // [begin, end) of `lines`
+        const std::vector<Rect>* regions = nullptr;          // where the mask was written (its batch's runs)
     };
     std::vector<DetectorOutput> outputs;
     for (size_t i = 0; i < edges.size(); ++i) {
@@ -380,6 +412,7 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
         batch.edges.push_back(i);
         batch.masks.push_back(masks.size());
         outputs.back().mask = masks.size();
+        outputs.back().regions = &batch.runs;
         stats.graph.push_back({e.label, sorted_groups(e.reads), {name}, true, ""});
         masks.push_back(reusable_plane(W, H));
         mask_names.push_back(name);
@@ -398,13 +431,59 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
     }
     stats.add_time("edges", ms_since(t0));
 
+    // Strengths finished: thresholds set from the frame, centre lines traced
+    // or masks made (docs/design.md, "Centre lines").
+    t0 = Clock::now();
+    std::vector<uint8_t> mask_drawn(masks.size(), 1);
+    for (size_t i = 0; i < edges.size(); ++i) {
+        const EdgeResponse& r = edges[i].response;
+        if (!outputs[i].mask || !r.strength) continue;
+        Plane& strength = masks[*outputs[i].mask];
+        const std::string& label = edges[i].label;
+        float threshold = r.threshold;
+        if (threshold == 0.0f) {
+            threshold = otsu_threshold(strength, gbuffer.plane("Z"));
+            stats.add_value(label + ".threshold", threshold);
+        }
+        if (!(threshold > 0.0f)) {
+            // Nothing on the surfaces varies: no line.
+            stats.skips.push_back({label + ": lines", "threshold \"auto\" found no strength above 0"});
+            std::fill(strength.data(), strength.data() + size_t(W) * size_t(H), 0.0f);
+            if (r.thin) outputs[i].polylines = std::pair{lines.size(), lines.size()}, outputs[i].mask.reset();
+            continue;
+        }
+        if (!r.thin) {
+            strength_to_mask(strength, threshold, r.raw);
+            continue;
+        }
+        CentreLineOptions co;
+        co.high = threshold;
+        co.low = r.low * threshold;
+        co.simplify_px = style.lines.simplify * float(options.ssaa);
+        co.spur_px = 2.0f * float(options.ssaa);
+        CentreLineStats cs;
+        std::vector<Polyline> mine = centre_lines(strength, co, r.source, &cs, *outputs[i].regions);
+        stats.add_counter(label + ".polylines", int64_t(mine.size()));
+        stats.add_counter(label + ".centre_pixels", cs.centre);
+        mask_drawn[*outputs[i].mask] = 0;
+        outputs[i].mask.reset();
+        outputs[i].polylines = std::pair{lines.size(), lines.size() + mine.size()};
+        lines.insert(lines.end(), std::make_move_iterator(mine.begin()), std::make_move_iterator(mine.end()));
+    }
+    for (size_t i = 0; i < outputs.size(); ++i)
+        if (outputs[i].polylines)
+            for (size_t k = outputs[i].polylines->first; k < outputs[i].polylines->second; ++k)
+                lines[k].detector = int(i);
+    stats.add_time("lines", ms_since(t0));
+
     // Composite and filter down.
     t0 = Clock::now();
     CompositeInput ci;
     ci.fill = &fill;
     if (fill_is_tiled) ci.fill_tiles = &raster.tile_has_geometry;
     ci.coverage = &gbuffer.plane("A");
-    for (const auto& m : masks) ci.edge_masks.push_back(&m);
+    for (size_t k = 0; k < masks.size(); ++k)
+        if (mask_drawn[k]) ci.edge_masks.push_back(&masks[k]);
     ci.lines = &lines;
     ci.line_style = style.lines;
     ci.background = style.background;
@@ -413,7 +492,8 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
     composite(ci, fill);
     frame.image = downsample(std::move(fill), options.ssaa);
     std::vector<std::string> composite_reads{"fill", "A"};
-    composite_reads.insert(composite_reads.end(), mask_names.begin(), mask_names.end());
+    for (size_t k = 0; k < masks.size(); ++k)
+        if (mask_drawn[k]) composite_reads.push_back(mask_names[k]);
     if (!lines.empty()) composite_reads.push_back("lines");
     stats.graph.push_back({"composite", composite_reads, {"image"}, true, ""});
     stats.add_time("composite", ms_since(t0));
@@ -422,9 +502,10 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
     t0 = Clock::now();
     if (options.aovs) {
         frame.aovs = options.ssaa > 1 ? resolve_gbuffer(gbuffer, options.ssaa) : std::move(gbuffer);
-        // An object-space detector's mask is its lines' coverage as the
-        // compositor drew them (capsules of the line width), so every
-        // detector's mask tells where its lines are in the image.
+        // A detector that gave lines (object-space, or image-space centre
+        // lines) has its lines' coverage as the compositor drew them
+        // (capsules of the line width) for a mask, so every detector's mask
+        // tells where its lines are in the image.
         for (const DetectorOutput& out : outputs) {
             Plane plane;
             if (out.mask) {

@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cstdio>
+#include <limits>
 #include <sstream>
 
 namespace toonkit {
@@ -18,6 +19,18 @@ void Stats::add_counter(const std::string& name, int64_t value) {
     for (auto& c : counters)
         if (c.first == name) { c.second += value; return; }
     counters.push_back({name, value});
+}
+
+void Stats::add_value(const std::string& name, double value) {
+    for (auto& v : values)
+        if (v.first == name) { v.second = value; return; }
+    values.push_back({name, value});
+}
+
+double Stats::value(const std::string& name) const {
+    for (const auto& v : values)
+        if (v.first == name) return v.second;
+    return std::numeric_limits<double>::quiet_NaN();
 }
 
 int64_t Stats::counter(const std::string& name) const {
@@ -38,6 +51,8 @@ std::string Stats::to_json(int indent) const {
     for (const auto& s : stage_ms) j["stage_ms"][s.first] = s.second;
     j["counters"] = nlohmann::ordered_json::object();
     for (const auto& c : counters) j["counters"][c.first] = c.second;
+    j["values"] = nlohmann::ordered_json::object();
+    for (const auto& v : values) j["values"][v.first] = v.second;
     j["skips"] = nlohmann::ordered_json::array();
     for (const auto& s : skips) j["skips"].push_back({{"what", s.first}, {"why", s.second}});
     j["graph"] = nlohmann::ordered_json::array();
@@ -61,6 +76,11 @@ std::string Stats::format_table() const {
     out << line;
     if (!counters.empty()) out << "counters\n";
     for (const auto& c : counters) out << "  " << c.first << " = " << c.second << "\n";
+    if (!values.empty()) out << "values set from the frame\n";
+    for (const auto& v : values) {
+        std::snprintf(line, sizeof line, "  %s = %.6g\n", v.first.c_str(), v.second);
+        out << line;
+    }
     if (!skips.empty()) out << "skipped\n";
     for (const auto& s : skips) out << "  " << s.first << ": " << s.second << "\n";
     return out.str();

@@ -23,7 +23,7 @@ namespace {
 std::string a_kind(PluginKind kind) { return kind == PluginKind::Shader ? "a shader" : "an edge"; }
 
 const std::vector<std::string> kTopKeys{"shader", "edges", "lines", "background"};
-const std::vector<std::string> kLineKeys{"color", "width", "width_unit", "antialias"};
+const std::vector<std::string> kLineKeys{"color", "width", "width_unit", "antialias", "simplify"};
 
 void report_unknown(const json& object, const std::vector<std::string>& known, const std::string& path,
                     std::vector<std::string>& problems) {
@@ -180,6 +180,13 @@ Style Style::parse(const std::string& text, const std::string& source, Registry&
                 if (lines["antialias"].is_boolean()) style.lines.antialias = lines["antialias"].get<bool>();
                 else problems.push_back("lines.antialias: expected true or false");
             }
+            if (lines.contains("simplify")) {
+                const json& t = lines["simplify"];
+                if (t.is_number() && t.get<double>() >= 0.0 && t.get<double>() <= 4.0)
+                    style.lines.simplify = t.get<float>();
+                else
+                    problems.push_back("lines.simplify: expected a number in [0, 4] (output pixels)");
+            }
         }
     }
     if (doc.contains("background")) {
@@ -306,6 +313,7 @@ std::string Style::to_json() const {
     j["lines"]["width"] = short_float(lines.width);
     j["lines"]["width_unit"] = lines.unit == LineStyle::Unit::Pixels ? "px" : "height";
     j["lines"]["antialias"] = lines.antialias;
+    j["lines"]["simplify"] = short_float(lines.simplify);
     j["background"] = {short_float(background.x), short_float(background.y), short_float(background.z),
                        short_float(background.w)};
     std::string out;

@@ -147,6 +147,14 @@ Params validate_params(const std::vector<ParamSpec>& specs, const json& object, 
                 break;
             }
             case ParamType::Float: {
+                if (spec->allow_auto && v.is_string()) {
+                    if (v.get<std::string>() == "auto")
+                        params.set(key, std::string("auto"));
+                    else
+                        problems.push_back(where + ": expected a number or \"auto\", got \"" + v.get<std::string>() +
+                                           "\"");
+                    break;
+                }
                 double d;
                 if (read_number(*spec, v, where, problems, d)) params.set(key, d);
                 break;

@@ -83,6 +83,16 @@ ParamSpec param_float(std::string name, double def, double lo, double hi, std::s
     return s;
 }
 
+ParamSpec param_float_or_auto(std::string name, ParamValue def, double lo, double hi, std::string doc,
+                              LowerBound lower) {
+    ParamSpec s = spec(std::move(name), ParamType::Float, std::move(def), std::move(doc));
+    s.min = lo;
+    s.max = hi;
+    s.min_exclusive = lower == LowerBound::Exclusive;
+    s.allow_auto = true;
+    return s;
+}
+
 ParamSpec param_string(std::string name, std::string def, std::string doc) {
     return spec(std::move(name), ParamType::String, std::move(def), std::move(doc));
 }
@@ -141,6 +151,12 @@ double Params::get_float(const std::string& name) const {
     if (it != m_values.end())
         if (const int64_t* i = std::get_if<int64_t>(&it->second)) return double(*i);
     return typed<double>(m_values, name, "float");
+}
+bool Params::is_auto(const std::string& name) const {
+    auto it = m_values.find(name);
+    if (it == m_values.end()) throw Error("parameter '" + name + "' is missing");
+    const std::string* text = std::get_if<std::string>(&it->second);
+    return text && *text == "auto";
 }
 const std::string& Params::get_string(const std::string& name) const {
     return typed<std::string>(m_values, name, "string");

@@ -49,6 +49,12 @@ public:
         std::string error;
         if (!m_entry->lines(m_object, ctx, out, error)) fail("lines", error);
     }
+    EdgeResponse response() override {
+        std::string error;
+        EdgeResponse out;
+        if (!m_entry->response(m_object, out, error)) fail("response", error);
+        return out;
+    }
 
 private:
     [[noreturn]] void fail(const char* what, const std::string& error) const {

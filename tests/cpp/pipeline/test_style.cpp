@@ -131,7 +131,7 @@ TEST(Style, test05_several_problems_one_line_each) {
               "style.json: edges[0].kp: 3 is out of range (0, 1]\n"
               "style.json: edges[1].plugin: unknown plugin 'sobelx'; known edge plugins: contour\n"
               "style.json: lines: unknown key 'colour' (did you mean 'color'?); known: 'color', 'width', "
-              "'width_unit', 'antialias'\n"
+              "'width_unit', 'antialias', 'simplify'\n"
               "style.json: lines.width: expected a number in (0, 64] (pixels)");
 }
 

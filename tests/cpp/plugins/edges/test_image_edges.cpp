@@ -52,9 +52,12 @@ Plane run(const Plugin& plugin, const GBuffer& g, Frame& frame) {
     return out;
 }
 
+// The detector as the paper draws it ("thin": false: detect() writes the
+// mask), unless the test asks for its centre lines.
 template <typename Plugin>
-std::unique_ptr<Plugin> make(const nlohmann::json& params) {
+std::unique_ptr<Plugin> make(nlohmann::json params) {
     std::vector<std::string> problems;
+    if (!params.contains("thin")) params["thin"] = false;
     const Params p = validate_params(Plugin::info().params, params, "edges[0]", problems);
     EXPECT_TRUE(problems.empty()) << problems.front();
     return Plugin::create(p);
@@ -266,6 +269,54 @@ TEST(Contour, test03_normal_source_is_filtered_as_its_greyscale) {
     Frame frame;
     const float p = 0.295f * 0.295f;
     expect_columns(run(*make<ContourEdges>({{"source", "Nv"}, {"kp", 1}}), g, frame), {0, 0, p, p, p, p, 0, 0}, 1e-6f);
+}
+
+// Centre lines (the default): detect() writes the unthresholded strength and
+// response() says how the host finishes it. A 1.5x depth step: sobel's
+// strength ln 1.5 on the columns beside it (G / 4, as above), contour's
+// gmax - gmin = ln(1.5) / 2 over columns 2-5 (g = d / 2 on columns 3 and 4).
+TEST(CentreLineResponse, test01_thin_detectors_write_their_strength_and_say_how_to_finish_it) {
+    const float d = std::log(1.5f);
+    Frame frame;
+    auto sobel = make<SobelEdges>({{"source", "Z"}, {"thin", true}, {"threshold", 0.3}, {"low", 0.4}});
+    expect_columns(run(*sobel, depth_step(1.0f, 1.5f), frame), {0, 0, 0, d, d, 0, 0, 0}, 2e-6f);
+    const EdgeResponse r = sobel->response();
+    EXPECT_TRUE(r.strength);
+    EXPECT_TRUE(r.thin);
+    EXPECT_FLOAT_EQ(r.threshold, 0.3f);
+    EXPECT_FLOAT_EQ(r.low, 0.4f);
+    EXPECT_EQ(r.raw, RawMask::Step);
+    EXPECT_EQ(r.source, "sobel:Z");
+
+    auto contour = make<ContourEdges>({{"source", "Z"}, {"thin", true}});
+    expect_columns(run(*contour, depth_step(1.0f, 1.5f), frame), {0, 0, d / 2, d / 2, d / 2, d / 2, 0, 0}, 2e-6f);
+    EXPECT_EQ(contour->response().raw, RawMask::Square);
+    EXPECT_FLOAT_EQ(contour->response().threshold, 0.2f);
+    EXPECT_EQ(contour->response().source, "contour:Z");
+
+    // The paper's look at a set threshold: the plugin writes the mask itself.
+    EXPECT_FALSE(make<SobelEdges>({{"source", "Z"}})->response().strength);
+    EXPECT_FALSE(make<ContourEdges>({{"source", "Z"}})->response().strength);
+}
+
+// "auto": threshold 0 (the host sets it from the frame), with or without thin;
+// any other word is refused naming the parameter.
+TEST(CentreLineResponse, test02_auto_thresholds_are_left_to_the_host) {
+    auto sobel = make<SobelEdges>({{"threshold", "auto"}});
+    EXPECT_TRUE(sobel->response().strength);
+    EXPECT_FALSE(sobel->response().thin);
+    EXPECT_EQ(sobel->response().threshold, 0.0f);
+    auto contour = make<ContourEdges>({{"kp", "auto"}, {"thin", true}});
+    EXPECT_TRUE(contour->response().thin);
+    EXPECT_EQ(contour->response().threshold, 0.0f);
+    std::vector<std::string> problems;
+    validate_params(SobelEdges::info().params, {{"threshold", "high"}}, "edges[0]", problems);
+    ASSERT_EQ(problems.size(), 1u);
+    EXPECT_NE(problems[0].find("edges[0].threshold: expected a number or \"auto\""), std::string::npos)
+        << problems[0];
+    problems.clear();
+    validate_params(SobelEdges::info().params, {{"low", 0}}, "edges[0]", problems);
+    EXPECT_EQ(problems.size(), 1u);
 }
 
 TEST(IdBoundary, test01_marks_the_nearer_side_once) {

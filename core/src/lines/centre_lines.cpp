@@ -1,0 +1,609 @@
+// Centre lines of an image-space strength (centre_lines.h): the steps in the
+// header's order. The pixel sets live in one byte image padded by a pixel on
+// each side, so every neighbour of a pixel inside is an index away; the sets
+// are sparse (a few percent of the frame), so after the first scan every
+// step walks lists of pixels, kept in row-major order: the output does not
+// depend on the thread count.
+#include "toonkit/centre_lines.h"
+
+#include "toonkit/error.h"
+
+#include "memory/pixel_pool.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <span>
+#include <string>
+
+namespace toonkit {
+
+namespace {
+
+// Rows per task of the first scan.
+constexpr int kScanRows = 16;
+
+// The padded byte image and its neighbour offsets, in Zhang-Suen's order:
+// P2 = N, P3 = NE, P4 = E, P5 = SE, P6 = S, P7 = SW, P8 = W, P9 = NW.
+struct Grid {
+    int w = 0, h = 0;
+    ptrdiff_t stride = 0;  // w + 2
+    std::array<ptrdiff_t, 8> around{};
+    // Bytes in pooled float storage (memory/pixel_pool.h): fresh pages cost
+    // more to fault in than the whole of this file's work.
+    std::shared_ptr<PixelStorage> storage;
+    std::span<uint8_t> on;
+
+    Grid(int width, int height) : w(width), h(height), stride(width + 2) {
+        around = {-stride, -stride + 1, 1, stride + 1, stride, stride - 1, -1, -stride - 1};
+        const size_t bytes = size_t(w + 2) * size_t(h + 2);
+        storage = reusable_storage((bytes + sizeof(float) - 1) / sizeof(float));
+        on = std::span<uint8_t>(reinterpret_cast<uint8_t*>(storage->data()), bytes);
+        std::fill(on.begin(), on.end(), uint8_t(0));
+    }
+    ptrdiff_t index(int x, int y) const { return ptrdiff_t(y + 1) * stride + ptrdiff_t(x + 1); }
+    int x_of(ptrdiff_t i) const { return int(i % stride) - 1; }
+    int y_of(ptrdiff_t i) const { return int(i / stride) - 1; }
+    // Bit k set when neighbour k (the order above) is on.
+    unsigned neighbours(ptrdiff_t i) const {
+        const uint8_t* p = on.data() + i;
+        const uint8_t* up = p - stride;
+        const uint8_t* down = p + stride;
+        return unsigned(up[0] != 0) | unsigned(up[1] != 0) << 1 | unsigned(p[1] != 0) << 2 |
+               unsigned(down[1] != 0) << 3 | unsigned(down[0] != 0) << 4 | unsigned(down[-1] != 0) << 5 |
+               unsigned(p[-1] != 0) << 6 | unsigned(up[-1] != 0) << 7;
+    }
+};
+
+int bit(unsigned m, int k) { return int((m >> (k & 7)) & 1u); }
+
+// Zhang-Suen's A: 0 -> 1 transitions around P2, P3, ..., P9, P2.
+int transitions(unsigned m) {
+    int a = 0;
+    for (int k = 0; k < 8; ++k) a += (!bit(m, k) && bit(m, k + 1)) ? 1 : 0;
+    return a;
+}
+
+// Yokoi's 8-connectivity number: 1 when removing the pixel changes neither
+// the foreground's 8-connectivity nor the background's 4-connectivity around
+// it. Counted from the 4-neighbours N, E, S, W (bits 0, 2, 4, 6) with their
+// following diagonal and 4-neighbour, on complements.
+bool simple(unsigned m) {
+    int n = 0;
+    for (int k = 0; k < 8; k += 2) {
+        const int a = 1 - bit(m, k), b = 1 - bit(m, k + 1), c = 1 - bit(m, k + 2);
+        n += a - a * b * c;
+    }
+    return n == 1;
+}
+
+// What may go, by the neighbours' bits: bit 0, Zhang-Suen's first sub-pass
+// (the south-east side); bit 1, its second (north-west); bit 2, a simple
+// point that is not an end (the staircase clean-up).
+struct Removable {
+    std::array<uint8_t, 256> table{};
+    Removable() {
+        for (unsigned m = 0; m < 256; ++m) {
+            const int b = std::popcount(m);
+            // Bits: 0 N (P2), 2 E (P4), 4 S (P6), 6 W (P8).
+            const bool n = bit(m, 0), e = bit(m, 2), s = bit(m, 4), w = bit(m, 6);
+            const bool zs = b >= 2 && b <= 6 && transitions(m) == 1;
+            uint8_t t = 0;
+            if (zs && !((n && e && s) || (e && s && w))) t |= 1;
+            if (zs && !((n && e && w) || (n && s && w))) t |= 2;
+            if (b >= 2 && simple(m)) t |= 4;
+            table[m] = t;
+        }
+    }
+};
+const Removable kRemovable;
+
+// The strength at (x, y), the nearest pixel's outside the plane: a line the
+// frame cuts goes on straight to the border, not bent by a drop to 0.
+float at(const Plane& s, int x, int y) {
+    return s.row(std::clamp(y, 0, s.height() - 1))[std::clamp(x, 0, s.width() - 1)];
+}
+
+// Bilinear strength at a point in pixel coordinates (centres at +0.5).
+float sample(const Plane& s, Vec2 p) {
+    const float u = p.x - 0.5f, v = p.y - 0.5f;
+    const float fx = std::floor(u), fy = std::floor(v);
+    const int x = int(fx), y = int(fy);
+    const float tx = u - fx, ty = v - fy;
+    float s00, s10, s01, s11;
+    if (x >= 0 && y >= 0 && x + 1 < s.width() && y + 1 < s.height()) {
+        const float* r0 = s.row(y) + x;
+        const float* r1 = s.row(y + 1) + x;
+        s00 = r0[0], s10 = r0[1], s01 = r1[0], s11 = r1[1];
+    } else {
+        s00 = at(s, x, y), s10 = at(s, x + 1, y), s01 = at(s, x, y + 1), s11 = at(s, x + 1, y + 1);
+    }
+    const float top = s00 * (1.0f - tx) + s10 * tx;
+    const float bottom = s01 * (1.0f - tx) + s11 * tx;
+    return top * (1.0f - ty) + bottom * ty;
+}
+
+// Step 1 for one pixel: whether s (>= low) is a maximum, not strictly, across
+// the edge. Across is the direction of the strength's strongest downward
+// curvature (the Hessian's most negative eigenvalue): at the top of a ridge
+// the gradient is ~0 across and what is left of it runs along the ridge, so
+// the gradient would compare a pixel with its neighbours on the ridge and cut
+// the line into dashes. Where the strength curves nowhere downward (a slope,
+// the shoulder of a ridge) across is the gradient's direction; the direction
+// is one of four, as Canny's.
+bool is_ridge(const Plane& s, int x, int y, float v) {
+    float a, b, c, d, f, g, hh, i;
+    if (x > 0 && y > 0 && x + 1 < s.width() && y + 1 < s.height()) {
+        const float* up = s.row(y - 1) + x;
+        const float* mid = s.row(y) + x;
+        const float* down = s.row(y + 1) + x;
+        a = up[-1], b = up[0], c = up[1], d = mid[-1], f = mid[1], g = down[-1], hh = down[0], i = down[1];
+    } else {
+        a = at(s, x - 1, y - 1), b = at(s, x, y - 1), c = at(s, x + 1, y - 1);
+        d = at(s, x - 1, y), f = at(s, x + 1, y);
+        g = at(s, x - 1, y + 1), hh = at(s, x, y + 1), i = at(s, x + 1, y + 1);
+    }
+    const float sxx = d - 2.0f * v + f, syy = b - 2.0f * v + hh, sxy = 0.25f * ((i - c) - (g - a));
+    // The Hessian's smallest eigenvalue is mid - sqrt(q); it is below -eps
+    // when mid + eps < 0 or (mid + eps)^2 < q. Its eigenvector's doubled
+    // angle is atan2(-2 sxy, syy - sxx), and the four directions of 45
+    // degrees are its four quadrants around the axes: no root, no atan.
+    const float eps = 1e-6f * v;
+    const float mid = 0.5f * (sxx + syy) + eps, half = 0.5f * (sxx - syy);
+    float n1, n2;
+    if (mid < 0.0f || mid * mid < half * half + sxy * sxy) {
+        const float cos2 = syy - sxx, sin2 = -2.0f * sxy;
+        if (std::fabs(cos2) >= std::fabs(sin2)) {
+            if (cos2 > 0.0f)
+                n1 = d, n2 = f;  // across is x: the neighbours left and right
+            else
+                n1 = b, n2 = hh;
+        } else if (sin2 > 0.0f) {
+            n1 = a, n2 = i;  // down-right (y down): the NW and SE neighbours
+        } else {
+            n1 = c, n2 = g;
+        }
+    } else {
+        const float ux = (c + 2.0f * f + i) - (a + 2.0f * d + g);
+        const float uy = (g + 2.0f * hh + i) - (a + 2.0f * b + c);
+        const float ax = std::fabs(ux), ay = std::fabs(uy);
+        // A flat neighbourhood (the middle of a plateau): no direction to test.
+        if (ax + ay <= eps) return true;
+        constexpr float kTan22_5 = 0.41421356f;
+        if (ay <= kTan22_5 * ax)
+            n1 = d, n2 = f;
+        else if (ax <= kTan22_5 * ay)
+            n1 = b, n2 = hh;
+        else if ((ux > 0.0f) == (uy > 0.0f))
+            n1 = a, n2 = i;
+        else
+            n1 = c, n2 = g;
+    }
+    return v >= n1 && v >= n2;
+}
+
+// A chain of pixels (indices into the grid); `closed`: its last pixel is its first.
+struct Chain {
+    std::vector<ptrdiff_t> pixels;
+    bool closed = false;
+};
+
+float chain_length(const Grid& grid, const Chain& c) {
+    float len = 0.0f;
+    for (size_t k = 1; k < c.pixels.size(); ++k)
+        len += std::hypot(float(grid.x_of(c.pixels[k]) - grid.x_of(c.pixels[k - 1])),
+                          float(grid.y_of(c.pixels[k]) - grid.y_of(c.pixels[k - 1])));
+    return len;
+}
+
+// Step 4: the chains of the thinned set `pixels`, spurs cut. On entry on[p]
+// is 1 + p's degree for the set's pixels; walked chain pixels get kWalked.
+constexpr uint8_t kWalked = 0x80;
+
+std::vector<Chain> trace(Grid& grid, const std::vector<ptrdiff_t>& pixels, float spur_px, int64_t& spurs_cut) {
+    auto degree = [&](ptrdiff_t p) { return int(grid.on[size_t(p)] & 0x7f) - 1; };
+    auto is_node = [&](ptrdiff_t p) { return degree(p) != 2; };
+    auto walked = [&](ptrdiff_t p) { return (grid.on[size_t(p)] & kWalked) != 0; };
+    // The next pixel after `cur` coming from `prev`: a chain pixel between
+    // nodes has exactly two neighbours.
+    auto next_of = [&](ptrdiff_t cur, ptrdiff_t prev) {
+        for (ptrdiff_t d : grid.around) {
+            const ptrdiff_t r = cur + d;
+            if (r != prev && grid.on[size_t(r)]) return r;
+        }
+        return ptrdiff_t(-1);
+    };
+    std::vector<Chain> chains;
+    for (ptrdiff_t n : pixels) {
+        if (!is_node(n)) continue;
+        if (degree(n) == 0) {
+            chains.push_back({{n}, false});
+            continue;
+        }
+        for (ptrdiff_t d : grid.around) {
+            const ptrdiff_t q = n + d;
+            if (!grid.on[size_t(q)]) continue;
+            if (is_node(q)) {
+                if (n < q) chains.push_back({{n, q}, false});  // two nodes side by side: once
+                continue;
+            }
+            if (walked(q)) continue;
+            Chain c{{n, q}, false};
+            grid.on[size_t(q)] |= kWalked;
+            ptrdiff_t prev = n, cur = q;
+            for (;;) {
+                const ptrdiff_t next = next_of(cur, prev);
+                if (next < 0) break;
+                c.pixels.push_back(next);
+                if (is_node(next) || walked(next)) break;
+                grid.on[size_t(next)] |= kWalked;
+                prev = cur;
+                cur = next;
+            }
+            chains.push_back(std::move(c));
+        }
+    }
+    // What is left is closed loops of degree-2 pixels.
+    for (ptrdiff_t p : pixels) {
+        if (walked(p) || is_node(p)) continue;
+        Chain c{{p}, false};
+        grid.on[size_t(p)] |= kWalked;
+        ptrdiff_t prev = -1, cur = p;
+        for (;;) {
+            ptrdiff_t next = -1;
+            for (ptrdiff_t d : grid.around) {
+                const ptrdiff_t r = cur + d;
+                if (r != prev && grid.on[size_t(r)] && (!walked(r) || (r == p && c.pixels.size() > 2))) {
+                    next = r;
+                    break;
+                }
+            }
+            if (next < 0) break;
+            c.pixels.push_back(next);
+            if (next == p) break;
+            grid.on[size_t(next)] |= kWalked;
+            prev = cur;
+            cur = next;
+        }
+        c.closed = c.pixels.size() > 2 && c.pixels.back() == p;
+        chains.push_back(std::move(c));
+    }
+    // Spurs: a chain from an end to a junction, no longer than spur_px.
+    std::vector<Chain> kept;
+    kept.reserve(chains.size());
+    for (Chain& c : chains) {
+        const bool spur = !c.closed && c.pixels.size() >= 2 &&
+                          ((degree(c.pixels.front()) == 1 && degree(c.pixels.back()) >= 3) ||
+                           (degree(c.pixels.back()) == 1 && degree(c.pixels.front()) >= 3)) &&
+                          chain_length(grid, c) <= spur_px;
+        if (spur)
+            ++spurs_cut;
+        else
+            kept.push_back(std::move(c));
+    }
+    return kept;
+}
+
+// Step 6 over points [first, last] of `p`: the indices kept, `last` excluded.
+void douglas_peucker(const std::vector<Vec2>& p, size_t first, size_t last, float tolerance,
+                     std::vector<size_t>& keep) {
+    // Scratch kept by each thread: a frame has thousands of chains.
+    thread_local std::vector<std::pair<size_t, size_t>> stack;
+    thread_local std::vector<uint8_t> mark;
+    stack.assign(1, {first, last});
+    mark.assign(p.size(), 0);
+    mark[first] = mark[last] = 1;
+    while (!stack.empty()) {
+        auto [a, b] = stack.back();
+        stack.pop_back();
+        if (b <= a + 1) continue;
+        const Vec2 ab = p[b] - p[a];
+        const float len = glm::length(ab);
+        float worst = -1.0f;
+        size_t at_worst = a;
+        for (size_t i = a + 1; i < b; ++i) {
+            const Vec2 ap = p[i] - p[a];
+            const float d = len > 0.0f ? std::fabs(ab.x * ap.y - ab.y * ap.x) / len : glm::length(ap);
+            if (d > worst) worst = d, at_worst = i;
+        }
+        if (worst > tolerance) {
+            mark[at_worst] = 1;
+            stack.push_back({a, at_worst});
+            stack.push_back({at_worst, b});
+        }
+    }
+    for (size_t i = first; i < last; ++i)
+        if (mark[i]) keep.push_back(i);
+}
+
+// Steps 5 and 6 for one chain.
+Polyline finish_chain(const Grid& grid, const Plane& s, const Chain& c, const CentreLineOptions& o,
+                      const std::string& kind) {
+    const size_t n = c.pixels.size();
+    thread_local std::vector<Vec2> pts, moved;  // scratch kept by each thread
+    pts.resize(n);
+    for (size_t k = 0; k < n; ++k)
+        pts[k] = Vec2(float(grid.x_of(c.pixels[k])) + 0.5f, float(grid.y_of(c.pixels[k])) + 0.5f);
+    // A closed chain repeats its first pixel last: the distinct points are
+    // [0, m) and neighbours wrap around them.
+    const size_t m = c.closed ? n - 1 : n;
+    moved.assign(pts.begin(), pts.end());
+    if (m >= 2) {
+        for (size_t k = 0; k < m; ++k) {
+            if ((grid.on[size_t(c.pixels[k])] & 0x7f) - 1 >= 3) continue;  // junctions stay
+            auto point = [&](ptrdiff_t j) {
+                if (c.closed) return pts[size_t(((j % ptrdiff_t(m)) + ptrdiff_t(m)) % ptrdiff_t(m))];
+                return pts[size_t(std::clamp<ptrdiff_t>(j, 0, ptrdiff_t(m) - 1))];
+            };
+            const Vec2 t = point(ptrdiff_t(k) + 2) - point(ptrdiff_t(k) - 2);
+            const float len = glm::length(t);
+            if (!(len > 0.0f)) continue;
+            const Vec2 normal(-t.y / len, t.x / len);
+            const float centre = sample(s, pts[k]);
+            float sum = centre, moment = 0.0f;
+            for (int side = -1; side <= 1; side += 2) {
+                float prev = centre;
+                for (int step = 1; step <= 2; ++step) {
+                    const float v = sample(s, pts[k] + float(side * step) * normal);
+                    if (v < o.low || v > prev) break;
+                    sum += v;
+                    moment += float(side * step) * v;
+                    prev = v;
+                }
+            }
+            if (sum > 0.0f) moved[k] = pts[k] + std::clamp(moment / sum, -1.5f, 1.5f) * normal;
+        }
+        if (c.closed) moved[n - 1] = moved[0];
+    }
+    Polyline line;
+    line.kind = kind;
+    if (n <= 2) {
+        line.points = moved;
+        return line;
+    }
+    thread_local std::vector<size_t> keep;
+    keep.clear();
+    if (c.closed) {
+        // Split at the point farthest from the first, each half simplified.
+        size_t far = 1;
+        for (size_t k = 1; k < m; ++k)
+            if (glm::length(moved[k] - moved[0]) > glm::length(moved[far] - moved[0])) far = k;
+        douglas_peucker(moved, 0, far, o.simplify_px, keep);
+        douglas_peucker(moved, far, n - 1, o.simplify_px, keep);
+    } else {
+        douglas_peucker(moved, 0, n - 1, o.simplify_px, keep);
+    }
+    keep.push_back(n - 1);
+    line.points.reserve(keep.size());
+    for (size_t k : keep) line.points.push_back(moved[k]);
+    return line;
+}
+
+}  // namespace
+
+std::vector<Polyline> centre_lines(const Plane& strength, const CentreLineOptions& o, const std::string& kind,
+                                   CentreLineStats* stats, const std::vector<Rect>& regions) {
+    if (!(o.high > 0.0f) || !std::isfinite(o.high) || !(o.low > 0.0f) || !(o.low <= o.high) ||
+        !(o.simplify_px >= 0.0f) || !(o.spur_px >= 0.0f))
+        throw Error(located("centre_lines", "options",
+                            "need 0 < low <= high and simplify, spur >= 0; got high " + std::to_string(o.high) +
+                                ", low " + std::to_string(o.low)));
+    const int w = strength.width(), h = strength.height();
+    std::vector<Polyline> out;
+    if (w <= 0 || h <= 0) return out;
+    std::vector<Rect> where = regions;
+    if (where.empty())
+        for (int y = 0; y < h; y += kScanRows) where.push_back({0, y, w, std::min(y + kScanRows, h)});
+    for (const Rect& r : where)
+        if (r.x0 < 0 || r.y0 < 0 || r.x1 > w || r.y1 > h)
+            throw Error(located("centre_lines", "regions", "a region reaches outside the plane"));
+    Grid grid(w, h);
+
+    // Step 1 and step 2's seeds: the ridge pixels >= low (on = 1; = 3 when
+    // also >= high), listed region by region. A row's values are tested
+    // eight at a time first: most of a row is below low.
+    std::vector<std::vector<ptrdiff_t>> ridge(where.size());
+    tbb::enumerable_thread_specific<int64_t> candidates(0);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, where.size()), [&](const tbb::blocked_range<size_t>& r) {
+        const float low = o.low, high = o.high;
+        int64_t count = 0;
+        for (size_t k = r.begin(); k < r.end(); ++k) {
+            const Rect& rect = where[k];
+            std::vector<ptrdiff_t>& list = ridge[k];
+            for (int y = rect.y0; y < rect.y1; ++y) {
+                const float* __restrict row = strength.row(y);
+                for (int x0 = rect.x0; x0 < rect.x1; x0 += 16) {
+                    const int x1 = std::min(x0 + 16, rect.x1);
+                    int any = 0;
+                    for (int x = x0; x < x1; ++x) any |= int(row[x] >= low);
+                    if (!any) continue;
+                    for (int x = x0; x < x1; ++x) {
+                        const float v = row[x];
+                        if (!(v >= low)) continue;
+                        ++count;
+                        if (!is_ridge(strength, x, y, v)) continue;
+                        const ptrdiff_t i = grid.index(x, y);
+                        grid.on[size_t(i)] = v >= high ? 3 : 1;
+                        list.push_back(i);
+                    }
+                }
+            }
+        }
+        candidates.local() += count;
+    });
+
+    // Step 2: grow from the seeds (3) through the weak ridge pixels (1 -> 3);
+    // then the pixels kept, in the ridge lists' order, are on (1), the others off.
+    std::vector<ptrdiff_t> stack;
+    for (const auto& list : ridge)
+        for (ptrdiff_t i : list) {
+            if (grid.on[size_t(i)] != 3) continue;
+            stack.push_back(i);
+            while (!stack.empty()) {
+                const ptrdiff_t p = stack.back();
+                stack.pop_back();
+                for (ptrdiff_t d : grid.around) {
+                    const ptrdiff_t q = p + d;
+                    if (grid.on[size_t(q)] == 1) {
+                        grid.on[size_t(q)] = 3;
+                        stack.push_back(q);
+                    }
+                }
+            }
+        }
+    std::vector<ptrdiff_t> pixels;
+    for (const auto& list : ridge)
+        for (ptrdiff_t i : list) {
+            const bool kept = grid.on[size_t(i)] == 3;
+            grid.on[size_t(i)] = kept ? 1 : 0;
+            if (kept) pixels.push_back(i);
+        }
+    const int64_t kept = int64_t(pixels.size());
+
+    // Step 3: Zhang-Suen. Each sub-pass picks its pixels on the set as it
+    // was when the sub-pass began (picking as it goes would eat a band from
+    // its first corner to its far end); they then go one at a time, each only
+    // while it is still simple and not an end, so no piece of the set ever
+    // vanishes (as Zhang-Suen alone does to a 2x2 square or a two-pixel
+    // diagonal).
+    auto compact = [&] {
+        pixels.erase(std::remove_if(pixels.begin(), pixels.end(), [&](ptrdiff_t p) { return !grid.on[size_t(p)]; }),
+                     pixels.end());
+    };
+    // Picking reads the set only: in parallel, in chunks kept in order.
+    std::vector<ptrdiff_t> picked;
+    auto pick = [&](uint8_t which) {
+        constexpr size_t kChunk = 4096;
+        const size_t chunks = (pixels.size() + kChunk - 1) / kChunk;
+        std::vector<std::vector<ptrdiff_t>> parts(chunks);
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, chunks), [&](const tbb::blocked_range<size_t>& r) {
+            for (size_t c = r.begin(); c < r.end(); ++c)
+                for (size_t k = c * kChunk; k < std::min((c + 1) * kChunk, pixels.size()); ++k)
+                    if (kRemovable.table[grid.neighbours(pixels[k])] & which) parts[c].push_back(pixels[k]);
+        });
+        picked.clear();
+        for (const auto& part : parts) picked.insert(picked.end(), part.begin(), part.end());
+    };
+    // Removes the picked pixels that are still simple and not ends.
+    auto remove_picked = [&] {
+        bool removed = false;
+        for (ptrdiff_t p : picked) {
+            if (!(kRemovable.table[grid.neighbours(p)] & 4)) continue;
+            grid.on[size_t(p)] = 0;
+            removed = true;
+        }
+        if (removed) compact();
+        return removed;
+    };
+    for (bool changed = true; changed;) {
+        changed = false;
+        for (int pass = 0; pass < 2; ++pass) {
+            pick(uint8_t(1u << pass));
+            changed |= remove_picked();
+        }
+    }
+    // The simple points Zhang-Suen leaves (the corners of staircases): a
+    // chain is then one pixel thin in the 8-connected sense, every pixel
+    // between its ends of degree 2.
+    for (bool changed = true; changed;) {
+        pick(4);
+        changed = remove_picked();
+    }
+
+    for (ptrdiff_t p : pixels) grid.on[size_t(p)] = uint8_t(1 + std::popcount(grid.neighbours(p)));
+    int64_t spurs = 0;
+    const std::vector<Chain> chains = trace(grid, pixels, o.spur_px, spurs);
+    out.resize(chains.size());
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, chains.size(), 64), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t i = r.begin(); i < r.end(); ++i) out[i] = finish_chain(grid, strength, chains[i], o, kind);
+    });
+    if (stats) {
+        stats->candidates = candidates.combine(std::plus<int64_t>());
+        stats->kept = kept;
+        stats->centre = int64_t(pixels.size());
+        stats->spurs_cut = spurs;
+    }
+    return out;
+}
+
+float otsu_threshold(const Plane& strength, const Plane& depth) {
+    const int w = strength.width(), h = strength.height();
+    if (depth.width() != w || depth.height() != h)
+        throw Error(located("otsu_threshold", "depth", "differs in size from the strength"));
+    // Pass 1: the largest strength; pass 2: a fine histogram over [0, max]
+    // for the 99.9th percentile; pass 3: the histogram Otsu splits, over
+    // [0, that percentile] (the few strongest pixels, such as depth steps
+    // at silhouettes, would otherwise squeeze every other value into its
+    // first bins).
+    auto histogram = [&](float top, int bins) {
+        tbb::enumerable_thread_specific<std::vector<int64_t>> local([bins] { return std::vector<int64_t>(size_t(bins), 0); });
+        const float scale = float(bins) / top;
+        tbb::parallel_for(tbb::blocked_range<int>(0, h, 16), [&](const tbb::blocked_range<int>& r) {
+            std::vector<int64_t>& hist = local.local();
+            for (int y = r.begin(); y < r.end(); ++y) {
+                const float* s = strength.row(y);
+                const float* z = depth.row(y);
+                for (int x = 0; x < w; ++x) {
+                    if (!(z[x] < INFINITY)) continue;
+                    hist[size_t(std::clamp(int(s[x] * scale), 0, bins - 1))] += 1;
+                }
+            }
+        });
+        std::vector<int64_t> sum(size_t(bins), 0);
+        for (const auto& hist : local)
+            for (int i = 0; i < bins; ++i) sum[size_t(i)] += hist[size_t(i)];
+        return sum;
+    };
+    tbb::enumerable_thread_specific<float> maxima(0.0f);
+    tbb::parallel_for(tbb::blocked_range<int>(0, h, 16), [&](const tbb::blocked_range<int>& r) {
+        float& top = maxima.local();
+        for (int y = r.begin(); y < r.end(); ++y) {
+            const float* s = strength.row(y);
+            const float* z = depth.row(y);
+            for (int x = 0; x < w; ++x)
+                if (z[x] < INFINITY) top = std::max(top, s[x]);
+        }
+    });
+    const float top = maxima.combine([](float a, float b) { return std::max(a, b); });
+    if (!(top > 0.0f) || !std::isfinite(top)) return 0.0f;
+    constexpr int kFine = 1 << 16, kBins = 1024;
+    const std::vector<int64_t> fine = histogram(top, kFine);
+    int64_t total = 0;
+    for (int64_t c : fine) total += c;
+    int64_t seen = 0;
+    int last = kFine - 1;
+    for (int i = 0; i < kFine; ++i) {
+        seen += fine[size_t(i)];
+        if (double(seen) >= 0.999 * double(total)) {
+            last = i;
+            break;
+        }
+    }
+    const float range = top * float(last + 1) / float(kFine);
+    const std::vector<int64_t> hist = histogram(range, kBins);
+    // Otsu: the split that maximizes the between-class variance
+    // w0 w1 (mu0 - mu1)^2, in bin units.
+    double sum_all = 0.0;
+    for (int i = 0; i < kBins; ++i) sum_all += double(i) * double(hist[size_t(i)]);
+    double w0 = 0.0, sum0 = 0.0, best = -1.0;
+    int split = 0;
+    for (int i = 0; i < kBins - 1; ++i) {
+        w0 += double(hist[size_t(i)]);
+        sum0 += double(i) * double(hist[size_t(i)]);
+        const double w1 = double(total) - w0;
+        if (w0 <= 0.0 || w1 <= 0.0) continue;
+        const double mu0 = sum0 / w0, mu1 = (sum_all - sum0) / w1;
+        const double between = w0 * w1 * (mu0 - mu1) * (mu0 - mu1);
+        if (between > best) best = between, split = i;
+    }
+    if (best < 0.0) return 0.0f;
+    // The threshold is the upper edge of the last bin of the lower class.
+    return range * float(split + 1) / float(kBins);
+}
+
+}  // namespace toonkit
