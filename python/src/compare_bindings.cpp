@@ -121,6 +121,25 @@ void bind_compare(py::module_& m) {
         "  mode          'fill', 'lines', 'normals' or 'depth'\n"
         "  tolerance     lines: distance in pixels that still counts as a match\n"
         "  blender_axes  normals: read Normal.X/Y/Z channels as Blender's Z-up world");
+    // For toonkit.sweep (python/toonkit/__init__.py): the reference's size,
+    // and its planes read once for the whole sweep, decoded exactly as
+    // compare() decodes a path.
+    m.def(
+        "_read_image",
+        [](const std::filesystem::path& path) {
+            const std::string p = path.string();
+            PlaneSet planes;
+            {
+                py::gil_scoped_release release;
+                planes = reading({p}, [&] { return read_image_planes(p); });
+            }
+            py::dict out;
+            for (const auto& [name, plane] : planes) out[py::str(name)] = plane_view(plane, false);
+            return out;
+        },
+        py::arg("path"),
+        "The image file as compare() reads it: a dict of named read-only (H, W) float32 planes\n"
+        "(R G B A of a display file, decoded to linear; an EXR's channels by name).");
 }
 
 }  // namespace toonkit::python

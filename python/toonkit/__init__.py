@@ -13,6 +13,7 @@
     toonkit.plugins()    # list of PluginInfo: name, kind, output, path, doc, parameters, tiled
     toonkit.register_edge("mine", reads=["Z"], fn=lambda ch, p: ...)
     toonkit.compare("ours.png", "ref.png", mode="lines")
+    toonkit.sweep(scene, style, "sobel", [0.2, 0.4, 0.8], "lines.png")  # precision, recall, F1 per value
 
 Errors from the library raise toonkit.Error, a ValueError, with exactly the
 message the `toonkit` command prints; a file that does not exist raises
@@ -23,7 +24,10 @@ ValueError (TypeError for a wrong type).
 
 import dataclasses as _dataclasses
 import numbers as _numbers
+import os as _os
 import warnings as _warnings
+
+import numpy as _np
 
 from ._toonkit import (  # noqa: F401  (re-exported)
     Camera,
@@ -50,9 +54,9 @@ from . import _toonkit
 
 __all__ = [
     "Camera", "Error", "Frame", "Instance", "Light", "Material", "Mesh", "MissingFileError", "ParamInfo",
-    "PluginError", "PluginInfo", "Scene", "Style", "Texture", "channel_groups", "channels_of", "compare",
-    "frame_numbers", "load_plugin", "plugin", "plugin_scan_errors", "plugins", "register_edge",
-    "register_shader", "render", "render_sequence",
+    "PluginError", "PluginInfo", "Scene", "Style", "SweepPoint", "Texture", "channel_groups", "channels_of",
+    "compare", "frame_numbers", "load_plugin", "plugin", "plugin_scan_errors", "plugins", "register_edge",
+    "register_shader", "render", "render_sequence", "sweep",
 ]
 
 
@@ -282,3 +286,163 @@ def render_sequence(scene, style, frames, fps=24.0, animation="", **options):
     for number in numbers:
         yield shot.render(number, style)
 
+
+@_dataclasses.dataclass(frozen=True)
+class SweepPoint:
+    """One value of a parameter sweep (toonkit.sweep) and how the style's lines
+    measured against the reference at it: precision, recall, f1 and chamfer_px
+    as compare(mode='lines') gives them, and line_pixels, our line pixels (its
+    our_line_pixels: pixels of the largest edges.* mask over 0.5)."""
+
+    value: object
+    precision: float
+    recall: float
+    f1: float
+    chamfer_px: float
+    line_pixels: int
+
+
+def _edge_detector(edges, detector):
+    """The index in `edges` (a style's edge dicts) that `detector` names: an index, or
+    the plugin name of exactly one of them."""
+    listed = ", ".join(f"{i} '{e['plugin']}'" for i, e in enumerate(edges)) or "none"
+    if isinstance(detector, str):
+        found = [i for i, e in enumerate(edges) if e["plugin"] == detector]
+        if len(found) == 1:
+            return found[0]
+        if not found:
+            raise Error(f"sweep: detector '{detector}': the style has no edge detector of that plugin; "
+                        f"its edges: {listed}")
+        raise Error(f"sweep: detector '{detector}': the style has {len(found)} edge detectors of that plugin "
+                    f"(edges {', '.join(map(str, found))}); give the index of one; its edges: {listed}")
+    if isinstance(detector, bool) or not isinstance(detector, _numbers.Integral):
+        raise TypeError(f"sweep: detector: expected an index into the style's edges or a plugin name, "
+                        f"got {type(detector).__name__}")
+    if not 0 <= detector < len(edges):
+        raise Error(f"sweep: detector {detector}: no such index in the style's edges "
+                    f"({len(edges)} detector{'' if len(edges) == 1 else 's'}: {listed})")
+    return int(detector)
+
+
+def _swept_parameter(info, index, param):
+    names = [p.name for p in info.parameters]
+    where = f"edges[{index}] ('{info.name}')"
+    if param is None:
+        for default in ("threshold", "kp"):
+            if default in names:
+                return default
+        raise Error(f"sweep: {where} has no 'threshold' or 'kp' parameter to sweep by default; give param=, "
+                    f"one of: {', '.join(names) or 'none (it takes no parameters)'}")
+    if param not in names:
+        raise Error(f"sweep: {where} has no parameter '{param}'; its parameters: {', '.join(names) or 'none'}")
+    return param
+
+
+def _with_parameter(spec, name, value):
+    """The edge dict `spec` with parameter `name` set to `value` (a 'group.key' parameter
+    as the nested object a style file writes)."""
+    out = dict(spec)
+    group, dot, key = name.partition(".")
+    if not dot:
+        out[name] = value
+    else:
+        inner = out.get(group)
+        out[group] = dict(inner, **{key: value}) if isinstance(inner, dict) else {key: value}
+    return out
+
+
+def _reference_planes(reference):
+    """The reference as the named planes compare() takes, and a name for messages."""
+    if isinstance(reference, (str, _os.PathLike)):
+        return _toonkit._read_image(reference), f"'{_os.fspath(reference)}'"
+    if isinstance(reference, (dict, Frame)):
+        raise TypeError("sweep: reference: expected a lines image's path or an (H, W) array of line strength, "
+                        f"got {type(reference).__name__}")
+    strength = _np.asarray(reference)
+    if strength.ndim != 2 or strength.dtype.kind not in "biuf":
+        raise ValueError("sweep: reference: expected a lines image's path or an (H, W) array of line strength, "
+                         f"got an array of shape {strength.shape} and dtype {strength.dtype}")
+    # Line strength is what compare() reads from alpha alone (a line pass).
+    return {"A": strength}, "the reference array"
+
+
+def sweep(scene, style, detector, values, reference, *, param=None, tolerance=1.5, width=None, height=None,
+          ssaa=1, camera=None, threads=0):
+    """Renders a parameter sweep of one edge detector and measures the style's lines
+    against a reference lines image at each value: a list of SweepPoint (value,
+    precision, recall, f1, chamfer_px, line_pixels), in the order of `values`, for a
+    precision-recall curve (examples/sweep_pr_curve.py plots one).
+
+    scene      a Scene
+    style      what render() takes: a Style, a dict or None (the default style); not changed
+    detector   which of the style's "edges" is swept: its index, or its plugin name when
+               exactly one detector of the style has that plugin
+    values     an iterable of the values the parameter takes, each passed to the style as
+               it is (numbers, or a string such as an enum's value); all of them are checked
+               by the style's parameter validation before anything renders
+    reference  the reference's lines: the path of a lines image as `toonkit compare` reads
+               it (Freestyle's line pass, reference/images/<scene>/lines.png: alpha), or an
+               (H, W) array of line strength
+    param      the parameter swept; by default the detector's 'threshold' when its plugin
+               declares one, else its 'kp' (contour)
+    tolerance  the lines metric's match distance in pixels (compare()'s)
+    width, height  the output size; by default the reference's, which it must be
+    ssaa, camera, threads  as for render()
+
+    Each value renders the whole style with only that parameter changed, and the lines
+    measured are toonkit's own masks, the frame's edges.<i>_<plugin> planes combined by
+    their maximum (every detector of the style, the swept one and the others), binarized
+    at 0.5 by compare(mode='lines'), not the lines drawn in the colour image: an
+    image-space detector's mask is its thresholded response, before the compositor widens
+    it to the line width; an object-space detector's is the coverage its lines get at that
+    width. Errors: toonkit.Error for a detector or parameter the style does not have, a
+    value the parameter refuses (the style validation's message, naming edges[i].param) and
+    a reference of another size than the render; ValueError for a bad tolerance or
+    reference array.
+    """
+    if isinstance(values, (str, bytes)):
+        raise TypeError(f"sweep: values: expected an iterable of values, got the string {values!r} "
+                        f"(for one value, give a list: [{values!r}])")
+    values = list(values)
+    if not tolerance > 0:
+        raise ValueError(f"sweep: tolerance: expected a distance > 0 in pixels, got {tolerance}")
+    if isinstance(style, Style):
+        base = style
+    elif isinstance(style, dict):
+        base = Style(style)
+    elif style is None:
+        base = Style()
+    else:
+        raise TypeError(f"sweep: style: expected a toonkit.Style, a dict or None, got {type(style).__name__}")
+    spec = base.to_dict()
+    edges = spec["edges"]
+    index = _edge_detector(edges, detector)
+    name = edges[index]["plugin"]
+    param = _swept_parameter(plugin(name), index, param)
+
+    # Every value's style first, so a value the parameter refuses stops the sweep before
+    # any render; each through the style parser, as a style file would be.
+    styles = []
+    for value in values:
+        swept = dict(spec, edges=[_with_parameter(e, param, value) if i == index else e
+                                  for i, e in enumerate(edges)])
+        styles.append(Style(swept, source=f"{base.source}, swept: edges[{index}] ('{name}') {param} = {value!r}"))
+
+    ref_planes, ref_name = _reference_planes(reference)
+    ref_height, ref_width = next(iter(ref_planes.values())).shape
+    width = ref_width if width is None else width
+    height = ref_height if height is None else height
+    if (width, height) != (ref_width, ref_height):
+        raise Error(f"sweep: {ref_name} is {ref_width}x{ref_height} but the render would be {width}x{height}: "
+                    f"lines of different sizes cannot be compared (leave width and height out to render at "
+                    f"the reference's size)")
+
+    points = []
+    for value, swept in zip(values, styles):
+        frame = render(scene, swept, width=width, height=height, ssaa=ssaa, camera=camera, threads=threads)
+        masks = {c: frame.aov(c) for c in frame.channels if c.startswith("edges.")}
+        del frame  # its other buffers go back to the pool for the next value
+        m = compare(masks, ref_planes, mode="lines", tolerance=tolerance)
+        points.append(SweepPoint(value=value, precision=m["precision"], recall=m["recall"], f1=m["f1"],
+                                 chamfer_px=m["chamfer_px"], line_pixels=int(m["our_line_pixels"])))
+    return points

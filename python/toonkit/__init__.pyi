@@ -5,6 +5,8 @@ import dataclasses
 import os
 from typing import Any, Callable, Iterable, Iterator, Mapping, Sequence
 
+from numpy.typing import ArrayLike
+
 from . import _toonkit as _toonkit
 from ._toonkit import (
     Camera as Camera,
@@ -30,9 +32,9 @@ from ._toonkit import (
 
 __all__ = [
     "Camera", "Error", "Frame", "Instance", "Light", "Material", "Mesh", "MissingFileError", "ParamInfo",
-    "PluginError", "PluginInfo", "Scene", "Style", "Texture", "channel_groups", "channels_of", "compare",
-    "frame_numbers", "load_plugin", "plugin", "plugin_scan_errors", "plugins", "register_edge",
-    "register_shader", "render", "render_sequence",
+    "PluginError", "PluginInfo", "Scene", "Style", "SweepPoint", "Texture", "channel_groups", "channels_of",
+    "compare", "frame_numbers", "load_plugin", "plugin", "plugin_scan_errors", "plugins", "register_edge",
+    "register_shader", "render", "render_sequence", "sweep",
 ]
 
 _Reads = Sequence[str] | Callable[[dict[str, Any]], Sequence[str]]
@@ -84,3 +86,28 @@ def render_sequence(
     animation: str = "",
     **options: Any,
 ) -> Iterator[Frame]: ...
+
+@dataclasses.dataclass(frozen=True)
+class SweepPoint:
+    value: object
+    precision: float
+    recall: float
+    f1: float
+    chamfer_px: float
+    line_pixels: int
+
+def sweep(
+    scene: Scene,
+    style: Style | dict[str, Any] | None,
+    detector: int | str,
+    values: Iterable[Any],
+    reference: str | os.PathLike[str] | ArrayLike,
+    *,
+    param: str | None = None,
+    tolerance: float = 1.5,
+    width: int | None = None,
+    height: int | None = None,
+    ssaa: int = 1,
+    camera: str | Camera | None = None,
+    threads: int = 0,
+) -> list[SweepPoint]: ...
