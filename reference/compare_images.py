@@ -7,7 +7,7 @@ Prints, for each image, the max absolute difference (in the image's 0..1 units, 
 channels), the share of pixels differing beyond the tolerance, and PASS/FAIL; exits 1 when
 any image fails or is missing. Tolerances, by what made the image (why: see README.md,
 "Reproducibility"):
-  Cycles PNG (fill, lines)   differences beyond 0.5/255 on at most 0.01 % of pixels
+  Cycles PNG (fill, fill_ssaaN, lines)  differences beyond 0.5/255 on at most 0.01 % of pixels
   Cycles EXR (channels)      Depth relative 1e-6, Normal absolute 1e-5, Alpha exact, on
                              pixels covered in both; coverage may differ on 0.01 % of pixels
   POV-Ray 16-bit PNG         1/65535 (one code), everywhere
@@ -19,8 +19,8 @@ import sys
 import numpy as np
 import OpenImageIO as oiio
 
-IMAGES = ["fill.png", "lines.png", "channels.exr", "toon_eevee.png",
-          "pov_I1.png", "pov_I2.png", "pov_one_pass.png", "pov_negative_lights.exr"]
+IMAGES = ["fill.png", "fill_ssaa2.png", "fill_ssaa3.png", "fill_ssaa4.png", "lines.png", "channels.exr",
+          "toon_eevee.png", "pov_I1.png", "pov_I2.png", "pov_one_pass.png", "pov_negative_lights.exr"]
 
 
 def read(path):

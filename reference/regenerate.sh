@@ -2,10 +2,15 @@
 # Regenerates the reference images in one command: fetch the npm meshes, build the scenes in
 # Blender, render every pass with Blender 3.4 and POV-Ray 3.7, measure the normal agreement,
 # write the manifest.
-#   reference/regenerate.sh [--output DIR] [--keep-scenes] [--passes LIST] [SCENE ...]
+#   reference/regenerate.sh [--output DIR] [--keep-scenes] [--passes LIST] [--ssaa LIST] [SCENE ...]
 #     SCENE ...      only these scenes (default: every folder of reference/scenes with settings.json)
-#     --passes LIST  only these passes, comma-separated, of fill, channels, lines, toon, povray
-#                    (default: all); the manifest keeps the other images' records
+#     --passes LIST  only these passes, comma-separated, of fill, fill_ssaa, channels, lines, toon,
+#                    povray (default: all of them), or fill_cycles (never by default: see below);
+#                    the manifest keeps the other images' records
+#     --ssaa LIST    the supersampling levels N of fill_ssaa and fill_cycles (default 2,3,4):
+#                    fill_ssaaN.png, toonkit's --ssaa N filter (N x N sub-pixel centres, a one-pixel
+#                    box); fill_cyclesN.png, Cycles' N*N samples over a one-pixel box, kept only to
+#                    measure how far that is from the former (bench/figures/issue23/fill_ssaa.md)
 #     --output DIR   write the images to DIR/<scene>/ (default reference/images), DIR/manifest.json
 #     --keep-scenes  render the committed scene.gltf files as they are (no mesh fetch, no Blender
 #                    scene export): what check_reproducible.sh does
@@ -13,14 +18,17 @@ set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 out=$here/images
 keep=0
-all_passes="fill channels lines toon povray"
+all_passes="fill fill_ssaa channels lines toon povray"
 passes=$all_passes
+known_passes="$all_passes fill_cycles"
+ssaa_levels="2 3 4"
 scenes=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --output) out=$2; shift 2 ;;
     --keep-scenes) keep=1; shift ;;
     --passes) passes=${2//,/ }; shift 2 ;;
+    --ssaa) ssaa_levels=${2//,/ }; shift 2 ;;
     -*) echo "regenerate.sh: unknown option '$1'" >&2; exit 2 ;;
     *) scenes+=("$1"); shift ;;
   esac
@@ -32,7 +40,10 @@ for s in "${scenes[@]}"; do
   [ -f "$here/scenes/$s/settings.json" ] || { echo "regenerate.sh: no scene '$s' in $here/scenes" >&2; exit 2; }
 done
 for p in $passes; do
-  [[ " $all_passes " == *" $p "* ]] || { echo "regenerate.sh: unknown pass '$p' (one of: $all_passes)" >&2; exit 2; }
+  [[ " $known_passes " == *" $p "* ]] || { echo "regenerate.sh: unknown pass '$p' (one of: $known_passes)" >&2; exit 2; }
+done
+for n in $ssaa_levels; do
+  [[ "$n" =~ ^[2-8]$ ]] || { echo "regenerate.sh: --ssaa: '$n' is not a level in 2..8 (1 is fill.png)" >&2; exit 2; }
 done
 wanted() { [[ " $passes " == *" $1 "* ]]; }
 for tool in blender povray xvfb-run; do
@@ -68,6 +79,10 @@ for s in "${scenes[@]}"; do
   sd=$here/scenes/$s; od=$out/$s
   mkdir -p "$od"
   wanted fill && run "$s" fill.png blender "${blender[@]}" "$script" -- "$sd" "$od" fill
+  for n in $ssaa_levels; do
+    wanted fill_ssaa && run "$s" "fill_ssaa$n.png" blender "${blender[@]}" "$script" -- "$sd" "$od" "fill_ssaa$n"
+    wanted fill_cycles && run "$s" "fill_cycles$n.png" blender "${blender[@]}" "$script" -- "$sd" "$od" "fill_cycles$n"
+  done
   wanted channels && run "$s" channels.exr blender "${blender[@]}" "$script" -- "$sd" "$od" channels
   wanted lines && run "$s" lines.png blender "${blender[@]}" "$script" -- "$sd" "$od" lines
   wanted toon && run "$s" toon_eevee.png blender xvfb-run -a "${blender[@]}" "$script" -- "$sd" "$od" toon

@@ -15,6 +15,18 @@ and POV-Ray use too. PASS is one of
             256-entry table shifts the band edges by up to 1/255),
             white where max(dot(N, E), 0)^power > threshold if the style has a specular
             (E = Geometry.Incoming, toward the camera; L toward the sun)         -> fill.png
+  fill_ssaaN  (N = 2..8) the same fill with toonkit's --ssaa N pixel filter: each pixel the mean
+            of N x N samples on the regular grid of its sub-pixel centres (a one-pixel box).
+            Cycles renders the image at N times the size with its one sample a pixel (Cycles
+            3.4 puts a pixel's first sample at its centre whatever the filter), and the script
+            averages each N x N block of premultiplied linear RGBA, alpha the mean, before the
+            Standard view transform writes the 8-bit PNG as for fill.png         -> fill_ssaaN.png
+  fill_cyclesN  (N = 1..8) the same fill as Cycles anti-aliases it: N*N samples a pixel over
+            a one-pixel box filter (filter_width 1.0), Progressive Multi-Jitter, seed 0, no
+            adaptive sampling, no denoising. Not a grid: sample 0 is the pixel centre and the
+            rest are scrambled per pixel, so it is not stratified into N x N cells
+            (sample_positions.py); kept to measure that (bench/figures/issue23/fill_ssaa.md),
+            not committed; fill_cycles1 is fill.png with a 1 px box       -> fill_cyclesN.png
   toon      Eevee: Diffuse BSDF (white) -> Shader to RGB -> ColorRamp (CONSTANT, style ramp)
             * base colour, as users build a toon look; sun shadows as settings.json says
                                                                                  -> toon_eevee.png
@@ -40,6 +52,23 @@ import bpy
 import mathutils
 
 PASSES = ("fill", "toon", "lines", "channels")
+# the supersampled fills: PREFIX + N, N x N samples a pixel (toonkit's --ssaa takes 1..8)
+SUPERSAMPLED = ("fill_ssaa", "fill_cycles")
+MAX_SSAA = 8
+
+
+def parse_pass(name):
+    """(pass, N): ("fill", 1) for fill; ("fill_ssaa", N) for fill_ssaaN and so on."""
+    if name in PASSES:
+        return name, 1
+    for prefix in SUPERSAMPLED:
+        digits = name[len(prefix):]
+        # fill_cycles1 (one sample, a one-pixel box) is allowed: it checks that it is fill.png
+        lowest = 1 if prefix == "fill_cycles" else 2
+        if name.startswith(prefix) and digits.isdigit() and lowest <= int(digits) <= MAX_SSAA:
+            return prefix, int(digits)
+    raise RenderError(f"unknown pass '{name}': one of {'|'.join(PASSES)}, or "
+                      f"{'|'.join(p + 'N' for p in SUPERSAMPLED)} with N in 2..{MAX_SSAA} (fill_cycles from 1)")
 
 
 class RenderError(Exception):
@@ -269,17 +298,18 @@ def toon_materials(steps):
         emit(tree, multiply_by_base(tree, ramp.outputs["Color"], base_link, base_value).outputs["Color"])
 
 
-def setup_cycles(scene, settings):
+def setup_cycles(scene, settings, samples=None, filter_width_px=None):
+    """settings.json's Cycles sampling; samples and filter_width_px, when given, in its place."""
     c = settings["cycles"]
     scene.render.engine = "CYCLES"
     scene.cycles.device = c["device"]
-    scene.cycles.samples = c["samples"]
+    scene.cycles.samples = c["samples"] if samples is None else samples
     scene.cycles.use_adaptive_sampling = False
     scene.cycles.use_denoising = False
     scene.cycles.seed = c["seed"]
     scene.cycles.use_animated_seed = False
     scene.cycles.pixel_filter_type = "BOX"
-    scene.cycles.filter_width = c["filter_width_px"]
+    scene.cycles.filter_width = c["filter_width_px"] if filter_width_px is None else filter_width_px
     scene.render.threads_mode = "FIXED"
     scene.render.threads = c["threads"]
 
@@ -353,6 +383,46 @@ def render_still(scene, path):
     bpy.ops.render.render(write_still=True)
 
 
+def render_supersampled(scene, path, n):
+    """toonkit's --ssaa N box filter on Cycles' samples: render at N x the size (one sample a
+    pixel, at its centre: Cycles 3.4 puts a pixel's sample 0 there whatever the filter width),
+    average each N x N block of premultiplied linear RGBA (alpha the mean, as toonkit's
+    resolve), and write the result as render_still writes a render (Standard view, 8-bit RGBA
+    PNG, straight alpha).
+
+    The samples go through a 32-bit float EXR (premultiplied, linear: no view transform) that
+    Blender writes and reads back; Image.save_render applies the scene's view transform and
+    output format to the averaged image as a render's own save does.
+    """
+    w, h = scene.render.resolution_x, scene.render.resolution_y
+    if scene.cycles.samples != 1:
+        raise RenderError(f"fill_ssaa{n}: settings.json's cycles.samples is {scene.cycles.samples}, expected 1 "
+                          "(one sample a sub-pixel, at its centre)")
+    tmp = tempfile.mkdtemp(prefix="toonkit_ref_")
+    try:
+        scene.render.resolution_x, scene.render.resolution_y = w * n, h * n
+        fmt = scene.render.image_settings
+        fmt.file_format, fmt.color_mode, fmt.color_depth, fmt.exr_codec = "OPEN_EXR", "RGBA", "32", "ZIP"
+        scene.render.filepath = os.path.join(tmp, "samples.exr")
+        bpy.ops.render.render(write_still=True)
+        samples = bpy.data.images.load(scene.render.filepath)
+        if tuple(samples.size) != (w * n, h * n) or samples.channels != 4 or not samples.is_float:
+            raise RenderError(f"fill_ssaa{n}: read back {tuple(samples.size)} x {samples.channels}, "
+                              f"expected {(w * n, h * n)} x 4 floats")
+        px = numpy.empty(w * n * h * n * 4, dtype=numpy.float32)
+        samples.pixels.foreach_get(px)
+        # rows bottom to top, as Blender keeps them, in and out: the blocks are the same
+        mean = px.astype(numpy.float64).reshape(h, n, w, n, 4).mean(axis=(1, 3))
+        scene.render.resolution_x, scene.render.resolution_y = w, h
+        out = bpy.data.images.new(f"fill_ssaa{n}", w, h, alpha=True, float_buffer=True)
+        out.pixels.foreach_set(mean.astype(numpy.float32).ravel())
+        fmt.file_format, fmt.color_mode, fmt.color_depth, fmt.compression = "PNG", "RGBA", "8", 90
+        out.save_render(path, scene=scene)
+    finally:
+        scene.render.resolution_x, scene.render.resolution_y = w, h
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
 def render_via_compositor(scene, out_path, slots, fmt, depth):
     tmp = tempfile.mkdtemp(prefix="toonkit_ref_")
     try:
@@ -371,9 +441,11 @@ def render_via_compositor(scene, out_path, slots, fmt, depth):
 
 def main():
     args = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
-    if len(args) != 3 or args[2] not in PASSES:
-        raise RenderError("usage: render_references.py -- SCENE_DIR OUT_DIR " + "|".join(PASSES))
-    scene_dir, out_dir, which = args
+    if len(args) != 3:
+        raise RenderError("usage: render_references.py -- SCENE_DIR OUT_DIR " + "|".join(PASSES) + "|" +
+                          "|".join(p + "N" for p in SUPERSAMPLED))
+    scene_dir, out_dir, name = args
+    which, n = parse_pass(name)
     style_path = os.path.join(scene_dir, "style.json")
     style = load_json(style_path)
     settings = load_json(os.path.join(scene_dir, "settings.json"))
@@ -381,12 +453,22 @@ def main():
     os.makedirs(out_dir, exist_ok=True)
     out_dir = os.path.abspath(out_dir)
     scene, sun, toward_light = import_scene(scene_dir, settings)
-    print(f"render_references.py: {which}: L (Blender axes) = {tuple(round(x, 6) for x in toward_light)}")
+    print(f"render_references.py: {name}: L (Blender axes) = {tuple(round(x, 6) for x in toward_light)}")
 
     if which == "fill":
         setup_cycles(scene, settings)
         fill_materials(steps, specular_settings(style, style_path), toward_light)
         render_still(scene, os.path.join(out_dir, "fill.png"))
+    elif which == "fill_ssaa":
+        setup_cycles(scene, settings)
+        fill_materials(steps, specular_settings(style, style_path), toward_light)
+        render_supersampled(scene, os.path.join(out_dir, f"fill_ssaa{n}.png"), n)
+    elif which == "fill_cycles":
+        # the issue's wording taken literally: N*N Cycles samples over a one-pixel box
+        setup_cycles(scene, settings, samples=n * n, filter_width_px=1.0)
+        scene.cycles.sampling_pattern = "PROGRESSIVE_MULTI_JITTER"
+        fill_materials(steps, specular_settings(style, style_path), toward_light)
+        render_still(scene, os.path.join(out_dir, f"fill_cycles{n}.png"))
     elif which == "toon":
         scene.render.engine = "BLENDER_EEVEE"
         ev = settings["eevee"]
@@ -412,7 +494,7 @@ def main():
         render_via_compositor(scene, os.path.join(out_dir, "channels.exr"),
                               {"Depth": "Depth", "Normal": "Normal", "Alpha": "Alpha"},
                               "OPEN_EXR_MULTILAYER", "32")
-    print(f"render_references.py: {which}: wrote {out_dir}")
+    print(f"render_references.py: {name}: wrote {out_dir}")
 
 
 # run as a script (blender --python); imported (reference/animation/render_frames.py) it only
