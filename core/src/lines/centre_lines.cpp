@@ -475,45 +475,62 @@ std::vector<Polyline> centre_lines(const Plane& strength, const CentreLineOption
         pixels.erase(std::remove_if(pixels.begin(), pixels.end(), [&](ptrdiff_t p) { return !grid.on[size_t(p)]; }),
                      pixels.end());
     };
-    // Picking reads the set only: in parallel, in chunks kept in order.
-    std::vector<ptrdiff_t> picked;
-    auto pick = [&](uint8_t which) {
+    // A pixel's test depends on its eight neighbours only, so after the
+    // first full pass of a test only the neighbours of removed pixels are
+    // tested again: each test (the two sub-passes, the clean-up) keeps a
+    // list of the pixels to test, flagged in `on` (bit 1 + test) so none is
+    // listed twice, in the order they were listed (the set's, then the
+    // removals'): the same for any thread count.
+    std::array<std::vector<ptrdiff_t>, 3> dirty;
+    auto mark_dirty = [&](ptrdiff_t p, int test) {
+        const uint8_t flag = uint8_t(2u << test);
+        if (grid.on[size_t(p)] & flag) return;
+        grid.on[size_t(p)] |= flag;
+        dirty[size_t(test)].push_back(p);
+    };
+    std::vector<ptrdiff_t> picked, list;
+    // Picks of `test` among its listed pixels (reading the set only: in
+    // parallel, in chunks kept in order), then removes those still simple and
+    // not ends, one by one, listing their neighbours for every test.
+    auto run_test = [&](int test) {
+        list.swap(dirty[size_t(test)]);
+        dirty[size_t(test)].clear();
+        const uint8_t flag = uint8_t(2u << test), which = uint8_t(1u << test);
+        for (ptrdiff_t p : list) grid.on[size_t(p)] &= uint8_t(~flag);
         constexpr size_t kChunk = 4096;
-        const size_t chunks = (pixels.size() + kChunk - 1) / kChunk;
+        const size_t chunks = (list.size() + kChunk - 1) / kChunk;
         std::vector<std::vector<ptrdiff_t>> parts(chunks);
         tbb::parallel_for(tbb::blocked_range<size_t>(0, chunks), [&](const tbb::blocked_range<size_t>& r) {
             for (size_t c = r.begin(); c < r.end(); ++c)
-                for (size_t k = c * kChunk; k < std::min((c + 1) * kChunk, pixels.size()); ++k)
-                    if (kRemovable.table[grid.neighbours(pixels[k])] & which) parts[c].push_back(pixels[k]);
+                for (size_t k = c * kChunk; k < std::min((c + 1) * kChunk, list.size()); ++k)
+                    if (grid.on[size_t(list[k])] && (kRemovable.table[grid.neighbours(list[k])] & which))
+                        parts[c].push_back(list[k]);
         });
         picked.clear();
         for (const auto& part : parts) picked.insert(picked.end(), part.begin(), part.end());
-    };
-    // Removes the picked pixels that are still simple and not ends.
-    auto remove_picked = [&] {
         bool removed = false;
         for (ptrdiff_t p : picked) {
             if (!(kRemovable.table[grid.neighbours(p)] & 4)) continue;
             grid.on[size_t(p)] = 0;
             removed = true;
+            for (ptrdiff_t d : grid.around)
+                if (grid.on[size_t(p + d)])
+                    for (int t = 0; t < 3; ++t) mark_dirty(p + d, t);
         }
-        if (removed) compact();
         return removed;
     };
-    for (bool changed = true; changed;) {
-        changed = false;
-        for (int pass = 0; pass < 2; ++pass) {
-            pick(uint8_t(1u << pass));
-            changed |= remove_picked();
-        }
+    for (auto& d : dirty) d.reserve(pixels.size());
+    for (ptrdiff_t p : pixels)
+        for (int t = 0; t < 3; ++t) mark_dirty(p, t);
+    while (!dirty[0].empty() || !dirty[1].empty()) {
+        run_test(0);
+        run_test(1);
     }
     // The simple points Zhang-Suen leaves (the corners of staircases): a
     // chain is then one pixel thin in the 8-connected sense, every pixel
     // between its ends of degree 2.
-    for (bool changed = true; changed;) {
-        pick(4);
-        changed = remove_picked();
-    }
+    while (!dirty[2].empty()) run_test(2);
+    compact();
 
     for (ptrdiff_t p : pixels) grid.on[size_t(p)] = uint8_t(1 + std::popcount(grid.neighbours(p)));
     int64_t spurs = 0;

@@ -219,7 +219,8 @@ Style Style::load(const std::string& path, Registry& registry) {
 Style Style::default_style(Registry& registry) {
     // The paper's look: a three-step ramp, outlines from normal
     // discontinuities (5x5 Sobel, as the paper prefers) and depth
-    // discontinuities (the contour filter), combined. The shader is toon as
+    // discontinuities (the contour filter), combined, as centre lines with
+    // thresholds set from the frame (docs/design.md, "Style file", says why). The shader is toon as
     // its table has it, so that the default style and {"plugin": "toon"}
     // shade alike: without the highlight, which is asked for
     // (docs/design.md, "Style file", says why).
@@ -227,8 +228,8 @@ Style Style::default_style(Registry& registry) {
       "shader": {"plugin": "toon",
                  "ramp": [[0.0, 0.3], [0.35, 0.6], [0.75, 1.0]]},
       "edges": [
-        {"plugin": "sobel",   "source": "Nv", "size": 5, "threshold": 0.4},
-        {"plugin": "contour", "source": "Z",  "kp": 0.2}
+        {"plugin": "sobel",   "source": "Nv", "size": 5, "threshold": "auto"},
+        {"plugin": "contour", "source": "Z",  "kp": "auto"}
       ],
       "lines": {"color": [0, 0, 0], "width": 1.5},
       "background": [1, 1, 1, 1]

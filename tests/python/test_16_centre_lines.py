@@ -1,0 +1,113 @@
+"""Image-space centre lines (issue 23): the asked width from every detector, the SVG drawn from
+the same polylines as the image, the polylines in Python, thresholds set from the frame."""
+
+import json
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+import toonkit
+
+SIZES = [(320, 240), (640, 480), (960, 720), (1280, 960)]
+
+
+def style(edges, width=1.0, **extra):
+    return {"shader": {"plugin": "flat"}, "edges": edges, "lines": {"width": width}, **extra}
+
+
+def length_of(lines):
+    return float(sum(np.linalg.norm(np.diff(p, axis=0), axis=1).sum() for p in lines))
+
+
+@pytest.mark.parametrize("detector", [
+    {"plugin": "sobel", "source": "Nv", "size": 5, "threshold": 0.4},
+    {"plugin": "sobel", "source": "Z", "size": 3, "threshold": 0.1},
+    {"plugin": "contour", "source": "Z", "kp": 0.2},
+    {"plugin": "id_boundary"},
+])
+def test01_a_1px_style_gives_1px_lines_at_four_resolutions(detector):
+    # Width measured as line coverage over line length: a capsule of width w integrates to w
+    # across at any angle and offset, so an isolated line measures exactly w; where lines meet
+    # or run within a pixel of each other coverages combine by max (less), and each end adds
+    # half a round cap (more): both stay within a tenth of a pixel on the teapot's lines.
+    scene = toonkit.Scene.teapot()
+    for w, h in SIZES:
+        frame = toonkit.render(scene, style([detector]), width=w, height=h, aovs=True)
+        lines = frame.lines_by_detector[0]
+        assert len(lines) > 0
+        width = float(frame.aov(f"edges.0_{detector['plugin']}").sum()) / length_of(lines)
+        assert abs(width - 1.0) <= 0.1, f"{detector['plugin']} at {w}x{h}: {width:.3f} px"
+
+
+def test02_the_papers_mask_is_wider_than_the_line_it_holds():
+    # The same Sobel, thin and as the paper draws it: the mask holds about two pixels across
+    # the centre line at ssaa 1 (a step's two sides), which is what the centre lines remove.
+    scene = toonkit.Scene.teapot()
+    sobel = {"plugin": "sobel", "source": "Nv", "size": 5, "threshold": 0.4}
+    frame = toonkit.render(scene, style([dict(sobel, thin=False), sobel]), width=640, height=480, aovs=True)
+    assert 0 not in frame.lines_by_detector  # the mask draws no polyline
+    mask = frame.aov("edges.0_sobel")
+    assert set(np.unique(mask)) <= {0.0, 1.0}
+    assert float(mask.sum()) / length_of(frame.lines_by_detector[1]) > 1.5
+
+
+@pytest.mark.skipif(shutil.which("rsvg-convert") is None, reason="rsvg-convert (librsvg2-bin) is not installed")
+@pytest.mark.parametrize("ssaa", [1, 2])
+def test03_the_svg_rasterized_matches_the_images_lines_within_a_pixel(tmp_path, cli, ssaa):
+    st = style([{"plugin": "sobel", "source": "Nv", "size": 5, "threshold": 0.4},
+                {"plugin": "contour", "source": "Z", "kp": 0.2},
+                {"plugin": "silhouette"}], width=1.5, background=[1, 1, 1, 0])
+    (tmp_path / "style.json").write_text(json.dumps(st))
+    svg, exr, png = tmp_path / "lines.svg", tmp_path / "aovs.exr", tmp_path / "svg.png"
+    cli("render", "--style", tmp_path / "style.json", "--width", 400, "--height", 300, "--ssaa", ssaa,
+        "--svg", svg, "--aovs", exr, check=True)
+    subprocess.run(["rsvg-convert", "-w", "400", "-h", "300", "-o", str(png), str(svg)], check=True)
+    text = svg.read_text()
+    for source, index in [("sobel:Nv", 0), ("contour:Z", 1), ("silhouette", 2)]:
+        assert f'data-source="{source}" data-detector="{index}"' in text
+    # The SVG's alpha is its line coverage; the AOVs' edges.* masks are the image's.
+    from PIL import Image
+    alpha = np.asarray(Image.open(png))[..., 3].astype(np.float32) / 255.0
+    m = toonkit.compare({"A": alpha}, str(exr), mode="lines", tolerance=1.0)
+    assert m["our_line_pixels"] > 1000
+    assert m["precision"] == 1.0 and m["recall"] == 1.0, m
+
+
+def test04_polylines_per_detector_are_numpy_arrays_tagged_with_their_source():
+    frame = toonkit.render(toonkit.Scene.teapot(),
+                           style([{"plugin": "sobel", "source": "Nv"}, {"plugin": "silhouette"},
+                                  {"plugin": "contour", "source": "Z", "thin": False}]), width=320, height=240)
+    by = frame.lines_by_detector
+    assert set(by) == {0, 1}
+    for arrays in by.values():
+        for a in arrays:
+            assert a.dtype == np.float32 and a.ndim == 2 and a.shape[1] == 2
+            assert (a >= 0).all() and (a[:, 0] <= 320).all() and (a[:, 1] <= 240).all()
+    kinds = {(line["detector"], line["kind"]) for line in frame.lines}
+    assert (0, "sobel:Nv") in kinds and (1, "silhouette") in kinds
+    assert all(line["detector"] != 2 for line in frame.lines)
+    assert frame.stats["counters"]["edge[0]:sobel.polylines"] == len(by[0])
+
+
+def test05_an_automatic_threshold_is_reported_and_is_the_threshold_used():
+    scene = toonkit.Scene.teapot()
+    auto = toonkit.render(scene, style([{"plugin": "sobel", "source": "Nv", "size": 5, "threshold": "auto"}]),
+                          width=320, height=240, aovs=True)
+    t = auto.stats["values"]["edge[0]:sobel.threshold"]
+    assert 0.0 < t < 100.0
+    fixed = toonkit.render(scene, style([{"plugin": "sobel", "source": "Nv", "size": 5, "threshold": t}]),
+                           width=320, height=240, aovs=True)
+    assert "values" in fixed.stats and not fixed.stats["values"]
+    np.testing.assert_array_equal(auto.aov("edges.0_sobel"), fixed.aov("edges.0_sobel"))
+    # And for the paper's look: the host makes the mask at the threshold it found.
+    auto_mask = toonkit.render(scene, style([{"plugin": "contour", "source": "Nv", "kp": "auto", "thin": False}]),
+                               width=320, height=240, aovs=True)
+    kp = auto_mask.stats["values"]["edge[0]:contour.threshold"]
+    if kp <= 1.0:
+        fixed_mask = toonkit.render(scene, style([{"plugin": "contour", "source": "Nv", "kp": kp, "thin": False}]),
+                                    width=320, height=240, aovs=True)
+        np.testing.assert_allclose(auto_mask.aov("edges.0_contour"), fixed_mask.aov("edges.0_contour"), atol=1e-6)
+    with pytest.raises(toonkit.Error, match=r'edges\[0\]\.threshold: expected a number or "auto"'):
+        toonkit.Style(style([{"plugin": "sobel", "threshold": "Auto"}]))
