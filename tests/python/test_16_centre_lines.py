@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import toonkit
+from conftest import DATA_DIR
 
 SIZES = [(320, 240), (640, 480), (960, 720), (1280, 960)]
 
@@ -111,3 +112,39 @@ def test05_an_automatic_threshold_is_reported_and_is_the_threshold_used():
         np.testing.assert_allclose(auto_mask.aov("edges.0_contour"), fixed_mask.aov("edges.0_contour"), atol=1e-6)
     with pytest.raises(toonkit.Error, match=r'edges\[0\]\.threshold: expected a number or "auto"'):
         toonkit.Style(style([{"plugin": "sobel", "threshold": "Auto"}]))
+
+
+@pytest.mark.parametrize("size", [(320, 240), (640, 480), (1920, 1080)])
+def test06_contour_on_the_normal_map_draws_a_cubes_edges_whole_not_dotted(size):
+    # Issue 28: the paper's p on the light normal map dotted a cube's edges (the strength
+    # 0.74 along an edge, 1.0 at its staircase steps). Along each of the cube's visible edges
+    # (the object-space silhouette and crease lines of the same frame, 6 px at each end left
+    # out: three lines meet at a corner, and thinning rounds their last pixels into a knot)
+    # the points with contour's line within 1.5 px form at most two runs: a whole edge, or
+    # pieces grown from its two ends (hysteresis from a corner along an edge whose faces
+    # differ little in the normal map's grey), never the many runs of a dotted line.
+    scene = toonkit.Scene.load(DATA_DIR / "cube.obj")
+    w, h = size
+    frame = toonkit.render(scene, style([{"plugin": "contour", "source": "normal_map"}, {"plugin": "silhouette"},
+                                         {"plugin": "crease"}]), width=w, height=h, aovs=True)
+    # A 1-px line along a pixel boundary (a flat face's edge on a row's border) covers the
+    # pixels on either side by one half each: at least one half is a line pixel here.
+    line = np.pad(frame.aov("edges.0_contour") >= 0.5 - 1e-6, 1)
+    near = np.zeros((h, w), bool)  # a line pixel within one pixel (the 3x3 around)
+    for dy in range(3):
+        for dx in range(3):
+            near |= line[dy:dy + h, dx:dx + w]
+    runs_per_edge, whole = [], 0
+    for edge in frame.lines_by_detector[1] + frame.lines_by_detector[2]:
+        for a, b in zip(edge[:-1], edge[1:]):
+            n = int(np.linalg.norm(b - a))
+            if n < 20:
+                continue
+            t = np.linspace(0, 1, n)[6:-6, None]
+            pts = np.floor(a + t * (b - a)).astype(int)
+            pts = pts[(pts[:, 0] >= 0) & (pts[:, 0] < w) & (pts[:, 1] >= 0) & (pts[:, 1] < h)]
+            found = near[pts[:, 1], pts[:, 0]]
+            runs_per_edge.append(int(found[0]) + int(np.count_nonzero(found[1:] & ~found[:-1])))
+            whole += bool(found.all())
+    assert whole >= 1, runs_per_edge
+    assert max(runs_per_edge) <= 2, runs_per_edge

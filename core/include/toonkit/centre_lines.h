@@ -17,11 +17,13 @@
 //      left along staircases), so both sides of a discontinuity become one
 //      line through its middle;
 //   4. tracing: 8-connected chains between end points and junctions, closed
-//      loops as closed chains, spurs up to `spur_px` long cut off;
+//      loops as closed chains, spurs up to `spur_px` long cut off; junction
+//      pixels that touch are one junction (a knot), whose chains all end at
+//      the mean of its pixel centres;
 //   5. sub-pixel positions: each chain point moves along the chain's normal
 //      to the centroid of the strength sampled at -2..2 px across it
 //      (bilinear), over the samples that fall monotonically from the middle
-//      and stay >= low; junctions stay on their pixel centres;
+//      and stay >= low;
 //   6. Douglas-Peucker simplification at `simplify_px`.
 // Points are in the plane's pixel coordinates (pixel centres at +0.5), as
 // object-space polylines.

@@ -20,6 +20,7 @@
 #include <cstdint>
 #include <span>
 #include <string>
+#include <unordered_map>
 
 namespace toonkit {
 
@@ -205,7 +206,54 @@ float chain_length(const Grid& grid, const Chain& c) {
 // is 1 + p's degree for the set's pixels; walked chain pixels get kWalked.
 constexpr uint8_t kWalked = 0x80;
 
-std::vector<Chain> trace(Grid& grid, const std::vector<ptrdiff_t>& pixels, float spur_px, int64_t& spurs_cut) {
+// Junction pixels (degree 3 or more) that touch form one junction: a corner
+// where three edges meet thins to a knot of such pixels, and the chains
+// between them would be slivers of one or two pixels. Each knot gets one
+// point, the mean of its pixel centres, where its chains end.
+struct Junctions {
+    std::unordered_map<ptrdiff_t, uint32_t> knot_of;  // junction pixel -> knot
+    std::vector<Vec2> centre;                         // per knot
+    bool same_knot(ptrdiff_t a, ptrdiff_t b) const {
+        const auto i = knot_of.find(a), j = knot_of.find(b);
+        return i != knot_of.end() && j != knot_of.end() && i->second == j->second;
+    }
+    const Vec2* point(ptrdiff_t p) const {
+        const auto i = knot_of.find(p);
+        return i == knot_of.end() ? nullptr : &centre[i->second];
+    }
+};
+
+Junctions find_junctions(const Grid& grid, const std::vector<ptrdiff_t>& pixels) {
+    auto degree = [&](ptrdiff_t p) { return int(grid.on[size_t(p)] & 0x7f) - 1; };
+    Junctions j;
+    std::vector<ptrdiff_t> stack;
+    for (ptrdiff_t p : pixels) {
+        if (degree(p) < 3 || j.knot_of.count(p)) continue;
+        const uint32_t knot = uint32_t(j.centre.size());
+        Vec2 sum(0.0f);
+        int count = 0;
+        j.knot_of[p] = knot;
+        stack.push_back(p);
+        while (!stack.empty()) {
+            const ptrdiff_t q = stack.back();
+            stack.pop_back();
+            sum += Vec2(float(grid.x_of(q)) + 0.5f, float(grid.y_of(q)) + 0.5f);
+            ++count;
+            for (ptrdiff_t d : grid.around) {
+                const ptrdiff_t r = q + d;
+                if (grid.on[size_t(r)] && degree(r) >= 3 && !j.knot_of.count(r)) {
+                    j.knot_of[r] = knot;
+                    stack.push_back(r);
+                }
+            }
+        }
+        j.centre.push_back(sum / float(count));
+    }
+    return j;
+}
+
+std::vector<Chain> trace(Grid& grid, const std::vector<ptrdiff_t>& pixels, const Junctions& junctions, float spur_px,
+                         int64_t& spurs_cut) {
     auto degree = [&](ptrdiff_t p) { return int(grid.on[size_t(p)] & 0x7f) - 1; };
     auto is_node = [&](ptrdiff_t p) { return degree(p) != 2; };
     auto walked = [&](ptrdiff_t p) { return (grid.on[size_t(p)] & kWalked) != 0; };
@@ -229,7 +277,8 @@ std::vector<Chain> trace(Grid& grid, const std::vector<ptrdiff_t>& pixels, float
             const ptrdiff_t q = n + d;
             if (!grid.on[size_t(q)]) continue;
             if (is_node(q)) {
-                if (n < q) chains.push_back({{n, q}, false});  // two nodes side by side: once
+                // Two nodes side by side: once, and not inside one knot.
+                if (n < q && !junctions.same_knot(n, q)) chains.push_back({{n, q}, false});
                 continue;
             }
             if (walked(q)) continue;
@@ -322,8 +371,8 @@ void douglas_peucker(const std::vector<Vec2>& p, size_t first, size_t last, floa
 }
 
 // Steps 5 and 6 for one chain.
-Polyline finish_chain(const Grid& grid, const Plane& s, const Chain& c, const CentreLineOptions& o,
-                      const std::string& kind) {
+Polyline finish_chain(const Grid& grid, const Plane& s, const Chain& c, const Junctions& junctions,
+                      const CentreLineOptions& o, const std::string& kind) {
     const size_t n = c.pixels.size();
     thread_local std::vector<Vec2> pts, moved;  // scratch kept by each thread
     pts.resize(n);
@@ -335,7 +384,7 @@ Polyline finish_chain(const Grid& grid, const Plane& s, const Chain& c, const Ce
     moved.assign(pts.begin(), pts.end());
     if (m >= 2) {
         for (size_t k = 0; k < m; ++k) {
-            if ((grid.on[size_t(c.pixels[k])] & 0x7f) - 1 >= 3) continue;  // junctions stay
+            if ((grid.on[size_t(c.pixels[k])] & 0x7f) - 1 >= 3) continue;  // junctions: their knot's point
             auto point = [&](ptrdiff_t j) {
                 if (c.closed) return pts[size_t(((j % ptrdiff_t(m)) + ptrdiff_t(m)) % ptrdiff_t(m))];
                 return pts[size_t(std::clamp<ptrdiff_t>(j, 0, ptrdiff_t(m) - 1))];
@@ -360,6 +409,9 @@ Polyline finish_chain(const Grid& grid, const Plane& s, const Chain& c, const Ce
         }
         if (c.closed) moved[n - 1] = moved[0];
     }
+    // A chain's ends at a junction meet its other chains at the knot's point.
+    for (size_t k : {size_t(0), n - 1})
+        if (const Vec2* knot = junctions.point(c.pixels[k])) moved[k] = *knot;
     Polyline line;
     line.kind = kind;
     if (n <= 2) {
@@ -534,10 +586,12 @@ std::vector<Polyline> centre_lines(const Plane& strength, const CentreLineOption
 
     for (ptrdiff_t p : pixels) grid.on[size_t(p)] = uint8_t(1 + std::popcount(grid.neighbours(p)));
     int64_t spurs = 0;
-    const std::vector<Chain> chains = trace(grid, pixels, o.spur_px, spurs);
+    const Junctions junctions = find_junctions(grid, pixels);
+    const std::vector<Chain> chains = trace(grid, pixels, junctions, o.spur_px, spurs);
     out.resize(chains.size());
     tbb::parallel_for(tbb::blocked_range<size_t>(0, chains.size(), 64), [&](const tbb::blocked_range<size_t>& r) {
-        for (size_t i = r.begin(); i < r.end(); ++i) out[i] = finish_chain(grid, strength, chains[i], o, kind);
+        for (size_t i = r.begin(); i < r.end(); ++i)
+            out[i] = finish_chain(grid, strength, chains[i], junctions, o, kind);
     });
     if (stats) {
         stats->candidates = candidates.combine(std::plus<int64_t>());
