@@ -117,8 +117,12 @@ def test04_a_higher_threshold_never_adds_line_pixels(scene_name, detector, value
     # falls as kp rises: each detector's lines at a higher threshold are a subset of its
     # lines at a lower one, per sample and so after the box filter too, and the style's
     # other detector does not change. So the style's line pixels never grow, nor can any
-    # reference pixel gain a line near it (recall).
+    # reference pixel gain a line near it (recall). That is the paper's masks ("thin":
+    # false); centre lines keep a subset of the ridge pixels too, but thinning that subset
+    # can draw a branch a pixel longer, so their pixel count is not monotonic.
     scene, style, lines = reference_scene(scene_name)
+    for e in style["edges"]:
+        e["thin"] = False
     points = toonkit.sweep(scene, style, detector, values, lines, ssaa=ssaa)
     assert [p.value for p in points] == list(values)
     pixels = [p.line_pixels for p in points]
@@ -200,7 +204,7 @@ def test08_a_parameter_the_detector_does_not_have_lists_its_parameters(teapot_ca
 def test09_a_value_the_parameter_refuses_stops_the_sweep_before_any_render(teapot_case):
     scene, style, lines = teapot_case
     for value, what in ((0, "0 is out of range"), (100.5, "100.5 is out of range (0, 100]"),
-                        ("high", "expected a number, got a string")):
+                        ("high", 'expected a number or "auto", got "high"')):
         with pytest.raises(toonkit.Error) as refused:
             toonkit.sweep(scene, style, "sobel", [0.4, value], lines)
         message = str(refused.value)
@@ -275,4 +279,4 @@ def test13_the_callers_style_is_left_as_it_was(teapot_case):
     np.testing.assert_array_equal(toonkit.render(scene, as_style, width=640, height=480).aov("edges.0_sobel"), mask)
 
     (default_style,) = toonkit.sweep(toonkit.Scene.teapot(4), None, "sobel", [0.4], np.zeros((48, 64)))
-    assert default_style.line_pixels > 0 and toonkit.Style().edges[0]["threshold"] == 0.4
+    assert default_style.line_pixels > 0 and toonkit.Style().edges[0]["threshold"] == "auto"

@@ -29,16 +29,23 @@ const Scene& teapot() {
     return s;
 }
 
-// The default style with its detectors drawn as the paper draws them
-// ("thin": false). A pixel of a mask flips only where a sub-pixel shift moves
-// the strength across the threshold, next to an edge of the image, which is
-// what these invariants allow; centre lines' hysteresis can keep or drop a
-// whole weak branch for the same shift, a change of what is drawn rather than
-// of where, so they are checked apart (test06).
+// The default style's shader and detectors at set thresholds, drawn as the
+// paper draws them ("thin": false). A pixel of a mask flips only where a
+// sub-pixel shift moves the strength across the threshold, next to an edge of
+// the image, which is what these invariants allow. Centre lines' hysteresis
+// can keep or drop a whole weak branch for the same shift, and an automatic
+// threshold moves with the whole frame's strength: changes of what is drawn
+// rather than of where, which no bound on pixels near edges describes.
 const Style& cel() {
     static Style s = [] {
         Style style = Style::default_style(Registry::global());
-        for (PluginUse& e : style.edges) e.params.set("thin", false);
+        for (PluginUse& e : style.edges) {
+            e.params.set("thin", false);
+            if (e.plugin == "contour")
+                e.params.set("kp", 0.2);
+            else
+                e.params.set("threshold", 0.4);
+        }
         return style;
     }();
     return s;
