@@ -11,6 +11,7 @@ matches within 1.5 px). The variants:
   mask        "thin": false with the cases' thresholds: the paper's look, as before issue 23
   thin        centre lines with the cases' thresholds
   thin auto   centre lines, "threshold": "auto" and "kp": "auto"
+  default     centre lines, Sobel's "threshold": "auto" and contour's kp 0.2 (the default style's)
 
 and, with --cost, the cost of the lines stage against the Sobel pass that feeds it at
 1920x1080 on the 871k dragon, medians of --runs renders in one process (steady state: the
@@ -45,6 +46,8 @@ def variant_edges(edges, variant):
             e["thin"] = False
         elif variant == "thin auto":
             e["threshold" if e["plugin"] == "sobel" else "kp"] = "auto"
+        elif variant == "default" and e["plugin"] == "sobel":
+            e["threshold"] = "auto"  # the built-in default style's pair: Sobel auto, contour 0.2
         out.append(e)
     return out
 
@@ -109,7 +112,7 @@ def main():
                             text=True).stdout.strip()
     rows = []
     for scene in o.scenes.split(","):
-        for variant in ("mask", "thin", "thin auto"):
+        for variant in ("mask", "thin", "thin auto", "default"):
             r = measure(toonkit, scene, variant)
             rows.append(r)
             print(f"{scene:13s} {variant:10s} P {r['precision']:.3f} R {r['recall']:.3f} F1 {r['f1']:.3f} "

@@ -25,7 +25,7 @@
 // | source | enum | normal_map | Z, Nv, N, albedo, uv, normal_map (the paper's light normal map of N) |
 // | normal_map_mode | enum | two_pass | light set of the normal_map source (shading.h) |
 // | thin | bool | true | centre lines at the line width; false: p as the mask |
-// | low | float | 0.5 | hysteresis: centre lines go on down to low x kp, in (0, 1] |
+// | low | float | 0.8 | hysteresis: centre lines go on down to low x kp, in (0, 1] |
 //
 // Reads Z and the source's group (N for normal_map). Skipped when the source
 // cannot vary over the scene (edge_source_constant_reason).

@@ -35,7 +35,7 @@
 // | threshold | float or "auto" | 0.25 | step height that makes an edge, in (0, 100] |
 // | normal_map_mode | enum | two_pass | light set of the normal_map source (shading.h) |
 // | thin | bool | true | centre lines at the line width; false: the thresholded mask |
-// | low | float | 0.5 | hysteresis: centre lines go on down to low x threshold, in (0, 1] |
+// | low | float | 0.8 | hysteresis: centre lines go on down to low x threshold, in (0, 1] |
 //
 // Reads Z and the source's group (N for normal_map). Skipped when the source
 // cannot vary over the scene (edge_source_constant_reason).

@@ -261,7 +261,7 @@ def test14_one_style_default_for_the_highlight(cli, tmp_path):
     bare = tmp_path / "bare.json"
     bare.write_text(json.dumps({"shader": {"plugin": "toon"},
                                 "edges": [{"plugin": "sobel", "source": "Nv", "size": 5, "threshold": "auto"},
-                                          {"plugin": "contour", "source": "Z", "kp": "auto"}],
+                                          {"plugin": "contour", "source": "Z", "kp": 0.2}],
                                 "lines": {"width": 1.5}}))
     for args, name in (([], "default"), (["--style", bare], "bare")):
         result = cli("render", *args, "-o", tmp_path / f"{name}.png", "--width", 96, "--height", 72, "--stats-json")

@@ -231,7 +231,7 @@ struct EdgeResponse {
     bool strength = false;
     float threshold = 0.0f;    // T > 0; 0: set from the frame (docs/design.md, "Automatic thresholds")
     bool thin = true;          // centre lines, drawn as polylines of the line width
-    float low = 0.5f;          // hysteresis: a line goes on down to s >= low * T, in (0, 1]
+    float low = 0.8f;          // hysteresis: a line goes on down to s >= low * T, in (0, 1]
     RawMask raw = RawMask::Step;  // thin false: the mask the host makes of s
     std::string source;        // what found the lines, "sobel:Nv": the SVG's data-source
 };
@@ -244,7 +244,7 @@ inline ParamSpec param_thin() {
                       "one centre line per edge at the line width (false: the thresholded strength, the paper's look)");
 }
 inline ParamSpec param_low() {
-    return param_float("low", 0.5, 0.0, 1.0, "hysteresis: a centre line goes on down to low x the threshold",
+    return param_float("low", 0.8, 0.0, 1.0, "hysteresis: a centre line goes on down to low x the threshold",
                        LowerBound::Exclusive);
 }
 

@@ -541,25 +541,18 @@ std::vector<Polyline> centre_lines(const Plane& strength, const CentreLineOption
         dirty[size_t(test)].push_back(p);
     };
     std::vector<ptrdiff_t> picked, list;
-    // Picks of `test` among its listed pixels (reading the set only: in
-    // parallel, in chunks kept in order), then removes those still simple and
-    // not ends, one by one, listing their neighbours for every test.
+    // Picks of `test` among its listed pixels, then removes those still
+    // simple and not ends, one by one, listing their neighbours for every
+    // test. (Picking in parallel cost more than it saved: the lists are short
+    // after the first pass; bench/figures/issue23/README.md.)
     auto run_test = [&](int test) {
         list.swap(dirty[size_t(test)]);
         dirty[size_t(test)].clear();
         const uint8_t flag = uint8_t(2u << test), which = uint8_t(1u << test);
         for (ptrdiff_t p : list) grid.on[size_t(p)] &= uint8_t(~flag);
-        constexpr size_t kChunk = 4096;
-        const size_t chunks = (list.size() + kChunk - 1) / kChunk;
-        std::vector<std::vector<ptrdiff_t>> parts(chunks);
-        tbb::parallel_for(tbb::blocked_range<size_t>(0, chunks), [&](const tbb::blocked_range<size_t>& r) {
-            for (size_t c = r.begin(); c < r.end(); ++c)
-                for (size_t k = c * kChunk; k < std::min((c + 1) * kChunk, list.size()); ++k)
-                    if (grid.on[size_t(list[k])] && (kRemovable.table[grid.neighbours(list[k])] & which))
-                        parts[c].push_back(list[k]);
-        });
         picked.clear();
-        for (const auto& part : parts) picked.insert(picked.end(), part.begin(), part.end());
+        for (ptrdiff_t p : list)
+            if (grid.on[size_t(p)] && (kRemovable.table[grid.neighbours(p)] & which)) picked.push_back(p);
         bool removed = false;
         for (ptrdiff_t p : picked) {
             if (!(kRemovable.table[grid.neighbours(p)] & 4)) continue;

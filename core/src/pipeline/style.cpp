@@ -219,8 +219,9 @@ Style Style::load(const std::string& path, Registry& registry) {
 Style Style::default_style(Registry& registry) {
     // The paper's look: a three-step ramp, outlines from normal
     // discontinuities (5x5 Sobel, as the paper prefers) and depth
-    // discontinuities (the contour filter), combined, as centre lines with
-    // thresholds set from the frame (docs/design.md, "Style file", says why). The shader is toon as
+    // discontinuities (the contour filter), combined, as centre lines, the
+    // Sobel's threshold set from the frame (docs/design.md, "Style file",
+    // says why). The shader is toon as
     // its table has it, so that the default style and {"plugin": "toon"}
     // shade alike: without the highlight, which is asked for
     // (docs/design.md, "Style file", says why).
@@ -229,7 +230,7 @@ Style Style::default_style(Registry& registry) {
                  "ramp": [[0.0, 0.3], [0.35, 0.6], [0.75, 1.0]]},
       "edges": [
         {"plugin": "sobel",   "source": "Nv", "size": 5, "threshold": "auto"},
-        {"plugin": "contour", "source": "Z",  "kp": "auto"}
+        {"plugin": "contour", "source": "Z",  "kp": 0.2}
       ],
       "lines": {"color": [0, 0, 0], "width": 1.5},
       "background": [1, 1, 1, 1]
