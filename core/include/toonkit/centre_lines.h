@@ -60,9 +60,10 @@ std::vector<Polyline> centre_lines(const Plane& strength, const CentreLineOption
                                    const std::vector<Rect>& regions = {});
 
 // The threshold "auto" sets (docs/design.md, "Automatic thresholds"): Otsu's
-// threshold of the strength over the covered pixels (`depth` finite), the
-// histogram over [0, the 99.9th percentile]. 0 when no covered pixel has a
-// strength above 0.
-float otsu_threshold(const Plane& strength, const Plane& depth);
+// threshold of the strength over the covered pixels (`depth` finite) of even
+// row and column, the histogram over [0, the 99.9th percentile]. 0 when no
+// such pixel has a strength above 0. `regions` as for centre_lines(): every covered pixel
+// must lie in one (the tiles with geometry do); empty: the whole plane.
+float otsu_threshold(const Plane& strength, const Plane& depth, const std::vector<Rect>& regions = {});
 
 }  // namespace toonkit

@@ -2,13 +2,11 @@
 // header's order. The pixel sets live in one byte image padded by a pixel on
 // each side, so every neighbour of a pixel inside is an index away; the sets
 // are sparse (a few percent of the frame), so after the first scan every
-// step walks lists of pixels, kept in row-major order: the output does not
-// depend on the thread count.
+// step walks lists of pixels, kept in an order fixed by the regions and the
+// removals, not by threads: the output does not depend on the thread count.
 #include "toonkit/centre_lines.h"
 
 #include "toonkit/error.h"
-
-#include "memory/pixel_pool.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
@@ -18,7 +16,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
-#include <span>
+#include <mutex>
 #include <string>
 #include <unordered_map>
 
@@ -29,24 +27,59 @@ namespace {
 // Rows per task of the first scan.
 constexpr int kScanRows = 16;
 
+// Byte grids kept zeroed from call to call: a call takes one, and gives it
+// back with every byte it set cleared again (the pixels it listed), so no
+// call zeroes, or faults in, a whole frame's worth of bytes. A few are kept,
+// of the sizes last used (two detectors may trace at once).
+class ZeroedGrids {
+public:
+    std::vector<uint8_t> take(size_t bytes) {
+        {
+            std::lock_guard<std::mutex> lock(m_mutex);
+            for (size_t i = 0; i < m_free.size(); ++i)
+                if (m_free[i].size() == bytes) {
+                    std::vector<uint8_t> g = std::move(m_free[i]);
+                    m_free.erase(m_free.begin() + ptrdiff_t(i));
+                    return g;
+                }
+        }
+        return std::vector<uint8_t>(bytes, 0);
+    }
+    void give(std::vector<uint8_t>&& grid) {
+        std::lock_guard<std::mutex> lock(m_mutex);
+        m_free.push_back(std::move(grid));
+        if (m_free.size() > kKept) m_free.erase(m_free.begin());
+    }
+
+private:
+    static constexpr size_t kKept = 4;
+    std::mutex m_mutex;
+    std::vector<std::vector<uint8_t>> m_free;
+};
+
+ZeroedGrids& zeroed_grids() {
+    static ZeroedGrids grids;
+    return grids;
+}
+
 // The padded byte image and its neighbour offsets, in Zhang-Suen's order:
 // P2 = N, P3 = NE, P4 = E, P5 = SE, P6 = S, P7 = SW, P8 = W, P9 = NW.
 struct Grid {
     int w = 0, h = 0;
     ptrdiff_t stride = 0;  // w + 2
     std::array<ptrdiff_t, 8> around{};
-    // Bytes in pooled float storage (memory/pixel_pool.h): fresh pages cost
-    // more to fault in than the whole of this file's work.
-    std::shared_ptr<PixelStorage> storage;
-    std::span<uint8_t> on;
+    std::vector<uint8_t> on;
+    bool cleared = false;  // every byte set is 0 again: the grid can be kept
 
     Grid(int width, int height) : w(width), h(height), stride(width + 2) {
         around = {-stride, -stride + 1, 1, stride + 1, stride, stride - 1, -1, -stride - 1};
-        const size_t bytes = size_t(w + 2) * size_t(h + 2);
-        storage = reusable_storage((bytes + sizeof(float) - 1) / sizeof(float));
-        on = std::span<uint8_t>(reinterpret_cast<uint8_t*>(storage->data()), bytes);
-        std::fill(on.begin(), on.end(), uint8_t(0));
+        on = zeroed_grids().take(size_t(w + 2) * size_t(h + 2));
     }
+    ~Grid() {
+        if (cleared) zeroed_grids().give(std::move(on));
+    }
+    Grid(const Grid&) = delete;
+    Grid& operator=(const Grid&) = delete;
     ptrdiff_t index(int x, int y) const { return ptrdiff_t(y + 1) * stride + ptrdiff_t(x + 1); }
     int x_of(ptrdiff_t i) const { return int(i % stride) - 1; }
     int y_of(ptrdiff_t i) const { return int(i / stride) - 1; }
@@ -586,6 +619,10 @@ std::vector<Polyline> centre_lines(const Plane& strength, const CentreLineOption
         for (size_t i = r.begin(); i < r.end(); ++i)
             out[i] = finish_chain(grid, strength, chains[i], junctions, o, kind);
     });
+    // Every byte set was a ridge pixel's: cleared, the grid is kept for the next call.
+    for (const auto& list : ridge)
+        for (ptrdiff_t i : list) grid.on[size_t(i)] = 0;
+    grid.cleared = true;
     if (stats) {
         stats->candidates = candidates.combine(std::plus<int64_t>());
         stats->kept = kept;
@@ -595,10 +632,28 @@ std::vector<Polyline> centre_lines(const Plane& strength, const CentreLineOption
     return out;
 }
 
-float otsu_threshold(const Plane& strength, const Plane& depth) {
+float otsu_threshold(const Plane& strength, const Plane& depth, const std::vector<Rect>& regions) {
     const int w = strength.width(), h = strength.height();
     if (depth.width() != w || depth.height() != h)
         throw Error(located("otsu_threshold", "depth", "differs in size from the strength"));
+    std::vector<Rect> where = regions;
+    if (where.empty())
+        for (int y = 0; y < h; y += kScanRows) where.push_back({0, y, w, std::min(y + kScanRows, h)});
+    for (const Rect& r : where)
+        if (r.x0 < 0 || r.y0 < 0 || r.x1 > w || r.y1 > h)
+            throw Error(located("otsu_threshold", "regions", "a region reaches outside the plane"));
+    // f(strength row, depth row, x0, x1, step) over every other row of every
+    // region, every other pixel of it: a quarter of the pixels is a sample of
+    // hundreds of thousands at 1080p, and the three passes over all of them
+    // cost as much as tracing the lines.
+    constexpr int kStep = 2;
+    auto for_rows = [&](auto&& f) {
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, where.size()), [&](const tbb::blocked_range<size_t>& r) {
+            for (size_t k = r.begin(); k < r.end(); ++k)
+                for (int y = where[k].y0 + (where[k].y0 & 1); y < where[k].y1; y += kStep)
+                    f(strength.row(y), depth.row(y), where[k].x0 + (where[k].x0 & 1), where[k].x1);
+        });
+    };
     // Pass 1: the largest strength; pass 2: a fine histogram over [0, max]
     // for the 99.9th percentile; pass 3: the histogram Otsu splits, over
     // [0, that percentile] (the few strongest pixels, such as depth steps
@@ -607,16 +662,10 @@ float otsu_threshold(const Plane& strength, const Plane& depth) {
     auto histogram = [&](float top, int bins) {
         tbb::enumerable_thread_specific<std::vector<int64_t>> local([bins] { return std::vector<int64_t>(size_t(bins), 0); });
         const float scale = float(bins) / top;
-        tbb::parallel_for(tbb::blocked_range<int>(0, h, 16), [&](const tbb::blocked_range<int>& r) {
+        for_rows([&](const float* s, const float* z, int x0, int x1) {
             std::vector<int64_t>& hist = local.local();
-            for (int y = r.begin(); y < r.end(); ++y) {
-                const float* s = strength.row(y);
-                const float* z = depth.row(y);
-                for (int x = 0; x < w; ++x) {
-                    if (!(z[x] < INFINITY)) continue;
-                    hist[size_t(std::clamp(int(s[x] * scale), 0, bins - 1))] += 1;
-                }
-            }
+            for (int x = x0; x < x1; x += kStep)
+                if (z[x] < INFINITY) hist[size_t(std::clamp(int(s[x] * scale), 0, bins - 1))] += 1;
         });
         std::vector<int64_t> sum(size_t(bins), 0);
         for (const auto& hist : local)
@@ -624,18 +673,14 @@ float otsu_threshold(const Plane& strength, const Plane& depth) {
         return sum;
     };
     tbb::enumerable_thread_specific<float> maxima(0.0f);
-    tbb::parallel_for(tbb::blocked_range<int>(0, h, 16), [&](const tbb::blocked_range<int>& r) {
+    for_rows([&](const float* s, const float* z, int x0, int x1) {
         float& top = maxima.local();
-        for (int y = r.begin(); y < r.end(); ++y) {
-            const float* s = strength.row(y);
-            const float* z = depth.row(y);
-            for (int x = 0; x < w; ++x)
-                if (z[x] < INFINITY) top = std::max(top, s[x]);
-        }
+        for (int x = x0; x < x1; x += kStep)
+            if (z[x] < INFINITY) top = std::max(top, s[x]);
     });
     const float top = maxima.combine([](float a, float b) { return std::max(a, b); });
     if (!(top > 0.0f) || !std::isfinite(top)) return 0.0f;
-    constexpr int kFine = 1 << 16, kBins = 1024;
+    constexpr int kFine = 1 << 14, kBins = 1024;
     const std::vector<int64_t> fine = histogram(top, kFine);
     int64_t total = 0;
     for (int64_t c : fine) total += c;

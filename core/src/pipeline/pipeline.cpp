@@ -432,43 +432,62 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
     stats.add_time("edges", ms_since(t0));
 
     // Strengths finished: thresholds set from the frame, centre lines traced
-    // or masks made (docs/design.md, "Centre lines").
+    // or masks made (docs/design.md, "Centre lines"). Each detector's work is
+    // its own plane's, so the detectors run side by side (much of a
+    // detector's tracing is sequential); their results are then taken in the
+    // style's order.
     t0 = Clock::now();
     std::vector<uint8_t> mask_drawn(masks.size(), 1);
-    for (size_t i = 0; i < edges.size(); ++i) {
+    struct Finished {
+        bool automatic = false, none = false, traced = false;
+        float threshold = 0.0f;
+        std::vector<Polyline> lines;
+        CentreLineStats stats;
+    };
+    std::vector<size_t> to_finish;
+    for (size_t i = 0; i < edges.size(); ++i)
+        if (outputs[i].mask && edges[i].response.strength) to_finish.push_back(i);
+    std::vector<Finished> finished(to_finish.size());
+    tbb::parallel_for(size_t(0), to_finish.size(), [&](size_t k) {
+        const size_t i = to_finish[k];
         const EdgeResponse& r = edges[i].response;
-        if (!outputs[i].mask || !r.strength) continue;
         Plane& strength = masks[*outputs[i].mask];
-        const std::string& label = edges[i].label;
-        float threshold = r.threshold;
-        if (threshold == 0.0f) {
-            threshold = otsu_threshold(strength, gbuffer.plane("Z"));
-            stats.add_value(label + ".threshold", threshold);
+        Finished& f = finished[k];
+        f.threshold = r.threshold;
+        if (f.threshold == 0.0f) {
+            f.automatic = true;
+            f.threshold = otsu_threshold(strength, gbuffer.plane("Z"), *outputs[i].regions);
         }
-        if (!(threshold > 0.0f)) {
-            // Nothing on the surfaces varies: no line.
-            stats.skips.push_back({label + ": lines", "threshold \"auto\" found no strength above 0"});
+        if (!(f.threshold > 0.0f)) {
+            f.none = true;  // nothing on the surfaces varies: no line
             std::fill(strength.data(), strength.data() + size_t(W) * size_t(H), 0.0f);
-            if (r.thin) outputs[i].polylines = std::pair{lines.size(), lines.size()}, outputs[i].mask.reset();
-            continue;
+        } else if (!r.thin) {
+            strength_to_mask(strength, f.threshold, r.raw);
+        } else {
+            CentreLineOptions co;
+            co.high = f.threshold;
+            co.low = r.low * f.threshold;
+            co.simplify_px = style.lines.simplify * float(options.ssaa);
+            co.spur_px = 2.0f * float(options.ssaa);
+            f.lines = centre_lines(strength, co, r.source, &f.stats, *outputs[i].regions);
+            f.traced = true;
         }
-        if (!r.thin) {
-            strength_to_mask(strength, threshold, r.raw);
-            continue;
+    });
+    for (size_t k = 0; k < to_finish.size(); ++k) {
+        const size_t i = to_finish[k];
+        Finished& f = finished[k];
+        const std::string& label = edges[i].label;
+        if (f.automatic) stats.add_value(label + ".threshold", f.threshold);
+        if (f.none) stats.skips.push_back({label + ": lines", "threshold \"auto\" found no strength above 0"});
+        if (!edges[i].response.thin || !(f.none || f.traced)) continue;
+        if (f.traced) {
+            stats.add_counter(label + ".polylines", int64_t(f.lines.size()));
+            stats.add_counter(label + ".centre_pixels", f.stats.centre);
         }
-        CentreLineOptions co;
-        co.high = threshold;
-        co.low = r.low * threshold;
-        co.simplify_px = style.lines.simplify * float(options.ssaa);
-        co.spur_px = 2.0f * float(options.ssaa);
-        CentreLineStats cs;
-        std::vector<Polyline> mine = centre_lines(strength, co, r.source, &cs, *outputs[i].regions);
-        stats.add_counter(label + ".polylines", int64_t(mine.size()));
-        stats.add_counter(label + ".centre_pixels", cs.centre);
         mask_drawn[*outputs[i].mask] = 0;
         outputs[i].mask.reset();
-        outputs[i].polylines = std::pair{lines.size(), lines.size() + mine.size()};
-        lines.insert(lines.end(), std::make_move_iterator(mine.begin()), std::make_move_iterator(mine.end()));
+        outputs[i].polylines = std::pair{lines.size(), lines.size() + f.lines.size()};
+        lines.insert(lines.end(), std::make_move_iterator(f.lines.begin()), std::make_move_iterator(f.lines.end()));
     }
     for (size_t i = 0; i < outputs.size(); ++i)
         if (outputs[i].polylines)
