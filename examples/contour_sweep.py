@@ -17,7 +17,9 @@ import toonkit  # noqa: E402
 
 def edge_pixels(scene, source, kp, width, height):
     style = toonkit.Style({"shader": {"plugin": "flat"},
-                           "edges": [{"plugin": "contour", "source": source, "kp": float(kp)}]})
+                           # The paper's p as the mask ("thin": false): its pixels over one
+                           # half, which a larger kp can only make fewer.
+                           "edges": [{"plugin": "contour", "source": source, "kp": float(kp), "thin": False}]})
     frame = toonkit.render(scene, style, width=width, height=height)
     return int(np.count_nonzero(frame.aov("edges.0_contour") > 0.5))
 
