@@ -39,6 +39,7 @@
 #include "toonkit/raster.h"
 
 #include "composite/box_filter.h"
+#include "memory/pixel_pool.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
@@ -391,7 +392,8 @@ Plane line_coverage(const std::vector<Polyline>& lines, int width, int height, f
     input.line_style.antialias = antialias;
     input.line_width_px = line_width_px;
     const Coverage c = prepare_coverage(input, width, height);
-    Plane out(width, height);
+    // From the pool, as a frame's other planes: every value is written below.
+    Plane out = reusable_plane(width, height);
     // The bands' rows are the plane's rows: one band's coverage is written
     // straight into them.
     for_each_band(height, [&](int y0, int y1, BandScratch& scratch) {
