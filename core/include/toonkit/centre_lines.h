@@ -24,7 +24,10 @@
 //      to the centroid of the strength sampled at -2..2 px across it
 //      (bilinear), over the samples that fall monotonically from the middle
 //      and stay >= low;
-//   6. Douglas-Peucker simplification at `simplify_px`.
+//   6. Douglas-Peucker simplification at `simplify_px`;
+//   7. gaps: two free ends of different lines at most `gap_px` apart, each
+//      pointing at the other within 30 degrees, are joined, closest first
+//      (an edge whose strength wavers about `low` would be dashes).
 // Points are in the plane's pixel coordinates (pixel centres at +0.5), as
 // object-space polylines.
 #pragma once
@@ -42,6 +45,7 @@ struct CentreLineOptions {
     float low = 0.5f;           // strength down to which it goes on, in (0, high]
     float simplify_px = 0.25f;  // Douglas-Peucker tolerance, pixels of the plane
     float spur_px = 2.0f;       // branches from a junction to an end up to this long are cut
+    float gap_px = 3.0f;        // free ends this close, pointing at each other, are joined (0: never)
 };
 
 struct CentreLineStats {
@@ -49,6 +53,7 @@ struct CentreLineStats {
     int64_t kept = 0;        // after suppression and hysteresis
     int64_t centre = 0;      // after thinning
     int64_t spurs_cut = 0;
+    int64_t gaps_joined = 0;
 };
 
 // The centre lines of `strength` (values >= 0, finite). `kind` is given to

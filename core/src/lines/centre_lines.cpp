@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <mutex>
 #include <string>
+#include <tuple>
 #include <unordered_map>
 
 namespace toonkit {
@@ -469,6 +470,126 @@ Polyline finish_chain(const Grid& grid, const Plane& s, const Chain& c, const Ju
     return line;
 }
 
+// Step 7: a line whose strength wavers about `low` breaks into dashes (a
+// lid's seam, a crease across a coarse mesh's facets). Two free ends (end
+// pixels, not junctions) of different chains at most `gap` apart, each
+// pointing at the other within 30 degrees (its direction over its last
+// three pixels), are joined, the closest pairs first. Returns the joins made.
+int64_t link_gaps(std::vector<Polyline>& lines, const std::vector<std::array<bool, 2>>& free_end, float gap) {
+    if (!(gap > 0.0f)) return 0;
+    struct End {
+        uint32_t line;
+        uint8_t side;  // 0: the front, 1: the back
+        Vec2 p, out;   // position, outward direction
+    };
+    std::vector<End> ends;
+    for (size_t i = 0; i < lines.size(); ++i) {
+        const auto& pts = lines[i].points;
+        if (pts.size() < 2 || pts.front() == pts.back()) continue;  // dots and closed loops
+        for (uint8_t side = 0; side < 2; ++side) {
+            if (!free_end[i][side]) continue;
+            const Vec2 p = side ? pts.back() : pts.front();
+            // The point three pixels in (or the far end): Douglas-Peucker kept few.
+            Vec2 q = side ? pts.front() : pts.back();
+            for (size_t k = 1; k < pts.size(); ++k) {
+                const Vec2 c = side ? pts[pts.size() - 1 - k] : pts[k];
+                if (glm::length(c - p) >= 3.0f) {
+                    q = c;
+                    break;
+                }
+            }
+            const float len = glm::length(p - q);
+            if (len > 0.0f) ends.push_back({uint32_t(i), side, p, (p - q) / len});
+        }
+    }
+    constexpr float kCos30 = 0.8660254f;
+    struct Pair {
+        float d;
+        uint32_t a, b;  // into ends
+    };
+    std::vector<Pair> pairs;
+    // Ends by grid cell of `gap`: each end looks in its cell and the eight around.
+    std::unordered_map<int64_t, std::vector<uint32_t>> cells;
+    auto cell = [&](Vec2 p, int dx, int dy) {
+        return (int64_t(std::floor(p.x / gap)) + dx) * 1000003 + (int64_t(std::floor(p.y / gap)) + dy);
+    };
+    for (uint32_t k = 0; k < ends.size(); ++k) cells[cell(ends[k].p, 0, 0)].push_back(k);
+    for (uint32_t a = 0; a < ends.size(); ++a)
+        for (int dy = -1; dy <= 1; ++dy)
+            for (int dx = -1; dx <= 1; ++dx) {
+                const auto it = cells.find(cell(ends[a].p, dx, dy));
+                if (it == cells.end()) continue;
+                for (uint32_t b : it->second) {
+                    if (b <= a || ends[a].line == ends[b].line) continue;
+                    const Vec2 v = ends[b].p - ends[a].p;
+                    const float d = glm::length(v);
+                    if (!(d <= gap)) continue;
+                    if (d > 0.0f && (glm::dot(ends[a].out, v / d) < kCos30 || glm::dot(ends[b].out, -v / d) < kCos30))
+                        continue;
+                    pairs.push_back({d, a, b});
+                }
+            }
+    std::sort(pairs.begin(), pairs.end(),
+              [](const Pair& x, const Pair& y) { return std::tie(x.d, x.a, x.b) < std::tie(y.d, y.a, y.b); });
+    // Each end joins once; a line's two ends may both join. The joins form
+    // paths of lines, each assembled once from its first line.
+    std::vector<int64_t> partner(ends.size(), -1);
+    std::vector<std::array<int64_t, 2>> end_of(lines.size(), {-1, -1});
+    for (uint32_t k = 0; k < ends.size(); ++k) end_of[ends[k].line][ends[k].side] = k;
+    // Joining must not close a path into a loop through other lines: a
+    // union-find of lines says whether two are already in one path.
+    std::vector<uint32_t> root(lines.size());
+    for (uint32_t i = 0; i < root.size(); ++i) root[i] = i;
+    auto find = [&](uint32_t i) {
+        while (root[i] != i) i = root[i] = root[root[i]];
+        return i;
+    };
+    int64_t joins = 0;
+    for (const Pair& pr : pairs) {
+        if (partner[pr.a] >= 0 || partner[pr.b] >= 0) continue;
+        const uint32_t ra = find(ends[pr.a].line), rb = find(ends[pr.b].line);
+        if (ra == rb) continue;
+        root[ra] = rb;
+        partner[pr.a] = pr.b;
+        partner[pr.b] = pr.a;
+        ++joins;
+    }
+    if (!joins) return 0;
+    std::vector<Polyline> joined;
+    std::vector<uint8_t> used(lines.size(), 0);
+    for (size_t i = 0; i < lines.size(); ++i) {
+        if (used[i]) continue;
+        // Start from a path's end: a line whose front (or back) has no partner.
+        const int64_t front = end_of[i][0], back = end_of[i][1];
+        const bool front_free = front < 0 || partner[size_t(front)] < 0;
+        const bool back_free = back < 0 || partner[size_t(back)] < 0;
+        if (!front_free && !back_free) continue;  // inside a path: reached from its end
+        Polyline path;
+        path.kind = lines[i].kind;
+        path.detector = lines[i].detector;
+        size_t line = i;
+        bool forward = front_free;  // walk the line front to back
+        for (;;) {
+            used[line] = 1;
+            const auto& pts = lines[line].points;
+            if (forward)
+                path.points.insert(path.points.end(), pts.begin(), pts.end());
+            else
+                path.points.insert(path.points.end(), pts.rbegin(), pts.rend());
+            const int64_t exit = end_of[line][forward ? 1 : 0];
+            if (exit < 0 || partner[size_t(exit)] < 0) break;
+            const End& next = ends[size_t(partner[size_t(exit)])];
+            line = next.line;
+            forward = next.side == 0;
+        }
+        joined.push_back(std::move(path));
+    }
+    for (size_t i = 0; i < lines.size(); ++i)
+        if (!used[i]) joined.push_back(std::move(lines[i]));  // cannot happen: every path has two ends
+    lines = std::move(joined);
+    return joins;
+}
+
 }  // namespace
 
 std::vector<Polyline> centre_lines(const Plane& strength, const CentreLineOptions& o, const std::string& kind,
@@ -619,6 +740,13 @@ std::vector<Polyline> centre_lines(const Plane& strength, const CentreLineOption
         for (size_t i = r.begin(); i < r.end(); ++i)
             out[i] = finish_chain(grid, strength, chains[i], junctions, o, kind);
     });
+    std::vector<std::array<bool, 2>> free_end(chains.size());
+    for (size_t i = 0; i < chains.size(); ++i)
+        for (int side = 0; side < 2; ++side) {
+            const ptrdiff_t p = side ? chains[i].pixels.back() : chains[i].pixels.front();
+            free_end[i][size_t(side)] = !chains[i].closed && (grid.on[size_t(p)] & 0x7f) - 1 == 1;
+        }
+    const int64_t joins = link_gaps(out, free_end, o.gap_px);
     // Every byte set was a ridge pixel's: cleared, the grid is kept for the next call.
     for (const auto& list : ridge)
         for (ptrdiff_t i : list) grid.on[size_t(i)] = 0;
@@ -628,6 +756,7 @@ std::vector<Polyline> centre_lines(const Plane& strength, const CentreLineOption
         stats->kept = kept;
         stats->centre = int64_t(pixels.size());
         stats->spurs_cut = spurs;
+        stats->gaps_joined = joins;
     }
     return out;
 }

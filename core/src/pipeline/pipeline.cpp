@@ -469,6 +469,7 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
             co.low = r.low * f.threshold;
             co.simplify_px = style.lines.simplify * float(options.ssaa);
             co.spur_px = 2.0f * float(options.ssaa);
+            co.gap_px = 3.0f * float(options.ssaa);
             f.lines = centre_lines(strength, co, r.source, &f.stats, *outputs[i].regions);
             f.traced = true;
         }

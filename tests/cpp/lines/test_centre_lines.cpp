@@ -47,7 +47,9 @@ TEST(CentreLines, test01_a_two_pixel_plateau_gives_one_line_between_its_pixels) 
     ASSERT_GE(p.size(), 2u);
     float top = 1e9f, bottom = -1e9f;
     for (const Vec2& q : p) {
-        if (q.y > 2.0f && q.y < 37.0f) EXPECT_NEAR(q.x, 11.0f, 1e-5f);
+        if (q.y > 2.0f && q.y < 37.0f) {
+            EXPECT_NEAR(q.x, 11.0f, 1e-5f);
+        }
         EXPECT_NEAR(q.x, 11.0f, 0.5f);
         top = std::min(top, q.y);
         bottom = std::max(bottom, q.y);
@@ -70,7 +72,9 @@ TEST(CentreLines, test02_a_ridge_with_shoulders_is_centred_on_its_middle) {
     const auto lines = centre_lines(s, o);
     ASSERT_EQ(lines.size(), 1u);
     for (const Vec2& p : lines[0].points) {
-        if (p.y > 2.0f && p.y < 30.0f) EXPECT_NEAR(p.x, 11.0f, 1e-5f);
+        if (p.y > 2.0f && p.y < 30.0f) {
+            EXPECT_NEAR(p.x, 11.0f, 1e-5f);
+        }
         EXPECT_NEAR(p.x, 11.0f, 0.5f);
     }
 }
@@ -219,6 +223,43 @@ TEST(CentreLines, test10_otsu_splits_a_two_valued_frame_between_its_values) {
     const float t = otsu_threshold(s, depth);
     EXPECT_GT(t, 0.1f);
     EXPECT_LE(t, 0.9f);
+    // Regions that hold every covered pixel give the same threshold.
+    EXPECT_EQ(otsu_threshold(s, depth, {Rect{0, 0, 60, 40}, Rect{0, 40, 64, 64}}), t);
+    EXPECT_THROW(otsu_threshold(s, depth, {Rect{0, 0, 65, 10}}), Error);
     EXPECT_EQ(otsu_threshold(Plane(16, 16, 0.0f), Plane(16, 16, 1.0f)), 0.0f);
     EXPECT_EQ(otsu_threshold(Plane(16, 16, 3.0f), Plane(16, 16, INFINITY)), 0.0f);
+}
+
+// A line broken into dashes (a strength that dips under low every few
+// pixels) is joined across gaps up to gap_px between ends that point at each
+// other; ends side by side, or farther apart, are not.
+TEST(CentreLines, test11_dashes_are_joined_across_short_gaps_only) {
+    // Row 20, dashes 6 px long with 2-px gaps; row 40, dashes with 5-px gaps.
+    const Plane s = plane_of(80, 60, [](int x, int y) {
+        if (y == 20 && x >= 4 && x < 76) return (x - 4) % 8 < 6 ? 1.0f : 0.0f;
+        if (y == 40 && x >= 4 && x < 76) return (x - 4) % 11 < 6 ? 1.0f : 0.0f;
+        return 0.0f;
+    });
+    CentreLineOptions o;
+    o.gap_px = 3.0f;
+    CentreLineStats stats;
+    const auto lines = centre_lines(s, o, "", &stats);
+    int on_20 = 0, on_40 = 0;
+    for (const auto& l : lines) {
+        if (std::fabs(l.points.front().y - 20.5f) < 0.01f) {
+            ++on_20;
+            // From the first dash's first pixel (x 4) to the last's last (x 73).
+            EXPECT_NEAR(std::fabs(l.points.back().x - l.points.front().x), 73.5f - 4.5f, 1e-4f);
+        }
+        if (std::fabs(l.points.front().y - 40.5f) < 0.01f) ++on_40;
+    }
+    EXPECT_EQ(on_20, 1);  // nine dashes, one line
+    EXPECT_EQ(on_40, 7);  // gaps of 6 px (centre to centre): left as they are
+    EXPECT_EQ(stats.gaps_joined, 8);
+    o.gap_px = 0.0f;
+    EXPECT_GT(centre_lines(s, o).size(), 10u);
+    // Two parallel dashes side by side (ends pointing past each other) stay apart.
+    const Plane side = plane_of(40, 40, [](int x, int y) { return (y == 10 || y == 12) && x >= 5 && x < 30 ? 1.0f : 0.0f; });
+    o.gap_px = 3.0f;
+    EXPECT_EQ(centre_lines(side, o).size(), 2u);
 }
