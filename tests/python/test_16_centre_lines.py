@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import toonkit
-from conftest import DATA_DIR
+from conftest import DATA_DIR, SOURCE_DIR
 
 SIZES = [(320, 240), (640, 480), (960, 720), (1280, 960)]
 
@@ -148,3 +148,23 @@ def test06_contour_on_the_normal_map_draws_a_cubes_edges_whole_not_dotted(size):
             whole += bool(found.all())
     assert whole >= 1, runs_per_edge
     assert max(runs_per_edge) <= 2, runs_per_edge
+
+
+@pytest.mark.parametrize("scene_name", ["teapot", "bunny", "dragon_48k", "sphere_plane", "occluders"])
+def test07_the_default_style_draws_no_ink_blobs_at_any_size(scene_name):
+    # Issue 28: the default style drew black blobs (thresholded bands widened, double rings
+    # merged) and at 320x240 filled a torus with black. Its lines are 1.5 px wide: where two
+    # cross or run side by side the ink is at most a few pixels across, so no 5x5 square of
+    # line pixels (coverage over one half) is left; the paper's masks at the same thresholds
+    # leave hundreds on these scenes.
+    scene = toonkit.Scene.load(SOURCE_DIR / "reference" / "scenes" / scene_name / "scene.gltf")
+    for w, h in [(320, 240), (640, 480), (1920, 1080)]:
+        frame = toonkit.render(scene, toonkit.Style(), width=w, height=h, aovs=True)
+        ink = np.maximum.reduce([a for n, a in frame.aovs.items() if n.startswith("edges.")]) > 0.5
+        assert ink.sum() > 500
+        padded = np.pad(ink, 2)
+        square = np.ones_like(ink)
+        for dy in range(5):
+            for dx in range(5):
+                square &= padded[dy:dy + h, dx:dx + w]
+        assert not square.any(), f"{scene_name} at {w}x{h}: {int(square.sum())} pixels in 5x5 squares of ink"
