@@ -53,8 +53,8 @@ run_asan() {
 # same-bytes-at-any-thread-count invariants (StressInvariants), and the region
 # every large buffer comes from, used by threads at once (LargeBuffers).
 tsan_targets=(test_raster test_camera test_resolve test_pipeline test_stress_invariants test_compositor test_object_lines
-              test_object_lines_reference test_large_buffers test_motion test_shot_reuse)
-tsan_tests='^(Raster|Projection|Resolve|GBufferChannels|Pipeline|StressInvariants|Compositor|ObjectLines|ObjectLinesReference|LargeBuffers|Motion|ShotReuse)\.'
+              test_object_lines_reference test_large_buffers test_motion test_shot_reuse test_centre_lines)
+tsan_tests='^(Raster|Projection|Resolve|GBufferChannels|Pipeline|StressInvariants|Compositor|ObjectLines|ObjectLinesReference|LargeBuffers|Motion|ShotReuse|CentreLines)\.'
 
 run_tsan() {
   local b start=$SECONDS start_cpu tbb t
