@@ -6,10 +6,11 @@
 // step between two surfaces gives a band on each side of it. Centre lines
 // take, in order:
 //   1. non-maximum suppression across the edge: a pixel stays when its
-//      strength is at least that of both neighbours along the strength's
-//      gradient (3x3 Sobel of the strength, in four directions). The test is
-//      not strict, so a plateau (a step's two sides, a saturated response)
-//      stays whole and step 3 finds its middle;
+//      strength is at least that of both neighbours across, in one of four
+//      directions: the strength's strongest downward curvature (its 3x3
+//      Hessian), or off a ridge its gradient. The test is not strict, so a
+//      plateau (a step's two sides, a saturated response) stays whole and
+//      step 3 finds its middle;
 //   2. hysteresis: of what stays, the 8-connected pieces holding a pixel of
 //      strength >= high, down to the pixels of strength >= low;
 //   3. thinning to one pixel (Zhang-Suen's two directional sub-passes,

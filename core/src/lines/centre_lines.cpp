@@ -236,9 +236,10 @@ float chain_length(const Grid& grid, const Chain& c) {
     return len;
 }
 
-// Step 4: the chains of the thinned set `pixels`, spurs cut. On entry on[p]
-// is 1 + p's degree for the set's pixels; walked chain pixels get kWalked.
+// Once the set is thinned, on[p] is 1 + p's degree (its neighbours in the
+// set) for the set's pixels, and chain pixels walked in tracing get kWalked.
 constexpr uint8_t kWalked = 0x80;
+int degree(const Grid& grid, ptrdiff_t p) { return int(grid.on[size_t(p)] & 0x7f) - 1; }
 
 // Junction pixels (degree 3 or more) that touch form one junction: a corner
 // where three edges meet thins to a knot of such pixels, and the chains
@@ -258,11 +259,10 @@ struct Junctions {
 };
 
 Junctions find_junctions(const Grid& grid, const std::vector<ptrdiff_t>& pixels) {
-    auto degree = [&](ptrdiff_t p) { return int(grid.on[size_t(p)] & 0x7f) - 1; };
     Junctions j;
     std::vector<ptrdiff_t> stack;
     for (ptrdiff_t p : pixels) {
-        if (degree(p) < 3 || j.knot_of.count(p)) continue;
+        if (degree(grid, p) < 3 || j.knot_of.count(p)) continue;
         const uint32_t knot = uint32_t(j.centre.size());
         Vec2 sum(0.0f);
         int count = 0;
@@ -275,7 +275,7 @@ Junctions find_junctions(const Grid& grid, const std::vector<ptrdiff_t>& pixels)
             ++count;
             for (ptrdiff_t d : grid.around) {
                 const ptrdiff_t r = q + d;
-                if (grid.on[size_t(r)] && degree(r) >= 3 && !j.knot_of.count(r)) {
+                if (grid.on[size_t(r)] && degree(grid, r) >= 3 && !j.knot_of.count(r)) {
                     j.knot_of[r] = knot;
                     stack.push_back(r);
                 }
@@ -286,9 +286,10 @@ Junctions find_junctions(const Grid& grid, const std::vector<ptrdiff_t>& pixels)
     return j;
 }
 
+// Step 4: the chains of the thinned set `pixels`, spurs cut.
 std::vector<Chain> trace(Grid& grid, const std::vector<ptrdiff_t>& pixels, const Junctions& junctions, float spur_px,
                          int64_t& spurs_cut) {
-    auto degree = [&](ptrdiff_t p) { return int(grid.on[size_t(p)] & 0x7f) - 1; };
+    auto degree = [&](ptrdiff_t p) { return toonkit::degree(grid, p); };
     auto is_node = [&](ptrdiff_t p) { return degree(p) != 2; };
     auto walked = [&](ptrdiff_t p) { return (grid.on[size_t(p)] & kWalked) != 0; };
     // The next pixel after `cur` coming from `prev`: a chain pixel between
@@ -418,7 +419,7 @@ Polyline finish_chain(const Grid& grid, const Plane& s, const Chain& c, const Ju
     moved.assign(pts.begin(), pts.end());
     if (m >= 2) {
         for (size_t k = 0; k < m; ++k) {
-            if ((grid.on[size_t(c.pixels[k])] & 0x7f) - 1 >= 3) continue;  // junctions: their knot's point
+            if (degree(grid, c.pixels[k]) >= 3) continue;  // junctions: their knot's point
             auto point = [&](ptrdiff_t j) {
                 if (c.closed) return pts[size_t(((j % ptrdiff_t(m)) + ptrdiff_t(m)) % ptrdiff_t(m))];
                 return pts[size_t(std::clamp<ptrdiff_t>(j, 0, ptrdiff_t(m) - 1))];
@@ -612,7 +613,7 @@ std::vector<Polyline> centre_lines(const Plane& strength, const CentreLineOption
 
     // Step 1 and step 2's seeds: the ridge pixels >= low (on = 1; = 3 when
     // also >= high), listed region by region. A row's values are tested
-    // eight at a time first: most of a row is below low.
+    // sixteen at a time first: most of a row is below low.
     std::vector<std::vector<ptrdiff_t>> ridge(where.size());
     tbb::enumerable_thread_specific<int64_t> candidates(0);
     tbb::parallel_for(tbb::blocked_range<size_t>(0, where.size()), [&](const tbb::blocked_range<size_t>& r) {
@@ -744,7 +745,7 @@ std::vector<Polyline> centre_lines(const Plane& strength, const CentreLineOption
     for (size_t i = 0; i < chains.size(); ++i)
         for (int side = 0; side < 2; ++side) {
             const ptrdiff_t p = side ? chains[i].pixels.back() : chains[i].pixels.front();
-            free_end[i][size_t(side)] = !chains[i].closed && (grid.on[size_t(p)] & 0x7f) - 1 == 1;
+            free_end[i][size_t(side)] = !chains[i].closed && degree(grid, p) == 1;
         }
     const int64_t joins = link_gaps(out, free_end, o.gap_px);
     // Every byte set was a ridge pixel's: cleared, the grid is kept for the next call.
