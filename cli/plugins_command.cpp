@@ -55,7 +55,8 @@ int run_plugins(const PluginsArgs& args) {
                         range += (i ? "|" : "") + std::to_string(s.int_choices[i]);
                 } else if (s.type != ParamType::Bool && s.type != ParamType::String && s.type != ParamType::Path) {
                     char buf[96];
-                    std::snprintf(buf, sizeof buf, "%s%g, %g]", s.min_exclusive ? "(" : "[", s.min, s.max);
+                    std::snprintf(buf, sizeof buf, "%s%g, %g]%s", s.min_exclusive ? "(" : "[", s.min, s.max,
+                                  s.allow_auto ? "|auto" : "");
                     range = buf;
                 }
                 std::printf("    %-22s %-10s %-18s %-16s %s\n", s.name.c_str(), to_string(s.type),

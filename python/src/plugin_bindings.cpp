@@ -326,6 +326,7 @@ py::dict plugin_dict(const PluginHandle& h) {
         else p["choices"] = s.choices;
         p["doc"] = s.doc;
         p["required"] = s.required;
+        p["allows_auto"] = s.allow_auto;
         params.append(p);
     }
     d["parameters"] = params;

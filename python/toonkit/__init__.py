@@ -65,7 +65,8 @@ class ParamInfo:
     """One parameter of a plugin, as its table declares it: name, type ('float',
     'int', 'int choice', 'bool', 'enum', 'string', 'path', 'color', 'float list',
     'ramp'), default (None when required), min, max, min_exclusive, choices
-    (strings of an enum, integers of an int choice), doc, required."""
+    (strings of an enum, integers of an int choice), doc, required, allows_auto (a
+    float that also takes "auto": the plugin sets it from the frame)."""
 
     name: str
     type: str
@@ -76,6 +77,7 @@ class ParamInfo:
     choices: tuple
     doc: str
     required: bool
+    allows_auto: bool = False
 
     @classmethod
     def _from_dict(cls, d):

@@ -110,6 +110,10 @@ def test05_an_automatic_threshold_is_reported_and_is_the_threshold_used():
         fixed_mask = toonkit.render(scene, style([{"plugin": "contour", "source": "Nv", "kp": kp, "thin": False}]),
                                     width=320, height=240, aovs=True)
         np.testing.assert_allclose(auto_mask.aov("edges.0_contour"), fixed_mask.aov("edges.0_contour"), atol=1e-6)
+    # The tables say which parameters take "auto".
+    assert toonkit.plugin("sobel").parameter("threshold").allows_auto
+    assert toonkit.plugin("contour").parameter("kp").allows_auto
+    assert not toonkit.plugin("sobel").parameter("low").allows_auto
     with pytest.raises(toonkit.Error, match=r'edges\[0\]\.threshold: expected a number or "auto"'):
         toonkit.Style(style([{"plugin": "sobel", "threshold": "Auto"}]))
 
