@@ -9,6 +9,7 @@
 #include "toonkit/error.h"
 #include "toonkit/image_io.h"
 #include "toonkit/math.h"
+#include "toonkit/svg.h"
 
 #include <cstdio>
 #include <filesystem>
@@ -27,20 +28,6 @@ const char* mode_name(CompareMode mode) {
     case CompareMode::Motion: return "motion";
     }
     return "?";
-}
-
-std::string html_escaped(const std::string& text) {
-    std::string out;
-    for (char ch : text) {
-        switch (ch) {
-        case '&': out += "&amp;"; break;
-        case '<': out += "&lt;"; break;
-        case '>': out += "&gt;"; break;
-        case '"': out += "&quot;"; break;
-        default: out += ch;
-        }
-    }
-    return out;
 }
 
 // The pictures hold display values; write_image encodes linear to sRGB, so
@@ -75,25 +62,25 @@ void write_compare_report(const std::string& dir, const std::string& ours, const
     // them off screen; they stay pixelated, not smoothed, when scaled up.
     std::string page;
     page += "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>toonkit compare: " +
-            html_escaped(ours) + "</title>\n<style>body{font-family:sans-serif;margin:1em}"
+            xml_escaped(ours) + "</title>\n<style>body{font-family:sans-serif;margin:1em}"
             ".pictures{display:grid;grid-template-columns:repeat(3,minmax(0,1fr));gap:1em;margin:1em 0}"
             "figure{margin:0;min-width:0}figure a{display:block}"
             "img{display:block;width:100%;height:auto;box-sizing:border-box;border:1px solid #888;"
             "background:repeating-conic-gradient(#ccc 0 25%,#fff 0 50%) 0 0/16px 16px;"
             "image-rendering:pixelated}td{padding:0 1em 0 0}</style></head><body>\n";
     page += "<h1>toonkit compare, mode " + std::string(mode_name(options.mode)) + "</h1>\n";
-    page += "<p>ours: " + html_escaped(ours) +
+    page += "<p>ours: " + xml_escaped(ours) +
             (options.our_twin.empty() ? ""
-                                      : " (lines against its no-lines twin " + html_escaped(options.our_twin) + ")") +
-            "<br>reference: " + html_escaped(reference) +
+                                      : " (lines against its no-lines twin " + xml_escaped(options.our_twin) + ")") +
+            "<br>reference: " + xml_escaped(reference) +
             (options.reference_twin.empty()
                  ? ""
-                 : " (lines against its no-lines twin " + html_escaped(options.reference_twin) + ")") +
+                 : " (lines against its no-lines twin " + xml_escaped(options.reference_twin) + ")") +
             "</p>\n<table>\n";
     for (const auto& [name, value] : metrics) {
         char buffer[64];
         std::snprintf(buffer, sizeof buffer, "%.6g", value);
-        page += "<tr><td>" + html_escaped(name) + "</td><td>" + buffer + "</td></tr>\n";
+        page += "<tr><td>" + xml_escaped(name) + "</td><td>" + buffer + "</td></tr>\n";
     }
     page += "</table>\n<div class=\"pictures\">\n";
     for (const char* which : {"ours", "reference", "difference"}) {
@@ -102,7 +89,7 @@ void write_compare_report(const std::string& dir, const std::string& ours, const
                 std::to_string(c.pictures.ours.width()) + "\" height=\"" + std::to_string(c.pictures.ours.height()) +
                 "\"></a><figcaption>" + which + "</figcaption></figure>\n";
     }
-    page += "</div>\n<p>difference: " + html_escaped(c.pictures.legend) + ".</p>\n</body></html>\n";
+    page += "</div>\n<p>difference: " + xml_escaped(c.pictures.legend) + ".</p>\n</body></html>\n";
     write_file_atomic(dir + "/index.html", page);
 }
 
@@ -130,10 +117,10 @@ void write_temporal_report(const std::string& dir, const std::vector<std::string
                     "the share whose band changed.</p>\n";
     // Summaries side by side.
     page += "<table><tr><th>metric</th>";
-    for (const auto& label : labels) page += "<th>" + html_escaped(label) + "</th>";
+    for (const auto& label : labels) page += "<th>" + xml_escaped(label) + "</th>";
     page += "</tr>\n";
     for (const auto& [name, v] : results.front().summary) {
-        page += "<tr><td>" + html_escaped(name) + "</td>";
+        page += "<tr><td>" + xml_escaped(name) + "</td>";
         for (const auto& r : results) {
             auto it = r.summary.find(name);
             page += "<td>" + (it == r.summary.end() ? std::string("") : number(it->second)) + "</td>";
@@ -164,12 +151,12 @@ void write_temporal_report(const std::string& dir, const std::vector<std::string
         page += "<polyline fill=\"none\" stroke-width=\"1.5\" stroke=\"" + std::string(colours[s % 4]) +
                 "\" points=\"" + points + "\"/>\n";
         page += "<text x=\"" + number(left + 10 + 200.0 * double(s)) + "\" y=\"" + number(height + 22) +
-                "\" font-size=\"12\" fill=\"" + colours[s % 4] + "\">" + html_escaped(labels[s]) + "</text>\n";
+                "\" font-size=\"12\" fill=\"" + colours[s % 4] + "\">" + xml_escaped(labels[s]) + "</text>\n";
     }
     page += "</svg>\n";
     // Per pair.
     page += "<table><tr><th>frames</th>";
-    for (const auto& label : labels) page += "<th>" + html_escaped(label) + "</th>";
+    for (const auto& label : labels) page += "<th>" + xml_escaped(label) + "</th>";
     page += "</tr>\n";
     for (size_t k = 0; k < pairs; ++k) {
         const TemporalPair& first = results.front().pairs[k];

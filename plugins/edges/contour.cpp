@@ -66,17 +66,8 @@ public:
         source.source = parse_edge_source(p.get_string("source"), "contour: source");
         source.grey = true;
         source.normal_map_mode = parse_normal_map_mode(p.get_string("normal_map_mode"), "contour: normal_map_mode");
-        EdgeResponse response;
-        const bool automatic = p.is_auto("kp");
-        if (p.get_bool("thin") || automatic) {
-            response.strength = true;
-            response.threshold = automatic ? 0.0f : float(p.get_float("kp"));
-            response.thin = p.get_bool("thin");
-            response.low = float(p.get_float("low"));
-            response.raw = RawMask::Square;
-            response.source = "contour:" + p.get_string("source");
-        }
-        return std::make_unique<ContourEdges>(source, automatic ? 0.0f : float(p.get_float("kp")), response);
+        EdgeResponse response = strength_response(p, "kp", RawMask::Square, "contour:" + p.get_string("source"));
+        return std::make_unique<ContourEdges>(source, response.strength ? 0.0f : float(p.get_float("kp")), response);
     }
 
     ContourEdges(EdgeSourceOptions source, float kp, EdgeResponse response)

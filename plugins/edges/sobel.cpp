@@ -99,18 +99,9 @@ public:
         source.normal_map_mode = parse_normal_map_mode(p.get_string("normal_map_mode"), "sobel: normal_map_mode");
         const GradientMagnitude magnitude =
             p.get_string("magnitude") == "l2" ? GradientMagnitude::L2 : GradientMagnitude::L1;
-        EdgeResponse response;
-        const bool automatic = p.is_auto("threshold");
-        if (p.get_bool("thin") || automatic) {
-            response.strength = true;
-            response.threshold = automatic ? 0.0f : float(p.get_float("threshold"));
-            response.thin = p.get_bool("thin");
-            response.low = float(p.get_float("low"));
-            response.raw = RawMask::Step;
-            response.source = "sobel:" + p.get_string("source");
-        }
+        EdgeResponse response = strength_response(p, "threshold", RawMask::Step, "sobel:" + p.get_string("source"));
         return std::make_unique<SobelEdges>(int(size), source, magnitude,
-                                            automatic ? 0.0f : float(p.get_float("threshold")), response);
+                                            response.strength ? 0.0f : float(p.get_float("threshold")), response);
     }
 
     SobelEdges(int size, EdgeSourceOptions source, GradientMagnitude magnitude, float threshold,

@@ -172,3 +172,15 @@ def test07_the_default_style_draws_no_ink_blobs_at_any_size(scene_name):
             for dx in range(5):
                 square &= padded[dy:dy + h, dx:dx + w]
         assert not square.any(), f"{scene_name} at {w}x{h}: {int(square.sum())} pixels in 5x5 squares of ink"
+
+
+def test08_two_detectors_of_one_source_get_their_own_svg_groups(tmp_path, cli):
+    st = style([{"plugin": "sobel", "source": "Nv", "size": 3}, {"plugin": "sobel", "source": "Nv", "size": 5},
+                {"plugin": "contour", "source": "Z", "thin": False}])
+    (tmp_path / "style.json").write_text(json.dumps(st))
+    cli("render", "--style", tmp_path / "style.json", "--width", 160, "--height", 120, "--svg", tmp_path / "l.svg",
+        check=True)
+    text = (tmp_path / "l.svg").read_text()
+    assert '<g id="sobel_Nv-0" data-source="sobel:Nv" data-detector="0"' in text
+    assert '<g id="sobel_Nv-1" data-source="sobel:Nv" data-detector="1"' in text
+    assert 'data-detector="2"' not in text  # a mask is no vector

@@ -248,6 +248,24 @@ inline ParamSpec param_low() {
                        LowerBound::Exclusive);
 }
 
+// The response of a detector with the parameters above and a threshold
+// parameter that may be "auto": a strength to finish when it is thin or its
+// threshold is automatic, else a mask (the plugin thresholds it itself, as
+// the paper draws it). `source` tags the lines ("sobel:Nv").
+inline EdgeResponse strength_response(const Params& p, const std::string& threshold_param, RawMask raw,
+                                      std::string source) {
+    EdgeResponse r;
+    const bool automatic = p.is_auto(threshold_param);
+    if (!p.get_bool("thin") && !automatic) return r;
+    r.strength = true;
+    r.threshold = automatic ? 0.0f : float(p.get_float(threshold_param));
+    r.thin = p.get_bool("thin");
+    r.low = p.has("low") ? float(p.get_float("low")) : 1.0f;
+    r.raw = raw;
+    r.source = std::move(source);
+    return r;
+}
+
 // An image-space edge plugin: a strength per pixel, composited as a mask or
 // traced to centre lines (response()).
 class EdgeDetector {

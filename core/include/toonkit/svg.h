@@ -18,6 +18,10 @@
 
 namespace toonkit {
 
+// `text` with XML's specials (& < > ") escaped: for attribute values and
+// content, of the SVG and of HTML pages (compare's report).
+std::string xml_escaped(const std::string& text);
+
 // The SVG text of `lines` on a width x height canvas.
 std::string svg_text(const std::vector<Polyline>& lines, int width, int height, const LineStyle& style);
 // Writes svg_text() atomically (write_file_atomic); errors name the path.

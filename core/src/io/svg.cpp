@@ -30,8 +30,9 @@ std::string xml_id(const std::string& kind) {
     return id;
 }
 
-// Text for an attribute value: the XML specials escaped.
-std::string xml_text(const std::string& text) {
+}  // namespace
+
+std::string xml_escaped(const std::string& text) {
     std::string out;
     for (char c : text) {
         switch (c) {
@@ -44,8 +45,6 @@ std::string xml_text(const std::string& text) {
     }
     return out;
 }
-
-}  // namespace
 
 std::string svg_text(const std::vector<Polyline>& lines, int width, int height, const LineStyle& style) {
     std::ostringstream out;
@@ -63,8 +62,11 @@ std::string svg_text(const std::vector<Polyline>& lines, int width, int height, 
     for (const auto& [key, group] : groups) {
         const auto& [detector, kind] = key;
         std::string id = xml_id(kind);
-        if (ids[id] > 1 && detector >= 0) id += "-" + std::to_string(detector);
-        out << "  <g id=\"" << id << "\" data-source=\"" << xml_text(kind.empty() ? "lines" : kind) << "\"";
+        if (ids[id] > 1 && detector >= 0) {
+            id += '-';
+            id += std::to_string(detector);
+        }
+        out << "  <g id=\"" << id << "\" data-source=\"" << xml_escaped(kind.empty() ? "lines" : kind) << "\"";
         if (detector >= 0) out << " data-detector=\"" << detector << "\"";
         out << " fill=\"none\" stroke=\"" << hex_colour(style.color) << "\" stroke-width=\""
             << style.width_pixels(height) << "\" stroke-linecap=\"round\" stroke-linejoin=\"round\">\n";

@@ -28,6 +28,18 @@ namespace {
 // Rows per task of the first scan.
 constexpr int kScanRows = 16;
 
+// The rects to read of a w x h plane: `regions`, checked, or bands of rows
+// covering it all when none are given. `what` names the caller in errors.
+std::vector<Rect> regions_or_all(const std::vector<Rect>& regions, int w, int h, const char* what) {
+    std::vector<Rect> where = regions;
+    if (where.empty())
+        for (int y = 0; y < h; y += kScanRows) where.push_back({0, y, w, std::min(y + kScanRows, h)});
+    for (const Rect& r : where)
+        if (r.x0 < 0 || r.y0 < 0 || r.x1 > w || r.y1 > h)
+            throw Error(located(what, "regions", "a region reaches outside the plane"));
+    return where;
+}
+
 // Byte grids kept zeroed from call to call: a call takes one, and gives it
 // back with every byte it set cleared again (the pixels it listed), so no
 // call zeroes, or faults in, a whole frame's worth of bytes. A few are kept,
@@ -603,12 +615,7 @@ std::vector<Polyline> centre_lines(const Plane& strength, const CentreLineOption
     const int w = strength.width(), h = strength.height();
     std::vector<Polyline> out;
     if (w <= 0 || h <= 0) return out;
-    std::vector<Rect> where = regions;
-    if (where.empty())
-        for (int y = 0; y < h; y += kScanRows) where.push_back({0, y, w, std::min(y + kScanRows, h)});
-    for (const Rect& r : where)
-        if (r.x0 < 0 || r.y0 < 0 || r.x1 > w || r.y1 > h)
-            throw Error(located("centre_lines", "regions", "a region reaches outside the plane"));
+    const std::vector<Rect> where = regions_or_all(regions, w, h, "centre_lines");
     Grid grid(w, h);
 
     // Step 1 and step 2's seeds: the ridge pixels >= low (on = 1; = 3 when
@@ -766,12 +773,7 @@ float otsu_threshold(const Plane& strength, const Plane& depth, const std::vecto
     const int w = strength.width(), h = strength.height();
     if (depth.width() != w || depth.height() != h)
         throw Error(located("otsu_threshold", "depth", "differs in size from the strength"));
-    std::vector<Rect> where = regions;
-    if (where.empty())
-        for (int y = 0; y < h; y += kScanRows) where.push_back({0, y, w, std::min(y + kScanRows, h)});
-    for (const Rect& r : where)
-        if (r.x0 < 0 || r.y0 < 0 || r.x1 > w || r.y1 > h)
-            throw Error(located("otsu_threshold", "regions", "a region reaches outside the plane"));
+    const std::vector<Rect> where = regions_or_all(regions, w, h, "otsu_threshold");
     // f(strength row, depth row, x0, x1, step) over every other row of every
     // region, every other pixel of it: a quarter of the pixels is a sample of
     // hundreds of thousands at 1080p, and the three passes over all of them
