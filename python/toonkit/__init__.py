@@ -394,10 +394,10 @@ def sweep(scene, style, detector, values, reference, *, param=None, tolerance=1.
     Each value renders the whole style with only that parameter changed, and the lines
     measured are toonkit's own masks, the frame's edges.<i>_<plugin> planes combined by
     their maximum (every detector of the style, the swept one and the others), binarized
-    at 0.5 by compare(mode='lines'), not the lines drawn in the colour image: an
-    image-space detector's mask is its thresholded response, before the compositor widens
-    it to the line width; an object-space detector's is the coverage its lines get at that
-    width. Errors: toonkit.Error for a detector or parameter the style does not have, a
+    at 0.5 by compare(mode='lines'), not the lines drawn in the colour image: a
+    detector that draws lines (centre lines, the image-space default, and object-space
+    lines) has the coverage its lines get at the line width; one with "thin": false its
+    thresholded response, before the compositor widens it. Errors: toonkit.Error for a detector or parameter the style does not have, a
     value the parameter refuses (the style validation's message, naming edges[i].param) and
     a reference of another size than the render; ValueError for a bad tolerance or
     reference array.
