@@ -1,0 +1,530 @@
+"""Shots rendered on a Dask cluster (issue 25): frames split into tasks, the
+scene and style loaded once per worker, outputs written atomically to a shared
+folder, a manifest beside them so that a rerun resumes.
+
+    from toonkit.distributed import render_shot
+    summary = render_shot("shot.gltf", "style.json", "1-240", "out/f_####.png",
+                          width=1280, height=720)          # an embedded LocalCluster
+    summary = render_shot(..., client=Client("tcp://farm:8786"))  # an existing cluster
+
+Needs dask.distributed (Debian: python3-distributed, python3-dask);
+`import toonkit` does not import this module. docs/design.md, "Distributed
+shots", says what is kept where and why.
+"""
+
+import asyncio as _asyncio
+import hashlib as _hashlib
+import json as _json
+import math as _math
+import os as _os
+import threading as _threading
+import time as _time
+import uuid as _uuid
+
+import numpy as _np
+from distributed import Client, LocalCluster, WorkerPlugin, as_completed, get_worker
+
+from . import Error, Scene, Style, __version__, frame_numbers
+from . import _toonkit
+
+__all__ = ["ShotError", "ShotSummary", "current_frame", "frame_path", "local_cluster", "render_shot"]
+
+MANIFEST_NAME = "toonkit_manifest.json"
+_TMP_MARK = ".toonkit-tmp-"
+_PLUGIN_PREFIX = "toonkit-shot-"
+# Embedded cluster: one worker process using every core (toonkit's pool), or one
+# single-thread worker process per core. bench/figures/issue25/README.md has the
+# measurement that chose it.
+DEFAULT_LOCAL_WORKERS = 1
+
+_current = _threading.local()
+
+
+def current_frame():
+    """The frame number being rendered by render_shot on this thread, or None:
+    for a Python plugin whose work depends on the frame (a worker's `setup`
+    registers it)."""
+    return getattr(_current, "frame", None)
+
+
+def frame_path(pattern, frame):
+    """`pattern` with its last run of '#' replaced by `frame`, zero-padded to the
+    run's length (a longer number written whole): toonkit::frame_path, as
+    `toonkit render --frames -o` names its files."""
+    pattern = _os.fspath(pattern)
+    end = pattern.rfind("#")
+    if end < 0:
+        raise Error(f"output pattern '{pattern}' has no # for the frame number (e.g. out/f_####.png)")
+    start = end
+    while start > 0 and pattern[start - 1] == "#":
+        start -= 1
+    width = end - start + 1
+    return f"{pattern[:start]}{frame:0{width}d}{pattern[end + 1:]}"
+
+
+class ShotSummary:
+    """What render_shot did: `rendered` and `skipped` (frames already done, from the
+    manifest) as sorted lists of frame numbers, `failed` ({frame: message}),
+    `per_worker` ({worker: frames rendered}), `seconds`, `frames_per_second`
+    (rendered frames over the wall time), `manifest` (its path) and `retried`
+    (frames whose task Dask ran again after a worker was lost)."""
+
+    def __init__(self, rendered, skipped, failed, per_worker, seconds, manifest, retried):
+        self.rendered = sorted(rendered)
+        self.skipped = sorted(skipped)
+        self.failed = dict(sorted(failed.items()))
+        self.per_worker = dict(sorted(per_worker.items()))
+        self.seconds = seconds
+        self.manifest = manifest
+        self.retried = sorted(retried)
+
+    @property
+    def frames_per_second(self):
+        return len(self.rendered) / self.seconds if self.seconds > 0 else 0.0
+
+    @property
+    def ok(self):
+        return not self.failed
+
+    def __str__(self):
+        total = len(self.rendered) + len(self.skipped) + len(self.failed)
+        text = (f"{total} frames: {len(self.rendered)} rendered, {len(self.skipped)} skipped (done before), "
+                f"{len(self.failed)} failed in {self.seconds:.2f} s ({self.frames_per_second:.2f} frames/s)")
+        if self.per_worker:
+            text += "; per worker: " + ", ".join(f"{w} {n}" for w, n in self.per_worker.items())
+        if self.retried:
+            text += f"; retried after a lost worker: {_ranges(self.retried)}"
+        for frame, message in self.failed.items():
+            text += f"\n  frame {frame}: {message}"
+        return text
+
+    __repr__ = __str__
+
+
+class ShotError(Error):
+    """render_shot's frames that failed; `summary` is the ShotSummary (the frames
+    that did render are written and in the manifest)."""
+
+    def __init__(self, summary):
+        failed = list(summary.failed)
+        super().__init__(f"{len(failed)} of {len(failed) + len(summary.rendered) + len(summary.skipped)} frames "
+                         f"failed ({_ranges(failed)}):\n" + "\n".join(
+                             f"  frame {f}: {m}" for f, m in summary.failed.items()))
+        self.summary = summary
+
+
+def _ranges(frames):
+    out, frames = [], sorted(frames)
+    i = 0
+    while i < len(frames):
+        j = i
+        while j + 1 < len(frames) and frames[j + 1] == frames[j] + 1:
+            j += 1
+        out.append(str(frames[i]) if i == j else f"{frames[i]}-{frames[j]}")
+        i = j + 1
+    return ", ".join(out)
+
+
+def _sha256_file(path):
+    h = _hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _scene_digest(scene_path):
+    """The scene file's bytes, and for a .gltf the files its buffers and images
+    name by relative uri (a changed scene.bin changes the digest too)."""
+    h = _hashlib.sha256()
+    h.update(_sha256_file(scene_path).encode())
+    if _os.fspath(scene_path).lower().endswith(".gltf"):
+        try:
+            with open(scene_path, "rb") as f:
+                doc = _json.load(f)
+        except (ValueError, OSError):
+            return h.hexdigest()  # the loader will say what is wrong
+        folder = _os.path.dirname(_os.path.abspath(scene_path))
+        for kind in ("buffers", "images"):
+            for item in doc.get(kind, []) if isinstance(doc, dict) else []:
+                uri = item.get("uri") if isinstance(item, dict) else None
+                if isinstance(uri, str) and not uri.startswith("data:"):
+                    path = _os.path.join(folder, uri)
+                    h.update(uri.encode())
+                    h.update(_sha256_file(path).encode() if _os.path.isfile(path) else b"missing")
+    return h.hexdigest()
+
+
+def _frame_inputs_digest(shot_digest, frame):
+    return _hashlib.sha256(f"{shot_digest}\nframe {frame}".encode()).hexdigest()
+
+
+def _temp_glob_prefix(final):
+    folder, name = _os.path.split(final)
+    return folder, "." + name + _TMP_MARK
+
+
+def _verify(path, name, width, height, expected=None):
+    """The file at `path` decodes and is width x height; with `expected` (the frame's
+    8-bit codes, to_srgb8()), its pixels are those codes. Raises Error naming the
+    output `name` otherwise. Reads with OpenImageIO's Python module (the codes as they
+    are, a few ms a frame), else with toonkit's reader."""
+    try:
+        import OpenImageIO as oiio
+    except ImportError:
+        oiio = None
+    if oiio is not None:
+        # ImageInput, not ImageBuf: no image cache that would hand back an older file's
+        # pixels under the same name.
+        inp = oiio.ImageInput.open(path)
+        if inp is None:
+            raise Error(f"{name}: written but does not decode: {oiio.geterror()}")
+        try:
+            pixels = inp.read_image(oiio.UINT8 if expected is not None else oiio.FLOAT)
+            problem = inp.geterror() if pixels is None else ""
+        finally:
+            inp.close()
+        if pixels is None:
+            raise Error(f"{name}: written but does not decode: {problem}")
+        if pixels.ndim == 2:
+            pixels = pixels[:, :, None]
+        size = pixels.shape[:2]
+    else:
+        try:
+            planes = _toonkit._read_image(path)
+        except Error as e:
+            raise Error(f"{name}: written but does not decode: {e}") from None
+        pixels = None
+        size = next(iter(planes.values())).shape
+    if tuple(size) != (height, width):
+        raise Error(f"{name}: written but decodes as {size[1]}x{size[0]}, expected {width}x{height}")
+    if expected is not None and pixels is not None and not _np.array_equal(pixels, expected):
+        raise Error(f"{name}: written but its pixels read back are not the frame's")
+
+
+class _ShotWorker(WorkerPlugin):
+    """Per-worker state of one shot, kept by Dask (Worker.plugins[name]): the scene
+    and style, loaded at the worker's first task of the shot and kept for its
+    later tasks; a toonkit shot (posed working copy) per worker thread."""
+
+    def __init__(self, name, scene_path, style_json, fps, animation, options, setup):
+        self.name = name
+        self.scene_path = scene_path
+        self.style_json = style_json
+        self.fps = fps
+        self.animation = animation
+        self.options = options
+        self.user_setup = setup
+        self._lock = None
+        self._loaded = None
+        self._shots = None
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state.update(_lock=None, _loaded=None, _shots=None)
+        return state
+
+    def setup(self, worker):
+        self._lock = _threading.Lock()
+        self._shots = {}
+        self.worker_name = worker.address
+
+    def teardown(self, worker):
+        self._shots = {}
+        self._loaded = None
+
+    def shot(self):
+        """(scene, style) loaded once; a _Shot for this thread."""
+        with self._lock:
+            if self._loaded is None:
+                if self.user_setup is not None:
+                    self.user_setup()
+                scene = Scene.load(self.scene_path)
+                style = Style.parse(self.style_json, source=self.style_source)
+                self._loaded = (scene, style)
+            ident = _threading.get_ident()
+            if ident not in self._shots:
+                self._shots[ident] = _toonkit._Shot(self._loaded[0], self.fps, self.animation, **self.options)
+            return self._shots[ident], self._loaded[1]
+
+    style_source = "<shot style>"
+
+
+def _render_chunk(plugin_name, frames, pattern, write_options, inputs, verify):
+    """One task: renders `frames` on this worker, each written to a temporary file
+    beside its output, read back, then renamed over it. Returns one record a
+    frame: {'frame', 'ok', 'message' | 'output_sha256', 'worker', 'seconds'}."""
+    worker = get_worker()
+    plugin = worker.plugins[plugin_name]
+    out = []
+    for frame in frames:
+        t0 = _time.perf_counter()
+        record = {"frame": frame, "worker": plugin.worker_name, "inputs_sha256": inputs[str(frame)]}
+        final = frame_path(pattern, frame)
+        folder, prefix = _temp_glob_prefix(final)
+        temp = _os.path.join(folder, f"{prefix}{_uuid.uuid4().hex}{_os.path.splitext(final)[1]}")
+        try:
+            shot, style = plugin.shot()
+            _current.frame = frame
+            try:
+                image = shot.render(frame, style)
+            finally:
+                _current.frame = None
+            image.write(temp, **write_options)
+            if verify != "none":
+                pixels = verify == "pixels" and write_options.get("bits", 8) == 8 and final.lower().endswith(".png")
+                _verify(temp, final, image.width, image.height, image.to_srgb8() if pixels else None)
+            digest = _sha256_file(temp)
+            _os.replace(temp, final)
+            record.update(ok=True, output_sha256=digest)
+        except Exception as e:  # noqa: BLE001 -- reported per frame, the shot goes on
+            try:
+                _os.unlink(temp)
+            except OSError:
+                pass
+            record.update(ok=False, message=f"{type(e).__name__}: {e}" if not isinstance(e, Error) else str(e))
+        record["seconds"] = _time.perf_counter() - t0
+        out.append(record)
+    return out
+
+
+def _load_manifest(path):
+    try:
+        with open(path, encoding="utf-8") as f:
+            doc = _json.load(f)
+    except FileNotFoundError:
+        return {}, {}
+    except ValueError as e:
+        raise Error(f"{path}: not a toonkit manifest ({e}); delete it to render every frame again") from None
+    if not isinstance(doc, dict) or doc.get("format") != "toonkit shot manifest 1":
+        raise Error(f"{path}: not a toonkit manifest (no 'format': 'toonkit shot manifest 1')")
+    frames, shots = doc.get("frames", {}), doc.get("shots", {})
+    return (frames if isinstance(frames, dict) else {}), (shots if isinstance(shots, dict) else {})
+
+
+def _write_manifest(path, frames, shots):
+    """The manifest, written to a temporary file and renamed over the old one. `frames`
+    maps an output's file name to its record (several shots may share a folder), `shots`
+    a shot's digest to its inputs."""
+    used = {r.get("shot") for r in frames.values()}
+    doc = {"format": "toonkit shot manifest 1", "frames": {k: frames[k] for k in sorted(frames)},
+           "shots": {k: v for k, v in shots.items() if k in used}}
+    temp = f"{path}{_TMP_MARK}{_uuid.uuid4().hex}"
+    with open(temp, "w", encoding="utf-8") as f:
+        _json.dump(doc, f, indent=1)
+        f.flush()
+        _os.fsync(f.fileno())
+    _os.replace(temp, path)
+
+
+def _is_done(entry, final, inputs_digest):
+    """A manifest entry stands when its inputs are these and its file is there,
+    with the bytes recorded (read whole: a truncated or rewritten file fails)."""
+    if not entry or entry.get("inputs_sha256") != inputs_digest:
+        return False
+    try:
+        return _sha256_file(final) == entry.get("output_sha256")
+    except OSError:
+        return False
+
+
+def _remove_temps(frames, pattern):
+    """Temporary files a lost worker left beside this shot's outputs."""
+    removed = []
+    by_folder = {}
+    for frame in frames:
+        folder, prefix = _temp_glob_prefix(frame_path(pattern, frame))
+        by_folder.setdefault(folder or ".", set()).add(prefix)
+    for folder, prefixes in by_folder.items():
+        try:
+            names = _os.listdir(folder)
+        except OSError:
+            continue
+        for name in names:
+            if _TMP_MARK in name and any(name.startswith(p) for p in prefixes):
+                try:
+                    _os.unlink(_os.path.join(folder, name))
+                    removed.append(name)
+                except OSError:
+                    pass
+    return removed
+
+
+def _style_json(style):
+    if style is None:
+        return Style().to_json()
+    if isinstance(style, Style):
+        return style.to_json()
+    if isinstance(style, dict):
+        return Style(style).to_json()
+    if isinstance(style, (str, _os.PathLike)):
+        return Style.load(style).to_json()
+    raise TypeError(f"render_shot: style: expected a path, a toonkit.Style, a dict or None, "
+                    f"got {type(style).__name__}")
+
+
+def _local_client(workers, threads):
+    """An embedded LocalCluster of worker processes, one Dask thread each (toonkit's
+    pool renders in parallel inside a frame)."""
+    cores = _os.cpu_count() or 1
+    n = workers or DEFAULT_LOCAL_WORKERS
+    cluster = local_cluster(n)
+    return Client(cluster), cluster, threads or max(1, cores // n)
+
+
+def local_cluster(workers):
+    """The embedded cluster: a LocalCluster of `workers` worker processes with one Dask
+    thread each, scheduler and workers on 127.0.0.1 only, without the dashboard (its
+    HTTP server on a free port of 127.0.0.1)."""
+    return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                        dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False})
+
+
+def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=None, *, width=640, height=480,
+                ssaa=1, camera=None, fps=24.0, animation="", threads=None, bits=8, png_compression=2,
+                jpeg_quality=95, verify="decode", resume=True, setup=None, workers=None,
+                raise_on_failure=True):
+    """Renders the frames of a shot on a Dask cluster; returns a ShotSummary.
+
+    scene_path      the scene file, read by every worker (a path they all see)
+    style           a style file's path, a toonkit.Style, a dict or None (the default style)
+    frames          'A-B', 'A-B:STEP', 'N' or an iterable of frame numbers (frame N at N / fps s)
+    output_pattern  e.g. 'out/f_####.png': the last run of # is the frame number; its folder
+                    must be one the workers share with the caller (made when missing)
+    client          a distributed.Client; None starts an embedded LocalCluster of worker
+                    processes (`workers` of them, DEFAULT_LOCAL_WORKERS by default), stopped
+                    before returning
+    chunk           frames per task; by default about four tasks per worker, at most 16 frames
+    width, height, ssaa, camera, fps, animation  as for render_sequence
+    threads         toonkit's threads per render (0: all cores); by default all cores for the
+                    embedded cluster divided among its workers, 0 on a given client
+    bits, png_compression, jpeg_quality  Frame.write's
+    verify          'decode' (each file read back whole: it must decode, at the frame's size),
+                    'pixels' (and, for an 8-bit PNG, hold exactly the frame's to_srgb8() codes)
+                    or 'none' (only the written bytes' digest)
+    resume          skip frames the manifest (toonkit_manifest.json beside the outputs) records
+                    with these inputs and whose file still has the recorded bytes
+    setup           a callable run once on each worker before it loads the scene (e.g. to
+                    register Python plugins the style uses); pickled to the workers
+    raise_on_failure  raise ShotError (with .summary) when a frame failed, else return
+
+    Each frame is written to a temporary file in the output's folder, read back (it must
+    decode at the frame's size, and for an 8-bit PNG hold the frame's codes), then renamed
+    over the output (os.replace), so an output is never half-written and a lost worker
+    leaves at most a temporary file, which render_shot removes. A frame that fails is
+    reported with its number and message; the others go on.
+    """
+    t_start = _time.perf_counter()
+    scene_path = _os.path.abspath(_os.fspath(scene_path))
+    if not _os.path.isfile(scene_path):
+        raise _toonkit.MissingFileError(f"{scene_path}: no such scene file")
+    pattern = _os.path.abspath(_os.fspath(output_pattern))
+    frame_path(pattern, 0)  # has a #
+    numbers = frame_numbers(frames) if isinstance(frames, str) else [int(f) for f in frames]
+    if not numbers:
+        raise ValueError("render_shot: no frames")
+    if len(set(numbers)) != len(numbers):
+        raise ValueError("render_shot: frames: a frame number is given twice")
+    if not fps > 0:
+        raise ValueError(f"fps: expected a positive number, got {fps}")
+    if verify not in ("decode", "pixels", "none"):
+        raise ValueError(f"render_shot: verify: expected 'decode', 'pixels' or 'none', got {verify!r}")
+    style_json = _style_json(style)
+    cam = camera.name if hasattr(camera, "name") else camera
+    folder = _os.path.dirname(pattern)
+    _os.makedirs(folder, exist_ok=True)
+    manifest_path = _os.path.join(folder, MANIFEST_NAME)
+
+    shot_inputs = {"scene": scene_path, "scene_sha256": _scene_digest(scene_path),
+                   "style_sha256": _hashlib.sha256(style_json.encode()).hexdigest(), "width": width,
+                   "height": height, "ssaa": ssaa, "camera": cam, "fps": fps, "animation": animation,
+                   "bits": bits, "png_compression": png_compression, "jpeg_quality": jpeg_quality,
+                   "pattern": pattern, "toonkit": __version__}
+    shot_digest = _hashlib.sha256(_json.dumps(shot_inputs, sort_keys=True).encode()).hexdigest()
+    inputs = {str(f): _frame_inputs_digest(shot_digest, f) for f in numbers}
+
+    recorded, shots = _load_manifest(manifest_path)
+    shots[shot_digest] = shot_inputs
+    skipped = [f for f in numbers if resume and _is_done(recorded.get(_os.path.basename(frame_path(pattern, f))),
+                                                          frame_path(pattern, f), inputs[str(f)])]
+    todo = [f for f in numbers if f not in set(skipped)]
+    _remove_temps(numbers, pattern)
+
+    rendered, failed, per_worker, retried = [], {}, {}, []
+    own = None
+    try:
+        if todo:
+            if client is None:
+                client, own, default_threads = _local_client(workers, threads)
+            else:
+                default_threads = 0
+            options = {"width": width, "height": height, "ssaa": ssaa, "camera": cam,
+                       "threads": default_threads if threads is None else threads}
+            name = _PLUGIN_PREFIX + shot_digest[:16] + "-" + _uuid.uuid4().hex[:8]
+            client.register_worker_plugin(_ShotWorker(name, scene_path, style_json, fps, animation, options,
+                                                      setup), name=name)
+            try:
+                n_workers = max(1, len(client.scheduler_info().get("workers", {})))
+                size = chunk or max(1, min(16, _math.ceil(len(todo) / (4 * n_workers))))
+                chunks = [todo[i:i + size] for i in range(0, len(todo), size)]
+                write_options = {"bits": bits, "png_compression": png_compression, "jpeg_quality": jpeg_quality}
+                futures = {}
+                for part in chunks:
+                    fut = client.submit(_render_chunk, name, part, pattern, write_options,
+                                        {str(f): inputs[str(f)] for f in part}, verify, pure=False,
+                                        key=f"toonkit-frames-{part[0]}-{part[-1]}-{_uuid.uuid4().hex[:8]}")
+                    futures[fut] = part
+                last_write = 0.0
+                for fut in as_completed(list(futures)):
+                    part = futures[fut]
+                    try:
+                        records = fut.result()
+                    except (Exception, _asyncio.CancelledError) as e:  # KilledWorker after allowed failures, cancelled
+                        for f in part:
+                            failed[f] = f"the task was lost: {type(e).__name__}: {e}"
+                        continue
+                    for r in records:
+                        f = r["frame"]
+                        if not r["ok"]:
+                            failed[f] = r["message"]
+                            continue
+                        rendered.append(f)
+                        per_worker[r["worker"]] = per_worker.get(r["worker"], 0) + 1
+                        recorded[_os.path.basename(frame_path(pattern, f))] = {
+                                            "frame": f, "shot": shot_digest,
+                                            "inputs_sha256": r["inputs_sha256"],
+                                            "output_sha256": r["output_sha256"], "worker": r["worker"],
+                                            "seconds": round(r["seconds"], 6),
+                                            "finished": _time.strftime("%Y-%m-%dT%H:%M:%SZ", _time.gmtime())}
+                    if _time.monotonic() - last_write > 1.0:
+                        _write_manifest(manifest_path, recorded, shots)
+                        last_write = _time.monotonic()
+                try:
+                    again = _tasks_retried(client, [fut.key for fut in futures])
+                    retried = sorted(f for fut, part in futures.items() if fut.key in again for f in part)
+                except Exception:  # noqa: BLE001 -- a diagnostic only
+                    retried = []
+            finally:
+                try:
+                    client.unregister_worker_plugin(name)
+                except Exception:  # noqa: BLE001 -- a worker gone meanwhile
+                    pass
+    finally:
+        if todo:
+            _write_manifest(manifest_path, recorded, shots)
+        _remove_temps(numbers, pattern)
+        if own is not None:
+            client.close()
+            own.close()
+    summary = ShotSummary(rendered, skipped, failed, per_worker, _time.perf_counter() - t_start, manifest_path,
+                          retried)
+    if failed and raise_on_failure:
+        raise ShotError(summary)
+    return summary
+
+
+def _tasks_retried(client, keys):
+    """The keys the scheduler ran more than once (a worker lost while one ran)."""
+    def suspicious(dask_scheduler, keys=tuple(keys)):
+        return [k for k in keys if k in dask_scheduler.tasks and dask_scheduler.tasks[k].suspicious > 0]
+    return set(client.run_on_scheduler(suspicious))

@@ -1,0 +1,293 @@
+"""toonkit.distributed.render_shot (issue 25): a shot's frames as Dask tasks on a real
+LocalCluster of worker processes (started and stopped here, on 127.0.0.1 only). Every
+frame written is byte-identical to the same frame rendered in this process; a rerun
+skips what the manifest says is done and redoes what changed or went missing; a worker
+killed with SIGKILL mid-frame loses nothing and leaves no partial file; a frame that
+fails is reported with its number and message while the others are written."""
+
+import json
+import os
+import signal
+import sys
+import warnings
+
+import numpy as np
+import pytest
+
+import toonkit
+from conftest import SOURCE_DIR
+
+distributed = pytest.importorskip(
+    "distributed", reason="Dask is not installed (Debian's python3-distributed and python3-dask; "
+                          "scripts/setup.sh installs them)")
+import cloudpickle  # noqa: E402  (Dask's dependency)
+
+from toonkit import distributed as tkd  # noqa: E402
+
+# The worker-side setup functions below go to the workers by value: the workers
+# cannot import this test module.
+cloudpickle.register_pickle_by_value(sys.modules[__name__])
+
+ORBIT = SOURCE_DIR / "reference" / "animation" / "camera_orbit" / "scene.gltf"
+SIZE = {"width": 64, "height": 48}
+
+
+@pytest.fixture(scope="module")
+def client():
+    """Two worker processes of one Dask thread each."""
+    cluster = tkd.local_cluster(2)
+    c = distributed.Client(cluster)
+    c.wait_for_workers(2)
+    yield c
+    c.close()
+    cluster.close()
+
+
+def reference_frames(tmp_path, frames, style=None, scene=ORBIT, **options):
+    """{frame: bytes} of each frame rendered in this process, written as render_shot writes it."""
+    folder = tmp_path / "reference"
+    folder.mkdir(exist_ok=True)
+    out = {}
+    loaded = toonkit.Scene.load(scene)
+    for n, frame in zip(frames, toonkit.render_sequence(loaded, style, frames, **dict(SIZE, **options))):
+        path = folder / f"r_{n:04d}.png"
+        frame.write(path)
+        out[n] = path.read_bytes()
+    return out
+
+
+def outputs(folder):
+    return sorted(p.name for p in folder.iterdir())
+
+
+def manifest(folder):
+    return json.loads((folder / tkd.MANIFEST_NAME).read_text())
+
+
+# Python plugins the tests' styles use, registered in this process (the style is parsed
+# here) and, by `setup`, in each worker. They draw nothing (an edge mask of zeros), so a
+# frame is the same picture with or without them.
+
+def _register(name, fn):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # registered again in one process
+        toonkit.register_edge(name, ["Z"], fn)
+
+
+def _fails_at_frame_3(channels, params):
+    frame = tkd.current_frame()
+    if frame == 3:
+        raise RuntimeError(f"bad data at frame {frame}")
+    return np.zeros_like(channels["Z"])
+
+
+def setup_failing():
+    _register("t17_fails", _fails_at_frame_3)
+
+
+def _kill_once(marker):
+    def fn(channels, params):
+        # The first worker to render frame 4 dies in the middle of it, once.
+        if tkd.current_frame() == 4:
+            try:
+                fd = os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            except FileExistsError:
+                pass
+            else:
+                os.write(fd, str(os.getpid()).encode())
+                os.close(fd)
+                os.kill(os.getpid(), signal.SIGKILL)
+        return np.zeros_like(channels["Z"])
+    return fn
+
+
+def setup_killer(marker):
+    return lambda: _register("t17_killer", _kill_once(marker))
+
+
+def test01_two_workers_write_every_frame_as_this_process_renders_it(client, tmp_path):
+    frames = [1, 2, 3, 4, 5, 6]
+    out = tmp_path / "out"
+    summary = tkd.render_shot(ORBIT, None, "1-6", out / "f_####.png", client=client, chunk=2, **SIZE)
+    assert summary.ok and summary.rendered == frames and summary.skipped == [] and summary.failed == {}
+    # Both workers took tasks (three of two frames), and the counts add up.
+    assert sum(summary.per_worker.values()) == 6
+    assert set(summary.per_worker) <= set(client.scheduler_info()["workers"])
+    reference = reference_frames(tmp_path, frames)
+    assert outputs(out) == [f"f_{n:04d}.png" for n in frames] + [tkd.MANIFEST_NAME]
+    for n in frames:
+        assert (out / f"f_{n:04d}.png").read_bytes() == reference[n], f"frame {n}"
+    # The camera orbits: the frames are different pictures.
+    assert reference[1] != reference[6]
+    # The manifest: each frame's output digest, worker and time.
+    doc = manifest(out)
+    assert doc["format"] == "toonkit shot manifest 1"
+    import hashlib
+    for n in frames:
+        entry = doc["frames"][f"f_{n:04d}.png"]
+        assert entry["frame"] == n
+        assert entry["output_sha256"] == hashlib.sha256(reference[n]).hexdigest()
+        assert entry["worker"] in summary.per_worker and entry["seconds"] > 0
+    (shot,) = doc["shots"].values()
+    assert shot["width"] == 64 and shot["height"] == 48 and shot["toonkit"] == toonkit.__version__
+    assert shot["scene"] == str(ORBIT)
+
+
+def test02_without_a_client_an_embedded_cluster_renders_the_shot(tmp_path):
+    out = tmp_path / "out"
+    summary = tkd.render_shot(ORBIT, None, [7, 9], out / "e_##.png", **SIZE)
+    assert summary.rendered == [7, 9] and len(summary.per_worker) == tkd.DEFAULT_LOCAL_WORKERS
+    reference = reference_frames(tmp_path, [7, 9])
+    assert (out / "e_07.png").read_bytes() == reference[7]
+    assert (out / "e_09.png").read_bytes() == reference[9]
+    assert "2 frames: 2 rendered, 0 skipped" in str(summary)
+
+
+def test03_a_rerun_skips_what_is_done_and_redoes_what_changed_or_went_missing(client, tmp_path):
+    scene = tmp_path / "scene.gltf"
+    scene.write_text(ORBIT.read_text())
+    (tmp_path / "scene.bin").write_bytes((ORBIT.parent / "scene.bin").read_bytes())
+    out = tmp_path / "out"
+    pattern = out / "f_####.png"
+    first = tkd.render_shot(scene, None, "1-4", pattern, client=client, **SIZE)
+    assert first.rendered == [1, 2, 3, 4]
+    written = {n: (out / f"f_{n:04d}.png").read_bytes() for n in first.rendered}
+    stamps = {n: (out / f"f_{n:04d}.png").stat().st_mtime_ns for n in first.rendered}
+
+    again = tkd.render_shot(scene, None, "1-4", pattern, client=client, **SIZE)
+    assert again.skipped == [1, 2, 3, 4] and again.rendered == [] and again.per_worker == {}
+    assert {n: (out / f"f_{n:04d}.png").stat().st_mtime_ns for n in first.rendered} == stamps
+
+    # A half-written frame (cut short), a deleted one, and a frame of another range.
+    (out / "f_0002.png").write_bytes(written[2][:len(written[2]) // 2])
+    (out / "f_0003.png").unlink()
+    third = tkd.render_shot(scene, None, "1-5", pattern, client=client, **SIZE)
+    assert third.rendered == [2, 3, 5] and third.skipped == [1, 4]
+    assert (out / "f_0002.png").read_bytes() == written[2]
+    assert (out / "f_0003.png").read_bytes() == written[3]
+    assert len(manifest(out)["frames"]) == 5
+
+    # Changed inputs render everything again: the style, the size, the scene file.
+    assert tkd.render_shot(scene, {"background": [0, 0, 0, 1]}, "1-2", pattern, client=client,
+                           **SIZE).rendered == [1, 2]
+    assert (out / "f_0001.png").read_bytes() != written[1]
+    assert tkd.render_shot(scene, None, "1-2", pattern, client=client, **SIZE).rendered == [1, 2]
+    assert (out / "f_0001.png").read_bytes() == written[1]
+    assert tkd.render_shot(scene, None, "1-2", pattern, client=client, width=32, height=24).rendered == [1, 2]
+    assert tkd.render_shot(scene, None, "1-2", pattern, client=client, **SIZE).rendered == [1, 2]
+    scene.write_text(ORBIT.read_text() + "\n")  # the same scene, other bytes
+    assert tkd.render_shot(scene, None, "1-2", pattern, client=client, **SIZE).rendered == [1, 2]
+    buffer = bytearray((ORBIT.parent / "scene.bin").read_bytes())
+    buffer[-4] ^= 1  # its buffer: the lowest bit of the last float (a key of the animation)
+    (tmp_path / "scene.bin").write_bytes(bytes(buffer))
+    assert tkd.render_shot(scene, None, "1-2", pattern, client=client, **SIZE).rendered == [1, 2]
+    # resume=False renders what is done too.
+    assert tkd.render_shot(scene, None, "1-2", pattern, client=client, resume=False, **SIZE).rendered == [1, 2]
+    assert not [n for n in outputs(out) if tkd._TMP_MARK in n]
+
+
+def test04_a_worker_killed_mid_frame_loses_no_frame_and_leaves_no_partial_file(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    # What a worker killed while writing a frame left behind in an earlier run.
+    stale = out / f".f_0002.png{tkd._TMP_MARK}0123456789abcdef.png"
+    stale.write_bytes(b"\x89PNG\r\n\x1a\n half a frame")
+    marker = tmp_path / "killed"
+    _register("t17_killer", _kill_once(str(marker)))
+    style = {"edges": [{"plugin": "t17_killer"}]}
+    cluster = tkd.local_cluster(2)
+    try:
+        with distributed.Client(cluster) as c:
+            c.wait_for_workers(2)
+            pids = set(c.run(os.getpid).values())
+            summary = tkd.render_shot(ORBIT, style, "1-8", out / "f_####.png", client=c, chunk=2,
+                                      setup=setup_killer(str(marker)), **SIZE)
+            # The killed worker was one of the two; its nanny started another in its place.
+            killed = int(marker.read_text())
+            assert killed in pids
+            assert killed not in set(c.run(os.getpid).values())
+    finally:
+        cluster.close()
+    assert summary.ok and summary.rendered == list(range(1, 9)), summary
+    assert 4 in summary.retried and 3 in summary.retried  # frame 4's task (frames 3-4) ran again
+    assert outputs(out) == [f"f_{n:04d}.png" for n in range(1, 9)] + [tkd.MANIFEST_NAME]
+    reference = reference_frames(tmp_path, list(range(1, 9)), style=style)
+    for n in range(1, 9):
+        assert (out / f"f_{n:04d}.png").read_bytes() == reference[n], f"frame {n}"
+
+
+def test05_a_failing_frame_is_reported_and_the_others_are_written(client, tmp_path):
+    setup_failing()
+    style = {"edges": [{"plugin": "t17_fails"}]}
+    out = tmp_path / "out"
+    with pytest.raises(tkd.ShotError) as caught:
+        tkd.render_shot(ORBIT, style, "1-5", out / "f_####.png", client=client, chunk=5, setup=setup_failing,
+                        **SIZE)
+    summary = caught.value.summary
+    assert summary.rendered == [1, 2, 4, 5] and list(summary.failed) == [3]
+    assert "t17_fails" in summary.failed[3] and "bad data at frame 3" in summary.failed[3]
+    message = str(caught.value)
+    assert message.startswith("1 of 5 frames failed (3):") and "frame 3: " in message
+    assert isinstance(caught.value, toonkit.Error)
+    assert outputs(out) == ["f_0001.png", "f_0002.png", "f_0004.png", "f_0005.png", tkd.MANIFEST_NAME]
+    assert "f_0003.png" not in manifest(out)["frames"]
+    # raise_on_failure=False returns the summary; the frames done are skipped.
+    again = tkd.render_shot(ORBIT, style, "1-5", out / "f_####.png", client=client, setup=setup_failing,
+                            raise_on_failure=False, **SIZE)
+    assert again.skipped == [1, 2, 4, 5] and list(again.failed) == [3]
+    assert "frame 3: " in str(again)
+
+
+def test06_a_scene_the_workers_cannot_load_fails_every_frame_naming_the_file(client, tmp_path):
+    bad = tmp_path / "broken.gltf"
+    bad.write_text('{"asset": {"version": "2.0"}, "buffers": [{"uri": "gone.bin", "byteLength": 8}]}')
+    with pytest.raises(tkd.ShotError) as caught:
+        tkd.render_shot(bad, None, "1-3", tmp_path / "out" / "f_#.png", client=client, **SIZE)
+    failed = caught.value.summary.failed
+    assert list(failed) == [1, 2, 3]
+    assert all("broken.gltf" in m for m in failed.values()), failed
+    assert outputs(tmp_path / "out") == [tkd.MANIFEST_NAME]
+
+
+def test07_bad_arguments_are_refused_before_any_cluster_starts(tmp_path):
+    with pytest.raises(toonkit.MissingFileError, match="nothing.gltf: no such scene file"):
+        tkd.render_shot(tmp_path / "nothing.gltf", None, "1-2", tmp_path / "f_#.png")
+    with pytest.raises(toonkit.Error, match="has no # for the frame number"):
+        tkd.render_shot(ORBIT, None, "1-2", tmp_path / "plain.png")
+    with pytest.raises(toonkit.Error, match="ends before it starts"):
+        tkd.render_shot(ORBIT, None, "5-1", tmp_path / "f_#.png")
+    with pytest.raises(ValueError, match="verify: expected 'decode', 'pixels' or 'none'"):
+        tkd.render_shot(ORBIT, None, "1-2", tmp_path / "f_#.png", verify="maybe")
+    with pytest.raises(ValueError, match="given twice"):
+        tkd.render_shot(ORBIT, None, [1, 1], tmp_path / "f_#.png")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test08_frame_paths_are_the_command_line_s(cli, tmp_path):
+    assert tkd.frame_path("out/f_####.png", 7) == "out/f_0007.png"
+    assert tkd.frame_path("a#b/f_##.png", 12345) == "a#b/f_12345.png"
+    assert cli("render", ORBIT, "--frames", "7-8", "-o", tmp_path / "c_##_x.png", "--width", 32, "--height", 24,
+               "--quiet").returncode == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == [os.path.basename(tkd.frame_path("c_##_x.png", n))
+                                                          for n in (7, 8)]
+
+
+def test09_verify_pixels_reads_every_frame_back_against_its_codes(client, tmp_path):
+    out = tmp_path / "out"
+    summary = tkd.render_shot(ORBIT, None, "1-2", out / "f_#.png", client=client, verify="pixels", **SIZE)
+    assert summary.rendered == [1, 2]
+    # What the check refuses: a file whose pixels are not the frame's, one cut short, a wrong size.
+    frame = toonkit.render(toonkit.Scene.load(ORBIT), None, **SIZE)
+    frame.write(tmp_path / "a.png")
+    codes = frame.to_srgb8()
+    tkd._verify(str(tmp_path / "a.png"), "a.png", 64, 48, codes)
+    changed = codes.copy()
+    changed[5, 5, 0] ^= 1
+    with pytest.raises(toonkit.Error, match="a.png: written but its pixels read back are not the frame's"):
+        tkd._verify(str(tmp_path / "a.png"), "a.png", 64, 48, changed)
+    with pytest.raises(toonkit.Error, match="a.png: written but decodes as 64x48, expected 32x48"):
+        tkd._verify(str(tmp_path / "a.png"), "a.png", 32, 48)
+    data = (tmp_path / "a.png").read_bytes()
+    (tmp_path / "b.png").write_bytes(data[:len(data) // 2])
+    with pytest.raises(toonkit.Error, match="b.png: written but does not decode"):
+        tkd._verify(str(tmp_path / "b.png"), "b.png", 64, 48)
