@@ -4,6 +4,7 @@ machine. The dragon orbit of bench/orbit.py (reference/meshes/dragon_201k.ply, d
 PNG frames) rendered three ways, runs alternating so a change of load hits all of them:
 
   plain     one process, no Dask: toonkit.render_sequence and Frame.write, frame after frame
+  plain + read back  the same, each file then read back as render_shot's `verify` does
   1 worker  render_shot on a LocalCluster of 1 worker process (1 Dask thread) whose renders use
             every core (threads = cores)
   2 workers render_shot on a LocalCluster of 2 worker processes (1 Dask thread each), renders
@@ -47,11 +48,14 @@ def orbit_scene(work):
     return gltf
 
 
-def plain(scene_path, frames, width, height, out):
+def plain(scene_path, frames, width, height, out, verify="none"):
     t0 = time.perf_counter()
     scene = toonkit.Scene.load(scene_path)
     for n, frame in zip(frames, toonkit.render_sequence(scene, None, frames, width=width, height=height)):
-        frame.write(distributed.frame_path(out, n))
+        path = distributed.frame_path(out, n)
+        frame.write(path)
+        if verify != "none":  # what render_shot's workers do after writing
+            distributed._verify(path, path, width, height, frame.to_srgb8() if verify == "pixels" else None)
     return time.perf_counter() - t0
 
 
@@ -71,7 +75,7 @@ def main():
     scene = orbit_scene(work)
     frames = toonkit.frame_numbers(a.frames)
     cores = os.cpu_count()
-    samples = {"plain": [], "1 worker": [], "2 workers": []}
+    samples = {"plain": [], "plain + read back": [], "1 worker": [], "2 workers": []}
     startup = {"1 worker": [], "2 workers": []}
     per_task = {}
     load0 = os.getloadavg()[0]
@@ -88,8 +92,10 @@ def main():
                 out = os.path.join(work, name.replace(" ", "_"), "f_####.png")
                 shutil.rmtree(os.path.dirname(out), ignore_errors=True)
                 os.makedirs(os.path.dirname(out))
-                if name == "plain":
-                    samples[name].append(plain(scene, frames, a.width, a.height, out))
+                if name.startswith("plain"):
+                    samples[name].append(plain(scene, frames, a.width, a.height, out,
+                                               a.verify if name == "plain + read back" else "none"))
+                    print(f"run {run + 1} {name}: {samples[name][-1]:.2f} s", file=sys.stderr)
                     continue
                 cluster, client, threads = clusters[name]
                 t0 = time.perf_counter()
@@ -99,7 +105,6 @@ def main():
                 samples[name].append(time.perf_counter() - t0)
                 per_task[name] = {w: n for w, n in s.per_worker.items()}
                 print(f"run {run + 1} {name}: {samples[name][-1]:.2f} s ({s})", file=sys.stderr)
-            print(f"run {run + 1} plain: {samples['plain'][-1]:.2f} s", file=sys.stderr)
     finally:
         for cluster, client, _ in clusters.values():
             client.close()
@@ -115,7 +120,8 @@ def main():
     n = len(frames)
     plain_median = statistics.median(samples["plain"])
     print(f"{n} frames of the 201k dragon orbit at {a.width}x{a.height}, {a.runs} runs (medians), {cores} cores, "
-          f"verify={a.verify}, chunk={a.chunk or 'auto'}, toonkit {commit}, load {load0:.2f} -> {os.getloadavg()[0]:.2f}\n")
+          f"verify={a.verify}, chunk={a.chunk or 'auto'}, toonkit {commit}, "
+          f"load {load0:.2f} -> {os.getloadavg()[0]:.2f}\n")
     print("| how | wall time (s) | frames/s | per frame (ms) | against plain | cluster start-up (s) |")
     print("| --- | --- | --- | --- | --- | --- |")
     for name, values in samples.items():

@@ -23,6 +23,7 @@ packages=(
   librsvg2-bin  # rsvg-convert: the tests rasterize --svg output against the PNG's lines
   mypy  # stubtest: tests/python/test_12_stubs.py holds the type stubs to the module
   locales  # localedef: a test builds a comma-decimal locale of its own
+  python3-distributed python3-dask  # toonkit.distributed: shots on a Dask cluster (issue 25)
 )
 # npm fetches the meshes (reference/fetch_meshes.sh). A machine may have
 # Node.js from elsewhere, whose npm conflicts with Debian's: take Debian's

@@ -27,15 +27,17 @@ from distributed import Client, LocalCluster, WorkerPlugin, as_completed, get_wo
 from . import Error, Scene, Style, __version__, frame_numbers
 from . import _toonkit
 
-__all__ = ["ShotError", "ShotSummary", "current_frame", "frame_path", "local_cluster", "render_shot"]
+__all__ = ["DEFAULT_LOCAL_WORKERS", "MANIFEST_NAME", "ShotError", "ShotSummary", "current_frame", "frame_path",
+           "local_cluster", "render_shot"]
 
 MANIFEST_NAME = "toonkit_manifest.json"
 _TMP_MARK = ".toonkit-tmp-"
 _PLUGIN_PREFIX = "toonkit-shot-"
-# Embedded cluster: one worker process using every core (toonkit's pool), or one
-# single-thread worker process per core. bench/figures/issue25/README.md has the
-# measurement that chose it.
-DEFAULT_LOCAL_WORKERS = 1
+# Embedded cluster: one single-thread worker process per core (each rendering with one
+# thread of toonkit's pool), which bench/figures/issue25/README.md measured faster on a
+# 2-core machine than one worker process rendering with every core: one worker's PNG
+# encoding and reading back overlap another's render.
+DEFAULT_LOCAL_WORKERS = _os.cpu_count() or 1
 
 _current = _threading.local()
 
@@ -66,10 +68,11 @@ class ShotSummary:
     """What render_shot did: `rendered` and `skipped` (frames already done, from the
     manifest) as sorted lists of frame numbers, `failed` ({frame: message}),
     `per_worker` ({worker: frames rendered}), `seconds`, `frames_per_second`
-    (rendered frames over the wall time), `manifest` (its path) and `retried`
-    (frames whose task Dask ran again after a worker was lost)."""
+    (rendered frames over the wall time), `manifest` (its path), `retried`
+    (frames whose task Dask ran again after a worker was lost) and `workers` (how many
+    the cluster had when the shot started; 0 when nothing was left to render)."""
 
-    def __init__(self, rendered, skipped, failed, per_worker, seconds, manifest, retried):
+    def __init__(self, rendered, skipped, failed, per_worker, seconds, manifest, retried, workers=0):
         self.rendered = sorted(rendered)
         self.skipped = sorted(skipped)
         self.failed = dict(sorted(failed.items()))
@@ -77,6 +80,7 @@ class ShotSummary:
         self.seconds = seconds
         self.manifest = manifest
         self.retried = sorted(retried)
+        self.workers = workers
 
     @property
     def frames_per_second(self):
@@ -89,7 +93,8 @@ class ShotSummary:
     def __str__(self):
         total = len(self.rendered) + len(self.skipped) + len(self.failed)
         text = (f"{total} frames: {len(self.rendered)} rendered, {len(self.skipped)} skipped (done before), "
-                f"{len(self.failed)} failed in {self.seconds:.2f} s ({self.frames_per_second:.2f} frames/s)")
+                f"{len(self.failed)} failed in {self.seconds:.2f} s ({self.frames_per_second:.2f} frames/s"
+                f"{f' on {self.workers} workers' if self.workers else ''})")
         if self.per_worker:
             text += "; per worker: " + ", ".join(f"{w} {n}" for w, n in self.per_worker.items())
         if self.retried:
@@ -180,7 +185,8 @@ def _verify(path, name, width, height, expected=None):
         if inp is None:
             raise Error(f"{name}: written but does not decode: {oiio.geterror()}")
         try:
-            pixels = inp.read_image(oiio.UINT8 if expected is not None else oiio.FLOAT)
+            # The file's own type: converting to float would cost twice the decoding.
+            pixels = inp.read_image(oiio.UINT8 if expected is not None else inp.spec().format)
             problem = inp.geterror() if pixels is None else ""
         finally:
             inp.close()
@@ -207,21 +213,23 @@ class _ShotWorker(WorkerPlugin):
     and style, loaded at the worker's first task of the shot and kept for its
     later tasks; a toonkit shot (posed working copy) per worker thread."""
 
-    def __init__(self, name, scene_path, style_json, fps, animation, options, setup):
+    def __init__(self, name, scene_path, style_json, style_source, fps, animation, options, setup):
         self.name = name
         self.scene_path = scene_path
         self.style_json = style_json
+        self.style_source = style_source
         self.fps = fps
         self.animation = animation
         self.options = options
         self.user_setup = setup
         self._lock = None
         self._loaded = None
+        self._failed = None
         self._shots = None
 
     def __getstate__(self):
         state = dict(self.__dict__)
-        state.update(_lock=None, _loaded=None, _shots=None)
+        state.update(_lock=None, _loaded=None, _failed=None, _shots=None)
         return state
 
     def setup(self, worker):
@@ -236,18 +244,26 @@ class _ShotWorker(WorkerPlugin):
     def shot(self):
         """(scene, style) loaded once; a _Shot for this thread."""
         with self._lock:
+            if self._failed is not None:  # a scene that does not load fails every frame at once
+                raise Error(self._failed)
             if self._loaded is None:
-                if self.user_setup is not None:
-                    self.user_setup()
-                scene = Scene.load(self.scene_path)
-                style = Style.parse(self.style_json, source=self.style_source)
+                try:
+                    if self.user_setup is not None:
+                        try:
+                            self.user_setup()
+                        except Exception as e:
+                            raise Error(f"the worker's setup {getattr(self.user_setup, '__name__', '')} "
+                                        f"raised {type(e).__name__}: {e}") from e
+                    scene = Scene.load(self.scene_path)
+                    style = Style.parse(self.style_json, source=self.style_source)
+                except Error as e:
+                    self._failed = str(e)
+                    raise
                 self._loaded = (scene, style)
             ident = _threading.get_ident()
             if ident not in self._shots:
                 self._shots[ident] = _toonkit._Shot(self._loaded[0], self.fps, self.animation, **self.options)
             return self._shots[ident], self._loaded[1]
-
-    style_source = "<shot style>"
 
 
 def _render_chunk(plugin_name, frames, pattern, write_options, inputs, verify):
@@ -351,14 +367,15 @@ def _remove_temps(frames, pattern):
 
 
 def _style_json(style):
+    """The style's JSON (what the workers parse and the digest covers) and its source."""
     if style is None:
-        return Style().to_json()
+        style = Style()
+    elif isinstance(style, dict):
+        style = Style(style)
+    elif isinstance(style, (str, _os.PathLike)):
+        style = Style.load(style)
     if isinstance(style, Style):
-        return style.to_json()
-    if isinstance(style, dict):
-        return Style(style).to_json()
-    if isinstance(style, (str, _os.PathLike)):
-        return Style.load(style).to_json()
+        return style.to_json(), style.source
     raise TypeError(f"render_shot: style: expected a path, a toonkit.Style, a dict or None, "
                     f"got {type(style).__name__}")
 
@@ -369,7 +386,9 @@ def _local_client(workers, threads):
     cores = _os.cpu_count() or 1
     n = workers or DEFAULT_LOCAL_WORKERS
     cluster = local_cluster(n)
-    return Client(cluster), cluster, threads or max(1, cores // n)
+    client = Client(cluster)
+    client.wait_for_workers(n)
+    return client, cluster, threads or max(1, cores // n)
 
 
 def local_cluster(workers):
@@ -427,9 +446,12 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
         raise ValueError("render_shot: frames: a frame number is given twice")
     if not fps > 0:
         raise ValueError(f"fps: expected a positive number, got {fps}")
+    for what, value in (("chunk", chunk), ("workers", workers)):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
+            raise ValueError(f"render_shot: {what}: expected a whole number from 1 up, got {value!r}")
     if verify not in ("decode", "pixels", "none"):
         raise ValueError(f"render_shot: verify: expected 'decode', 'pixels' or 'none', got {verify!r}")
-    style_json = _style_json(style)
+    style_json, style_source = _style_json(style)
     cam = camera.name if hasattr(camera, "name") else camera
     folder = _os.path.dirname(pattern)
     _os.makedirs(folder, exist_ok=True)
@@ -450,7 +472,7 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
     todo = [f for f in numbers if f not in set(skipped)]
     _remove_temps(numbers, pattern)
 
-    rendered, failed, per_worker, retried = [], {}, {}, []
+    rendered, failed, per_worker, retried, n_workers = [], {}, {}, [], 0
     own = None
     try:
         if todo:
@@ -461,11 +483,11 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
             options = {"width": width, "height": height, "ssaa": ssaa, "camera": cam,
                        "threads": default_threads if threads is None else threads}
             name = _PLUGIN_PREFIX + shot_digest[:16] + "-" + _uuid.uuid4().hex[:8]
-            client.register_worker_plugin(_ShotWorker(name, scene_path, style_json, fps, animation, options,
-                                                      setup), name=name)
+            state = _ShotWorker(name, scene_path, style_json, style_source, fps, animation, options, setup)
+            client.register_worker_plugin(state, name=name)
             try:
-                n_workers = max(1, len(client.scheduler_info().get("workers", {})))
-                size = chunk or max(1, min(16, _math.ceil(len(todo) / (4 * n_workers))))
+                n_workers = len(client.scheduler_info().get("workers", {}))
+                size = chunk or max(1, min(16, _math.ceil(len(todo) / (4 * max(1, n_workers)))))
                 chunks = [todo[i:i + size] for i in range(0, len(todo), size)]
                 write_options = {"bits": bits, "png_compression": png_compression, "jpeg_quality": jpeg_quality}
                 futures = {}
@@ -517,7 +539,7 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
             client.close()
             own.close()
     summary = ShotSummary(rendered, skipped, failed, per_worker, _time.perf_counter() - t_start, manifest_path,
-                          retried)
+                          retried, n_workers)
     if failed and raise_on_failure:
         raise ShotError(summary)
     return summary

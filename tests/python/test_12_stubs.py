@@ -1,4 +1,4 @@
-"""The type stubs (python/toonkit/__init__.pyi, _toonkit.pyi) held against the
+"""The type stubs (python/toonkit/__init__.pyi, _toonkit.pyi, distributed.pyi) held against the
 module: Debian's stubtest for the names both ways and the signatures of the
 Python-side functions, and, for the compiled functions, whose signatures
 stubtest cannot read (pybind11 gives none to inspect), their parameters
@@ -55,7 +55,8 @@ def is_pybind11_artifact(headline, block):
 @needs_mypy
 def test01_stubtest_finds_every_name_both_ways(tmp_path):
     done = run_mypy_tool(["mypy.stubtest", "toonkit"], tmp_path)
-    assert "checked 2 modules" in done.stdout or "Success" in done.stdout, done.stdout + done.stderr
+    # toonkit, toonkit._toonkit and toonkit.distributed (issue 25)
+    assert "checked 3 modules" in done.stdout or "Success" in done.stdout, done.stdout + done.stderr
     errors = [block for headline, block in stubtest_errors(done.stdout) if not is_pybind11_artifact(headline, block)]
     assert not errors, "\n\n".join(errors)
 

@@ -111,7 +111,7 @@ def test01_two_workers_write_every_frame_as_this_process_renders_it(client, tmp_
     summary = tkd.render_shot(ORBIT, None, "1-6", out / "f_####.png", client=client, chunk=2, **SIZE)
     assert summary.ok and summary.rendered == frames and summary.skipped == [] and summary.failed == {}
     # Both workers took tasks (three of two frames), and the counts add up.
-    assert sum(summary.per_worker.values()) == 6
+    assert sum(summary.per_worker.values()) == 6 and summary.workers == 2
     assert set(summary.per_worker) <= set(client.scheduler_info()["workers"])
     reference = reference_frames(tmp_path, frames)
     assert outputs(out) == [f"f_{n:04d}.png" for n in frames] + [tkd.MANIFEST_NAME]
@@ -136,11 +136,13 @@ def test01_two_workers_write_every_frame_as_this_process_renders_it(client, tmp_
 def test02_without_a_client_an_embedded_cluster_renders_the_shot(tmp_path):
     out = tmp_path / "out"
     summary = tkd.render_shot(ORBIT, None, [7, 9], out / "e_##.png", **SIZE)
-    assert summary.rendered == [7, 9] and len(summary.per_worker) == tkd.DEFAULT_LOCAL_WORKERS
+    assert summary.rendered == [7, 9] and summary.workers == tkd.DEFAULT_LOCAL_WORKERS == os.cpu_count()
+    assert 1 <= len(summary.per_worker) <= summary.workers
     reference = reference_frames(tmp_path, [7, 9])
     assert (out / "e_07.png").read_bytes() == reference[7]
     assert (out / "e_09.png").read_bytes() == reference[9]
-    assert "2 frames: 2 rendered, 0 skipped" in str(summary)
+    assert "2 frames: 2 rendered, 0 skipped (done before), 0 failed in " in str(summary)
+    assert f" frames/s on {os.cpu_count()} workers)" in str(summary)
 
 
 def test03_a_rerun_skips_what_is_done_and_redoes_what_changed_or_went_missing(client, tmp_path):
@@ -249,6 +251,20 @@ def test06_a_scene_the_workers_cannot_load_fails_every_frame_naming_the_file(cli
     assert outputs(tmp_path / "out") == [tkd.MANIFEST_NAME]
 
 
+def setup_raising():
+    raise OSError("no plugin folder on this worker")
+
+
+def test06b_a_worker_setup_that_raises_fails_every_frame_saying_so(client, tmp_path):
+    with pytest.raises(tkd.ShotError) as caught:
+        tkd.render_shot(ORBIT, None, "1-2", tmp_path / "out" / "f_#.png", client=client, setup=setup_raising,
+                        **SIZE)
+    failed = caught.value.summary.failed
+    assert list(failed) == [1, 2]
+    assert all(m == "the worker's setup setup_raising raised OSError: no plugin folder on this worker"
+               for m in failed.values()), failed
+
+
 def test07_bad_arguments_are_refused_before_any_cluster_starts(tmp_path):
     with pytest.raises(toonkit.MissingFileError, match="nothing.gltf: no such scene file"):
         tkd.render_shot(tmp_path / "nothing.gltf", None, "1-2", tmp_path / "f_#.png")
@@ -258,6 +274,8 @@ def test07_bad_arguments_are_refused_before_any_cluster_starts(tmp_path):
         tkd.render_shot(ORBIT, None, "5-1", tmp_path / "f_#.png")
     with pytest.raises(ValueError, match="verify: expected 'decode', 'pixels' or 'none'"):
         tkd.render_shot(ORBIT, None, "1-2", tmp_path / "f_#.png", verify="maybe")
+    with pytest.raises(ValueError, match="chunk: expected a whole number from 1 up, got 0"):
+        tkd.render_shot(ORBIT, None, "1-2", tmp_path / "f_#.png", chunk=0)
     with pytest.raises(ValueError, match="given twice"):
         tkd.render_shot(ORBIT, None, [1, 1], tmp_path / "f_#.png")
     assert list(tmp_path.iterdir()) == []
