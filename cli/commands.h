@@ -24,6 +24,10 @@ struct RenderArgs {
     int png_compression = WriteOptions{}.png_compression;
     std::vector<std::string> plugins;
     bool stats = false, explain = false, stats_json = false;
+    // --scheduler: the shot goes to that Dask scheduler through the Python
+    // package (toonkit.distributed.main); --scheduler-timeout: seconds to connect.
+    std::string scheduler;
+    double scheduler_timeout = 10.0;
 };
 int run_render(const RenderArgs& args);
 

@@ -47,6 +47,11 @@ int main(int argc, char** argv) {
     r->add_option("--animation", render.animation, "Play this animation (name or index; default: all of them together)");
     r->add_option("--video", render.video, "Also encode the shot's frames with ffmpeg: .mp4 or .gif");
     r->add_flag("--quiet", render.quiet, "No progress line while a shot renders");
+    r->add_option("--scheduler", render.scheduler,
+                  "Render the shot's frames on this Dask scheduler (tcp://HOST:PORT) through the Python package "
+                  "(toonkit.distributed); needs --frames and a scene file the workers can read");
+    r->add_option("--scheduler-timeout", render.scheduler_timeout, "Seconds to wait for the scheduler")
+        ->capture_default_str();
     r->add_flag("--stats", render.stats, "Print the time of each stage, counters and skips");
     r->add_flag("--explain", render.explain, "Print the pass graph that ran and why passes were skipped");
     r->add_flag("--stats-json", render.stats_json, "Print the statistics as JSON");

@@ -19,7 +19,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cerrno>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <future>
@@ -205,10 +207,79 @@ int run_shot(const RenderArgs& args, const Scene& scene, const Style& style, con
     return 0;
 }
 
+// `render --scheduler ADDRESS`: the shot is handed to the Python package
+// (toonkit.distributed.main), which sends its frames to that Dask scheduler;
+// this process becomes the interpreter (execv), so its exit code is the shot's.
+[[noreturn]] void run_on_scheduler(const RenderArgs& args) {
+    const std::string where = "--scheduler " + args.scheduler;
+    if (args.frames.empty())
+        throw Error(where + ": needs --frames (a shot to send to the cluster, e.g. --frames 1-240)");
+    if (args.scene.empty())
+        throw Error(where + ": needs a scene file the workers can read (the built-in teapot is not one)");
+    if (args.output.empty() || !has_frame_number(args.output))
+        throw Error(where + ": -o: '" + args.output +
+                    "' has no # for the frame number (the workers write one file a frame, e.g. out/f_####.png)");
+    const std::pair<bool, const char*> unsupported[] = {
+        {!args.aovs.empty(), "--aovs"}, {!args.svg.empty(), "--svg"}, {!args.video.empty(), "--video"},
+        {args.stats, "--stats"}, {args.explain, "--explain"}, {args.stats_json, "--stats-json"},
+        {!args.plugins.empty(), "--plugin"}, {args.up != "y", "--up"}, {args.scale != 1.0, "--scale"}};
+    for (const auto& [given, flag] : unsupported)
+        if (given)
+            throw Error(where + ": " + flag + " is not supported on a cluster yet (docs/design.md, \"Distributed shots\")");
+
+    const char* env_python = std::getenv("TOONKIT_PYTHON");
+    const std::string python = env_python && *env_python ? env_python : TOONKIT_PYTHON_EXECUTABLE;
+    // The build tree's package (<build>/bin/toonkit -> <build>/python/toonkit); an installed
+    // toonkit's is on the interpreter's own path.
+    std::error_code ec;
+    const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+    if (!ec) {
+        const auto package_parent = exe.parent_path().parent_path() / "python";
+        if (std::filesystem::exists(package_parent / "toonkit" / "distributed.py")) {
+            const char* old = std::getenv("PYTHONPATH");
+            std::string path = package_parent.string();
+            if (old && *old) path += ":" + std::string(old);
+            ::setenv("PYTHONPATH", path.c_str(), 1);
+        }
+    }
+    std::vector<std::string> argv = {python, "-c",
+                                     "import sys; from toonkit.distributed import main; sys.exit(main(sys.argv[1:]))",
+                                     args.scene, "--frames", args.frames, "-o", args.output, "--scheduler",
+                                     args.scheduler};
+    auto add = [&](const char* flag, const std::string& value) {
+        argv.push_back(flag);
+        argv.push_back(value);
+    };
+    if (!args.style.empty()) add("--style", args.style);
+    if (!args.camera.empty()) add("--camera", args.camera);
+    if (!args.animation.empty()) add("--animation", args.animation);
+    add("--width", std::to_string(args.width));
+    add("--height", std::to_string(args.height));
+    add("--ssaa", std::to_string(args.ssaa));
+    std::ostringstream fps, timeout;
+    fps << std::setprecision(17) << args.fps;
+    timeout << std::setprecision(17) << args.scheduler_timeout;
+    add("--fps", fps.str());
+    add("--scheduler-timeout", timeout.str());
+    if (args.threads > 0) add("--threads", std::to_string(args.threads));
+    add("--png-bits", std::to_string(args.png_bits));
+    add("--png-compression", std::to_string(args.png_compression));
+    if (args.quiet) argv.push_back("--quiet");
+    std::vector<char*> raw;
+    for (auto& a : argv) raw.push_back(a.data());
+    raw.push_back(nullptr);
+    std::cout.flush();
+    std::cerr.flush();
+    ::execvp(python.c_str(), raw.data());
+    throw Error(where + ": cannot run the Python interpreter '" + python + "': " + std::strerror(errno) +
+                " (set TOONKIT_PYTHON)");
+}
+
 }  // namespace
 
 int run_render(const RenderArgs& given) {
     RenderArgs args = given;
+    if (!args.scheduler.empty()) run_on_scheduler(args);
     if (args.output.empty() && args.aovs.empty() && args.svg.empty()) args.output = "toonkit.png";
     if (!args.video.empty() && args.output.empty())
         throw Error("--video: needs -o, the frames to encode (out/f_####.png)");

@@ -28,7 +28,7 @@ from . import Error, Scene, Style, __version__, frame_numbers
 from . import _toonkit
 
 __all__ = ["DEFAULT_LOCAL_WORKERS", "MANIFEST_NAME", "ShotError", "ShotSummary", "current_frame", "frame_path",
-           "local_cluster", "render_shot"]
+           "local_cluster", "main", "render_shot"]
 
 MANIFEST_NAME = "toonkit_manifest.json"
 _TMP_MARK = ".toonkit-tmp-"
@@ -550,3 +550,60 @@ def _tasks_retried(client, keys):
     def suspicious(dask_scheduler, keys=tuple(keys)):
         return [k for k in keys if k in dask_scheduler.tasks and dask_scheduler.tasks[k].suspicious > 0]
     return set(client.run_on_scheduler(suspicious))
+
+
+def main(argv=None):
+    """`toonkit render SCENE --frames A-B -o out/f_####.png --scheduler tcp://HOST:PORT`: the
+    command line hands such a shot to this (cli/render_command.cpp runs
+    `python3 -c '...toonkit.distributed.main(...)' ARGS`). Returns the exit code: 0 when every
+    frame is written, 1 when something failed (each failed frame is named on stderr)."""
+    import argparse
+    import sys
+
+    p = argparse.ArgumentParser(prog="toonkit render --scheduler",
+                                description="Render a shot's frames on a Dask cluster.")
+    p.add_argument("scene")
+    p.add_argument("--frames", required=True)
+    p.add_argument("-o", "--output", required=True)
+    p.add_argument("--scheduler", default="", help="a Dask scheduler's address; empty: an embedded cluster")
+    p.add_argument("--scheduler-timeout", type=float, default=10.0)
+    p.add_argument("--style", default="")
+    p.add_argument("--width", type=int, default=640)
+    p.add_argument("--height", type=int, default=480)
+    p.add_argument("--ssaa", type=int, default=1)
+    p.add_argument("--camera", default="")
+    p.add_argument("--fps", type=float, default=24.0)
+    p.add_argument("--animation", default="")
+    p.add_argument("--threads", type=int, default=None)
+    p.add_argument("--png-bits", type=int, default=8)
+    p.add_argument("--png-compression", type=int, default=2)
+    p.add_argument("--chunk", type=int, default=None)
+    p.add_argument("--no-resume", action="store_true")
+    p.add_argument("--quiet", action="store_true")
+    a = p.parse_args(argv)
+
+    def fail(message):
+        print(f"toonkit: {message}", file=sys.stderr)
+        return 1
+
+    client = None
+    if a.scheduler:
+        try:
+            client = Client(a.scheduler, timeout=a.scheduler_timeout)
+        except (OSError, TimeoutError, ValueError) as e:
+            return fail(f"--scheduler {a.scheduler}: cannot connect: {e}")
+    try:
+        summary = render_shot(a.scene, a.style or None, a.frames, a.output, client=client, chunk=a.chunk,
+                              width=a.width, height=a.height, ssaa=a.ssaa, camera=a.camera or None, fps=a.fps,
+                              animation=a.animation, threads=a.threads, bits=a.png_bits,
+                              png_compression=a.png_compression, resume=not a.no_resume)
+    except ShotError as e:
+        return fail(str(e.summary))
+    except (Error, ValueError, OSError) as e:
+        return fail(str(e))
+    finally:
+        if client is not None:
+            client.close()
+    if not a.quiet:
+        print(f"toonkit: {summary}", file=sys.stderr)
+    return 0

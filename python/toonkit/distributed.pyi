@@ -8,7 +8,7 @@ from distributed import Client, LocalCluster
 from ._toonkit import Error, Style
 
 __all__ = ["DEFAULT_LOCAL_WORKERS", "MANIFEST_NAME", "ShotError", "ShotSummary", "current_frame", "frame_path",
-           "local_cluster", "render_shot"]
+           "local_cluster", "main", "render_shot"]
 
 _Path = str | os.PathLike[str]
 
@@ -72,3 +72,5 @@ def render_shot(
     workers: int | None = None,
     raise_on_failure: bool = True,
 ) -> ShotSummary: ...
+
+def main(argv: list[str] | None = None) -> int: ...

@@ -309,3 +309,49 @@ def test09_verify_pixels_reads_every_frame_back_against_its_codes(client, tmp_pa
     (tmp_path / "b.png").write_bytes(data[:len(data) // 2])
     with pytest.raises(toonkit.Error, match="b.png: written but does not decode"):
         tkd._verify(str(tmp_path / "b.png"), "b.png", 64, 48)
+
+
+def test10_the_command_line_sends_a_shot_to_a_scheduler(cli, client, tmp_path):
+    address = client.scheduler.address
+    assert address.startswith("tcp://127.0.0.1:")
+    out = tmp_path / "out"
+    done = cli("render", ORBIT, "--frames", "2-4", "-o", out / "f_####.png", "--scheduler", address,
+               "--width", 64, "--height", 48)
+    assert done.returncode == 0, done.stderr
+    assert "toonkit: 3 frames: 3 rendered, 0 skipped (done before), 0 failed in " in done.stderr
+    assert " on 2 workers)" in done.stderr
+    reference = reference_frames(tmp_path, [2, 3, 4])
+    for n in (2, 3, 4):
+        assert (out / f"f_{n:04d}.png").read_bytes() == reference[n], f"frame {n}"
+    # A rerun resumes: nothing is left to render.
+    again = cli("render", ORBIT, "--frames", "2-4", "-o", out / "f_####.png", "--scheduler", address,
+                "--width", 64, "--height", 48)
+    assert again.returncode == 0 and "3 frames: 0 rendered, 3 skipped (done before)" in again.stderr, again.stderr
+
+
+def test11_the_command_line_s_cluster_errors_are_one_message_and_exit_1(cli, client, tmp_path):
+    bad = tmp_path / "broken.gltf"
+    bad.write_text('{"asset": {"version": "2.0"}, "buffers": [{"uri": "gone.bin", "byteLength": 8}]}')
+    done = cli("render", bad, "--frames", "1-2", "-o", tmp_path / "f_#.png", "--scheduler", client.scheduler.address,
+               "--width", 64, "--height", 48)
+    assert done.returncode == 1
+    assert done.stderr.startswith("toonkit: 2 frames: 0 rendered, 0 skipped (done before), 2 failed in ")
+    assert "\n  frame 1: " in done.stderr and "\n  frame 2: " in done.stderr and "broken.gltf" in done.stderr
+    # No scheduler there (a port nothing listens on).
+    import socket
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    done = cli("render", ORBIT, "--frames", "1-2", "-o", tmp_path / "f_#.png", "--scheduler", f"tcp://127.0.0.1:{port}",
+               "--scheduler-timeout", 1)
+    assert done.returncode == 1
+    assert done.stderr.startswith(f"toonkit: --scheduler tcp://127.0.0.1:{port}: cannot connect: "), done.stderr
+    # What the command refuses before starting Python.
+    for args, message in [
+        (["--frames", "1-2", "-o", "plain.png"], "-o: 'plain.png' has no # for the frame number"),
+        (["-o", "f_#.png"], "needs --frames (a shot to send to the cluster, e.g. --frames 1-240)"),
+        (["--frames", "1-2", "-o", "f_#.png", "--svg", "f_#.svg"], "--svg is not supported on a cluster yet"),
+    ]:
+        done = cli("render", ORBIT, *args, "--scheduler", "tcp://127.0.0.1:1")
+        assert done.returncode == 1 and done.stderr.startswith(
+            "toonkit: --scheduler tcp://127.0.0.1:1: " + message), done.stderr
