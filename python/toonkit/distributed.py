@@ -27,8 +27,8 @@ from distributed import Client, LocalCluster, WorkerPlugin, as_completed, get_wo
 from . import Error, Scene, Style, __version__, frame_numbers
 from . import _toonkit
 
-__all__ = ["DEFAULT_LOCAL_WORKERS", "MANIFEST_NAME", "ShotError", "ShotSummary", "current_frame", "frame_path",
-           "local_cluster", "main", "render_shot"]
+__all__ = ["CHUNK_TARGET_SECONDS", "DEFAULT_LOCAL_WORKERS", "MANIFEST_NAME", "MIN_TASKS_PER_WORKER", "ShotError",
+           "ShotSummary", "chunk_size", "current_frame", "frame_path", "local_cluster", "main", "render_shot"]
 
 MANIFEST_NAME = "toonkit_manifest.json"
 _TMP_MARK = ".toonkit-tmp-"
@@ -38,6 +38,11 @@ _PLUGIN_PREFIX = "toonkit-shot-"
 # 2-core machine than one worker process rendering with every core: one worker's PNG
 # encoding and reading back overlap another's render.
 DEFAULT_LOCAL_WORKERS = _os.cpu_count() or 1
+# The chunk size when not given (chunk_size): tasks of at least this many seconds of
+# rendering (Dask costs about 1-2 ms a task here, under 1% of that), but at least this many
+# tasks per worker (so that the workers stay balanced and a lost task costs little).
+CHUNK_TARGET_SECONDS = 0.2
+MIN_TASKS_PER_WORKER = 4
 
 _current = _threading.local()
 
@@ -66,13 +71,19 @@ def frame_path(pattern, frame):
 
 class ShotSummary:
     """What render_shot did: `rendered` and `skipped` (frames already done, from the
-    manifest) as sorted lists of frame numbers, `failed` ({frame: message}),
-    `per_worker` ({worker: frames rendered}), `seconds`, `frames_per_second`
-    (rendered frames over the wall time), `manifest` (its path), `retried`
-    (frames whose task Dask ran again after a worker was lost) and `workers` (how many
-    the cluster had when the shot started; 0 when nothing was left to render)."""
+    manifest) as sorted lists of frame numbers, `failed` ({frame: message}, the last
+    attempt's), `per_worker` ({worker: frames rendered}), `seconds`, `frames_per_second`
+    (rendered frames over the wall time), `manifest` (its path), `retried` (frames whose
+    task Dask ran again after a worker was lost), `workers` (how many the cluster had when
+    the shot started; 0 when nothing was left to render), `chunk` (frames per task after
+    the probe; 0 when nothing was rendered), `frame_seconds` (the probe's median time of a
+    frame, rendered, written, read back and renamed; None when no probe ran or none of its
+    frames was written), `tasks` (Dask
+    tasks submitted), `worker_failures` ({worker: frames that failed there}) and `attempts`
+    ({frame: attempts} for the frames tried more than once after failing)."""
 
-    def __init__(self, rendered, skipped, failed, per_worker, seconds, manifest, retried, workers=0):
+    def __init__(self, rendered, skipped, failed, per_worker, seconds, manifest, retried, workers=0, *, chunk=0,
+                 frame_seconds=None, tasks=0, worker_failures=None, attempts=None):
         self.rendered = sorted(rendered)
         self.skipped = sorted(skipped)
         self.failed = dict(sorted(failed.items()))
@@ -81,6 +92,11 @@ class ShotSummary:
         self.manifest = manifest
         self.retried = sorted(retried)
         self.workers = workers
+        self.chunk = chunk
+        self.frame_seconds = frame_seconds
+        self.tasks = tasks
+        self.worker_failures = {w: sorted(f) for w, f in sorted((worker_failures or {}).items())}
+        self.attempts = dict(sorted((attempts or {}).items()))
 
     @property
     def frames_per_second(self):
@@ -95,12 +111,20 @@ class ShotSummary:
         text = (f"{total} frames: {len(self.rendered)} rendered, {len(self.skipped)} skipped (done before), "
                 f"{len(self.failed)} failed in {self.seconds:.2f} s ({self.frames_per_second:.2f} frames/s"
                 f"{f' on {self.workers} workers' if self.workers else ''})")
+        if self.tasks:
+            text += f"; {self.tasks} tasks, {self.chunk} frames a task"
+            if self.frame_seconds is not None:
+                text += f" (probe: {1000 * self.frame_seconds:.1f} ms a frame)"
         if self.per_worker:
             text += "; per worker: " + ", ".join(f"{w} {n}" for w, n in self.per_worker.items())
         if self.retried:
             text += f"; retried after a lost worker: {_ranges(self.retried)}"
+        for worker, frames in self.worker_failures.items():
+            text += f"\n  {worker} failed frames {_ranges(frames)}"
         for frame, message in self.failed.items():
             text += f"\n  frame {frame}: {message}"
+            if frame in self.attempts:
+                text += f" ({self.attempts[frame]} attempts)"
         return text
 
     __repr__ = __str__
@@ -269,7 +293,8 @@ class _ShotWorker(WorkerPlugin):
 def _render_chunk(plugin_name, frames, pattern, write_options, inputs, verify):
     """One task: renders `frames` on this worker, each written to a temporary file
     beside its output, read back, then renamed over it. Returns one record a
-    frame: {'frame', 'ok', 'message' | 'output_sha256', 'worker', 'seconds'}."""
+    frame: {'frame', 'ok', 'message' | 'output_sha256', 'worker', 'seconds'} and, when it is
+    written, 'frame_seconds' (render, write, read back, rename: without loading the scene)."""
     worker = get_worker()
     plugin = worker.plugins[plugin_name]
     out = []
@@ -281,6 +306,7 @@ def _render_chunk(plugin_name, frames, pattern, write_options, inputs, verify):
         temp = _os.path.join(folder, f"{prefix}{_uuid.uuid4().hex}{_os.path.splitext(final)[1]}")
         try:
             shot, style = plugin.shot()
+            t_frame = _time.perf_counter()
             _current.frame = frame
             try:
                 image = shot.render(frame, style)
@@ -292,7 +318,7 @@ def _render_chunk(plugin_name, frames, pattern, write_options, inputs, verify):
                 _verify(temp, final, image.width, image.height, image.to_srgb8() if pixels else None)
             digest = _sha256_file(temp)
             _os.replace(temp, final)
-            record.update(ok=True, output_sha256=digest)
+            record.update(ok=True, output_sha256=digest, frame_seconds=_time.perf_counter() - t_frame)
         except Exception as e:  # noqa: BLE001 -- reported per frame, the shot goes on
             try:
                 _os.unlink(temp)
@@ -399,9 +425,22 @@ def local_cluster(workers):
                         dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False})
 
 
+def chunk_size(frame_seconds, frames, workers):
+    """Frames per task for `frames` frames still to render on `workers` workers when a frame
+    takes `frame_seconds` to render (the probe's measure): enough frames that a task renders
+    for CHUNK_TARGET_SECONDS (ceil(CHUNK_TARGET_SECONDS / frame_seconds)), but no more than
+    leaves MIN_TASKS_PER_WORKER tasks per worker (frames // (MIN_TASKS_PER_WORKER x workers));
+    at least 1. With no measure (None: no probe frame rendered) 1."""
+    if frame_seconds is None:
+        return 1
+    by_time = _math.ceil(CHUNK_TARGET_SECONDS / max(frame_seconds, 1e-6))
+    by_balance = frames // (MIN_TASKS_PER_WORKER * max(1, workers))
+    return max(1, min(by_time, by_balance))
+
+
 def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=None, *, width=640, height=480,
                 ssaa=1, camera=None, fps=24.0, animation="", threads=None, bits=8, png_compression=2,
-                jpeg_quality=95, verify="decode", resume=True, setup=None, workers=None,
+                jpeg_quality=95, verify="decode", resume=True, setup=None, workers=None, max_tries=3,
                 raise_on_failure=True):
     """Renders the frames of a shot on a Dask cluster; returns a ShotSummary.
 
@@ -413,7 +452,10 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
     client          a distributed.Client; None starts an embedded LocalCluster of worker
                     processes (`workers` of them, DEFAULT_LOCAL_WORKERS by default), stopped
                     before returning
-    chunk           frames per task; by default about four tasks per worker, at most 16 frames
+    chunk           frames per task; by default chosen from a probe (a task of the first two
+                    frames on each worker): chunk_size(the second frame's time, median over the
+                    workers; the frames left; the workers): tasks of CHUNK_TARGET_SECONDS but
+                    at least MIN_TASKS_PER_WORKER tasks a worker
     width, height, ssaa, camera, fps, animation  as for render_sequence
     threads         toonkit's threads per render (0: all cores); by default all cores for the
                     embedded cluster divided among its workers, 0 on a given client
@@ -425,6 +467,9 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
                     with these inputs and whose file still has the recorded bytes
     setup           a callable run once on each worker before it loads the scene (e.g. to
                     register Python plugins the style uses); pickled to the workers
+    max_tries       attempts of a frame that fails (an error on a worker) before it fails for
+                    good; each retry goes to a worker it has not failed on, and a frame that
+                    failed on every worker alive fails for good sooner
     raise_on_failure  raise ShotError (with .summary) when a frame failed, else return
 
     Each frame is written to a temporary file in the output's folder, read back (it must
@@ -446,7 +491,7 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
         raise ValueError("render_shot: frames: a frame number is given twice")
     if not fps > 0:
         raise ValueError(f"fps: expected a positive number, got {fps}")
-    for what, value in (("chunk", chunk), ("workers", workers)):
+    for what, value in (("chunk", chunk), ("workers", workers), ("max_tries", max_tries)):
         if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
             raise ValueError(f"render_shot: {what}: expected a whole number from 1 up, got {value!r}")
     if verify not in ("decode", "pixels", "none"):
@@ -473,6 +518,7 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
     _remove_temps(numbers, pattern)
 
     rendered, failed, per_worker, retried, n_workers = [], {}, {}, [], 0
+    size, frame_seconds, run = 0, None, None
     own = None
     try:
         if todo:
@@ -486,44 +532,46 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
             state = _ShotWorker(name, scene_path, style_json, style_source, fps, animation, options, setup)
             client.register_worker_plugin(state, name=name)
             try:
-                n_workers = len(client.scheduler_info().get("workers", {}))
-                size = chunk or max(1, min(16, _math.ceil(len(todo) / (4 * max(1, n_workers)))))
-                chunks = [todo[i:i + size] for i in range(0, len(todo), size)]
                 write_options = {"bits": bits, "png_compression": png_compression, "jpeg_quality": jpeg_quality}
-                futures = {}
-                for part in chunks:
-                    fut = client.submit(_render_chunk, name, part, pattern, write_options,
-                                        {str(f): inputs[str(f)] for f in part}, verify, pure=False,
-                                        key=f"toonkit-frames-{part[0]}-{part[-1]}-{_uuid.uuid4().hex[:8]}")
-                    futures[fut] = part
-                last_write = 0.0
-                for fut in as_completed(list(futures)):
-                    part = futures[fut]
-                    try:
-                        records = fut.result()
-                    except (Exception, _asyncio.CancelledError) as e:  # KilledWorker after allowed failures, cancelled
-                        for f in part:
-                            failed[f] = f"the task was lost: {type(e).__name__}: {e}"
-                        continue
-                    for r in records:
-                        f = r["frame"]
-                        if not r["ok"]:
-                            failed[f] = r["message"]
-                            continue
-                        rendered.append(f)
-                        per_worker[r["worker"]] = per_worker.get(r["worker"], 0) + 1
-                        recorded[_os.path.basename(frame_path(pattern, f))] = {
-                                            "frame": f, "shot": shot_digest,
-                                            "inputs_sha256": r["inputs_sha256"],
-                                            "output_sha256": r["output_sha256"], "worker": r["worker"],
-                                            "seconds": round(r["seconds"], 6),
-                                            "finished": _time.strftime("%Y-%m-%dT%H:%M:%SZ", _time.gmtime())}
-                    if _time.monotonic() - last_write > 1.0:
+                last_write = [0.0]
+
+                def done(r):
+                    f = r["frame"]
+                    rendered.append(f)
+                    per_worker[r["worker"]] = per_worker.get(r["worker"], 0) + 1
+                    recorded[_os.path.basename(frame_path(pattern, f))] = {
+                        "frame": f, "shot": shot_digest, "inputs_sha256": r["inputs_sha256"],
+                        "output_sha256": r["output_sha256"], "worker": r["worker"],
+                        "seconds": round(r["seconds"], 6),
+                        "finished": _time.strftime("%Y-%m-%dT%H:%M:%SZ", _time.gmtime())}
+                    if _time.monotonic() - last_write[0] > 1.0:
                         _write_manifest(manifest_path, recorded, shots)
-                        last_write = _time.monotonic()
+                        last_write[0] = _time.monotonic()
+
+                run = _Run(client, name, pattern, write_options, inputs, verify, max_tries, done)
+                n_workers = len(run.alive())
+                if chunk is None:
+                    # The probe: a task of two frames on each worker (each loads the scene
+                    # meanwhile); the second frame's time (the first pays for first-use costs)
+                    # sizes the chunks of the rest (the median over the workers).
+                    per = 2 if len(todo) >= 2 * n_workers else 1
+                    probe = todo[:per * n_workers]
+                    for i, worker in zip(range(0, len(probe), per), sorted(run.alive())):
+                        run.submit(probe[i:i + per], {worker}, strict=False)
+                    run.drain(probe_only=True)
+                    times = sorted(run.probe_seconds)
+                    frame_seconds = times[len(times) // 2] if times else None
+                    rest = todo[len(probe):]
+                    size = chunk_size(frame_seconds, len(rest), n_workers)
+                else:
+                    rest, size = todo, chunk
+                for i in range(0, len(rest), size):
+                    run.submit(rest[i:i + size])
+                run.drain()
+                failed.update(run.failed)
                 try:
-                    again = _tasks_retried(client, [fut.key for fut in futures])
-                    retried = sorted(f for fut, part in futures.items() if fut.key in again for f in part)
+                    again = _tasks_retried(client, run.keys)
+                    retried = sorted(f for key, part in run.keys.items() if key in again for f in part)
                 except Exception:  # noqa: BLE001 -- a diagnostic only
                     retried = []
             finally:
@@ -539,10 +587,116 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
             client.close()
             own.close()
     summary = ShotSummary(rendered, skipped, failed, per_worker, _time.perf_counter() - t_start, manifest_path,
-                          retried, n_workers)
+                          retried, n_workers, chunk=size if rendered or failed else 0, frame_seconds=frame_seconds,
+                          tasks=len(run.keys) if run is not None else 0,
+                          worker_failures=run.worker_failures if run is not None else None,
+                          attempts={f: n for f, n in run.tries.items() if n > 1} if run is not None else None)
     if failed and raise_on_failure:
         raise ShotError(summary)
     return summary
+
+
+class _Run:
+    """The client's side of one shot's tasks: submits them, collects their records, and
+    retries a frame that failed on a worker elsewhere (that worker avoided for it: the retry
+    is restricted to the other workers alive) until it has had `max_tries` attempts or no
+    worker is left that has not failed it."""
+
+    def __init__(self, client, name, pattern, write_options, inputs, verify, max_tries, done):
+        self.client, self.name, self.pattern = client, name, pattern
+        self.write_options, self.inputs, self.verify = write_options, inputs, verify
+        self.max_tries, self.done = max_tries, done
+        self.futures = {}          # pending future -> (frames, workers it is restricted to or None, probe)
+        self.keys = {}             # every task's key -> its frames
+        self.ac = as_completed()
+        self.failed = {}           # frame -> message, for good
+        self.tries = {}            # frame -> attempts that came back
+        self.failed_on = {}        # frame -> workers it failed on
+        self.worker_failures = {}  # worker -> frames that failed there
+        self.last_message = {}
+        self.probe_seconds = []    # a frame's time in each probe task
+        self._alive, self._alive_at = set(), -1.0
+
+    def alive(self, fresh=False):
+        """The addresses of the cluster's workers (asked again at most every 0.2 s)."""
+        if fresh or _time.monotonic() - self._alive_at > 0.2:
+            self._alive = set(self.client.scheduler_info().get("workers", {}))
+            self._alive_at = _time.monotonic()
+        return self._alive
+
+    def submit(self, frames, workers=None, strict=True, probe=None):
+        kwargs = {}
+        if workers is not None:
+            kwargs = {"workers": sorted(workers), "allow_other_workers": not strict}
+        key = f"toonkit-frames-{frames[0]}-{frames[-1]}-{_uuid.uuid4().hex[:8]}"
+        fut = self.client.submit(_render_chunk, self.name, frames, self.pattern, self.write_options,
+                                 {str(f): self.inputs[str(f)] for f in frames}, self.verify, pure=False, key=key,
+                                 priority=1 if strict and workers is not None else 0, **kwargs)
+        self.futures[fut] = (frames, set(workers) if strict and workers is not None else None,
+                             workers is not None and not strict if probe is None else probe)
+        self.keys[key] = frames
+        self.ac.add(fut)
+
+    def _frame_failed(self, frame, worker, message):
+        self.last_message[frame] = message
+        if worker is not None:
+            self.failed_on.setdefault(frame, set()).add(worker)
+            self.worker_failures.setdefault(worker, []).append(frame)
+        if self.tries.get(frame, 0) >= self.max_tries:
+            self.failed[frame] = message
+            return
+        self._retry(frame)
+
+    def _retry(self, frame):
+        others = self.alive(fresh=True) - self.failed_on.get(frame, set())
+        if not others:  # it failed on every worker there is
+            self.failed[frame] = self.last_message[frame]
+        else:
+            self.submit([frame], others, strict=True, probe=False)
+
+    def _collect(self, fut):
+        frames, _, probe = self.futures.pop(fut)
+        try:
+            records = fut.result()
+        except (Exception, _asyncio.CancelledError) as e:  # KilledWorker after its allowed failures, cancelled
+            for f in frames:
+                self.tries[f] = self.tries.get(f, 0) + 1
+                self.failed[f] = f"the task was lost: {type(e).__name__}: {e}"
+            return
+        if probe:  # the last frame of a probe task that rendered (warm when there are two)
+            ok = [r for r in records if r["ok"]]
+            if ok:
+                self.probe_seconds.append(ok[-1]["frame_seconds"])
+        for r in records:
+            f = r["frame"]
+            self.tries[f] = self.tries.get(f, 0) + 1
+            if r["ok"]:
+                self.done(r)
+            else:
+                self._frame_failed(f, r["worker"], r["message"])
+
+    def _check_restricted(self):
+        """A retry restricted to workers that are all gone would wait for ever: it is
+        cancelled and submitted again to the workers alive that have not failed it."""
+        alive = self.alive()
+        for fut, (frames, workers, _) in list(self.futures.items()):
+            if workers is not None and not (workers & alive) and fut.status == "pending":
+                del self.futures[fut]
+                fut.cancel()
+                for f in frames:
+                    self._retry(f)
+
+    def drain(self, probe_only=False):
+        """Collects finished tasks until none is pending (with `probe_only`, until no probe
+        task is), retrying what failed."""
+        while any(p for _, _, p in self.futures.values()) if probe_only else self.futures:
+            batch = self.ac.next_batch(block=False)
+            for fut in batch:
+                if fut in self.futures:
+                    self._collect(fut)
+            if not batch:
+                self._check_restricted()
+                _time.sleep(0.01)
 
 
 def _tasks_retried(client, keys):

@@ -7,17 +7,20 @@ from distributed import Client, LocalCluster
 
 from ._toonkit import Error, Style
 
-__all__ = ["DEFAULT_LOCAL_WORKERS", "MANIFEST_NAME", "ShotError", "ShotSummary", "current_frame", "frame_path",
-           "local_cluster", "main", "render_shot"]
+__all__ = ["CHUNK_TARGET_SECONDS", "DEFAULT_LOCAL_WORKERS", "MANIFEST_NAME", "MIN_TASKS_PER_WORKER", "ShotError",
+           "ShotSummary", "chunk_size", "current_frame", "frame_path", "local_cluster", "main", "render_shot"]
 
 _Path = str | os.PathLike[str]
 
 MANIFEST_NAME: str
 DEFAULT_LOCAL_WORKERS: int
+CHUNK_TARGET_SECONDS: float
+MIN_TASKS_PER_WORKER: int
 
 def current_frame() -> int | None: ...
 def frame_path(pattern: _Path, frame: int) -> str: ...
 def local_cluster(workers: int) -> LocalCluster: ...
+def chunk_size(frame_seconds: float | None, frames: int, workers: int) -> int: ...
 
 class ShotSummary:
     rendered: list[int]
@@ -28,6 +31,11 @@ class ShotSummary:
     manifest: str
     retried: list[int]
     workers: int
+    chunk: int
+    frame_seconds: float | None
+    tasks: int
+    worker_failures: dict[str, list[int]]
+    attempts: dict[int, int]
     def __init__(
         self,
         rendered: Iterable[int],
@@ -38,6 +46,12 @@ class ShotSummary:
         manifest: str,
         retried: Iterable[int],
         workers: int = 0,
+        *,
+        chunk: int = 0,
+        frame_seconds: float | None = None,
+        tasks: int = 0,
+        worker_failures: dict[str, Iterable[int]] | None = None,
+        attempts: dict[int, int] | None = None,
     ) -> None: ...
     @property
     def frames_per_second(self) -> float: ...
@@ -70,6 +84,7 @@ def render_shot(
     resume: bool = True,
     setup: Callable[[], object] | None = None,
     workers: int | None = None,
+    max_tries: int = 3,
     raise_on_failure: bool = True,
 ) -> ShotSummary: ...
 

@@ -355,3 +355,88 @@ def test11_the_command_line_s_cluster_errors_are_one_message_and_exit_1(cli, cli
         done = cli("render", ORBIT, *args, "--scheduler", "tcp://127.0.0.1:1")
         assert done.returncode == 1 and done.stderr.startswith(
             "toonkit: --scheduler tcp://127.0.0.1:1: " + message), done.stderr
+
+
+def test12_the_chunk_size_comes_from_a_probe_unless_chunk_is_given(client, tmp_path):
+    # The rule (chunk_size): tasks of CHUNK_TARGET_SECONDS, but MIN_TASKS_PER_WORKER tasks a worker.
+    assert (tkd.CHUNK_TARGET_SECONDS, tkd.MIN_TASKS_PER_WORKER) == (0.2, 4)
+    assert tkd.chunk_size(0.02, 1000, 2) == 10      # 10 frames of 20 ms: 200 ms a task
+    assert tkd.chunk_size(0.001, 10000, 1) == 200
+    assert tkd.chunk_size(0.02, 40, 2) == 5         # 8 tasks for 2 workers
+    assert tkd.chunk_size(1.5, 1000, 2) == 1        # a slow frame is a task of its own
+    assert tkd.chunk_size(0.02, 3, 2) == 1
+    assert tkd.chunk_size(None, 1000, 2) == 1       # no probe frame rendered
+    out = tmp_path / "out"
+    summary = tkd.render_shot(ORBIT, None, "1-40", out / "f_####.png", client=client, **SIZE)
+    assert summary.ok and summary.rendered == list(range(1, 41))
+    # A 64x48 frame takes a few ms: the 36 frames after the probe (two tasks of two frames,
+    # one on each worker) go in chunks.
+    assert summary.frame_seconds is not None and 0 < summary.frame_seconds < 0.1, summary
+    assert summary.chunk == tkd.chunk_size(summary.frame_seconds, 36, 2) > 1, summary
+    assert summary.tasks == 2 + -(-36 // summary.chunk)
+    assert sorted(summary.per_worker) == sorted(client.scheduler_info()["workers"])  # a probe on each
+    assert f"{summary.tasks} tasks, {summary.chunk} frames a task (probe: " in str(summary)
+    reference = reference_frames(tmp_path, [1, 2, 40])
+    for n in (1, 2, 40):
+        assert (out / f"f_{n:04d}.png").read_bytes() == reference[n], f"frame {n}"
+    # chunk= overrides: no probe, one task a frame.
+    again = tkd.render_shot(ORBIT, None, "1-6", out / "g_####.png", client=client, chunk=1, **SIZE)
+    assert again.rendered == list(range(1, 7)) and again.chunk == 1 and again.tasks == 6
+    assert again.frame_seconds is None
+
+
+def _fails_on_worker(address):
+    def fn(channels, params):
+        try:
+            here = distributed.get_worker().address
+        except ValueError:  # this process (the reference frames), not a worker
+            here = None
+        if here == address:
+            raise RuntimeError(f"no GPU driver on {address}")
+        return np.zeros_like(channels["Z"])
+    return fn
+
+
+def setup_fails_on_worker(address):
+    return lambda: _register("t17_bad_worker", _fails_on_worker(address))
+
+
+def test13_a_frame_that_fails_on_one_worker_is_retried_on_another(client, tmp_path):
+    bad, good = sorted(client.scheduler_info()["workers"])
+    _register("t17_bad_worker", _fails_on_worker(bad))
+    style = {"edges": [{"plugin": "t17_bad_worker"}]}
+    out = tmp_path / "out"
+    summary = tkd.render_shot(ORBIT, style, "1-8", out / "f_####.png", client=client,
+                              setup=setup_fails_on_worker(bad), **SIZE)
+    assert summary.ok and summary.rendered == list(range(1, 9)), summary
+    # The probe sends the first frame to each worker (in the order of their addresses), so
+    # the bad worker failed frame 1 at least; every frame it failed was rendered by the other.
+    assert list(summary.worker_failures) == [bad] and 1 in summary.worker_failures[bad], summary
+    assert summary.attempts == {f: 2 for f in summary.worker_failures[bad]}
+    assert summary.per_worker == {good: 8}
+    assert {e["worker"] for e in manifest(out)["frames"].values()} == {good}
+    assert f"\n  {bad} failed frames " in str(summary)
+    reference = reference_frames(tmp_path, list(range(1, 9)), style=style)
+    for n in range(1, 9):
+        assert (out / f"f_{n:04d}.png").read_bytes() == reference[n], f"frame {n}"
+
+
+def test14_a_frame_fails_for_good_after_max_tries_or_on_every_worker(client, tmp_path):
+    setup_failing()
+    style = {"edges": [{"plugin": "t17_fails"}]}
+    workers = sorted(client.scheduler_info()["workers"])
+    # max_tries=3 on two workers: the second attempt goes to the other worker, and then no
+    # worker is left that has not failed it.
+    summary = tkd.render_shot(ORBIT, style, "1-4", tmp_path / "a" / "f_#.png", client=client, chunk=2,
+                              setup=setup_failing, raise_on_failure=False, **SIZE)
+    assert summary.rendered == [1, 2, 4] and list(summary.failed) == [3]
+    assert summary.attempts == {3: 2}
+    assert summary.worker_failures == {w: [3] for w in workers}
+    assert "bad data at frame 3" in summary.failed[3] and "(2 attempts)" in str(summary)
+    # max_tries=1: no retry.
+    once = tkd.render_shot(ORBIT, style, "1-4", tmp_path / "b" / "f_#.png", client=client, chunk=2,
+                           setup=setup_failing, max_tries=1, raise_on_failure=False, **SIZE)
+    assert once.rendered == [1, 2, 4] and list(once.failed) == [3] and once.attempts == {}
+    assert len(once.worker_failures) == 1 and list(once.worker_failures.values()) == [[3]]
+    with pytest.raises(ValueError, match="max_tries: expected a whole number from 1 up, got 0"):
+        tkd.render_shot(ORBIT, style, "1-4", tmp_path / "c" / "f_#.png", max_tries=0)
