@@ -79,11 +79,12 @@ class ShotSummary:
     the probe; 0 when nothing was rendered), `frame_seconds` (the probe's median time of a
     frame, rendered, written, read back and renamed; None when no probe ran or none of its
     frames was written), `tasks` (Dask
-    tasks submitted), `worker_failures` ({worker: frames that failed there}) and `attempts`
-    ({frame: attempts} for the frames tried more than once after failing)."""
+    tasks submitted), `worker_failures` ({worker: frames that failed there}), `attempts`
+    ({frame: attempts} for the frames tried more than once after failing) and `timed_out`
+    ({frame: workers on which it went over frame_timeout})."""
 
     def __init__(self, rendered, skipped, failed, per_worker, seconds, manifest, retried, workers=0, *, chunk=0,
-                 frame_seconds=None, tasks=0, worker_failures=None, attempts=None):
+                 frame_seconds=None, tasks=0, worker_failures=None, attempts=None, timed_out=None):
         self.rendered = sorted(rendered)
         self.skipped = sorted(skipped)
         self.failed = dict(sorted(failed.items()))
@@ -97,6 +98,7 @@ class ShotSummary:
         self.tasks = tasks
         self.worker_failures = {w: sorted(f) for w, f in sorted((worker_failures or {}).items())}
         self.attempts = dict(sorted((attempts or {}).items()))
+        self.timed_out = {f: list(w) for f, w in sorted((timed_out or {}).items())}
 
     @property
     def frames_per_second(self):
@@ -119,6 +121,8 @@ class ShotSummary:
             text += "; per worker: " + ", ".join(f"{w} {n}" for w, n in self.per_worker.items())
         if self.retried:
             text += f"; retried after a lost worker: {_ranges(self.retried)}"
+        if self.timed_out:
+            text += f"; over frame_timeout: {_ranges(self.timed_out)}"
         for worker, frames in self.worker_failures.items():
             text += f"\n  {worker} failed frames {_ranges(frames)}"
         for frame, message in self.failed.items():
@@ -290,15 +294,40 @@ class _ShotWorker(WorkerPlugin):
             return self._shots[ident], self._loaded[1]
 
 
-def _render_chunk(plugin_name, frames, pattern, write_options, inputs, verify):
+def _abandoned(worker, key):
+    """Whether the client gave up on task `key` (frame_timeout: the scheduler released it)."""
+    try:
+        ts = worker.state.tasks.get(key)
+    except AttributeError:  # a Dask without Worker.state
+        return False
+    return ts is None or ts.state in ("cancelled", "released", "forgotten")
+
+
+def _render_chunk(plugin_name, frames, pattern, write_options, inputs, verify, watch=False):
     """One task: renders `frames` on this worker, each written to a temporary file
     beside its output, read back, then renamed over it. Returns one record a
     frame: {'frame', 'ok', 'message' | 'output_sha256', 'worker', 'seconds'} and, when it is
-    written, 'frame_seconds' (render, write, read back, rename: without loading the scene)."""
+    written, 'frame_seconds' (render, write, read back, rename: without loading the scene).
+    With `watch` (frame_timeout) it logs an event (topic: the plugin's name) as each frame
+    starts, and stops without renaming once the client has abandoned the task."""
     worker = get_worker()
     plugin = worker.plugins[plugin_name]
+    key = worker.get_current_task() if watch else None
     out = []
+    try:
+        _render_frames(worker, plugin, plugin_name, frames, pattern, write_options, inputs, verify, watch, key, out)
+    finally:
+        if watch:  # the worker is free again (for an abandoned task too)
+            worker.log_event(plugin_name, {"key": key, "end": True, "worker": plugin.worker_name})
+    return out
+
+
+def _render_frames(worker, plugin, plugin_name, frames, pattern, write_options, inputs, verify, watch, key, out):
     for frame in frames:
+        if watch:  # frame_timeout: the client times each frame from this event
+            if _abandoned(worker, key):
+                break
+            worker.log_event(plugin_name, {"key": key, "frame": frame, "worker": plugin.worker_name})
         t0 = _time.perf_counter()
         record = {"frame": frame, "worker": plugin.worker_name, "inputs_sha256": inputs[str(frame)]}
         final = frame_path(pattern, frame)
@@ -317,6 +346,8 @@ def _render_chunk(plugin_name, frames, pattern, write_options, inputs, verify):
                 pixels = verify == "pixels" and write_options.get("bits", 8) == 8 and final.lower().endswith(".png")
                 _verify(temp, final, image.width, image.height, image.to_srgb8() if pixels else None)
             digest = _sha256_file(temp)
+            if watch and _abandoned(worker, key):  # over frame_timeout: retried elsewhere, not renamed
+                raise Error(f"{final}: abandoned (over frame_timeout)")
             _os.replace(temp, final)
             record.update(ok=True, output_sha256=digest, frame_seconds=_time.perf_counter() - t_frame)
         except Exception as e:  # noqa: BLE001 -- reported per frame, the shot goes on
@@ -327,7 +358,6 @@ def _render_chunk(plugin_name, frames, pattern, write_options, inputs, verify):
             record.update(ok=False, message=f"{type(e).__name__}: {e}" if not isinstance(e, Error) else str(e))
         record["seconds"] = _time.perf_counter() - t0
         out.append(record)
-    return out
 
 
 def _load_manifest(path):
@@ -441,7 +471,7 @@ def chunk_size(frame_seconds, frames, workers):
 def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=None, *, width=640, height=480,
                 ssaa=1, camera=None, fps=24.0, animation="", threads=None, bits=8, png_compression=2,
                 jpeg_quality=95, verify="decode", resume=True, setup=None, workers=None, max_tries=3,
-                raise_on_failure=True):
+                frame_timeout=None, raise_on_failure=True):
     """Renders the frames of a shot on a Dask cluster; returns a ShotSummary.
 
     scene_path      the scene file, read by every worker (a path they all see)
@@ -470,6 +500,12 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
     max_tries       attempts of a frame that fails (an error on a worker) before it fails for
                     good; each retry goes to a worker it has not failed on, and a frame that
                     failed on every worker alive fails for good sooner
+    frame_timeout   seconds a frame may take on a worker (from the moment the client hears it
+                    started); a task over it is abandoned (cancelled; the worker renames
+                    nothing of it), the frame counts as an attempt failed on that worker and
+                    is retried elsewhere, the task's other frames are submitted again.
+                    None: no limit. A render cannot be interrupted: the worker stays busy
+                    until the abandoned frame's render returns
     raise_on_failure  raise ShotError (with .summary) when a frame failed, else return
 
     Each frame is written to a temporary file in the output's folder, read back (it must
@@ -494,6 +530,10 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
     for what, value in (("chunk", chunk), ("workers", workers), ("max_tries", max_tries)):
         if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
             raise ValueError(f"render_shot: {what}: expected a whole number from 1 up, got {value!r}")
+    if frame_timeout is not None and (isinstance(frame_timeout, bool) or not isinstance(frame_timeout, (int, float))
+                                      or not frame_timeout > 0):
+        raise ValueError(f"render_shot: frame_timeout: expected a number of seconds above 0 or None, "
+                         f"got {frame_timeout!r}")
     if verify not in ("decode", "pixels", "none"):
         raise ValueError(f"render_shot: verify: expected 'decode', 'pixels' or 'none', got {verify!r}")
     style_json, style_source = _style_json(style)
@@ -548,7 +588,7 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
                         _write_manifest(manifest_path, recorded, shots)
                         last_write[0] = _time.monotonic()
 
-                run = _Run(client, name, pattern, write_options, inputs, verify, max_tries, done)
+                run = _Run(client, name, pattern, write_options, inputs, verify, max_tries, done, frame_timeout)
                 n_workers = len(run.alive())
                 if chunk is None:
                     # The probe: a task of two frames on each worker (each loads the scene
@@ -575,6 +615,8 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
                 except Exception:  # noqa: BLE001 -- a diagnostic only
                     retried = []
             finally:
+                if run is not None:
+                    run.close()
                 try:
                     client.unregister_worker_plugin(name)
                 except Exception:  # noqa: BLE001 -- a worker gone meanwhile
@@ -590,7 +632,8 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
                           retried, n_workers, chunk=size if rendered or failed else 0, frame_seconds=frame_seconds,
                           tasks=len(run.keys) if run is not None else 0,
                           worker_failures=run.worker_failures if run is not None else None,
-                          attempts={f: n for f, n in run.tries.items() if n > 1} if run is not None else None)
+                          attempts={f: n for f, n in run.tries.items() if n > 1} if run is not None else None,
+                          timed_out=run.timed_out if run is not None else None)
     if failed and raise_on_failure:
         raise ShotError(summary)
     return summary
@@ -602,8 +645,16 @@ class _Run:
     is restricted to the other workers alive) until it has had `max_tries` attempts or no
     worker is left that has not failed it."""
 
-    def __init__(self, client, name, pattern, write_options, inputs, verify, max_tries, done):
+    def __init__(self, client, name, pattern, write_options, inputs, verify, max_tries, done, frame_timeout=None):
         self.client, self.name, self.pattern = client, name, pattern
+        self.frame_timeout = frame_timeout
+        self.started = {}          # task key -> (frame, worker, when the client heard it started)
+        self.ended = set()         # task keys whose worker said they ended
+        self.busy = {}             # worker -> the abandoned task it is still running
+        self.timed_out = {}        # frame -> workers it went over frame_timeout on
+        self._events = _threading.Lock()
+        if frame_timeout is not None:
+            client.subscribe_topic(name, self._on_event)
         self.write_options, self.inputs, self.verify = write_options, inputs, verify
         self.max_tries, self.done = max_tries, done
         self.futures = {}          # pending future -> (frames, workers it is restricted to or None, probe)
@@ -617,6 +668,58 @@ class _Run:
         self.probe_seconds = []    # a frame's time in each probe task
         self._alive, self._alive_at = set(), -1.0
 
+    def _on_event(self, event):
+        msg = event[1]
+        with self._events:
+            if msg.get("end"):
+                self.ended.add(msg["key"])
+            else:
+                self.started[msg["key"]] = (msg["frame"], msg["worker"], _time.monotonic())
+
+    def close(self):
+        if self.frame_timeout is not None:
+            try:
+                self.client.unsubscribe_topic(self.name)
+            except Exception:  # noqa: BLE001 -- the scheduler gone meanwhile
+                pass
+
+    def _check_timeouts(self):
+        """A task whose current frame has run for more than frame_timeout is abandoned
+        (cancelled: the worker stops it before it renames anything); that frame counts as
+        failed on that worker and is retried elsewhere, the chunk's other frames (whose
+        records went with the task) are submitted again."""
+        with self._events:
+            ended = set(self.ended)
+        for worker, key in list(self.busy.items()):
+            if key in ended:
+                del self.busy[worker]
+        now = _time.monotonic()
+        for fut, (frames, _, probe) in list(self.futures.items()):
+            with self._events:
+                started = self.started.get(fut.key)
+            if started is None or now - started[2] <= self.frame_timeout or fut.status != "pending":
+                continue
+            frame, worker, _ = started
+            del self.futures[fut]
+            fut.cancel()
+            self.busy[worker] = fut.key
+            # The scheduler counts that worker free now, but its thread is still in the
+            # frame: the tasks not started yet go to the other workers (loosely: any worker
+            # when none other is left).
+            with self._events:
+                begun = set(self.started)
+            for other, (part, strict, was_probe) in list(self.futures.items()):
+                if strict is None and other.key not in begun and other.status == "pending":
+                    del self.futures[other]
+                    other.cancel()
+                    self.submit(part, probe=was_probe)
+            others = [f for f in frames if f != frame]
+            if others:
+                self.submit(others, probe=False)
+            self.tries[frame] = self.tries.get(frame, 0) + 1
+            self.timed_out.setdefault(frame, []).append(worker)
+            self._frame_failed(frame, worker, f"took more than {self.frame_timeout:g} s (frame_timeout) on {worker}")
+
     def alive(self, fresh=False):
         """The addresses of the cluster's workers (asked again at most every 0.2 s)."""
         if fresh or _time.monotonic() - self._alive_at > 0.2:
@@ -625,12 +728,17 @@ class _Run:
         return self._alive
 
     def submit(self, frames, workers=None, strict=True, probe=None):
+        if workers is None and self.busy:
+            free = self.alive() - set(self.busy)
+            if free:
+                workers, strict, probe = free, False, bool(probe)
         kwargs = {}
         if workers is not None:
             kwargs = {"workers": sorted(workers), "allow_other_workers": not strict}
         key = f"toonkit-frames-{frames[0]}-{frames[-1]}-{_uuid.uuid4().hex[:8]}"
         fut = self.client.submit(_render_chunk, self.name, frames, self.pattern, self.write_options,
-                                 {str(f): self.inputs[str(f)] for f in frames}, self.verify, pure=False, key=key,
+                                 {str(f): self.inputs[str(f)] for f in frames}, self.verify,
+                                 self.frame_timeout is not None, pure=False, key=key,
                                  priority=1 if strict and workers is not None else 0, **kwargs)
         self.futures[fut] = (frames, set(workers) if strict and workers is not None else None,
                              workers is not None and not strict if probe is None else probe)
@@ -649,6 +757,8 @@ class _Run:
 
     def _retry(self, frame):
         others = self.alive(fresh=True) - self.failed_on.get(frame, set())
+        if others - set(self.busy):
+            others -= set(self.busy)
         if not others:  # it failed on every worker there is
             self.failed[frame] = self.last_message[frame]
         else:
@@ -694,6 +804,8 @@ class _Run:
             for fut in batch:
                 if fut in self.futures:
                     self._collect(fut)
+            if self.frame_timeout is not None:
+                self._check_timeouts()
             if not batch:
                 self._check_restricted()
                 _time.sleep(0.01)

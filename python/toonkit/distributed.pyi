@@ -36,6 +36,7 @@ class ShotSummary:
     tasks: int
     worker_failures: dict[str, list[int]]
     attempts: dict[int, int]
+    timed_out: dict[int, list[str]]
     def __init__(
         self,
         rendered: Iterable[int],
@@ -52,6 +53,7 @@ class ShotSummary:
         tasks: int = 0,
         worker_failures: dict[str, Iterable[int]] | None = None,
         attempts: dict[int, int] | None = None,
+        timed_out: dict[int, Iterable[str]] | None = None,
     ) -> None: ...
     @property
     def frames_per_second(self) -> float: ...
@@ -85,6 +87,7 @@ def render_shot(
     setup: Callable[[], object] | None = None,
     workers: int | None = None,
     max_tries: int = 3,
+    frame_timeout: float | None = None,
     raise_on_failure: bool = True,
 ) -> ShotSummary: ...
 

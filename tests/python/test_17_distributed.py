@@ -9,6 +9,7 @@ import json
 import os
 import signal
 import sys
+import time
 import warnings
 
 import numpy as np
@@ -440,3 +441,54 @@ def test14_a_frame_fails_for_good_after_max_tries_or_on_every_worker(client, tmp
     assert len(once.worker_failures) == 1 and list(once.worker_failures.values()) == [[3]]
     with pytest.raises(ValueError, match="max_tries: expected a whole number from 1 up, got 0"):
         tkd.render_shot(ORBIT, style, "1-4", tmp_path / "c" / "f_#.png", max_tries=0)
+
+
+def _sleeps_once(marker, seconds):
+    def fn(channels, params):
+        # The first worker to render frame 3 takes `seconds` over it, once.
+        if tkd.current_frame() == 3:
+            try:
+                fd = os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            except FileExistsError:
+                pass
+            else:
+                os.write(fd, distributed.get_worker().address.encode())
+                os.close(fd)
+                time.sleep(seconds)
+        return np.zeros_like(channels["Z"])
+    return fn
+
+
+def setup_sleeper(marker, seconds):
+    return lambda: _register("t17_sleeper", _sleeps_once(marker, seconds))
+
+
+def test15_a_frame_over_frame_timeout_is_abandoned_and_retried_elsewhere(client, tmp_path):
+    marker = tmp_path / "slept"
+    _register("t17_sleeper", _sleeps_once(str(tmp_path / "unused"), 0))
+    style = {"edges": [{"plugin": "t17_sleeper"}]}
+    out = tmp_path / "out"
+    t0 = time.monotonic()
+    summary = tkd.render_shot(ORBIT, style, "1-6", out / "f_####.png", client=client, chunk=2, frame_timeout=1.0,
+                              setup=setup_sleeper(str(marker), 4.0), **SIZE)
+    took = time.monotonic() - t0
+    slow = marker.read_text()
+    assert summary.ok and summary.rendered == list(range(1, 7)), summary
+    assert summary.timed_out == {3: [slow]} and summary.worker_failures == {slow: [3]}
+    assert summary.attempts == {3: 2}
+    (entry,) = [e for e in manifest(out)["frames"].values() if e["frame"] == 3]
+    assert entry["worker"] != slow  # written by the other worker
+    assert took < 4.0, took  # the shot did not wait for the sleeping frame
+    assert "; over frame_timeout: 3" in str(summary)
+    # The abandoned task renames nothing once its sleep ends: no file changes, no temporary left.
+    reference = reference_frames(tmp_path, list(range(1, 7)), style=style)
+    written = {n: (out / f"f_{n:04d}.png").read_bytes() for n in range(1, 7)}
+    assert written == reference
+    stamp = (out / "f_0003.png").stat().st_mtime_ns
+    # A task on the slow worker (one thread) runs once the abandoned one has ended.
+    assert client.submit(os.getpid, workers=[slow], pure=False).result() in client.run(os.getpid).values()
+    assert time.monotonic() - t0 >= 4.0
+    assert (out / "f_0003.png").stat().st_mtime_ns == stamp
+    assert outputs(out) == [f"f_{n:04d}.png" for n in range(1, 7)] + [tkd.MANIFEST_NAME]
+    with pytest.raises(ValueError, match="frame_timeout: expected a number of seconds above 0 or None, got 0"):
+        tkd.render_shot(ORBIT, None, "1-2", tmp_path / "c" / "f_#.png", frame_timeout=0)
