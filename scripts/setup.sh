@@ -24,6 +24,7 @@ packages=(
   mypy  # stubtest: tests/python/test_12_stubs.py holds the type stubs to the module
   locales  # localedef: a test builds a comma-decimal locale of its own
   python3-distributed python3-dask  # toonkit.distributed: shots on a Dask cluster (issue 25)
+  python3-tqdm  # toonkit.distributed's progress bar (render_shot(progress=True), render --scheduler)
 )
 # npm fetches the meshes (reference/fetch_meshes.sh). A machine may have
 # Node.js from elsewhere, whose npm conflicts with Debian's: take Debian's

@@ -105,6 +105,12 @@ class ShotSummary:
         return len(self.rendered) / self.seconds if self.seconds > 0 else 0.0
 
     @property
+    def per_worker_frames_per_second(self):
+        """{worker: frames it rendered over the shot's wall time} (they add up to
+        frames_per_second)."""
+        return {w: (n / self.seconds if self.seconds > 0 else 0.0) for w, n in self.per_worker.items()}
+
+    @property
     def ok(self):
         return not self.failed
 
@@ -118,7 +124,8 @@ class ShotSummary:
             if self.frame_seconds is not None:
                 text += f" (probe: {1000 * self.frame_seconds:.1f} ms a frame)"
         if self.per_worker:
-            text += "; per worker: " + ", ".join(f"{w} {n}" for w, n in self.per_worker.items())
+            fps = self.per_worker_frames_per_second
+            text += "; per worker: " + ", ".join(f"{w} {n} ({fps[w]:.2f} frames/s)" for w, n in self.per_worker.items())
         if self.retried:
             text += f"; retried after a lost worker: {_ranges(self.retried)}"
         if self.timed_out:
@@ -471,7 +478,7 @@ def chunk_size(frame_seconds, frames, workers):
 def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=None, *, width=640, height=480,
                 ssaa=1, camera=None, fps=24.0, animation="", threads=None, bits=8, png_compression=2,
                 jpeg_quality=95, verify="decode", resume=True, setup=None, workers=None, max_tries=3,
-                frame_timeout=None, raise_on_failure=True):
+                frame_timeout=None, progress=False, raise_on_failure=True):
     """Renders the frames of a shot on a Dask cluster; returns a ShotSummary.
 
     scene_path      the scene file, read by every worker (a path they all see)
@@ -506,6 +513,8 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
                     is retried elsewhere, the task's other frames are submitted again.
                     None: no limit. A render cannot be interrupted: the worker stays busy
                     until the abandoned frame's render returns
+    progress        a tqdm progress bar on stderr (Debian: python3-tqdm) of the frames to render,
+                    done or failed for good
     raise_on_failure  raise ShotError (with .summary) when a frame failed, else return
 
     Each frame is written to a temporary file in the output's folder, read back (it must
@@ -536,6 +545,13 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
                          f"got {frame_timeout!r}")
     if verify not in ("decode", "pixels", "none"):
         raise ValueError(f"render_shot: verify: expected 'decode', 'pixels' or 'none', got {verify!r}")
+    bar_class = None
+    if progress:
+        try:
+            from tqdm import tqdm as bar_class
+        except ImportError:
+            raise Error("render_shot: progress=True needs tqdm (Debian: python3-tqdm; scripts/setup.sh "
+                        "installs it)") from None
     style_json, style_source = _style_json(style)
     cam = camera.name if hasattr(camera, "name") else camera
     folder = _os.path.dirname(pattern)
@@ -558,7 +574,7 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
     _remove_temps(numbers, pattern)
 
     rendered, failed, per_worker, retried, n_workers = [], {}, {}, [], 0
-    size, frame_seconds, run = 0, None, None
+    size, frame_seconds, run, bar = 0, None, None, None
     own = None
     try:
         if todo:
@@ -590,6 +606,14 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
 
                 run = _Run(client, name, pattern, write_options, inputs, verify, max_tries, done, frame_timeout)
                 n_workers = len(run.alive())
+                if bar_class is not None:
+                    import sys
+                    bar = bar_class(total=len(todo), unit="frame", desc="toonkit shot", file=sys.stderr,
+                                    dynamic_ncols=True)
+
+                    def advance(failed_count):
+                        bar.update(len(rendered) + failed_count - bar.n)
+                    run.progress = advance
                 if chunk is None:
                     # The probe: a task of two frames on each worker (each loads the scene
                     # meanwhile); the second frame's time (the first pays for first-use costs)
@@ -608,6 +632,8 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
                 for i in range(0, len(rest), size):
                     run.submit(rest[i:i + size])
                 run.drain()
+                if run.progress is not None:
+                    run.progress(len(run.failed))
                 failed.update(run.failed)
                 try:
                     again = _tasks_retried(client, run.keys)
@@ -615,6 +641,8 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
                 except Exception:  # noqa: BLE001 -- a diagnostic only
                     retried = []
             finally:
+                if bar is not None:
+                    bar.close()
                 if run is not None:
                     run.close()
                 try:
@@ -648,6 +676,7 @@ class _Run:
     def __init__(self, client, name, pattern, write_options, inputs, verify, max_tries, done, frame_timeout=None):
         self.client, self.name, self.pattern = client, name, pattern
         self.frame_timeout = frame_timeout
+        self.progress = None       # called with the count of frames failed for good as tasks end
         self.started = {}          # task key -> (frame, worker, when the client heard it started)
         self.ended = set()         # task keys whose worker said they ended
         self.busy = {}             # worker -> the abandoned task it is still running
@@ -804,6 +833,8 @@ class _Run:
             for fut in batch:
                 if fut in self.futures:
                     self._collect(fut)
+            if batch and self.progress is not None:
+                self.progress(len(self.failed))
             if self.frame_timeout is not None:
                 self._check_timeouts()
             if not batch:
@@ -846,7 +877,15 @@ def main(argv=None):
     p.add_argument("--chunk", type=int, default=None)
     p.add_argument("--no-resume", action="store_true")
     p.add_argument("--quiet", action="store_true")
+    p.add_argument("--max-tries", type=int, default=3)
+    p.add_argument("--frame-timeout", type=float, default=None)
+    bar = p.add_mutually_exclusive_group()
+    bar.add_argument("--progress", dest="progress", action="store_true", default=None,
+                     help="a progress bar on stderr (by default when stderr is a terminal and not --quiet)")
+    bar.add_argument("--no-progress", dest="progress", action="store_false")
     a = p.parse_args(argv)
+    if a.progress is None:
+        a.progress = not a.quiet and sys.stderr.isatty()
 
     def fail(message):
         print(f"toonkit: {message}", file=sys.stderr)
@@ -862,7 +901,8 @@ def main(argv=None):
         summary = render_shot(a.scene, a.style or None, a.frames, a.output, client=client, chunk=a.chunk,
                               width=a.width, height=a.height, ssaa=a.ssaa, camera=a.camera or None, fps=a.fps,
                               animation=a.animation, threads=a.threads, bits=a.png_bits,
-                              png_compression=a.png_compression, resume=not a.no_resume)
+                              png_compression=a.png_compression, resume=not a.no_resume,
+                              max_tries=a.max_tries, frame_timeout=a.frame_timeout, progress=a.progress)
     except ShotError as e:
         return fail(str(e.summary))
     except (Error, ValueError, OSError) as e:

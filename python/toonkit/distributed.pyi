@@ -58,6 +58,8 @@ class ShotSummary:
     @property
     def frames_per_second(self) -> float: ...
     @property
+    def per_worker_frames_per_second(self) -> dict[str, float]: ...
+    @property
     def ok(self) -> bool: ...
 
 class ShotError(Error):
@@ -88,6 +90,7 @@ def render_shot(
     workers: int | None = None,
     max_tries: int = 3,
     frame_timeout: float | None = None,
+    progress: bool = False,
     raise_on_failure: bool = True,
 ) -> ShotSummary: ...
 

@@ -492,3 +492,29 @@ def test15_a_frame_over_frame_timeout_is_abandoned_and_retried_elsewhere(client,
     assert outputs(out) == [f"f_{n:04d}.png" for n in range(1, 7)] + [tkd.MANIFEST_NAME]
     with pytest.raises(ValueError, match="frame_timeout: expected a number of seconds above 0 or None, got 0"):
         tkd.render_shot(ORBIT, None, "1-2", tmp_path / "c" / "f_#.png", frame_timeout=0)
+
+
+def test16_a_progress_bar_and_frames_per_second_per_worker(client, tmp_path, capsys):
+    pytest.importorskip("tqdm", reason="tqdm is not installed (Debian's python3-tqdm; scripts/setup.sh installs it)")
+    summary = tkd.render_shot(ORBIT, None, "1-6", tmp_path / "a" / "f_#.png", client=client, chunk=2, progress=True,
+                              **SIZE)
+    err = capsys.readouterr().err
+    assert "toonkit shot: 100%" in err and "6/6" in err, err
+    fps = summary.per_worker_frames_per_second
+    assert set(fps) == set(summary.per_worker)
+    assert fps == {w: n / summary.seconds for w, n in summary.per_worker.items()}
+    assert sum(fps.values()) == pytest.approx(summary.frames_per_second)
+    for w, n in summary.per_worker.items():
+        assert f"{w} {n} ({fps[w]:.2f} frames/s)" in str(summary)
+    # The command line's side (toonkit.distributed.main): a bar with --progress, none by
+    # default when stderr is not a terminal; the summary with each worker's frames/s.
+    args = [str(ORBIT), "--frames", "1-3", "-o", str(tmp_path / "b" / "f_#.png"), "--scheduler",
+            client.scheduler.address, "--width", "64", "--height", "48"]
+    assert tkd.main(args + ["--progress"]) == 0
+    err = capsys.readouterr().err
+    assert "toonkit shot: 100%" in err and "3/3" in err, err
+    assert "toonkit: 3 frames: 3 rendered" in err and " frames/s)" in err.split("per worker: ")[1], err
+    assert tkd.main(args + ["--no-resume"]) == 0
+    err = capsys.readouterr().err
+    assert "toonkit shot" not in err and err.startswith("toonkit: 3 frames: 3 rendered"), err
+    assert "per worker: tcp://127.0.0.1:" in err and " frames/s)" in err.split("per worker: ")[1], err
