@@ -31,6 +31,16 @@ struct RenderArgs {
 };
 int run_render(const RenderArgs& args);
 
+// `toonkit shot SHOT.json`: the shots of a shot file, through the Python package
+// (toonkit.distributed.shot_main) on --scheduler, or on an embedded Dask cluster.
+struct ShotArgs {
+    std::string shot_file, scheduler;
+    double scheduler_timeout = 10.0;
+    int max_tries = 3;
+    bool quiet = false;
+};
+[[noreturn]] void run_shot(const ShotArgs& args);
+
 struct PluginsArgs {
     bool json = false;
     std::vector<std::string> plugins;

@@ -1,4 +1,4 @@
-// The `toonkit` command: render, plugins, compare.
+// The `toonkit` command: render, shot, plugins, style, compare.
 //
 // Every failure is one line (or, for a style with several problems, one line
 // per problem) on stderr, naming the file and the place in it, and exit
@@ -56,6 +56,18 @@ int main(int argc, char** argv) {
     r->add_flag("--explain", render.explain, "Print the pass graph that ran and why passes were skipped");
     r->add_flag("--stats-json", render.stats_json, "Print the statistics as JSON");
 
+    toonkit::cli::ShotArgs shot;
+    CLI::App* sh = app.add_subcommand(
+        "shot", "Render the shots of a shot file (JSON: scene, style, frames, outputs, overrides) on Dask");
+    sh->add_option("shot_file", shot.shot_file, "Shot file (docs/design.md, \"Distributed shots\")")->required();
+    sh->add_option("--scheduler", shot.scheduler,
+                   "A Dask scheduler (tcp://HOST:PORT); default: an embedded cluster of local worker processes");
+    sh->add_option("--scheduler-timeout", shot.scheduler_timeout, "Seconds to wait for the scheduler")
+        ->capture_default_str();
+    sh->add_option("--max-tries", shot.max_tries, "Attempts of a failing frame, each on another worker")
+        ->capture_default_str();
+    sh->add_flag("--quiet", shot.quiet, "Print only failures");
+
     toonkit::cli::PluginsArgs plugins;
     CLI::App* p = app.add_subcommand("plugins", "List the plugins found, with their parameters");
     p->add_flag("--json", plugins.json, "Machine-readable output");
@@ -108,6 +120,7 @@ int main(int argc, char** argv) {
     }
     try {
         if (*r) return toonkit::cli::run_render(render);
+        if (*sh) toonkit::cli::run_shot(shot);
         if (*p) return toonkit::cli::run_plugins(plugins);
         if (*s) return toonkit::cli::run_style(style);
         if (*c) {

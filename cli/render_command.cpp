@@ -207,6 +207,39 @@ int run_shot(const RenderArgs& args, const Scene& scene, const Style& style, con
     return 0;
 }
 
+// This process becomes the Python interpreter running toonkit.distributed.<function>(args)
+// (execvp: TOONKIT_PYTHON, else the build's Python3_EXECUTABLE).
+[[noreturn]] void exec_python(const std::string& where, const std::string& function,
+                              const std::vector<std::string>& args) {
+    const char* env_python = std::getenv("TOONKIT_PYTHON");
+    const std::string python = env_python && *env_python ? env_python : TOONKIT_PYTHON_EXECUTABLE;
+    // The build tree's package (<build>/bin/toonkit -> <build>/python/toonkit); an installed
+    // toonkit's is on the interpreter's own path.
+    std::error_code ec;
+    const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+    if (!ec) {
+        const auto package_parent = exe.parent_path().parent_path() / "python";
+        if (std::filesystem::exists(package_parent / "toonkit" / "distributed.py")) {
+            const char* old = std::getenv("PYTHONPATH");
+            std::string path = package_parent.string();
+            if (old && *old) path += ":" + std::string(old);
+            ::setenv("PYTHONPATH", path.c_str(), 1);
+        }
+    }
+    std::vector<std::string> argv = {python, "-c",
+                                     "import sys; from toonkit.distributed import " + function +
+                                         "; sys.exit(" + function + "(sys.argv[1:]))"};
+    argv.insert(argv.end(), args.begin(), args.end());
+    std::vector<char*> raw;
+    for (auto& a : argv) raw.push_back(a.data());
+    raw.push_back(nullptr);
+    std::cout.flush();
+    std::cerr.flush();
+    ::execvp(python.c_str(), raw.data());
+    throw Error(where + ": cannot run the Python interpreter '" + python + "': " + std::strerror(errno) +
+                " (set TOONKIT_PYTHON)");
+}
+
 // `render --scheduler ADDRESS`: the shot is handed to the Python package
 // (toonkit.distributed.main), which sends its frames to that Dask scheduler;
 // this process becomes the interpreter (execv), so its exit code is the shot's.
@@ -227,24 +260,7 @@ int run_shot(const RenderArgs& args, const Scene& scene, const Style& style, con
         if (given)
             throw Error(where + ": " + flag + " is not supported on a cluster yet (docs/design.md, \"Distributed shots\")");
 
-    const char* env_python = std::getenv("TOONKIT_PYTHON");
-    const std::string python = env_python && *env_python ? env_python : TOONKIT_PYTHON_EXECUTABLE;
-    // The build tree's package (<build>/bin/toonkit -> <build>/python/toonkit); an installed
-    // toonkit's is on the interpreter's own path.
-    std::error_code ec;
-    const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
-    if (!ec) {
-        const auto package_parent = exe.parent_path().parent_path() / "python";
-        if (std::filesystem::exists(package_parent / "toonkit" / "distributed.py")) {
-            const char* old = std::getenv("PYTHONPATH");
-            std::string path = package_parent.string();
-            if (old && *old) path += ":" + std::string(old);
-            ::setenv("PYTHONPATH", path.c_str(), 1);
-        }
-    }
-    std::vector<std::string> argv = {python, "-c",
-                                     "import sys; from toonkit.distributed import main; sys.exit(main(sys.argv[1:]))",
-                                     args.scene, "--frames", args.frames, "-o", args.output, "--scheduler",
+    std::vector<std::string> argv = {args.scene, "--frames", args.frames, "-o", args.output, "--scheduler",
                                      args.scheduler};
     auto add = [&](const char* flag, const std::string& value) {
         argv.push_back(flag);
@@ -265,17 +281,21 @@ int run_shot(const RenderArgs& args, const Scene& scene, const Style& style, con
     add("--png-bits", std::to_string(args.png_bits));
     add("--png-compression", std::to_string(args.png_compression));
     if (args.quiet) argv.push_back("--quiet");
-    std::vector<char*> raw;
-    for (auto& a : argv) raw.push_back(a.data());
-    raw.push_back(nullptr);
-    std::cout.flush();
-    std::cerr.flush();
-    ::execvp(python.c_str(), raw.data());
-    throw Error(where + ": cannot run the Python interpreter '" + python + "': " + std::strerror(errno) +
-                " (set TOONKIT_PYTHON)");
+    exec_python(where, "main", argv);
 }
 
 }  // namespace
+
+[[noreturn]] void run_shot(const ShotArgs& args) {
+    std::vector<std::string> argv = {args.shot_file, "--max-tries", std::to_string(args.max_tries)};
+    if (!args.scheduler.empty()) {
+        std::ostringstream timeout;
+        timeout << std::setprecision(17) << args.scheduler_timeout;
+        argv.insert(argv.end(), {"--scheduler", args.scheduler, "--scheduler-timeout", timeout.str()});
+    }
+    if (args.quiet) argv.push_back("--quiet");
+    exec_python("shot " + args.shot_file, "shot_main", argv);
+}
 
 int run_render(const RenderArgs& given) {
     RenderArgs args = given;

@@ -28,7 +28,8 @@ from . import Error, Scene, Style, __version__, frame_numbers
 from . import _toonkit
 
 __all__ = ["CHUNK_TARGET_SECONDS", "DEFAULT_LOCAL_WORKERS", "MANIFEST_NAME", "MIN_TASKS_PER_WORKER", "ShotError",
-           "ShotSummary", "chunk_size", "current_frame", "frame_path", "local_cluster", "main", "render_shot"]
+           "ShotFileError", "ShotSummary", "chunk_size", "current_frame", "frame_path", "load_shot_file",
+           "local_cluster", "main", "render_shot", "render_shot_file", "shot_main"]
 
 MANIFEST_NAME = "toonkit_manifest.json"
 _TMP_MARK = ".toonkit-tmp-"
@@ -913,3 +914,220 @@ def main(argv=None):
     if not a.quiet:
         print(f"toonkit: {summary}", file=sys.stderr)
     return 0
+
+
+# The shot file (`toonkit shot shot.json`): several shots, each a scene, a style, frames,
+# an output pattern and options, with overrides per frame range.
+_SHOT_OPTIONS = {"width": int, "height": int, "ssaa": int, "camera": str, "fps": (int, float), "animation": str,
+                 "bits": int, "png_compression": int, "jpeg_quality": int, "style": str}
+_SHOT_KEYS = set(_SHOT_OPTIONS) | {"name", "scene", "frames", "output", "overrides"}
+
+
+class ShotFileError(Error):
+    """A shot file that cannot be used: the message names the file and the JSON path."""
+
+
+def load_shot_file(path):
+    """The shots of a shot file as a list of dicts {'name', 'scene', 'frames' (numbers),
+    'output' (an absolute pattern), 'segments': [(frames, options)]}: paths made absolute
+    (inputs from the file's folder, outputs from its output folder), every output confined
+    to the output folder and none of them an input. Raises ShotFileError naming the file
+    and the JSON path of the problem."""
+    path = _os.path.abspath(_os.fspath(path))
+    try:
+        with open(path, encoding="utf-8") as f:
+            doc = _json.load(f)
+    except FileNotFoundError:
+        raise _toonkit.MissingFileError(f"{path}: no such shot file") from None
+    except (ValueError, OSError) as e:
+        raise ShotFileError(f"{path}: not a shot file: {e}") from None
+
+    def fail(where, message):
+        raise ShotFileError(f"{path}: {where}: {message}")
+
+    if not isinstance(doc, dict):
+        fail("$", "expected an object with \"shots\"")
+    unknown = sorted(set(doc) - {"output_folder", "shots"})
+    if unknown:
+        fail(f"$.{unknown[0]}", "unknown key (expected output_folder, shots)")
+    base = _os.path.dirname(path)
+    folder = doc.get("output_folder", ".")
+    if not isinstance(folder, str) or not folder:
+        fail("$.output_folder", f"expected a folder name, got {folder!r}")
+    out_root = _os.path.realpath(_os.path.join(base, folder))
+    shots = doc.get("shots")
+    if not isinstance(shots, list) or not shots:
+        fail("$.shots", "expected a list of one shot or more")
+
+    def check_options(where, entry, keys):
+        for key in sorted(entry):
+            if key not in keys:
+                fail(f"{where}.{key}", f"unknown key (expected one of {', '.join(sorted(keys))}; a plugin "
+                                       f"cannot be loaded from a shot file: the plugin path is configured "
+                                       f"on the workers)")
+            kind = _SHOT_OPTIONS.get(key)
+            value = entry[key]
+            if kind is not None and (isinstance(value, bool) or not isinstance(value, kind)):
+                fail(f"{where}.{key}", f"expected {'a number' if kind == (int, float) else kind.__name__}, "
+                                       f"got {value!r}")
+
+    def frames_of(where, value):
+        if isinstance(value, int) and not isinstance(value, bool):
+            return [value]
+        if not isinstance(value, str):
+            fail(where, f"expected 'A-B', 'A-B:STEP' or a frame number, got {value!r}")
+        try:
+            return list(frame_numbers(value))
+        except Error as e:
+            fail(where, str(e))
+
+    out, names, outputs = [], set(), {}
+    for i, shot in enumerate(shots):
+        where = f"$.shots[{i}]"
+        if not isinstance(shot, dict):
+            fail(where, "expected an object")
+        check_options(where, shot, _SHOT_KEYS)
+        for key in ("scene", "frames", "output"):
+            if key not in shot:
+                fail(where, f"needs \"{key}\"")
+        name = shot.get("name", f"shot {i}")
+        if not isinstance(name, str) or name in names:
+            fail(f"{where}.name", f"expected a name no other shot has, got {name!r}")
+        names.add(name)
+        if not isinstance(shot["scene"], str):
+            fail(f"{where}.scene", f"expected a path, got {shot['scene']!r}")
+        scene = _os.path.join(base, shot["scene"])
+        if not _os.path.isfile(scene):
+            fail(f"{where}.scene", f"{scene}: no such scene file")
+        numbers = frames_of(f"{where}.frames", shot["frames"])
+        pattern = shot["output"]
+        if not isinstance(pattern, str) or "#" not in pattern:
+            fail(f"{where}.output", f"expected a pattern with # for the frame number (e.g. f_####.png), "
+                                    f"got {pattern!r}")
+        full = _os.path.realpath(_os.path.join(out_root, pattern))
+        if _os.path.commonpath([full, out_root]) != out_root:
+            fail(f"{where}.output", f"'{pattern}' is outside the output folder {out_root}")
+        if full in outputs:
+            fail(f"{where}.output", f"'{pattern}' is also shot {outputs[full]!r}'s output")
+        outputs[full] = name
+        base_options = {k: shot[k] for k in _SHOT_OPTIONS if k in shot}
+        inputs = [path, scene] + ([_os.path.join(base, shot["style"])] if "style" in shot else [])
+        segments, claimed = [], {}
+        overrides = shot.get("overrides", [])
+        if not isinstance(overrides, list):
+            fail(f"{where}.overrides", "expected a list of {\"frames\": ..., options}")
+        for j, override in enumerate(overrides):
+            owhere = f"{where}.overrides[{j}]"
+            if not isinstance(override, dict) or "frames" not in override:
+                fail(owhere, "expected an object with \"frames\" and options")
+            check_options(owhere, override, set(_SHOT_OPTIONS) | {"frames"})
+            these = [f for f in frames_of(f"{owhere}.frames", override["frames"]) if f in set(numbers)]
+            for f in these:
+                if f in claimed:
+                    fail(f"{owhere}.frames", f"frame {f} is also in overrides[{claimed[f]}]")
+                claimed[f] = j
+            options = dict(base_options, **{k: v for k, v in override.items() if k != "frames"})
+            if "style" in override:
+                inputs.append(_os.path.join(base, override["style"]))
+            if these:
+                segments.append((these, options))
+        rest = [f for f in numbers if f not in claimed]
+        if rest:
+            segments.insert(0, (rest, base_options))
+        for frames, options in segments:
+            if "style" in options:
+                options["style"] = _os.path.join(base, options["style"])
+        # No output may be one of the inputs (symbolic and hard links included).
+        real_inputs = {_os.path.realpath(p) for p in inputs}
+        ids = set()
+        for p in inputs:
+            try:
+                st = _os.stat(p)
+                ids.add((st.st_dev, st.st_ino))
+            except OSError:
+                pass
+        for f in numbers:
+            target = frame_path(full, f)
+            same = _os.path.realpath(target) in real_inputs
+            if not same:
+                try:
+                    st = _os.stat(target)
+                    same = (st.st_dev, st.st_ino) in ids
+                except OSError:
+                    pass
+            if same:
+                fail(f"{where}.output", f"frame {f}'s output {target} is one of the shot's inputs")
+        out.append({"name": name, "scene": scene, "frames": numbers, "output": full, "segments": segments})
+    return out
+
+
+def render_shot_file(path, client=None, **options):
+    """Renders every shot of a shot file (load_shot_file), one after another on `client` (or
+    one embedded cluster for them all), each segment (the frames of an override, the rest)
+    a render_shot call with `options` (e.g. progress, max_tries) under the file's own.
+    Returns [(name, ShotSummary)]; a shot whose frames failed does not stop the next."""
+    shots = load_shot_file(path)
+    own = None
+    if client is None:
+        client, own, _ = _local_client(options.pop("workers", None), None)
+    results = []
+    try:
+        for shot in shots:
+            for frames, shot_options in shot["segments"]:
+                kwargs = dict(options)
+                kwargs.update({k: v for k, v in shot_options.items() if k != "style"})
+                summary = render_shot(shot["scene"], shot_options.get("style"), frames, shot["output"],
+                                      client=client, raise_on_failure=False, **kwargs)
+                results.append((shot["name"], summary))
+    finally:
+        if own is not None:
+            client.close()
+            own.close()
+    return results
+
+
+def shot_main(argv=None):
+    """`toonkit shot SHOT.json [--scheduler tcp://HOST:PORT]` (cli/main.cpp runs this): every
+    shot of the file; exit code 0 when every frame is written, 1 otherwise."""
+    import argparse
+    import sys
+
+    p = argparse.ArgumentParser(prog="toonkit shot", description="Render the shots of a shot file on Dask.")
+    p.add_argument("shot_file")
+    p.add_argument("--scheduler", default="")
+    p.add_argument("--scheduler-timeout", type=float, default=10.0)
+    p.add_argument("--max-tries", type=int, default=3)
+    p.add_argument("--quiet", action="store_true")
+    bar = p.add_mutually_exclusive_group()
+    bar.add_argument("--progress", dest="progress", action="store_true", default=None)
+    bar.add_argument("--no-progress", dest="progress", action="store_false")
+    a = p.parse_args(argv)
+    if a.progress is None:
+        a.progress = not a.quiet and sys.stderr.isatty()
+    try:
+        load_shot_file(a.shot_file)  # checked before a cluster is reached
+    except (Error, OSError) as e:
+        print(f"toonkit: {e}", file=sys.stderr)
+        return 1
+    client = None
+    if a.scheduler:
+        try:
+            client = Client(a.scheduler, timeout=a.scheduler_timeout)
+        except (OSError, TimeoutError, ValueError) as e:
+            print(f"toonkit: --scheduler {a.scheduler}: cannot connect: {e}", file=sys.stderr)
+            return 1
+    try:
+        results = render_shot_file(a.shot_file, client=client, max_tries=a.max_tries, progress=a.progress)
+    except (Error, ValueError, OSError) as e:
+        print(f"toonkit: {e}", file=sys.stderr)
+        return 1
+    finally:
+        if client is not None:
+            client.close()
+    code = 0
+    for name, summary in results:
+        if not summary.ok:
+            code = 1
+        if not a.quiet or not summary.ok:
+            print(f"toonkit: {name}: {summary}", file=sys.stderr)
+    return code

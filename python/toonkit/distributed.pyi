@@ -8,7 +8,8 @@ from distributed import Client, LocalCluster
 from ._toonkit import Error, Style
 
 __all__ = ["CHUNK_TARGET_SECONDS", "DEFAULT_LOCAL_WORKERS", "MANIFEST_NAME", "MIN_TASKS_PER_WORKER", "ShotError",
-           "ShotSummary", "chunk_size", "current_frame", "frame_path", "local_cluster", "main", "render_shot"]
+           "ShotFileError", "ShotSummary", "chunk_size", "current_frame", "frame_path", "load_shot_file",
+           "local_cluster", "main", "render_shot", "render_shot_file", "shot_main"]
 
 _Path = str | os.PathLike[str]
 
@@ -95,3 +96,9 @@ def render_shot(
 ) -> ShotSummary: ...
 
 def main(argv: list[str] | None = None) -> int: ...
+
+class ShotFileError(Error): ...
+
+def load_shot_file(path: _Path) -> list[dict[str, Any]]: ...
+def render_shot_file(path: _Path, client: Client | None = None, **options: Any) -> list[tuple[str, ShotSummary]]: ...
+def shot_main(argv: list[str] | None = None) -> int: ...

@@ -518,3 +518,87 @@ def test16_a_progress_bar_and_frames_per_second_per_worker(client, tmp_path, cap
     err = capsys.readouterr().err
     assert "toonkit shot" not in err and err.startswith("toonkit: 3 frames: 3 rendered"), err
     assert "per worker: tcp://127.0.0.1:" in err and " frames/s)" in err.split("per worker: ")[1], err
+
+
+def write_shot_file(folder, doc):
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "scene.gltf").write_text(ORBIT.read_text())
+    (folder / "scene.bin").write_bytes((ORBIT.parent / "scene.bin").read_bytes())
+    (folder / "dark.json").write_text(json.dumps({"background": [0, 0, 0, 1]}))
+    path = folder / "shot.json"
+    path.write_text(json.dumps(doc))
+    return path
+
+
+def test17_a_shot_file_renders_its_shots_with_overrides_per_frame_range(client, tmp_path):
+    doc = {"output_folder": "out", "shots": [
+        {"name": "a", "scene": "scene.gltf", "frames": "1-4", "output": "a/f_####.png", "width": 64, "height": 48,
+         "overrides": [{"frames": "3-4", "style": "dark.json"}]},
+        {"name": "b", "scene": "scene.gltf", "frames": "2", "output": "b/g_##.png", "width": 32, "height": 24}]}
+    path = write_shot_file(tmp_path / "job", doc)
+    results = tkd.render_shot_file(path, client=client)
+    assert [(name, s.rendered) for name, s in results] == [("a", [1, 2]), ("a", [3, 4]), ("b", [2])]
+    out = tmp_path / "job" / "out"
+    plain = reference_frames(tmp_path, [1, 2])
+    (tmp_path / "dark").mkdir()
+    dark = reference_frames(tmp_path / "dark", [3, 4], style={"background": [0, 0, 0, 1]})
+    assert (out / "a" / "f_0001.png").read_bytes() == plain[1]
+    assert (out / "a" / "f_0003.png").read_bytes() == dark[3]
+    assert (out / "a" / "f_0004.png").read_bytes() == dark[4]
+    assert outputs(out / "b") == ["g_02.png", tkd.MANIFEST_NAME]
+    # The command's side: exit 0, one summary per segment; a rerun skips everything.
+    assert tkd.shot_main([str(path), "--scheduler", client.scheduler.address]) == 0
+    assert all(s.skipped and not s.rendered for _, s in tkd.render_shot_file(path, client=client))
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"shots": [{"scene": "scene.gltf", "frames": "1-2", "output": "../f_#.png"}]},
+     "$.shots[0].output: '../f_#.png' is outside the output folder"),
+    ({"shots": [{"scene": "scene.gltf", "frames": "1-2", "output": "/tmp/f_#.png"}]},
+     "$.shots[0].output: '/tmp/f_#.png' is outside the output folder"),
+    ({"shots": [{"scene": "scene.gltf", "frames": "1-2", "output": "f.png"}]},
+     "$.shots[0].output: expected a pattern with # for the frame number"),
+    ({"shots": [{"scene": "scene.gltf", "frames": "1-2", "output": "f_#.png", "plugin": "/x/evil.so"}]},
+     "$.shots[0].plugin: unknown key"),
+    ({"shots": [{"scene": "nothing.gltf", "frames": "1-2", "output": "f_#.png"}]},
+     "$.shots[0].scene: "),
+    ({"shots": [{"scene": "scene.gltf", "frames": "2-1", "output": "f_#.png"}]}, "$.shots[0].frames: "),
+    ({"shots": [{"scene": "scene.gltf", "frames": "1-4", "output": "f_#.png", "width": "64"}]},
+     "$.shots[0].width: expected int, got '64'"),
+    ({"shots": [{"scene": "scene.gltf", "frames": "1-4", "output": "f_#.png",
+                 "overrides": [{"frames": "1-2", "ssaa": 2}, {"frames": "2-3", "ssaa": 3}]}]},
+     "$.shots[0].overrides[1].frames: frame 2 is also in overrides[0]"),
+    # link_1.gltf is a symbolic link to the scene.
+    ({"output_folder": ".", "shots": [{"scene": "scene.gltf", "frames": "1-2", "output": "link_#.gltf"}]},
+     "$.shots[0].output: frame 1's output"),
+    ({"shots": []}, "$.shots: expected a list of one shot or more"),
+])
+def test18_a_shot_file_s_errors_name_the_file_and_the_json_path(tmp_path, change, message):
+    path = write_shot_file(tmp_path / "job", dict({"output_folder": "out"}, **change))
+    (tmp_path / "job" / "link_1.gltf").symlink_to("scene.gltf")
+    with pytest.raises(tkd.ShotFileError) as caught:
+        tkd.load_shot_file(path)
+    assert str(caught.value).startswith(f"{path}: {message}"), str(caught.value)
+    assert not (tmp_path / "job" / "out").exists() and not (tmp_path / "f_1.png").exists()
+    assert (tmp_path / "job" / "scene.gltf").read_text() == ORBIT.read_text()
+
+
+def test19_toonkit_shot_on_a_scheduler_and_on_an_embedded_cluster(cli, client, tmp_path):
+    doc = {"output_folder": "out", "shots": [
+        {"name": "a", "scene": "scene.gltf", "frames": "1-3", "output": "f_####.png", "width": 64, "height": 48}]}
+    path = write_shot_file(tmp_path / "job", doc)
+    done = cli("shot", path, "--scheduler", client.scheduler.address)
+    assert done.returncode == 0, done.stderr
+    assert done.stderr.startswith("toonkit: a: 3 frames: 3 rendered, 0 skipped"), done.stderr
+    reference = reference_frames(tmp_path, [1, 2, 3])
+    for n in (1, 2, 3):
+        assert (tmp_path / "job" / "out" / f"f_{n:04d}.png").read_bytes() == reference[n]
+    # The embedded cluster (no --scheduler), resuming: nothing left to render.
+    done = cli("shot", path)
+    assert done.returncode == 0 and "toonkit: a: 3 frames: 0 rendered, 3 skipped" in done.stderr, done.stderr
+    # A refused file: one line naming it and the JSON path, exit 1, before any cluster.
+    bad = write_shot_file(tmp_path / "bad", {"shots": [{"scene": "scene.gltf", "frames": "1", "output": "../x_#.png"}]})
+    done = cli("shot", bad, "--scheduler", "tcp://127.0.0.1:1")
+    assert done.returncode == 1
+    assert done.stderr == f"toonkit: {bad}: $.shots[0].output: '../x_#.png' is outside the output folder " \
+                          f"{tmp_path / 'bad'}\n", done.stderr
