@@ -27,8 +27,9 @@ from distributed import Client, LocalCluster, WorkerPlugin, as_completed, get_wo
 from . import Error, Scene, Style, __version__, frame_numbers
 from . import _toonkit
 
-__all__ = ["DEFAULT_LOCAL_WORKERS", "MANIFEST_NAME", "ShotError", "ShotSummary", "current_frame", "frame_path",
-           "local_cluster", "main", "render_shot"]
+__all__ = ["CHUNK_TARGET_SECONDS", "DEFAULT_LOCAL_WORKERS", "MANIFEST_NAME", "MIN_TASKS_PER_WORKER", "ShotError",
+           "ShotFileError", "ShotSummary", "chunk_size", "current_frame", "frame_path", "load_shot_file",
+           "local_cluster", "main", "render_shot", "render_shot_file", "shot_main"]
 
 MANIFEST_NAME = "toonkit_manifest.json"
 _TMP_MARK = ".toonkit-tmp-"
@@ -38,6 +39,11 @@ _PLUGIN_PREFIX = "toonkit-shot-"
 # 2-core machine than one worker process rendering with every core: one worker's PNG
 # encoding and reading back overlap another's render.
 DEFAULT_LOCAL_WORKERS = _os.cpu_count() or 1
+# The chunk size when not given (chunk_size): tasks of at least this many seconds of
+# rendering (Dask costs about 1-2 ms a task here, under 1% of that), but at least this many
+# tasks per worker (so that the workers stay balanced and a lost task costs little).
+CHUNK_TARGET_SECONDS = 0.2
+MIN_TASKS_PER_WORKER = 4
 
 _current = _threading.local()
 
@@ -66,13 +72,20 @@ def frame_path(pattern, frame):
 
 class ShotSummary:
     """What render_shot did: `rendered` and `skipped` (frames already done, from the
-    manifest) as sorted lists of frame numbers, `failed` ({frame: message}),
-    `per_worker` ({worker: frames rendered}), `seconds`, `frames_per_second`
-    (rendered frames over the wall time), `manifest` (its path), `retried`
-    (frames whose task Dask ran again after a worker was lost) and `workers` (how many
-    the cluster had when the shot started; 0 when nothing was left to render)."""
+    manifest) as sorted lists of frame numbers, `failed` ({frame: message}, the last
+    attempt's), `per_worker` ({worker: frames rendered}), `seconds`, `frames_per_second`
+    (rendered frames over the wall time), `manifest` (its path), `retried` (frames whose
+    task Dask ran again after a worker was lost), `workers` (how many the cluster had when
+    the shot started; 0 when nothing was left to render), `chunk` (frames per task after
+    the probe; 0 when nothing was rendered), `frame_seconds` (the probe's median time of a
+    frame, rendered, written, read back and renamed; None when no probe ran or none of its
+    frames was written), `tasks` (Dask
+    tasks submitted), `worker_failures` ({worker: frames that failed there}), `attempts`
+    ({frame: attempts} for the frames tried more than once after failing) and `timed_out`
+    ({frame: workers on which it went over frame_timeout})."""
 
-    def __init__(self, rendered, skipped, failed, per_worker, seconds, manifest, retried, workers=0):
+    def __init__(self, rendered, skipped, failed, per_worker, seconds, manifest, retried, workers=0, *, chunk=0,
+                 frame_seconds=None, tasks=0, worker_failures=None, attempts=None, timed_out=None):
         self.rendered = sorted(rendered)
         self.skipped = sorted(skipped)
         self.failed = dict(sorted(failed.items()))
@@ -81,10 +94,22 @@ class ShotSummary:
         self.manifest = manifest
         self.retried = sorted(retried)
         self.workers = workers
+        self.chunk = chunk
+        self.frame_seconds = frame_seconds
+        self.tasks = tasks
+        self.worker_failures = {w: sorted(f) for w, f in sorted((worker_failures or {}).items())}
+        self.attempts = dict(sorted((attempts or {}).items()))
+        self.timed_out = {f: list(w) for f, w in sorted((timed_out or {}).items())}
 
     @property
     def frames_per_second(self):
         return len(self.rendered) / self.seconds if self.seconds > 0 else 0.0
+
+    @property
+    def per_worker_frames_per_second(self):
+        """{worker: frames it rendered over the shot's wall time} (they add up to
+        frames_per_second)."""
+        return {w: (n / self.seconds if self.seconds > 0 else 0.0) for w, n in self.per_worker.items()}
 
     @property
     def ok(self):
@@ -95,12 +120,23 @@ class ShotSummary:
         text = (f"{total} frames: {len(self.rendered)} rendered, {len(self.skipped)} skipped (done before), "
                 f"{len(self.failed)} failed in {self.seconds:.2f} s ({self.frames_per_second:.2f} frames/s"
                 f"{f' on {self.workers} workers' if self.workers else ''})")
+        if self.tasks:
+            text += f"; {self.tasks} tasks, {self.chunk} frames a task"
+            if self.frame_seconds is not None:
+                text += f" (probe: {1000 * self.frame_seconds:.1f} ms a frame)"
         if self.per_worker:
-            text += "; per worker: " + ", ".join(f"{w} {n}" for w, n in self.per_worker.items())
+            fps = self.per_worker_frames_per_second
+            text += "; per worker: " + ", ".join(f"{w} {n} ({fps[w]:.2f} frames/s)" for w, n in self.per_worker.items())
         if self.retried:
             text += f"; retried after a lost worker: {_ranges(self.retried)}"
+        if self.timed_out:
+            text += f"; over frame_timeout: {_ranges(self.timed_out)}"
+        for worker, frames in self.worker_failures.items():
+            text += f"\n  {worker} failed frames {_ranges(frames)}"
         for frame, message in self.failed.items():
             text += f"\n  frame {frame}: {message}"
+            if frame in self.attempts:
+                text += f" ({self.attempts[frame]} attempts)"
         return text
 
     __repr__ = __str__
@@ -266,14 +302,40 @@ class _ShotWorker(WorkerPlugin):
             return self._shots[ident], self._loaded[1]
 
 
-def _render_chunk(plugin_name, frames, pattern, write_options, inputs, verify):
+def _abandoned(worker, key):
+    """Whether the client gave up on task `key` (frame_timeout: the scheduler released it)."""
+    try:
+        ts = worker.state.tasks.get(key)
+    except AttributeError:  # a Dask without Worker.state
+        return False
+    return ts is None or ts.state in ("cancelled", "released", "forgotten")
+
+
+def _render_chunk(plugin_name, frames, pattern, write_options, inputs, verify, watch=False):
     """One task: renders `frames` on this worker, each written to a temporary file
     beside its output, read back, then renamed over it. Returns one record a
-    frame: {'frame', 'ok', 'message' | 'output_sha256', 'worker', 'seconds'}."""
+    frame: {'frame', 'ok', 'message' | 'output_sha256', 'worker', 'seconds'} and, when it is
+    written, 'frame_seconds' (render, write, read back, rename: without loading the scene).
+    With `watch` (frame_timeout) it logs an event (topic: the plugin's name) as each frame
+    starts, and stops without renaming once the client has abandoned the task."""
     worker = get_worker()
     plugin = worker.plugins[plugin_name]
+    key = worker.get_current_task() if watch else None
     out = []
+    try:
+        _render_frames(worker, plugin, plugin_name, frames, pattern, write_options, inputs, verify, watch, key, out)
+    finally:
+        if watch:  # the worker is free again (for an abandoned task too)
+            worker.log_event(plugin_name, {"key": key, "end": True, "worker": plugin.worker_name})
+    return out
+
+
+def _render_frames(worker, plugin, plugin_name, frames, pattern, write_options, inputs, verify, watch, key, out):
     for frame in frames:
+        if watch:  # frame_timeout: the client times each frame from this event
+            if _abandoned(worker, key):
+                break
+            worker.log_event(plugin_name, {"key": key, "frame": frame, "worker": plugin.worker_name})
         t0 = _time.perf_counter()
         record = {"frame": frame, "worker": plugin.worker_name, "inputs_sha256": inputs[str(frame)]}
         final = frame_path(pattern, frame)
@@ -281,6 +343,7 @@ def _render_chunk(plugin_name, frames, pattern, write_options, inputs, verify):
         temp = _os.path.join(folder, f"{prefix}{_uuid.uuid4().hex}{_os.path.splitext(final)[1]}")
         try:
             shot, style = plugin.shot()
+            t_frame = _time.perf_counter()
             _current.frame = frame
             try:
                 image = shot.render(frame, style)
@@ -291,8 +354,10 @@ def _render_chunk(plugin_name, frames, pattern, write_options, inputs, verify):
                 pixels = verify == "pixels" and write_options.get("bits", 8) == 8 and final.lower().endswith(".png")
                 _verify(temp, final, image.width, image.height, image.to_srgb8() if pixels else None)
             digest = _sha256_file(temp)
+            if watch and _abandoned(worker, key):  # over frame_timeout: retried elsewhere, not renamed
+                raise Error(f"{final}: abandoned (over frame_timeout)")
             _os.replace(temp, final)
-            record.update(ok=True, output_sha256=digest)
+            record.update(ok=True, output_sha256=digest, frame_seconds=_time.perf_counter() - t_frame)
         except Exception as e:  # noqa: BLE001 -- reported per frame, the shot goes on
             try:
                 _os.unlink(temp)
@@ -301,7 +366,6 @@ def _render_chunk(plugin_name, frames, pattern, write_options, inputs, verify):
             record.update(ok=False, message=f"{type(e).__name__}: {e}" if not isinstance(e, Error) else str(e))
         record["seconds"] = _time.perf_counter() - t0
         out.append(record)
-    return out
 
 
 def _load_manifest(path):
@@ -399,10 +463,23 @@ def local_cluster(workers):
                         dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False})
 
 
+def chunk_size(frame_seconds, frames, workers):
+    """Frames per task for `frames` frames still to render on `workers` workers when a frame
+    takes `frame_seconds` to render (the probe's measure): enough frames that a task renders
+    for CHUNK_TARGET_SECONDS (ceil(CHUNK_TARGET_SECONDS / frame_seconds)), but no more than
+    leaves MIN_TASKS_PER_WORKER tasks per worker (frames // (MIN_TASKS_PER_WORKER x workers));
+    at least 1. With no measure (None: no probe frame rendered) 1."""
+    if frame_seconds is None:
+        return 1
+    by_time = _math.ceil(CHUNK_TARGET_SECONDS / max(frame_seconds, 1e-6))
+    by_balance = frames // (MIN_TASKS_PER_WORKER * max(1, workers))
+    return max(1, min(by_time, by_balance))
+
+
 def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=None, *, width=640, height=480,
                 ssaa=1, camera=None, fps=24.0, animation="", threads=None, bits=8, png_compression=2,
-                jpeg_quality=95, verify="decode", resume=True, setup=None, workers=None,
-                raise_on_failure=True):
+                jpeg_quality=95, verify="decode", resume=True, setup=None, workers=None, max_tries=3,
+                frame_timeout=None, progress=False, raise_on_failure=True):
     """Renders the frames of a shot on a Dask cluster; returns a ShotSummary.
 
     scene_path      the scene file, read by every worker (a path they all see)
@@ -413,7 +490,10 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
     client          a distributed.Client; None starts an embedded LocalCluster of worker
                     processes (`workers` of them, DEFAULT_LOCAL_WORKERS by default), stopped
                     before returning
-    chunk           frames per task; by default about four tasks per worker, at most 16 frames
+    chunk           frames per task; by default chosen from a probe (a task of the first two
+                    frames on each worker): chunk_size(the second frame's time, median over the
+                    workers; the frames left; the workers): tasks of CHUNK_TARGET_SECONDS but
+                    at least MIN_TASKS_PER_WORKER tasks a worker
     width, height, ssaa, camera, fps, animation  as for render_sequence
     threads         toonkit's threads per render (0: all cores); by default all cores for the
                     embedded cluster divided among its workers, 0 on a given client
@@ -425,6 +505,17 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
                     with these inputs and whose file still has the recorded bytes
     setup           a callable run once on each worker before it loads the scene (e.g. to
                     register Python plugins the style uses); pickled to the workers
+    max_tries       attempts of a frame that fails (an error on a worker) before it fails for
+                    good; each retry goes to a worker it has not failed on, and a frame that
+                    failed on every worker alive fails for good sooner
+    frame_timeout   seconds a frame may take on a worker (from the moment the client hears it
+                    started); a task over it is abandoned (cancelled; the worker renames
+                    nothing of it), the frame counts as an attempt failed on that worker and
+                    is retried elsewhere, the task's other frames are submitted again.
+                    None: no limit. A render cannot be interrupted: the worker stays busy
+                    until the abandoned frame's render returns
+    progress        a tqdm progress bar on stderr (Debian: python3-tqdm) of the frames to render,
+                    done or failed for good
     raise_on_failure  raise ShotError (with .summary) when a frame failed, else return
 
     Each frame is written to a temporary file in the output's folder, read back (it must
@@ -446,11 +537,22 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
         raise ValueError("render_shot: frames: a frame number is given twice")
     if not fps > 0:
         raise ValueError(f"fps: expected a positive number, got {fps}")
-    for what, value in (("chunk", chunk), ("workers", workers)):
+    for what, value in (("chunk", chunk), ("workers", workers), ("max_tries", max_tries)):
         if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
             raise ValueError(f"render_shot: {what}: expected a whole number from 1 up, got {value!r}")
+    if frame_timeout is not None and (isinstance(frame_timeout, bool) or not isinstance(frame_timeout, (int, float))
+                                      or not frame_timeout > 0):
+        raise ValueError(f"render_shot: frame_timeout: expected a number of seconds above 0 or None, "
+                         f"got {frame_timeout!r}")
     if verify not in ("decode", "pixels", "none"):
         raise ValueError(f"render_shot: verify: expected 'decode', 'pixels' or 'none', got {verify!r}")
+    bar_class = None
+    if progress:
+        try:
+            from tqdm import tqdm as bar_class
+        except ImportError:
+            raise Error("render_shot: progress=True needs tqdm (Debian: python3-tqdm; scripts/setup.sh "
+                        "installs it)") from None
     style_json, style_source = _style_json(style)
     cam = camera.name if hasattr(camera, "name") else camera
     folder = _os.path.dirname(pattern)
@@ -473,6 +575,7 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
     _remove_temps(numbers, pattern)
 
     rendered, failed, per_worker, retried, n_workers = [], {}, {}, [], 0
+    size, frame_seconds, run, bar = 0, None, None, None
     own = None
     try:
         if todo:
@@ -486,47 +589,63 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
             state = _ShotWorker(name, scene_path, style_json, style_source, fps, animation, options, setup)
             client.register_worker_plugin(state, name=name)
             try:
-                n_workers = len(client.scheduler_info().get("workers", {}))
-                size = chunk or max(1, min(16, _math.ceil(len(todo) / (4 * max(1, n_workers)))))
-                chunks = [todo[i:i + size] for i in range(0, len(todo), size)]
                 write_options = {"bits": bits, "png_compression": png_compression, "jpeg_quality": jpeg_quality}
-                futures = {}
-                for part in chunks:
-                    fut = client.submit(_render_chunk, name, part, pattern, write_options,
-                                        {str(f): inputs[str(f)] for f in part}, verify, pure=False,
-                                        key=f"toonkit-frames-{part[0]}-{part[-1]}-{_uuid.uuid4().hex[:8]}")
-                    futures[fut] = part
-                last_write = 0.0
-                for fut in as_completed(list(futures)):
-                    part = futures[fut]
-                    try:
-                        records = fut.result()
-                    except (Exception, _asyncio.CancelledError) as e:  # KilledWorker after allowed failures, cancelled
-                        for f in part:
-                            failed[f] = f"the task was lost: {type(e).__name__}: {e}"
-                        continue
-                    for r in records:
-                        f = r["frame"]
-                        if not r["ok"]:
-                            failed[f] = r["message"]
-                            continue
-                        rendered.append(f)
-                        per_worker[r["worker"]] = per_worker.get(r["worker"], 0) + 1
-                        recorded[_os.path.basename(frame_path(pattern, f))] = {
-                                            "frame": f, "shot": shot_digest,
-                                            "inputs_sha256": r["inputs_sha256"],
-                                            "output_sha256": r["output_sha256"], "worker": r["worker"],
-                                            "seconds": round(r["seconds"], 6),
-                                            "finished": _time.strftime("%Y-%m-%dT%H:%M:%SZ", _time.gmtime())}
-                    if _time.monotonic() - last_write > 1.0:
+                last_write = [0.0]
+
+                def done(r):
+                    f = r["frame"]
+                    rendered.append(f)
+                    per_worker[r["worker"]] = per_worker.get(r["worker"], 0) + 1
+                    recorded[_os.path.basename(frame_path(pattern, f))] = {
+                        "frame": f, "shot": shot_digest, "inputs_sha256": r["inputs_sha256"],
+                        "output_sha256": r["output_sha256"], "worker": r["worker"],
+                        "seconds": round(r["seconds"], 6),
+                        "finished": _time.strftime("%Y-%m-%dT%H:%M:%SZ", _time.gmtime())}
+                    if _time.monotonic() - last_write[0] > 1.0:
                         _write_manifest(manifest_path, recorded, shots)
-                        last_write = _time.monotonic()
+                        last_write[0] = _time.monotonic()
+
+                run = _Run(client, name, pattern, write_options, inputs, verify, max_tries, done, frame_timeout)
+                n_workers = len(run.alive())
+                if bar_class is not None:
+                    import sys
+                    bar = bar_class(total=len(todo), unit="frame", desc="toonkit shot", file=sys.stderr,
+                                    dynamic_ncols=True)
+
+                    def advance(failed_count):
+                        bar.update(len(rendered) + failed_count - bar.n)
+                    run.progress = advance
+                if chunk is None:
+                    # The probe: a task of two frames on each worker (each loads the scene
+                    # meanwhile); the second frame's time (the first pays for first-use costs)
+                    # sizes the chunks of the rest (the median over the workers).
+                    per = 2 if len(todo) >= 2 * n_workers else 1
+                    probe = todo[:per * n_workers]
+                    for i, worker in zip(range(0, len(probe), per), sorted(run.alive())):
+                        run.submit(probe[i:i + per], {worker}, strict=False)
+                    run.drain(probe_only=True)
+                    times = sorted(run.probe_seconds)
+                    frame_seconds = times[len(times) // 2] if times else None
+                    rest = todo[len(probe):]
+                    size = chunk_size(frame_seconds, len(rest), n_workers)
+                else:
+                    rest, size = todo, chunk
+                for i in range(0, len(rest), size):
+                    run.submit(rest[i:i + size])
+                run.drain()
+                if run.progress is not None:
+                    run.progress(len(run.failed))
+                failed.update(run.failed)
                 try:
-                    again = _tasks_retried(client, [fut.key for fut in futures])
-                    retried = sorted(f for fut, part in futures.items() if fut.key in again for f in part)
+                    again = _tasks_retried(client, run.keys)
+                    retried = sorted(f for key, part in run.keys.items() if key in again for f in part)
                 except Exception:  # noqa: BLE001 -- a diagnostic only
                     retried = []
             finally:
+                if bar is not None:
+                    bar.close()
+                if run is not None:
+                    run.close()
                 try:
                     client.unregister_worker_plugin(name)
                 except Exception:  # noqa: BLE001 -- a worker gone meanwhile
@@ -539,10 +658,189 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
             client.close()
             own.close()
     summary = ShotSummary(rendered, skipped, failed, per_worker, _time.perf_counter() - t_start, manifest_path,
-                          retried, n_workers)
+                          retried, n_workers, chunk=size if rendered or failed else 0, frame_seconds=frame_seconds,
+                          tasks=len(run.keys) if run is not None else 0,
+                          worker_failures=run.worker_failures if run is not None else None,
+                          attempts={f: n for f, n in run.tries.items() if n > 1} if run is not None else None,
+                          timed_out=run.timed_out if run is not None else None)
     if failed and raise_on_failure:
         raise ShotError(summary)
     return summary
+
+
+class _Run:
+    """The client's side of one shot's tasks: submits them, collects their records, and
+    retries a frame that failed on a worker elsewhere (that worker avoided for it: the retry
+    is restricted to the other workers alive) until it has had `max_tries` attempts or no
+    worker is left that has not failed it."""
+
+    def __init__(self, client, name, pattern, write_options, inputs, verify, max_tries, done, frame_timeout=None):
+        self.client, self.name, self.pattern = client, name, pattern
+        self.frame_timeout = frame_timeout
+        self.progress = None       # called with the count of frames failed for good as tasks end
+        self.started = {}          # task key -> (frame, worker, when the client heard it started)
+        self.ended = set()         # task keys whose worker said they ended
+        self.busy = {}             # worker -> the abandoned task it is still running
+        self.timed_out = {}        # frame -> workers it went over frame_timeout on
+        self._events = _threading.Lock()
+        if frame_timeout is not None:
+            client.subscribe_topic(name, self._on_event)
+        self.write_options, self.inputs, self.verify = write_options, inputs, verify
+        self.max_tries, self.done = max_tries, done
+        self.futures = {}          # pending future -> (frames, workers it is restricted to or None, probe)
+        self.keys = {}             # every task's key -> its frames
+        self.ac = as_completed()
+        self.failed = {}           # frame -> message, for good
+        self.tries = {}            # frame -> attempts that came back
+        self.failed_on = {}        # frame -> workers it failed on
+        self.worker_failures = {}  # worker -> frames that failed there
+        self.last_message = {}
+        self.probe_seconds = []    # a frame's time in each probe task
+        self._alive, self._alive_at = set(), -1.0
+
+    def _on_event(self, event):
+        msg = event[1]
+        with self._events:
+            if msg.get("end"):
+                self.ended.add(msg["key"])
+            else:
+                self.started[msg["key"]] = (msg["frame"], msg["worker"], _time.monotonic())
+
+    def close(self):
+        if self.frame_timeout is not None:
+            try:
+                self.client.unsubscribe_topic(self.name)
+            except Exception:  # noqa: BLE001 -- the scheduler gone meanwhile
+                pass
+
+    def _check_timeouts(self):
+        """A task whose current frame has run for more than frame_timeout is abandoned
+        (cancelled: the worker stops it before it renames anything); that frame counts as
+        failed on that worker and is retried elsewhere, the chunk's other frames (whose
+        records went with the task) are submitted again."""
+        with self._events:
+            ended = set(self.ended)
+        for worker, key in list(self.busy.items()):
+            if key in ended:
+                del self.busy[worker]
+        now = _time.monotonic()
+        for fut, (frames, _, probe) in list(self.futures.items()):
+            with self._events:
+                started = self.started.get(fut.key)
+            if started is None or now - started[2] <= self.frame_timeout or fut.status != "pending":
+                continue
+            frame, worker, _ = started
+            del self.futures[fut]
+            fut.cancel()
+            self.busy[worker] = fut.key
+            # The scheduler counts that worker free now, but its thread is still in the
+            # frame: the tasks not started yet go to the other workers (loosely: any worker
+            # when none other is left).
+            with self._events:
+                begun = set(self.started)
+            for other, (part, strict, was_probe) in list(self.futures.items()):
+                if strict is None and other.key not in begun and other.status == "pending":
+                    del self.futures[other]
+                    other.cancel()
+                    self.submit(part, probe=was_probe)
+            others = [f for f in frames if f != frame]
+            if others:
+                self.submit(others, probe=False)
+            self.tries[frame] = self.tries.get(frame, 0) + 1
+            self.timed_out.setdefault(frame, []).append(worker)
+            self._frame_failed(frame, worker, f"took more than {self.frame_timeout:g} s (frame_timeout) on {worker}")
+
+    def alive(self, fresh=False):
+        """The addresses of the cluster's workers (asked again at most every 0.2 s)."""
+        if fresh or _time.monotonic() - self._alive_at > 0.2:
+            self._alive = set(self.client.scheduler_info().get("workers", {}))
+            self._alive_at = _time.monotonic()
+        return self._alive
+
+    def submit(self, frames, workers=None, strict=True, probe=None):
+        if workers is None and self.busy:
+            free = self.alive() - set(self.busy)
+            if free:
+                workers, strict, probe = free, False, bool(probe)
+        kwargs = {}
+        if workers is not None:
+            kwargs = {"workers": sorted(workers), "allow_other_workers": not strict}
+        key = f"toonkit-frames-{frames[0]}-{frames[-1]}-{_uuid.uuid4().hex[:8]}"
+        fut = self.client.submit(_render_chunk, self.name, frames, self.pattern, self.write_options,
+                                 {str(f): self.inputs[str(f)] for f in frames}, self.verify,
+                                 self.frame_timeout is not None, pure=False, key=key,
+                                 priority=1 if strict and workers is not None else 0, **kwargs)
+        self.futures[fut] = (frames, set(workers) if strict and workers is not None else None,
+                             workers is not None and not strict if probe is None else probe)
+        self.keys[key] = frames
+        self.ac.add(fut)
+
+    def _frame_failed(self, frame, worker, message):
+        self.last_message[frame] = message
+        if worker is not None:
+            self.failed_on.setdefault(frame, set()).add(worker)
+            self.worker_failures.setdefault(worker, []).append(frame)
+        if self.tries.get(frame, 0) >= self.max_tries:
+            self.failed[frame] = message
+            return
+        self._retry(frame)
+
+    def _retry(self, frame):
+        others = self.alive(fresh=True) - self.failed_on.get(frame, set())
+        if others - set(self.busy):
+            others -= set(self.busy)
+        if not others:  # it failed on every worker there is
+            self.failed[frame] = self.last_message[frame]
+        else:
+            self.submit([frame], others, strict=True, probe=False)
+
+    def _collect(self, fut):
+        frames, _, probe = self.futures.pop(fut)
+        try:
+            records = fut.result()
+        except (Exception, _asyncio.CancelledError) as e:  # KilledWorker after its allowed failures, cancelled
+            for f in frames:
+                self.tries[f] = self.tries.get(f, 0) + 1
+                self.failed[f] = f"the task was lost: {type(e).__name__}: {e}"
+            return
+        if probe:  # the last frame of a probe task that rendered (warm when there are two)
+            ok = [r for r in records if r["ok"]]
+            if ok:
+                self.probe_seconds.append(ok[-1]["frame_seconds"])
+        for r in records:
+            f = r["frame"]
+            self.tries[f] = self.tries.get(f, 0) + 1
+            if r["ok"]:
+                self.done(r)
+            else:
+                self._frame_failed(f, r["worker"], r["message"])
+
+    def _check_restricted(self):
+        """A retry restricted to workers that are all gone would wait for ever: it is
+        cancelled and submitted again to the workers alive that have not failed it."""
+        alive = self.alive()
+        for fut, (frames, workers, _) in list(self.futures.items()):
+            if workers is not None and not (workers & alive) and fut.status == "pending":
+                del self.futures[fut]
+                fut.cancel()
+                for f in frames:
+                    self._retry(f)
+
+    def drain(self, probe_only=False):
+        """Collects finished tasks until none is pending (with `probe_only`, until no probe
+        task is), retrying what failed."""
+        while any(p for _, _, p in self.futures.values()) if probe_only else self.futures:
+            batch = self.ac.next_batch(block=False)
+            for fut in batch:
+                if fut in self.futures:
+                    self._collect(fut)
+            if batch and self.progress is not None:
+                self.progress(len(self.failed))
+            if self.frame_timeout is not None:
+                self._check_timeouts()
+            if not batch:
+                self._check_restricted()
+                _time.sleep(0.01)
 
 
 def _tasks_retried(client, keys):
@@ -580,7 +878,15 @@ def main(argv=None):
     p.add_argument("--chunk", type=int, default=None)
     p.add_argument("--no-resume", action="store_true")
     p.add_argument("--quiet", action="store_true")
+    p.add_argument("--max-tries", type=int, default=3)
+    p.add_argument("--frame-timeout", type=float, default=None)
+    bar = p.add_mutually_exclusive_group()
+    bar.add_argument("--progress", dest="progress", action="store_true", default=None,
+                     help="a progress bar on stderr (by default when stderr is a terminal and not --quiet)")
+    bar.add_argument("--no-progress", dest="progress", action="store_false")
     a = p.parse_args(argv)
+    if a.progress is None:
+        a.progress = not a.quiet and sys.stderr.isatty()
 
     def fail(message):
         print(f"toonkit: {message}", file=sys.stderr)
@@ -596,7 +902,8 @@ def main(argv=None):
         summary = render_shot(a.scene, a.style or None, a.frames, a.output, client=client, chunk=a.chunk,
                               width=a.width, height=a.height, ssaa=a.ssaa, camera=a.camera or None, fps=a.fps,
                               animation=a.animation, threads=a.threads, bits=a.png_bits,
-                              png_compression=a.png_compression, resume=not a.no_resume)
+                              png_compression=a.png_compression, resume=not a.no_resume,
+                              max_tries=a.max_tries, frame_timeout=a.frame_timeout, progress=a.progress)
     except ShotError as e:
         return fail(str(e.summary))
     except (Error, ValueError, OSError) as e:
@@ -607,3 +914,220 @@ def main(argv=None):
     if not a.quiet:
         print(f"toonkit: {summary}", file=sys.stderr)
     return 0
+
+
+# The shot file (`toonkit shot shot.json`): several shots, each a scene, a style, frames,
+# an output pattern and options, with overrides per frame range.
+_SHOT_OPTIONS = {"width": int, "height": int, "ssaa": int, "camera": str, "fps": (int, float), "animation": str,
+                 "bits": int, "png_compression": int, "jpeg_quality": int, "style": str}
+_SHOT_KEYS = set(_SHOT_OPTIONS) | {"name", "scene", "frames", "output", "overrides"}
+
+
+class ShotFileError(Error):
+    """A shot file that cannot be used: the message names the file and the JSON path."""
+
+
+def load_shot_file(path):
+    """The shots of a shot file as a list of dicts {'name', 'scene', 'frames' (numbers),
+    'output' (an absolute pattern), 'segments': [(frames, options)]}: paths made absolute
+    (inputs from the file's folder, outputs from its output folder), every output confined
+    to the output folder and none of them an input. Raises ShotFileError naming the file
+    and the JSON path of the problem."""
+    path = _os.path.abspath(_os.fspath(path))
+    try:
+        with open(path, encoding="utf-8") as f:
+            doc = _json.load(f)
+    except FileNotFoundError:
+        raise _toonkit.MissingFileError(f"{path}: no such shot file") from None
+    except (ValueError, OSError) as e:
+        raise ShotFileError(f"{path}: not a shot file: {e}") from None
+
+    def fail(where, message):
+        raise ShotFileError(f"{path}: {where}: {message}")
+
+    if not isinstance(doc, dict):
+        fail("$", "expected an object with \"shots\"")
+    unknown = sorted(set(doc) - {"output_folder", "shots"})
+    if unknown:
+        fail(f"$.{unknown[0]}", "unknown key (expected output_folder, shots)")
+    base = _os.path.dirname(path)
+    folder = doc.get("output_folder", ".")
+    if not isinstance(folder, str) or not folder:
+        fail("$.output_folder", f"expected a folder name, got {folder!r}")
+    out_root = _os.path.realpath(_os.path.join(base, folder))
+    shots = doc.get("shots")
+    if not isinstance(shots, list) or not shots:
+        fail("$.shots", "expected a list of one shot or more")
+
+    def check_options(where, entry, keys):
+        for key in sorted(entry):
+            if key not in keys:
+                fail(f"{where}.{key}", f"unknown key (expected one of {', '.join(sorted(keys))}; a plugin "
+                                       f"cannot be loaded from a shot file: the plugin path is configured "
+                                       f"on the workers)")
+            kind = _SHOT_OPTIONS.get(key)
+            value = entry[key]
+            if kind is not None and (isinstance(value, bool) or not isinstance(value, kind)):
+                fail(f"{where}.{key}", f"expected {'a number' if kind == (int, float) else kind.__name__}, "
+                                       f"got {value!r}")
+
+    def frames_of(where, value):
+        if isinstance(value, int) and not isinstance(value, bool):
+            return [value]
+        if not isinstance(value, str):
+            fail(where, f"expected 'A-B', 'A-B:STEP' or a frame number, got {value!r}")
+        try:
+            return list(frame_numbers(value))
+        except Error as e:
+            fail(where, str(e))
+
+    out, names, outputs = [], set(), {}
+    for i, shot in enumerate(shots):
+        where = f"$.shots[{i}]"
+        if not isinstance(shot, dict):
+            fail(where, "expected an object")
+        check_options(where, shot, _SHOT_KEYS)
+        for key in ("scene", "frames", "output"):
+            if key not in shot:
+                fail(where, f"needs \"{key}\"")
+        name = shot.get("name", f"shot {i}")
+        if not isinstance(name, str) or name in names:
+            fail(f"{where}.name", f"expected a name no other shot has, got {name!r}")
+        names.add(name)
+        if not isinstance(shot["scene"], str):
+            fail(f"{where}.scene", f"expected a path, got {shot['scene']!r}")
+        scene = _os.path.join(base, shot["scene"])
+        if not _os.path.isfile(scene):
+            fail(f"{where}.scene", f"{scene}: no such scene file")
+        numbers = frames_of(f"{where}.frames", shot["frames"])
+        pattern = shot["output"]
+        if not isinstance(pattern, str) or "#" not in pattern:
+            fail(f"{where}.output", f"expected a pattern with # for the frame number (e.g. f_####.png), "
+                                    f"got {pattern!r}")
+        full = _os.path.realpath(_os.path.join(out_root, pattern))
+        if _os.path.commonpath([full, out_root]) != out_root:
+            fail(f"{where}.output", f"'{pattern}' is outside the output folder {out_root}")
+        if full in outputs:
+            fail(f"{where}.output", f"'{pattern}' is also shot {outputs[full]!r}'s output")
+        outputs[full] = name
+        base_options = {k: shot[k] for k in _SHOT_OPTIONS if k in shot}
+        inputs = [path, scene] + ([_os.path.join(base, shot["style"])] if "style" in shot else [])
+        segments, claimed = [], {}
+        overrides = shot.get("overrides", [])
+        if not isinstance(overrides, list):
+            fail(f"{where}.overrides", "expected a list of {\"frames\": ..., options}")
+        for j, override in enumerate(overrides):
+            owhere = f"{where}.overrides[{j}]"
+            if not isinstance(override, dict) or "frames" not in override:
+                fail(owhere, "expected an object with \"frames\" and options")
+            check_options(owhere, override, set(_SHOT_OPTIONS) | {"frames"})
+            these = [f for f in frames_of(f"{owhere}.frames", override["frames"]) if f in set(numbers)]
+            for f in these:
+                if f in claimed:
+                    fail(f"{owhere}.frames", f"frame {f} is also in overrides[{claimed[f]}]")
+                claimed[f] = j
+            options = dict(base_options, **{k: v for k, v in override.items() if k != "frames"})
+            if "style" in override:
+                inputs.append(_os.path.join(base, override["style"]))
+            if these:
+                segments.append((these, options))
+        rest = [f for f in numbers if f not in claimed]
+        if rest:
+            segments.insert(0, (rest, base_options))
+        for frames, options in segments:
+            if "style" in options:
+                options["style"] = _os.path.join(base, options["style"])
+        # No output may be one of the inputs (symbolic and hard links included).
+        real_inputs = {_os.path.realpath(p) for p in inputs}
+        ids = set()
+        for p in inputs:
+            try:
+                st = _os.stat(p)
+                ids.add((st.st_dev, st.st_ino))
+            except OSError:
+                pass
+        for f in numbers:
+            target = frame_path(full, f)
+            same = _os.path.realpath(target) in real_inputs
+            if not same:
+                try:
+                    st = _os.stat(target)
+                    same = (st.st_dev, st.st_ino) in ids
+                except OSError:
+                    pass
+            if same:
+                fail(f"{where}.output", f"frame {f}'s output {target} is one of the shot's inputs")
+        out.append({"name": name, "scene": scene, "frames": numbers, "output": full, "segments": segments})
+    return out
+
+
+def render_shot_file(path, client=None, **options):
+    """Renders every shot of a shot file (load_shot_file), one after another on `client` (or
+    one embedded cluster for them all), each segment (the frames of an override, the rest)
+    a render_shot call with `options` (e.g. progress, max_tries) under the file's own.
+    Returns [(name, ShotSummary)]; a shot whose frames failed does not stop the next."""
+    shots = load_shot_file(path)
+    own = None
+    if client is None:
+        client, own, _ = _local_client(options.pop("workers", None), None)
+    results = []
+    try:
+        for shot in shots:
+            for frames, shot_options in shot["segments"]:
+                kwargs = dict(options)
+                kwargs.update({k: v for k, v in shot_options.items() if k != "style"})
+                summary = render_shot(shot["scene"], shot_options.get("style"), frames, shot["output"],
+                                      client=client, raise_on_failure=False, **kwargs)
+                results.append((shot["name"], summary))
+    finally:
+        if own is not None:
+            client.close()
+            own.close()
+    return results
+
+
+def shot_main(argv=None):
+    """`toonkit shot SHOT.json [--scheduler tcp://HOST:PORT]` (cli/main.cpp runs this): every
+    shot of the file; exit code 0 when every frame is written, 1 otherwise."""
+    import argparse
+    import sys
+
+    p = argparse.ArgumentParser(prog="toonkit shot", description="Render the shots of a shot file on Dask.")
+    p.add_argument("shot_file")
+    p.add_argument("--scheduler", default="")
+    p.add_argument("--scheduler-timeout", type=float, default=10.0)
+    p.add_argument("--max-tries", type=int, default=3)
+    p.add_argument("--quiet", action="store_true")
+    bar = p.add_mutually_exclusive_group()
+    bar.add_argument("--progress", dest="progress", action="store_true", default=None)
+    bar.add_argument("--no-progress", dest="progress", action="store_false")
+    a = p.parse_args(argv)
+    if a.progress is None:
+        a.progress = not a.quiet and sys.stderr.isatty()
+    try:
+        load_shot_file(a.shot_file)  # checked before a cluster is reached
+    except (Error, OSError) as e:
+        print(f"toonkit: {e}", file=sys.stderr)
+        return 1
+    client = None
+    if a.scheduler:
+        try:
+            client = Client(a.scheduler, timeout=a.scheduler_timeout)
+        except (OSError, TimeoutError, ValueError) as e:
+            print(f"toonkit: --scheduler {a.scheduler}: cannot connect: {e}", file=sys.stderr)
+            return 1
+    try:
+        results = render_shot_file(a.shot_file, client=client, max_tries=a.max_tries, progress=a.progress)
+    except (Error, ValueError, OSError) as e:
+        print(f"toonkit: {e}", file=sys.stderr)
+        return 1
+    finally:
+        if client is not None:
+            client.close()
+    code = 0
+    for name, summary in results:
+        if not summary.ok:
+            code = 1
+        if not a.quiet or not summary.ok:
+            print(f"toonkit: {name}: {summary}", file=sys.stderr)
+    return code

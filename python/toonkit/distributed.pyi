@@ -7,17 +7,21 @@ from distributed import Client, LocalCluster
 
 from ._toonkit import Error, Style
 
-__all__ = ["DEFAULT_LOCAL_WORKERS", "MANIFEST_NAME", "ShotError", "ShotSummary", "current_frame", "frame_path",
-           "local_cluster", "main", "render_shot"]
+__all__ = ["CHUNK_TARGET_SECONDS", "DEFAULT_LOCAL_WORKERS", "MANIFEST_NAME", "MIN_TASKS_PER_WORKER", "ShotError",
+           "ShotFileError", "ShotSummary", "chunk_size", "current_frame", "frame_path", "load_shot_file",
+           "local_cluster", "main", "render_shot", "render_shot_file", "shot_main"]
 
 _Path = str | os.PathLike[str]
 
 MANIFEST_NAME: str
 DEFAULT_LOCAL_WORKERS: int
+CHUNK_TARGET_SECONDS: float
+MIN_TASKS_PER_WORKER: int
 
 def current_frame() -> int | None: ...
 def frame_path(pattern: _Path, frame: int) -> str: ...
 def local_cluster(workers: int) -> LocalCluster: ...
+def chunk_size(frame_seconds: float | None, frames: int, workers: int) -> int: ...
 
 class ShotSummary:
     rendered: list[int]
@@ -28,6 +32,12 @@ class ShotSummary:
     manifest: str
     retried: list[int]
     workers: int
+    chunk: int
+    frame_seconds: float | None
+    tasks: int
+    worker_failures: dict[str, list[int]]
+    attempts: dict[int, int]
+    timed_out: dict[int, list[str]]
     def __init__(
         self,
         rendered: Iterable[int],
@@ -38,9 +48,18 @@ class ShotSummary:
         manifest: str,
         retried: Iterable[int],
         workers: int = 0,
+        *,
+        chunk: int = 0,
+        frame_seconds: float | None = None,
+        tasks: int = 0,
+        worker_failures: dict[str, Iterable[int]] | None = None,
+        attempts: dict[int, int] | None = None,
+        timed_out: dict[int, Iterable[str]] | None = None,
     ) -> None: ...
     @property
     def frames_per_second(self) -> float: ...
+    @property
+    def per_worker_frames_per_second(self) -> dict[str, float]: ...
     @property
     def ok(self) -> bool: ...
 
@@ -70,7 +89,16 @@ def render_shot(
     resume: bool = True,
     setup: Callable[[], object] | None = None,
     workers: int | None = None,
+    max_tries: int = 3,
+    frame_timeout: float | None = None,
+    progress: bool = False,
     raise_on_failure: bool = True,
 ) -> ShotSummary: ...
 
 def main(argv: list[str] | None = None) -> int: ...
+
+class ShotFileError(Error): ...
+
+def load_shot_file(path: _Path) -> list[dict[str, Any]]: ...
+def render_shot_file(path: _Path, client: Client | None = None, **options: Any) -> list[tuple[str, ShotSummary]]: ...
+def shot_main(argv: list[str] | None = None) -> int: ...

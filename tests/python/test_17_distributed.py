@@ -9,6 +9,7 @@ import json
 import os
 import signal
 import sys
+import time
 import warnings
 
 import numpy as np
@@ -355,3 +356,249 @@ def test11_the_command_line_s_cluster_errors_are_one_message_and_exit_1(cli, cli
         done = cli("render", ORBIT, *args, "--scheduler", "tcp://127.0.0.1:1")
         assert done.returncode == 1 and done.stderr.startswith(
             "toonkit: --scheduler tcp://127.0.0.1:1: " + message), done.stderr
+
+
+def test12_the_chunk_size_comes_from_a_probe_unless_chunk_is_given(client, tmp_path):
+    # The rule (chunk_size): tasks of CHUNK_TARGET_SECONDS, but MIN_TASKS_PER_WORKER tasks a worker.
+    assert (tkd.CHUNK_TARGET_SECONDS, tkd.MIN_TASKS_PER_WORKER) == (0.2, 4)
+    assert tkd.chunk_size(0.02, 1000, 2) == 10      # 10 frames of 20 ms: 200 ms a task
+    assert tkd.chunk_size(0.001, 10000, 1) == 200
+    assert tkd.chunk_size(0.02, 40, 2) == 5         # 8 tasks for 2 workers
+    assert tkd.chunk_size(1.5, 1000, 2) == 1        # a slow frame is a task of its own
+    assert tkd.chunk_size(0.02, 3, 2) == 1
+    assert tkd.chunk_size(None, 1000, 2) == 1       # no probe frame rendered
+    out = tmp_path / "out"
+    summary = tkd.render_shot(ORBIT, None, "1-40", out / "f_####.png", client=client, **SIZE)
+    assert summary.ok and summary.rendered == list(range(1, 41))
+    # A 64x48 frame takes a few ms: the 36 frames after the probe (two tasks of two frames,
+    # one on each worker) go in chunks.
+    assert summary.frame_seconds is not None and 0 < summary.frame_seconds < 0.1, summary
+    assert summary.chunk == tkd.chunk_size(summary.frame_seconds, 36, 2) > 1, summary
+    assert summary.tasks == 2 + -(-36 // summary.chunk)
+    assert sorted(summary.per_worker) == sorted(client.scheduler_info()["workers"])  # a probe on each
+    assert f"{summary.tasks} tasks, {summary.chunk} frames a task (probe: " in str(summary)
+    reference = reference_frames(tmp_path, [1, 2, 40])
+    for n in (1, 2, 40):
+        assert (out / f"f_{n:04d}.png").read_bytes() == reference[n], f"frame {n}"
+    # chunk= overrides: no probe, one task a frame.
+    again = tkd.render_shot(ORBIT, None, "1-6", out / "g_####.png", client=client, chunk=1, **SIZE)
+    assert again.rendered == list(range(1, 7)) and again.chunk == 1 and again.tasks == 6
+    assert again.frame_seconds is None
+
+
+def _fails_on_worker(address):
+    def fn(channels, params):
+        try:
+            here = distributed.get_worker().address
+        except ValueError:  # this process (the reference frames), not a worker
+            here = None
+        if here == address:
+            raise RuntimeError(f"no GPU driver on {address}")
+        return np.zeros_like(channels["Z"])
+    return fn
+
+
+def setup_fails_on_worker(address):
+    return lambda: _register("t17_bad_worker", _fails_on_worker(address))
+
+
+def test13_a_frame_that_fails_on_one_worker_is_retried_on_another(client, tmp_path):
+    bad, good = sorted(client.scheduler_info()["workers"])
+    _register("t17_bad_worker", _fails_on_worker(bad))
+    style = {"edges": [{"plugin": "t17_bad_worker"}]}
+    out = tmp_path / "out"
+    summary = tkd.render_shot(ORBIT, style, "1-8", out / "f_####.png", client=client,
+                              setup=setup_fails_on_worker(bad), **SIZE)
+    assert summary.ok and summary.rendered == list(range(1, 9)), summary
+    # The probe sends the first frame to each worker (in the order of their addresses), so
+    # the bad worker failed frame 1 at least; every frame it failed was rendered by the other.
+    assert list(summary.worker_failures) == [bad] and 1 in summary.worker_failures[bad], summary
+    assert summary.attempts == {f: 2 for f in summary.worker_failures[bad]}
+    assert summary.per_worker == {good: 8}
+    assert {e["worker"] for e in manifest(out)["frames"].values()} == {good}
+    assert f"\n  {bad} failed frames " in str(summary)
+    reference = reference_frames(tmp_path, list(range(1, 9)), style=style)
+    for n in range(1, 9):
+        assert (out / f"f_{n:04d}.png").read_bytes() == reference[n], f"frame {n}"
+
+
+def test14_a_frame_fails_for_good_after_max_tries_or_on_every_worker(client, tmp_path):
+    setup_failing()
+    style = {"edges": [{"plugin": "t17_fails"}]}
+    workers = sorted(client.scheduler_info()["workers"])
+    # max_tries=3 on two workers: the second attempt goes to the other worker, and then no
+    # worker is left that has not failed it.
+    summary = tkd.render_shot(ORBIT, style, "1-4", tmp_path / "a" / "f_#.png", client=client, chunk=2,
+                              setup=setup_failing, raise_on_failure=False, **SIZE)
+    assert summary.rendered == [1, 2, 4] and list(summary.failed) == [3]
+    assert summary.attempts == {3: 2}
+    assert summary.worker_failures == {w: [3] for w in workers}
+    assert "bad data at frame 3" in summary.failed[3] and "(2 attempts)" in str(summary)
+    # max_tries=1: no retry.
+    once = tkd.render_shot(ORBIT, style, "1-4", tmp_path / "b" / "f_#.png", client=client, chunk=2,
+                           setup=setup_failing, max_tries=1, raise_on_failure=False, **SIZE)
+    assert once.rendered == [1, 2, 4] and list(once.failed) == [3] and once.attempts == {}
+    assert len(once.worker_failures) == 1 and list(once.worker_failures.values()) == [[3]]
+    with pytest.raises(ValueError, match="max_tries: expected a whole number from 1 up, got 0"):
+        tkd.render_shot(ORBIT, style, "1-4", tmp_path / "c" / "f_#.png", max_tries=0)
+
+
+def _sleeps_once(marker, seconds):
+    def fn(channels, params):
+        # The first worker to render frame 3 takes `seconds` over it, once.
+        if tkd.current_frame() == 3:
+            try:
+                fd = os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            except FileExistsError:
+                pass
+            else:
+                os.write(fd, distributed.get_worker().address.encode())
+                os.close(fd)
+                time.sleep(seconds)
+        return np.zeros_like(channels["Z"])
+    return fn
+
+
+def setup_sleeper(marker, seconds):
+    return lambda: _register("t17_sleeper", _sleeps_once(marker, seconds))
+
+
+def test15_a_frame_over_frame_timeout_is_abandoned_and_retried_elsewhere(client, tmp_path):
+    marker = tmp_path / "slept"
+    _register("t17_sleeper", _sleeps_once(str(tmp_path / "unused"), 0))
+    style = {"edges": [{"plugin": "t17_sleeper"}]}
+    out = tmp_path / "out"
+    t0 = time.monotonic()
+    summary = tkd.render_shot(ORBIT, style, "1-6", out / "f_####.png", client=client, chunk=2, frame_timeout=1.0,
+                              setup=setup_sleeper(str(marker), 4.0), **SIZE)
+    took = time.monotonic() - t0
+    slow = marker.read_text()
+    assert summary.ok and summary.rendered == list(range(1, 7)), summary
+    assert summary.timed_out == {3: [slow]} and summary.worker_failures == {slow: [3]}
+    assert summary.attempts == {3: 2}
+    (entry,) = [e for e in manifest(out)["frames"].values() if e["frame"] == 3]
+    assert entry["worker"] != slow  # written by the other worker
+    assert took < 4.0, took  # the shot did not wait for the sleeping frame
+    assert "; over frame_timeout: 3" in str(summary)
+    # The abandoned task renames nothing once its sleep ends: no file changes, no temporary left.
+    reference = reference_frames(tmp_path, list(range(1, 7)), style=style)
+    written = {n: (out / f"f_{n:04d}.png").read_bytes() for n in range(1, 7)}
+    assert written == reference
+    stamp = (out / "f_0003.png").stat().st_mtime_ns
+    # A task on the slow worker (one thread) runs once the abandoned one has ended.
+    assert client.submit(os.getpid, workers=[slow], pure=False).result() in client.run(os.getpid).values()
+    assert time.monotonic() - t0 >= 4.0
+    assert (out / "f_0003.png").stat().st_mtime_ns == stamp
+    assert outputs(out) == [f"f_{n:04d}.png" for n in range(1, 7)] + [tkd.MANIFEST_NAME]
+    with pytest.raises(ValueError, match="frame_timeout: expected a number of seconds above 0 or None, got 0"):
+        tkd.render_shot(ORBIT, None, "1-2", tmp_path / "c" / "f_#.png", frame_timeout=0)
+
+
+def test16_a_progress_bar_and_frames_per_second_per_worker(client, tmp_path, capsys):
+    pytest.importorskip("tqdm", reason="tqdm is not installed (Debian's python3-tqdm; scripts/setup.sh installs it)")
+    summary = tkd.render_shot(ORBIT, None, "1-6", tmp_path / "a" / "f_#.png", client=client, chunk=2, progress=True,
+                              **SIZE)
+    err = capsys.readouterr().err
+    assert "toonkit shot: 100%" in err and "6/6" in err, err
+    fps = summary.per_worker_frames_per_second
+    assert set(fps) == set(summary.per_worker)
+    assert fps == {w: n / summary.seconds for w, n in summary.per_worker.items()}
+    assert sum(fps.values()) == pytest.approx(summary.frames_per_second)
+    for w, n in summary.per_worker.items():
+        assert f"{w} {n} ({fps[w]:.2f} frames/s)" in str(summary)
+    # The command line's side (toonkit.distributed.main): a bar with --progress, none by
+    # default when stderr is not a terminal; the summary with each worker's frames/s.
+    args = [str(ORBIT), "--frames", "1-3", "-o", str(tmp_path / "b" / "f_#.png"), "--scheduler",
+            client.scheduler.address, "--width", "64", "--height", "48"]
+    assert tkd.main(args + ["--progress"]) == 0
+    err = capsys.readouterr().err
+    assert "toonkit shot: 100%" in err and "3/3" in err, err
+    assert "toonkit: 3 frames: 3 rendered" in err and " frames/s)" in err.split("per worker: ")[1], err
+    assert tkd.main(args + ["--no-resume"]) == 0
+    err = capsys.readouterr().err
+    assert "toonkit shot" not in err and err.startswith("toonkit: 3 frames: 3 rendered"), err
+    assert "per worker: tcp://127.0.0.1:" in err and " frames/s)" in err.split("per worker: ")[1], err
+
+
+def write_shot_file(folder, doc):
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "scene.gltf").write_text(ORBIT.read_text())
+    (folder / "scene.bin").write_bytes((ORBIT.parent / "scene.bin").read_bytes())
+    (folder / "dark.json").write_text(json.dumps({"background": [0, 0, 0, 1]}))
+    path = folder / "shot.json"
+    path.write_text(json.dumps(doc))
+    return path
+
+
+def test17_a_shot_file_renders_its_shots_with_overrides_per_frame_range(client, tmp_path):
+    doc = {"output_folder": "out", "shots": [
+        {"name": "a", "scene": "scene.gltf", "frames": "1-4", "output": "a/f_####.png", "width": 64, "height": 48,
+         "overrides": [{"frames": "3-4", "style": "dark.json"}]},
+        {"name": "b", "scene": "scene.gltf", "frames": "2", "output": "b/g_##.png", "width": 32, "height": 24}]}
+    path = write_shot_file(tmp_path / "job", doc)
+    results = tkd.render_shot_file(path, client=client)
+    assert [(name, s.rendered) for name, s in results] == [("a", [1, 2]), ("a", [3, 4]), ("b", [2])]
+    out = tmp_path / "job" / "out"
+    plain = reference_frames(tmp_path, [1, 2])
+    (tmp_path / "dark").mkdir()
+    dark = reference_frames(tmp_path / "dark", [3, 4], style={"background": [0, 0, 0, 1]})
+    assert (out / "a" / "f_0001.png").read_bytes() == plain[1]
+    assert (out / "a" / "f_0003.png").read_bytes() == dark[3]
+    assert (out / "a" / "f_0004.png").read_bytes() == dark[4]
+    assert outputs(out / "b") == ["g_02.png", tkd.MANIFEST_NAME]
+    # The command's side: exit 0, one summary per segment; a rerun skips everything.
+    assert tkd.shot_main([str(path), "--scheduler", client.scheduler.address]) == 0
+    assert all(s.skipped and not s.rendered for _, s in tkd.render_shot_file(path, client=client))
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"shots": [{"scene": "scene.gltf", "frames": "1-2", "output": "../f_#.png"}]},
+     "$.shots[0].output: '../f_#.png' is outside the output folder"),
+    ({"shots": [{"scene": "scene.gltf", "frames": "1-2", "output": "/tmp/f_#.png"}]},
+     "$.shots[0].output: '/tmp/f_#.png' is outside the output folder"),
+    ({"shots": [{"scene": "scene.gltf", "frames": "1-2", "output": "f.png"}]},
+     "$.shots[0].output: expected a pattern with # for the frame number"),
+    ({"shots": [{"scene": "scene.gltf", "frames": "1-2", "output": "f_#.png", "plugin": "/x/evil.so"}]},
+     "$.shots[0].plugin: unknown key"),
+    ({"shots": [{"scene": "nothing.gltf", "frames": "1-2", "output": "f_#.png"}]},
+     "$.shots[0].scene: "),
+    ({"shots": [{"scene": "scene.gltf", "frames": "2-1", "output": "f_#.png"}]}, "$.shots[0].frames: "),
+    ({"shots": [{"scene": "scene.gltf", "frames": "1-4", "output": "f_#.png", "width": "64"}]},
+     "$.shots[0].width: expected int, got '64'"),
+    ({"shots": [{"scene": "scene.gltf", "frames": "1-4", "output": "f_#.png",
+                 "overrides": [{"frames": "1-2", "ssaa": 2}, {"frames": "2-3", "ssaa": 3}]}]},
+     "$.shots[0].overrides[1].frames: frame 2 is also in overrides[0]"),
+    # link_1.gltf is a symbolic link to the scene.
+    ({"output_folder": ".", "shots": [{"scene": "scene.gltf", "frames": "1-2", "output": "link_#.gltf"}]},
+     "$.shots[0].output: frame 1's output"),
+    ({"shots": []}, "$.shots: expected a list of one shot or more"),
+])
+def test18_a_shot_file_s_errors_name_the_file_and_the_json_path(tmp_path, change, message):
+    path = write_shot_file(tmp_path / "job", dict({"output_folder": "out"}, **change))
+    (tmp_path / "job" / "link_1.gltf").symlink_to("scene.gltf")
+    with pytest.raises(tkd.ShotFileError) as caught:
+        tkd.load_shot_file(path)
+    assert str(caught.value).startswith(f"{path}: {message}"), str(caught.value)
+    assert not (tmp_path / "job" / "out").exists() and not (tmp_path / "f_1.png").exists()
+    assert (tmp_path / "job" / "scene.gltf").read_text() == ORBIT.read_text()
+
+
+def test19_toonkit_shot_on_a_scheduler_and_on_an_embedded_cluster(cli, client, tmp_path):
+    doc = {"output_folder": "out", "shots": [
+        {"name": "a", "scene": "scene.gltf", "frames": "1-3", "output": "f_####.png", "width": 64, "height": 48}]}
+    path = write_shot_file(tmp_path / "job", doc)
+    done = cli("shot", path, "--scheduler", client.scheduler.address)
+    assert done.returncode == 0, done.stderr
+    assert done.stderr.startswith("toonkit: a: 3 frames: 3 rendered, 0 skipped"), done.stderr
+    reference = reference_frames(tmp_path, [1, 2, 3])
+    for n in (1, 2, 3):
+        assert (tmp_path / "job" / "out" / f"f_{n:04d}.png").read_bytes() == reference[n]
+    # The embedded cluster (no --scheduler), resuming: nothing left to render.
+    done = cli("shot", path)
+    assert done.returncode == 0 and "toonkit: a: 3 frames: 0 rendered, 3 skipped" in done.stderr, done.stderr
+    # A refused file: one line naming it and the JSON path, exit 1, before any cluster.
+    bad = write_shot_file(tmp_path / "bad", {"shots": [{"scene": "scene.gltf", "frames": "1", "output": "../x_#.png"}]})
+    done = cli("shot", bad, "--scheduler", "tcp://127.0.0.1:1")
+    assert done.returncode == 1
+    assert done.stderr == f"toonkit: {bad}: $.shots[0].output: '../x_#.png' is outside the output folder " \
+                          f"{tmp_path / 'bad'}\n", done.stderr
