@@ -17,6 +17,7 @@ import hashlib as _hashlib
 import json as _json
 import math as _math
 import os as _os
+import sys as _sys
 import threading as _threading
 import time as _time
 import uuid as _uuid
@@ -850,6 +851,28 @@ def _tasks_retried(client, keys):
     return set(client.run_on_scheduler(suspicious))
 
 
+class _CannotConnect(Exception):
+    """--scheduler names a scheduler that does not answer."""
+
+
+def _parse_command(parser, argv):
+    """The command's arguments, the progress bar on by default on a terminal unless --quiet."""
+    a = parser.parse_args(argv)
+    if a.progress is None:
+        a.progress = not a.quiet and _sys.stderr.isatty()
+    return a
+
+
+def _connect(a):
+    """A Client of --scheduler, or None (an embedded cluster); _CannotConnect with the address."""
+    if not a.scheduler:
+        return None
+    try:
+        return Client(a.scheduler, timeout=a.scheduler_timeout)
+    except (OSError, TimeoutError, ValueError) as e:
+        raise _CannotConnect(f"--scheduler {a.scheduler}: cannot connect: {e}") from None
+
+
 def main(argv=None):
     """`toonkit render SCENE --frames A-B -o out/f_####.png --scheduler tcp://HOST:PORT`: the
     command line hands such a shot to this (cli/render_command.cpp runs
@@ -884,20 +907,16 @@ def main(argv=None):
     bar.add_argument("--progress", dest="progress", action="store_true", default=None,
                      help="a progress bar on stderr (by default when stderr is a terminal and not --quiet)")
     bar.add_argument("--no-progress", dest="progress", action="store_false")
-    a = p.parse_args(argv)
-    if a.progress is None:
-        a.progress = not a.quiet and sys.stderr.isatty()
+    a = _parse_command(p, argv)
 
     def fail(message):
         print(f"toonkit: {message}", file=sys.stderr)
         return 1
 
-    client = None
-    if a.scheduler:
-        try:
-            client = Client(a.scheduler, timeout=a.scheduler_timeout)
-        except (OSError, TimeoutError, ValueError) as e:
-            return fail(f"--scheduler {a.scheduler}: cannot connect: {e}")
+    try:
+        client = _connect(a)
+    except _CannotConnect as e:
+        return fail(str(e))
     try:
         summary = render_shot(a.scene, a.style or None, a.frames, a.output, client=client, chunk=a.chunk,
                               width=a.width, height=a.height, ssaa=a.ssaa, camera=a.camera or None, fps=a.fps,
@@ -1101,21 +1120,13 @@ def shot_main(argv=None):
     bar = p.add_mutually_exclusive_group()
     bar.add_argument("--progress", dest="progress", action="store_true", default=None)
     bar.add_argument("--no-progress", dest="progress", action="store_false")
-    a = p.parse_args(argv)
-    if a.progress is None:
-        a.progress = not a.quiet and sys.stderr.isatty()
+    a = _parse_command(p, argv)
     try:
         load_shot_file(a.shot_file)  # checked before a cluster is reached
-    except (Error, OSError) as e:
+        client = _connect(a)
+    except (Error, OSError, _CannotConnect) as e:
         print(f"toonkit: {e}", file=sys.stderr)
         return 1
-    client = None
-    if a.scheduler:
-        try:
-            client = Client(a.scheduler, timeout=a.scheduler_timeout)
-        except (OSError, TimeoutError, ValueError) as e:
-            print(f"toonkit: --scheduler {a.scheduler}: cannot connect: {e}", file=sys.stderr)
-            return 1
     try:
         results = render_shot_file(a.shot_file, client=client, max_tries=a.max_tries, progress=a.progress)
     except (Error, ValueError, OSError) as e:
