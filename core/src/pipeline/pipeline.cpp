@@ -480,7 +480,7 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
         const std::string& label = edges[i].label;
         if (f.automatic) stats.add_value(label + ".threshold", f.threshold);
         if (f.none) stats.skips.push_back({label + ": lines", "threshold \"auto\" found no strength above 0"});
-        if (!edges[i].response.thin || !(f.none || f.traced)) continue;
+        if (!edges[i].response.thin) continue;  // a mask, drawn as masks are
         if (f.traced) {
             stats.add_counter(label + ".polylines", int64_t(f.lines.size()));
             stats.add_counter(label + ".centre_pixels", f.stats.centre);
