@@ -53,8 +53,10 @@ namespace toonkit {
 // go back to free_large_buffer (image.h), not malloc and free; 7: plugins see
 // a FrameView, not the G-buffer and RasterStats; EdgeDetector and
 // LineGenerator are separate bases; ParamType::IntChoice; PluginAbi;
-// 8: EdgeDetector::response (EdgeResponse), Polyline::detector, ParamSpec::allow_auto.
-constexpr uint32_t kPluginAbiVersion = 8;
+// 8: EdgeDetector::response (EdgeResponse), Polyline::detector, ParamSpec::allow_auto;
+// 9: Polyline carries view, angle, instance(_b), material(_b), qi;
+// RenderContext::max_qi.
+constexpr uint32_t kPluginAbiVersion = 9;
 
 enum class PluginKind { Shader, Edge };
 const char* to_string(PluginKind kind);
@@ -203,6 +205,11 @@ struct RenderContext {
     int width = 0, height = 0;  // of the G-buffer
     int ssaa = 1;
     PassReport* report = nullptr;  // never null during a render
+    // Line generators also return the hidden parts of their lines whose
+    // quantitative invisibility is at most this (Polyline::qi); 0: visible
+    // parts only. The host sets it from the style's line sets, so hidden
+    // lines cost nothing unless a line set draws them.
+    int max_qi = 0;
 };
 
 class Shader {
