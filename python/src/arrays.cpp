@@ -126,6 +126,61 @@ py::array float_array(py::handle object, const std::vector<std::vector<py::ssize
     return py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(a);
 }
 
+py::dict stroke_to_dict(const Stroke& stroke) {
+    const py::ssize_t n = py::ssize_t(stroke.points.size());
+    py::array_t<float> points({n, py::ssize_t(2)}), width(n), color({n, py::ssize_t(3)}), alpha(n);
+    auto p = points.mutable_unchecked<2>();
+    auto w = width.mutable_unchecked<1>();
+    auto c = color.mutable_unchecked<2>();
+    auto a = alpha.mutable_unchecked<1>();
+    for (py::ssize_t i = 0; i < n; ++i) {
+        const size_t k = size_t(i);
+        p(i, 0) = stroke.points[k].x;
+        p(i, 1) = stroke.points[k].y;
+        w(i) = stroke.width[k];
+        for (py::ssize_t j = 0; j < 3; ++j) c(i, j) = stroke.color[k][int(j)];
+        a(i) = stroke.alpha[k];
+    }
+    py::dict d;
+    d["points"] = points;
+    d["width"] = width;
+    d["color"] = color;
+    d["alpha"] = alpha;
+    d["kind"] = stroke.kind;
+    d["detector"] = stroke.detector;
+    d["cap"] = to_string(stroke.cap);
+    d["join"] = to_string(stroke.join);
+    return d;
+}
+
+Stroke stroke_from_dict(py::handle object, const std::string& what) {
+    if (!py::isinstance<py::dict>(object))
+        throw py::value_error(what + ": expected a dict with 'points', 'width', 'color' and 'alpha', got " +
+                              describe_object(object));
+    const py::dict d = py::reinterpret_borrow<py::dict>(object);
+    for (const char* key : {"points", "width", "color", "alpha"})
+        if (!d.contains(key)) throw py::value_error(what + ": missing '" + key + "'");
+    const py::array points = float_array(d["points"], {{-1, 2}}, what + ": 'points'");
+    const py::ssize_t n = points.shape(0);
+    const py::array width = float_array(d["width"], {{n}}, what + ": 'width'");
+    const py::array color = float_array(d["color"], {{n, 3}}, what + ": 'color'");
+    const py::array alpha = float_array(d["alpha"], {{n}}, what + ": 'alpha'");
+    Stroke s;
+    const float* pp = static_cast<const float*>(points.data());
+    const float* wp = static_cast<const float*>(width.data());
+    const float* cp = static_cast<const float*>(color.data());
+    const float* ap = static_cast<const float*>(alpha.data());
+    for (py::ssize_t i = 0; i < n; ++i) {
+        s.points.push_back(Vec2(pp[2 * i], pp[2 * i + 1]));
+        s.width.push_back(wp[i]);
+        s.color.push_back(Vec3(cp[3 * i], cp[3 * i + 1], cp[3 * i + 2]));
+        s.alpha.push_back(ap[i]);
+    }
+    if (d.contains("kind")) s.kind = py::str(d["kind"]).cast<std::string>();
+    if (d.contains("detector")) s.detector = d["detector"].cast<int>();
+    return s;
+}
+
 py::object param_to_python(const ParamValue& value) {
     return std::visit(
         [](const auto& v) -> py::object {

@@ -24,6 +24,7 @@
 #include "toonkit/math.h"
 #include "toonkit/params.h"
 #include "toonkit/pipeline.h"
+#include "toonkit/strokes.h"
 #include "toonkit/style.h"
 
 #include <pybind11/numpy.h>
@@ -126,6 +127,13 @@ py::array image_view(const ImageRGBA& image, bool writable);
 // throws py::value_error "<what>: expected an array of shape ..., got ...".
 py::array float_array(py::handle object, const std::vector<std::vector<py::ssize_t>>& shapes,
                       const std::string& what);
+
+// A stroke as Python sees it (toonkit.Frame.strokes, stroke modifiers):
+// {'points': (N, 2), 'width': (N,), 'color': (N, 3), 'alpha': (N,) float32
+// arrays, 'kind', 'detector', 'cap', 'join'}; and back, checking the arrays'
+// shapes ("<what>: 'width': expected ...").
+py::dict stroke_to_dict(const Stroke& stroke);
+Stroke stroke_from_dict(py::handle object, const std::string& what);
 
 // A file named in a call does not exist. Python gets it as
 // toonkit.MissingFileError, both a toonkit.Error and a FileNotFoundError,

@@ -20,6 +20,8 @@
 // running keeps the handle it began with.
 #include "bindings.h"
 
+#include "toonkit/stroke_builder.h"
+
 #include "toonkit/registry.h"
 
 #include <algorithm>
@@ -416,6 +418,52 @@ void bind_plugins(py::module_& m) {
         py::arg("kind"), py::arg("name"), py::arg("reads"), py::arg("fn"), py::arg("params"), py::arg("doc"),
         "Registers a Python plugin (use register_edge / register_shader); returns (its description,\n"
         "whether it replaced one registered from Python under that name).");
+    m.def(
+        "_register_stroke_modifier",
+        [](const std::string& name, const py::object& fn) {
+            if (name.empty()) throw py::value_error("a stroke modifier needs a name");
+            if (fn.is_none()) {
+                register_stroke_function(name, {});
+                return;
+            }
+            if (!PyCallable_Check(fn.ptr()))
+                throw py::type_error("stroke modifier '" + name + "': fn must be callable, got " + describe_object(fn));
+            // Held for as long as it is registered; let go with the GIL, or
+            // not at all once the interpreter is gone (at exit).
+            std::shared_ptr<py::object> held(new py::object(fn), [](py::object* o) {
+                if (!Py_IsInitialized()) {
+                    o->release();
+                    delete o;
+                    return;
+                }
+                py::gil_scoped_acquire gil;
+                delete o;
+            });
+            register_stroke_function(name, [name, held](std::vector<Stroke>& strokes) {
+                py::gil_scoped_acquire gil;
+                call_python(name, "stroke modifier", [&] {
+                    py::list list;
+                    for (const Stroke& s : strokes) list.append(stroke_to_dict(s));
+                    py::object result = (*held)(list);
+                    const py::object edited = result.is_none() ? py::object(list) : result;
+                    if (!py::isinstance<py::list>(edited))
+                        throw py::value_error("stroke modifier '" + name +
+                                              "': expected it to return None (edited in place) or a list of "
+                                              "strokes, got " + describe_object(edited));
+                    std::vector<Stroke> out;
+                    const py::list l = edited.cast<py::list>();
+                    for (size_t k = 0; k < l.size(); ++k) {
+                        Stroke s = stroke_from_dict(l[k], "stroke modifier '" + name + "': stroke " + std::to_string(k));
+                        s.cap = k < strokes.size() ? strokes[k].cap : (strokes.empty() ? s.cap : strokes[0].cap);
+                        s.join = k < strokes.size() ? strokes[k].join : (strokes.empty() ? s.join : strokes[0].join);
+                        out.push_back(std::move(s));
+                    }
+                    strokes = std::move(out);
+                });
+            });
+        },
+        py::arg("name"), py::arg("fn"),
+        "Registers a stroke modifier written in Python (use register_stroke_modifier); fn None removes it.");
 }
 
 }  // namespace toonkit::python

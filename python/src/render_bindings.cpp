@@ -170,6 +170,25 @@ void bind_frame(py::module_& m) {
         "y down, pixel centres at +0.5): the polylines the image's lines and the SVG are drawn\n"
         "from.");
     f.def_property_readonly(
+        "strokes",
+        [](const PythonFrame& fr) {
+            py::list out;
+            for (const LineSetStrokes& set : fr.strokes) {
+                py::list strokes;
+                for (const Stroke& s : set.strokes) strokes.append(stroke_to_dict(s));
+                py::dict d;
+                d["name"] = set.name;
+                d["strokes"] = strokes;
+                out.append(d);
+            }
+            return out;
+        },
+        "What each line set drew, in the style's order: a list of {'name', 'strokes'}, each\n"
+        "stroke a dict {'points': (N, 2), 'width': (N,), 'color': (N, 3) linear, 'alpha': (N,)\n"
+        "float32 arrays, 'kind', 'detector', 'cap', 'join'} in output pixels (x right, y down,\n"
+        "pixel centres at +0.5): the geometry the image's lines and the SVG are drawn from. New\n"
+        "arrays at each read.");
+    f.def_property_readonly(
         "lines_by_detector",
         [](const PythonFrame& fr) {
             py::dict out;

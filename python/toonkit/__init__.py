@@ -56,7 +56,7 @@ __all__ = [
     "Camera", "Error", "Frame", "Instance", "Light", "Material", "Mesh", "MissingFileError", "ParamInfo",
     "PluginError", "PluginInfo", "Scene", "Style", "SweepPoint", "Texture", "channel_groups", "channels_of",
     "compare", "frame_numbers", "load_plugin", "plugin", "plugin_scan_errors", "plugins", "register_edge",
-    "register_shader", "render", "render_sequence", "sweep",
+    "register_shader", "register_stroke_modifier", "render", "render_sequence", "sweep",
 ]
 
 
@@ -261,6 +261,27 @@ def register_shader(name, reads, fn, params=None, doc=""):
     coverage from the G-buffer's A). Use it as {"shader": {"plugin": name}}.
     """
     return _register("shader", name, reads, fn, params, doc)
+
+
+def register_stroke_modifier(name, fn):
+    """Registers a stroke modifier written in Python, used in a line set's modifiers as
+    {"type": "function", "name": name} (docs/design.md, "Line sets").
+
+    fn(strokes) is called once per line set and frame, at its place among the set's
+    modifiers, with the set's strokes as Frame.strokes gives them: a list of dicts
+    {'points': (N, 2), 'width': (N,), 'color': (N, 3) linear, 'alpha': (N,) float32 arrays,
+    'kind', 'detector', 'cap', 'join'}, in output pixels. Edit the arrays in place and
+    return None, or return a new list of such dicts (strokes may be added, dropped,
+    resampled: 'points', 'width', 'color' and 'alpha' must have the same length). Points it
+    moves keep their 3D position and angle for the modifiers after it only while a stroke
+    keeps its number of points. It runs from the rendering thread holding the GIL; an
+    exception reaches render()'s caller as toonkit.PluginError (the original is its
+    __cause__), a wrong result as a ValueError.
+
+    A name registered again replaces the function; fn None removes it. Styles naming it
+    are checked when they are made, so register it before building the Style.
+    """
+    _toonkit._register_stroke_modifier(name, fn)
 
 
 def render_sequence(scene, style, frames, fps=24.0, animation="", **options):

@@ -34,7 +34,7 @@ __all__ = [
     "Camera", "Error", "Frame", "Instance", "Light", "Material", "Mesh", "MissingFileError", "ParamInfo",
     "PluginError", "PluginInfo", "Scene", "Style", "SweepPoint", "Texture", "channel_groups", "channels_of",
     "compare", "frame_numbers", "load_plugin", "plugin", "plugin_scan_errors", "plugins", "register_edge",
-    "register_shader", "render", "render_sequence", "sweep",
+    "register_shader", "register_stroke_modifier", "render", "render_sequence", "sweep",
 ]
 
 _Reads = Sequence[str] | Callable[[dict[str, Any]], Sequence[str]]
@@ -79,6 +79,7 @@ def register_edge(
 def register_shader(
     name: str, reads: _Reads, fn: Callable[[dict[str, Any], dict[str, Any]], Any], params: _Params = None, doc: str = ""
 ) -> PluginInfo: ...
+def register_stroke_modifier(name: str, fn: Callable[[list[dict[str, Any]]], list[dict[str, Any]] | None] | None) -> None: ...
 def render_sequence(
     scene: Scene,
     style: Style | dict[str, Any] | None,

@@ -11,6 +11,7 @@
 #include "toonkit/gbuffer.h"
 #include "toonkit/image.h"
 #include "toonkit/lines.h"
+#include "toonkit/strokes.h"
 #include "toonkit/motion.h"
 #include "toonkit/scene.h"
 #include "toonkit/stats.h"
@@ -47,7 +48,10 @@ struct Frame {
     // detector's mask, an object-space one's line coverage, zeros for a
     // skipped one (empty when not asked for).
     GBuffer aovs;
-    std::vector<Polyline> lines;  // object-space lines, output pixel coordinates
+    std::vector<Polyline> lines;  // every detector's lines, output pixel coordinates
+    // What each line set drew, in output pixel coordinates (widths too; the
+    // masks are not kept): what `--svg` writes.
+    std::vector<LineSetStrokes> strokes;
     Stats stats;
     // The shader's fill is signed (PassReport::set_signed_fill): `image` holds
     // values in [-1, 1]; write it with WriteOptions::signed_values.

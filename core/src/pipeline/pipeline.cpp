@@ -9,6 +9,7 @@
 #include "toonkit/pipeline.h"
 
 #include "toonkit/centre_lines.h"
+#include "toonkit/stroke_builder.h"
 #include "toonkit/compositor.h"
 #include "toonkit/error.h"
 #include "toonkit/plugin_host.h"
@@ -333,6 +334,8 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
 
     PassReport report;
     RenderContext ctx{scene, camera, make_frame_view(gbuffer, raster), W, H, options.ssaa, &report};
+    // Hidden lines only when a line set draws them.
+    for (const LineSet& set : style.line_sets) ctx.max_qi = std::max(ctx.max_qi, set.select.qi_max);
 
     // Shade.
     t0 = Clock::now();
@@ -467,7 +470,7 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
             CentreLineOptions co;
             co.high = f.threshold;
             co.low = r.low * f.threshold;
-            co.simplify_px = style.lines.simplify * float(options.ssaa);
+            co.simplify_px = style.simplify * float(options.ssaa);
             co.spur_px = 2.0f * float(options.ssaa);
             co.gap_px = 3.0f * float(options.ssaa);
             f.lines = centre_lines(strength, co, r.source, &f.stats, *outputs[i].regions);
@@ -496,25 +499,54 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
                 lines[k].detector = int(i);
     stats.add_time("lines", ms_since(t0));
 
+    // Strokes: each line set's selection of the lines, styled
+    // (stroke_builder.h), and the masks it draws.
+    t0 = Clock::now();
+    StrokeFrame sf;
+    sf.scene = &scene;
+    sf.output_height = options.height;
+    sf.ssaa = options.ssaa;
+    for (const auto& e : style.edges) sf.detector_plugins.push_back(e.plugin);
+    std::vector<LineSetStrokes> sets;
+    size_t stroke_count = 0;
+    for (const LineSet& set : style.line_sets) {
+        sets.push_back(build_line_set(set, lines, sf));
+        // A mask has no geometry: a set draws it when its selection takes
+        // the detector's type and asks nothing of objects, materials or
+        // hidden lines.
+        if (set.select.qi_min == 0 && set.select.objects.empty() && set.select.materials.empty())
+            for (size_t i = 0; i < outputs.size(); ++i)
+                if (outputs[i].mask && mask_drawn[*outputs[i].mask] &&
+                    selects_type(set.select, edges[i].response.source, style.edges[i].plugin))
+                    sets.back().masks.push_back(&masks[*outputs[i].mask]);
+        stroke_count += sets.back().strokes.size();
+    }
+    stats.add_counter("strokes", int64_t(stroke_count));
+    stats.add_time("strokes", ms_since(t0));
+
     // Composite and filter down.
     t0 = Clock::now();
     CompositeInput ci;
     ci.fill = &fill;
     if (fill_is_tiled) ci.fill_tiles = &raster.tile_has_geometry;
     ci.coverage = &gbuffer.plane("A");
-    for (size_t k = 0; k < masks.size(); ++k)
-        if (mask_drawn[k]) ci.edge_masks.push_back(&masks[k]);
-    ci.lines = &lines;
-    ci.line_style = style.lines;
+    // TEMPORARY until the stroke compositor lands (draw26): the old inputs.
+    std::vector<Polyline> legacy_lines;
+    for (const LineSetStrokes& set : sets) {
+        for (const Plane* m : set.masks) ci.edge_masks.push_back(m);
+        for (const Stroke& st : set.strokes) legacy_lines.push_back(Polyline{st.points, st.kind, st.detector});
+    }
+    ci.lines = &legacy_lines;
+    if (!style.line_sets.empty()) ci.line_style = style.line_sets[0].style;
+    ci.line_width_px = style.line_sets.empty() ? 0.0f : style.line_sets[0].style.width_pixels(options.height) * float(options.ssaa);
     ci.background = style.background;
-    ci.line_width_px = style.lines.width_pixels(options.height) * float(options.ssaa);
     // In place: the fill is not read after this.
     composite(ci, fill);
     frame.image = downsample(std::move(fill), options.ssaa);
     std::vector<std::string> composite_reads{"fill", "A"};
     for (size_t k = 0; k < masks.size(); ++k)
         if (mask_drawn[k]) composite_reads.push_back(mask_names[k]);
-    if (!lines.empty()) composite_reads.push_back("lines");
+    if (stroke_count) composite_reads.push_back("strokes");
     stats.graph.push_back({"composite", composite_reads, {"image"}, true, ""});
     stats.add_time("composite", ms_since(t0));
 
@@ -531,10 +563,19 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
             if (out.mask) {
                 plane = box_downsample(masks[*out.mask], options.ssaa);
             } else if (out.polylines) {
-                const std::vector<Polyline> mine(lines.begin() + ptrdiff_t(out.polylines->first),
-                                                 lines.begin() + ptrdiff_t(out.polylines->second));
-                plane = box_downsample(line_coverage(mine, W, H, ci.line_width_px, style.lines.antialias),
-                                       options.ssaa);
+                // Its strokes as the line sets drew them, all sets together.
+                std::vector<Stroke> mine;
+                bool antialias = true;
+                const int detector = int(&out - outputs.data());
+                for (const LineSetStrokes& set : sets)
+                    for (const Stroke& s : set.strokes)
+                        if (s.detector == detector) {
+                            mine.push_back(s);
+                            antialias = set.antialias;
+                        }
+                std::vector<Polyline> legacy;  // TEMPORARY (draw26)
+                for (const Stroke& st : mine) legacy.push_back(Polyline{st.points, st.kind, st.detector});
+                plane = box_downsample(line_coverage(legacy, W, H, ci.line_width_px, antialias), options.ssaa);
             } else {
                 plane = Plane(options.width, options.height, 0.0f);
             }
@@ -548,6 +589,15 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
         for (auto& p : l.points) p *= inv;
         frame.lines.push_back(std::move(l));
     }
+    for (LineSetStrokes& set : sets) {
+        set.masks.clear();
+        set.mask_width *= inv;
+        for (Stroke& s : set.strokes) {
+            for (auto& p : s.points) p *= inv;
+            for (float& w : s.width) w *= inv;
+        }
+    }
+    frame.strokes = std::move(sets);
     stats.add_time("resolve", ms_since(t0));
 
     frame.signed_fill = report.signed_fill();

@@ -11,6 +11,12 @@ namespace toonkit {
 
 using nlohmann::json;
 
+std::string number_text(double v) {
+    std::ostringstream out;
+    out << v;
+    return out.str();
+}
+
 std::string quoted_list(const std::vector<std::string>& words) {
     std::string out;
     for (size_t i = 0; i < words.size(); ++i) out += (i ? ", '" : "'") + words[i] + "'";
@@ -41,11 +47,6 @@ bool in_range(const ParamSpec& s, double v) {
     return v <= s.max;
 }
 
-std::string number_text(double v) {
-    std::ostringstream out;
-    out << v;
-    return out.str();
-}
 
 // Reads one number of a value, checking range; `where` names it in messages.
 bool read_number(const ParamSpec& s, const json& v, const std::string& where, std::vector<std::string>& problems,

@@ -24,6 +24,9 @@ Params validate_params(const std::vector<ParamSpec>& specs, const nlohmann::json
                        std::vector<std::string>& problems, const std::set<std::string>& ignore_keys = {"plugin"},
                        const std::filesystem::path& base_dir = {}, const std::string& owner = {});
 
+// A number as messages write it: the shortest of 6 significant digits (0.5, 1e+06).
+std::string number_text(double v);
+
 // "a", "b" and "c" -> "'a', 'b', 'c'".
 std::string quoted_list(const std::vector<std::string>& words);
 

@@ -81,7 +81,7 @@ TEST(Style, test01_defaults_and_nested_groups) {
     EXPECT_EQ(s.edges[0].path, "edges[0]");
     EXPECT_DOUBLE_EQ(s.edges[0].params.get_float("kp"), 0.5);
     EXPECT_EQ(s.edges[0].params.get_string("source"), "Z");
-    EXPECT_EQ(s.lines.width, 1.0f);
+    EXPECT_EQ(s.line_sets.at(0).style.width, 1.0f);
     EXPECT_EQ(s.background, Vec4(1.0f));
     // Without the group the flag keeps its default.
     Style off = Style::parse(R"({"shader": {"plugin": "toon"}})", "style.json", test_registry());
@@ -131,7 +131,8 @@ TEST(Style, test05_several_problems_one_line_each) {
               "style.json: edges[0].kp: 3 is out of range (0, 1]\n"
               "style.json: edges[1].plugin: unknown plugin 'sobelx'; known edge plugins: contour\n"
               "style.json: lines: unknown key 'colour' (did you mean 'color'?); known: 'color', 'width', "
-              "'width_unit', 'antialias', 'simplify'\n"
+              "'width_unit', 'antialias', 'simplify', 'name', 'select', 'alpha', 'caps', 'join', 'chain', "
+              "'split_angle', 'split_length', 'min_length', 'dashes', 'sampling', 'modifiers'\n"
               "style.json: lines.width: expected a number in (0, 64] (pixels)");
 }
 
@@ -163,7 +164,7 @@ TEST(Style, test09_round_trip_through_json) {
                            "style.json", test_registry());
     Style again = Style::parse(s.to_json(), "again.json", test_registry());
     EXPECT_DOUBLE_EQ(again.edges[0].params.get_float("kp"), 0.25);
-    EXPECT_EQ(again.lines.width, 2.5f);
+    EXPECT_EQ(again.line_sets.at(0).style.width, 2.5f);
     EXPECT_EQ(again.background, Vec4(0, 0, 0, 1));
 }
 
@@ -269,4 +270,79 @@ TEST(Style, test16_to_json_writes_groups_nested_as_a_style_file_has_them) {
     EXPECT_LT(off.to_json().find("\"edges\""), off.to_json().find("\"lines\""));
     EXPECT_NE(off.to_json().find("\"color\": [0.1, 0.0, 0.0]"), std::string::npos) << off.to_json();
     EXPECT_NE(off.to_json().find("\"ramp\": [[0.0, 0.5], [0.5, 1.0]]"), std::string::npos) << off.to_json();
+}
+
+// Line sets (docs/design.md, "Line sets").
+TEST(Style, test20_line_sets_parse_and_round_trip) {
+    const Style s = Style::parse(R"({"lines": [
+        {"name": "visible", "select": {"edge_types": ["silhouette", "sobel"], "objects": ["Cube"]},
+         "width": 2, "caps": "butt", "join": "miter", "split_angle": 60, "min_length": 3,
+         "modifiers": [{"type": "thickness", "by": "along", "curve": [[0, 0.2], [0.5, 1], [1, 0.2]]},
+                       {"type": "color", "by": "distance", "range": [5, 20], "colors": [[0, [0, 0, 0]], [1, [0.5, 0.5, 0.5]]]},
+                       {"type": "color", "by": "material", "influence": 0.5}]},
+        {"name": "hidden", "select": {"visibility": "hidden"}, "color": [0.5, 0.5, 0.5], "alpha": 0.5,
+         "dashes": [4, 2], "simplify": 0.5},
+        {"name": "some", "select": {"visibility": [1, 2], "materials": ["Red"]}, "width": 0.01, "width_unit": "height"}
+    ]})",
+                                 "style.json", test_registry());
+    ASSERT_EQ(s.line_sets.size(), 3u);
+    const LineSet& v = s.line_sets[0];
+    EXPECT_EQ(v.name, "visible");
+    EXPECT_EQ(v.select.edge_types, (std::vector<std::string>{"silhouette", "sobel"}));
+    EXPECT_EQ(v.select.objects, std::vector<std::string>{"Cube"});
+    EXPECT_EQ(v.style.cap, StrokeCap::Butt);
+    EXPECT_EQ(v.style.join, StrokeJoin::Miter);
+    ASSERT_EQ(v.style.modifiers.size(), 3u);
+    EXPECT_EQ(v.style.modifiers[0].blend, StrokeModifier::Blend::Multiply);  // thickness default
+    EXPECT_EQ(v.style.modifiers[1].blend, StrokeModifier::Blend::Replace);   // colour default
+    EXPECT_EQ(v.style.modifiers[1].range_max, 20.0f);
+    EXPECT_EQ(v.style.modifiers[2].input, StrokeModifier::Input::Material);
+    EXPECT_FALSE(v.style.plain());
+    EXPECT_EQ(s.line_sets[1].select.qi_min, 1);
+    EXPECT_EQ(s.line_sets[1].select.qi_max, std::numeric_limits<int>::max());
+    EXPECT_EQ(s.line_sets[1].style.dashes, (std::vector<float>{4.0f, 2.0f}));
+    EXPECT_EQ(s.simplify, 0.5f);
+    EXPECT_EQ(s.line_sets[2].select.qi_max, 2);
+
+    const Style again = Style::parse(s.to_json(), "again.json", test_registry());
+    EXPECT_EQ(again.to_json(), s.to_json());
+    EXPECT_EQ(again.line_sets[0].style.modifiers[0].curve, s.line_sets[0].style.modifiers[0].curve);
+    EXPECT_EQ(again.line_sets[2].style.unit, LineStyle::Unit::HeightFraction);
+
+    // The object form is one set that selects every visible line, and is
+    // written back as an object; an empty array draws no lines.
+    const Style one = Style::parse(R"({"lines": {"width": 2}})", "style.json", test_registry());
+    ASSERT_EQ(one.line_sets.size(), 1u);
+    EXPECT_TRUE(one.line_sets[0].select.edge_types.empty());
+    EXPECT_TRUE(one.line_sets[0].style.plain());
+    EXPECT_NE(one.to_json().find("\"lines\": {"), std::string::npos);
+    EXPECT_TRUE(Style::parse(R"({"lines": []})", "style.json", test_registry()).line_sets.empty());
+}
+
+TEST(Style, test21_line_set_errors_name_their_place) {
+    EXPECT_EQ(error_of(R"({"lines": [{"name": "a"}, {"name": "a"}]})"),
+              "style.json: lines[1].name: 'a' is also lines[0]'s name");
+    EXPECT_EQ(error_of(R"({"lines": [{"caps": "rund", "select": {"visibility": "hiden", "edge_typs": []}}]})"),
+              "style.json: lines[0].select: unknown key 'edge_typs' (did you mean 'edge_types'?); known: "
+              "'edge_types', 'visibility', 'objects', 'materials'\n"
+              "style.json: lines[0].select.visibility: expected 'visible', 'hidden', 'all' or [min, max] quantitative "
+              "invisibility (integers, 0 <= min <= max <= 255)\n"
+              "style.json: lines[0].caps: 'rund' is not one of 'butt', 'round', 'square' (did you mean 'round'?)");
+    EXPECT_EQ(error_of(R"({"lines": {"dashes": [4], "modifiers": [{"type": "thickness", "by": "distance"},
+                                     {"type": "colour", "by": "along", "curve": [[0, 1], [0, 2]]},
+                                     {"type": "thickness", "by": "material"}]}})"),
+              "style.json: lines.dashes: expected [dash, gap, ...]: an even number of lengths (pixels)\n"
+              "style.json: lines.modifiers[0].range: missing ([min, max] of the input, mapped to the curve's 0 and 1)\n"
+              "style.json: lines.modifiers[0].curve: missing ([[t, value], ...])\n"
+              "style.json: lines.modifiers[1].type: 'colour' is not one of 'thickness', 'color', 'alpha' (did you mean "
+              "'color'?)\n"
+              "style.json: lines.modifiers[1].curve[1][0]: 0 does not increase on the point before it\n"
+              "style.json: lines.modifiers[2].by: 'material' gives a colour: use it with \"type\": \"color\"");
+    EXPECT_EQ(error_of(R"({"lines": [{"simplify": 0.5}, {"simplify": 1}]})"),
+              "style.json: lines[1].simplify: 1 differs from an earlier set's 0.5 (centre lines are "
+              "traced once a frame, for every set)");
+    EXPECT_EQ(error_of(R"({"lines": 3})"),
+              "style.json: lines: expected a line set (an object) or an array of line sets");
+    EXPECT_EQ(error_of(R"({"lines": {"width": 0.5, "width_unit": "height"}})"),
+              "style.json: lines.width: expected a number in (0, 0.1] (of the image height)");
 }
