@@ -334,8 +334,8 @@ TEST(Style, test21_line_set_errors_name_their_place) {
               "style.json: lines.dashes: expected [dash, gap, ...]: an even number of lengths (pixels)\n"
               "style.json: lines.modifiers[0].range: missing ([min, max] of the input, mapped to the curve's 0 and 1)\n"
               "style.json: lines.modifiers[0].curve: missing ([[t, value], ...])\n"
-              "style.json: lines.modifiers[1].type: 'colour' is not one of 'thickness', 'color', 'alpha' (did you mean "
-              "'color'?)\n"
+              "style.json: lines.modifiers[1].type: 'colour' is not one of 'thickness', 'color', 'alpha', 'function' (did you "
+              "mean 'color'?)\n"
               "style.json: lines.modifiers[1].curve[1][0]: 0 does not increase on the point before it\n"
               "style.json: lines.modifiers[2].by: 'material' gives a colour: use it with \"type\": \"color\"");
     EXPECT_EQ(error_of(R"({"lines": [{"simplify": 0.5}, {"simplify": 1}]})"),
