@@ -502,12 +502,12 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
     ci.fill = &fill;
     if (fill_is_tiled) ci.fill_tiles = &raster.tile_has_geometry;
     ci.coverage = &gbuffer.plane("A");
+    const float line_width_px = style.lines.width_pixels(options.height) * float(options.ssaa);
+    std::vector<LineSetStrokes> line_sets{plain_line_set(lines, line_width_px, style.lines)};
     for (size_t k = 0; k < masks.size(); ++k)
-        if (mask_drawn[k]) ci.edge_masks.push_back(&masks[k]);
-    ci.lines = &lines;
-    ci.line_style = style.lines;
+        if (mask_drawn[k]) line_sets[0].masks.push_back(&masks[k]);
+    ci.line_sets = &line_sets;
     ci.background = style.background;
-    ci.line_width_px = style.lines.width_pixels(options.height) * float(options.ssaa);
     // In place: the fill is not read after this.
     composite(ci, fill);
     frame.image = downsample(std::move(fill), options.ssaa);
@@ -531,10 +531,9 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
             if (out.mask) {
                 plane = box_downsample(masks[*out.mask], options.ssaa);
             } else if (out.polylines) {
-                const std::vector<Polyline> mine(lines.begin() + ptrdiff_t(out.polylines->first),
-                                                 lines.begin() + ptrdiff_t(out.polylines->second));
-                plane = box_downsample(line_coverage(mine, W, H, ci.line_width_px, style.lines.antialias),
-                                       options.ssaa);
+                const std::vector<Stroke> mine(line_sets[0].strokes.begin() + ptrdiff_t(out.polylines->first),
+                                               line_sets[0].strokes.begin() + ptrdiff_t(out.polylines->second));
+                plane = box_downsample(stroke_coverage(mine, W, H, style.lines.antialias), options.ssaa);
             } else {
                 plane = Plane(options.width, options.height, 0.0f);
             }
