@@ -71,10 +71,12 @@ def test03_a_taper_along_the_stroke_in_the_strokes_and_the_image():
         np.testing.assert_allclose(s["width"], expected, atol=1e-4)
         # Resampled: no segment longer than 2 output pixels.
         assert np.all(np.linalg.norm(np.diff(s["points"], axis=0), axis=1) <= 2.0 + 1e-4)
-    # Tapered lines cover less than the same lines at full width.
+    # Drawn so: the detector's mask (its strokes' coverage, as the compositor drew them)
+    # against the same lines at full width: the curve averages 0.6 along a stroke (0.604
+    # measured: where lines overlap, coverages combine by max either way).
     plain = toonkit.render(scene, {**taper, "lines": {"width": 4}}, width=320, height=240)
-    ink = lambda f: float((1.0 - f.image[..., :3].mean(axis=2)).sum())  # noqa: E731
-    assert ink(frame) < 0.8 * ink(plain)
+    ink = lambda f: float(f.aov("edges.0_silhouette").sum())  # noqa: E731
+    assert 0.57 * ink(plain) < ink(frame) < 0.64 * ink(plain)
 
 
 def test04_dashes_cut_the_strokes_by_length():

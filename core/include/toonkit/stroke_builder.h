@@ -62,6 +62,14 @@ void register_stroke_function(const std::string& name, StrokeFunction fn);
 // The names registered, sorted.
 std::vector<std::string> stroke_function_names();
 
+// What a plain set draws (LineStyle::plain: the first contract's single `lines`
+// block): one line set named `name`, each
+// polyline a stroke of constant `width_px`, the style's colour, alpha 1,
+// round caps and joins (kind and detector kept), anti-aliased as the style
+// says. Points and width in the caller's pixels.
+LineSetStrokes plain_line_set(const std::vector<Polyline>& lines, float width_px, const LineStyle& style,
+                              const std::string& name = "lines");
+
 // The value of a piecewise-linear curve at t (constant beyond its ends).
 float curve_value(const std::vector<std::pair<float, float>>& curve, float t);
 Vec3 curve_value(const std::vector<std::pair<float, Vec3>>& curve, float t);

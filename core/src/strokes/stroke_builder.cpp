@@ -15,24 +15,6 @@
 
 namespace toonkit {
 
-const char* to_string(StrokeCap cap) {
-    switch (cap) {
-        case StrokeCap::Butt: return "butt";
-        case StrokeCap::Round: return "round";
-        case StrokeCap::Square: return "square";
-    }
-    return "?";
-}
-
-const char* to_string(StrokeJoin join) {
-    switch (join) {
-        case StrokeJoin::Round: return "round";
-        case StrokeJoin::Bevel: return "bevel";
-        case StrokeJoin::Miter: return "miter";
-    }
-    return "?";
-}
-
 namespace {
 
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
@@ -439,6 +421,28 @@ std::vector<std::string> stroke_function_names() {
     return names;
 }
 
+LineSetStrokes plain_line_set(const std::vector<Polyline>& lines, float width_px, const LineStyle& style,
+                              const std::string& name) {
+    LineSetStrokes set;
+    set.name = name;
+    set.antialias = style.antialias;
+    set.mask_width = width_px;
+    set.mask_color = style.color;
+    set.mask_alpha = style.alpha;
+    set.strokes.reserve(lines.size());
+    for (const Polyline& line : lines) {
+        Stroke s;
+        s.points = line.points;
+        s.width.assign(line.points.size(), width_px);
+        s.color.assign(line.points.size(), style.color);
+        s.alpha.assign(line.points.size(), style.alpha);
+        s.kind = line.kind;
+        s.detector = line.detector;
+        set.strokes.push_back(std::move(s));
+    }
+    return set;
+}
+
 bool selects_type(const LineSelection& select, const std::string& kind, const std::string& plugin) {
     return select.edge_types.empty() || contains(select.edge_types, kind) || contains(select.edge_types, plugin);
 }
@@ -476,18 +480,18 @@ LineSetStrokes build_line_set(const LineSet& set, const std::vector<Polyline>& l
     out.mask_alpha = st.alpha;
 
     if (st.plain()) {
-        for (const Polyline& line : lines) {
-            if (line.points.empty() || !selects_line(set.select, line, frame)) continue;
-            Stroke s;
-            s.points = line.points;
-            s.width.assign(line.points.size(), width);
-            s.color.assign(line.points.size(), st.color);
-            s.alpha.assign(line.points.size(), st.alpha);
-            s.kind = line.kind;
-            s.detector = line.detector;
-            out.strokes.push_back(std::move(s));
-        }
-        return out;
+        // Selecting every line (the default set, when no other set asked for
+        // hidden lines) takes them as they are, without a copy.
+        const bool all = set.select.edge_types.empty() && set.select.objects.empty() &&
+                         set.select.materials.empty() && set.select.qi_min == 0 && set.select.qi_max == 0 &&
+                         std::none_of(lines.begin(), lines.end(), [](const Polyline& l) { return l.qi != 0; });
+        std::vector<Polyline> selected;
+        if (!all)
+            for (const Polyline& line : lines)
+                if (selects_line(set.select, line, frame)) selected.push_back(line);
+        LineSetStrokes plain = plain_line_set(all ? lines : selected, width, st, set.name);
+        std::erase_if(plain.strokes, [](const Stroke& s) { return s.points.empty(); });
+        return plain;
     }
 
     std::vector<Chain> chains;
