@@ -6,6 +6,7 @@ find_package(TBB CONFIG REQUIRED)
 function(toonkit_add_bench name source)
   add_executable(bench_${name} ${source})
   target_link_libraries(bench_${name} PRIVATE toonkit TBB::tbb nlohmann_json::nlohmann_json)
+  add_dependencies(bench_${name} toonkit_raytrace)  # loaded at run time (toonkit/raytrace.h)
 endfunction()
 
 toonkit_add_bench(gbuffer gbuffer_bench.cpp)
@@ -22,9 +23,7 @@ toonkit_add_bench(filter_timing filter_timing.cpp)
 toonkit_add_bench(error_frames error_frames.cpp)
 
 # Each shader plugin's class compiled in, on a real 1920x1080 G-buffer
-# (toon's shadows need Embree).
+# (toon's shadows load the ray-query module, toonkit/raytrace.h).
 toonkit_add_bench(shaders shaders_bench.cpp)
-find_package(embree 3 REQUIRED)
-target_link_libraries(bench_shaders PRIVATE embree)
 target_include_directories(bench_shaders PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(bench_shaders PRIVATE TOONKIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

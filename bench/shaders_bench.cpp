@@ -14,7 +14,6 @@
 #include "plugins/shaders/flat.cpp"
 #include "plugins/shaders/normal_map.cpp"
 #include "plugins/shaders/phong.cpp"
-#include "plugins/shaders/occlusion.cpp"
 #include "plugins/shaders/toon.cpp"
 
 #include "bench_util.h"
@@ -115,13 +114,13 @@ int main(int argc, char** argv) try {
             PassReport report;
             const RenderContext ctx{scene, camera, make_frame_view(gbuffer, raster), width, height, 1, &report};
             // toon's shadows keep their Embree structure from frame to frame
-            // (OcclusionCache): prepare is timed both building it afresh
+            // (RaySceneCache): prepare is timed both building it afresh
             // each run and, as later frames of a scene run it, keeping it.
             const bool keeps_occluders = c.name == "toon+shadows";
             std::vector<double> building_ms;
             if (keeps_occluders)
                 building_ms = time_runs(runs, 1, [&] {
-                    occlusion::OcclusionCache::global().clear();
+                    RaySceneCache::global().clear();
                     shader->prepare(ctx);
                 });
             const auto prepare_ms = time_runs(runs, 1, [&] { shader->prepare(ctx); });

@@ -12,6 +12,11 @@ function(toonkit_add_plugin name source)
   else()
     target_link_libraries(${target} PRIVATE toonkit)
   endif()
+  # libtoonkit loads the ray-query module at run time (toonkit/raytrace.h),
+  # for the plugins whose work uses it: built with them.
+  if(TARGET toonkit_raytrace)
+    add_dependencies(${target} toonkit_raytrace)
+  endif()
   set_target_properties(${target} PROPERTIES
     PREFIX ""
     OUTPUT_NAME toonkit_${name}

@@ -36,3 +36,15 @@ set_target_properties(toonkit_oiio PROPERTIES PREFIX "" CXX_VISIBILITY_PRESET hi
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_LIBRARY_OUTPUT_DIRECTORY}/toonkit)
 add_dependencies(toonkit toonkit_oiio)
 install(TARGETS toonkit_oiio LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/toonkit)
+
+# Embree, in a module that libtoonkit loads the first time a ray-query
+# structure is built (toonkit/raytrace.h says why), beside toonkit_oiio.so.
+find_package(embree 3 REQUIRED)
+add_library(toonkit_raytrace MODULE raytrace/raytrace_module.cpp)
+target_include_directories(toonkit_raytrace PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(toonkit_raytrace PRIVATE toonkit embree TBB::tbb)
+target_compile_options(toonkit_raytrace PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-ffp-contract=off>)
+set_target_properties(toonkit_raytrace PROPERTIES PREFIX "" CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
+  LIBRARY_OUTPUT_DIRECTORY ${CMAKE_LIBRARY_OUTPUT_DIRECTORY}/toonkit)
+
+install(TARGETS toonkit_raytrace LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/toonkit)

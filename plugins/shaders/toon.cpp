@@ -15,7 +15,7 @@
 // | specular.power     | float  | 40                                    | exponent of N.E, in [0, 1e6] |
 // | specular.threshold | float  | 0.9                                   | (N.E)^power above this shows the highlight, in [0, 1]; 1 can never be exceeded (reported as a skip) |
 // | specular.toward    | enum   | eye                                   | eye: the paper's (N.E)^power, a highlight that stays where the eye looks; light: Blinn's (N.H)^power, H halfway between each light and the eye, on a light's lit and unshadowed side: it moves with the light (a turntable's highlight stays with the lamp) |
-// | shadows            | bool   | false                                 | cast shadows as a band of their own: a pixel another surface hides from a light takes the ramp's lowest step for that light (Embree ray queries; their structure is kept for the next frame, and in a shot only what moved is refitted or rebuilt: occlusion.h); an object {"bias": ..} turns them on |
+// | shadows            | bool   | false                                 | cast shadows as a band of their own: a pixel another surface hides from a light takes the ramp's lowest step for that light (Embree ray queries; their structure is kept for the next frame, and in a shot only what moved is refitted or rebuilt: toonkit/raytrace.h); an object {"bias": ..} turns them on |
 // | shadows.bias       | float  | 1e-4                                  | shadow-ray start offset along the normal, as a fraction of the scene's bounding-box diagonal, in [0, 0.1] |
 //
 // Several lights (Scene::lights, or Scene::default_light() when the scene has
@@ -43,9 +43,8 @@
 #include "toonkit/error.h"
 #include "toonkit/image_io.h"
 #include "toonkit/plugin.h"
+#include "toonkit/raytrace.h"
 #include "toonkit/shading.h"
-
-#include "occlusion.h"
 
 #include <algorithm>
 #include <cmath>
@@ -57,8 +56,6 @@
 namespace {
 
 using namespace toonkit;
-using occlusion::OcclusionCache;
-using occlusion::OcclusionScene;
 
 class ToonShader final : public Shader {
 public:
@@ -139,14 +136,14 @@ public:
         if (m_specular_active && !ctx.frame.has("id.material"))
             throw Error("toon: the G-buffer has no id channels, needed for the materials' specular colours");
         if (m_shadows) {
-            OcclusionCache::Outcome outcome;
-            occlusion::PartCounts parts;
-            m_occluders = OcclusionCache::global().get(ctx.scene, outcome, parts);
-            ctx.report->count(outcome == OcclusionCache::Outcome::Reused    ? "toon.shadow_occluders_reused"
-                              : outcome == OcclusionCache::Outcome::Updated ? "toon.shadow_occluders_updated"
+            RaySceneCache::Outcome outcome;
+            RayPartCounts parts;
+            m_occluders = RaySceneCache::global().get(ctx.scene, outcome, parts);
+            ctx.report->count(outcome == RaySceneCache::Outcome::Reused    ? "toon.shadow_occluders_reused"
+                              : outcome == RaySceneCache::Outcome::Updated ? "toon.shadow_occluders_updated"
                                                                             : "toon.shadow_occluders_built",
                               1);
-            if (outcome == OcclusionCache::Outcome::Updated) {
+            if (outcome == RaySceneCache::Outcome::Updated) {
                 ctx.report->count("toon.shadow_parts_kept", int64_t(parts.kept));
                 ctx.report->count("toon.shadow_parts_refit", int64_t(parts.refit));
                 ctx.report->count("toon.shadow_parts_rebuilt", int64_t(parts.rebuilt));
@@ -229,7 +226,7 @@ private:
     bool m_specular_active = false;
     bool m_need_surface = false;
     float m_bias = 0.0f;
-    std::shared_ptr<const OcclusionScene> m_occluders;
+    std::shared_ptr<const RayScene> m_occluders;
 };
 
 }  // namespace

@@ -50,11 +50,6 @@ if(TARGET test_registry)
                    ${TOONKIT_OTHER_TOOLCHAIN_FIXTURES})
   target_compile_definitions(test_registry PRIVATE TOONKIT_TEST_PLUGIN_DIR="${TOONKIT_TEST_PLUGIN_DIR}")
 endif()
-# test_toon builds the toon plugin's source in, with its Embree shadow rays.
-if(TARGET test_toon)
-  find_package(embree 3 REQUIRED)
-  target_link_libraries(test_toon PRIVATE embree)
-endif()
 
 # plugin.h and what it includes are the plugin SDK: none of the rasterizer's internals.
 add_test(NAME plugin_sdk_includes

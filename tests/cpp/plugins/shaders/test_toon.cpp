@@ -2,7 +2,6 @@
 // paper's ramp, the all-or-nothing highlight, several lights, cast shadows,
 // its parameter table, on G-buffers made by hand.
 #define TOONKIT_PLUGIN_STATIC
-#include "plugins/shaders/occlusion.cpp"  // toon.cpp's shadow rays
 #include "plugins/shaders/toon.cpp"
 
 #include "tests/cpp/support/shader_frame.h"
@@ -515,7 +514,7 @@ TEST(Toon, test21_a_shots_occluders_are_refitted_for_what_moved) {
     auto rig = std::make_shared<SceneRig>();
     rig->animations.push_back(Animation{"orbit", {}, 0.0, 1.0});
     s.f.scene.rig = rig;
-    occlusion::OcclusionCache::global().clear();
+    RaySceneCache::global().clear();
     std::map<std::string, int64_t> c;
     shade_counted(s, c);
     EXPECT_EQ(c["toon.shadow_occluders_built"], 1);
@@ -527,7 +526,7 @@ TEST(Toon, test21_a_shots_occluders_are_refitted_for_what_moved) {
     EXPECT_EQ(c["toon.shadow_parts_kept"], 1);
     EXPECT_EQ(c["toon.shadow_parts_refit"], 1);
     EXPECT_EQ(c["toon.shadow_parts_rebuilt"], 0);
-    occlusion::OcclusionCache::global().clear();
+    RaySceneCache::global().clear();
     EXPECT_TRUE(same_pixels(refitted, shade_counted(s, c)));
     EXPECT_EQ(c["toon.shadow_occluders_built"], 1);
 
@@ -535,7 +534,7 @@ TEST(Toon, test21_a_shots_occluders_are_refitted_for_what_moved) {
     for (Vec3& p : s.f.scene.meshes[1].positions) p *= 0.5f;
     const ImageRGBA shrunk = shade_counted(s, c);
     EXPECT_EQ(c["toon.shadow_parts_refit"], 1);
-    occlusion::OcclusionCache::global().clear();
+    RaySceneCache::global().clear();
     EXPECT_TRUE(same_pixels(shrunk, shade_counted(s, c)));
 
     // Other triangles (half of them dropped): that part is rebuilt.
@@ -545,7 +544,7 @@ TEST(Toon, test21_a_shots_occluders_are_refitted_for_what_moved) {
     const ImageRGBA halved = shade_counted(s, c);
     EXPECT_EQ(c["toon.shadow_parts_rebuilt"], 1);
     EXPECT_EQ(c["toon.shadow_parts_kept"], 1);
-    occlusion::OcclusionCache::global().clear();
+    RaySceneCache::global().clear();
     EXPECT_TRUE(same_pixels(halved, shade_counted(s, c)));
 
     // The same frame again: reused whole.

@@ -1,16 +1,19 @@
-// occlusion.cpp: the toon shader's shadow-ray structure (occlusion.h).
-#include "occlusion.h"
+// raytrace_module.cpp: toonkit_raytrace.so, the scene's triangles in an
+// Embree structure (toonkit/raytrace.h), behind raytrace_module.h's table.
+#include "raytrace/raytrace_module.h"
 
 #include "toonkit/animation.h"
 #include "toonkit/error.h"
 #include "toonkit/fingerprint.h"
 
+#include <embree3/rtcore.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <optional>
 
-namespace toonkit::occlusion {
+namespace toonkit {
 
 namespace {
 
@@ -41,12 +44,67 @@ Fingerprint part_shape(const Mesh& mesh) {
 // A scene a rig animates is a shot's: its next frame will be another pose.
 bool animated(const Scene& scene) { return scene.rig && !scene.rig->animations.empty(); }
 
+
+class EmbreeScene final : public RayScene {
+public:
+    explicit EmbreeScene(const Scene& scene);
+    EmbreeScene(const EmbreeScene&) = delete;
+    EmbreeScene& operator=(const EmbreeScene&) = delete;
+    ~EmbreeScene() override;
+
+    bool update(const Scene& scene, RayPartCounts& counts) override;
+    bool occluded(const Vec3& origin, const Vec3& dir, float t_far) const override;
+    void hits(const Vec3& origin, const Vec3& dir, float t_near, float t_far, std::vector<RayHit>& out) const override;
+    float diagonal() const override { return m_diagonal; }
+    bool two_level() const override { return m_two_level; }
+
+private:
+    // One instance's geometry: its Embree id (RTC_INVALID_GEOMETRY_ID for an
+    // instance with no triangles), what it was made from, and its shape
+    // (vertex count and triangles: what a refit must keep).
+    struct Part {
+        unsigned id = RTC_INVALID_GEOMETRY_ID;
+        Fingerprint content, shape;
+    };
+    unsigned add_part(const Mesh& mesh, const Instance& instance);
+    void commit(const Scene& scene);
+    void release();
+
+    RTCDevice m_device = nullptr;
+    RTCScene m_scene = nullptr;
+    bool m_two_level = false;
+    std::vector<Part> m_parts;              // per Scene::instances entry
+    std::vector<uint32_t> m_instance_of;    // Embree geometry id -> instance
+    float m_diagonal = 0.0f;
+};
+
+// hits(): the intersect context handed to the filter, which records every
+// candidate and rejects it, so that traversal goes on to the next one.
+struct HitContext {
+    RTCIntersectContext context;  // first: Embree passes a pointer to it
+    const std::vector<uint32_t>* instance_of;
+    std::vector<RayHit>* out;
+};
+
+void record_hit(const RTCFilterFunctionNArguments* args) {
+    auto* c = reinterpret_cast<HitContext*>(args->context);
+    for (unsigned i = 0; i < args->N; ++i) {
+        if (args->valid[i] != -1) continue;
+        const unsigned geometry = RTCHitN_geomID(args->hit, args->N, i);
+        c->out->push_back({RTCRayN_tfar(args->ray, args->N, i), (*c->instance_of)[geometry],
+                           RTCHitN_primID(args->hit, args->N, i)});
+        args->valid[i] = 0;
+    }
+}
+
 }  // namespace
 
-OcclusionScene::OcclusionScene(const Scene& scene) : m_two_level(animated(scene)) {
+EmbreeScene::EmbreeScene(const Scene& scene) : m_two_level(animated(scene)) {
     m_device = rtcNewDevice(nullptr);
-    if (!m_device) throw Error("toon: shadows: Embree device could not be created");
+    if (!m_device) throw Error("ray queries: Embree device could not be created");
     m_scene = rtcNewScene(m_device);
+    // hits() collects every triangle on a ray through a filter in its context.
+    rtcSetSceneFlags(m_scene, RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);
     // Two-level: each part has a structure of its own, refitted or rebuilt
     // alone, and the top level over them is rebuilt at each commit.
     if (m_two_level) rtcSetSceneBuildQuality(m_scene, RTC_BUILD_QUALITY_LOW);
@@ -67,9 +125,9 @@ OcclusionScene::OcclusionScene(const Scene& scene) : m_two_level(animated(scene)
     commit(scene);
 }
 
-OcclusionScene::~OcclusionScene() { release(); }
+EmbreeScene::~EmbreeScene() { release(); }
 
-unsigned OcclusionScene::add_part(const Mesh& mesh, const Instance& instance) {
+unsigned EmbreeScene::add_part(const Mesh& mesh, const Instance& instance) {
     if (mesh.triangle_count() == 0) return RTC_INVALID_GEOMETRY_ID;
     RTCGeometry geometry = rtcNewGeometry(m_device, RTC_GEOMETRY_TYPE_TRIANGLE);
     // A part that moves by its vertices is refitted, so its tree is built for that.
@@ -94,18 +152,24 @@ unsigned OcclusionScene::add_part(const Mesh& mesh, const Instance& instance) {
     return id;
 }
 
-void OcclusionScene::commit(const Scene& scene) {
+void EmbreeScene::commit(const Scene& scene) {
     rtcCommitScene(m_scene);
     if (rtcGetDeviceError(m_device) != RTC_ERROR_NONE) {
         release();
-        throw Error("toon: shadows: Embree could not build the scene's ray-query structure");
+        throw Error("ray queries: Embree could not build the scene's ray-query structure");
+    }
+    m_instance_of.clear();
+    for (size_t i = 0; i < m_parts.size(); ++i) {
+        if (m_parts[i].id == RTC_INVALID_GEOMETRY_ID) continue;
+        if (m_instance_of.size() <= m_parts[i].id) m_instance_of.resize(m_parts[i].id + 1, 0);
+        m_instance_of[m_parts[i].id] = uint32_t(i);
     }
     Vec3 lo, hi;
     scene.bounds(lo, hi);
     m_diagonal = glm::length(hi - lo);
 }
 
-bool OcclusionScene::update(const Scene& scene, PartCounts& counts) {
+bool EmbreeScene::update(const Scene& scene, RayPartCounts& counts) {
     if (!m_two_level || scene.instances.size() != m_parts.size()) return false;
     std::vector<std::optional<Fingerprint>> mesh_fingerprints(scene.meshes.size());
     for (size_t i = 0; i < scene.instances.size(); ++i) {
@@ -145,7 +209,7 @@ bool OcclusionScene::update(const Scene& scene, PartCounts& counts) {
     return true;
 }
 
-bool OcclusionScene::occluded(const Vec3& origin, const Vec3& dir, float t_far) const {
+bool EmbreeScene::occluded(const Vec3& origin, const Vec3& dir, float t_far) const {
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
     RTCRay ray{};
@@ -162,60 +226,51 @@ bool OcclusionScene::occluded(const Vec3& origin, const Vec3& dir, float t_far) 
     return ray.tfar < 0.0f;  // Embree sets it to -inf on a hit
 }
 
-void OcclusionScene::release() {
+void EmbreeScene::hits(const Vec3& origin, const Vec3& dir, float t_near, float t_far,
+                       std::vector<RayHit>& out) const {
+    out.clear();
+    HitContext c;
+    rtcInitIntersectContext(&c.context);
+    c.context.filter = record_hit;
+    c.instance_of = &m_instance_of;
+    c.out = &out;
+    RTCRayHit rh{};
+    rh.ray.org_x = origin.x;
+    rh.ray.org_y = origin.y;
+    rh.ray.org_z = origin.z;
+    rh.ray.dir_x = dir.x;
+    rh.ray.dir_y = dir.y;
+    rh.ray.dir_z = dir.z;
+    rh.ray.tnear = t_near;
+    rh.ray.tfar = t_far;
+    rh.ray.mask = 0xFFFFFFFFu;
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rtcIntersect1(m_scene, &c.context, &rh);
+    // A triangle referenced from two leaves (a spatial split) is reported twice.
+    std::sort(out.begin(), out.end(), [](const RayHit& a, const RayHit& b) {
+        return a.t != b.t ? a.t < b.t : a.instance != b.instance ? a.instance < b.instance : a.triangle < b.triangle;
+    });
+    out.erase(std::unique(out.begin(), out.end(),
+                          [](const RayHit& a, const RayHit& b) {
+                              return a.instance == b.instance && a.triangle == b.triangle;
+                          }),
+              out.end());
+}
+
+void EmbreeScene::release() {
     if (m_scene) rtcReleaseScene(m_scene);
     if (m_device) rtcReleaseDevice(m_device);
     m_scene = nullptr;
     m_device = nullptr;
 }
 
-Fingerprint occluder_fingerprint(const Scene& scene) {
-    std::vector<std::optional<Fingerprint>> mesh_fingerprints(scene.meshes.size());
-    Fingerprint h = fingerprint_combine(Fingerprint{}, scene.instances.size());
-    for (const Instance& instance : scene.instances) {
-        if (instance.mesh >= scene.meshes.size()) continue;
-        std::optional<Fingerprint>& mesh = mesh_fingerprints[instance.mesh];
-        if (!mesh) mesh = mesh_fingerprint(scene.meshes[instance.mesh]);
-        h = fingerprint_combine(h, *mesh);
-        h = fingerprint_combine(h, fingerprint_bytes(&instance.object_to_world, sizeof(instance.object_to_world)));
-    }
-    return h;
-}
+const raytrace_module::Functions kFunctions = {
+    raytrace_module::kVersion,
+    [](const Scene& scene) -> RayScene* { return new EmbreeScene(scene); },
+};
 
-OcclusionCache& OcclusionCache::global() {
-    static OcclusionCache* const cache = new OcclusionCache;
-    return *cache;
-}
+}  // namespace toonkit
 
-std::shared_ptr<const OcclusionScene> OcclusionCache::get(const Scene& scene, Outcome& outcome, PartCounts& counts) {
-    const Fingerprint key = occluder_fingerprint(scene);
-    std::shared_ptr<OcclusionScene> mine;
-    {
-        std::lock_guard<std::mutex> lock(m_mutex);
-        if (m_scene && m_key == key) {
-            outcome = Outcome::Reused;
-            return m_scene;
-        }
-        // Only the cache holds it: no render is querying it, and none can
-        // start to while it is taken out.
-        if (m_scene && m_scene->two_level() && m_scene.use_count() == 1) mine = std::move(m_scene);
-    }
-    if (mine && mine->update(scene, counts)) {
-        outcome = Outcome::Updated;
-    } else {
-        counts = PartCounts{};
-        mine = std::make_shared<OcclusionScene>(scene);
-        outcome = Outcome::Built;
-    }
-    std::lock_guard<std::mutex> lock(m_mutex);
-    m_key = key;
-    m_scene = mine;
-    return mine;
+extern "C" __attribute__((visibility("default"))) const toonkit::raytrace_module::Functions* toonkit_raytrace_module() {
+    return &toonkit::kFunctions;
 }
-
-void OcclusionCache::clear() {
-    std::lock_guard<std::mutex> lock(m_mutex);
-    m_scene.reset();
-}
-
-}  // namespace toonkit::occlusion
