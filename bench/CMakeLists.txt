@@ -27,3 +27,6 @@ toonkit_add_bench(error_frames error_frames.cpp)
 toonkit_add_bench(shaders shaders_bench.cpp)
 target_include_directories(bench_shaders PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(bench_shaders PRIVATE TOONKIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# Issue 26's object-space geometry: intersections against a plane, hidden lines, QI agreement.
+toonkit_add_bench(object_lines object_lines_bench.cpp)

@@ -1,14 +1,16 @@
 // border: object-space border lines, the mesh edges with one face (the rim of
-// an open mesh, Freestyle's "border") and, with `materials`, the edges between
-// faces of two materials; visible parts only, chained into polylines
-// (object_lines.h).
+// an open mesh, Freestyle's "border", kind "border") and, with `materials`,
+// the edges between faces of two materials (kind "material_boundary", chains
+// of their own that carry both materials, so a line set selects them apart);
+// visible parts, and hidden ones up to the host's max_qi, chained into
+// polylines (object_lines.h).
 //
 // | name | type | default | meaning |
 // |------|------|---------|---------|
 // | materials | bool | true | also draw edges between faces of different materials |
 // | depth_tolerance | float | 0.01 | relative depth margin of the visibility test, in [0, 1] |
 //
-// Reads Z (the visibility test).
+// Reads Z (the visibility test); hidden lines trace rays (toonkit/raytrace.h).
 #include "toonkit/object_lines.h"
 #include "toonkit/plugin.h"
 
@@ -21,7 +23,7 @@ public:
     static PluginInfo info() {
         PluginInfo i;
         i.name = "border";
-        i.doc = "object-space borders: edges with one face, and material boundaries, visible parts";
+        i.doc = "object-space borders: edges with one face, and material boundaries (their own kind)";
         i.params = {
             param_bool("materials", true, "also draw edges between faces of different materials"),
             param_float("depth_tolerance", 0.01, 0.0, 1.0, "relative depth margin of the visibility test"),
@@ -38,9 +40,7 @@ public:
     explicit BorderLines(ObjectLineOptions options) : m_options(options) {}
 
     void lines(const RenderContext& ctx, std::vector<Polyline>& out) const override {
-        ObjectLineStats stats;
-        out = object_lines(ctx.scene, ctx.camera, ctx.frame.gbuffer(), ObjectEdgeKind::Border, m_options, &stats);
-        if (ctx.report) report_object_lines(*ctx.report, "border", stats);
+        object_line_pass(ctx, ObjectEdgeKind::Border, m_options, out);
     }
 
 private:

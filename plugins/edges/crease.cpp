@@ -1,14 +1,15 @@
 // crease: object-space crease lines, the mesh edges whose two faces meet at a
 // dihedral angle below `angle` (180 degrees is flat; Freestyle's default
 // 134.43, so a cube's edges are creases and a finely tessellated sphere has
-// none), visible parts only, chained into polylines (object_lines.h).
+// none), visible parts, and hidden ones up to the host's max_qi, chained into
+// polylines (object_lines.h). Each point carries its edge's dihedral angle.
 //
 // | name | type | default | meaning |
 // |------|------|---------|---------|
 // | angle | float | 134.43 | dihedral angle in degrees below which an edge is a crease, in (0, 180] |
 // | depth_tolerance | float | 0.01 | relative depth margin of the visibility test, in [0, 1] |
 //
-// Reads Z (the visibility test).
+// Reads Z (the visibility test); hidden lines trace rays (toonkit/raytrace.h).
 #include "toonkit/object_lines.h"
 #include "toonkit/plugin.h"
 
@@ -21,7 +22,7 @@ public:
     static PluginInfo info() {
         PluginInfo i;
         i.name = "crease";
-        i.doc = "object-space creases: edges whose faces meet below a dihedral angle, visible parts";
+        i.doc = "object-space creases: edges whose faces meet below a dihedral angle";
         i.params = {
             param_float("angle", 134.43, 0.0, 180.0, "dihedral angle (degrees) below which an edge is a crease",
                         LowerBound::Exclusive),
@@ -39,9 +40,7 @@ public:
     explicit CreaseLines(ObjectLineOptions options) : m_options(options) {}
 
     void lines(const RenderContext& ctx, std::vector<Polyline>& out) const override {
-        ObjectLineStats stats;
-        out = object_lines(ctx.scene, ctx.camera, ctx.frame.gbuffer(), ObjectEdgeKind::Crease, m_options, &stats);
-        if (ctx.report) report_object_lines(*ctx.report, "crease", stats);
+        object_line_pass(ctx, ObjectEdgeKind::Crease, m_options, out);
     }
 
 private:

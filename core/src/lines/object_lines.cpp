@@ -1,5 +1,6 @@
 // Object-space lines (object_lines.h): welded edge adjacency, classification,
-// near-plane clipping, visibility against the G-buffer depth, chaining.
+// intersections, near-plane clipping, visibility against the G-buffer depth,
+// quantitative invisibility by rays, chaining.
 //
 // The adjacency (welded vertices, each edge with its faces) depends only on
 // the mesh's positions and indices, so it is built once per mesh content and
@@ -17,6 +18,7 @@
 #include "toonkit/plugin.h"
 #include "toonkit/image.h"
 #include "toonkit/camera.h"
+#include "toonkit/raytrace.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -29,6 +31,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <tuple>
 
 namespace toonkit {
 
@@ -37,6 +40,8 @@ const char* to_string(ObjectEdgeKind kind) {
         case ObjectEdgeKind::Silhouette: return "silhouette";
         case ObjectEdgeKind::Crease: return "crease";
         case ObjectEdgeKind::Border: return "border";
+        case ObjectEdgeKind::MaterialBoundary: return "material_boundary";
+        case ObjectEdgeKind::Intersection: return "intersection";
     }
     return "?";
 }
@@ -365,10 +370,34 @@ constexpr uint64_t kFreshNode = ~uint64_t(0);
 // Numbers of fresh nodes start here, above every welded vertex's node.
 constexpr uint64_t kFreshBase = uint64_t(1) << 62;
 
-// A visible straight piece between two chain nodes.
+// A straight piece between two chain nodes, with what its line carries
+// (lines.h; set by the caller once the collector has made it, but for qi).
 struct Piece {
     uint64_t node[2];
     Vec2 point[2];
+    Vec3 view[2];  // camera space
+    float angle = NAN;
+    int32_t instance = -1, instance_b = -1, material = -1, material_b = -1;
+    int32_t qi = 0;
+    ObjectEdgeKind kind = ObjectEdgeKind::Silhouette;
+};
+
+// The triangles a piece lies on (by instance), which its QI rays do not count.
+struct OwnFaces {
+    uint32_t instance[2];
+    uint32_t triangle[2];
+    bool owns(const RayHit& h) const {
+        return (h.instance == instance[0] && h.triangle == triangle[0]) ||
+               (h.instance == instance[1] && h.triangle == triangle[1]);
+    }
+};
+
+// What a call traces for hidden lines; rays is null when it traces nothing.
+struct HiddenLines {
+    const RayScene* rays = nullptr;
+    DMat4 camera_to_world{1.0};
+    int max_qi = 0;
+    bool measure = false;
 };
 
 // The 3x3 farthest depth around pixel (x, y), clamped to the image.
@@ -381,11 +410,13 @@ float farthest_around(const Plane& z, int x, int y) {
 
 class PieceCollector {
 public:
-    PieceCollector(const Plane& z, const CameraProjection& proj, float tolerance, std::vector<Piece>& out)
-        : m_z(z), m_proj(proj), m_tolerance(tolerance), m_out(out) {}
+    PieceCollector(const Plane& z, const CameraProjection& proj, float tolerance, const HiddenLines& hidden,
+                   std::vector<Piece>& out, ObjectLineStats& counts)
+        : m_z(z), m_proj(proj), m_tolerance(tolerance), m_hidden(hidden), m_out(out), m_counts(counts) {}
 
-    // The camera-space segment c0-c1 between chain nodes n0 and n1.
-    void add(DVec3 c0, DVec3 c1, uint64_t n0, uint64_t n1) {
+    // The camera-space segment c0-c1 between chain nodes n0 and n1, on the
+    // triangles `own`.
+    void add(DVec3 c0, DVec3 c1, uint64_t n0, uint64_t n1, const OwnFaces& own) {
         const double d0 = -c0.z, d1 = -c1.z;
         if (d0 < m_proj.znear() && d1 < m_proj.znear()) return;
         if (d0 < m_proj.znear()) {
@@ -395,24 +426,35 @@ public:
             c1 = c0 + (c1 - c0) * ((m_proj.znear() - d0) / (d1 - d0));
             n1 = kFreshNode;
         }
-        const Vec2 p0 = m_proj.pixel_through_matrix(c0), p1 = m_proj.pixel_through_matrix(c1);
-        const double w0 = m_proj.clip_w(c0), w1 = m_proj.clip_w(c1);
-        const double z0 = -c0.z, z1 = -c1.z;
-        const float length = glm::length(p1 - p0);
+        Segment g;
+        g.c0 = c0;
+        g.c1 = c1;
+        g.p0 = m_proj.pixel_through_matrix(c0);
+        g.p1 = m_proj.pixel_through_matrix(c1);
+        g.w0 = m_proj.clip_w(c0);
+        g.w1 = m_proj.clip_w(c1);
+        g.z0 = -c0.z;
+        g.z1 = -c1.z;
+        const float length = glm::length(g.p1 - g.p0);
         if (!std::isfinite(length)) return;
         // Two samples per pixel along the whole segment, but only the ones
         // that can land in the image are taken: a segment just in front of
         // the near plane can project millions of pixels long (and 2 x its
         // length past INT_MAX), and samples off the image are hidden anyway,
         // so skipping them leaves every run, and so every piece, as it was.
-        const int64_t n = std::max<int64_t>(1, int64_t(std::min(std::ceil(2.0 * double(length)), 0x1p40)));
+        g.n = std::max<int64_t>(1, int64_t(std::min(std::ceil(2.0 * double(length)), 0x1p40)));
+        const int64_t n = g.n;
         double s_lo = 0.0, s_hi = 1.0;
-        if (!on_image_range(p0, p1, double(length), s_lo, s_hi)) return;
+        if (!on_image_range(g.p0, g.p1, double(length), s_lo, s_hi)) return;
         const int64_t i_lo = std::max<int64_t>(0, int64_t(std::floor(s_lo * double(n))) - 1);
         const int64_t i_hi = std::min<int64_t>(n, int64_t(std::ceil(s_hi * double(n))) + 1);
+        const bool hidden = m_hidden.rays && m_hidden.max_qi > 0;
+        if (hidden) m_runs.clear();
         int64_t run_start = -1;
         for (int64_t i = i_lo; i <= i_hi + 1; ++i) {
-            const bool visible = i <= i_hi && sample_visible(p0, p1, w0, w1, z0, z1, i, n);
+            const Sample state = i <= i_hi ? sample_state(g, i) : Sample::Off;
+            if (m_hidden.measure && state != Sample::Off) measure(g, i, state == Sample::Visible, own);
+            const bool visible = state == Sample::Visible;
             if (visible && run_start < 0) run_start = i;
             if (!visible && run_start >= 0) {
                 const int64_t run_end = i - 1;
@@ -421,19 +463,116 @@ public:
                 // leaving a silhouette corner), not a visible piece.
                 const bool whole = run_start == 0 && run_end == n;
                 if (run_end > run_start && (whole || run_end - run_start >= 4)) {
-                    Piece piece;
-                    piece.node[0] = run_start == 0 ? n0 : kFreshNode;
-                    piece.node[1] = run_end == n ? n1 : kFreshNode;
-                    piece.point[0] = point_at(p0, p1, run_start, n);
-                    piece.point[1] = point_at(p0, p1, run_end, n);
-                    m_out.push_back(piece);
+                    emit(g, run_start, run_end, run_start == 0 ? n0 : kFreshNode, run_end == n ? n1 : kFreshNode, 0);
+                    if (hidden) m_runs.push_back({run_start, run_end});
                 }
                 run_start = -1;
             }
         }
+        if (hidden) hidden_pieces(g, i_lo, i_hi, n0, n1, own);
     }
 
 private:
+    struct Segment {
+        DVec3 c0, c1;
+        Vec2 p0, p1;
+        double w0, w1, z0, z1;
+        int64_t n;
+    };
+    enum class Sample { Off, Hidden, Visible };
+    // Codes of hidden_pieces' samples other than a QI.
+    static constexpr int32_t kNotDrawn = -1, kVisibleRun = -2;
+
+    void emit(const Segment& g, int64_t a, int64_t b, uint64_t n0, uint64_t n1, int32_t qi) {
+        Piece piece;
+        piece.node[0] = n0;
+        piece.node[1] = n1;
+        piece.point[0] = point_at(g.p0, g.p1, a, g.n);
+        piece.point[1] = point_at(g.p0, g.p1, b, g.n);
+        piece.view[0] = Vec3(view_at(g, a));
+        piece.view[1] = Vec3(view_at(g, b));
+        piece.qi = qi;
+        m_out.push_back(piece);
+    }
+
+    // The samples on the image outside the kept visible runs, in runs of one
+    // QI up to max_qi, each piece reaching the first sample of the run drawn
+    // after it, and the last one of a visible run before it: hidden and
+    // visible pieces touch.
+    void hidden_pieces(const Segment& g, int64_t i_lo, int64_t i_hi, uint64_t n0, uint64_t n1, const OwnFaces& own) {
+        m_codes.assign(size_t(i_hi - i_lo + 1), kNotDrawn);
+        for (const auto& run : m_runs)
+            for (int64_t i = run.first; i <= run.second; ++i) m_codes[size_t(i - i_lo)] = kVisibleRun;
+        for (int64_t i = i_lo; i <= i_hi; ++i) {
+            int32_t& code = m_codes[size_t(i - i_lo)];
+            if (code == kVisibleRun || sample_state(g, i) == Sample::Off) continue;
+            // The G-buffer has it hidden (or its visible run was too short):
+            // at least one surface covers it.
+            const int qi = std::max(1, quantitative_invisibility(view_at(g, i), own, m_hidden.max_qi));
+            if (qi <= m_hidden.max_qi) code = qi;
+        }
+        auto code_at = [&](int64_t i) { return i < i_lo || i > i_hi ? kNotDrawn : m_codes[size_t(i - i_lo)]; };
+        for (int64_t a = i_lo; a <= i_hi;) {
+            const int32_t qi = code_at(a);
+            if (qi <= 0) {
+                ++a;
+                continue;
+            }
+            int64_t b = a;
+            while (b + 1 <= i_hi && code_at(b + 1) == qi) ++b;
+            const int64_t start = code_at(a - 1) == kVisibleRun ? a - 1 : a;
+            const int64_t end = code_at(b + 1) != kNotDrawn ? b + 1 : b;
+            if (end > start) {
+                emit(g, start, end, start == 0 ? n0 : kFreshNode, end == g.n ? n1 : kFreshNode, qi);
+                ++m_counts.pieces_hidden;
+            }
+            a = b + 1;
+        }
+    }
+
+    // How many surfaces lie between the eye and camera-space point c (more
+    // than `limit` counted as limit + 1): object_lines.h says what counts.
+    int quantitative_invisibility(const DVec3& c, const OwnFaces& own, int limit) {
+        const double depth = -c.z;
+        DVec3 origin(0.0), along;
+        double t_near, t_far;
+        if (m_proj.perspective()) {
+            const double distance = glm::length(c);
+            along = c / distance;
+            t_near = distance * m_proj.znear() / depth;
+            t_far = distance / (1.0 + double(m_tolerance));
+        } else {
+            origin = DVec3(c.x, c.y, -m_proj.znear());
+            along = DVec3(0.0, 0.0, -1.0);
+            t_near = 0.0;
+            t_far = depth / (1.0 + double(m_tolerance)) - m_proj.znear();
+        }
+        ++m_counts.rays;
+        if (!(t_far > t_near)) return 0;
+        // Through the camera's transform as points, so t keeps its meaning
+        // whatever the transform's scale.
+        const DVec3 o = DVec3(m_hidden.camera_to_world * glm::dvec4(origin, 1.0));
+        const DVec3 d = DVec3(m_hidden.camera_to_world * glm::dvec4(origin + along, 1.0)) - o;
+        m_hidden.rays->hits(Vec3(o), Vec3(d), float(t_near), float(t_far), m_hits);
+        int count = 0;
+        const RayHit* last = nullptr;
+        for (const RayHit& h : m_hits) {
+            if (own.owns(h)) continue;
+            // Two triangles of one instance at one point: the ray crossed the
+            // surface at an edge or a vertex they share.
+            if (last && h.instance == last->instance && double(h.t) - double(last->t) <= 1e-5 * double(h.t)) continue;
+            last = &h;
+            if (++count > limit) break;
+        }
+        return count;
+    }
+
+    void measure(const Segment& g, int64_t i, bool gbuffer_visible, const OwnFaces& own) {
+        const bool ray_visible = quantitative_invisibility(view_at(g, i), own, 1) == 0;
+        ++(gbuffer_visible ? (ray_visible ? m_counts.qi_both_visible : m_counts.qi_only_gbuffer_visible)
+                           : (ray_visible ? m_counts.qi_only_ray_visible : m_counts.qi_both_hidden));
+    }
+
     // The range [s_lo, s_hi] of the screen parameter s in which mix(p0, p1, s)
     // lies on the image widened by a margin (2 px, plus what float rounding
     // of a long segment's points can move them); false when it is empty.
@@ -466,58 +605,114 @@ private:
                     float(double(p0.y) + (double(p1.y) - double(p0.y)) * s));
     }
 
-    bool sample_visible(Vec2 p0, Vec2 p1, double w0, double w1, double z0, double z1, int64_t i, int64_t n) const {
-        // Screen-space s to the segment's own parameter t (perspective-correct).
-        const double s = double(i) / double(n);
-        const double t = s * w0 / ((1.0 - s) * w1 + s * w0);
-        const double z = z0 + t * (z1 - z0);
-        const Vec2 p = n <= (int64_t(1) << 20) ? glm::mix(p0, p1, float(s)) : point_at(p0, p1, i, n);
+    // Screen-space s = i / n to the segment's own parameter (perspective-correct).
+    static double segment_t(const Segment& g, int64_t i) {
+        const double s = double(i) / double(g.n);
+        return s * g.w0 / ((1.0 - s) * g.w1 + s * g.w0);
+    }
+    static DVec3 view_at(const Segment& g, int64_t i) { return g.c0 + segment_t(g, i) * (g.c1 - g.c0); }
+
+    Sample sample_state(const Segment& g, int64_t i) const {
+        const double z = g.z0 + segment_t(g, i) * (g.z1 - g.z0);
+        const double s = double(i) / double(g.n);
+        const Vec2 p = g.n <= (int64_t(1) << 20) ? glm::mix(g.p0, g.p1, float(s)) : point_at(g.p0, g.p1, i, g.n);
         const int x = int(std::floor(p.x)), y = int(std::floor(p.y));
-        if (x < 0 || y < 0 || x >= m_z.width() || y >= m_z.height()) return false;
+        if (x < 0 || y < 0 || x >= m_z.width() || y >= m_z.height()) return Sample::Off;
         const float far = farthest_around(m_z, x, y);
-        return !(far < INFINITY) || z <= double(far) * (1.0 + m_tolerance);
+        return !(far < INFINITY) || z <= double(far) * (1.0 + m_tolerance) ? Sample::Visible : Sample::Hidden;
     }
 
     const Plane& m_z;
     const CameraProjection& m_proj;
     float m_tolerance;
+    const HiddenLines& m_hidden;
     std::vector<Piece>& m_out;
+    ObjectLineStats& m_counts;
+    // Scratch of one add(), kept for the next.
+    std::vector<std::pair<int64_t, int64_t>> m_runs;  // kept visible runs (samples)
+    std::vector<int32_t> m_codes;                     // per sample: kNotDrawn, kVisibleRun or its QI
+    std::vector<RayHit> m_hits;
 };
 
+// The key pieces chain under at a node: they continue each other only with
+// the same kind and QI, and for a material boundary the same pair of
+// materials, for an intersection the same pair of instances.
+struct ChainClass {
+    int32_t qi = 0, kind = 0, a = 0, b = 0;
+    auto tie() const { return std::tie(qi, kind, a, b); }
+};
+
+ChainClass chain_class(const Piece& p) {
+    ChainClass c;
+    c.qi = p.qi;
+    c.kind = int32_t(p.kind);
+    if (p.kind == ObjectEdgeKind::MaterialBoundary) {
+        c.a = std::min(p.material, p.material_b);
+        c.b = std::max(p.material, p.material_b);
+    } else if (p.kind == ObjectEdgeKind::Intersection) {
+        c.a = p.instance;
+        c.b = p.instance_b;
+    }
+    return c;
+}
+
 // Pieces into polylines: walks start at nodes that do not continue a chain
-// (degree other than 2), then what is left are closed loops.
-std::vector<Polyline> chain(const std::vector<Piece>& pieces, const char* kind) {
-    // Piece ends e = 2 * piece + side, grouped by node; a group lists its ends
-    // in ascending order (its pieces in piece order).
+// (degree other than 2), then what is left are closed loops. A node is a
+// chain node and a class (ChainClass): pieces of two classes meeting at one
+// vertex are each an end there.
+std::vector<Polyline> chain(const std::vector<Piece>& pieces) {
+    // Piece ends e = 2 * piece + side, grouped by node and class; a group
+    // lists its ends in ascending order (its pieces in piece order).
     const size_t ends = 2 * pieces.size();
-    std::vector<std::pair<uint64_t, uint32_t>> by_node(ends);
-    for (uint32_t e = 0; e < ends; ++e) by_node[e] = {pieces[e / 2].node[e % 2], e};
+    struct End {
+        uint64_t node;
+        ChainClass cls;
+        uint32_t end;
+        bool operator<(const End& o) const {
+            if (node != o.node) return node < o.node;
+            if (cls.tie() != o.cls.tie()) return cls.tie() < o.cls.tie();
+            return end < o.end;
+        }
+        bool same_group(const End& o) const { return node == o.node && cls.tie() == o.cls.tie(); }
+    };
+    std::vector<End> by_node(ends);
+    for (uint32_t e = 0; e < ends; ++e) by_node[e] = {pieces[e / 2].node[e % 2], chain_class(pieces[e / 2]), e};
     tbb::parallel_sort(by_node.begin(), by_node.end());
     std::vector<uint32_t> group_start(ends), group_size(ends);
     for (size_t i = 0; i < ends;) {
         size_t j = i;
-        while (j < ends && by_node[j].first == by_node[i].first) ++j;
+        while (j < ends && by_node[j].same_group(by_node[i])) ++j;
         for (size_t k = i; k < j; ++k) {
-            group_start[by_node[k].second] = uint32_t(i);
-            group_size[by_node[k].second] = uint32_t(j - i);
+            group_start[by_node[k].end] = uint32_t(i);
+            group_size[by_node[k].end] = uint32_t(j - i);
         }
         i = j;
     }
-    auto piece_in_group = [&](uint32_t end, uint32_t k) { return by_node[group_start[end] + k].second / 2; };
+    auto piece_in_group = [&](uint32_t end, uint32_t k) { return by_node[group_start[end] + k].end / 2; };
 
     std::vector<uint8_t> used(pieces.size(), 0);
     std::vector<Polyline> out;
     auto walk = [&](uint64_t node, uint32_t first) {
         Polyline line;
-        line.kind = kind;
         uint32_t piece = first;
         const Piece& p = pieces[piece];
-        line.points.push_back(p.node[0] == node ? p.point[0] : p.point[1]);
+        line.kind = to_string(p.kind);
+        line.instance = p.instance;
+        line.instance_b = p.instance_b;
+        line.material = p.material;
+        line.material_b = p.material_b;
+        line.qi = p.qi;
+        const int first_side = p.node[0] == node ? 0 : 1;
+        line.points.push_back(p.point[first_side]);
+        line.view.push_back(p.view[first_side]);
+        line.angle.push_back(p.angle);
         for (;;) {
             used[piece] = 1;
             const Piece& q = pieces[piece];
             const int side = q.node[0] == node ? 1 : 0;
             line.points.push_back(q.point[side]);
+            line.view.push_back(q.view[side]);
+            line.angle.push_back(q.angle);
             node = q.node[side];
             const uint32_t end = 2 * piece + uint32_t(side);
             if (group_size[end] != 2) break;
@@ -612,14 +807,61 @@ void add_normals(const Mesh& mesh, const MeshTopology& topology, ViewGeometry& v
     view.has_normals = true;
 }
 
-// One instance's selected, visible pieces (in edge order) into `pieces`.
-void instance_pieces(const Mesh& mesh, const Fingerprint& content, const Instance& instance, const MeshTopology& topology,
-                     const CameraProjection& proj, const Plane& depth, ObjectEdgeKind kind,
-                     const ObjectLineOptions& options, uint64_t node_base, std::vector<Piece>& pieces,
-                     ObjectLineStats& counts) {
+// The dihedral angle in degrees between triangles f0 and f1 of a view (180
+// flat), from the normals the crease test compares.
+float dihedral_deg(const Mesh& mesh, const MeshTopology& topology, const ViewGeometry& view, uint32_t f0,
+                   uint32_t f1) {
+    const bool mirrored = glm::determinant(glm::dmat3(view.to_camera)) < 0.0;
+    DVec3 n0, n1;
+    uint32_t corner;
+    face_normal(mesh, topology, view.points, mirrored, f0, n0, corner);
+    face_normal(mesh, topology, view.points, mirrored, f1, n1, corner);
+    const double cosine = std::clamp(glm::dot(n0 / glm::length(n0), n1 / glm::length(n1)), -1.0, 1.0);
+    return float(180.0 - std::acos(cosine) * (180.0 / M_PI));
+}
+
+// Of an edge a-b's two triangles, the one its line takes its material from:
+// the one facing the camera, else the one whose third corner is nearer.
+uint32_t nearer_face(const Mesh& mesh, const MeshTopology& topology, const ViewGeometry& view, uint32_t a, uint32_t b,
+                     uint32_t f0, uint32_t f1) {
+    const bool front0 = view.face[f0] & kFaceFront, front1 = view.face[f1] & kFaceFront;
+    if (front0 != front1) return front0 ? f0 : f1;
+    auto third_depth = [&](uint32_t t) {
+        uint32_t v[3];
+        welded_corners(mesh, topology.welded, t, v);
+        for (uint32_t c : v)
+            if (c != a && c != b) return -view.points[c].z;
+        return 0.0;
+    };
+    return third_depth(f1) < third_depth(f0) ? f1 : f0;
+}
+
+int32_t material_of(const Mesh& mesh, const Instance& instance, uint32_t t) {
+    return int32_t(mesh.triangle_materials.size() == mesh.triangle_count() ? mesh.triangle_materials[t]
+                                                                           : instance.material);
+}
+
+// Adds a block's counters of edges, pieces and rays to a call's.
+void accumulate(ObjectLineStats& into, const ObjectLineStats& c) {
+    into.edges += c.edges;
+    into.selected += c.selected;
+    into.pieces_hidden += c.pieces_hidden;
+    into.rays += c.rays;
+    into.qi_both_visible += c.qi_both_visible;
+    into.qi_both_hidden += c.qi_both_hidden;
+    into.qi_only_gbuffer_visible += c.qi_only_gbuffer_visible;
+    into.qi_only_ray_visible += c.qi_only_ray_visible;
+    into.edge_rays += c.edge_rays;
+    into.intersection_segments += c.intersection_segments;
+}
+
+// One instance's selected pieces (in edge order) into `pieces`.
+void instance_pieces(const Mesh& mesh, const Fingerprint& content, uint32_t instance_index, const Instance& instance,
+                     const MeshTopology& topology, const CameraProjection& proj, const Plane& depth,
+                     ObjectEdgeKind kind, const ObjectLineOptions& options, const HiddenLines& hidden,
+                     uint64_t node_base, std::vector<Piece>& pieces, ObjectLineStats& counts) {
     const DMat4 to_camera = proj.world_to_camera() * DMat4(instance.object_to_world);
     const double cos_crease = std::cos(M_PI - double(options.crease_angle_deg) * M_PI / 180.0);
-    const size_t triangles = mesh.triangle_count();
     const bool need_normals = kind == ObjectEdgeKind::Crease;
     std::unique_ptr<ViewGeometry> view_holder = topology.views.take(to_camera, proj.perspective(), content);
     ViewGeometry& view = *view_holder;
@@ -631,16 +873,14 @@ void instance_pieces(const Mesh& mesh, const Fingerprint& content, const Instanc
     const MeshArray<uint8_t>& face = view.face;
     const MeshArray<DVec3>& normal = view.normal;
 
-    auto material_of = [&](uint32_t t) {
-        return mesh.triangle_materials.size() == triangles ? mesh.triangle_materials[t] : instance.material;
-    };
     // Classify and sample each block of edges; blocks are joined in order.
     const size_t edges = topology.edges.size(), blocks = (edges + kEdgeBlock - 1) / kEdgeBlock;
     std::vector<std::vector<Piece>> block_pieces(blocks);
     std::vector<ObjectLineStats> block_counts(blocks);
     tbb::parallel_for(size_t(0), blocks, [&](size_t block) {
-        PieceCollector collector(depth, proj, options.depth_tolerance, block_pieces[block]);
         ObjectLineStats& c = block_counts[block];
+        std::vector<Piece>& out = block_pieces[block];
+        PieceCollector collector(depth, proj, options.depth_tolerance, hidden, out, c);
         const size_t last = std::min(edges, (block + 1) * kEdgeBlock);
         for (size_t e = block * kEdgeBlock; e < last; ++e) {
             // The edge's first two faces valid in this frame, and how many there are.
@@ -654,6 +894,8 @@ void instance_pieces(const Mesh& mesh, const Fingerprint& content, const Instanc
             }
             if (faces == 0) continue;
             const uint32_t f0 = f[0], f1 = faces > 1 ? f[1] : f0;
+            const bool two_materials = faces == 2 && material_of(mesh, instance, f0) != material_of(mesh, instance, f1);
+            ObjectEdgeKind made = kind;
             bool selected = false;
             switch (kind) {
                 case ObjectEdgeKind::Silhouette:
@@ -663,22 +905,195 @@ void instance_pieces(const Mesh& mesh, const Fingerprint& content, const Instanc
                     selected = faces == 2 && glm::dot(normal[f0], normal[f1]) < cos_crease;
                     break;
                 case ObjectEdgeKind::Border:
-                    selected = faces == 1 || (options.material_boundaries && faces == 2 &&
-                                              material_of(f0) != material_of(f1));
+                    selected = faces == 1 || (options.material_boundaries && two_materials);
+                    if (faces != 1) made = ObjectEdgeKind::MaterialBoundary;
+                    break;
+                case ObjectEdgeKind::MaterialBoundary:
+                    selected = two_materials;
+                    break;
+                case ObjectEdgeKind::Intersection:
                     break;
             }
             ++c.edges;
-            if (selected) {
-                ++c.selected;
-                const uint32_t a = uint32_t(topology.edges[e] >> 32), b = uint32_t(topology.edges[e]);
-                collector.add(points[a], points[b], node_base + a, node_base + b);
+            if (!selected) continue;
+            ++c.selected;
+            const uint32_t a = uint32_t(topology.edges[e] >> 32), b = uint32_t(topology.edges[e]);
+            const size_t before = out.size();
+            collector.add(points[a], points[b], node_base + a, node_base + b,
+                          OwnFaces{{instance_index, instance_index}, {f0, f1}});
+            if (out.size() == before) continue;
+            // What the edge's pieces carry, for the few edges that made any.
+            const float angle = faces == 2 ? dihedral_deg(mesh, topology, view, f0, f1) : NAN;
+            const uint32_t near = faces == 2 ? nearer_face(mesh, topology, view, a, b, f0, f1) : f0;
+            const int32_t material = material_of(mesh, instance, near);
+            const int32_t material_b =
+                made == ObjectEdgeKind::MaterialBoundary ? material_of(mesh, instance, near == f0 ? f1 : f0) : -1;
+            for (size_t k = before; k < out.size(); ++k) {
+                out[k].kind = made;
+                out[k].angle = angle;
+                out[k].instance = int32_t(instance_index);
+                out[k].material = material;
+                out[k].material_b = material_b;
             }
         }
     });
     topology.views.give_back(std::move(view_holder));
     for (size_t block = 0; block < blocks; ++block) {
-        counts.edges += block_counts[block].edges;
-        counts.selected += block_counts[block].selected;
+        accumulate(counts, block_counts[block]);
+        pieces.insert(pieces.end(), block_pieces[block].begin(), block_pieces[block].end());
+    }
+}
+
+// A point where welded edge `edge` of instance `instance` crosses triangle
+// `triangle` of instance `other`: a node of the intersection lines.
+struct CrossingNode {
+    uint32_t instance, edge, other, triangle;
+    DVec3 point;  // world space
+};
+
+// One triangle of one instance.
+struct SurfaceFace {
+    uint32_t instance, triangle;
+    auto tie() const { return std::tie(instance, triangle); }
+};
+
+// The scene's intersection lines as pieces: every welded edge traced through
+// `rays` (object_lines.h says how they are made).
+void intersection_pieces(const Scene& scene, const std::vector<const MeshTopology*>& topology_of,
+                         const CameraProjection& proj, const Plane& depth, const ObjectLineOptions& options,
+                         const HiddenLines& hidden, const RayScene& rays, std::vector<Piece>& pieces,
+                         ObjectLineStats& counts) {
+    const size_t instances = scene.instances.size();
+    // Welded vertices in world space, in float as the ray-query structure has
+    // its triangles.
+    std::vector<MeshArray<Vec3>> world(instances);
+    for (size_t i = 0; i < instances; ++i) {
+        const MeshTopology* topology = topology_of[i];
+        if (!topology) continue;
+        const Instance& instance = scene.instances[i];
+        const Mesh& mesh = scene.meshes[instance.mesh];
+        world[i].resize(topology->first_position.size());
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, world[i].size()), [&](const tbb::blocked_range<size_t>& r) {
+            for (size_t v = r.begin(); v != r.end(); ++v)
+                world[i][v] = Vec3(instance.object_to_world * Vec4(mesh.positions[topology->first_position[v]], 1.0f));
+        });
+    }
+    auto corners = [&](uint32_t i, uint32_t t, uint32_t v[3]) {
+        return welded_corners(scene.meshes[scene.instances[i].mesh], topology_of[i]->welded, t, v);
+    };
+    auto shares_vertex = [&](uint32_t i, uint32_t t, uint32_t u) {
+        uint32_t a[3], b[3];
+        if (!corners(i, t, a) || !corners(i, u, b)) return true;
+        for (uint32_t x : a)
+            for (uint32_t y : b)
+                if (x == y) return true;
+        return false;
+    };
+
+    // Nodes: each instance's edges in fixed blocks, joined in order.
+    struct Task {
+        uint32_t instance;
+        size_t first, last;
+    };
+    std::vector<Task> tasks;
+    for (uint32_t i = 0; i < instances; ++i)
+        if (topology_of[i])
+            for (size_t e = 0; e < topology_of[i]->edges.size(); e += kEdgeBlock)
+                tasks.push_back({i, e, std::min(topology_of[i]->edges.size(), e + kEdgeBlock)});
+    std::vector<std::vector<CrossingNode>> task_nodes(tasks.size());
+    tbb::parallel_for(size_t(0), tasks.size(), [&](size_t k) {
+        const Task& task = tasks[k];
+        const MeshTopology& topology = *topology_of[task.instance];
+        std::vector<RayHit> hits;
+        for (size_t e = task.first; e < task.last; ++e) {
+            const uint32_t a = uint32_t(topology.edges[e] >> 32), b = uint32_t(topology.edges[e]);
+            const Vec3 pa = world[task.instance][a], pb = world[task.instance][b];
+            rays.hits(pa, pb - pa, 0.0f, 1.0f, hits);
+            for (const RayHit& h : hits) {
+                if (h.instance >= instances || !topology_of[h.instance]) continue;
+                uint32_t v[3];
+                if (!corners(h.instance, h.triangle, v)) continue;
+                // A triangle at the edge's own end (sharing a vertex with it)
+                // is touched, not crossed.
+                if (h.instance == task.instance && (v[0] == a || v[1] == a || v[2] == a || v[0] == b ||
+                                                    v[1] == b || v[2] == b))
+                    continue;
+                // The crossing again in double, from the triangle's plane, so
+                // both segments that share the node use one point.
+                const DVec3 q0(world[h.instance][v[0]]), q1(world[h.instance][v[1]]), q2(world[h.instance][v[2]]);
+                const DVec3 n = glm::cross(q1 - q0, q2 - q0), p0(pa), d = DVec3(pb) - p0;
+                const double denominator = glm::dot(n, d);
+                const double t = denominator != 0.0 ? std::clamp(glm::dot(n, q0 - p0) / denominator, 0.0, 1.0)
+                                                    : double(h.t);
+                task_nodes[k].push_back({task.instance, uint32_t(e), h.instance, h.triangle, p0 + t * d});
+            }
+        }
+    });
+    std::vector<CrossingNode> nodes;
+    for (const auto& n : task_nodes) nodes.insert(nodes.end(), n.begin(), n.end());
+    for (uint32_t i = 0; i < instances; ++i)
+        if (topology_of[i]) counts.edge_rays += topology_of[i]->edges.size();
+
+    // A pair of crossing triangles has its two nodes: the points where an
+    // edge of either crosses the other. Entries (pair, node), sorted.
+    struct Entry {
+        SurfaceFace first, second;
+        uint32_t node;
+        auto tie() const { return std::tie(first.instance, first.triangle, second.instance, second.triangle, node); }
+        bool operator<(const Entry& o) const { return tie() < o.tie(); }
+        bool same_pair(const Entry& o) const {
+            return first.tie() == o.first.tie() && second.tie() == o.second.tie();
+        }
+    };
+    std::vector<Entry> entries;
+    for (uint32_t k = 0; k < nodes.size(); ++k) {
+        const CrossingNode& node = nodes[k];
+        const MeshTopology& topology = *topology_of[node.instance];
+        for (uint32_t f = topology.edge_face_begin[node.edge]; f < topology.edge_face_begin[node.edge + 1]; ++f) {
+            const uint32_t face = topology.edge_faces[f];
+            if (node.instance == node.other && shares_vertex(node.instance, face, node.triangle)) continue;
+            SurfaceFace x{node.instance, face}, y{node.other, node.triangle};
+            if (y.tie() < x.tie()) std::swap(x, y);
+            entries.push_back({x, y, k});
+        }
+    }
+    tbb::parallel_sort(entries.begin(), entries.end());
+    std::vector<std::pair<size_t, size_t>> segments;  // entries of each pair with exactly two nodes
+    for (size_t i = 0; i < entries.size();) {
+        size_t j = i;
+        while (j < entries.size() && entries[j].same_pair(entries[i])) ++j;
+        if (j - i == 2) segments.emplace_back(i, i + 1);
+        i = j;
+    }
+    counts.intersection_segments += segments.size();
+    counts.selected += segments.size();
+
+    // Segments to pieces in fixed blocks, joined in order.
+    const size_t blocks = (segments.size() + kEdgeBlock - 1) / kEdgeBlock;
+    std::vector<std::vector<Piece>> block_pieces(blocks);
+    std::vector<ObjectLineStats> block_counts(blocks);
+    tbb::parallel_for(size_t(0), blocks, [&](size_t block) {
+        std::vector<Piece>& out = block_pieces[block];
+        PieceCollector collector(depth, proj, options.depth_tolerance, hidden, out, block_counts[block]);
+        const size_t last = std::min(segments.size(), (block + 1) * kEdgeBlock);
+        for (size_t s = block * kEdgeBlock; s < last; ++s) {
+            const Entry& e0 = entries[segments[s].first];
+            const Entry& e1 = entries[segments[s].second];
+            const size_t before = out.size();
+            collector.add(proj.to_camera(nodes[e0.node].point), proj.to_camera(nodes[e1.node].point), e0.node,
+                          e1.node, OwnFaces{{e0.first.instance, e0.second.instance}, {e0.first.triangle, e0.second.triangle}});
+            const Instance& instance = scene.instances[e0.first.instance];
+            const int32_t material = material_of(scene.meshes[instance.mesh], instance, e0.first.triangle);
+            for (size_t k = before; k < out.size(); ++k) {
+                out[k].kind = ObjectEdgeKind::Intersection;
+                out[k].instance = int32_t(e0.first.instance);
+                out[k].instance_b = int32_t(e0.second.instance);
+                out[k].material = material;
+            }
+        }
+    });
+    for (size_t block = 0; block < blocks; ++block) {
+        accumulate(counts, block_counts[block]);
         pieces.insert(pieces.end(), block_pieces[block].begin(), block_pieces[block].end());
     }
 }
@@ -691,6 +1106,22 @@ std::vector<Polyline> object_lines(const Scene& scene, const Camera& camera, con
     const Plane& depth = gbuffer.plane("Z");
     const CameraProjection proj(camera, gbuffer.width(), gbuffer.height());
 
+    // The ray-query structure, only for what traces rays.
+    const bool traces_qi = options.max_qi > 0 || options.measure_qi;
+    std::shared_ptr<const RayScene> rays;
+    if (traces_qi || kind == ObjectEdgeKind::Intersection) {
+        RaySceneCache::Outcome outcome;
+        RayPartCounts parts;
+        rays = RaySceneCache::global().get(scene, outcome, parts);
+    }
+    HiddenLines hidden;
+    if (traces_qi) {
+        hidden.rays = rays.get();
+        hidden.camera_to_world = glm::inverse(proj.world_to_camera());
+        hidden.max_qi = std::max(0, options.max_qi);
+        hidden.measure = options.measure_qi;
+    }
+
     std::vector<Piece> pieces;
     ObjectLineStats counts;
     uint64_t node_base = 0;
@@ -700,7 +1131,9 @@ std::vector<Polyline> object_lines(const Scene& scene, const Camera& camera, con
         Fingerprint content;
     };
     std::map<uint32_t, MeshEntry> topologies;
-    for (const Instance& instance : scene.instances) {
+    std::vector<const MeshTopology*> topology_of(scene.instances.size(), nullptr);
+    for (uint32_t i = 0; i < scene.instances.size(); ++i) {
+        const Instance& instance = scene.instances[i];
         if (instance.mesh >= scene.meshes.size()) continue;
         const Mesh& mesh = scene.meshes[instance.mesh];
         MeshEntry& entry = topologies[instance.mesh];
@@ -712,23 +1145,37 @@ std::vector<Polyline> object_lines(const Scene& scene, const Camera& camera, con
             ++(reused ? counts.topologies_reused : counts.topologies_built);
         }
         const MeshTopology* topology = entry.topology.get();
-        instance_pieces(mesh, entry.content, instance, *topology, proj, depth, kind, options, node_base, pieces,
-                        counts);
+        topology_of[i] = topology;
+        if (kind == ObjectEdgeKind::Intersection) continue;
+        instance_pieces(mesh, entry.content, i, instance, *topology, proj, depth, kind, options, hidden, node_base,
+                        pieces, counts);
         node_base += topology->first_position.size();
     }
+    if (kind == ObjectEdgeKind::Intersection)
+        intersection_pieces(scene, topology_of, proj, depth, options, hidden, *rays, pieces, counts);
     // Each fresh node is one piece's end alone: number it by that end.
     for (size_t i = 0; i < pieces.size(); ++i)
         for (int side = 0; side < 2; ++side)
             if (pieces[i].node[side] == kFreshNode) pieces[i].node[side] = kFreshBase + 2 * i + uint64_t(side);
-    counts.segments_visible = pieces.size();
+    counts.segments_visible = pieces.size() - counts.pieces_hidden;
     if (stats) *stats = counts;
-    return chain(pieces, to_string(kind));
+    return chain(pieces);
 }
 
 void report_object_lines(PassReport& report, const std::string& kind, const ObjectLineStats& stats) {
     report.count(kind + " edges", int64_t(stats.selected));
     if (stats.topologies_reused) report.count(kind + " topology reused", int64_t(stats.topologies_reused));
     if (stats.topologies_built) report.count(kind + " topology built", int64_t(stats.topologies_built));
+    if (stats.pieces_hidden) report.count(kind + " hidden pieces", int64_t(stats.pieces_hidden));
+    if (stats.rays) report.count(kind + " qi rays", int64_t(stats.rays));
+}
+
+void object_line_pass(const RenderContext& ctx, ObjectEdgeKind kind, ObjectLineOptions options,
+                      std::vector<Polyline>& out) {
+    options.max_qi = ctx.max_qi;
+    ObjectLineStats stats;
+    out = object_lines(ctx.scene, ctx.camera, ctx.frame.gbuffer(), kind, options, &stats);
+    if (ctx.report) report_object_lines(*ctx.report, to_string(kind), stats);
 }
 
 ObjectLineCacheStats object_line_cache_stats() { return TopologyCache::global().stats(); }

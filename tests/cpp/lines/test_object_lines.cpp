@@ -14,6 +14,7 @@
 #include "toonkit/raster.h"
 
 #include <gtest/gtest.h>
+#include <tbb/global_control.h>
 
 #include <glm/gtc/matrix_transform.hpp>
 
@@ -322,4 +323,289 @@ TEST(ObjectLines, test09_an_edge_projecting_billions_of_pixels_long_is_sampled_o
     // B-C (about 1.4 units at distance 5, on the image) and the two long edges
     // across it: more than the short edge alone.
     EXPECT_GT(drawn, 100.0);
+}
+
+// ---------------------------------------------------------------------------
+// What lines carry (lines.h), material boundaries, hidden lines (issue 26).
+
+namespace {
+
+// The cube of cube_and_plane with its +Y face (the top, turned towards the
+// camera) of material 1 and the rest of material 0.
+Scene two_material_cube() {
+    Scene scene = cube_and_plane();
+    scene.materials.push_back(Material{});
+    Mesh& cube = scene.meshes[0];
+    cube.triangle_materials.assign(cube.triangle_count(), 0);
+    for (size_t t = 0; t < cube.triangle_count(); ++t) {
+        bool top = true;
+        for (int k = 0; k < 3; ++k) top = top && cube.positions[cube.indices[3 * t + k]].y > 0.5f;
+        if (top) cube.triangle_materials[t] = 1;
+    }
+    return scene;
+}
+
+// The cube of cube_and_plane at z = -3 behind `planes` planes (6 x 6, at
+// z = 0, -1, ...) that cover it whole from the camera.
+Scene cube_behind_planes(int planes) {
+    Scene scene = cube_and_plane();
+    scene.instances[0].object_to_world =
+        glm::translate(Mat4(1.0f), Vec3(0.0f, 0.0f, -3.0f)) * scene.instances[0].object_to_world;
+    scene.instances.resize(1);
+    for (int k = 0; k < planes; ++k) {
+        Instance plane;
+        plane.mesh = 1;
+        plane.object_id = uint32_t(2 + k);
+        plane.object_to_world = glm::translate(Mat4(1.0f), Vec3(0.0f, 0.0f, -float(k)));
+        scene.instances.push_back(plane);
+    }
+    return scene;
+}
+
+// The projected length of the cube's edges that touch a front-facing face
+// (front = true) or do not (the three at the back).
+double cube_edge_length(const Scene& scene, bool front) {
+    const Camera& camera = scene.cameras[0];
+    const CameraProjection projection(camera, W, H);
+    const Mat4& m = scene.instances[0].object_to_world;
+    double sum = 0;
+    for (int axis = 0; axis < 3; ++axis)
+        for (int a = -1; a <= 1; a += 2)
+            for (int b = -1; b <= 1; b += 2) {
+                Vec3 p0(0.0f), p1(0.0f), n1(0.0f), n2(0.0f);
+                const int u = (axis + 1) % 3, v = (axis + 2) % 3;
+                p0[axis] = -1;
+                p1[axis] = 1;
+                p0[u] = p1[u] = float(a);
+                p0[v] = p1[v] = float(b);
+                n1[u] = float(a);
+                n2[v] = float(b);
+                const Vec3 w0 = Vec3(m * Vec4(p0, 1)), w1 = Vec3(m * Vec4(p1, 1));
+                const Vec3 mid = 0.5f * (w0 + w1);
+                auto faces_eye = [&](Vec3 n) {
+                    return glm::dot(Vec3(m * Vec4(n, 0)), camera.position() - mid) > 0.0f;
+                };
+                if ((faces_eye(n1) || faces_eye(n2)) != front) continue;
+                const Vec4 q0 = project_to_pixel(projection, w0), q1 = project_to_pixel(projection, w1);
+                sum += glm::length(Vec2(q1) - Vec2(q0));
+            }
+    return sum;
+}
+
+double length_with_qi(const std::vector<Polyline>& lines, int qi) {
+    double sum = 0;
+    for (const Polyline& l : lines)
+        if (l.qi == qi) sum += length(l);
+    return sum;
+}
+
+std::vector<Polyline> with_qi(const std::vector<Polyline>& lines, int qi) {
+    std::vector<Polyline> out;
+    for (const Polyline& l : lines)
+        if (l.qi == qi) out.push_back(l);
+    return out;
+}
+
+}  // namespace
+
+TEST(ObjectLines, test10_points_carry_their_camera_space_position) {
+    const Scene scene = cube_and_plane();
+    const GBuffer g = render_depth(scene);
+    const CameraProjection projection(scene.cameras[0], W, H);
+    for (ObjectEdgeKind kind : {ObjectEdgeKind::Silhouette, ObjectEdgeKind::Crease, ObjectEdgeKind::Border}) {
+        const auto lines = object_lines(scene, scene.cameras[0], g, kind, {});
+        ASSERT_FALSE(lines.empty());
+        for (const Polyline& l : lines) {
+            ASSERT_EQ(l.view.size(), l.points.size());
+            ASSERT_EQ(l.angle.size(), l.points.size());
+            for (size_t i = 0; i < l.points.size(); ++i) {
+                // In front of the camera (looking down -z), and where the point is drawn.
+                EXPECT_LT(l.view[i].z, 0.0f);
+                const Vec2 p = projection.pixel_through_matrix(DVec3(l.view[i]));
+                EXPECT_NEAR(p.x, l.points[i].x, 1e-2f);
+                EXPECT_NEAR(p.y, l.points[i].y, 1e-2f);
+            }
+        }
+    }
+}
+
+TEST(ObjectLines, test11_a_cubes_creases_are_90_degrees_a_border_has_no_angle) {
+    const Scene scene = cube_and_plane();
+    const GBuffer g = render_depth(scene);
+    for (ObjectEdgeKind kind : {ObjectEdgeKind::Silhouette, ObjectEdgeKind::Crease})
+        for (const Polyline& l : object_lines(scene, scene.cameras[0], g, kind, {}))
+            for (float angle : l.angle) EXPECT_NEAR(angle, 90.0f, 1e-3f) << to_string(kind);
+    for (const Polyline& l : object_lines(scene, scene.cameras[0], g, ObjectEdgeKind::Border, {}))
+        for (float angle : l.angle) EXPECT_TRUE(std::isnan(angle));
+}
+
+TEST(ObjectLines, test12_lines_carry_their_instance_and_material) {
+    const Scene scene = cube_and_plane();
+    const GBuffer g = render_depth(scene);
+    // The silhouette is the cube's (instance 0), the border the plane's (1).
+    for (const Polyline& l : object_lines(scene, scene.cameras[0], g, ObjectEdgeKind::Silhouette, {})) {
+        EXPECT_EQ(l.instance, 0);
+        EXPECT_EQ(l.instance_b, -1);
+        EXPECT_EQ(l.material, 0);
+        EXPECT_EQ(l.material_b, -1);
+        EXPECT_EQ(l.qi, 0);
+    }
+    for (const Polyline& l : object_lines(scene, scene.cameras[0], g, ObjectEdgeKind::Border, {}))
+        EXPECT_EQ(l.instance, 1);
+    // Two cubes side by side: each silhouette its own.
+    Scene two = cube_and_plane();
+    two.instances[1] = two.instances[0];
+    two.instances[0].object_to_world = glm::translate(Mat4(1.0f), Vec3(-2.2f, 0, 0)) * two.instances[0].object_to_world;
+    two.instances[1].object_to_world = glm::translate(Mat4(1.0f), Vec3(2.2f, 0, 0)) * two.instances[1].object_to_world;
+    two.instances[1].object_id = 2;
+    const auto lines = object_lines(two, two.cameras[0], render_depth(two), ObjectEdgeKind::Silhouette, {});
+    ASSERT_EQ(lines.size(), 2u);
+    EXPECT_EQ(lines[0].instance, 0);
+    EXPECT_EQ(lines[1].instance, 1);
+    // The left cube's points are left of the right one's.
+    EXPECT_LT(lines[0].view[0].x, 0.0f);
+    EXPECT_GT(lines[1].view[0].x, 0.0f);
+}
+
+TEST(ObjectLines, test13_material_boundaries_are_their_own_kind_with_both_materials) {
+    const Scene scene = two_material_cube();
+    const GBuffer g = render_depth(scene);
+    ObjectLineStats stats;
+    const auto lines = object_lines(scene, scene.cameras[0], g, ObjectEdgeKind::Border, {}, &stats);
+    // The plane's rim (a border) and the top face's four edges (boundaries).
+    EXPECT_EQ(stats.selected, 4u + 4u);
+    size_t borders = 0;
+    double boundary_length = 0;
+    for (const Polyline& l : lines) {
+        if (l.kind == "border") {
+            ++borders;
+            EXPECT_EQ(l.instance, 1);
+            EXPECT_EQ(l.material_b, -1);
+            continue;
+        }
+        ASSERT_EQ(l.kind, "material_boundary");
+        EXPECT_EQ(l.instance, 0);
+        EXPECT_EQ(std::min(l.material, l.material_b), 0);
+        EXPECT_EQ(std::max(l.material, l.material_b), 1);
+        boundary_length += length(l);
+    }
+    EXPECT_EQ(borders, 1u);
+    // The top faces the camera: its four edges are all visible, one loop,
+    // and the face nearest the camera on the two back ones (silhouettes,
+    // whose other face looks away) is the top's.
+    EXPECT_EQ(lines.size(), 2u);
+    for (const Polyline& l : lines)
+        if (l.kind == "material_boundary") EXPECT_LT(glm::length(l.points.front() - l.points.back()), 1e-3f);
+    EXPECT_GT(boundary_length, 0.0);
+    // Asked for alone, the same boundaries; without `material_boundaries`, none.
+    const auto alone = object_lines(scene, scene.cameras[0], g, ObjectEdgeKind::MaterialBoundary, {});
+    ASSERT_EQ(alone.size(), 1u);
+    EXPECT_EQ(alone[0].kind, "material_boundary");
+    EXPECT_NEAR(length(alone[0]), boundary_length, 1e-3);
+    ObjectLineOptions no_materials;
+    no_materials.material_boundaries = false;
+    EXPECT_EQ(object_lines(scene, scene.cameras[0], g, ObjectEdgeKind::Border, no_materials).size(), 1u);
+}
+
+TEST(ObjectLines, test14_a_cube_behind_a_plane_has_hidden_lines_of_qi_1_and_2) {
+    for (int planes : {1, 2}) {
+        const Scene scene = cube_behind_planes(planes);
+        const GBuffer g = render_depth(scene);
+        // Visible parts only: nothing of the cube.
+        EXPECT_TRUE(object_lines(scene, scene.cameras[0], g, ObjectEdgeKind::Crease, {}).empty());
+        ObjectLineOptions options;
+        options.max_qi = 8;
+        ObjectLineStats stats;
+        const auto creases = object_lines(scene, scene.cameras[0], g, ObjectEdgeKind::Crease, options, &stats);
+        EXPECT_GT(stats.rays, 0u);
+        // The nine edges of the faces towards the camera behind the planes,
+        // the three at the back behind the cube's front faces too. Where a
+        // back edge meets the outline, a ray grazes the front faces' rim: up
+        // to one half-pixel sample there may count one surface less (1 px
+        // for each of the 6 ends).
+        const double front = cube_edge_length(scene, true), back = cube_edge_length(scene, false);
+        EXPECT_NEAR(length_with_qi(creases, planes), front, 6.0) << planes;
+        EXPECT_NEAR(length_with_qi(creases, planes + 1), back, 6.0) << planes;
+        EXPECT_NEAR(total_length(creases), front + back, 1e-2) << planes;  // every sample drawn once
+        for (const Polyline& l : creases) {
+            EXPECT_GE(l.qi, planes);
+            EXPECT_LE(l.qi, planes + 1);
+        }
+        // The silhouette, all of it behind the planes alone.
+        const auto silhouette = object_lines(scene, scene.cameras[0], g, ObjectEdgeKind::Silhouette, options);
+        ASSERT_FALSE(silhouette.empty());
+        for (const Polyline& l : silhouette) EXPECT_EQ(l.qi, planes);
+        // max_qi below a line's QI leaves it out; a piece that met one of a
+        // higher QI reached its first sample, half a pixel, which it no
+        // longer does (at most at the back edges' 6 ends).
+        options.max_qi = planes;
+        const auto some = object_lines(scene, scene.cameras[0], g, ObjectEdgeKind::Crease, options);
+        for (const Polyline& l : some) EXPECT_EQ(l.qi, planes);
+        EXPECT_LE(total_length(some), length_with_qi(creases, planes) + 1e-3);
+        EXPECT_GE(total_length(some), length_with_qi(creases, planes) - 6 * 0.5 - 1e-3);
+    }
+}
+
+TEST(ObjectLines, test15_hidden_lines_change_no_visible_line_and_touch_them) {
+    const Scene scene = cube_and_plane();
+    const GBuffer g = render_depth(scene);
+    ObjectLineOptions hidden;
+    hidden.max_qi = 3;
+    for (ObjectEdgeKind kind : {ObjectEdgeKind::Silhouette, ObjectEdgeKind::Crease, ObjectEdgeKind::Border}) {
+        const auto visible = object_lines(scene, scene.cameras[0], g, kind, {});
+        const auto all = object_lines(scene, scene.cameras[0], g, kind, hidden);
+        EXPECT_TRUE(same_lines(with_qi(all, 0), visible)) << to_string(kind);
+    }
+    // The plane's rim behind the cube: its hidden part (qi 2, the cube's
+    // front and back faces in front of it) joins the visible chain's two ends.
+    const auto border = object_lines(scene, scene.cameras[0], g, ObjectEdgeKind::Border, hidden);
+    EXPECT_TRUE(with_qi(border, 1).empty());
+    const auto behind = with_qi(border, 2);
+    ASSERT_EQ(behind.size(), 1u);
+    const auto visible = with_qi(border, 0);
+    ASSERT_EQ(visible.size(), 1u);
+    const Polyline& open = visible[0];
+    const Vec2 a = behind[0].points.front(), b = behind[0].points.back();
+    const Vec2 c = open.points.front(), d = open.points.back();
+    EXPECT_LT(std::min(glm::length(a - c) + glm::length(b - d), glm::length(a - d) + glm::length(b - c)), 1e-3f);
+}
+
+TEST(ObjectLines, test16_ray_qi_0_agrees_with_the_gbuffer_away_from_occluders_rims) {
+    // Every sample traced: where the ray and the G-buffer test disagree is
+    // where the 3x3 test sees past an occluder's rim, within 1.5 px of it
+    // (3 samples) on each side: the plane's rim passes behind the cube's
+    // outline twice; the cube's three back edges leave its outline at their 6
+    // ends; the silhouette has no occluder.
+    const Scene scene = cube_and_plane();
+    const GBuffer g = render_depth(scene);
+    ObjectLineOptions measure;
+    measure.measure_qi = true;
+    for (auto [kind, rims] : {std::pair{ObjectEdgeKind::Silhouette, 0}, std::pair{ObjectEdgeKind::Border, 2},
+                              std::pair{ObjectEdgeKind::Crease, 6}}) {
+        ObjectLineStats s;
+        object_lines(scene, scene.cameras[0], g, kind, measure, &s);
+        EXPECT_GT(s.qi_both_visible, 100u) << to_string(kind);
+        EXPECT_LE(s.qi_only_gbuffer_visible + s.qi_only_ray_visible, size_t(6 * rims)) << to_string(kind);
+        std::printf("%s: both visible %zu, both hidden %zu, only G-buffer visible %zu, only ray visible %zu\n",
+                    to_string(kind), s.qi_both_visible, s.qi_both_hidden, s.qi_only_gbuffer_visible,
+                    s.qi_only_ray_visible);
+    }
+}
+
+TEST(ObjectLines, test17_hidden_lines_are_the_same_for_any_thread_count) {
+    const Scene scene = cube_behind_planes(2);
+    const GBuffer g = render_depth(scene);
+    ObjectLineOptions options;
+    options.max_qi = 4;
+    const auto parallel = object_lines(scene, scene.cameras[0], g, ObjectEdgeKind::Crease, options);
+    std::vector<Polyline> serial;
+    {
+        tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+        serial = object_lines(scene, scene.cameras[0], g, ObjectEdgeKind::Crease, options);
+    }
+    ASSERT_TRUE(same_lines(parallel, serial));
+    for (size_t i = 0; i < serial.size(); ++i) {
+        EXPECT_EQ(parallel[i].qi, serial[i].qi);
+        EXPECT_EQ(parallel[i].view, serial[i].view);
+    }
 }

@@ -5,6 +5,8 @@
 // split vertices, non-manifold and open edges, faces that are degenerate in
 // camera space, bad indices, several materials, mirrored and repeated
 // instances, near-plane cuts and an orthographic view, at 1 and 2 threads.
+// Since issue 26 material boundaries are chains of their own kind: the
+// reference's one change is that its chaining keeps them apart.
 #include "toonkit/camera.h"
 #include "toonkit/error.h"
 #include "toonkit/loaders.h"
@@ -42,6 +44,7 @@ struct PositionHash {
 struct Piece {
     uint64_t node[2];
     Vec2 point[2];
+    bool boundary = false;  // a material boundary
 };
 
 float farthest_around(const Plane& z, int x, int y) {
@@ -58,7 +61,7 @@ public:
 
     uint64_t fresh_node() { return m_next_fresh++; }
 
-    void add(DVec3 c0, DVec3 c1, uint64_t n0, uint64_t n1) {
+    void add(DVec3 c0, DVec3 c1, uint64_t n0, uint64_t n1, bool boundary) {
         const double d0 = -c0.z, d1 = -c1.z;
         if (d0 < m_proj.znear() && d1 < m_proj.znear()) return;
         if (d0 < m_proj.znear()) {
@@ -87,6 +90,7 @@ public:
                     piece.node[1] = run_end == n ? n1 : fresh_node();
                     piece.point[0] = glm::mix(p0, p1, float(run_start) / n);
                     piece.point[1] = glm::mix(p0, p1, float(run_end) / n);
+                    piece.boundary = boundary;
                     m_out.push_back(piece);
                 }
                 run_start = -1;
@@ -113,17 +117,20 @@ private:
 };
 
 std::vector<Polyline> chain(const std::vector<Piece>& pieces, const char* kind) {
+    // A node of a material boundary is another node than the same vertex's
+    // of a border (node numbers are below 2^63).
+    auto key = [&](uint64_t node, uint32_t piece) { return pieces[piece].boundary ? node | (uint64_t(1) << 63) : node; };
     std::unordered_map<uint64_t, std::vector<uint32_t>> at;
     for (uint32_t i = 0; i < pieces.size(); ++i) {
-        at[pieces[i].node[0]].push_back(i);
-        at[pieces[i].node[1]].push_back(i);
+        at[key(pieces[i].node[0], i)].push_back(i);
+        at[key(pieces[i].node[1], i)].push_back(i);
     }
     std::vector<uint8_t> used(pieces.size(), 0);
     std::vector<Polyline> out;
     auto walk = [&](uint64_t node, uint32_t first) {
         Polyline line;
-        line.kind = kind;
         uint32_t piece = first;
+        line.kind = pieces[piece].boundary ? "material_boundary" : kind;
         const Piece& p = pieces[piece];
         line.points.push_back(p.node[0] == node ? p.point[0] : p.point[1]);
         for (;;) {
@@ -132,7 +139,7 @@ std::vector<Polyline> chain(const std::vector<Piece>& pieces, const char* kind) 
             const int side = q.node[0] == node ? 1 : 0;
             line.points.push_back(q.point[side]);
             node = q.node[side];
-            const std::vector<uint32_t>& next = at[node];
+            const std::vector<uint32_t>& next = at[key(node, piece)];
             if (next.size() != 2) break;
             const uint32_t other = next[0] == piece ? next[1] : next[0];
             if (used[other]) break;
@@ -143,8 +150,8 @@ std::vector<Polyline> chain(const std::vector<Piece>& pieces, const char* kind) 
     for (uint32_t i = 0; i < pieces.size(); ++i)
         for (int side = 0; side < 2; ++side) {
             const uint64_t node = pieces[i].node[side];
-            if (at[node].size() == 2) continue;
-            for (uint32_t piece : at[node])
+            if (at[key(node, i)].size() == 2) continue;
+            for (uint32_t piece : at[key(node, i)])
                 if (!used[piece]) walk(node, piece);
         }
     for (uint32_t i = 0; i < pieces.size(); ++i)
@@ -224,12 +231,14 @@ std::vector<Polyline> object_lines(const Scene& scene, const Camera& camera, con
                     selected = faces == 1 || (options.material_boundaries && faces == 2 &&
                                               material_of(f0) != material_of(f1));
                     break;
+                default: break;
             }
             ++counts.edges;
             if (selected) {
                 ++counts.selected;
                 const uint32_t a = uint32_t(half_edges[i].first >> 32), b = uint32_t(half_edges[i].first);
-                collector.add(points[a], points[b], node_base + a, node_base + b);
+                collector.add(points[a], points[b], node_base + a, node_base + b,
+                              kind == ObjectEdgeKind::Border && faces != 1);
             }
             i = j;
         }
