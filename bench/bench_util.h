@@ -17,6 +17,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <functional>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -133,6 +134,12 @@ public:
         }
         fail(name + ": '" + v + "' is not an integer");
         return 0;
+    }
+    // A --size value WxH.
+    void size(const std::string& text, int& w, int& h) const {
+        char x = 0;
+        std::istringstream in(text);
+        if (!(in >> w >> x >> h) || x != 'x' || w <= 0 || h <= 0) fail("--size: '" + text + "' is not WxH");
     }
     // Call after reading every option: anything left over is a mistake.
     void finish() {

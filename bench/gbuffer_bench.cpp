@@ -101,12 +101,6 @@ std::string digest(const Plane& plane) {
     return text;
 }
 
-void parse_size(Args& args, const std::string& text, int& w, int& h) {
-    char x = 0;
-    std::istringstream in(text);
-    if (!(in >> w >> x >> h) || x != 'x' || w <= 0 || h <= 0) args.fail("--size: '" + text + "' is not WxH");
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -159,7 +153,7 @@ int main(int argc, char** argv) {
             const Scene scene = load(spec);
             for (const auto& size : sizes) {
                 int w = 0, h = 0;
-                parse_size(args, size, w, h);
+                args.size(size, w, h);
                 Camera camera = choose_camera(scene, "", float(w) / float(h));
                 if (dolly != 0.0) {
                     Vec3 lo, hi;

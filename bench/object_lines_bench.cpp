@@ -19,7 +19,6 @@
 
 #include <glm/gtc/matrix_transform.hpp>
 
-#include <sstream>
 
 using namespace toonkit;
 using namespace toonkit::bench;
@@ -34,9 +33,7 @@ int main(int argc, char** argv) {
     args.finish();
     if (path.empty()) args.fail("--scene is required");
     int w = 0, h = 0;
-    char x = 0;
-    std::istringstream in(size);
-    if (!(in >> w >> x >> h) || x != 'x' || w <= 0 || h <= 0) args.fail("--size: '" + size + "' is not WxH");
+    args.size(size, w, h);
 
     Scene scene = load_scene(path);
     const Camera camera = choose_camera(scene, "", float(w) / float(h));

@@ -37,11 +37,7 @@ int main(int argc, char** argv) {
     const std::string out_path = args.value("--json", "");
     args.finish();
     int w = 0, h = 0;
-    {
-        char x = 0;
-        std::istringstream in(size);
-        if (!(in >> w >> x >> h) || x != 'x' || w <= 0 || h <= 0) args.fail("--size: '" + size + "' is not WxH");
-    }
+    args.size(size, w, h);
 
     Json result;
     result["benchmark"] = "plugin_boundary";

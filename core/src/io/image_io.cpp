@@ -7,6 +7,7 @@
 #include "io/oiio_module.h"
 #include "io/png_writer.h"
 #include "io/srgb8.h"
+#include "support/modules.h"
 #include "memory/pixel_pool.h"
 #include "toonkit/error.h"
 #include "toonkit/math.h"
@@ -96,33 +97,12 @@ void write_atomically(const std::string& path, const std::function<void(const st
     }
 }
 
-// The OpenImageIO module, loaded once, on first use, by whichever thread
-// gets here first (the others wait). A failed load is not cached: the next
-// call tries again and throws again.
+// The OpenImageIO module (modules.h).
 const oiio_module::Functions& oiio() {
-    static std::mutex mutex;
-    static const oiio_module::Functions* functions = nullptr;
-    std::lock_guard<std::mutex> lock(mutex);
-    if (functions) return *functions;
-    // Installed and built alike at <libdir>/toonkit/toonkit_oiio.so, beside
-    // the plugin folder.
-    Dl_info info{};
-    if (!dladdr(reinterpret_cast<void*>(&write_image), &info) || !info.dli_fname)
-        throw Error("cannot find libtoonkit's folder, where toonkit/toonkit_oiio.so (OpenImageIO) is");
-    const std::string path = (fs::path(info.dli_fname).parent_path() / "toonkit" / "toonkit_oiio.so").string();
     // RTLD_LAZY: OpenImageIO's libraries bind their functions on first call,
     // as they do when an executable links them; RTLD_NOW would bind all of them.
-    void* library = dlopen(path.c_str(), RTLD_LAZY | RTLD_LOCAL);
-    if (!library) throw Error(path + ": cannot load OpenImageIO's module: " + dlerror());
-    using ModuleFn = const oiio_module::Functions* (*)();
-    auto module = reinterpret_cast<ModuleFn>(dlsym(library, "toonkit_oiio_module"));
-    const oiio_module::Functions* found = module ? module() : nullptr;
-    if (!found || found->version != oiio_module::kVersion)
-        throw Error(path + ": not the OpenImageIO module of this libtoonkit (version " +
-                    std::to_string(found ? found->version : 0) + ", expected " +
-                    std::to_string(oiio_module::kVersion) + ")");
-    functions = found;  // the library stays loaded for the life of the process
-    return *functions;
+    return load_module<oiio_module::Functions>("toonkit_oiio.so", "toonkit_oiio_module", "OpenImageIO", RTLD_LAZY,
+                                               oiio_module::kVersion);
 }
 
 // Float planes to an EXR through OpenEXR, each channel read in place through

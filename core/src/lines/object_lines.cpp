@@ -192,8 +192,9 @@ void weld(const Mesh& mesh, MeshTopology& topology) {
     }
 }
 
-// The welded corners of triangle t, or false when it has no edges.
-bool welded_corners(const Mesh& mesh, const MeshArray<uint32_t>& welded, size_t t, uint32_t v[3]) {
+// The welded corners of triangle t, or false when it has no edges. Always
+// inlined: the loops over every triangle (build_edges, compute_view) call it.
+[[gnu::always_inline]] inline bool welded_corners(const Mesh& mesh, const MeshArray<uint32_t>& welded, size_t t, uint32_t v[3]) {
     for (int k = 0; k < 3; ++k) {
         const uint32_t index = mesh.indices[3 * t + k];
         if (index >= welded.size()) return false;
@@ -661,34 +662,44 @@ ChainClass chain_class(const Piece& p) {
 // chain node and a class (ChainClass): pieces of two classes meeting at one
 // vertex are each an end there.
 std::vector<Polyline> chain(const std::vector<Piece>& pieces) {
-    // Piece ends e = 2 * piece + side, grouped by node and class; a group
-    // lists its ends in ascending order (its pieces in piece order).
+    // Each piece's class as a small number, in the classes' order (0 for all
+    // when there is one, the common case, so the ends sort as node, end).
+    std::vector<uint32_t> class_id(pieces.size(), 0);
+    const ChainClass first = pieces.empty() ? ChainClass{} : chain_class(pieces[0]);
+    if (std::any_of(pieces.begin(), pieces.end(), [&](const Piece& p) { return chain_class(p).tie() != first.tie(); })) {
+        std::vector<ChainClass> classes(pieces.size());
+        for (size_t i = 0; i < pieces.size(); ++i) classes[i] = chain_class(pieces[i]);
+        auto less = [](const ChainClass& x, const ChainClass& y) { return x.tie() < y.tie(); };
+        std::vector<ChainClass> distinct = classes;
+        std::sort(distinct.begin(), distinct.end(), less);
+        distinct.erase(std::unique(distinct.begin(), distinct.end(),
+                                   [](const ChainClass& x, const ChainClass& y) { return x.tie() == y.tie(); }),
+                       distinct.end());
+        for (size_t i = 0; i < pieces.size(); ++i)
+            class_id[i] = uint32_t(std::lower_bound(distinct.begin(), distinct.end(), classes[i], less) - distinct.begin());
+    }
+    // Piece ends e = 2 * piece + side, grouped by node and class: entries
+    // (node, class << 32 | e); a group lists its ends in ascending order (its
+    // pieces in piece order).
     const size_t ends = 2 * pieces.size();
-    struct End {
-        uint64_t node;
-        ChainClass cls;
-        uint32_t end;
-        bool operator<(const End& o) const {
-            if (node != o.node) return node < o.node;
-            if (cls.tie() != o.cls.tie()) return cls.tie() < o.cls.tie();
-            return end < o.end;
-        }
-        bool same_group(const End& o) const { return node == o.node && cls.tie() == o.cls.tie(); }
-    };
-    std::vector<End> by_node(ends);
-    for (uint32_t e = 0; e < ends; ++e) by_node[e] = {pieces[e / 2].node[e % 2], chain_class(pieces[e / 2]), e};
+    std::vector<std::pair<uint64_t, uint64_t>> by_node(ends);
+    for (uint32_t e = 0; e < ends; ++e) by_node[e] = {pieces[e / 2].node[e % 2], (uint64_t(class_id[e / 2]) << 32) | e};
     tbb::parallel_sort(by_node.begin(), by_node.end());
+    auto same_group = [&](size_t i, size_t j) {
+        return by_node[i].first == by_node[j].first && (by_node[i].second >> 32) == (by_node[j].second >> 32);
+    };
+    auto end_of = [&](size_t i) { return uint32_t(by_node[i].second); };
     std::vector<uint32_t> group_start(ends), group_size(ends);
     for (size_t i = 0; i < ends;) {
         size_t j = i;
-        while (j < ends && by_node[j].same_group(by_node[i])) ++j;
+        while (j < ends && same_group(j, i)) ++j;
         for (size_t k = i; k < j; ++k) {
-            group_start[by_node[k].end] = uint32_t(i);
-            group_size[by_node[k].end] = uint32_t(j - i);
+            group_start[end_of(k)] = uint32_t(i);
+            group_size[end_of(k)] = uint32_t(j - i);
         }
         i = j;
     }
-    auto piece_in_group = [&](uint32_t end, uint32_t k) { return by_node[group_start[end] + k].end / 2; };
+    auto piece_in_group = [&](uint32_t end, uint32_t k) { return end_of(group_start[end] + k) / 2; };
 
     std::vector<uint8_t> used(pieces.size(), 0);
     std::vector<Polyline> out;
@@ -739,8 +750,10 @@ std::vector<Polyline> chain(const std::vector<Piece>& pieces) {
 constexpr size_t kFaceBlock = 16384, kEdgeBlock = 4096;
 
 // Triangle t's camera-space normal (not unit; zero when its corners are in
-// line), or false when it has no edges.
-bool face_normal(const Mesh& mesh, const MeshTopology& topology, const MeshArray<DVec3>& points, bool mirrored,
+// line), or false when it has no edges. Always inlined: the loops over every
+// triangle (compute_view, add_normals) call it, and a call there costs as
+// much as its work.
+[[gnu::always_inline]] inline bool face_normal(const Mesh& mesh, const MeshTopology& topology, const MeshArray<DVec3>& points, bool mirrored,
                  size_t t, DVec3& n, uint32_t& corner) {
     uint32_t v[3];
     if (!welded_corners(mesh, topology.welded, t, v)) return false;
@@ -894,9 +907,11 @@ void instance_pieces(const Mesh& mesh, const Fingerprint& content, uint32_t inst
             }
             if (faces == 0) continue;
             const uint32_t f0 = f[0], f1 = faces > 1 ? f[1] : f0;
-            const bool two_materials = faces == 2 && material_of(mesh, instance, f0) != material_of(mesh, instance, f1);
             ObjectEdgeKind made = kind;
             bool selected = false;
+            auto two_materials = [&] {
+                return faces == 2 && material_of(mesh, instance, f0) != material_of(mesh, instance, f1);
+            };
             switch (kind) {
                 case ObjectEdgeKind::Silhouette:
                     selected = faces == 2 && (face[f0] & kFaceFront) != (face[f1] & kFaceFront);
@@ -905,11 +920,11 @@ void instance_pieces(const Mesh& mesh, const Fingerprint& content, uint32_t inst
                     selected = faces == 2 && glm::dot(normal[f0], normal[f1]) < cos_crease;
                     break;
                 case ObjectEdgeKind::Border:
-                    selected = faces == 1 || (options.material_boundaries && two_materials);
+                    selected = faces == 1 || (options.material_boundaries && two_materials());
                     if (faces != 1) made = ObjectEdgeKind::MaterialBoundary;
                     break;
                 case ObjectEdgeKind::MaterialBoundary:
-                    selected = two_materials;
+                    selected = two_materials();
                     break;
                 case ObjectEdgeKind::Intersection:
                     break;

@@ -3,44 +3,21 @@
 #include "toonkit/raytrace.h"
 
 #include "raytrace/raytrace_module.h"
+#include "support/modules.h"
 #include "toonkit/error.h"
 
 #include <dlfcn.h>
 
-#include <filesystem>
 #include <optional>
-
-namespace fs = std::filesystem;
 
 namespace toonkit {
 
 namespace {
 
-// The module, loaded once, on first use, by whichever thread gets here first
-// (the others wait). A failed load is not cached: the next call tries again
-// and throws again.
+// The Embree module (modules.h).
 const raytrace_module::Functions& module() {
-    static std::mutex mutex;
-    static const raytrace_module::Functions* functions = nullptr;
-    std::lock_guard<std::mutex> lock(mutex);
-    if (functions) return *functions;
-    // Installed and built alike at <libdir>/toonkit/toonkit_raytrace.so,
-    // beside the plugin folder (as toonkit_oiio.so).
-    Dl_info info{};
-    if (!dladdr(reinterpret_cast<void*>(&build_ray_scene), &info) || !info.dli_fname)
-        throw Error("cannot find libtoonkit's folder, where toonkit/toonkit_raytrace.so (Embree) is");
-    const std::string path = (fs::path(info.dli_fname).parent_path() / "toonkit" / "toonkit_raytrace.so").string();
-    void* library = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
-    if (!library) throw Error(path + ": cannot load the ray-query module: " + dlerror());
-    using ModuleFn = const raytrace_module::Functions* (*)();
-    auto entry = reinterpret_cast<ModuleFn>(dlsym(library, "toonkit_raytrace_module"));
-    const raytrace_module::Functions* found = entry ? entry() : nullptr;
-    if (!found || found->version != raytrace_module::kVersion)
-        throw Error(path + ": not the ray-query module of this libtoonkit (version " +
-                    std::to_string(found ? found->version : 0) + ", expected " +
-                    std::to_string(raytrace_module::kVersion) + ")");
-    functions = found;  // the library stays loaded for the life of the process
-    return *functions;
+    return load_module<raytrace_module::Functions>("toonkit_raytrace.so", "toonkit_raytrace_module", "Embree",
+                                                   RTLD_NOW, raytrace_module::kVersion);
 }
 
 }  // namespace

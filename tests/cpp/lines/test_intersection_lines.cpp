@@ -5,6 +5,7 @@
 #define TOONKIT_PLUGIN_STATIC
 #include "plugins/edges/intersection.cpp"
 
+#include "tests/cpp/support/depth_frame.h"
 #include "toonkit/camera.h"
 #include "toonkit/loaders.h"
 #include "toonkit/object_lines.h"
@@ -55,13 +56,7 @@ Scene crossing_boxes() {
     return scene;
 }
 
-GBuffer render_depth(const Scene& scene) {
-    RasterOptions options;
-    options.width = W;
-    options.height = H;
-    options.groups = {"Z", "id"};
-    return rasterize_gbuffer(scene, scene.cameras[0], options);
-}
+GBuffer render_depth(const Scene& scene) { return test_support::depth_and_ids(scene, W, H); }
 
 std::vector<Vec3> world_points(const Scene& scene, const Polyline& line) {
     const DMat4 to_world = glm::inverse(CameraProjection(scene.cameras[0], W, H).world_to_camera());

@@ -6,6 +6,7 @@
 #include "plugins/edges/crease.cpp"
 #include "plugins/edges/silhouette.cpp"
 
+#include "tests/cpp/support/depth_frame.h"
 #include "tests/cpp/support/projection.h"
 #include "toonkit/camera.h"
 #include "toonkit/loaders.h"
@@ -61,13 +62,7 @@ Scene cube_and_plane(double scale = 1.0, Vec3 offset = Vec3(0.0f)) {
     return scene;
 }
 
-GBuffer render_depth(const Scene& scene) {
-    RasterOptions options;
-    options.width = W;
-    options.height = H;
-    options.groups = {"Z", "id"};
-    return rasterize_gbuffer(scene, scene.cameras[0], options);
-}
+GBuffer render_depth(const Scene& scene) { return test_support::depth_and_ids(scene, W, H); }
 
 double length(const Polyline& line) {
     double sum = 0;
@@ -90,9 +85,10 @@ bool deep_inside(const GBuffer& g, Vec2 p, float id, int margin) {
     return true;
 }
 
-// Cube corners projected, and the projected length of the edges that touch
-// a front-facing face (the visible ones of a convex solid).
-double visible_cube_edge_length(const Scene& scene) {
+// The projected length of the cube's edges that touch a front-facing face
+// (front = true: the visible ones of a convex solid) or do not (the three at
+// the back).
+double cube_edge_length(const Scene& scene, bool front) {
     const Camera& camera = scene.cameras[0];
     const CameraProjection projection(camera, W, H);
     const Mat4& m = scene.instances[0].object_to_world;
@@ -113,7 +109,7 @@ double visible_cube_edge_length(const Scene& scene) {
                 auto faces_eye = [&](Vec3 n) {
                     return glm::dot(Vec3(m * Vec4(n, 0)), camera.position() - mid) > 0.0f;
                 };
-                if (!faces_eye(n1) && !faces_eye(n2)) continue;
+                if ((faces_eye(n1) || faces_eye(n2)) != front) continue;
                 const Vec4 q0 = project_to_pixel(projection, w0), q1 = project_to_pixel(projection, w1);
                 sum += glm::length(Vec2(q1) - Vec2(q0));
             }
@@ -143,7 +139,7 @@ TEST(ObjectLines, test02_cube_creases_visible_edges_only) {
     EXPECT_EQ(stats.selected, 12u);  // every cube edge is 90 degrees; the plane has none
     // The nine visible edges, whole: the half-pixel sampling may shorten each
     // end by up to half a pixel.
-    const double expected = visible_cube_edge_length(scene);
+    const double expected = cube_edge_length(scene, true);
     EXPECT_NEAR(total_length(lines), expected, 9.0) << expected;
     EXPECT_LT(total_length(lines), expected + 1e-3);
     // Chains break at the four corners where three visible edges meet: the
@@ -360,36 +356,6 @@ Scene cube_behind_planes(int planes) {
         scene.instances.push_back(plane);
     }
     return scene;
-}
-
-// The projected length of the cube's edges that touch a front-facing face
-// (front = true) or do not (the three at the back).
-double cube_edge_length(const Scene& scene, bool front) {
-    const Camera& camera = scene.cameras[0];
-    const CameraProjection projection(camera, W, H);
-    const Mat4& m = scene.instances[0].object_to_world;
-    double sum = 0;
-    for (int axis = 0; axis < 3; ++axis)
-        for (int a = -1; a <= 1; a += 2)
-            for (int b = -1; b <= 1; b += 2) {
-                Vec3 p0(0.0f), p1(0.0f), n1(0.0f), n2(0.0f);
-                const int u = (axis + 1) % 3, v = (axis + 2) % 3;
-                p0[axis] = -1;
-                p1[axis] = 1;
-                p0[u] = p1[u] = float(a);
-                p0[v] = p1[v] = float(b);
-                n1[u] = float(a);
-                n2[v] = float(b);
-                const Vec3 w0 = Vec3(m * Vec4(p0, 1)), w1 = Vec3(m * Vec4(p1, 1));
-                const Vec3 mid = 0.5f * (w0 + w1);
-                auto faces_eye = [&](Vec3 n) {
-                    return glm::dot(Vec3(m * Vec4(n, 0)), camera.position() - mid) > 0.0f;
-                };
-                if ((faces_eye(n1) || faces_eye(n2)) != front) continue;
-                const Vec4 q0 = project_to_pixel(projection, w0), q1 = project_to_pixel(projection, w1);
-                sum += glm::length(Vec2(q1) - Vec2(q0));
-            }
-    return sum;
 }
 
 double length_with_qi(const std::vector<Polyline>& lines, int qi) {
