@@ -122,13 +122,15 @@ int main(int argc, char** argv) {
         k["both_hidden"] = ms.qi_both_hidden;
         k["only_gbuffer_visible"] = ms.qi_only_gbuffer_visible;
         k["only_ray_visible"] = ms.qi_only_ray_visible;
+        k["only_gbuffer_visible_by_window"] = ms.qi_only_gbuffer_visible_by_window;
         const double agree = samples ? double(ms.qi_both_visible + ms.qi_both_hidden) / double(samples) : 1.0;
         k["agreement"] = agree;
         result[to_string(kind)] = k;
         std::printf("%s: %.1f ms visible only, %.1f ms with hidden (max_qi %d: %zu rays, %zu hidden pieces); "
-                    "QI 0 and the G-buffer agree on %.4f of %zu samples (G-buffer only %zu, ray only %zu)\n",
+                    "QI 0 and the G-buffer agree on %.4f of %zu samples (G-buffer only %zu, %zu of them through the 3x3 "
+                    "window; ray only %zu)\n",
                     to_string(kind), median(visible_ms), median(hidden_ms), max_qi, hs.rays, hs.pieces_hidden, agree,
-                    samples, ms.qi_only_gbuffer_visible, ms.qi_only_ray_visible);
+                    samples, ms.qi_only_gbuffer_visible, ms.qi_only_gbuffer_visible_by_window, ms.qi_only_ray_visible);
     }
     emit(result, out_path);
     return 0;

@@ -103,6 +103,9 @@ struct ObjectLineStats {
     // clear by the ray, hidden by both, visible but covered by the ray, and
     // hidden but clear by the ray.
     size_t qi_both_visible = 0, qi_both_hidden = 0, qi_only_gbuffer_visible = 0, qi_only_ray_visible = 0;
+    // Of qi_only_gbuffer_visible, those the G-buffer test passes only through
+    // its 3x3 window (its own pixel is nearer than the sample).
+    size_t qi_only_gbuffer_visible_by_window = 0;
     size_t edge_rays = 0;               // intersection: welded edges traced
     size_t intersection_segments = 0;   // pairs of crossing triangles
 };

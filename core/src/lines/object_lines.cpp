@@ -572,6 +572,16 @@ private:
         const bool ray_visible = quantitative_invisibility(view_at(g, i), own, 1) == 0;
         ++(gbuffer_visible ? (ray_visible ? m_counts.qi_both_visible : m_counts.qi_only_gbuffer_visible)
                            : (ray_visible ? m_counts.qi_only_ray_visible : m_counts.qi_both_hidden));
+        if (gbuffer_visible && !ray_visible && !centre_visible(g, i)) ++m_counts.qi_only_gbuffer_visible_by_window;
+    }
+
+    // The visible test against the sample's own pixel alone, without the 3x3
+    // window (which lets an edge on a rim through).
+    bool centre_visible(const Segment& g, int64_t i) const {
+        const double z = g.z0 + segment_t(g, i) * (g.z1 - g.z0);
+        const Vec2 p = point_at(g.p0, g.p1, i, g.n);
+        const float centre = m_z.clamped(int(std::floor(p.x)), int(std::floor(p.y)));
+        return !(centre < INFINITY) || z <= double(centre) * (1.0 + m_tolerance);
     }
 
     // The range [s_lo, s_hi] of the screen parameter s in which mix(p0, p1, s)
@@ -864,6 +874,7 @@ void accumulate(ObjectLineStats& into, const ObjectLineStats& c) {
     into.qi_both_hidden += c.qi_both_hidden;
     into.qi_only_gbuffer_visible += c.qi_only_gbuffer_visible;
     into.qi_only_ray_visible += c.qi_only_ray_visible;
+    into.qi_only_gbuffer_visible_by_window += c.qi_only_gbuffer_visible_by_window;
     into.edge_rays += c.edge_rays;
     into.intersection_segments += c.intersection_segments;
 }
@@ -972,6 +983,13 @@ struct SurfaceFace {
     auto tie() const { return std::tie(instance, triangle); }
 };
 
+// What of an edge's ends its trace leaves out (a fraction of its length):
+// the triangles around its two vertices, which it touches there (at t = 0
+// exactly, at t = 1 within float rounding) and would otherwise each be
+// reported and dropped; a surface that crosses within this of a vertex is
+// missed.
+constexpr float kEdgeEnds = 1e-5f;
+
 // The scene's intersection lines as pieces: every welded edge traced through
 // `rays` (object_lines.h says how they are made).
 void intersection_pieces(const Scene& scene, const std::vector<const MeshTopology*>& topology_of,
@@ -1023,7 +1041,7 @@ void intersection_pieces(const Scene& scene, const std::vector<const MeshTopolog
         for (size_t e = task.first; e < task.last; ++e) {
             const uint32_t a = uint32_t(topology.edges[e] >> 32), b = uint32_t(topology.edges[e]);
             const Vec3 pa = world[task.instance][a], pb = world[task.instance][b];
-            rays.hits(pa, pb - pa, 0.0f, 1.0f, hits);
+            rays.hits(pa, pb - pa, kEdgeEnds, 1.0f - kEdgeEnds, hits);
             for (const RayHit& h : hits) {
                 if (h.instance >= instances || !topology_of[h.instance]) continue;
                 uint32_t v[3];
