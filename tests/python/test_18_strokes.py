@@ -42,19 +42,22 @@ def test02_sets_select_by_object_and_draw_in_their_colour():
     by_name = {s["name"]: s["strokes"] for s in frame.strokes}
     assert by_name["cube"] and by_name["torus"]
     assert all(s["kind"] == "silhouette" for s in by_name["torus"])
-    # Every point of a set's strokes lies on its object's outline: within 1.5 px of one of
-    # its pixels in the id channel.
+    # Every point of a set's strokes lies on its object's outline: within 2 px of one of its
+    # pixels in the id channel (a point of an outline is within a pixel's diagonal of a
+    # covered pixel centre where the object is wider than a pixel, a little more where it
+    # grazes; the other object's lines are tens of pixels away).
     for name, strokes in by_name.items():
         mine = np.argwhere(ids == object_id[name])[:, ::-1] + 0.5  # (x, y) pixel centres
         for s in strokes:
             for p in s["points"]:
-                assert np.min(np.linalg.norm(mine - p, axis=1)) <= 1.5, (name, p)
+                assert np.min(np.linalg.norm(mine - p, axis=1)) <= 2.0, (name, p)
             np.testing.assert_array_equal(s["color"][0], [1, 0, 0] if name == "cube" else [0, 0, 1])
     # Each colour is in the image where its set drew.
     srgb = frame.to_srgb8(alpha=False).astype(int)
+    # (The torus's 1-px lines blend with its yellow fill: a pixel is blue where blue leads.)
     red = (srgb[..., 0] > 200) & (srgb[..., 1] < 60) & (srgb[..., 2] < 60)
-    blue = (srgb[..., 2] > 200) & (srgb[..., 0] < 60) & (srgb[..., 1] < 60)
-    assert red.sum() > 50 and blue.sum() > 50
+    blue = srgb[..., 2] - np.maximum(srgb[..., 0], srgb[..., 1]) > 30
+    assert red.sum() > 200 and blue.sum() > 200
 
 
 def test03_a_taper_along_the_stroke_in_the_strokes_and_the_image():
@@ -157,3 +160,21 @@ def test07_no_line_sets_draw_no_lines():
     assert frame.strokes == []
     fill_only = toonkit.render(toonkit.Scene.teapot(), {"edges": [], "lines": []}, width=160, height=120)
     np.testing.assert_array_equal(frame.image, fill_only.image)
+
+
+def test08_hidden_lines_in_their_own_set():
+    scene = toonkit.Scene.load(OCCLUDERS)
+    drawing = toonkit.Style.load(SOURCE_DIR / "examples" / "styles" / "technical_drawing.json")
+    frame = toonkit.render(scene, drawing, width=320, height=240)
+    sets = {s["name"]: s["strokes"] for s in frame.strokes}
+    assert sets["hidden"], "the cube hides part of the sphere and the torus"
+    lengths = [np.linalg.norm(np.diff(s["points"], axis=0), axis=1).sum() for s in sets["hidden"]]
+    assert max(lengths) <= 5 + 1e-3  # dashes of 5 px
+    # The visible set draws what a style without hidden lines draws: asking for hidden
+    # lines adds them to their set and nowhere else.
+    visible_only = {"shader": {"plugin": "flat"}, "edges": OBJECT_LINES,
+                    "lines": [{"name": "visible", "color": [0, 0, 0], "width": 1.75}]}
+    alone = toonkit.render(scene, visible_only, width=320, height=240).strokes[0]["strokes"]
+    assert len(alone) == len(sets["visible"])
+    for a, b in zip(alone, sets["visible"]):
+        np.testing.assert_array_equal(a["points"], b["points"])
