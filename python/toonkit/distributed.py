@@ -28,9 +28,10 @@ from distributed import Client, LocalCluster, WorkerPlugin, as_completed, get_wo
 from . import Error, Scene, Style, __version__, frame_numbers
 from . import _toonkit
 
-__all__ = ["CHUNK_TARGET_SECONDS", "DEFAULT_LOCAL_WORKERS", "MANIFEST_NAME", "MIN_TASKS_PER_WORKER", "ShotError",
-           "ShotFileError", "ShotSummary", "chunk_size", "current_frame", "frame_path", "load_shot_file",
-           "local_cluster", "main", "render_shot", "render_shot_file", "shot_main"]
+__all__ = ["CHUNK_TARGET_SECONDS", "DEFAULT_LOCAL_WORKERS", "InsecureSchedulerWarning", "MANIFEST_NAME",
+           "MIN_TASKS_PER_WORKER", "SchedulerLostError", "ShotError", "ShotFileError", "ShotSummary", "chunk_size",
+           "connect", "current_frame", "frame_path", "load_shot_file", "local_cluster", "main", "render_shot",
+           "render_shot_file", "security", "shot_main"]
 
 MANIFEST_NAME = "toonkit_manifest.json"
 _TMP_MARK = ".toonkit-tmp-"
@@ -83,10 +84,11 @@ class ShotSummary:
     frames was written), `tasks` (Dask
     tasks submitted), `worker_failures` ({worker: frames that failed there}), `attempts`
     ({frame: attempts} for the frames tried more than once after failing) and `timed_out`
-    ({frame: workers on which it went over frame_timeout})."""
+    ({frame: workers on which it went over frame_timeout}) and `received_bytes` (the frames' bytes
+    the workers sent this process with write_on="client"; 0 when they wrote them)."""
 
     def __init__(self, rendered, skipped, failed, per_worker, seconds, manifest, retried, workers=0, *, chunk=0,
-                 frame_seconds=None, tasks=0, worker_failures=None, attempts=None, timed_out=None):
+                 frame_seconds=None, tasks=0, worker_failures=None, attempts=None, timed_out=None, received_bytes=0):
         self.rendered = sorted(rendered)
         self.skipped = sorted(skipped)
         self.failed = dict(sorted(failed.items()))
@@ -101,6 +103,7 @@ class ShotSummary:
         self.worker_failures = {w: sorted(f) for w, f in sorted((worker_failures or {}).items())}
         self.attempts = dict(sorted((attempts or {}).items()))
         self.timed_out = {f: list(w) for f, w in sorted((timed_out or {}).items())}
+        self.received_bytes = received_bytes
 
     @property
     def frames_per_second(self):
@@ -132,6 +135,8 @@ class ShotSummary:
             text += f"; retried after a lost worker: {_ranges(self.retried)}"
         if self.timed_out:
             text += f"; over frame_timeout: {_ranges(self.timed_out)}"
+        if self.received_bytes:
+            text += f"; {self.received_bytes / max(1, len(self.rendered)) / 1024:.1f} KiB a frame sent to the client"
         for worker, frames in self.worker_failures.items():
             text += f"\n  {worker} failed frames {_ranges(frames)}"
         for frame, message in self.failed.items():
@@ -143,6 +148,10 @@ class ShotSummary:
     __repr__ = __str__
 
 
+class _SchedulerLost(Exception):
+    """The client lost its scheduler mid-shot (render_shot turns it into SchedulerLostError)."""
+
+
 class ShotError(Error):
     """render_shot's frames that failed; `summary` is the ShotSummary (the frames
     that did render are written and in the manifest)."""
@@ -152,6 +161,17 @@ class ShotError(Error):
         super().__init__(f"{len(failed)} of {len(failed) + len(summary.rendered) + len(summary.skipped)} frames "
                          f"failed ({_ranges(failed)}):\n" + "\n".join(
                              f"  frame {f}: {m}" for f, m in summary.failed.items()))
+        self.summary = summary
+
+
+class SchedulerLostError(Error):
+    """The scheduler was lost mid-shot: `summary` is the ShotSummary of what was written
+    before (those frames are in the manifest; a rerun renders the rest)."""
+
+    def __init__(self, summary, reason, to_render):
+        super().__init__(f"{reason} mid-shot: {len(summary.rendered)} of the {to_render} frames to render were "
+                         f"written and are in {summary.manifest}; no file is half-written; run the same "
+                         f"command again to render the rest")
         self.summary = summary
 
 
@@ -312,26 +332,30 @@ def _abandoned(worker, key):
     return ts is None or ts.state in ("cancelled", "released", "forgotten")
 
 
-def _render_chunk(plugin_name, frames, pattern, write_options, inputs, verify, watch=False):
+def _render_chunk(plugin_name, frames, pattern, write_options, inputs, verify, watch=False, to_client=False):
     """One task: renders `frames` on this worker, each written to a temporary file
     beside its output, read back, then renamed over it. Returns one record a
     frame: {'frame', 'ok', 'message' | 'output_sha256', 'worker', 'seconds'} and, when it is
     written, 'frame_seconds' (render, write, read back, rename: without loading the scene).
     With `watch` (frame_timeout) it logs an event (topic: the plugin's name) as each frame
-    starts, and stops without renaming once the client has abandoned the task."""
+    starts, and stops without renaming once the client has abandoned the task. With
+    `to_client` (write_on="client") the temporary file is in this worker's own temporary
+    folder, and its bytes go back in the record ('data') instead of being renamed."""
     worker = get_worker()
     plugin = worker.plugins[plugin_name]
     key = worker.get_current_task() if watch else None
     out = []
     try:
-        _render_frames(worker, plugin, plugin_name, frames, pattern, write_options, inputs, verify, watch, key, out)
+        _render_frames(worker, plugin, plugin_name, frames, pattern, write_options, inputs, verify, watch, key, out,
+                       to_client)
     finally:
         if watch:  # the worker is free again (for an abandoned task too)
             worker.log_event(plugin_name, {"key": key, "end": True, "worker": plugin.worker_name})
     return out
 
 
-def _render_frames(worker, plugin, plugin_name, frames, pattern, write_options, inputs, verify, watch, key, out):
+def _render_frames(worker, plugin, plugin_name, frames, pattern, write_options, inputs, verify, watch, key, out,
+                   to_client):
     for frame in frames:
         if watch:  # frame_timeout: the client times each frame from this event
             if _abandoned(worker, key):
@@ -341,6 +365,9 @@ def _render_frames(worker, plugin, plugin_name, frames, pattern, write_options, 
         record = {"frame": frame, "worker": plugin.worker_name, "inputs_sha256": inputs[str(frame)]}
         final = frame_path(pattern, frame)
         folder, prefix = _temp_glob_prefix(final)
+        if to_client:  # no folder shared with the client: this worker's own
+            import tempfile
+            folder = tempfile.gettempdir()
         temp = _os.path.join(folder, f"{prefix}{_uuid.uuid4().hex}{_os.path.splitext(final)[1]}")
         try:
             shot, style = plugin.shot()
@@ -357,7 +384,12 @@ def _render_frames(worker, plugin, plugin_name, frames, pattern, write_options, 
             digest = _sha256_file(temp)
             if watch and _abandoned(worker, key):  # over frame_timeout: retried elsewhere, not renamed
                 raise Error(f"{final}: abandoned (over frame_timeout)")
-            _os.replace(temp, final)
+            if to_client:
+                with open(temp, "rb") as f:
+                    record["data"] = f.read()
+                _os.unlink(temp)
+            else:
+                _os.replace(temp, final)
             record.update(ok=True, output_sha256=digest, frame_seconds=_time.perf_counter() - t_frame)
         except Exception as e:  # noqa: BLE001 -- reported per frame, the shot goes on
             try:
@@ -383,19 +415,27 @@ def _load_manifest(path):
     return (frames if isinstance(frames, dict) else {}), (shots if isinstance(shots, dict) else {})
 
 
-def _write_manifest(path, frames, shots):
-    """The manifest, written to a temporary file and renamed over the old one. `frames`
-    maps an output's file name to its record (several shots may share a folder), `shots`
-    a shot's digest to its inputs."""
-    used = {r.get("shot") for r in frames.values()}
-    doc = {"format": "toonkit shot manifest 1", "frames": {k: frames[k] for k in sorted(frames)},
-           "shots": {k: v for k, v in shots.items() if k in used}}
-    temp = f"{path}{_TMP_MARK}{_uuid.uuid4().hex}"
-    with open(temp, "w", encoding="utf-8") as f:
-        _json.dump(doc, f, indent=1)
-        f.flush()
-        _os.fsync(f.fileno())
-    _os.replace(temp, path)
+_manifest_lock = _threading.Lock()
+
+
+def _write_manifest(path, updates, shots):
+    """The manifest with `updates` (an output's file name -> its record: the frames this call
+    of render_shot finished) merged into the one on disk (several shots may share a folder,
+    and render_shot_file runs its shots at once), written to a temporary file and renamed over
+    the old one. `shots` maps a shot's digest to its inputs."""
+    with _manifest_lock:
+        frames, known = _load_manifest(path)
+        frames.update(updates)
+        known.update(shots)
+        used = {r.get("shot") for r in frames.values()}
+        doc = {"format": "toonkit shot manifest 1", "frames": {k: frames[k] for k in sorted(frames)},
+               "shots": {k: v for k, v in known.items() if k in used}}
+        temp = f"{path}{_TMP_MARK}{_uuid.uuid4().hex}"
+        with open(temp, "w", encoding="utf-8") as f:
+            _json.dump(doc, f, indent=1)
+            f.flush()
+            _os.fsync(f.fileno())
+        _os.replace(temp, path)
 
 
 def _is_done(entry, final, inputs_digest):
@@ -480,7 +520,7 @@ def chunk_size(frame_seconds, frames, workers):
 def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=None, *, width=640, height=480,
                 ssaa=1, camera=None, fps=24.0, animation="", threads=None, bits=8, png_compression=2,
                 jpeg_quality=95, verify="decode", resume=True, setup=None, workers=None, max_tries=3,
-                frame_timeout=None, progress=False, raise_on_failure=True):
+                frame_timeout=None, progress=False, raise_on_failure=True, priority=0, write_on="workers"):
     """Renders the frames of a shot on a Dask cluster; returns a ShotSummary.
 
     scene_path      the scene file, read by every worker (a path they all see)
@@ -518,6 +558,17 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
     progress        a tqdm progress bar on stderr (Debian: python3-tqdm) of the frames to render,
                     done or failed for good
     raise_on_failure  raise ShotError (with .summary) when a frame failed, else return
+    priority        Dask's priority of the shot's tasks (a whole number; higher runs first): with
+                    several shots on one cluster (render_shot_file, or several clients), a worker
+                    that is free takes the highest-priority shot's frames first
+    write_on        "workers" (the default): each worker writes its frames to the output folder,
+                    which it shares with the caller; "client": for workers that share no disk
+                    with the caller, a worker sends each frame's file back as bytes (verified on
+                    the worker, its SHA-256 checked again here) and this process writes it
+
+    The scheduler lost mid-shot (killed, its machine gone, the network cut) raises
+    SchedulerLostError (with .summary): the frames finished before it are in the manifest,
+    and a rerun renders the rest.
 
     Each frame is written to a temporary file in the output's folder, read back (it must
     decode at the frame's size, and for an 8-bit PNG hold the frame's codes), then renamed
@@ -545,6 +596,10 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
                                       or not frame_timeout > 0):
         raise ValueError(f"render_shot: frame_timeout: expected a number of seconds above 0 or None, "
                          f"got {frame_timeout!r}")
+    if isinstance(priority, bool) or not isinstance(priority, int):
+        raise ValueError(f"render_shot: priority: expected a whole number, got {priority!r}")
+    if write_on not in ("workers", "client"):
+        raise ValueError(f"render_shot: write_on: expected 'workers' or 'client', got {write_on!r}")
     if verify not in ("decode", "pixels", "none"):
         raise ValueError(f"render_shot: verify: expected 'decode', 'pixels' or 'none', got {verify!r}")
     bar_class = None
@@ -568,8 +623,8 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
     shot_digest = _hashlib.sha256(_json.dumps(shot_inputs, sort_keys=True).encode()).hexdigest()
     inputs = {str(f): _frame_inputs_digest(shot_digest, f) for f in numbers}
 
-    recorded, shots = _load_manifest(manifest_path)
-    shots[shot_digest] = shot_inputs
+    recorded, _ = _load_manifest(manifest_path)
+    shots = {shot_digest: shot_inputs}
     skipped = [f for f in numbers if resume and _is_done(recorded.get(_os.path.basename(frame_path(pattern, f))),
                                                           frame_path(pattern, f), inputs[str(f)])]
     todo = [f for f in numbers if f not in set(skipped)]
@@ -577,7 +632,7 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
 
     rendered, failed, per_worker, retried, n_workers = [], {}, {}, [], 0
     size, frame_seconds, run, bar = 0, None, None, None
-    own = None
+    own, lost, finished, received = None, None, {}, [0]
     try:
         if todo:
             if client is None:
@@ -594,19 +649,28 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
                 last_write = [0.0]
 
                 def done(r):
+                    """Records a frame written (with write_on="client", writes it first); returns
+                    why it could not be, or None."""
                     f = r["frame"]
+                    if "data" in r:
+                        received[0] += len(r["data"])
+                        problem = _write_returned(frame_path(pattern, f), r["data"], r["output_sha256"], r["worker"])
+                        if problem:
+                            return problem
                     rendered.append(f)
                     per_worker[r["worker"]] = per_worker.get(r["worker"], 0) + 1
-                    recorded[_os.path.basename(frame_path(pattern, f))] = {
+                    finished[_os.path.basename(frame_path(pattern, f))] = {
                         "frame": f, "shot": shot_digest, "inputs_sha256": r["inputs_sha256"],
                         "output_sha256": r["output_sha256"], "worker": r["worker"],
                         "seconds": round(r["seconds"], 6),
                         "finished": _time.strftime("%Y-%m-%dT%H:%M:%SZ", _time.gmtime())}
                     if _time.monotonic() - last_write[0] > 1.0:
-                        _write_manifest(manifest_path, recorded, shots)
+                        _write_manifest(manifest_path, finished, shots)
                         last_write[0] = _time.monotonic()
+                    return None
 
-                run = _Run(client, name, pattern, write_options, inputs, verify, max_tries, done, frame_timeout)
+                run = _Run(client, name, pattern, write_options, inputs, verify, max_tries, done, frame_timeout,
+                           priority, write_on == "client")
                 n_workers = len(run.alive())
                 if bar_class is not None:
                     import sys
@@ -642,18 +706,21 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
                     retried = sorted(f for key, part in run.keys.items() if key in again for f in part)
                 except Exception:  # noqa: BLE001 -- a diagnostic only
                     retried = []
+            except _SchedulerLost as e:
+                lost = str(e)
             finally:
                 if bar is not None:
                     bar.close()
-                if run is not None:
-                    run.close()
-                try:
-                    client.unregister_worker_plugin(name)
-                except Exception:  # noqa: BLE001 -- a worker gone meanwhile
-                    pass
+                if client.status == "running":  # else there is no scheduler to tell
+                    if run is not None:
+                        run.close()
+                    try:
+                        client.unregister_worker_plugin(name)
+                    except Exception:  # noqa: BLE001 -- a worker gone meanwhile
+                        pass
     finally:
         if todo:
-            _write_manifest(manifest_path, recorded, shots)
+            _write_manifest(manifest_path, finished, shots)
         _remove_temps(numbers, pattern)
         if own is not None:
             client.close()
@@ -663,10 +730,32 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
                           tasks=len(run.keys) if run is not None else 0,
                           worker_failures=run.worker_failures if run is not None else None,
                           attempts={f: n for f, n in run.tries.items() if n > 1} if run is not None else None,
-                          timed_out=run.timed_out if run is not None else None)
+                          timed_out=run.timed_out if run is not None else None, received_bytes=received[0])
+    if lost is not None:
+        raise SchedulerLostError(summary, lost, len(todo))
     if failed and raise_on_failure:
         raise ShotError(summary)
     return summary
+
+
+def _write_returned(final, data, digest, worker):
+    """write_on="client": a frame's bytes from `worker` written to a temporary file beside
+    its output and renamed over it; returns why not, or None."""
+    if _hashlib.sha256(data).hexdigest() != digest:
+        return f"{final}: the bytes {worker} sent are not those it wrote (SHA-256 differs)"
+    folder, prefix = _temp_glob_prefix(final)
+    temp = _os.path.join(folder, f"{prefix}{_uuid.uuid4().hex}{_os.path.splitext(final)[1]}")
+    try:
+        with open(temp, "wb") as f:
+            f.write(data)
+        _os.replace(temp, final)
+    except OSError as e:
+        try:
+            _os.unlink(temp)
+        except OSError:
+            pass
+        return f"{final}: cannot write the frame {worker} sent: {e.strerror or e}"
+    return None
 
 
 class _Run:
@@ -675,8 +764,11 @@ class _Run:
     is restricted to the other workers alive) until it has had `max_tries` attempts or no
     worker is left that has not failed it."""
 
-    def __init__(self, client, name, pattern, write_options, inputs, verify, max_tries, done, frame_timeout=None):
+    def __init__(self, client, name, pattern, write_options, inputs, verify, max_tries, done, frame_timeout=None,
+                 priority=0, to_client=False):
         self.client, self.name, self.pattern = client, name, pattern
+        self.priority, self.to_client = priority, to_client
+        self.stop = getattr(_current, "stop", None)  # render_shot_file's: set when the caller is interrupted
         self.frame_timeout = frame_timeout
         self.progress = None       # called with the count of frames failed for good as tasks end
         self.started = {}          # task key -> (frame, worker, when the client heard it started)
@@ -769,8 +861,10 @@ class _Run:
         key = f"toonkit-frames-{frames[0]}-{frames[-1]}-{_uuid.uuid4().hex[:8]}"
         fut = self.client.submit(_render_chunk, self.name, frames, self.pattern, self.write_options,
                                  {str(f): self.inputs[str(f)] for f in frames}, self.verify,
-                                 self.frame_timeout is not None, pure=False, key=key,
-                                 priority=1 if strict and workers is not None else 0, **kwargs)
+                                 self.frame_timeout is not None, self.to_client, pure=False, key=key,
+                                 # a retry (restricted to the workers that have not failed it) goes
+                                 # before its shot's other frames, not before a higher shot's
+                                 priority=self.priority + (0.5 if strict and workers is not None else 0), **kwargs)
         self.futures[fut] = (frames, set(workers) if strict and workers is not None else None,
                              workers is not None and not strict if probe is None else probe)
         self.keys[key] = frames
@@ -800,6 +894,7 @@ class _Run:
         try:
             records = fut.result()
         except (Exception, _asyncio.CancelledError) as e:  # KilledWorker after its allowed failures, cancelled
+            self._check_connected()  # the client cancels every future when it loses the scheduler
             for f in frames:
                 self.tries[f] = self.tries.get(f, 0) + 1
                 self.failed[f] = f"the task was lost: {type(e).__name__}: {e}"
@@ -811,9 +906,10 @@ class _Run:
         for r in records:
             f = r["frame"]
             self.tries[f] = self.tries.get(f, 0) + 1
-            if r["ok"]:
-                self.done(r)
-            else:
+            problem = self.done(r) if r["ok"] else None
+            if problem:  # the client could not write what the worker sent: not the worker's fault
+                self.failed[f] = problem
+            elif not r["ok"]:
                 self._frame_failed(f, r["worker"], r["message"])
 
     def _check_restricted(self):
@@ -827,10 +923,20 @@ class _Run:
                 for f in frames:
                     self._retry(f)
 
+    def _check_connected(self):
+        """_SchedulerLost when the client no longer reaches the scheduler (the shot's
+        futures are gone with it)."""
+        if self.client.status != "running":
+            address = self.client.scheduler.address if self.client.scheduler is not None else "of the shot"
+            raise _SchedulerLost(f"the connection to the scheduler {address} was lost")
+
     def drain(self, probe_only=False):
         """Collects finished tasks until none is pending (with `probe_only`, until no probe
         task is), retrying what failed."""
         while any(p for _, _, p in self.futures.values()) if probe_only else self.futures:
+            self._check_connected()
+            if self.stop is not None and self.stop.is_set():
+                raise KeyboardInterrupt("render_shot_file interrupted")
             batch = self.ac.next_batch(block=False)
             for fut in batch:
                 if fut in self.futures:
@@ -852,7 +958,99 @@ def _tasks_retried(client, keys):
 
 
 class _CannotConnect(Exception):
-    """--scheduler names a scheduler that does not answer."""
+    """--scheduler names a scheduler that does not answer, or TLS files that do not fit it."""
+
+
+class InsecureSchedulerWarning(UserWarning):
+    """connect: a plain tcp:// scheduler address on another machine (frames, scene paths and
+    pickled code cross the network unencrypted and unauthenticated)."""
+
+
+def _loopback(host):
+    """Whether `host` (an IP address or a name) is this machine's loopback: a name counts when
+    every address it resolves to is a loopback one (a name that does not resolve does not)."""
+    import ipaddress
+    import socket
+    host = host.strip("[]")
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        pass
+    if host == "localhost":
+        return True
+    try:
+        infos = socket.getaddrinfo(host, None)
+    except OSError:
+        return False
+    return bool(infos) and all(ipaddress.ip_address(i[4][0].split("%")[0]).is_loopback for i in infos)
+
+
+def security(tls_ca_file=None, tls_cert=None, tls_key=None):
+    """Dask's distributed.security.Security for a tls:// scheduler: the CA certificate that
+    signed the scheduler's and workers' certificates, this client's certificate and its key
+    (None when the certificate file holds the key too). Each file must exist (MissingFileError
+    naming it); encryption is required."""
+    from distributed.security import Security
+    for what, path in (("tls_ca_file", tls_ca_file), ("tls_cert", tls_cert), ("tls_key", tls_key)):
+        if path is not None and not _os.path.isfile(path):
+            raise _toonkit.MissingFileError(f"{path}: no such file ({what})")
+    if tls_ca_file is None or tls_cert is None:
+        raise Error("a tls:// scheduler needs a CA certificate and a client certificate (tls_ca_file, "
+                    "tls_cert; tls_key unless the certificate file holds the key)")
+    return Security(tls_ca_file=_os.fspath(tls_ca_file), tls_client_cert=_os.fspath(tls_cert),
+                    tls_client_key=_os.fspath(tls_key) if tls_key is not None else None, require_encryption=True)
+
+
+def connect(address, *, tls_ca_file=None, tls_cert=None, tls_key=None, timeout=10.0):
+    """A distributed.Client of the scheduler at `address`: tcp://HOST:PORT, or tls://HOST:PORT
+    with the certificate files (security()). A tcp:// address whose host is not this machine's
+    loopback warns (InsecureSchedulerWarning); TLS files with a tcp:// address are refused.
+    Raises Error naming the address when it cannot connect in `timeout` seconds."""
+    address = _os.fspath(address)
+    scheme, sep, rest = address.partition("://")
+    if not sep:
+        scheme, rest = "tcp", address  # Dask's default protocol
+    tls_files = {k: v for k, v in (("--tls-ca-file", tls_ca_file), ("--tls-cert", tls_cert),
+                                   ("--tls-key", tls_key)) if v is not None}
+    if scheme == "tls":
+        sec = security(tls_ca_file, tls_cert, tls_key)
+    elif scheme == "tcp":
+        if tls_files:
+            raise Error(f"{address}: {', '.join(tls_files)} given but the address is not tls:// (a tcp:// "
+                        f"connection would not use them)")
+        host = rest.rsplit(":", 1)[0] if rest.count(":") == 1 or rest.startswith("[") else rest
+        if not _loopback(host):
+            import warnings
+            warnings.warn(f"{address}: a plain tcp:// connection to another machine is neither encrypted nor "
+                          f"authenticated (anyone on the network can read the frames and run code on the "
+                          f"workers); use tls:// with --tls-ca-file, --tls-cert and --tls-key",
+                          InsecureSchedulerWarning, stacklevel=2)
+        sec = None
+    else:
+        raise Error(f"{address}: expected a tcp:// or tls:// scheduler address")
+    try:
+        return Client(address, timeout=timeout, security=sec)
+    except (OSError, TimeoutError, ValueError) as e:
+        raise Error(f"{address}: cannot connect: {e}") from None
+
+
+def _cluster_arguments(p):
+    """The options `toonkit render --scheduler` and `toonkit shot` share (cli/render_command.cpp
+    passes them through)."""
+    p.add_argument("--scheduler", default="", help="a Dask scheduler's address (tcp:// or tls://); empty: an "
+                                                   "embedded cluster")
+    p.add_argument("--scheduler-timeout", type=float, default=10.0)
+    p.add_argument("--tls-ca-file", default="", help="tls://: the CA certificate (PEM)")
+    p.add_argument("--tls-cert", default="", help="tls://: this client's certificate (PEM)")
+    p.add_argument("--tls-key", default="", help="tls://: its private key (PEM), unless --tls-cert holds it")
+    p.add_argument("--max-tries", type=int, default=3)
+    p.add_argument("--frame-timeout", type=float, default=None)
+    p.add_argument("--write-on", choices=["workers", "client"], default=None)
+    p.add_argument("--quiet", action="store_true")
+    bar = p.add_mutually_exclusive_group()
+    bar.add_argument("--progress", dest="progress", action="store_true", default=None,
+                     help="a progress bar on stderr (by default when stderr is a terminal and not --quiet)")
+    bar.add_argument("--no-progress", dest="progress", action="store_false")
 
 
 def _parse_command(parser, argv):
@@ -863,31 +1061,95 @@ def _parse_command(parser, argv):
     return a
 
 
-def _connect(a):
-    """A Client of --scheduler, or None (an embedded cluster); _CannotConnect with the address."""
-    if not a.scheduler:
-        return None
+class _Terminated(BaseException):
+    """SIGTERM: raised in the main thread as KeyboardInterrupt is for SIGINT, so that the
+    manifest is written and the temporary files removed on the way out."""
+
+
+def _run_command(a, render, security_files=None):
+    """A command's run: the client of --scheduler (or None: an embedded cluster) for
+    `render(client)`, which returns the exit code; the client closed after. Every failure is
+    one `toonkit:` line and exit 1 (a frame that failed: the summary); SIGINT and SIGTERM
+    (turned into _Terminated) stop the shot with its manifest written, exit 130 and 143."""
+    import logging
+    import signal
+
+    def terminated(signum, frame):
+        raise _Terminated()
+    previous = signal.signal(signal.SIGTERM, terminated)
     try:
-        return Client(a.scheduler, timeout=a.scheduler_timeout)
-    except (OSError, TimeoutError, ValueError) as e:
-        raise _CannotConnect(f"--scheduler {a.scheduler}: cannot connect: {e}") from None
+        try:
+            client = _connect(a, security_files)
+        except _CannotConnect as e:
+            return _fail(str(e))
+        try:
+            return render(client)
+        except ShotError as e:
+            return _fail(str(e.summary))
+        except (Error, ValueError, OSError) as e:  # SchedulerLostError among them
+            return _fail(str(e))
+        finally:
+            if client is not None:
+                if client.status != "running":
+                    # The scheduler lost: SchedulerLostError's message has said it; Dask's own
+                    # log records (its reconnection given up, the traceback of the reconnection
+                    # that closing cancels, logged under the name of whichever module ran it)
+                    # would follow it. This process only exits after this.
+                    logging.disable(logging.ERROR)
+                client.close()
+    except (KeyboardInterrupt, _Terminated) as e:
+        what = "SIGTERM" if isinstance(e, _Terminated) else "SIGINT"
+        print(f"toonkit: interrupted ({what}): the frames finished are in the manifest beside the outputs and "
+              f"no file is half-written; run the same command again to render the rest", file=_sys.stderr)
+        return 143 if isinstance(e, _Terminated) else 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _fail(message):
+    print(f"toonkit: {message}", file=_sys.stderr)
+    return 1
+
+
+def _connect(a, security_files=None):
+    """A Client of --scheduler, or None (an embedded cluster); _CannotConnect with the address.
+    The TLS files: the command line's, else `security_files` (a shot file's). A warning
+    (InsecureSchedulerWarning) is printed as one `toonkit: warning:` line."""
+    import warnings
+    if not a.scheduler:
+        given = [f for f, v in (("--tls-ca-file", a.tls_ca_file), ("--tls-cert", a.tls_cert),
+                                ("--tls-key", a.tls_key)) if v]
+        if given:
+            raise _CannotConnect(f"{', '.join(given)}: needs --scheduler tls://HOST:PORT (the embedded "
+                                 f"cluster stays on 127.0.0.1)")
+        return None
+    files = dict(security_files or {})
+    files.update({k: getattr(a, k) for k in ("tls_ca_file", "tls_cert", "tls_key") if getattr(a, k)})
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", InsecureSchedulerWarning)
+        try:
+            client = connect(a.scheduler, timeout=a.scheduler_timeout, **files)
+        except Error as e:
+            raise _CannotConnect(f"--scheduler {e}") from None
+        finally:
+            for w in caught:
+                print(f"toonkit: warning: --scheduler {w.message}", file=_sys.stderr)
+    return client
 
 
 def main(argv=None):
     """`toonkit render SCENE --frames A-B -o out/f_####.png --scheduler tcp://HOST:PORT`: the
     command line hands such a shot to this (cli/render_command.cpp runs
     `python3 -c '...toonkit.distributed.main(...)' ARGS`). Returns the exit code: 0 when every
-    frame is written, 1 when something failed (each failed frame is named on stderr)."""
+    frame is written, 1 when something failed (each failed frame is named on stderr) or the
+    scheduler was lost, 130 or 143 when interrupted by SIGINT or SIGTERM."""
     import argparse
-    import sys
 
     p = argparse.ArgumentParser(prog="toonkit render --scheduler",
                                 description="Render a shot's frames on a Dask cluster.")
     p.add_argument("scene")
     p.add_argument("--frames", required=True)
     p.add_argument("-o", "--output", required=True)
-    p.add_argument("--scheduler", default="", help="a Dask scheduler's address; empty: an embedded cluster")
-    p.add_argument("--scheduler-timeout", type=float, default=10.0)
     p.add_argument("--style", default="")
     p.add_argument("--width", type=int, default=640)
     p.add_argument("--height", type=int, default=480)
@@ -899,47 +1161,30 @@ def main(argv=None):
     p.add_argument("--png-bits", type=int, default=8)
     p.add_argument("--png-compression", type=int, default=2)
     p.add_argument("--chunk", type=int, default=None)
+    p.add_argument("--priority", type=int, default=0)
     p.add_argument("--no-resume", action="store_true")
-    p.add_argument("--quiet", action="store_true")
-    p.add_argument("--max-tries", type=int, default=3)
-    p.add_argument("--frame-timeout", type=float, default=None)
-    bar = p.add_mutually_exclusive_group()
-    bar.add_argument("--progress", dest="progress", action="store_true", default=None,
-                     help="a progress bar on stderr (by default when stderr is a terminal and not --quiet)")
-    bar.add_argument("--no-progress", dest="progress", action="store_false")
+    _cluster_arguments(p)
     a = _parse_command(p, argv)
 
-    def fail(message):
-        print(f"toonkit: {message}", file=sys.stderr)
-        return 1
-
-    try:
-        client = _connect(a)
-    except _CannotConnect as e:
-        return fail(str(e))
-    try:
+    def render(client):
         summary = render_shot(a.scene, a.style or None, a.frames, a.output, client=client, chunk=a.chunk,
                               width=a.width, height=a.height, ssaa=a.ssaa, camera=a.camera or None, fps=a.fps,
                               animation=a.animation, threads=a.threads, bits=a.png_bits,
-                              png_compression=a.png_compression, resume=not a.no_resume,
-                              max_tries=a.max_tries, frame_timeout=a.frame_timeout, progress=a.progress)
-    except ShotError as e:
-        return fail(str(e.summary))
-    except (Error, ValueError, OSError) as e:
-        return fail(str(e))
-    finally:
-        if client is not None:
-            client.close()
-    if not a.quiet:
-        print(f"toonkit: {summary}", file=sys.stderr)
-    return 0
+                              png_compression=a.png_compression, resume=not a.no_resume, max_tries=a.max_tries,
+                              frame_timeout=a.frame_timeout, progress=a.progress, priority=a.priority,
+                              write_on=a.write_on or "workers")
+        if not a.quiet:
+            print(f"toonkit: {summary}", file=_sys.stderr)
+        return 0
+    return _run_command(a, render)
 
 
 # The shot file (`toonkit shot shot.json`): several shots, each a scene, a style, frames,
 # an output pattern and options, with overrides per frame range.
 _SHOT_OPTIONS = {"width": int, "height": int, "ssaa": int, "camera": str, "fps": (int, float), "animation": str,
                  "bits": int, "png_compression": int, "jpeg_quality": int, "style": str}
-_SHOT_KEYS = set(_SHOT_OPTIONS) | {"name", "scene", "frames", "output", "overrides"}
+_SHOT_KEYS = set(_SHOT_OPTIONS) | {"name", "scene", "frames", "output", "overrides", "priority"}
+_SECURITY_KEYS = ("tls_ca_file", "tls_cert", "tls_key")
 
 
 class ShotFileError(Error):
@@ -948,10 +1193,11 @@ class ShotFileError(Error):
 
 def load_shot_file(path):
     """The shots of a shot file as a list of dicts {'name', 'scene', 'frames' (numbers),
-    'output' (an absolute pattern), 'segments': [(frames, options)]}: paths made absolute
-    (inputs from the file's folder, outputs from its output folder), every output confined
-    to the output folder and none of them an input. Raises ShotFileError naming the file
-    and the JSON path of the problem."""
+    'output' (an absolute pattern), 'segments': [(frames, options)], 'priority' (0 unless
+    given), 'security' (the file's {tls_ca_file, tls_cert, tls_key}: absolute paths, those
+    given)}: paths made absolute (inputs from the file's folder, outputs from its output
+    folder), every output confined to the output folder and none of them an input. Raises
+    ShotFileError naming the file and the JSON path of the problem."""
     path = _os.path.abspath(_os.fspath(path))
     try:
         with open(path, encoding="utf-8") as f:
@@ -966,10 +1212,21 @@ def load_shot_file(path):
 
     if not isinstance(doc, dict):
         fail("$", "expected an object with \"shots\"")
-    unknown = sorted(set(doc) - {"output_folder", "shots"})
+    unknown = sorted(set(doc) - {"output_folder", "shots", "security"})
     if unknown:
-        fail(f"$.{unknown[0]}", "unknown key (expected output_folder, shots)")
+        fail(f"$.{unknown[0]}", "unknown key (expected output_folder, security, shots)")
     base = _os.path.dirname(path)
+    tls = doc.get("security", {})
+    if not isinstance(tls, dict):
+        fail("$.security", f"expected an object with {', '.join(_SECURITY_KEYS)}, got {tls!r}")
+    for key in sorted(tls):
+        if key not in _SECURITY_KEYS:
+            fail(f"$.security.{key}", f"unknown key (expected {', '.join(_SECURITY_KEYS)})")
+        if not isinstance(tls[key], str) or not tls[key]:
+            fail(f"$.security.{key}", f"expected a file name, got {tls[key]!r}")
+        if not _os.path.isfile(_os.path.join(base, tls[key])):
+            fail(f"$.security.{key}", f"{_os.path.join(base, tls[key])}: no such file")
+    tls = {k: _os.path.join(base, v) for k, v in tls.items()}
     folder = doc.get("output_folder", ".")
     if not isinstance(folder, str) or not folder:
         fail("$.output_folder", f"expected a folder name, got {folder!r}")
@@ -1019,6 +1276,9 @@ def load_shot_file(path):
         if not _os.path.isfile(scene):
             fail(f"{where}.scene", f"{scene}: no such scene file")
         numbers = frames_of(f"{where}.frames", shot["frames"])
+        priority = shot.get("priority", 0)
+        if isinstance(priority, bool) or not isinstance(priority, int):
+            fail(f"{where}.priority", f"expected a whole number (higher renders first), got {priority!r}")
         pattern = shot["output"]
         if not isinstance(pattern, str) or "#" not in pattern:
             fail(f"{where}.output", f"expected a pattern with # for the frame number (e.g. f_####.png), "
@@ -1076,69 +1336,86 @@ def load_shot_file(path):
                     pass
             if same:
                 fail(f"{where}.output", f"frame {f}'s output {target} is one of the shot's inputs")
-        out.append({"name": name, "scene": scene, "frames": numbers, "output": full, "segments": segments})
+        out.append({"name": name, "scene": scene, "frames": numbers, "output": full, "segments": segments,
+                    "priority": priority, "security": dict(tls)})
     return out
 
 
 def render_shot_file(path, client=None, **options):
-    """Renders every shot of a shot file (load_shot_file), one after another on `client` (or
-    one embedded cluster for them all), each segment (the frames of an override, the rest)
-    a render_shot call with `options` (e.g. progress, max_tries) under the file's own.
-    Returns [(name, ShotSummary)]; a shot whose frames failed does not stop the next."""
+    """Renders every shot of a shot file (load_shot_file) on `client` (or one embedded cluster
+    for them all), each segment (the frames of an override, the rest) a render_shot call with
+    `options` (e.g. progress, max_tries) under the file's own, all at once (a thread each), so
+    that Dask's priorities order their frames: a free worker takes the frames of the shot of
+    the highest `priority` first (equal priorities share the workers). Returns
+    [(name, ShotSummary)] in the file's order; a shot whose frames failed does not stop the
+    others. A tls:// client comes from the caller (connect(..., **shot["security"]))."""
     shots = load_shot_file(path)
     own = None
     if client is None:
         client, own, _ = _local_client(options.pop("workers", None), None)
-    results = []
+    calls = []
+    for shot in shots:
+        for frames, shot_options in shot["segments"]:
+            kwargs = dict(options, priority=shot["priority"])
+            kwargs.update({k: v for k, v in shot_options.items() if k != "style"})
+            calls.append((shot["name"], (shot["scene"], shot_options.get("style"), frames, shot["output"]), kwargs))
+    results = [None] * len(calls)
+    stop = _threading.Event()  # set when this thread is interrupted: the others stop too
+
+    def one(i, args, kwargs):
+        _current.stop = stop
+        try:
+            results[i] = render_shot(*args, client=client, raise_on_failure=False, **kwargs)
+        except BaseException as e:  # noqa: BLE001 -- raised in the caller's thread below
+            results[i] = e
+    threads = [_threading.Thread(target=one, args=(i, args, kwargs), name=f"toonkit shot {name}", daemon=True)
+               for i, (name, args, kwargs) in enumerate(calls)]
     try:
-        for shot in shots:
-            for frames, shot_options in shot["segments"]:
-                kwargs = dict(options)
-                kwargs.update({k: v for k, v in shot_options.items() if k != "style"})
-                summary = render_shot(shot["scene"], shot_options.get("style"), frames, shot["output"],
-                                      client=client, raise_on_failure=False, **kwargs)
-                results.append((shot["name"], summary))
+        for t in threads:
+            t.start()
+        try:
+            for t in threads:
+                while t.is_alive():
+                    t.join(0.1)
+        except BaseException:
+            # SIGINT or SIGTERM here: each shot stops and writes its manifest before this returns.
+            stop.set()
+            for t in threads:
+                t.join()
+            raise
     finally:
         if own is not None:
             client.close()
             own.close()
-    return results
+    for r in results:
+        if isinstance(r, BaseException):
+            raise r
+    return [(name, r) for (name, _, _), r in zip(calls, results)]
 
 
 def shot_main(argv=None):
     """`toonkit shot SHOT.json [--scheduler tcp://HOST:PORT]` (cli/main.cpp runs this): every
-    shot of the file; exit code 0 when every frame is written, 1 otherwise."""
+    shot of the file; exit code 0 when every frame is written, 1 otherwise (as main)."""
     import argparse
-    import sys
 
     p = argparse.ArgumentParser(prog="toonkit shot", description="Render the shots of a shot file on Dask.")
     p.add_argument("shot_file")
-    p.add_argument("--scheduler", default="")
-    p.add_argument("--scheduler-timeout", type=float, default=10.0)
-    p.add_argument("--max-tries", type=int, default=3)
-    p.add_argument("--quiet", action="store_true")
-    bar = p.add_mutually_exclusive_group()
-    bar.add_argument("--progress", dest="progress", action="store_true", default=None)
-    bar.add_argument("--no-progress", dest="progress", action="store_false")
+    _cluster_arguments(p)
     a = _parse_command(p, argv)
     try:
-        load_shot_file(a.shot_file)  # checked before a cluster is reached
-        client = _connect(a)
-    except (Error, OSError, _CannotConnect) as e:
-        print(f"toonkit: {e}", file=sys.stderr)
-        return 1
-    try:
-        results = render_shot_file(a.shot_file, client=client, max_tries=a.max_tries, progress=a.progress)
-    except (Error, ValueError, OSError) as e:
-        print(f"toonkit: {e}", file=sys.stderr)
-        return 1
-    finally:
-        if client is not None:
-            client.close()
-    code = 0
-    for name, summary in results:
-        if not summary.ok:
-            code = 1
-        if not a.quiet or not summary.ok:
-            print(f"toonkit: {name}: {summary}", file=sys.stderr)
-    return code
+        security_files = load_shot_file(a.shot_file)[0]["security"]  # checked before a cluster is reached
+    except (Error, OSError) as e:
+        return _fail(str(e))
+
+    def render(client):
+        options = {"max_tries": a.max_tries, "progress": a.progress, "frame_timeout": a.frame_timeout}
+        if a.write_on:
+            options["write_on"] = a.write_on
+        code = 0
+        for name, summary in render_shot_file(a.shot_file, client=client, **options):
+            if not summary.ok:
+                code = 1
+            if not a.quiet or not summary.ok:
+                print(f"toonkit: {name}: {summary}", file=_sys.stderr)
+        return code
+    return _run_command(a, render, security_files)

@@ -4,12 +4,14 @@ import os
 from typing import Any, Callable, Iterable
 
 from distributed import Client, LocalCluster
+from distributed.security import Security
 
 from ._toonkit import Error, Style
 
-__all__ = ["CHUNK_TARGET_SECONDS", "DEFAULT_LOCAL_WORKERS", "MANIFEST_NAME", "MIN_TASKS_PER_WORKER", "ShotError",
-           "ShotFileError", "ShotSummary", "chunk_size", "current_frame", "frame_path", "load_shot_file",
-           "local_cluster", "main", "render_shot", "render_shot_file", "shot_main"]
+__all__ = ["CHUNK_TARGET_SECONDS", "DEFAULT_LOCAL_WORKERS", "InsecureSchedulerWarning", "MANIFEST_NAME",
+           "MIN_TASKS_PER_WORKER", "SchedulerLostError", "ShotError", "ShotFileError", "ShotSummary", "chunk_size",
+           "connect", "current_frame", "frame_path", "load_shot_file", "local_cluster", "main", "render_shot",
+           "render_shot_file", "security", "shot_main"]
 
 _Path = str | os.PathLike[str]
 
@@ -38,6 +40,7 @@ class ShotSummary:
     worker_failures: dict[str, list[int]]
     attempts: dict[int, int]
     timed_out: dict[int, list[str]]
+    received_bytes: int
     def __init__(
         self,
         rendered: Iterable[int],
@@ -55,6 +58,7 @@ class ShotSummary:
         worker_failures: dict[str, Iterable[int]] | None = None,
         attempts: dict[int, int] | None = None,
         timed_out: dict[int, Iterable[str]] | None = None,
+        received_bytes: int = 0,
     ) -> None: ...
     @property
     def frames_per_second(self) -> float: ...
@@ -93,7 +97,20 @@ def render_shot(
     frame_timeout: float | None = None,
     progress: bool = False,
     raise_on_failure: bool = True,
+    priority: int = 0,
+    write_on: str = "workers",
 ) -> ShotSummary: ...
+
+class SchedulerLostError(Error):
+    summary: ShotSummary
+    def __init__(self, summary: ShotSummary, reason: str, to_render: int) -> None: ...
+
+class InsecureSchedulerWarning(UserWarning): ...
+
+def security(tls_ca_file: _Path | None = None, tls_cert: _Path | None = None,
+             tls_key: _Path | None = None) -> Security: ...
+def connect(address: str, *, tls_ca_file: _Path | None = None, tls_cert: _Path | None = None,
+            tls_key: _Path | None = None, timeout: float = 10.0) -> Client: ...
 
 def main(argv: list[str] | None = None) -> int: ...
 
