@@ -8,6 +8,17 @@
 
 namespace toonkit::cli {
 
+// What `render --scheduler` and `shot` pass through to the Python package
+// (toonkit.distributed: main, shot_main): the scheduler (empty: an embedded
+// cluster), its TLS files, and how failures, time limits, progress and the
+// outputs are handled. 0 or empty: toonkit.distributed's default.
+struct ClusterArgs {
+    std::string scheduler, tls_ca_file, tls_cert, tls_key, write_on;
+    double scheduler_timeout = 10.0, frame_timeout = 0.0;
+    int max_tries = 3;
+    bool progress = false, no_progress = false;
+};
+
 struct RenderArgs {
     // `output` empty: toonkit.png, unless --aovs or --svg is given; then
     // only those are written.
@@ -25,18 +36,18 @@ struct RenderArgs {
     std::vector<std::string> plugins;
     bool stats = false, explain = false, stats_json = false;
     // --scheduler: the shot goes to that Dask scheduler through the Python
-    // package (toonkit.distributed.main); --scheduler-timeout: seconds to connect.
-    std::string scheduler;
-    double scheduler_timeout = 10.0;
+    // package (toonkit.distributed.main), in tasks of --chunk frames (0: from a
+    // probe), at Dask's --priority.
+    ClusterArgs cluster;
+    int chunk = 0, priority = 0;
 };
 int run_render(const RenderArgs& args);
 
 // `toonkit shot SHOT.json`: the shots of a shot file, through the Python package
 // (toonkit.distributed.shot_main) on --scheduler, or on an embedded Dask cluster.
 struct ShotArgs {
-    std::string shot_file, scheduler;
-    double scheduler_timeout = 10.0;
-    int max_tries = 3;
+    std::string shot_file;
+    ClusterArgs cluster;
     bool quiet = false;
 };
 [[noreturn]] void run_shot(const ShotArgs& args);

@@ -12,6 +12,33 @@
 
 #include <iostream>
 
+namespace {
+
+// The options of toonkit::cli::ClusterArgs, one definition for `render` and `shot`.
+void add_cluster_options(CLI::App* app, toonkit::cli::ClusterArgs& a, const char* scheduler_help) {
+    app->add_option("--scheduler", a.scheduler, scheduler_help);
+    app->add_option("--scheduler-timeout", a.scheduler_timeout, "Seconds to wait for the scheduler")
+        ->capture_default_str();
+    app->add_option("--tls-ca-file", a.tls_ca_file, "tls:// scheduler: the CA certificate (PEM) the cluster's are signed by");
+    app->add_option("--tls-cert", a.tls_cert, "tls:// scheduler: this client's certificate (PEM)");
+    app->add_option("--tls-key", a.tls_key, "tls:// scheduler: its private key (PEM), unless --tls-cert holds it");
+    app->add_option("--max-tries", a.max_tries, "Attempts of a failing frame, each on another worker")
+        ->capture_default_str()
+        ->check(CLI::PositiveNumber);
+    app->add_option("--frame-timeout", a.frame_timeout,
+                    "Seconds a frame may take on a worker before it is retried elsewhere (default: no limit)")
+        ->check(CLI::PositiveNumber);
+    app->add_option("--write-on", a.write_on,
+                    "Who writes the frames: workers (to the output folder they share; the default) or client "
+                    "(the workers send the bytes back: workers that share no disk)")
+        ->check(CLI::IsMember({"workers", "client"}));
+    CLI::Option* bar = app->add_flag("--progress", a.progress,
+                                     "A progress bar on stderr (the default when stderr is a terminal, unless --quiet)");
+    app->add_flag("--no-progress", a.no_progress, "No progress bar")->excludes(bar);
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
     CLI::App app{"toonkit: cel-shaded (toon) rendering of 3D scenes"};
     app.require_subcommand(1);
@@ -47,10 +74,14 @@ int main(int argc, char** argv) {
     r->add_option("--animation", render.animation, "Play this animation (name or index; default: all of them together)");
     r->add_option("--video", render.video, "Also encode the shot's frames with ffmpeg: .mp4 or .gif");
     r->add_flag("--quiet", render.quiet, "No progress line while a shot renders");
-    r->add_option("--scheduler", render.scheduler,
-                  "Render the shot's frames on this Dask scheduler (tcp://HOST:PORT) through the Python package "
-                  "(toonkit.distributed); needs --frames and a scene file the workers can read");
-    r->add_option("--scheduler-timeout", render.scheduler_timeout, "Seconds to wait for the scheduler")
+    add_cluster_options(r, render.cluster,
+                        "Render the shot's frames on this Dask scheduler (tcp://HOST:PORT, tls://HOST:PORT) through "
+                        "the Python package (toonkit.distributed); needs --frames and a scene file the workers can "
+                        "read");
+    r->add_option("--chunk", render.chunk, "--scheduler: frames per task (default: from the measured frame time)")
+        ->check(CLI::PositiveNumber);
+    r->add_option("--priority", render.priority,
+                  "--scheduler: Dask's priority of the shot's frames (higher first, against other shots)")
         ->capture_default_str();
     r->add_flag("--stats", render.stats, "Print the time of each stage, counters and skips");
     r->add_flag("--explain", render.explain, "Print the pass graph that ran and why passes were skipped");
@@ -60,12 +91,9 @@ int main(int argc, char** argv) {
     CLI::App* sh = app.add_subcommand(
         "shot", "Render the shots of a shot file (JSON: scene, style, frames, outputs, overrides) on Dask");
     sh->add_option("shot_file", shot.shot_file, "Shot file (docs/design.md, \"Distributed shots\")")->required();
-    sh->add_option("--scheduler", shot.scheduler,
-                   "A Dask scheduler (tcp://HOST:PORT); default: an embedded cluster of local worker processes");
-    sh->add_option("--scheduler-timeout", shot.scheduler_timeout, "Seconds to wait for the scheduler")
-        ->capture_default_str();
-    sh->add_option("--max-tries", shot.max_tries, "Attempts of a failing frame, each on another worker")
-        ->capture_default_str();
+    add_cluster_options(sh, shot.cluster,
+                        "A Dask scheduler (tcp://HOST:PORT, tls://HOST:PORT); default: an embedded cluster of local "
+                        "worker processes");
     sh->add_flag("--quiet", shot.quiet, "Print only failures");
 
     toonkit::cli::PluginsArgs plugins;

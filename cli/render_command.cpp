@@ -240,11 +240,38 @@ int run_shot(const RenderArgs& args, const Scene& scene, const Style& style, con
                 " (set TOONKIT_PYTHON)");
 }
 
+// The arguments of toonkit.distributed's commands (_cluster_arguments) for `a`.
+std::vector<std::string> cluster_argv(const ClusterArgs& a, bool quiet) {
+    std::vector<std::string> argv;
+    auto add = [&](const char* flag, const std::string& value) {
+        if (value.empty()) return;
+        argv.push_back(flag);
+        argv.push_back(value);
+    };
+    auto number = [](double value) {
+        std::ostringstream text;
+        text << std::setprecision(17) << value;
+        return text.str();
+    };
+    add("--scheduler", a.scheduler);
+    add("--scheduler-timeout", number(a.scheduler_timeout));
+    add("--tls-ca-file", a.tls_ca_file);
+    add("--tls-cert", a.tls_cert);
+    add("--tls-key", a.tls_key);
+    add("--max-tries", std::to_string(a.max_tries));
+    if (a.frame_timeout > 0) add("--frame-timeout", number(a.frame_timeout));
+    add("--write-on", a.write_on);
+    if (a.progress) argv.push_back("--progress");
+    if (a.no_progress) argv.push_back("--no-progress");
+    if (quiet) argv.push_back("--quiet");
+    return argv;
+}
+
 // `render --scheduler ADDRESS`: the shot is handed to the Python package
 // (toonkit.distributed.main), which sends its frames to that Dask scheduler;
 // this process becomes the interpreter (execv), so its exit code is the shot's.
 [[noreturn]] void run_on_scheduler(const RenderArgs& args) {
-    const std::string where = "--scheduler " + args.scheduler;
+    const std::string where = "--scheduler " + args.cluster.scheduler;
     if (args.frames.empty())
         throw Error(where + ": needs --frames (a shot to send to the cluster, e.g. --frames 1-240)");
     if (args.scene.empty())
@@ -260,8 +287,7 @@ int run_shot(const RenderArgs& args, const Scene& scene, const Style& style, con
         if (given)
             throw Error(where + ": " + flag + " is not supported on a cluster yet (docs/design.md, \"Distributed shots\")");
 
-    std::vector<std::string> argv = {args.scene, "--frames", args.frames, "-o", args.output, "--scheduler",
-                                     args.scheduler};
+    std::vector<std::string> argv = {args.scene, "--frames", args.frames, "-o", args.output};
     auto add = [&](const char* flag, const std::string& value) {
         argv.push_back(flag);
         argv.push_back(value);
@@ -272,34 +298,39 @@ int run_shot(const RenderArgs& args, const Scene& scene, const Style& style, con
     add("--width", std::to_string(args.width));
     add("--height", std::to_string(args.height));
     add("--ssaa", std::to_string(args.ssaa));
-    std::ostringstream fps, timeout;
+    std::ostringstream fps;
     fps << std::setprecision(17) << args.fps;
-    timeout << std::setprecision(17) << args.scheduler_timeout;
     add("--fps", fps.str());
-    add("--scheduler-timeout", timeout.str());
     if (args.threads > 0) add("--threads", std::to_string(args.threads));
     add("--png-bits", std::to_string(args.png_bits));
     add("--png-compression", std::to_string(args.png_compression));
-    if (args.quiet) argv.push_back("--quiet");
+    if (args.chunk > 0) add("--chunk", std::to_string(args.chunk));
+    add("--priority", std::to_string(args.priority));
+    const std::vector<std::string> cluster = cluster_argv(args.cluster, args.quiet);
+    argv.insert(argv.end(), cluster.begin(), cluster.end());
     exec_python(where, "main", argv);
 }
 
 }  // namespace
 
 [[noreturn]] void run_shot(const ShotArgs& args) {
-    std::vector<std::string> argv = {args.shot_file, "--max-tries", std::to_string(args.max_tries)};
-    if (!args.scheduler.empty()) {
-        std::ostringstream timeout;
-        timeout << std::setprecision(17) << args.scheduler_timeout;
-        argv.insert(argv.end(), {"--scheduler", args.scheduler, "--scheduler-timeout", timeout.str()});
-    }
-    if (args.quiet) argv.push_back("--quiet");
+    std::vector<std::string> argv = {args.shot_file};
+    const std::vector<std::string> cluster = cluster_argv(args.cluster, args.quiet);
+    argv.insert(argv.end(), cluster.begin(), cluster.end());
     exec_python("shot " + args.shot_file, "shot_main", argv);
 }
 
 int run_render(const RenderArgs& given) {
     RenderArgs args = given;
-    if (!args.scheduler.empty()) run_on_scheduler(args);
+    if (!args.cluster.scheduler.empty()) run_on_scheduler(args);
+    const ClusterArgs& c = args.cluster;
+    const std::pair<bool, const char*> cluster_only[] = {
+        {args.chunk > 0, "--chunk"}, {args.priority != 0, "--priority"}, {!c.tls_ca_file.empty(), "--tls-ca-file"},
+        {!c.tls_cert.empty(), "--tls-cert"}, {!c.tls_key.empty(), "--tls-key"}, {c.frame_timeout > 0, "--frame-timeout"},
+        {!c.write_on.empty(), "--write-on"}, {c.max_tries != ClusterArgs{}.max_tries, "--max-tries"},
+        {c.progress, "--progress"}, {c.no_progress, "--no-progress"}};
+    for (const auto& [given, flag] : cluster_only)
+        if (given) throw Error(std::string(flag) + ": needs --scheduler (a shot on a Dask cluster)");
     if (args.output.empty() && args.aovs.empty() && args.svg.empty()) args.output = "toonkit.png";
     if (!args.video.empty() && args.output.empty())
         throw Error("--video: needs -o, the frames to encode (out/f_####.png)");
