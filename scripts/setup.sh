@@ -25,6 +25,7 @@ packages=(
   locales  # localedef: a test builds a comma-decimal locale of its own
   python3-distributed python3-dask  # toonkit.distributed: shots on a Dask cluster (issue 25)
   python3-tqdm  # toonkit.distributed's progress bar (render_shot(progress=True), render --scheduler)
+  openssl  # tests/python/test_17_distributed.py makes the self-signed certificate of its tls:// cluster
 )
 # npm fetches the meshes (reference/fetch_meshes.sh). A machine may have
 # Node.js from elsewhere, whose npm conflicts with Debian's: take Debian's

@@ -602,3 +602,304 @@ def test19_toonkit_shot_on_a_scheduler_and_on_an_embedded_cluster(cli, client, t
     assert done.returncode == 1
     assert done.stderr == f"toonkit: {bad}: $.shots[0].output: '../x_#.png' is outside the output folder " \
                           f"{tmp_path / 'bad'}\n", done.stderr
+
+
+def self_signed(folder, name="cluster"):
+    """A self-signed certificate for 127.0.0.1 and its key (PEM), made with the openssl
+    command (Debian's openssl, which scripts/setup.sh installs): the cluster's CA and every
+    member's certificate at once."""
+    import shutil
+    import subprocess
+    if shutil.which("openssl") is None:
+        pytest.skip("no openssl command (Debian's openssl; scripts/setup.sh installs it)")
+    cert, key = folder / f"{name}.pem", folder / f"{name}.key"
+    subprocess.run(["openssl", "req", "-x509", "-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1",
+                    "-nodes", "-days", "1", "-subj", "/CN=127.0.0.1", "-addext", "subjectAltName=IP:127.0.0.1",
+                    "-keyout", str(key), "-out", str(cert)], check=True, capture_output=True)
+    return cert, key
+
+
+def test20_a_tls_scheduler_with_certificates_from_the_command_line_or_the_shot_file(cli, tmp_path, capsys):
+    from distributed.security import Security
+    cert, key = self_signed(tmp_path)
+    files = {"tls_ca_file": str(cert), "tls_scheduler_cert": str(cert), "tls_scheduler_key": str(key),
+             "tls_worker_cert": str(cert), "tls_worker_key": str(key), "tls_client_cert": str(cert),
+             "tls_client_key": str(key)}
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                       protocol="tls://", security=Security(require_encryption=True, **files),
+                                       dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False})
+    try:
+        address = cluster.scheduler_address
+        assert address.startswith("tls://127.0.0.1:")
+        tls = ["--tls-ca-file", cert, "--tls-cert", cert, "--tls-key", key]
+        out = tmp_path / "out"
+        done = cli("render", ORBIT, "--frames", "1-4", "-o", out / "f_####.png", "--scheduler", address, *tls,
+                   "--width", 64, "--height", 48)
+        assert done.returncode == 0, done.stderr
+        assert "4 frames: 4 rendered" in done.stderr and " on 2 workers)" in done.stderr
+        assert "per worker: tls://127.0.0.1:" in done.stderr and "warning" not in done.stderr, done.stderr
+        reference = reference_frames(tmp_path, [1, 2, 3, 4])
+        for n in (1, 2, 3, 4):
+            assert (out / f"f_{n:04d}.png").read_bytes() == reference[n], f"frame {n}"
+        # From Python: connect() with the same files.
+        with tkd.connect(address, tls_ca_file=cert, tls_cert=cert, tls_key=key, timeout=5) as c:
+            assert tkd.render_shot(ORBIT, None, "1-4", out / "f_####.png", client=c, **SIZE).skipped == [1, 2, 3, 4]
+        # The shot file names the files (relative to itself); the command line needs only the address.
+        doc = {"output_folder": "out", "security": {"tls_ca_file": "tls/cluster.pem", "tls_cert": "tls/cluster.pem",
+                                                    "tls_key": "tls/cluster.key"},
+               "shots": [{"name": "a", "scene": "scene.gltf", "frames": "2-3", "output": "f_####.png", **SIZE}]}
+        job = tmp_path / "job"
+        (job / "tls").mkdir(parents=True)
+        for p in (cert, key):
+            (job / "tls" / p.name).write_bytes(p.read_bytes())
+        path = write_shot_file(job, doc)
+        done = cli("shot", path, "--scheduler", address)
+        assert done.returncode == 0 and done.stderr.startswith("toonkit: a: 2 frames: 2 rendered"), done.stderr
+        assert (job / "out" / "f_0002.png").read_bytes() == reference[2]
+
+        # What is refused, one line each and exit 1 (toonkit.distributed.main, which the command
+        # runs): no certificate; a certificate the cluster's CA did not sign; TLS files for a
+        # tcp:// address; a file that is not there.
+        def command(*args):
+            code = tkd.main([str(ORBIT), "--frames", "1-2", "-o", str(tmp_path / "x" / "f_#.png"),
+                             "--scheduler-timeout", "2", *map(str, args)])
+            return code, capsys.readouterr().err
+        assert command("--scheduler", address) == (1, (
+            "toonkit: --scheduler a tls:// scheduler needs a CA certificate and a client certificate (tls_ca_file, "
+            "tls_cert; tls_key unless the certificate file holds the key)\n"))
+        other, other_key = self_signed(tmp_path, "stranger")
+        code, err = command("--scheduler", address, "--tls-ca-file", cert, "--tls-cert", other, "--tls-key", other_key)
+        assert code == 1 and err.startswith(f"toonkit: --scheduler {address}: cannot connect: "), err
+        assert command("--scheduler", "tcp://127.0.0.1:1", *tls) == (1, (
+            "toonkit: --scheduler tcp://127.0.0.1:1: --tls-ca-file, --tls-cert, --tls-key given but the address is "
+            "not tls:// (a tcp:// connection would not use them)\n"))
+        code, err = command("--scheduler", address, "--tls-ca-file", tmp_path / "none.pem", "--tls-cert", cert)
+        assert code == 1 and f"{tmp_path / 'none.pem'}: no such file (tls_ca_file)" in err, err
+        assert command(*tls) == (1, "toonkit: --tls-ca-file, --tls-cert, --tls-key: needs --scheduler "
+                                    "tls://HOST:PORT (the embedded cluster stays on 127.0.0.1)\n")
+        assert not (tmp_path / "x").exists()
+        bad = write_shot_file(tmp_path / "bad", dict(doc, security={"tls_cert": "gone.pem"}))
+        with pytest.raises(tkd.ShotFileError, match=r"\$\.security\.tls_cert: .*gone\.pem: no such file"):
+            tkd.load_shot_file(bad)
+    finally:
+        cluster.close()
+
+
+def test21_a_plain_tcp_address_to_another_machine_warns(cli, tmp_path):
+    assert tkd._loopback("127.0.0.1") and tkd._loopback("127.3.0.1") and tkd._loopback("[::1]")
+    assert tkd._loopback("localhost") and not tkd._loopback("192.0.2.1") and not tkd._loopback("10.1.2.3")
+    # 192.0.2.1 (TEST-NET-1) answers nothing: the warning, then the connection's failure.
+    done = cli("render", ORBIT, "--frames", "1-2", "-o", tmp_path / "f_#.png", "--scheduler", "tcp://192.0.2.1:8786",
+               "--scheduler-timeout", 0.5)
+    assert done.returncode == 1
+    warning, failure = done.stderr.splitlines()
+    assert warning == ("toonkit: warning: --scheduler tcp://192.0.2.1:8786: a plain tcp:// connection to another "
+                       "machine is neither encrypted nor authenticated (anyone on the network can read the frames "
+                       "and run code on the workers); use tls:// with --tls-ca-file, --tls-cert and --tls-key")
+    assert failure.startswith("toonkit: --scheduler tcp://192.0.2.1:8786: cannot connect: "), failure
+    with pytest.warns(tkd.InsecureSchedulerWarning, match="192.0.2.1:8786: a plain tcp:// connection"):
+        with pytest.raises(toonkit.Error, match="cannot connect"):
+            tkd.connect("tcp://192.0.2.1:8786", timeout=0.5)
+
+
+def _gate(name):
+    distributed.Event(name).wait()
+    return name
+
+
+def test22_a_higher_priority_shot_s_frames_render_first(tmp_path):
+    import dask
+    doc = {"output_folder": "out", "shots": [
+        {"name": "low", "scene": "scene.gltf", "frames": "1-5", "output": "low/f_####.png", **SIZE},
+        {"name": "high", "scene": "scene.gltf", "frames": "1-5", "output": "high/f_####.png", "priority": 10, **SIZE}]}
+    path = write_shot_file(tmp_path / "job", doc)
+    # One worker thread, and no queue on the scheduler (worker-saturation inf): every task
+    # goes to the worker at once, which runs its ready tasks highest priority first.
+    with dask.config.set({"distributed.scheduler.worker-saturation": float("inf")}):
+        cluster = tkd.local_cluster(1)
+    try:
+        with distributed.Client(cluster) as c:
+            c.wait_for_workers(1)
+            # The worker is kept busy until both shots' tasks are on it.
+            gate = c.submit(_gate, "t22-gate", pure=False)
+            import threading
+            results = []
+            t = threading.Thread(target=lambda: results.append(tkd.render_shot_file(path, client=c, chunk=1)))
+            t.start()
+
+            def ready(dask_worker):
+                return sorted(ts.key for ts in dask_worker.state.tasks.values() if ts.state == "ready")
+            deadline = time.monotonic() + 30
+            while len(next(iter(c.run(ready).values()))) < 10 and time.monotonic() < deadline:
+                time.sleep(0.05)
+            assert len(next(iter(c.run(ready).values()))) == 10, c.run(ready)
+            distributed.Event("t22-gate", client=c).set()
+            assert gate.result() == "t22-gate"
+            t.join(60)
+    finally:
+        cluster.close()
+    (result,) = results
+    assert [(name, s.rendered) for name, s in result] == [("low", [1, 2, 3, 4, 5]), ("high", [1, 2, 3, 4, 5])]
+    out = tmp_path / "job" / "out"
+    stamps = sorted((p.stat().st_mtime_ns, p.parent.name, p.name) for p in out.glob("*/f_*.png"))
+    assert [shot for _, shot, _ in stamps] == ["high"] * 5 + ["low"] * 5, stamps
+    with pytest.raises(tkd.ShotFileError, match=r"\$\.shots\[0\]\.priority: expected a whole number"):
+        tkd.load_shot_file(write_shot_file(tmp_path / "bad", {"shots": [dict(doc["shots"][0], priority="high")]}))
+
+
+def test23_write_on_client_the_workers_send_the_bytes_and_this_process_writes_them(client, tmp_path):
+    out = tmp_path / "out"
+    summary = tkd.render_shot(ORBIT, None, "1-6", out / "f_####.png", client=client, chunk=2, write_on="client", **SIZE)
+    assert summary.ok and summary.rendered == list(range(1, 7))
+    reference = reference_frames(tmp_path, list(range(1, 7)))
+    for n in range(1, 7):
+        assert (out / f"f_{n:04d}.png").read_bytes() == reference[n], f"frame {n}"
+    assert summary.received_bytes == sum(len(b) for b in reference.values())
+    assert " KiB a frame sent to the client" in str(summary)
+    assert outputs(out) == [f"f_{n:04d}.png" for n in range(1, 7)] + [tkd.MANIFEST_NAME]
+    # The manifest is the same as when the workers write: a rerun either way resumes.
+    assert tkd.render_shot(ORBIT, None, "1-6", out / "f_####.png", client=client, **SIZE).skipped == list(range(1, 7))
+    # By default the workers write (nothing comes back), and the command line chooses with --write-on.
+    assert tkd.render_shot(ORBIT, None, "1-2", tmp_path / "w" / "f_#.png", client=client, **SIZE).received_bytes == 0
+    with pytest.raises(ValueError, match="write_on: expected 'workers' or 'client', got 'nfs'"):
+        tkd.render_shot(ORBIT, None, "1-2", tmp_path / "f_#.png", write_on="nfs")
+
+
+def start_scheduler(folder):
+    """A dask scheduler process of its own on 127.0.0.1 and one worker process (no nanny):
+    (scheduler, worker, address)."""
+    import subprocess
+    info = folder / "scheduler.json"
+    scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+                                  "--port", "0", "--no-dashboard", "--scheduler-file", str(info)],
+                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        try:
+            address = json.loads(info.read_text())["address"]
+            break
+        except (OSError, ValueError, KeyError):
+            time.sleep(0.05)
+    worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
+                               "--no-nanny", "--no-dashboard", "--host", "127.0.0.1"],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              env=dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path)))
+    with distributed.Client(address, timeout=60) as c:
+        c.wait_for_workers(1, timeout=60)
+    return scheduler, worker, address
+
+
+def written(folder):
+    return sorted(p.name for p in folder.glob("f_*.png"))
+
+
+def wait_for_frames(folder, n, process):
+    """Until the manifest the shot writes as frames finish (at most once a second) has n frames."""
+    def recorded():
+        try:
+            return len(manifest(folder)["frames"])
+        except (OSError, ValueError):
+            return 0
+    deadline = time.monotonic() + 60
+    while recorded() < n and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert process.poll() is None, "the shot ended before it could be interrupted"
+
+
+def test24_the_scheduler_killed_mid_shot_fails_the_command_and_a_rerun_resumes(client, tmp_path):
+    import subprocess
+    scheduler, worker, address = start_scheduler(tmp_path)
+    out = tmp_path / "out"
+    shot = ["render", ORBIT, "--frames", "1-300", "-o", out / "f_####.png", "--width", 96, "--height", 72,
+            "--chunk", 1]
+    from conftest import _cli_path
+    command = subprocess.Popen([str(_cli_path()), *map(str, shot), "--scheduler", address, "--scheduler-timeout", "2"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        wait_for_frames(out, 1, command)
+        scheduler.kill()
+        _, err = command.communicate(timeout=60)
+    finally:
+        scheduler.kill()
+        worker.terminate()
+        worker.wait(30)
+    assert command.returncode == 1
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    (line,) = lines
+    assert line.startswith(f"toonkit: the connection to the scheduler {address} was lost mid-shot: "), err
+    assert line.endswith(f" frames to render were written and are in {out / tkd.MANIFEST_NAME}; no file is "
+                         f"half-written; run the same command again to render the rest"), err
+    recorded = sorted(manifest(out)["frames"])
+    assert 1 <= len(recorded) < 300
+    assert f": {len(recorded)} of the 300 frames" in line
+    # Every output there is whole (the worker's last frame, written after the scheduler went, too).
+    for name in written(out):
+        tkd._verify(str(out / name), name, 96, 72)
+    # The rerun (on another cluster) renders only what the manifest does not have.
+    done = subprocess.run([str(_cli_path()), *map(str, shot), "--scheduler", client.scheduler.address],
+                          capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert f"300 frames: {300 - len(recorded)} rendered, {len(recorded)} skipped" in done.stderr, done.stderr
+    assert outputs(out) == [f"f_{n:04d}.png" for n in range(1, 301)] + [tkd.MANIFEST_NAME]
+    reference = reference_frames(tmp_path, [1, 300], width=96, height=72)
+    assert (out / "f_0001.png").read_bytes() == reference[1] and (out / "f_0300.png").read_bytes() == reference[300]
+
+
+def test25_the_client_stopped_mid_shot_says_so_and_a_rerun_resumes(client, tmp_path):
+    import subprocess
+    from conftest import _cli_path
+    out = tmp_path / "out"
+    shot = [str(_cli_path()), "render", str(ORBIT), "--frames", "1-300", "-o", str(out / "f_####.png"), "--width",
+            "96", "--height", "72", "--chunk", "1", "--scheduler", client.scheduler.address]
+    command = subprocess.Popen(shot, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    wait_for_frames(out, 1, command)
+    command.terminate()
+    _, err = command.communicate(timeout=60)
+    assert command.returncode == 143
+    assert err == ("toonkit: interrupted (SIGTERM): the frames finished are in the manifest beside the outputs and "
+                   "no file is half-written; run the same command again to render the rest\n"), err
+    recorded = sorted(manifest(out)["frames"])
+    assert 1 <= len(recorded) < 300 and set(recorded) <= set(written(out))
+    # The workers stop the shot's tasks (the scheduler releases them once the client goes);
+    # one may still finish its frame: a whole file, its temporary renamed.
+    def busy(dask_scheduler):
+        return sum(len(ws.processing) for ws in dask_scheduler.workers.values())
+    deadline = time.monotonic() + 30
+    while client.run_on_scheduler(busy) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not [n for n in outputs(out) if tkd._TMP_MARK in n]
+    done = subprocess.run(shot, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert f"300 frames: {300 - len(recorded)} rendered, {len(recorded)} skipped" in done.stderr, done.stderr
+
+
+def test26_the_command_line_passes_the_cluster_options_through(cli, client, tmp_path):
+    address = client.scheduler.address
+    out = tmp_path / "out"
+    done = cli("render", ORBIT, "--frames", "1-4", "-o", out / "f_####.png", "--scheduler", address, "--width", 64,
+               "--height", 48, "--chunk", 2, "--max-tries", 1, "--frame-timeout", 60, "--priority", 3,
+               "--write-on", "client", "--no-progress")
+    assert done.returncode == 0, done.stderr
+    assert "4 frames: 4 rendered" in done.stderr and "; 2 tasks, 2 frames a task" in done.stderr, done.stderr
+    assert " KiB a frame sent to the client" in done.stderr
+    done = cli("render", ORBIT, "--frames", "5-6", "-o", out / "f_####.png", "--scheduler", address, "--width", 64,
+               "--height", 48, "--progress")
+    assert done.returncode == 0 and "toonkit shot: 100%" in done.stderr, done.stderr
+    # Without --scheduler they mean nothing: refused.
+    for option in (["--chunk", 2], ["--priority", 1], ["--write-on", "client"], ["--tls-cert", "c.pem"],
+                   ["--frame-timeout", 5], ["--max-tries", 2], ["--progress"]):
+        done = cli("render", ORBIT, "--frames", "1-2", "-o", tmp_path / "l_#.png", *option)
+        assert done.returncode == 1 and done.stderr == (
+            f"toonkit: {option[0]}: needs --scheduler (a shot on a Dask cluster)\n"), done.stderr
+    # Each option of toonkit.distributed's commands is one of the C++ command's, and the other way round.
+    import argparse
+    p = argparse.ArgumentParser()
+    tkd._cluster_arguments(p)
+    shared = {o for a in p._actions for o in a.option_strings if o.startswith("--") and o != "--help"}
+    for command, extra in (("render", {"--chunk", "--priority"}), ("shot", set())):
+        text = cli(command, "--help").stdout
+        flags = {w.rstrip(",=:") for w in text.split() if w.startswith("--")}
+        assert shared | extra <= flags, (command, sorted(shared | extra - flags))
+        assert not {f for f in flags - shared - extra if "tls" in f or "scheduler" in f}
+    assert all(f"`{o}`" in (SOURCE_DIR / "docs" / "design.md").read_text() for o in shared | {"--chunk", "--priority"})
