@@ -644,6 +644,7 @@ def render_shot(scene_path, style, frames, output_pattern, client=None, chunk=No
             name = _PLUGIN_PREFIX + shot_digest[:16] + "-" + _uuid.uuid4().hex[:8]
             state = _ShotWorker(name, scene_path, style_json, style_source, fps, animation, options, setup)
             client.register_worker_plugin(state, name=name)
+            _watch_retried(client)
             try:
                 write_options = {"bits": bits, "png_compression": png_compression, "jpeg_quality": jpeg_quality}
                 last_write = [0.0]
@@ -950,10 +951,43 @@ class _Run:
                 _time.sleep(0.01)
 
 
+_RETRIED_PLUGIN = "toonkit-retried-tasks"
+
+
+def _watch_retried(client):
+    """Registers (once per scheduler) a SchedulerPlugin that notes, as each worker leaves, the
+    keys of toonkit's tasks the scheduler will run again (those it counts suspicious): a task
+    whose future the shot has already collected and released is forgotten by the scheduler,
+    so asking only at the end would miss it. Defined here, not in the module, so that it is
+    pickled by value: the scheduler need not have toonkit installed. Returns whether it is
+    registered (a scheduler that refuses it leaves the end-of-shot question alone)."""
+    from distributed.diagnostics.plugin import SchedulerPlugin
+
+    class RetriedTasks(SchedulerPlugin):
+        name = _RETRIED_PLUGIN
+
+        def __init__(self):
+            self.keys = set()
+
+        def remove_worker(self, scheduler, worker):
+            self.keys.update(k for k, ts in scheduler.tasks.items()
+                             if isinstance(k, str) and k.startswith("toonkit-frames-") and ts.suspicious > 0)
+
+    try:
+        client.register_scheduler_plugin(RetriedTasks(), name=_RETRIED_PLUGIN, idempotent=True)
+        return True
+    except Exception:  # noqa: BLE001 -- a diagnostic only
+        return False
+
+
 def _tasks_retried(client, keys):
-    """The keys the scheduler ran more than once (a worker lost while one ran)."""
+    """The keys the scheduler ran more than once (a worker lost while one ran), forgotten by
+    the scheduler's plugin (_watch_retried) once asked."""
     def suspicious(dask_scheduler, keys=tuple(keys)):
-        return [k for k in keys if k in dask_scheduler.tasks and dask_scheduler.tasks[k].suspicious > 0]
+        noted = getattr(dask_scheduler.plugins.get(_RETRIED_PLUGIN), "keys", set())
+        found = [k for k in keys if k in noted or (k in dask_scheduler.tasks and dask_scheduler.tasks[k].suspicious > 0)]
+        noted.difference_update(keys)
+        return found
     return set(client.run_on_scheduler(suspicious))
 
 
