@@ -773,19 +773,28 @@ def start_scheduler(folder):
     scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
                                   "--port", "0", "--no-dashboard", "--scheduler-file", str(info)],
                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        try:
-            address = json.loads(info.read_text())["address"]
-            break
-        except (OSError, ValueError, KeyError):
-            time.sleep(0.05)
-    worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
-                               "--no-nanny", "--no-dashboard", "--host", "127.0.0.1"],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                              env=dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path)))
-    with distributed.Client(address, timeout=60) as c:
-        c.wait_for_workers(1, timeout=60)
+    worker = None
+    try:
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                address = json.loads(info.read_text())["address"]
+                break
+            except (OSError, ValueError, KeyError):
+                assert time.monotonic() < deadline, "the scheduler did not start"
+                time.sleep(0.05)
+        worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
+                                   "--no-nanny", "--no-dashboard", "--host", "127.0.0.1"],
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                  env=dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path)))
+        with distributed.Client(address, timeout=60) as c:
+            c.wait_for_workers(1, timeout=60)
+    except BaseException:
+        for p in (worker, scheduler):
+            if p is not None:
+                p.kill()
+                p.wait()
+        raise
     return scheduler, worker, address
 
 
@@ -808,21 +817,25 @@ def wait_for_frames(folder, n, process):
 
 def test24_the_scheduler_killed_mid_shot_fails_the_command_and_a_rerun_resumes(client, tmp_path):
     import subprocess
-    scheduler, worker, address = start_scheduler(tmp_path)
+    from conftest import _cli_path
     out = tmp_path / "out"
     shot = ["render", ORBIT, "--frames", "1-300", "-o", out / "f_####.png", "--width", 96, "--height", 72,
             "--chunk", 1]
-    from conftest import _cli_path
-    command = subprocess.Popen([str(_cli_path()), *map(str, shot), "--scheduler", address, "--scheduler-timeout", "2"],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    scheduler, worker, address = start_scheduler(tmp_path)
+    command = None
     try:
+        command = subprocess.Popen([str(_cli_path()), *map(str, shot), "--scheduler", address, "--scheduler-timeout",
+                                    "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         wait_for_frames(out, 1, command)
         scheduler.kill()
         _, err = command.communicate(timeout=60)
     finally:
+        if command is not None and command.poll() is None:
+            command.kill()
         scheduler.kill()
-        worker.terminate()
-        worker.wait(30)
+        scheduler.wait()
+        worker.kill()  # its frames are this test's files: it must not outlive it
+        worker.wait()
     assert command.returncode == 1
     lines = err.splitlines()
     assert len(lines) == 1, err
@@ -853,9 +866,13 @@ def test25_the_client_stopped_mid_shot_says_so_and_a_rerun_resumes(client, tmp_p
     shot = [str(_cli_path()), "render", str(ORBIT), "--frames", "1-300", "-o", str(out / "f_####.png"), "--width",
             "96", "--height", "72", "--chunk", "1", "--scheduler", client.scheduler.address]
     command = subprocess.Popen(shot, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    wait_for_frames(out, 1, command)
-    command.terminate()
-    _, err = command.communicate(timeout=60)
+    try:
+        wait_for_frames(out, 1, command)
+        command.terminate()
+        _, err = command.communicate(timeout=60)
+    finally:
+        if command.poll() is None:
+            command.kill()
     assert command.returncode == 143
     assert err == ("toonkit: interrupted (SIGTERM): the frames finished are in the manifest beside the outputs and "
                    "no file is half-written; run the same command again to render the rest\n"), err
