@@ -499,9 +499,17 @@ def _local_client(workers, threads):
 def local_cluster(workers):
     """The embedded cluster: a LocalCluster of `workers` worker processes with one Dask
     thread each, scheduler and workers on 127.0.0.1 only, without the dashboard (its
-    HTTP server on a free port of 127.0.0.1)."""
-    return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                        dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False})
+    HTTP server on a free port of 127.0.0.1). The worker processes start without the
+    MALLOC_TRIM_THRESHOLD_ Dask's nannies set by default (distributed.nanny.pre-spawn-environ):
+    any value of it turns off glibc's growing of its mmap threshold, so that every large
+    buffer of every frame (a decoded read-back, the PNG encoder's) is a fresh mapping whose
+    pages fault in again; docs/design.md, "Distributed shots", has the measure."""
+    import dask
+    environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ").items()
+               if k != "MALLOC_TRIM_THRESHOLD_"}
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                            dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False})
 
 
 def chunk_size(frame_seconds, frames, workers):
