@@ -503,7 +503,9 @@ def local_cluster(workers):
     MALLOC_TRIM_THRESHOLD_ Dask's nannies set by default (distributed.nanny.pre-spawn-environ):
     any value of it turns off glibc's growing of its mmap threshold, so that every large
     buffer of every frame (a decoded read-back, the PNG encoder's) is a fresh mapping whose
-    pages fault in again; docs/design.md, "Distributed shots", has the measure."""
+    pages fault in again; docs/design.md, "Distributed shots", has the measure. (A
+    MALLOC_TRIM_THRESHOLD_ in this process's environment is inherited: set by the caller, or
+    by a Dask nanny started in this process before, which puts its environment there.)"""
     import dask
     environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ").items()
                if k != "MALLOC_TRIM_THRESHOLD_"}
