@@ -1,6 +1,7 @@
 """Shots rendered on a Dask cluster (issue 25): frames split into tasks, the
 scene and style loaded once per worker, outputs written atomically to a shared
-folder, a manifest beside them so that a rerun resumes.
+folder (or, write_on="client", sent back for this process to write), a manifest beside
+them so that a rerun resumes; tls:// schedulers through Dask's Security (connect).
 
     from toonkit.distributed import render_shot
     summary = render_shot("shot.gltf", "style.json", "1-240", "out/f_####.png",
