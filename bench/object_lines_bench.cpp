@@ -40,7 +40,9 @@ int main(int argc, char** argv) {
     Vec3 lo, hi;
     scene.bounds(lo, hi);
     const float diagonal = glm::length(hi - lo);
-    const size_t mesh_triangles = scene.meshes[0].triangle_count();
+    size_t mesh_triangles = 0;  // of every instance
+    for (const Instance& i : scene.instances)
+        if (i.mesh < scene.meshes.size()) mesh_triangles += scene.meshes[i.mesh].triangle_count();
     Scene with_plane = scene;
     with_plane.meshes.push_back(make_plane_mesh(2.0f * diagonal, 1));
     Instance plane;

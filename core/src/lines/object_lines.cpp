@@ -449,12 +449,12 @@ public:
         if (!on_image_range(g.p0, g.p1, double(length), s_lo, s_hi)) return;
         const int64_t i_lo = std::max<int64_t>(0, int64_t(std::floor(s_lo * double(n))) - 1);
         const int64_t i_hi = std::min<int64_t>(n, int64_t(std::ceil(s_hi * double(n))) + 1);
-        const bool hidden = m_hidden.rays && m_hidden.max_qi > 0;
+        const bool hidden = m_hidden.rays && m_hidden.max_qi > 0, measuring = m_hidden.measure;
         if (hidden) m_runs.clear();
         int64_t run_start = -1;
         for (int64_t i = i_lo; i <= i_hi + 1; ++i) {
             const Sample state = i <= i_hi ? sample_state(g, i) : Sample::Off;
-            if (m_hidden.measure && state != Sample::Off) measure(g, i, state == Sample::Visible, own);
+            if (measuring && state != Sample::Off) measure(g, i, state == Sample::Visible, own);
             const bool visible = state == Sample::Visible;
             if (visible && run_start < 0) run_start = i;
             if (!visible && run_start >= 0) {
@@ -624,8 +624,9 @@ private:
     static DVec3 view_at(const Segment& g, int64_t i) { return g.c0 + segment_t(g, i) * (g.c1 - g.c0); }
 
     Sample sample_state(const Segment& g, int64_t i) const {
-        const double z = g.z0 + segment_t(g, i) * (g.z1 - g.z0);
         const double s = double(i) / double(g.n);
+        const double t = s * g.w0 / ((1.0 - s) * g.w1 + s * g.w0);
+        const double z = g.z0 + t * (g.z1 - g.z0);
         const Vec2 p = g.n <= (int64_t(1) << 20) ? glm::mix(g.p0, g.p1, float(s)) : point_at(g.p0, g.p1, i, g.n);
         const int x = int(std::floor(p.x)), y = int(std::floor(p.y));
         if (x < 0 || y < 0 || x >= m_z.width() || y >= m_z.height()) return Sample::Off;
@@ -859,10 +860,20 @@ uint32_t nearer_face(const Mesh& mesh, const MeshTopology& topology, const ViewG
     return third_depth(f1) < third_depth(f0) ? f1 : f0;
 }
 
-int32_t material_of(const Mesh& mesh, const Instance& instance, uint32_t t) {
-    return int32_t(mesh.triangle_materials.size() == mesh.triangle_count() ? mesh.triangle_materials[t]
-                                                                           : instance.material);
-}
+// The material of an instance's triangles: the mesh's per triangle, else the
+// instance's (decided once, not per edge).
+class MaterialOf {
+public:
+    MaterialOf(const Mesh& mesh, const Instance& instance)
+        : m_mesh(mesh), m_instance(int32_t(instance.material)),
+          m_per_triangle(mesh.triangle_materials.size() == mesh.triangle_count()) {}
+    int32_t operator()(uint32_t t) const { return m_per_triangle ? int32_t(m_mesh.triangle_materials[t]) : m_instance; }
+
+private:
+    const Mesh& m_mesh;
+    int32_t m_instance;
+    bool m_per_triangle;
+};
 
 // Adds a block's counters of edges, pieces and rays to a call's.
 void accumulate(ObjectLineStats& into, const ObjectLineStats& c) {
@@ -896,6 +907,7 @@ void instance_pieces(const Mesh& mesh, const Fingerprint& content, uint32_t inst
     const MeshArray<DVec3>& points = view.points;
     const MeshArray<uint8_t>& face = view.face;
     const MeshArray<DVec3>& normal = view.normal;
+    const MaterialOf material_of(mesh, instance);
 
     // Classify and sample each block of edges; blocks are joined in order.
     const size_t edges = topology.edges.size(), blocks = (edges + kEdgeBlock - 1) / kEdgeBlock;
@@ -921,7 +933,7 @@ void instance_pieces(const Mesh& mesh, const Fingerprint& content, uint32_t inst
             ObjectEdgeKind made = kind;
             bool selected = false;
             auto two_materials = [&] {
-                return faces == 2 && material_of(mesh, instance, f0) != material_of(mesh, instance, f1);
+                return faces == 2 && material_of(f0) != material_of(f1);
             };
             switch (kind) {
                 case ObjectEdgeKind::Silhouette:
@@ -951,9 +963,8 @@ void instance_pieces(const Mesh& mesh, const Fingerprint& content, uint32_t inst
             // What the edge's pieces carry, for the few edges that made any.
             const float angle = faces == 2 ? dihedral_deg(mesh, topology, view, f0, f1) : NAN;
             const uint32_t near = faces == 2 ? nearer_face(mesh, topology, view, a, b, f0, f1) : f0;
-            const int32_t material = material_of(mesh, instance, near);
-            const int32_t material_b =
-                made == ObjectEdgeKind::MaterialBoundary ? material_of(mesh, instance, near == f0 ? f1 : f0) : -1;
+            const int32_t material = material_of(near);
+            const int32_t material_b = made == ObjectEdgeKind::MaterialBoundary ? material_of(near == f0 ? f1 : f0) : -1;
             for (size_t k = before; k < out.size(); ++k) {
                 out[k].kind = made;
                 out[k].angle = angle;
@@ -1116,7 +1127,7 @@ void intersection_pieces(const Scene& scene, const std::vector<const MeshTopolog
             collector.add(proj.to_camera(nodes[e0.node].point), proj.to_camera(nodes[e1.node].point), e0.node,
                           e1.node, OwnFaces{{e0.first.instance, e0.second.instance}, {e0.first.triangle, e0.second.triangle}});
             const Instance& instance = scene.instances[e0.first.instance];
-            const int32_t material = material_of(scene.meshes[instance.mesh], instance, e0.first.triangle);
+            const int32_t material = MaterialOf(scene.meshes[instance.mesh], instance)(e0.first.triangle);
             for (size_t k = before; k < out.size(); ++k) {
                 out[k].kind = ObjectEdgeKind::Intersection;
                 out[k].instance = int32_t(e0.first.instance);

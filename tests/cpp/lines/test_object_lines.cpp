@@ -20,6 +20,7 @@
 #include <glm/gtc/matrix_transform.hpp>
 
 #include <cmath>
+#include <map>
 #include <thread>
 
 using namespace toonkit;
@@ -573,5 +574,34 @@ TEST(ObjectLines, test17_hidden_lines_are_the_same_for_any_thread_count) {
     for (size_t i = 0; i < serial.size(); ++i) {
         EXPECT_EQ(parallel[i].qi, serial[i].qi);
         EXPECT_EQ(parallel[i].view, serial[i].view);
+    }
+}
+
+TEST(ObjectLines, test18_plugins_draw_hidden_lines_when_the_host_asks) {
+    const Scene scene = cube_behind_planes(1);
+    const GBuffer g = render_depth(scene);
+    RasterStats raster;
+    std::vector<Polyline> out;
+    for (int max_qi : {0, 2}) {
+        PassReport report;
+        RenderContext ctx{scene, scene.cameras[0], make_frame_view(g, raster), W, H, 1, &report};
+        ctx.max_qi = max_qi;
+        CreaseLines::create(default_params(CreaseLines::info().params))->lines(ctx, out);
+        std::map<std::string, int64_t> counters;
+        for (const auto& [name, value] : report.counters()) counters[name] = value;
+        if (max_qi == 0) {
+            EXPECT_TRUE(out.empty());  // the cube is behind the plane
+            EXPECT_EQ(counters.count("crease qi rays"), 0u);
+            continue;
+        }
+        // The nine front edges at qi 1, the three at the back at qi 2.
+        ASSERT_FALSE(out.empty());
+        for (const Polyline& l : out) {
+            EXPECT_EQ(l.kind, "crease");
+            EXPECT_GE(l.qi, 1);
+            EXPECT_LE(l.qi, 2);
+        }
+        EXPECT_GT(counters["crease hidden pieces"], 0);
+        EXPECT_GT(counters["crease qi rays"], 0);
     }
 }
