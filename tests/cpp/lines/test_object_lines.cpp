@@ -107,9 +107,10 @@ double cube_edge_length(const Scene& scene, bool front) {
                 n2[v] = float(b);
                 const Vec3 w0 = Vec3(m * Vec4(p0, 1)), w1 = Vec3(m * Vec4(p1, 1));
                 const Vec3 mid = 0.5f * (w0 + w1);
-                auto faces_eye = [&](Vec3 n) {
-                    return glm::dot(Vec3(m * Vec4(n, 0)), camera.position() - mid) > 0.0f;
-                };
+                // Towards the eye point, or along the view axis when orthographic.
+                const Vec3 to_eye = camera.type == Camera::Type::Orthographic ? Vec3(camera.camera_to_world[2])
+                                                                              : camera.position() - mid;
+                auto faces_eye = [&](Vec3 n) { return glm::dot(Vec3(m * Vec4(n, 0)), to_eye) > 0.0f; };
                 if ((faces_eye(n1) || faces_eye(n2)) != front) continue;
                 const Vec4 q0 = project_to_pixel(projection, w0), q1 = project_to_pixel(projection, w1);
                 sum += glm::length(Vec2(q1) - Vec2(q0));
@@ -604,4 +605,29 @@ TEST(ObjectLines, test18_plugins_draw_hidden_lines_when_the_host_asks) {
         EXPECT_GT(counters["crease hidden pieces"], 0);
         EXPECT_GT(counters["crease qi rays"], 0);
     }
+}
+
+TEST(ObjectLines, test19_orthographic_hidden_lines_trace_along_the_view_axis) {
+    // The cube behind one plane seen orthographically (half height 3, the
+    // camera 10 in front of the plane): the plane alone covers the outline
+    // (qi 1), the cube's front faces the three back edges too (qi 2).
+    Scene scene = cube_behind_planes(1);
+    Camera& camera = scene.cameras[0];
+    camera.type = Camera::Type::Orthographic;
+    camera.ymag = 3.0f;
+    const GBuffer g = render_depth(scene);
+    ObjectLineOptions options;
+    options.max_qi = 4;
+    const auto silhouette = object_lines(scene, camera, g, ObjectEdgeKind::Silhouette, options);
+    ASSERT_FALSE(silhouette.empty());
+    for (const Polyline& l : silhouette) EXPECT_EQ(l.qi, 1);
+    const auto creases = object_lines(scene, camera, g, ObjectEdgeKind::Crease, options);
+    for (const Polyline& l : creases) {
+        EXPECT_GE(l.qi, 1);
+        EXPECT_LE(l.qi, 2);
+    }
+    // As test14: up to one half-pixel sample at each of the back edges' 6 ends.
+    EXPECT_NEAR(length_with_qi(creases, 1), cube_edge_length(scene, true), 6.0);
+    EXPECT_NEAR(length_with_qi(creases, 2), cube_edge_length(scene, false), 6.0);
+    EXPECT_NEAR(total_length(creases), cube_edge_length(scene, true) + cube_edge_length(scene, false), 1e-2);
 }
