@@ -283,7 +283,7 @@ def test15_every_problem_of_a_style_at_once_with_sobels_size(cli, tmp_path):
         f"{style}: shader: unknown key 'specular'; 'flat' takes no parameters",
         f"{style}: edges[0].size: 4 is not one of 3, 5",
         f"{style}: edges[1].plugin: unknown plugin 'contuor' (did you mean 'contour'?); known edge plugins: "
-        "border, contour, crease, id_boundary, silhouette, sobel",
+        "border, contour, crease, id_boundary, intersection, silhouette, sobel",
         f"{style}: edges[2].plugin: 'toon' is a shader plugin, expected an edge plugin",
     ]
 
