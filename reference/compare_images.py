@@ -7,17 +7,22 @@ Prints, for each image, the max absolute difference (in the image's 0..1 units, 
 channels), the share of pixels differing beyond the tolerance, and PASS/FAIL; exits 1 when
 any image fails or is missing. Tolerances, by what made the image (why: see README.md,
 "Reproducibility"):
-  Cycles PNG (fill, fill_ssaaN, lines)  differences beyond 0.5/255 on at most 0.01 % of pixels
+  Cycles PNG (fill, fill_ssaaN, lines, lines_<style>)  differences beyond 0.5/255 on at most
+                             0.01 % of pixels (lines_<style>.png: each style of the scene's
+                             line_styles.json, Freestyle as lines.png)
   Cycles EXR (channels)      Depth relative 1e-6, Normal absolute 1e-5, Alpha exact, on
                              pixels covered in both; coverage may differ on 0.01 % of pixels
   POV-Ray 16-bit PNG         1/65535 (one code), everywhere
   POV-Ray half EXR           1e-3 (one half-float step near 1), everywhere
   Eevee PNG (toon_eevee)     beyond 2/255 on at most 1 % of pixels
 """
+import os
 import sys
 
 import numpy as np
 import OpenImageIO as oiio
+
+from line_style_images import line_style_images
 
 IMAGES = ["fill.png", "fill_ssaa2.png", "fill_ssaa3.png", "fill_ssaa4.png", "lines.png", "channels.exr",
           "toon_eevee.png", "pov_I1.png", "pov_I2.png", "pov_one_pass.png", "pov_negative_lights.exr"]
@@ -64,8 +69,9 @@ def main():
     old_dir, new_dir, scenes = sys.argv[1], sys.argv[2], sys.argv[3:]
     failed = 0
     print(f"{'image':40s} {'max |diff|':>12s} {'pixels over tol':>16s}  result")
+    scenes_dir = os.path.join(os.path.dirname(os.path.abspath(__file__)), "scenes")
     for scene in scenes:
-        for name in IMAGES:
+        for name in IMAGES + line_style_images(os.path.join(scenes_dir, scene, "line_styles.json")):
             label = f"{scene}/{name}"
             a_names, a = read(f"{old_dir}/{scene}/{name}")
             b_names, b = read(f"{new_dir}/{scene}/{name}")

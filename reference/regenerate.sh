@@ -4,9 +4,11 @@
 # write the manifest.
 #   reference/regenerate.sh [--output DIR] [--keep-scenes] [--passes LIST] [--ssaa LIST] [SCENE ...]
 #     SCENE ...      only these scenes (default: every folder of reference/scenes with settings.json)
-#     --passes LIST  only these passes, comma-separated, of fill, fill_ssaa, channels, lines, toon,
-#                    povray (default: all of them), or fill_cycles (never by default: see below);
-#                    the manifest keeps the other images' records
+#     --passes LIST  only these passes, comma-separated, of fill, fill_ssaa, channels, lines,
+#                    line_styles, toon, povray (default: all of them), or fill_cycles (never by
+#                    default: see below); the manifest keeps the other images' records.
+#                    line_styles: Freestyle with each style of scenes/<scene>/line_styles.json,
+#                    lines_<style>.png, for the scenes that have one
 #     --ssaa LIST    the supersampling levels N of fill_ssaa and fill_cycles (default 2,3,4):
 #                    fill_ssaaN.png, toonkit's --ssaa N filter (N x N sub-pixel centres, a one-pixel
 #                    box); fill_cyclesN.png, Cycles' N*N samples over a one-pixel box, kept only to
@@ -18,7 +20,7 @@ set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 out=$here/images
 keep=0
-all_passes="fill fill_ssaa channels lines toon povray"
+all_passes="fill fill_ssaa channels lines line_styles toon povray"
 passes=$all_passes
 known_passes="$all_passes fill_cycles"
 ssaa_levels="2 3 4"
@@ -85,6 +87,11 @@ for s in "${scenes[@]}"; do
   done
   wanted channels && run "$s" channels.exr blender "${blender[@]}" "$script" -- "$sd" "$od" channels
   wanted lines && run "$s" lines.png blender "${blender[@]}" "$script" -- "$sd" "$od" lines
+  if wanted line_styles && [ -f "$sd/line_styles.json" ]; then
+    # one Blender run renders every style of the scene: one manifest record per image
+    styled=$(/usr/bin/python3 "$here/line_style_images.py" "$sd/line_styles.json")
+    run "$s" "$styled" blender "${blender[@]}" "$script" -- "$sd" "$od" line_styles
+  fi
   wanted toon && run "$s" toon_eevee.png blender xvfb-run -a "${blender[@]}" "$script" -- "$sd" "$od" toon
   wanted povray && run "$s" "pov_I1.png pov_I2.png pov_one_pass.png pov_negative_lights.exr" povray \
       "$here/povray/render_normal_maps.sh" "$sd" "$od"
@@ -92,7 +99,7 @@ for s in "${scenes[@]}"; do
     /usr/bin/python3 "$here/compare_normals.py" "$sd" "$od" --json "$od/normals_agreement.json" >/dev/null
   fi
 done
-# the POV-Ray record covers four images: one manifest line each
+# the POV-Ray and line_styles records cover several images: one manifest line each
 awk -F'\t' 'BEGIN{OFS="\t"} { n = split($2, f, " "); for (i = 1; i <= n; i++) { $2 = f[i]; print } }' \
   "$records" >"$records.split" && mv "$records.split" "$records"
 /usr/bin/python3 "$here/write_manifest.py" "$out" "$records"

@@ -32,6 +32,11 @@ and POV-Ray use too. PASS is one of
                                                                                  -> toon_eevee.png
   lines     Freestyle alone (silhouette, border, crease; style line width and colour) as a
             separate render pass over a transparent film, RGBA                   -> lines.png
+  line_styles  Freestyle with the line styles of SCENE_DIR/line_styles.json, toonkit line sets
+            (docs/design.md, "Line sets") translated into Freestyle's (freestyle_line_set says
+            what is translated and refuses the rest), one render per style in this one run,
+            each as the lines pass (a render pass over a transparent film, RGBA)
+                                                              -> lines_<style>.png for each style
   channels  Cycles Depth and Normal passes and the coverage alpha, through a compositor File
             Output node into a 32-bit float multilayer EXR: Depth.V (planar depth, the distance
             from the camera plane; 1e10 on background), Normal.X/Y/Z (world space, Blender's
@@ -51,7 +56,7 @@ numpy.bool = bool
 import bpy
 import mathutils
 
-PASSES = ("fill", "toon", "lines", "channels")
+PASSES = ("fill", "toon", "lines", "line_styles", "channels")
 # the supersampled fills: PREFIX + N, N x N samples a pixel (toonkit's --ssaa takes 1..8)
 SUPERSAMPLED = ("fill_ssaa", "fill_cycles")
 MAX_SSAA = 8
@@ -347,6 +352,181 @@ def setup_freestyle(scene, style, settings):
     style_.caps = "BUTT"
 
 
+# ---- line styles (issue 26): toonkit line sets as Freestyle line sets -------------------------
+
+# toonkit's edge types that Freestyle has, by the same names (its select_<type>)
+FREESTYLE_EDGE_TYPES = ("silhouette", "crease", "border", "material_boundary")
+# the keys of a toonkit line set the translation knows (what line_styles.json may use)
+LINE_SET_KEYS = {"name", "select", "color", "alpha", "width", "width_unit", "caps", "join", "chain", "min_length",
+                 "dashes", "sampling", "modifiers"}
+
+
+def line_style_sets(path):
+    """{style name: [line set, ...]} of a scene's line_styles.json (toonkit's "lines" of each style)."""
+    doc = load_json(path)
+    styles = doc.get("styles")
+    if not isinstance(styles, dict) or not styles:
+        raise RenderError(f"{path}: styles: expected an object of named styles, each with \"lines\"")
+    out = {}
+    for name, style in styles.items():
+        if not name.replace("_", "").isalnum():
+            raise RenderError(f"{path}: styles.{name}: a style's name is a file name: letters, digits and _")
+        sets = style.get("lines")
+        if not isinstance(sets, list) or not sets:
+            raise RenderError(f"{path}: styles.{name}.lines: expected an array of line sets")
+        out[name] = sets
+    return out
+
+
+def freestyle_curve(curve_map, points, where):
+    """A CurveMapping through (t, v) points, piecewise linear (vector handles)."""
+    curve = curve_map.curves[0]
+    while len(curve.points) > 2:
+        curve.points.remove(curve.points[-1])
+    for k, (t, v) in enumerate(points):
+        if k < 2:
+            curve.points[k].location = (t, v)
+        else:
+            curve.points.new(t, v)
+    for p in curve.points:
+        p.handle_type = "VECTOR"
+    curve_map.update()
+    got = [(round(p.location[0], 6), round(p.location[1], 6)) for p in curve.points]
+    if got != [(round(t, 6), round(v, 6)) for t, v in points]:
+        raise RenderError(f"{where}: the curve mapping holds {got}, not {points}")
+
+
+def freestyle_thickness(linestyle, mod, where):
+    """A toonkit thickness modifier (by along or distance, blend multiply) as Freestyle's.
+
+    Freestyle's thickness is blend(base, value_min + f(t) |value_max - value_min|), f the
+    identity (LINEAR; 1 - t inverted) or a curve over [0, 1]; MULTIPLY at influence 1 is base x
+    value, toonkit's multiply of the width by curve(t). t is Freestyle's along-stroke t2d (2D arc length over the
+    stroke's) or (distance - range_min) / (range_max - range_min) clamped, the distance from the
+    camera in scene units, as toonkit's "along" and "distance"."""
+    by = mod.get("by")
+    kind = {"along": "ALONG_STROKE", "distance": "DISTANCE_FROM_CAMERA"}.get(by)
+    if kind is None or mod.get("blend", "multiply") != "multiply":
+        raise RenderError(f"{where}: only thickness by along or distance, blend multiply, has a Freestyle twin here")
+    curve = [tuple(map(float, p)) for p in mod["curve"]]
+    m = linestyle.thickness_modifiers.new(f"{by}", type=kind)
+    m.blend = "MULTIPLY"
+    m.influence = float(mod.get("influence", 1.0))
+    if kind == "DISTANCE_FROM_CAMERA":
+        m.range_min, m.range_max = (float(x) for x in mod["range"])
+        if not m.range_min < m.range_max:  # Freestyle's range is |max - min| wide too
+            raise RenderError(f"{where}: range: Freestyle needs min < max")
+    elif "range" in mod and list(mod["range"]) != [0, 1]:
+        raise RenderError(f"{where}: range: along strokes Freestyle maps [0, 1]")
+    values = [v for _, v in curve]
+    lo, hi = min(values), max(values)
+    if len(curve) == 2 and curve[0][0] == 0.0 and curve[1][0] == 1.0:
+        # Freestyle's BoundedProperty takes delta = |value_max - value_min|, so a falling
+        # line is the rising one inverted (value_min + (1 - t) delta), not value_min > value_max
+        m.mapping = "LINEAR"
+        m.invert = curve[0][1] > curve[1][1]
+        m.value_min, m.value_max = lo, hi
+    else:
+        if curve[0][0] != 0.0 or curve[-1][0] != 1.0 or hi == lo:
+            raise RenderError(f"{where}: curve: a Freestyle curve spans t from 0 to 1 and varies")
+        m.mapping = "CURVE"
+        m.value_min, m.value_max = lo, hi
+        freestyle_curve(m.curve, [(t, (v - lo) / (hi - lo)) for t, v in curve], where)
+    if max(abs(m.value_min - lo), abs(m.value_max - hi)) > 1e-6:  # RNA floats are 32-bit
+        raise RenderError(f"{where}: Freestyle clamped the values ({lo}, {hi}) to {m.value_min}, {m.value_max}")
+
+
+def freestyle_line_set(fs, line_set, where, settings):
+    """One toonkit line set (docs/design.md, "Line sets") as a Freestyle line set and line style.
+
+    Translated: select.edge_types (silhouette, crease, border, material_boundary),
+    select.visibility ("visible", "hidden", [min, max] as Freestyle's QI range), color, alpha,
+    width (px), caps, chain (Freestyle's plain chaining, same object), min_length, dashes (up to
+    three dash/gap pairs, px), sampling (Freestyle's Sampling geometry modifier) and thickness
+    modifiers by along or distance. Anything else is refused: the reference must draw what
+    toonkit is asked to."""
+    unknown = set(line_set) - LINE_SET_KEYS
+    if unknown:
+        raise RenderError(f"{where}: no Freestyle translation for {sorted(unknown)}")
+    if line_set.get("width_unit", "px") != "px":
+        raise RenderError(f"{where}: width_unit: the references give lengths in px")
+    select = line_set.get("select", {})
+    if set(select) - {"edge_types", "visibility"}:
+        raise RenderError(f"{where}: select: only edge_types and visibility have a Freestyle twin here")
+    # toonkit's default takes every type it has (intersections too), Freestyle's no such thing:
+    # the types are written out
+    types = select.get("edge_types")
+    if not isinstance(types, list) or not types or not set(types) <= set(FREESTYLE_EDGE_TYPES):
+        raise RenderError(f"{where}: select.edge_types: a list of {sorted(FREESTYLE_EDGE_TYPES)} (Freestyle's types)")
+    if line_set.get("join", "round") != "round":
+        raise RenderError(f"{where}: join: Freestyle has no join style")
+    ls = fs.linesets.new(line_set.get("name", "lines"))
+    ls.select_by_visibility = True
+    visibility = select.get("visibility", "visible")
+    if visibility in ("visible", "hidden"):
+        ls.visibility = visibility.upper()
+    elif isinstance(visibility, list) and len(visibility) == 2:
+        ls.visibility = "RANGE"
+        ls.qi_start, ls.qi_end = int(visibility[0]), int(visibility[1])
+    else:
+        raise RenderError(f"{where}: select.visibility: 'visible', 'hidden' or [min, max]")
+    ls.select_by_edge_types = True
+    ls.select_by_face_marks = ls.select_by_collection = ls.select_by_image_border = False
+    for kind in ("silhouette", "border", "crease", "ridge_valley", "suggestive_contour",
+                 "material_boundary", "contour", "external_contour", "edge_mark"):
+        setattr(ls, "select_" + kind, kind in types)
+    st = ls.linestyle
+    st.color = tuple(line_set.get("color", (0, 0, 0)))
+    st.alpha = float(line_set.get("alpha", 1.0))
+    st.thickness = float(line_set.get("width", 1.0))
+    st.thickness_position = settings["freestyle"]["thickness_position"].upper()
+    st.use_chaining = bool(line_set.get("chain", True))
+    st.chaining = "PLAIN"
+    st.use_same_object = True
+    st.caps = line_set.get("caps", "round").upper()
+    if line_set.get("min_length", 0) > 0:
+        st.use_length_min, st.length_min = True, float(line_set["min_length"])
+    dashes = [float(x) for x in line_set.get("dashes", [])]
+    if dashes:
+        if len(dashes) % 2 or len(dashes) > 6:
+            raise RenderError(f"{where}: dashes: Freestyle takes one to three dash, gap pairs")
+        st.use_dashed_line = True
+        if any(d != int(d) or d < 1 for d in dashes):
+            raise RenderError(f"{where}: dashes: Freestyle's dash and gap lengths are whole pixels")
+        for k in range(0, len(dashes), 2):
+            setattr(st, f"dash{k // 2 + 1}", int(dashes[k]))
+            setattr(st, f"gap{k // 2 + 1}", int(dashes[k + 1]))
+    sampling = [g for g in st.geometry_modifiers if g.type == "SAMPLING"]
+    if len(sampling) != 1:
+        raise RenderError(f"{where}: expected the line style's one Sampling modifier, found {len(sampling)}")
+    sampling[0].sampling = float(line_set.get("sampling", 2.0))
+    for k, mod in enumerate(line_set.get("modifiers", [])):
+        if mod.get("type") != "thickness":
+            raise RenderError(f"{where}.modifiers[{k}]: only thickness modifiers are translated")
+        freestyle_thickness(st, mod, f"{where}.modifiers[{k}]")
+    return ls
+
+
+def setup_styled_freestyle(scene, settings, line_sets, where):
+    """Freestyle with the given toonkit line sets (and none other), as setup_freestyle draws the
+    plain lines: absolute thickness, the settings' crease angle, no culling, a render pass."""
+    scene.render.use_freestyle = True
+    scene.render.line_thickness_mode = "ABSOLUTE"
+    scene.render.line_thickness = 1.0
+    vl = scene.view_layers[0]
+    vl.use_freestyle = True
+    fs = vl.freestyle_settings
+    fs.mode = "EDITOR"
+    fs.as_render_pass = True
+    fs.crease_angle = math.radians(settings["freestyle"]["crease_angle_degrees"])
+    fs.use_culling = False
+    fs.use_smoothness = False
+    for ls in list(fs.linesets):
+        fs.linesets.remove(ls)
+    for k, line_set in enumerate(line_sets):
+        freestyle_line_set(fs, line_set, f"{where}.lines[{k}]", settings)
+
+
 def compositor_output(scene, slots, fmt, depth, base):
     """A File Output node writing the Render Layers sockets in slots {name: socket name}."""
     scene.use_nodes = True
@@ -485,6 +665,14 @@ def main():
         fill_materials(steps, None, toward_light)  # cheap surfaces: only the lines are kept
         setup_freestyle(scene, style, settings)
         render_via_compositor(scene, os.path.join(out_dir, "lines.png"), {"lines": "Freestyle"}, "PNG", "8")
+    elif which == "line_styles":
+        setup_cycles(scene, settings)
+        fill_materials(steps, None, toward_light)
+        path = os.path.join(scene_dir, "line_styles.json")
+        for style_name, line_sets in line_style_sets(path).items():
+            setup_styled_freestyle(scene, settings, line_sets, f"{path}: styles.{style_name}")
+            render_via_compositor(scene, os.path.join(out_dir, f"lines_{style_name}.png"), {"lines": "Freestyle"},
+                                  "PNG", "8")
     elif which == "channels":
         setup_cycles(scene, settings)
         vl = scene.view_layers[0]

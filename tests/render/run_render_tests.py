@@ -8,7 +8,13 @@ Each folder tests/render/<case>/ holds a case.json:
   scene        the folder under reference/scenes/ (scene.gltf, style.json, settings.json)
   render       how toonkit renders it: "style_overrides" (top-level keys of the scene's
                style.json replaced, "a.b" keys replaced inside an object), "output" (the
-               -o file name), "aovs" (also write --aovs), "lines_only" (see below)
+               -o file name), "aovs" (also write --aovs), "lines_only" (see below),
+               "line_style" (a style of reference/scenes/<scene>/line_styles.json: its line
+               sets replace the style's "lines", as Freestyle drew them; applied before the
+               overrides)
+  requires     optional {"plugins": [NAME, ...], "reason": ...}: the case needs a feature that
+               comes with these plugins (`toonkit plugins --json`); without them the case is
+               skipped (exit 77, ctest's SKIP_RETURN_CODE) with the reason, never passed
   comparisons  each: "mode" (toonkit compare --mode), "ours" ("image", "aovs" or "lines"),
                "reference" (a path from the repository root, or {"subtract": [A, B]}: A - B
                in R G B with A's alpha, made with oiiotool), "bounds" (each a metric, "min"
@@ -29,7 +35,9 @@ Lines alone: a toonkit PNG has the lines over the fill, and a dark fill is not a
 "lines_only", the style is rendered twice to EXR, with black and with white lines; the
 composite is linear, out = c line + (1 - c) under, so white - black is the line coverage c
 exactly, whatever the fill. The runner writes it as black lines on white (lines.exr), which
-`toonkit compare --mode lines` binarizes at 0.5 like Freestyle's alpha.
+`toonkit compare --mode lines` binarizes at 0.5 like Freestyle's alpha. With line sets (a list
+as "lines"), every set is drawn black, then white; a set with a colour modifier is refused (it
+would paint its own colour over both).
 
 Everything a case makes goes to DIR/<case>/; when a bound fails, DIR/<case>/report_<n>/ gets
 the compare page (ours, the reference, the amplified difference). References are never
@@ -96,7 +104,12 @@ def lines_only(render_style, out_dir, render_cmd, log):
     images = {}
     for colour in ("black", "white"):
         style = copy.deepcopy(render_style)
-        style.setdefault("lines", {})["color"] = [0, 0, 0] if colour == "black" else [1, 1, 1]
+        sets = style.setdefault("lines", {})
+        for line_set in sets if isinstance(sets, list) else [sets]:
+            if any(m.get("type") == "color" for m in line_set.get("modifiers", [])):
+                raise CaseError(f"lines_only: line set '{line_set.get('name')}' has a colour modifier, which "
+                                "would paint over the black and white that measure coverage")
+            line_set["color"] = [0, 0, 0] if colour == "black" else [1, 1, 1]
         style["background"] = [1, 1, 1, 1]
         style_path = os.path.join(out_dir, f"style_lines_{colour}.json")
         write_json(style_path, style)
@@ -165,6 +178,38 @@ def facing_camera_only(mine, aovs, tan_half_fov, out_dir, index):
     return path, int((covered & ~facing).sum())
 
 
+def line_style_sets(scene_dir, name, where):
+    """The line sets of style `name` in the scene's line_styles.json (what Freestyle drew)."""
+    path = os.path.join(scene_dir, "line_styles.json")
+    try:
+        with open(path) as f:
+            styles = json.load(f)["styles"]
+    except (OSError, KeyError, ValueError) as e:
+        raise CaseError(f"{where}: render.line_style: {path}: {e}")
+    if name not in styles:
+        raise CaseError(f"{where}: render.line_style: '{name}' is not one of {sorted(styles)} in {path}")
+    return copy.deepcopy(styles[name]["lines"])
+
+
+class Skipped(Exception):
+    """A case whose feature is not built yet (case.json "requires"): reported, not passed."""
+
+
+def check_requires(case, toonkit, where):
+    requires = case.get("requires")
+    if requires is None:
+        return
+    if not requires.get("reason") or not requires.get("plugins"):
+        raise CaseError(f"{where}: requires: needs \"plugins\" and a \"reason\"")
+    done = subprocess.run([toonkit, "plugins", "--json"], capture_output=True, text=True)
+    if done.returncode != 0:
+        raise CaseError(f"{where}: toonkit plugins --json: exit {done.returncode}: {done.stderr.strip()}")
+    present = {p["name"] for p in json.loads(done.stdout)}
+    missing = [p for p in requires["plugins"] if p not in present]
+    if missing:
+        raise Skipped(f"no plugin {', '.join(missing)}: {requires['reason']}")
+
+
 def is_toonkit_reference(case_dir, path):
     return os.path.realpath(path).startswith(os.path.realpath(os.path.join(case_dir, "ref")) + os.sep)
 
@@ -189,6 +234,7 @@ def run_case(name, args, update):
     where = os.path.join("tests", "render", name, "case.json")
     with open(os.path.join(case_dir, "case.json")) as f:
         case = json.load(f)
+    check_requires(case, args.toonkit, where)
     out_dir = os.path.join(args.out, name)
     os.makedirs(out_dir, exist_ok=True)
     log = open(os.path.join(out_dir, "log.txt"), "w")
@@ -208,6 +254,8 @@ def run_case(name, args, update):
         size = {"width": 640, "height": 480}
     style_path, style = None, None
     if scene_style is not None:
+        if "line_style" in render:
+            scene_style = dict(scene_style, lines=line_style_sets(scene_dir, render["line_style"], where))
         style = styled(scene_style, render.get("style_overrides", {}), where)
         style_path = os.path.join(out_dir, "style.json")
         write_json(style_path, style)
@@ -289,10 +337,15 @@ def main():
 
     names = args.case or sorted(d for d in os.listdir(CASES) if os.path.isfile(os.path.join(CASES, d, "case.json")))
     started = time.monotonic()
-    results, broken = [], False
+    results, broken, skipped = [], False, []
     for name in names:
         try:
             results.append(run_case(name, args, update))
+        except Skipped as e:
+            # the form skip_reasons.py reads from ctest's log
+            print(f"tests/render/{name}/case.json:1: Skipped\n{e}\n")
+            skipped.append(name)
+            continue
         except (CaseError, OSError, KeyError, ValueError) as e:
             print(f"{name}: cannot run: {e}", file=sys.stderr)
             broken = True
@@ -308,10 +361,16 @@ def main():
               + (f": see {os.path.join(args.out, name)}" if r["failed"] else ""))
     total = time.monotonic() - started
     print(f"{len(results)} cases in {total:.1f} s, {sum(r['failed'] for r in results)} failed"
+          + (f", {len(skipped)} skipped ({', '.join(skipped)})" if skipped else "")
           + (", some could not run" if broken else ""))
     if args.json:
-        write_json(args.json, {"seconds": total, "cases": results})
-    sys.exit(2 if broken else (1 if any(r["failed"] for r in results) else 0))
+        write_json(args.json, {"seconds": total, "cases": results, "skipped": skipped})
+    if broken:
+        sys.exit(2)
+    if any(r["failed"] for r in results):
+        sys.exit(1)
+    # 77: every case asked for was skipped (ctest's SKIP_RETURN_CODE for one case a test)
+    sys.exit(77 if skipped and not results else 0)
 
 
 if __name__ == "__main__":
