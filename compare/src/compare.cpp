@@ -31,6 +31,22 @@
 //   the chamfer distance is the mean of the two directed mean distances. Two
 //   empty line sets agree perfectly; the distance to an empty set is the
 //   image diagonal (a finite stand-in for "no match anywhere").
+// - Line widths (lines mode, issue 26): the ink's width at a line pixel is the
+//   run of line pixels through its centre along the line's normal there
+//   (line_widths): the normal is the minor principal axis of the line pixels
+//   within 3 + 2d px (d: the pixel's distance to the nearest pixel that is
+//   not a line), the run sampled every 0.05 px each way until it leaves the
+//   ink. At every line pixel of either side with a line pixel of the other
+//   within the tolerance, its width is set against the other side's at the
+//   nearest such pixel (the mean of those equally near): width_error_median_px
+//   and width_error_p90_px are nearest-rank quantiles of |ours - reference|
+//   over those pixels, width_bias_px the median of ours - reference,
+//   width_samples their count, our_ and reference_width_median_px the medians
+//   of each side's own widths among them. Each pixel is a sample, so a wide
+//   stretch weighs more than a thin one of the same length. Binarized ink
+//   gives a straight band's width to within about a pixel (test_compare.cpp,
+//   LineWidths), the same code for both images. With no matched pixel the
+//   errors are the image diagonal, as a distance to nothing is.
 // - Normals: `N.*` (world, Y up), `Normal.*` (Blender's world, Z up, turned
 //   into Y up: (x, y, z) -> (x, z, -y)), `Nv.*` (camera), or R G B: a normal
 //   map, signed as it is in an EXR (and in memory), encoded 0.5 + 0.5 n in a
@@ -463,7 +479,81 @@ Plane line_strength(const PlaneSet& planes, const std::string& name) {
     return line_strength(side, width_of(side), height_of(side), Vec3(0.0f), source);
 }
 
+// ---- line widths -------------------------------------------------------------
+
 namespace {
+
+// Farthest a width run goes (px) and its step: a run is the ink's extent
+// along the normal, sampled every kRunStep px, so a width is known to that.
+constexpr double kRunStep = 0.05;
+constexpr double kRunMax = 64.0;
+
+bool is_line(const Mask& line, int w, int h, double x, double y) {
+    const int ix = int(std::floor(x)), iy = int(std::floor(y));
+    return ix >= 0 && iy >= 0 && ix < w && iy < h && line[size_t(iy) * w + ix];
+}
+
+}  // namespace
+
+Plane line_widths(const Mask& line, int w, int h) {
+    Plane widths(w, h, 0.0f);
+    Mask ground(line.size());
+    for (size_t i = 0; i < line.size(); ++i) ground[i] = !line[i];
+    const Plane depth = distance_to(ground, w, h);  // to the nearest pixel that is not a line
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const size_t i = size_t(y) * w + x;
+            if (!line[i]) continue;
+            // The line's direction: the principal axis of the line pixels in a disc
+            // wider than the line is thick here.
+            const double d = std::min(double(depth.data()[i]), kRunMax);
+            const int r = int(std::ceil(3.0 + 2.0 * d));
+            double sx = 0.0, sy = 0.0, sxx = 0.0, sxy = 0.0, syy = 0.0, count = 0.0;
+            for (int v = std::max(0, y - r); v <= std::min(h - 1, y + r); ++v)
+                for (int u = std::max(0, x - r); u <= std::min(w - 1, x + r); ++u) {
+                    const double du = u - x, dv = v - y;
+                    if (du * du + dv * dv > double(r) * r || !line[size_t(v) * w + u]) continue;
+                    sx += du;
+                    sy += dv;
+                    sxx += du * du;
+                    sxy += du * dv;
+                    syy += dv * dv;
+                    count += 1.0;
+                }
+            sxx = sxx / count - (sx / count) * (sx / count);
+            sxy = sxy / count - (sx / count) * (sy / count);
+            syy = syy / count - (sy / count) * (sy / count);
+            // The normal: the minor eigenvector of their covariance.
+            const double tr = 0.5 * (sxx + syy), det = sxx * syy - sxy * sxy;
+            const double minor = tr - std::sqrt(std::max(tr * tr - det, 0.0));
+            double nx = sxy, ny = minor - sxx;  // (A - minor I) n = 0
+            if (std::hypot(nx, ny) < 1e-12) {   // diagonal matrix: an axis
+                nx = sxx <= syy ? 1.0 : 0.0;
+                ny = sxx <= syy ? 0.0 : 1.0;
+            }
+            const double len = std::hypot(nx, ny);
+            nx /= len;
+            ny /= len;
+            double run = 0.0;
+            for (const double sign : {1.0, -1.0}) {
+                double t = kRunStep;
+                while (t < kRunMax && is_line(line, w, h, x + 0.5 + sign * t * nx, y + 0.5 + sign * t * ny)) t += kRunStep;
+                run += t - 0.5 * kRunStep;
+            }
+            widths.data()[i] = float(run);
+        }
+    return widths;
+}
+
+namespace {
+
+// The q-quantile by nearest rank: the ceil(q n)-th smallest (the first for q = 0).
+double nearest_rank(std::vector<double> values, double q) {
+    const size_t rank = size_t(std::ceil(q * double(values.size())));
+    const size_t k = std::clamp<size_t>(rank, 1, values.size()) - 1;
+    std::nth_element(values.begin(), values.begin() + ptrdiff_t(k), values.end());
+    return values[k];
+}
 
 Comparison compare_lines(const Side& ours, const Side& ref, const CompareOptions& options, bool with_pictures) {
     const double tolerance = options.line_tolerance_px;
@@ -508,6 +598,42 @@ Comparison compare_lines(const Side& ours, const Side& ref, const CompareOptions
     c.metrics["our_line_pixels"] = double(count[0]);
     c.metrics["reference_line_pixels"] = double(count[1]);
     c.metrics["tolerance_px"] = tolerance;
+    // Widths: at every line pixel of either side with a line pixel of the
+    // other within the tolerance, the other side's width at its nearest such
+    // pixel (the mean of those at the nearest distance) against its own.
+    const Plane width[2] = {line_widths(line[0], w, h), line_widths(line[1], w, h)};
+    std::vector<double> abs_error, signed_error, side_width[2];
+    const int reach = int(std::floor(tolerance));
+    for (int s = 0; s < 2; ++s)
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                const size_t i = size_t(y) * w + x;
+                if (!line[s][i] || distance[1 - s].data()[i] > tolerance) continue;
+                double nearest = kInf, sum = 0.0, tied = 0.0;
+                for (int v = std::max(0, y - reach); v <= std::min(h - 1, y + reach); ++v)
+                    for (int u = std::max(0, x - reach); u <= std::min(w - 1, x + reach); ++u) {
+                        const size_t j = size_t(v) * w + u;
+                        if (!line[1 - s][j]) continue;
+                        const double d = std::hypot(double(u - x), double(v - y));
+                        if (d > tolerance || d > nearest) continue;
+                        if (d < nearest) nearest = d, sum = 0.0, tied = 0.0;
+                        sum += width[1 - s].data()[j];
+                        tied += 1.0;
+                    }
+                const double mine = width[s].data()[i], theirs = sum / tied;
+                const double ours_minus_ref = s == 0 ? mine - theirs : theirs - mine;
+                abs_error.push_back(std::abs(ours_minus_ref));
+                signed_error.push_back(ours_minus_ref);
+                side_width[s].push_back(mine);
+            }
+    // No matched pixel: the image diagonal, as for a distance to nothing.
+    auto rank_or = [&](const std::vector<double>& v, double q) { return v.empty() ? diagonal : nearest_rank(v, q); };
+    c.metrics["width_samples"] = double(abs_error.size());
+    c.metrics["width_error_median_px"] = rank_or(abs_error, 0.5);
+    c.metrics["width_error_p90_px"] = rank_or(abs_error, 0.9);
+    c.metrics["width_bias_px"] = rank_or(signed_error, 0.5);
+    c.metrics["our_width_median_px"] = rank_or(side_width[0], 0.5);
+    c.metrics["reference_width_median_px"] = rank_or(side_width[1], 0.5);
     c.metrics["pixels"] = double(count[0] + count[1]);
     if (with_pictures) {
         ImageRGBA pic[2] = {ImageRGBA(w, h), ImageRGBA(w, h)};
@@ -584,13 +710,6 @@ NormalField normals_of(const Side& s, size_t n, bool convert_blender_axes) {
         f.n[i] = f.valid[i] ? v / len : DVec3(0.0);
     }
     return f;
-}
-
-double nearest_rank(std::vector<double> values, double q) {
-    const size_t rank = size_t(std::ceil(q * double(values.size())));
-    const size_t k = std::clamp<size_t>(rank, 1, values.size()) - 1;
-    std::nth_element(values.begin(), values.begin() + ptrdiff_t(k), values.end());
-    return values[k];
 }
 
 float display_component(double c) { return float(std::clamp(0.5 + 0.5 * c, 0.0, 1.0)); }

@@ -20,6 +20,11 @@ using Mask = std::vector<uint8_t>;
 // is empty.
 Plane distance_to(const Mask& sites, int width, int height);
 
+// The width of the ink at each line pixel (0 elsewhere), in px: the length of
+// the run of line pixels through the pixel's centre along the line's normal
+// there (compare.cpp, "Line widths", says how the normal is found).
+Plane line_widths(const Mask& line, int width, int height);
+
 // How strongly each pixel of an image is a line, as the lines mode reads an
 // image without a twin: the largest of its edges.* planes; else (1 -
 // luminance) x alpha of R G B; else alpha. Errors name `name`. (Temporal

@@ -12,7 +12,11 @@
 //            coverage worked out from a render and its no-lines twin, else
 //            the darkness of lines on a plain light background or an alpha
 //            line pass; a render with its fill (dark areas wider than a line)
-//            is refused, since its darkness is not lines.
+//            is refused, since its darkness is not lines. Widths: at the
+//            line pixels of either with a line of the other within t, the
+//            ink's width across the line in each image: the median and 90th
+//            percentile of |ours - reference| (px), the median signed
+//            difference, the count (compare.cpp says how a width is measured).
 //   normals: mean and 99th-percentile angle (degrees) on interior pixels.
 //   depth:   mean and max relative error on interior pixels.
 //   motion:  end-point error (px) of the vectors to the previous and the next

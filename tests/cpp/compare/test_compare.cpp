@@ -10,6 +10,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -291,6 +292,112 @@ TEST(CompareLines, test10_a_render_and_its_no_lines_twin_give_the_line_coverage_
               std::string::npos);
     EXPECT_NE(message_of([&] { compare_images(ours, ours, mode(CompareMode::Fill), &fill, nullptr); }).find("--twin"),
               std::string::npos);
+}
+
+// ---- line widths -----------------------------------------------------------
+
+namespace {
+
+// A straight band: the pixels whose centres lie within width / 2 of a line
+// through (cx, cy) at `degrees` from the x axis, and within half_length of
+// (cx, cy) along it.
+compare_detail::Mask band(int w, int h, double width, double degrees, double cx, double cy, double half_length) {
+    compare_detail::Mask m(size_t(w) * h);
+    const double a = degrees * M_PI / 180.0, tx = std::cos(a), ty = std::sin(a);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const double px = x + 0.5 - cx, py = y + 0.5 - cy;
+            m[size_t(y) * w + x] = std::abs(-px * ty + py * tx) <= 0.5 * width && std::abs(px * tx + py * ty) <= half_length;
+        }
+    return m;
+}
+
+double median_width(const compare_detail::Mask& m, int w, int h) {
+    const Plane widths = compare_detail::line_widths(m, w, h);
+    std::vector<double> v;
+    for (size_t i = 0; i < m.size(); ++i)
+        if (m[i]) v.push_back(widths.data()[i]);
+    std::nth_element(v.begin(), v.begin() + ptrdiff_t(v.size() / 2), v.end());
+    return v[v.size() / 2];
+}
+
+PlaneSet ink_on_white(int w, int h, const compare_detail::Mask& m) {
+    std::vector<std::pair<int, int>> pixels;
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+            if (m[size_t(y) * w + x]) pixels.push_back({x, y});
+    return black_on_white(w, h, pixels);
+}
+
+}  // namespace
+
+TEST(LineWidths, test01_an_axis_aligned_band_measures_its_pixel_count_across) {
+    // Rows 3..5 of a 20 x 9 image: 3 px wide at every pixel, the ends too
+    // (the run goes across the band, not along it).
+    compare_detail::Mask m(20 * 9);
+    for (int y = 3; y <= 5; ++y)
+        for (int x = 2; x < 18; ++x) m[size_t(y) * 20 + x] = 1;
+    const Plane widths = compare_detail::line_widths(m, 20, 9);
+    for (int y = 0; y < 9; ++y)
+        for (int x = 0; x < 20; ++x)
+            EXPECT_NEAR(widths.at(x, y), m[size_t(y) * 20 + x] ? 3.0 : 0.0, 0.051) << x << "," << y;
+}
+
+TEST(LineWidths, test02_straight_bands_at_any_angle_within_binarization) {
+    // A band of width w binarized at the pixel centres is a staircase whose
+    // run across depends on the angle and the offset. The median width over
+    // its pixels measured w exactly at 0 degrees and from w - 0.15 (w = 3 at
+    // 45 degrees) to w + 0.85 (w = 2 at 45 degrees: the staircase's corners)
+    // for w = 1..5 at 0..60 degrees: the resolution of a width read from a
+    // binarized image, the same for both images of a comparison. The bounds
+    // add 0.1 px (two run steps) to those.
+    for (const double width : {1.0, 2.0, 3.0, 4.0, 5.0})
+        for (const double degrees : {0.0, 10.0, 30.0, 45.0, 60.0}) {
+            const double measured = median_width(band(120, 120, width, degrees, 60.3, 60.7, 45.0), 120, 120);
+            EXPECT_GE(measured, width - 0.25) << width << " px at " << degrees << " degrees";
+            EXPECT_LE(measured, width + 0.95) << width << " px at " << degrees << " degrees";
+            if (degrees == 0.0) EXPECT_NEAR(measured, width, 0.051);
+        }
+}
+
+TEST(CompareLines, test11_widths_of_matched_lines) {
+    // Ours 5 px wide, the reference 3 px, on one centre line at 30 degrees:
+    // every pixel of either has one of the other within 1.5 px; ours is wider
+    // by about 2 px wherever it is measured.
+    const int w = 80, h = 60;
+    const Metrics m = compare_images(ink_on_white(w, h, band(w, h, 5.0, 30.0, 40.2, 30.1, 25.0)),
+                                     ink_on_white(w, h, band(w, h, 3.0, 30.0, 40.2, 30.1, 25.0)),
+                                     mode(CompareMode::Lines));
+    EXPECT_DOUBLE_EQ(m.at("width_samples"), m.at("our_line_pixels") + m.at("reference_line_pixels"));
+    EXPECT_NEAR(m.at("width_bias_px"), 2.0, 0.6);
+    EXPECT_NEAR(m.at("width_error_median_px"), 2.0, 0.6);
+    EXPECT_NEAR(m.at("our_width_median_px"), 5.0, 0.6);
+    EXPECT_NEAR(m.at("reference_width_median_px"), 3.0, 0.6);
+    // The same image: no error at all.
+    const PlaneSet same = ink_on_white(w, h, band(w, h, 4.0, 30.0, 40.2, 30.1, 25.0));
+    const Metrics zero = compare_images(same, same, mode(CompareMode::Lines));
+    EXPECT_DOUBLE_EQ(zero.at("width_error_median_px"), 0.0);
+    EXPECT_DOUBLE_EQ(zero.at("width_error_p90_px"), 0.0);
+    EXPECT_DOUBLE_EQ(zero.at("width_bias_px"), 0.0);
+}
+
+TEST(CompareLines, test12_widths_compare_only_matched_pixels) {
+    // A 1 px column (x = 5) against the same column and a 6 px band far away
+    // (x = 20..25): the band matches nothing, so the widths are those of the
+    // columns alone; with nothing matched at all, the error is the diagonal.
+    compare_detail::Mask ours(30 * 10), ref(30 * 10);
+    for (int y = 0; y < 10; ++y) {
+        ours[size_t(y) * 30 + 5] = ref[size_t(y) * 30 + 5] = 1;
+        for (int x = 20; x < 26; ++x) ref[size_t(y) * 30 + x] = 1;
+    }
+    const Metrics m = compare_images(ink_on_white(30, 10, ours), ink_on_white(30, 10, ref), mode(CompareMode::Lines));
+    EXPECT_DOUBLE_EQ(m.at("width_samples"), 20.0);
+    EXPECT_NEAR(m.at("width_error_p90_px"), 0.0, 1e-9);
+    compare_detail::Mask far(30 * 10);
+    for (int y = 0; y < 10; ++y) far[size_t(y) * 30 + 15] = 1;
+    const Metrics none = compare_images(ink_on_white(30, 10, ours), ink_on_white(30, 10, far), mode(CompareMode::Lines));
+    EXPECT_DOUBLE_EQ(none.at("width_samples"), 0.0);
+    EXPECT_NEAR(none.at("width_error_median_px"), std::hypot(30.0, 10.0), 1e-9);
 }
 
 // ---- fill ------------------------------------------------------------------
