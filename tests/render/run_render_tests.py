@@ -314,7 +314,7 @@ def run_case(name, args, update):
         this_failed = any(c["enforced"] and not c["held"] for c in checks)
         if this_failed or args.reports:
             report_dir = os.path.join(out_dir, f"report_{index}")
-            run(cmd[:-1] + ["--report", report_dir], log)
+            run([c for c in cmd if c != "--json"] + ["--report", report_dir], log)
         failed = failed or this_failed
         results.append({"mode": comparison["mode"], "ours": os.path.relpath(mine, args.out),
                         "reference": comparison["reference"], "checks": checks, "pixels": metrics.get("pixels")})
