@@ -41,8 +41,10 @@ foreach(case_json ${TOONKIT_RENDER_CASES})
   add_test(NAME render.${case}
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/render/run_render_tests.py
                    --toonkit $<TARGET_FILE:toonkit_cli> --out ${CMAKE_CURRENT_BINARY_DIR}/render --case ${case})
+  # the regular expression too: ctest then logs "Skip regular expression found", which
+  # skip_reasons.py reads (a skip by return code alone is logged as passed)
   set_tests_properties(render.${case} PROPERTIES LABELS render TIMEOUT 600 SKIP_RETURN_CODE 77
-                       ENVIRONMENT "TOONKIT_PLUGIN_PATH=")
+                       SKIP_REGULAR_EXPRESSION "case.json:1: Skipped" ENVIRONMENT "TOONKIT_PLUGIN_PATH=")
 endforeach()
 add_subdirectory(stress)
 
