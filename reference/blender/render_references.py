@@ -319,9 +319,9 @@ def setup_cycles(scene, settings, samples=None, filter_width_px=None):
     scene.render.threads = c["threads"]
 
 
-def setup_freestyle(scene, style, settings):
-    fs_s = settings["freestyle"]
-    lines = style.get("lines", {})
+def freestyle_without_line_sets(scene, settings):
+    """Freestyle as every reference draws it, with no line set yet: absolute thickness, the
+    settings' crease angle, no culling, no face smoothness, a render pass."""
     scene.render.use_freestyle = True
     scene.render.line_thickness_mode = "ABSOLUTE"
     scene.render.line_thickness = 1.0
@@ -330,20 +330,31 @@ def setup_freestyle(scene, style, settings):
     fs = vl.freestyle_settings
     fs.mode = "EDITOR"
     fs.as_render_pass = True
-    fs.crease_angle = math.radians(fs_s["crease_angle_degrees"])
+    fs.crease_angle = math.radians(settings["freestyle"]["crease_angle_degrees"])
     fs.use_culling = False
     fs.use_smoothness = False
     for ls in list(fs.linesets):
         fs.linesets.remove(ls)
-    ls = fs.linesets.new("reference")
-    ls.select_by_visibility = True
-    ls.visibility = fs_s["visibility"].upper()
+    return fs
+
+
+def select_edge_types(ls, wanted):
+    """A Freestyle line set selecting exactly these edge types (by Freestyle's names)."""
     ls.select_by_edge_types = True
     ls.select_by_face_marks = ls.select_by_collection = ls.select_by_image_border = False
-    wanted = set(fs_s["edge_types"])
     for kind in ("silhouette", "border", "crease", "ridge_valley", "suggestive_contour",
                  "material_boundary", "contour", "external_contour", "edge_mark"):
         setattr(ls, "select_" + kind, kind in wanted)
+
+
+def setup_freestyle(scene, style, settings):
+    fs_s = settings["freestyle"]
+    lines = style.get("lines", {})
+    fs = freestyle_without_line_sets(scene, settings)
+    ls = fs.linesets.new("reference")
+    ls.select_by_visibility = True
+    ls.visibility = fs_s["visibility"].upper()
+    select_edge_types(ls, set(fs_s["edge_types"]))
     style_ = ls.linestyle
     style_.color = tuple(lines.get("color", (0, 0, 0)))
     style_.thickness = lines.get("width", 1.0)
@@ -470,11 +481,7 @@ def freestyle_line_set(fs, line_set, where, settings):
         ls.qi_start, ls.qi_end = int(visibility[0]), int(visibility[1])
     else:
         raise RenderError(f"{where}: select.visibility: 'visible', 'hidden' or [min, max]")
-    ls.select_by_edge_types = True
-    ls.select_by_face_marks = ls.select_by_collection = ls.select_by_image_border = False
-    for kind in ("silhouette", "border", "crease", "ridge_valley", "suggestive_contour",
-                 "material_boundary", "contour", "external_contour", "edge_mark"):
-        setattr(ls, "select_" + kind, kind in types)
+    select_edge_types(ls, set(types))
     st = ls.linestyle
     st.color = tuple(line_set.get("color", (0, 0, 0)))
     st.alpha = float(line_set.get("alpha", 1.0))
@@ -508,21 +515,9 @@ def freestyle_line_set(fs, line_set, where, settings):
 
 
 def setup_styled_freestyle(scene, settings, line_sets, where):
-    """Freestyle with the given toonkit line sets (and none other), as setup_freestyle draws the
-    plain lines: absolute thickness, the settings' crease angle, no culling, a render pass."""
-    scene.render.use_freestyle = True
-    scene.render.line_thickness_mode = "ABSOLUTE"
-    scene.render.line_thickness = 1.0
-    vl = scene.view_layers[0]
-    vl.use_freestyle = True
-    fs = vl.freestyle_settings
-    fs.mode = "EDITOR"
-    fs.as_render_pass = True
-    fs.crease_angle = math.radians(settings["freestyle"]["crease_angle_degrees"])
-    fs.use_culling = False
-    fs.use_smoothness = False
-    for ls in list(fs.linesets):
-        fs.linesets.remove(ls)
+    """Freestyle with the given toonkit line sets (and none other), set up as for the plain
+    lines."""
+    fs = freestyle_without_line_sets(scene, settings)
     for k, line_set in enumerate(line_sets):
         freestyle_line_set(fs, line_set, f"{where}.lines[{k}]", settings)
 
