@@ -32,8 +32,6 @@ add_test(NAME out_of_tree_plugin
 # "render"), toonkit's render held against Blender's or POV-Ray's by
 # run_render_tests.py; a failure leaves the images and the compare page in
 # <build>/tests/render/<case>/. Needs the toonkit command and the plugins built.
-# A case whose case.json "requires" plugins that are not built exits 77 and is
-# reported Skipped, with its reason (skip_reasons.py), not passed.
 file(GLOB TOONKIT_RENDER_CASES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/render/*/case.json)
 foreach(case_json ${TOONKIT_RENDER_CASES})
   get_filename_component(case_dir ${case_json} DIRECTORY)
@@ -41,10 +39,7 @@ foreach(case_json ${TOONKIT_RENDER_CASES})
   add_test(NAME render.${case}
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/render/run_render_tests.py
                    --toonkit $<TARGET_FILE:toonkit_cli> --out ${CMAKE_CURRENT_BINARY_DIR}/render --case ${case})
-  # the regular expression too: ctest then logs "Skip regular expression found", which
-  # skip_reasons.py reads (a skip by return code alone is logged as passed)
-  set_tests_properties(render.${case} PROPERTIES LABELS render TIMEOUT 600 SKIP_RETURN_CODE 77
-                       SKIP_REGULAR_EXPRESSION "case.json:1: Skipped" ENVIRONMENT "TOONKIT_PLUGIN_PATH=")
+  set_tests_properties(render.${case} PROPERTIES LABELS render TIMEOUT 600 ENVIRONMENT "TOONKIT_PLUGIN_PATH=")
 endforeach()
 add_subdirectory(stress)
 

@@ -138,7 +138,11 @@ def import_scene(scene_dir, settings):
         raise RenderError(f"{path}: not found (run reference/scenes/make_scenes.py)")
     # import_shading NORMALS keeps the file's normals as custom split normals, which Cycles and
     # Eevee interpolate as the shading normal (Geometry.Normal)
-    bpy.ops.import_scene.gltf(filepath=path, import_shading="NORMALS")
+    # settings "import": {"merge_vertices": true} welds the vertices the exporter split (at
+    # material boundaries, seams, flat edges): two_materials, whose boundary Freestyle must see
+    # between faces of one mesh
+    merge = bool(settings.get("import", {}).get("merge_vertices", False))
+    bpy.ops.import_scene.gltf(filepath=path, import_shading="NORMALS", merge_vertices=merge)
     scene = bpy.context.scene
     cams = [o for o in scene.objects if o.type == "CAMERA"]
     suns = [o for o in scene.objects if o.type == "LIGHT" and o.data.type == "SUN"]

@@ -149,7 +149,14 @@ def make_uv_sphere(obj):
             else:
                 faces.append((a, d, cc, b))
     normal_fn = (lambda p: (p - c) / r) if obj.get("normals") == "analytic" else None
-    return new_mesh_object(obj["name"], verts, faces, uvs=uvs, smooth=True, normal_fn=normal_fn)
+    ob = new_mesh_object(obj["name"], verts, faces, uvs=uvs, smooth=True, normal_fn=normal_fn)
+    if "lower_material" in obj:
+        # the lower hemisphere (faces below the centre's height) in a second material: the
+        # equator is a material boundary on a smooth surface, neither a crease nor a border
+        for poly in ob.data.polygons:
+            below = sum(ob.data.vertices[v].co.z for v in poly.vertices) / len(poly.vertices) < to_blender(c).z
+            poly.material_index = 1 if below else 0
+    return ob
 
 
 def make_torus(obj):
@@ -302,6 +309,10 @@ def build(settings, meshes, scene_dir):
         else:
             raise SceneError(f"objects[{k}].type: unknown '{kind}'")
         ob.data.materials.append(make_material(obj, scene_dir))
+        if "lower_material" in obj:  # uv_sphere only (make_uv_sphere set the faces' indices)
+            if kind != "uv_sphere":
+                raise SceneError(f"objects[{k}].lower_material: only a uv_sphere has one")
+            ob.data.materials.append(make_material(obj["lower_material"], scene_dir))
 
     cam_s = settings["camera"]
     cam = bpy.data.cameras.new("camera")

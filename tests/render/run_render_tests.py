@@ -12,9 +12,6 @@ Each folder tests/render/<case>/ holds a case.json:
                "line_style" (a style of reference/scenes/<scene>/line_styles.json: its line
                sets replace the style's "lines", as Freestyle drew them; applied before the
                overrides)
-  requires     optional {"plugins": [NAME, ...], "reason": ...}: the case needs a feature that
-               comes with these plugins (`toonkit plugins --json`); without them the case is
-               skipped (exit 77, ctest's SKIP_RETURN_CODE) with the reason, never passed
   comparisons  each: "mode" (toonkit compare --mode), "ours" ("image", "aovs" or "lines"),
                "reference" (a path from the repository root, or {"subtract": [A, B]}: A - B
                in R G B with A's alpha, made with oiiotool), "bounds" (each a metric, "min"
@@ -191,25 +188,6 @@ def line_style_sets(scene_dir, name, where):
     return copy.deepcopy(styles[name]["lines"])
 
 
-class Skipped(Exception):
-    """A case whose feature is not built yet (case.json "requires"): reported, not passed."""
-
-
-def check_requires(case, toonkit, where):
-    requires = case.get("requires")
-    if requires is None:
-        return
-    if not requires.get("reason") or not requires.get("plugins"):
-        raise CaseError(f"{where}: requires: needs \"plugins\" and a \"reason\"")
-    done = subprocess.run([toonkit, "plugins", "--json"], capture_output=True, text=True)
-    if done.returncode != 0:
-        raise CaseError(f"{where}: toonkit plugins --json: exit {done.returncode}: {done.stderr.strip()}")
-    present = {p["name"] for p in json.loads(done.stdout)}
-    missing = [p for p in requires["plugins"] if p not in present]
-    if missing:
-        raise Skipped(f"no plugin {', '.join(missing)}: {requires['reason']}")
-
-
 def is_toonkit_reference(case_dir, path):
     return os.path.realpath(path).startswith(os.path.realpath(os.path.join(case_dir, "ref")) + os.sep)
 
@@ -234,7 +212,6 @@ def run_case(name, args, update):
     where = os.path.join("tests", "render", name, "case.json")
     with open(os.path.join(case_dir, "case.json")) as f:
         case = json.load(f)
-    check_requires(case, args.toonkit, where)
     out_dir = os.path.join(args.out, name)
     os.makedirs(out_dir, exist_ok=True)
     log = open(os.path.join(out_dir, "log.txt"), "w")
@@ -337,15 +314,10 @@ def main():
 
     names = args.case or sorted(d for d in os.listdir(CASES) if os.path.isfile(os.path.join(CASES, d, "case.json")))
     started = time.monotonic()
-    results, broken, skipped = [], False, []
+    results, broken = [], False
     for name in names:
         try:
             results.append(run_case(name, args, update))
-        except Skipped as e:
-            # the form skip_reasons.py reads from ctest's log
-            print(f"tests/render/{name}/case.json:1: Skipped\n{e}\n")
-            skipped.append(name)
-            continue
         except (CaseError, OSError, KeyError, ValueError) as e:
             print(f"{name}: cannot run: {e}", file=sys.stderr)
             broken = True
@@ -361,16 +333,10 @@ def main():
               + (f": see {os.path.join(args.out, name)}" if r["failed"] else ""))
     total = time.monotonic() - started
     print(f"{len(results)} cases in {total:.1f} s, {sum(r['failed'] for r in results)} failed"
-          + (f", {len(skipped)} skipped ({', '.join(skipped)})" if skipped else "")
           + (", some could not run" if broken else ""))
     if args.json:
-        write_json(args.json, {"seconds": total, "cases": results, "skipped": skipped})
-    if broken:
-        sys.exit(2)
-    if any(r["failed"] for r in results):
-        sys.exit(1)
-    # 77: every case asked for was skipped (ctest's SKIP_RETURN_CODE for one case a test)
-    sys.exit(77 if skipped and not results else 0)
+        write_json(args.json, {"seconds": total, "cases": results})
+    sys.exit(2 if broken else (1 if any(r["failed"] for r in results) else 0))
 
 
 if __name__ == "__main__":
