@@ -8,7 +8,10 @@ Each folder tests/render/<case>/ holds a case.json:
   scene        the folder under reference/scenes/ (scene.gltf, style.json, settings.json)
   render       how toonkit renders it: "style_overrides" (top-level keys of the scene's
                style.json replaced, "a.b" keys replaced inside an object), "output" (the
-               -o file name), "aovs" (also write --aovs), "lines_only" (see below)
+               -o file name), "aovs" (also write --aovs), "lines_only" (see below),
+               "line_style" (a style of reference/scenes/<scene>/line_styles.json: its line
+               sets replace the style's "lines", as Freestyle drew them; applied before the
+               overrides)
   comparisons  each: "mode" (toonkit compare --mode), "ours" ("image", "aovs" or "lines"),
                "reference" (a path from the repository root, or {"subtract": [A, B]}: A - B
                in R G B with A's alpha, made with oiiotool), "bounds" (each a metric, "min"
@@ -29,7 +32,9 @@ Lines alone: a toonkit PNG has the lines over the fill, and a dark fill is not a
 "lines_only", the style is rendered twice to EXR, with black and with white lines; the
 composite is linear, out = c line + (1 - c) under, so white - black is the line coverage c
 exactly, whatever the fill. The runner writes it as black lines on white (lines.exr), which
-`toonkit compare --mode lines` binarizes at 0.5 like Freestyle's alpha.
+`toonkit compare --mode lines` binarizes at 0.5 like Freestyle's alpha. With line sets (a list
+as "lines"), every set is drawn black, then white; a set with a colour modifier is refused (it
+would paint its own colour over both).
 
 Everything a case makes goes to DIR/<case>/; when a bound fails, DIR/<case>/report_<n>/ gets
 the compare page (ours, the reference, the amplified difference). References are never
@@ -96,7 +101,12 @@ def lines_only(render_style, out_dir, render_cmd, log):
     images = {}
     for colour in ("black", "white"):
         style = copy.deepcopy(render_style)
-        style.setdefault("lines", {})["color"] = [0, 0, 0] if colour == "black" else [1, 1, 1]
+        sets = style.setdefault("lines", {})
+        for line_set in sets if isinstance(sets, list) else [sets]:
+            if any(m.get("type") == "color" for m in line_set.get("modifiers", [])):
+                raise CaseError(f"lines_only: line set '{line_set.get('name')}' has a colour modifier, which "
+                                "would paint over the black and white that measure coverage")
+            line_set["color"] = [0, 0, 0] if colour == "black" else [1, 1, 1]
         style["background"] = [1, 1, 1, 1]
         style_path = os.path.join(out_dir, f"style_lines_{colour}.json")
         write_json(style_path, style)
@@ -165,6 +175,19 @@ def facing_camera_only(mine, aovs, tan_half_fov, out_dir, index):
     return path, int((covered & ~facing).sum())
 
 
+def line_style_sets(scene_dir, name, where):
+    """The line sets of style `name` in the scene's line_styles.json (what Freestyle drew)."""
+    path = os.path.join(scene_dir, "line_styles.json")
+    try:
+        with open(path) as f:
+            styles = json.load(f)["styles"]
+    except (OSError, KeyError, ValueError) as e:
+        raise CaseError(f"{where}: render.line_style: {path}: {e}")
+    if name not in styles:
+        raise CaseError(f"{where}: render.line_style: '{name}' is not one of {sorted(styles)} in {path}")
+    return copy.deepcopy(styles[name]["lines"])
+
+
 def is_toonkit_reference(case_dir, path):
     return os.path.realpath(path).startswith(os.path.realpath(os.path.join(case_dir, "ref")) + os.sep)
 
@@ -208,6 +231,8 @@ def run_case(name, args, update):
         size = {"width": 640, "height": 480}
     style_path, style = None, None
     if scene_style is not None:
+        if "line_style" in render:
+            scene_style = dict(scene_style, lines=line_style_sets(scene_dir, render["line_style"], where))
         style = styled(scene_style, render.get("style_overrides", {}), where)
         style_path = os.path.join(out_dir, "style.json")
         write_json(style_path, style)
@@ -266,7 +291,7 @@ def run_case(name, args, update):
         this_failed = any(c["enforced"] and not c["held"] for c in checks)
         if this_failed or args.reports:
             report_dir = os.path.join(out_dir, f"report_{index}")
-            run(cmd[:-1] + ["--report", report_dir], log)
+            run([c for c in cmd if c != "--json"] + ["--report", report_dir], log)
         failed = failed or this_failed
         results.append({"mode": comparison["mode"], "ours": os.path.relpath(mine, args.out),
                         "reference": comparison["reference"], "checks": checks, "pixels": metrics.get("pixels")})
