@@ -57,6 +57,7 @@ public:
     GltfReader(const std::string& path, const std::string& base_dir, const tinygltf::Model& model)
         : m_path(path), m_base_dir(base_dir), m_model(model), m_accessors(path, model) {
         m_mesh_of.resize(model.meshes.size());
+        m_merged_of.assign(model.meshes.size(), -1);
         for (size_t i = 0; i < model.meshes.size(); ++i) m_mesh_of[i].assign(model.meshes[i].primitives.size(), -1);
         m_material_of.assign(model.materials.size(), -1);
         m_texture_of.assign(model.textures.size(), kNotRead);
@@ -152,6 +153,23 @@ private:
             fail(place, "skin " + std::to_string(node.skin) + " out of range (" +
                             std::to_string(m_model.skins.size()) + " skins)");
         const tinygltf::Mesh& mesh = m_model.meshes[node.mesh];
+        // A mesh of several primitives that nothing deforms is one object, as
+        // in the program that wrote it (an exporter writes a primitive per
+        // material): one instance of one Mesh whose triangles keep their
+        // primitives' materials, so where two materials meet is a material
+        // boundary, not two borders, and the object has one id.
+        const bool deformed_any = node.skin >= 0 || std::any_of(mesh.primitives.begin(), mesh.primitives.end(),
+                                                                [](const auto& p) { return !p.targets.empty(); });
+        if (mesh.primitives.size() > 1 && !deformed_any) {
+            Instance instance;
+            instance.name = !node.name.empty() ? node.name : mesh.name;
+            instance.mesh = merged_mesh_for(node.mesh);
+            instance.material = material_for(mesh.primitives[0].material);
+            instance.object_id = uint32_t(m_scene.instances.size() + 1);
+            m_scene.instances.push_back(instance);
+            m_rig->instance_node.push_back(rig_node);
+            return;
+        }
         for (size_t p = 0; p < mesh.primitives.size(); ++p) {
             Instance instance;
             instance.name = !node.name.empty() ? node.name : mesh.name;
@@ -275,6 +293,39 @@ private:
         if (cached >= 0) return uint32_t(cached);
         cached = int(m_scene.meshes.size());
         m_scene.meshes.push_back(build_mesh(mesh_index, primitive_index));
+        return uint32_t(cached);
+    }
+
+    // The primitives of mesh `mesh_index` as one Mesh (add_mesh_instances says
+    // when): their vertices one after another, triangle_materials from each
+    // primitive's material, texture coordinates 0 where a primitive has none.
+    uint32_t merged_mesh_for(int mesh_index) {
+        int& cached = m_merged_of[size_t(mesh_index)];
+        if (cached >= 0) return uint32_t(cached);
+        const tinygltf::Mesh& source = m_model.meshes[size_t(mesh_index)];
+        std::vector<Mesh> parts;
+        bool any_uvs = false;
+        for (size_t p = 0; p < source.primitives.size(); ++p) {
+            parts.push_back(build_mesh(mesh_index, int(p)));
+            any_uvs = any_uvs || !parts.back().uvs.empty();
+        }
+        Mesh merged;
+        merged.name = source.name.empty() ? "meshes[" + std::to_string(mesh_index) + "]" : source.name;
+        for (size_t p = 0; p < parts.size(); ++p) {
+            const Mesh& part = parts[p];
+            const uint32_t base = uint32_t(merged.positions.size());
+            merged.positions.insert(merged.positions.end(), part.positions.begin(), part.positions.end());
+            merged.normals.insert(merged.normals.end(), part.normals.begin(), part.normals.end());
+            if (any_uvs) {
+                if (part.uvs.empty()) merged.uvs.insert(merged.uvs.end(), part.positions.size(), Vec2(0.0f));
+                else merged.uvs.insert(merged.uvs.end(), part.uvs.begin(), part.uvs.end());
+            }
+            for (uint32_t i : part.indices) merged.indices.push_back(base + i);
+            merged.triangle_materials.insert(merged.triangle_materials.end(), part.triangle_count(),
+                                             material_for(source.primitives[p].material));
+        }
+        cached = int(m_scene.meshes.size());
+        m_scene.meshes.push_back(std::move(merged));
         return uint32_t(cached);
     }
 
@@ -681,6 +732,7 @@ private:
     // summed here and handed to m_scene at the end.
     mutable MeshCleanup m_cleanup;
     std::vector<std::vector<int>> m_mesh_of;  // [mesh][primitive] -> Scene::meshes index
+    std::vector<int> m_merged_of;             // [mesh] -> Scene::meshes index of its primitives merged
     std::vector<int> m_material_of, m_texture_of;
     std::vector<std::optional<std::vector<float>>> m_decoded;
     int m_default_material = -1;

@@ -371,32 +371,43 @@ TEST(Gltf, test01_hierarchy_materials_texture_cameras_and_lights) {
     const std::string path = kData + "scene.gltf";
     const Scene s = load_gltf(path);
     EXPECT_EQ(s.source, path);
-    // One mesh of two primitives on one node: two meshes, two instances.
-    ASSERT_EQ(s.meshes.size(), 2u);
-    ASSERT_EQ(s.instances.size(), 2u);
+    // One mesh of two primitives on one node: one object, its two primitives
+    // one Mesh whose triangles keep their primitives' materials.
+    ASSERT_EQ(s.meshes.size(), 1u);
+    ASSERT_EQ(s.instances.size(), 1u);
     EXPECT_EQ(s.instances[0].object_id, 1u);
-    EXPECT_EQ(s.instances[1].object_id, 2u);
     EXPECT_EQ(s.triangle_count(), 4u);
+    const Mesh& quad = s.meshes[0];
+    ASSERT_EQ(quad.triangle_materials.size(), 4u);
     // root (translate +1 Y) * quad (90 deg about Y, scale 2): local (1, 0, 0)
     // -> rotated to (0, 0, -1) -> scaled (0, 0, -2) -> (0, 1, -2).
     for (const Instance& instance : s.instances) {
         expect_vec3_near(Vec3(instance.object_to_world * Vec4(1, 0, 0, 1)), Vec3(0, 1, -2), 1e-6f);
         expect_vec3_near(Vec3(instance.object_to_world * Vec4(0, 1, 0, 1)), Vec3(0, 3, 0), 1e-6f);
     }
-    // Materials: the textured one, and glTF's default for the primitive without one.
-    const Material& checker = s.materials[s.instances[0].material];
+    // Materials: the textured one (primitive 0's triangles, and the
+    // instance's), and glTF's default for the primitive without one.
+    const Material& checker = s.materials[quad.triangle_materials[0]];
+    EXPECT_EQ(s.instances[0].material, quad.triangle_materials[0]);
+    EXPECT_EQ(quad.triangle_materials[1], quad.triangle_materials[0]);
     EXPECT_EQ(checker.name, "checker");
     EXPECT_TRUE(checker.double_sided);
     EXPECT_EQ(checker.base_color, Vec4(1.0f, 0.5f, 0.25f, 1.0f));
-    const Material& plain = s.materials[s.instances[1].material];
+    const Material& plain = s.materials[quad.triangle_materials[2]];
+    EXPECT_EQ(quad.triangle_materials[3], quad.triangle_materials[2]);
     EXPECT_EQ(plain.base_color, Vec4(1.0f));
     EXPECT_EQ(plain.base_color_texture, -1);
     EXPECT_FALSE(plain.double_sided);
     EXPECT_TRUE(s.has_textures());
-    // Primitive 1 has no normals, and its indices wind clockwise seen from +Z:
-    // the computed normals face -Z.
-    for (const Vec3& n : s.meshes[s.instances[1].mesh].normals) expect_vec3_near(n, Vec3(0, 0, -1), 1e-6f);
-    EXPECT_EQ(s.meshes[s.instances[0].mesh].uvs[2], Vec2(1.0f, 0.0f));
+    // Primitive 1 (the vertices after primitive 0's four) has no normals, and
+    // its indices wind clockwise seen from +Z: the computed normals face -Z;
+    // it has no texture coordinates either: they are 0.
+    ASSERT_EQ(quad.positions.size(), 8u);
+    for (size_t v = 4; v < 8; ++v) {
+        expect_vec3_near(quad.normals[v], Vec3(0, 0, -1), 1e-6f);
+        EXPECT_EQ(quad.uvs[v], Vec2(0.0f));
+    }
+    EXPECT_EQ(quad.uvs[2], Vec2(1.0f, 0.0f));
 
     // The texture: 2x2, sampler clamp / mirrored / nearest, sRGB decoded.
     ASSERT_EQ(checker.base_color_texture, 0);
@@ -459,7 +470,7 @@ TEST(Gltf, test02_binary_glb_loads_the_same_scene) {
                             std::string(1, '\0') + bin;
     const std::string path = scratch.write("scene.GLB", glb);
     const Scene s = load_scene(path);  // the extension is matched case-insensitively
-    EXPECT_EQ(s.instances.size(), 2u);
+    EXPECT_EQ(s.instances.size(), 1u);  // the one node of a mesh of two primitives
     EXPECT_EQ(s.cameras.size(), 2u);
     EXPECT_EQ(s.textures.size(), 1u);
 }
