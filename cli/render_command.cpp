@@ -54,7 +54,7 @@ void write_frame(const Frame& frame, const FramePaths& paths, WriteOptions optio
     options.signed_values = frame.signed_fill;
     if (!paths.image.empty()) write_image(paths.image, frame.image, options);
     if (!paths.aovs.empty()) write_exr(paths.aovs, aov_channels(frame));
-    if (!paths.svg.empty()) write_svg(paths.svg, frame.lines, args.width, args.height, style.line_sets.empty() ? LineStyle{} : style.line_sets[0].style);  // TEMPORARY (draw26)
+    if (!paths.svg.empty()) write_svg(paths.svg, frame.strokes, args.width, args.height);
 }
 
 void print_stats(const RenderArgs& args, Frame& frame, std::optional<int> number) {

@@ -284,12 +284,14 @@ TEST(StressKernels, test06_line_coverage_and_composite) {
             if (rng() % 10 == 0) m1.data()[i] = float(u01(rng));
             if (rng() % 10 == 0) m2.data()[i] = float(u01(rng));
         }
+        std::vector<LineSetStrokes> sets(1);
+        sets[0].masks = {&m1, &m2};
+        sets[0].mask_color = Vec3(float(u01(rng)), float(u01(rng)), float(u01(rng)));
+        sets[0].mask_width = width;
         CompositeInput in;
         in.fill = &fill;
         in.coverage = &cover;
-        in.edge_masks = {&m1, &m2};
-        in.line_style.color = Vec3(float(u01(rng)), float(u01(rng)), float(u01(rng)));
-        in.line_width_px = width;
+        in.line_sets = &sets;
         in.background = Vec4(float(u01(rng)), float(u01(rng)), float(u01(rng)), float(u01(rng)));
         const Plane lines = line_coverage(in);
         const ImageRGBA out = composite(in);
@@ -321,7 +323,7 @@ TEST(StressKernels, test06_line_coverage_and_composite) {
                 ASSERT_LE(std::abs(o[3] - alpha), abound);
                 for (int c = 0; c < 3; ++c) {
                     const double base = f[c] * a + in.background[c] * bga * (1 - a);
-                    const double colour = in.line_style.color[c] * l + base * (1 - l);
+                    const double colour = sets[0].mask_color[c] * l + base * (1 - l);
                     const double ref = alpha > 0 ? colour / alpha : 0.0;
                     // d(colour/alpha) for dl: |ink - base/base_alpha| dl / alpha <= dl / alpha.
                     const double bound = gamma_n(17) * ref + 2.0 * lbound / alpha;

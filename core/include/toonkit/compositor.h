@@ -2,12 +2,14 @@
 //
 // All buffers are at the working (supersampled) resolution; the pipeline
 // filters the result down afterwards, which is what anti-aliases the fill's
-// silhouette. Lines are anti-aliased here (coverage of a disc of the line
-// width, unless LineStyle::antialias is false).
+// silhouette. Lines are anti-aliased here (a box-filtered edge around each
+// stroke piece, unless the line set's `antialias` is false): compositor.cpp
+// gives the coverage of each piece.
 #pragma once
 
 #include "toonkit/image.h"
 #include "toonkit/lines.h"
+#include "toonkit/strokes.h"
 #include "toonkit/style.h"
 
 #include <vector>
@@ -22,28 +24,36 @@ struct CompositeInput {
     // read at all (the pipeline does not clear it there). Null: everywhere.
     const std::vector<uint8_t>* fill_tiles = nullptr;
     const Plane* coverage = nullptr;          // G-buffer A
-    std::vector<const Plane*> edge_masks;     // image-space edge strengths in [0, 1]
-    const std::vector<Polyline>* lines = nullptr;  // object-space lines, working pixels
-    LineStyle line_style;
+    // What the line sets draw (strokes and masks in working pixels), the
+    // first lowest. Null or empty: no lines.
+    const std::vector<LineSetStrokes>* line_sets = nullptr;
     Vec4 background{1.0f, 1.0f, 1.0f, 1.0f};
-    float line_width_px = 1.0f;               // in working pixels
 };
 
 // out = lines over (fill over background), straight (not premultiplied)
-// RGBA; alpha = line + (coverage + bg.a (1 - coverage)) (1 - line), where
-// line is the combined line coverage in [0, 1] (image-space masks combined by
-// max, widened to the line width, polylines drawn with the same width).
+// RGBA. Each line set is one shape: its coverage L is the largest any of its
+// pieces or widened masks gives a pixel, painted with that piece's colour c
+// and alpha a (strokes.h); the sets are composited over each other in order,
+// line alpha l = L a over the ones below, and the result over the base:
+// alpha = l + (coverage + bg.a (1 - coverage)) (1 - l).
 ImageRGBA composite(const CompositeInput& input);
 // The same into `out`, which has the image's size and may be *input.fill
 // itself (composited in place, without a new image). Throws toonkit::Error
 // for another size.
 void composite(const CompositeInput& input, ImageRGBA& out);
 
-// The coverage the compositor gives `lines` alone (capsules of the width,
-// in working pixels, hard or soft as `antialias` says), as a plane of
-// `width` x `height`: an object-space detector's edge mask for the AOVs.
-Plane line_coverage(const std::vector<Polyline>& lines, int width, int height, float line_width_px,
-                    bool antialias);
+// The coverage the compositor gives `strokes` alone (their pieces combined
+// by max, in working pixels, hard or soft as `antialias` says; paint and
+// alpha left out), as a plane of `width` x `height`: a detector's edge mask
+// for the AOVs.
+Plane stroke_coverage(const std::vector<Stroke>& strokes, int width, int height, bool antialias);
+
+// What a style's single `lines` block draws: one line set named `name`, each
+// polyline a stroke of constant `width_px`, the style's colour, alpha 1,
+// round caps and joins (kind and detector kept), anti-aliased as the style
+// says. Points and width in the caller's pixels.
+LineSetStrokes plain_line_set(const std::vector<Polyline>& lines, float width_px, const LineStyle& style,
+                              const std::string& name = "lines");
 
 // Box-filters a working-resolution image down by `factor` per axis
 // (averaging premultiplied colour). Factor 1 gives the image as it is (the

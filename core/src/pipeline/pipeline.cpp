@@ -530,15 +530,7 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
     ci.fill = &fill;
     if (fill_is_tiled) ci.fill_tiles = &raster.tile_has_geometry;
     ci.coverage = &gbuffer.plane("A");
-    // TEMPORARY until the stroke compositor lands (draw26): the old inputs.
-    std::vector<Polyline> legacy_lines;
-    for (const LineSetStrokes& set : sets) {
-        for (const Plane* m : set.masks) ci.edge_masks.push_back(m);
-        for (const Stroke& st : set.strokes) legacy_lines.push_back(Polyline{st.points, st.kind, st.detector});
-    }
-    ci.lines = &legacy_lines;
-    if (!style.line_sets.empty()) ci.line_style = style.line_sets[0].style;
-    ci.line_width_px = style.line_sets.empty() ? 0.0f : style.line_sets[0].style.width_pixels(options.height) * float(options.ssaa);
+    ci.line_sets = &sets;
     ci.background = style.background;
     // In place: the fill is not read after this.
     composite(ci, fill);
@@ -573,9 +565,7 @@ Frame render_in_arena(const Scene& scene, const Style& style, const RenderOption
                             mine.push_back(s);
                             antialias = set.antialias;
                         }
-                std::vector<Polyline> legacy;  // TEMPORARY (draw26)
-                for (const Stroke& st : mine) legacy.push_back(Polyline{st.points, st.kind, st.detector});
-                plane = box_downsample(line_coverage(legacy, W, H, ci.line_width_px, antialias), options.ssaa);
+                plane = box_downsample(stroke_coverage(mine, W, H, antialias), options.ssaa);
             } else {
                 plane = Plane(options.width, options.height, 0.0f);
             }

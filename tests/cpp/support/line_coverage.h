@@ -1,11 +1,14 @@
-// The compositor's line coverage L on its own, for the tests that check it
-// apart from the colour. The library has no call for it: it is read back
+// The compositor's line coverage on its own, for the tests that check it
+// apart from the colour, and strokes made by hand. The coverage is read back
 // from composite(), which over no fill, no surface coverage (A = 0) and a
-// transparent background (bg.a = 0) gives alpha = L + (A + bg.a (1 - A)) (1 - L)
-// = L + 0, which is L to the bit.
+// transparent background (bg.a = 0) gives alpha = l + (A + bg.a (1 - A)) (1 - l)
+// = l + 0, the ink's alpha l to the bit: for one set at alpha 1, its
+// coverage L.
 #pragma once
 
 #include "toonkit/compositor.h"
+
+#include <vector>
 
 namespace toonkit::test_support {
 
@@ -27,6 +30,19 @@ inline Plane line_coverage(const CompositeInput& input) {
     for (int y = 0; y < image.height(); ++y)
         for (int x = 0; x < image.width(); ++x) out.at(x, y) = image.pixel(x, y)[3];
     return out;
+}
+
+// A stroke through `points` of one width, colour and alpha.
+inline Stroke make_stroke(std::vector<Vec2> points, float width, StrokeCap cap = StrokeCap::Round,
+                          StrokeJoin join = StrokeJoin::Round, Vec3 color = Vec3(0.0f), float alpha = 1.0f) {
+    Stroke s;
+    s.width.assign(points.size(), width);
+    s.color.assign(points.size(), color);
+    s.alpha.assign(points.size(), alpha);
+    s.points = std::move(points);
+    s.cap = cap;
+    s.join = join;
+    return s;
 }
 
 }  // namespace toonkit::test_support
