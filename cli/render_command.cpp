@@ -2,6 +2,7 @@
 #include "commands.h"
 
 #include "toonkit/animation.h"
+#include "toonkit/compositor.h"
 #include "toonkit/error.h"
 #include "toonkit/image_io.h"
 #include "toonkit/loaders.h"

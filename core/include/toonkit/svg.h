@@ -15,7 +15,9 @@
 // width); any other stroke is filled <path>s of its pieces: trapezoids and
 // corner halves as polygons, discs and capsules with arcs, all of one
 // orientation under the nonzero rule, so that they union; one <path> per run
-// of pieces of one colour, in the pieces' order. Colours are sRGB-encoded,
+// of pieces of one colour, in the pieces' order (where a stroke has several,
+// each run widened by a pixel so that no seam shows between two, and the
+// stroke masked by its outline, so that its edge stays). Colours are sRGB-encoded,
 // 8 bits, as a display image. A set's alpha: group opacity where it is one
 // value over the set (so overlapping strokes of the set union, as in the
 // raster); where it varies, a luminance <mask> of the same pieces in greys
@@ -34,9 +36,12 @@
 // overlap, the SVG shows the one painted later (the groups in detector and
 // kind order, the pieces in order within one) and the raster, at each
 // pixel, the piece of the larger coverage (the later one on a tie); where
-// alpha varies over a set, its boundary between two pieces moves by up to
-// the mask's one-pixel widening. Image-space masks ("thin": false) are no
-// vectors and are left out.
+// alpha or colour varies along a stroke, the boundary between two pieces
+// moves by up to the one-pixel widening; where a set with alpha < 1 lies
+// over another, renderers blend the two colours in sRGB values (librsvg, the
+// browsers) and the compositor in linear light. Image-space masks ("thin":
+// false) are no vectors and are left out. tests/cpp/composite/
+// test_svg_raster.cpp measures all this against rsvg-convert.
 #pragma once
 
 #include "toonkit/strokes.h"

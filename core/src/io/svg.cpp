@@ -112,8 +112,10 @@ void piece_path(std::ostream& out, const StrokePiece& p) {
 }
 
 // One group's strokes. `mask`: the grey copy of a luminance mask (each shape
-// widened by a pixel) instead of the colours.
-void write_strokes(std::ostream& out, const std::vector<const Stroke*>& strokes, bool mask, const char* indent) {
+// widened by a pixel) instead of the colours. `shape_ids` names the masks of
+// the outline a stroke of several colours takes.
+void write_strokes(std::ostream& out, const std::vector<const Stroke*>& strokes, bool mask, const char* indent,
+                   Ids& ids, const std::string& shape_ids) {
     // The group's polyline paint: its first polyline stroke's.
     const Stroke* first = nullptr;
     for (const Stroke* s : strokes)
@@ -146,7 +148,8 @@ void write_strokes(std::ostream& out, const std::vector<const Stroke*>& strokes,
         }
         pieces.clear();
         stroke_pieces(*s, pieces);
-        // One <path> per run of pieces of one paint.
+        // Runs of pieces of one paint, one <path> each.
+        std::vector<std::pair<std::string, std::string>> runs;  // paint, path data
         for (size_t i = 0; i < pieces.size();) {
             const std::string paint = mask ? mask_grey(pieces[i].alpha) : hex_colour(pieces[i].color);
             std::ostringstream d;
@@ -158,11 +161,31 @@ void write_strokes(std::ostream& out, const std::vector<const Stroke*>& strokes,
                 piece_path(d, pieces[j]);
             }
             i = j;
-            if (d.str().empty()) continue;
-            out << indent << "<path fill=\"" << paint << "\" stroke=\"" << (mask ? paint : "none") << "\"";
-            if (mask) out << " stroke-width=\"2\"";
-            out << " d=\"" << d.str() << "\"/>\n";
+            if (!d.str().empty()) runs.push_back({paint, d.str()});
         }
+        if (runs.size() == 1 && !mask) {
+            out << indent << "<path fill=\"" << runs[0].first << "\" stroke=\"none\" d=\"" << runs[0].second << "\"/>\n";
+            continue;
+        }
+        // Several paints: pieces of two <path>s that only abut would each be
+        // anti-aliased along the seam, which would show through. Each run is
+        // widened by a pixel (a stroke of its paint) so that the later one
+        // covers the seam; in the alpha mask that is all (its edges then let
+        // the colour's own anti-aliasing through), and the colours are
+        // masked by the stroke's own outline, so that its edge stays where
+        // the pieces put it. (A mask, not a clip-path: librsvg clips a
+        // shape's fill and stroke apart, and the two edges would add up.)
+        std::string shape;
+        if (!mask) {
+            shape = ids.claim(shape_ids);
+            out << indent << "<mask id=\"" << shape << "\" maskUnits=\"userSpaceOnUse\"><path fill=\"#ffffff\" d=\"";
+            for (const auto& run : runs) out << run.second;
+            out << "\"/></mask>\n" << indent << "<g mask=\"url(#" << shape << ")\">\n";
+        }
+        for (const auto& [paint, d] : runs)
+            out << indent << (mask ? "" : "  ") << "<path fill=\"" << paint << "\" stroke=\"" << paint
+                << "\" stroke-width=\"2\" d=\"" << d << "\"/>\n";
+        if (!mask) out << indent << "</g>\n";
     }
 }
 
@@ -241,7 +264,7 @@ std::string svg_text(const std::vector<LineSetStrokes>& sets, int width, int hei
                 out << "      <g";
                 group_paint(out, group, true);
                 out << ">\n";
-                write_strokes(out, group, true, "        ");
+                write_strokes(out, group, true, "        ", ids, "");
                 out << "      </g>\n";
             }
             out << "    </mask>\n  </defs>\n";
@@ -260,7 +283,7 @@ std::string svg_text(const std::vector<LineSetStrokes>& sets, int width, int hei
             if (detector >= 0) out << " data-detector=\"" << detector << "\"";
             group_paint(out, group, false);
             out << ">\n";
-            write_strokes(out, group, false, "      ");
+            write_strokes(out, group, false, "      ", ids, group_ids[g - 1] + "-shape");
             out << "    </g>\n";
         }
         out << "  </g>\n";
