@@ -319,21 +319,16 @@ float piece_coverage(const StrokePiece& s, Vec2 q) {
 
 // Piece i over the band's rows [y0, y1): `rows` holds row y at
 // rows + (y - y0) * w, and `paint` (if kPaint) the index of the piece each
-// pixel's value came from.
-template <bool kPaint>
-void draw_piece(const Piece& p, uint32_t i, bool antialias, int w, int y0, int y1, float* rows, int32_t* paint) {
-    const float width = p.s.wa;
-    const float thin = std::min(width, 1.0f);
-    const float reach = std::max(width, 1.0f) * 0.5f + 0.5f;
+// pixel's value came from. `coverage(q)` is the piece's (kCapsule: the
+// capsule's, the loop polylines always ran).
+template <bool kPaint, typename Coverage>
+void draw_rows(const Piece& p, uint32_t i, bool antialias, int w, int y0, int y1, float* rows, int32_t* paint,
+               Coverage&& coverage) {
     for (int y = std::max(p.y0, y0); y < std::min(p.y1, y1); ++y) {
         float* row = rows + size_t(y - y0) * size_t(w);
         int32_t* row_paint = kPaint ? paint + size_t(y - y0) * size_t(w) : nullptr;
         for (int x = p.x0; x < p.x1; ++x) {
-            const Vec2 q(float(x) + 0.5f, float(y) + 0.5f);
-            const float c = hard_or_soft(
-                p.capsule ? thin * std::clamp(reach - segment_distance(q, p.s.a, p.s.b), 0.0f, 1.0f)
-                          : piece_coverage(p.s, q),
-                antialias);
+            const float c = hard_or_soft(coverage(Vec2(float(x) + 0.5f, float(y) + 0.5f)), antialias);
             if constexpr (kPaint) {
                 if (c >= row[x] && c > 0.0f) {
                     row[x] = c;
@@ -343,6 +338,19 @@ void draw_piece(const Piece& p, uint32_t i, bool antialias, int w, int y0, int y
                 row[x] = std::max(row[x], c);
             }
         }
+    }
+}
+
+template <bool kPaint>
+void draw_piece(const Piece& p, uint32_t i, bool antialias, int w, int y0, int y1, float* rows, int32_t* paint) {
+    if (p.capsule) {
+        const float thin = std::min(p.s.wa, 1.0f);
+        const float reach = std::max(p.s.wa, 1.0f) * 0.5f + 0.5f;
+        draw_rows<kPaint>(p, i, antialias, w, y0, y1, rows, paint, [&](Vec2 q) {
+            return thin * std::clamp(reach - segment_distance(q, p.s.a, p.s.b), 0.0f, 1.0f);
+        });
+    } else {
+        draw_rows<kPaint>(p, i, antialias, w, y0, y1, rows, paint, [&](Vec2 q) { return piece_coverage(p.s, q); });
     }
 }
 
