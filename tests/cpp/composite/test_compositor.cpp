@@ -183,6 +183,14 @@ ImageRGBA reference_composite(const CompositeInput& in, int w, int h) {
 
 bool same_bits(const float* a, const float* b, size_t n) { return std::memcmp(a, b, n * sizeof(float)) == 0; }
 
+// A fill of uniform random values in [0, 1).
+ImageRGBA random_fill(std::mt19937& rng, int w, int h) {
+    std::uniform_real_distribution<float> u01(0.0f, 1.0f);
+    ImageRGBA fill(w, h);
+    for (size_t i = 0; i < size_t(w) * h * 4; ++i) fill.data()[i] = u01(rng);
+    return fill;
+}
+
 // One set drawing `strokes` (and `masks` at the width `mask_width`).
 std::vector<LineSetStrokes> one_set(std::vector<Stroke> strokes, std::vector<const Plane*> masks = {},
                                     float mask_width = 1.0f, bool antialias = true) {
@@ -328,8 +336,7 @@ TEST(Compositor, test05_bands_and_threads_give_the_plain_form_to_the_bit) {
     std::mt19937 rng(21);
     std::uniform_real_distribution<float> u01(0.0f, 1.0f);
     const int W = 77, H = 61;
-    ImageRGBA fill(W, H);
-    for (size_t i = 0; i < size_t(W) * H * 4; ++i) fill.data()[i] = u01(rng);
+    const ImageRGBA fill = random_fill(rng, W, H);
     Plane cover(W, H), m1(W, H), m2(W, H);
     for (size_t i = 0; i < cover.size(); ++i) {
         cover.data()[i] = u01(rng) * 1.2f - 0.1f;
@@ -715,8 +722,7 @@ TEST(Compositor, test17_styled_sets_by_bands_and_threads_give_the_plain_form_to_
     std::mt19937 rng(26);
     std::uniform_real_distribution<float> u01(0.0f, 1.0f);
     const int W = 83, H = 67;
-    ImageRGBA fill(W, H);
-    for (size_t i = 0; i < size_t(W) * H * 4; ++i) fill.data()[i] = u01(rng);
+    const ImageRGBA fill = random_fill(rng, W, H);
     Plane cover(W, H), mask(W, H);
     for (size_t i = 0; i < cover.size(); ++i) {
         cover.data()[i] = u01(rng);

@@ -155,19 +155,32 @@ std::vector<LineSetStrokes> sets_of(std::vector<Stroke> strokes, const std::stri
     return sets;
 }
 
+// A stroke of n + 1 points, point i what at(i / n, point) makes of it.
+template <typename F>
+Stroke sampled(int n, F&& at) {
+    Stroke s;
+    for (int i = 0; i <= n; ++i) {
+        Vec2 p(0.0f);
+        float width = 1.0f, alpha = 1.0f;
+        Vec3 color(0.0f);
+        at(float(i) / float(n), p, width, color, alpha);
+        s.points.push_back(p);
+        s.width.push_back(width);
+        s.color.push_back(color);
+        s.alpha.push_back(alpha);
+    }
+    return s;
+}
+
 }  // namespace
 
 TEST(SvgRaster, test01_tapered) {
     if (!have_rsvg()) GTEST_SKIP() << "rsvg-convert (librsvg2-bin) is not installed";
     // A wave from 1 to 7 px wide, sampled every 2 px, round.
-    Stroke s;
-    for (int i = 0; i <= 50; ++i) {
-        const float t = float(i) / 50.0f;
-        s.points.push_back(Vec2(10.0f + 100.0f * t, 40.0f + 25.0f * std::sin(6.0f * t)));
-        s.width.push_back(1.0f + 6.0f * t);
-        s.color.push_back(Vec3(0.0f));
-        s.alpha.push_back(1.0f);
-    }
+    const Stroke s = sampled(50, [](float t, Vec2& p, float& width, Vec3&, float&) {
+        p = Vec2(10.0f + 100.0f * t, 40.0f + 25.0f * std::sin(6.0f * t));
+        width = 1.0f + 6.0f * t;
+    });
     // And one tapering to a point with butt ends, straight.
     Stroke point = make_stroke({Vec2(10, 8), Vec2(60, 12), Vec2(110, 8)}, 0.0f, StrokeCap::Butt);
     point.width = {6.0f, 3.0f, 0.5f};
@@ -182,17 +195,12 @@ TEST(SvgRaster, test02_dashes) {
     const Vec2 from(8, 70), dir = glm::normalize(Vec2(1.0f, -0.35f));
     for (float at = 0; at + 6 < 100; at += 10)
         dashes.push_back(make_stroke({from + dir * at, from + dir * (at + 6)}, 3.0f, StrokeCap::Butt));
-    for (int k = 0; k < 12; ++k) {
-        Stroke d = make_stroke({}, 3.0f);
-        for (int i = 0; i <= 4; ++i) {
-            const float a = float(k) * 0.5236f + float(i) * 0.06f;
-            d.points.push_back(Vec2(80.0f + 18.0f * std::cos(a), 30.0f + 18.0f * std::sin(a)));
-        }
-        d.width.assign(d.points.size(), 3.0f);
-        d.color.assign(d.points.size(), Vec3(0.0f));
-        d.alpha.assign(d.points.size(), 1.0f);
-        dashes.push_back(d);
-    }
+    for (int k = 0; k < 12; ++k)
+        dashes.push_back(sampled(4, [k](float t, Vec2& p, float& width, Vec3&, float&) {
+            const float a = float(k) * 0.5236f + t * 0.24f;
+            p = Vec2(80.0f + 18.0f * std::cos(a), 30.0f + 18.0f * std::sin(a));
+            width = 3.0f;
+        }));
     check("dashes", sets_of(dashes), 1.0f);
 }
 
@@ -227,16 +235,14 @@ TEST(SvgRaster, test04_joins) {
 TEST(SvgRaster, test05_colour_and_alpha) {
     if (!have_rsvg()) GTEST_SKIP() << "rsvg-convert (librsvg2-bin) is not installed";
     // A stroke whose colour runs red to blue and alpha 0.4 to 1 (a mask in
-    // the SVG), 7 px wide, crossing itself; over it a second set at one
-    // alpha 0.5 (group opacity) of two crossing strokes, one shape.
-    Stroke fade;
-    for (int i = 0; i <= 40; ++i) {
-        const float t = float(i) / 40.0f;
-        fade.points.push_back(Vec2(15.0f + 90.0f * t, 40.0f + 28.0f * std::sin(9.0f * t)));
-        fade.width.push_back(7.0f);
-        fade.color.push_back(Vec3(1.0f - t, 0.2f, t));
-        fade.alpha.push_back(0.4f + 0.6f * t);
-    }
+    // the SVG), 7 px wide; over it a second set at one alpha 0.5 (group
+    // opacity) of two crossing strokes, one shape.
+    Stroke fade = sampled(40, [](float t, Vec2& p, float& width, Vec3& color, float& alpha) {
+        p = Vec2(15.0f + 90.0f * t, 40.0f + 28.0f * std::sin(9.0f * t));
+        width = 7.0f;
+        color = Vec3(1.0f - t, 0.2f, t);
+        alpha = 0.4f + 0.6f * t;
+    });
     fade.join = StrokeJoin::Miter;
     std::vector<LineSetStrokes> sets = sets_of({fade}, "fade");
     sets.push_back(sets_of({make_stroke({Vec2(20, 10), Vec2(100, 70)}, 6.0f, StrokeCap::Round, StrokeJoin::Round,
