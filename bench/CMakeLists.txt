@@ -20,6 +20,8 @@ add_dependencies(bench_plugin_boundary toonkit_plugin_sobel)
 # times OpenCV's cv2.Sobel on the same buffer in the same run).
 toonkit_add_bench(filter_timing filter_timing.cpp)
 toonkit_add_bench(error_frames error_frames.cpp)
+# composite() alone on a frame's lines, plain and as styled strokes (issue 26).
+toonkit_add_bench(strokes strokes_bench.cpp)
 
 # Each shader plugin's class compiled in, on a real 1920x1080 G-buffer
 # (toon's shadows need Embree).

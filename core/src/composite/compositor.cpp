@@ -217,12 +217,16 @@ void prepare_pieces(SetCoverage& c, const std::vector<Stroke>& strokes, int w, i
         if (p.capsule) {
             reach = std::max(s.wa, 1.0f) * 0.5f + 0.5f;
         } else {
-            // The half-width, out to a miter's tip (at most kMiterLimit half-widths
-            // from its point) or a square end's corners, and the rim.
-            const bool miter = (s.start.kind == StrokeEnd::Kind::Join && s.start.miter) ||
-                               (s.end.kind == StrokeEnd::Kind::Join && s.end.miter);
-            reach = std::max(wmax, 1.0f) * 0.5f * (miter ? kMiterLimit : 1.0f) + 0.5f +
-                    std::max(s.start.extension, s.end.extension);
+            // The half-width, out to a miter's tip (H / cos(turn / 2) from its
+            // point, within kMiterLimit half-widths) or a square end's corners,
+            // and the rim.
+            float tip = 1.0f;
+            for (const StrokeEnd* e : {&s.start, &s.end})
+                if (e->kind == StrokeEnd::Kind::Join && e->miter) {
+                    const float cos_half = std::sqrt(std::max((1.0f + e->cosine) * 0.5f, 0.0f));
+                    tip = std::max(tip, std::min(1.0f / cos_half, kMiterLimit) * 1.001f);  // (over, for rounding)
+                }
+            reach = std::max(wmax, 1.0f) * 0.5f * tip + 0.5f + std::max(s.start.extension, s.end.extension);
         }
         // Pixel centres at +0.5: pixel x covers [x, x + 1).
         p.x0 = std::max(int(std::floor(std::min(s.a.x, s.b.x) - reach)), 0);
@@ -277,7 +281,7 @@ struct BandScratch {
     std::vector<float> lines;           // the band's line coverage (one set's; or the sets' ink alpha l)
     std::vector<float> set_lines;       // one set's coverage, when several are composited
     std::vector<int32_t> paint;         // per pixel, the piece whose paint it takes (kMaskPaint: the masks')
-    std::vector<float> ink;             // the sets' premultiplied ink colour C, RGB per pixel
+    std::vector<float> ink[3];          // the sets' premultiplied ink colour C, a plane per channel
     std::vector<float> a;               // a row of the coverage A, clamped
     std::vector<float> black;           // the stand-in for a missing fill
 };
@@ -424,15 +428,22 @@ void band_coverage(const SetCoverage& c, int w, int h, int y0, int y1, BandScrat
     }
 }
 
+// A row of the premultiplied ink colour, a pointer per channel (null in the
+// plain form).
+struct InkRows {
+    const float *r = nullptr, *g = nullptr, *b = nullptr;
+    InkRows offset(int x) const { return r ? InkRows{r + x, g + x, b + x} : InkRows{}; }
+};
+
 // One row of the colour composite (the formula at the top), `a` the
 // coverage already clamped to [0, 1] and `lines` the ink's alpha l; the ink
 // colour is `ink` times l (kPainted false: one set of one colour at alpha 1)
-// or the premultiplied `ink_rgb` (RGB per pixel). `fill` and `out` may be the
+// or the premultiplied `ink_rgb` (a row per channel). `fill` and `out` may be the
 // same row: pixel x reads and writes pixel x alone. Written so that GCC
 // vectorizes it without changing a result: no select feeds the division,
 // and the zero of a transparent pixel is a mask of bits.
 template <bool kPainted>
-void composite_row(const float* fill, const float* a_row, const float* lines, const float* ink_rgb, int w, Vec3 ink,
+void composite_row(const float* fill, const float* a_row, const float* lines, InkRows ink_rgb, int w, Vec3 ink,
                    Vec3 bg_pre, float bg_alpha, float* out) {
     // No aliasing between iterations (see above), said in each compiler's words.
 #if defined(__clang__)
@@ -456,9 +467,9 @@ void composite_row(const float* fill, const float* a_row, const float* lines, co
         const float alpha = l + base_alpha * under;
         float c0, c1, c2;
         if constexpr (kPainted) {
-            c0 = ink_rgb[3 * x] + b0 * under;
-            c1 = ink_rgb[3 * x + 1] + b1 * under;
-            c2 = ink_rgb[3 * x + 2] + b2 * under;
+            c0 = ink_rgb.r[x] + b0 * under;
+            c1 = ink_rgb.g[x] + b1 * under;
+            c2 = ink_rgb.b[x] + b2 * under;
         } else {
             c0 = ink.x * l + b0 * under;
             c1 = ink.y * l + b1 * under;
@@ -495,7 +506,7 @@ void for_each_band(int h, F&& f) {
 void band_ink(const std::vector<SetCoverage>& sets, int w, int h, int y0, int y1, BandScratch& scratch) {
     const size_t n = size_t(y1 - y0) * size_t(w);
     scratch.lines.assign(n, 0.0f);
-    scratch.ink.assign(3 * n, 0.0f);
+    for (std::vector<float>& plane : scratch.ink) plane.assign(n, 0.0f);
     scratch.set_lines.resize(n);
     for (const SetCoverage& c : sets) {
         if (!c.uniform) scratch.paint.resize(n);
@@ -507,10 +518,10 @@ void band_ink(const std::vector<SetCoverage>& sets, int w, int h, int y0, int y1
             const Vec3 color = c.uniform ? c.color : c.paint_color(p);
             const float l = cover * (c.uniform ? c.alpha : c.paint_alpha(p));
             const float under = 1.0f - l;
-            float* ink = scratch.ink.data() + 3 * i;
-            ink[0] = color.x * l + ink[0] * under;
-            ink[1] = color.y * l + ink[1] * under;
-            ink[2] = color.z * l + ink[2] * under;
+            float &r = scratch.ink[0][i], &g = scratch.ink[1][i], &b = scratch.ink[2][i];
+            r = color.x * l + r * under;
+            g = color.y * l + g * under;
+            b = color.z * l + b * under;
             scratch.lines[i] = l + scratch.lines[i] * under;
         }
     }
@@ -552,10 +563,10 @@ void composite(const CompositeInput& input, ImageRGBA& out) {
         } else {
             band_ink(sets, w, h, y0, y1, scratch);
         }
-        auto row = [&](const float* src, const float* a, const float* lines, const float* ink_rgb, int n,
+        auto row = [&](const float* src, const float* a, const float* lines, InkRows ink_rgb, int n,
                        float* dst) {
             if (plain)
-                composite_row<false>(src, a, lines, nullptr, n, ink, bg_pre, bg.w, dst);
+                composite_row<false>(src, a, lines, ink_rgb, n, ink, bg_pre, bg.w, dst);
             else
                 composite_row<true>(src, a, lines, ink_rgb, n, ink, bg_pre, bg.w, dst);
         };
@@ -570,7 +581,11 @@ void composite(const CompositeInput& input, ImageRGBA& out) {
                 for (int x = 0; x < w; ++x) scratch.a[size_t(x)] = std::clamp(cov[x], 0.0f, 1.0f);
             }
             const float* lines = scratch.lines.data() + size_t(y - y0) * size_t(w);
-            const float* ink_rgb = plain ? nullptr : scratch.ink.data() + size_t(y - y0) * size_t(w) * 3;
+            InkRows ink_rgb;
+            if (!plain) {
+                const size_t at = size_t(y - y0) * size_t(w);
+                ink_rgb = {scratch.ink[0].data() + at, scratch.ink[1].data() + at, scratch.ink[2].data() + at};
+            }
             if (!fill_tiles) {
                 row(fill ? fill->pixel(0, y) : scratch.black.data(), scratch.a.data(), lines, ink_rgb, w,
                     out.pixel(0, y));
@@ -585,7 +600,7 @@ void composite(const CompositeInput& input, ImageRGBA& out) {
                 while (end < tiles_x && (written[end] != 0) == has) ++end;
                 const int x0 = tx * kTileSize, x1 = std::min(end * kTileSize, w);
                 const float* src = has ? fill->pixel(x0, y) : scratch.black.data() + size_t(x0) * 4;
-                row(src, scratch.a.data() + x0, lines + x0, ink_rgb ? ink_rgb + size_t(x0) * 3 : nullptr, x1 - x0,
+                row(src, scratch.a.data() + x0, lines + x0, ink_rgb.offset(x0), x1 - x0,
                     out.pixel(x0, y));
                 tx = end;
             }
