@@ -8,8 +8,9 @@
 //
 // The frame is rendered once (its lines, its image as the fill, its alpha as
 // the coverage); then composite() alone is timed, the settings interleaved:
-//   plain    the polylines at --width, one colour, round caps and joins;
-//   styled   the same polylines tapering from 0.5 to 2 --width along each,
+//   plain    the frame's strokes as the style made them (the default and
+//            the grid's styles: one colour and width, round);
+//   styled   the same strokes' points tapering from 0.5 to 2 --width,
 //            the colour running along it, butt caps and miter joins;
 //   alpha    styled, with alpha running 0.3 to 1 along each (a second set of
 //            the same strokes at alpha 0.5 over it: two sets composited over).
@@ -30,25 +31,26 @@ using namespace toonkit::bench;
 
 namespace {
 
-// The polylines as strokes that taper and change colour (and alpha, if
-// `fade`) along their length.
-LineSetStrokes styled(const std::vector<Polyline>& lines, float width, bool fade) {
+// The strokes' points as strokes that taper and change colour (and alpha,
+// if `fade`) along their length.
+LineSetStrokes styled(const std::vector<LineSetStrokes>& sets, float width, bool fade) {
     LineSetStrokes set;
     set.name = fade ? "alpha" : "styled";
-    for (const Polyline& line : lines) {
-        Stroke s;
-        s.points = line.points;
-        s.cap = StrokeCap::Butt;
-        s.join = StrokeJoin::Miter;
-        const size_t n = line.points.size();
-        for (size_t i = 0; i < n; ++i) {
-            const float t = n > 1 ? float(i) / float(n - 1) : 0.0f;
-            s.width.push_back(width * (0.5f + 1.5f * t));
-            s.color.push_back(Vec3(t, 0.2f, 1.0f - t));
-            s.alpha.push_back(fade ? 0.3f + 0.7f * t : 1.0f);
+    for (const LineSetStrokes& from : sets)
+        for (const Stroke& line : from.strokes) {
+            Stroke s;
+            s.points = line.points;
+            s.cap = StrokeCap::Butt;
+            s.join = StrokeJoin::Miter;
+            const size_t n = line.points.size();
+            for (size_t i = 0; i < n; ++i) {
+                const float t = n > 1 ? float(i) / float(n - 1) : 0.0f;
+                s.width.push_back(width * (0.5f + 1.5f * t));
+                s.color.push_back(Vec3(t, 0.2f, 1.0f - t));
+                s.alpha.push_back(fade ? 0.3f + 0.7f * t : 1.0f);
+            }
+            set.strokes.push_back(std::move(s));
         }
-        set.strokes.push_back(std::move(s));
-    }
     return set;
 }
 
@@ -89,14 +91,18 @@ int main(int argc, char** argv) {
         Plane coverage(w, h);
         for (int y = 0; y < h; ++y)
             for (int x = 0; x < w; ++x) coverage.at(x, y) = frame.image.pixel(x, y)[3];
-        size_t points = 0;
-        for (const Polyline& l : frame.lines) points += l.points.size();
-        result["polylines"] = frame.lines.size();
+        size_t strokes = 0, points = 0;
+        for (const LineSetStrokes& set : frame.strokes)
+            for (const Stroke& s : set.strokes) {
+                ++strokes;
+                points += s.points.size();
+            }
+        result["strokes"] = strokes;
         result["points"] = points;
 
-        const std::vector<LineSetStrokes> plain{plain_line_set(frame.lines, width, style.lines)};
-        const std::vector<LineSetStrokes> painted{styled(frame.lines, width, false)};
-        std::vector<LineSetStrokes> faded{styled(frame.lines, width, true), plain[0]};
+        const std::vector<LineSetStrokes>& plain = frame.strokes;
+        const std::vector<LineSetStrokes> painted{styled(plain, width, false)};
+        std::vector<LineSetStrokes> faded{styled(plain, width, true), styled(plain, width, false)};
         for (Stroke& s : faded[1].strokes) s.alpha.assign(s.points.size(), 0.5f);
         const std::pair<const char*, const std::vector<LineSetStrokes>*> settings[] = {
             {"plain", &plain}, {"styled", &painted}, {"alpha", &faded}};
@@ -121,9 +127,8 @@ int main(int argc, char** argv) {
         Json rows = Json::object();
         for (size_t i = 0; i < 3; ++i) {
             rows[settings[i].first] = summary(ms[i]);
-            std::fprintf(stderr, "%-8s composite %8.3f ms (median of %d; %.2fx of plain), %zu polylines, %zu points\n",
-                         settings[i].first, median(ms[i]), runs, median(ms[i]) / median(ms[0]), frame.lines.size(),
-                         points);
+            std::fprintf(stderr, "%-8s composite %8.3f ms (median of %d; %.2fx of plain), %zu strokes, %zu points\n",
+                         settings[i].first, median(ms[i]), runs, median(ms[i]) / median(ms[0]), strokes, points);
         }
         result["composite"] = rows;
     } catch (const std::exception& e) {

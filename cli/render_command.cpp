@@ -50,8 +50,7 @@ FramePaths paths_of(const RenderArgs& args, int frame) {
             args.aovs.empty() ? "" : frame_path(args.aovs, frame), args.svg.empty() ? "" : frame_path(args.svg, frame)};
 }
 
-void write_frame(const Frame& frame, const FramePaths& paths, WriteOptions options, const RenderArgs& args,
-                 const Style& style) {
+void write_frame(const Frame& frame, const FramePaths& paths, WriteOptions options, const RenderArgs& args) {
     options.signed_values = frame.signed_fill;
     if (!paths.image.empty()) write_image(paths.image, frame.image, options);
     if (!paths.aovs.empty()) write_exr(paths.aovs, aov_channels(frame));
@@ -187,7 +186,7 @@ int run_shot(const RenderArgs& args, const Scene& scene, const Style& style, con
         print_stats(args, frame, number);
         writing = std::async(std::launch::async, [&, paths, frame = std::move(frame)] {
             const auto w0 = Clock::now();
-            write_frame(frame, paths, write_options, args, style);
+            write_frame(frame, paths, write_options, args);
             write_ms.push_back(ms_since(w0));
         });
         if (progress) {
@@ -365,7 +364,7 @@ int run_render(const RenderArgs& given) {
     frame.stats.stage_ms.insert(frame.stats.stage_ms.begin(), {"load", load_ms});
     make_output_folders(args);
     t0 = Clock::now();
-    write_frame(frame, {args.output, args.aovs, args.svg}, write_options, args, style);
+    write_frame(frame, {args.output, args.aovs, args.svg}, write_options, args);
     frame.stats.add_time("write", ms_since(t0));
     print_stats(args, frame, std::nullopt);
     return 0;

@@ -48,13 +48,6 @@ void composite(const CompositeInput& input, ImageRGBA& out);
 // for the AOVs.
 Plane stroke_coverage(const std::vector<Stroke>& strokes, int width, int height, bool antialias);
 
-// What a style's single `lines` block draws: one line set named `name`, each
-// polyline a stroke of constant `width_px`, the style's colour, alpha 1,
-// round caps and joins (kind and detector kept), anti-aliased as the style
-// says. Points and width in the caller's pixels.
-LineSetStrokes plain_line_set(const std::vector<Polyline>& lines, float width_px, const LineStyle& style,
-                              const std::string& name = "lines");
-
 // Box-filters a working-resolution image down by `factor` per axis
 // (averaging premultiplied colour). Factor 1 gives the image as it is (the
 // rvalue overload then returns it without a copy).

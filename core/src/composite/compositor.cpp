@@ -207,33 +207,43 @@ void prepare_masks(SetCoverage& c, const std::vector<const Plane*>& masks, float
 }
 
 void prepare_pieces(SetCoverage& c, const std::vector<Stroke>& strokes, int w, int h) {
+    // At most two pieces a point and the two caps: reserved once, and each
+    // stroke's pieces listed into a small vector that stays in cache (a
+    // frame's pieces are megabytes, which a growing vector would copy and
+    // fault in again).
+    size_t most = 0;
+    for (const Stroke& stroke : strokes) most += 2 * stroke.points.size() + 2;
+    c.pieces.reserve(most);
     std::vector<StrokePiece> pieces;
-    for (const Stroke& stroke : strokes) stroke_pieces(stroke, pieces);
-    for (const StrokePiece& s : pieces) {
-        const float wmax = std::max(s.wa, s.wb);
-        if (!(wmax > 0.0f) || !std::isfinite(wmax)) continue;  // draws nothing
-        Piece p{s, 0, 0, 0, 0, s.capsule()};
-        float reach;
-        if (p.capsule) {
-            reach = std::max(s.wa, 1.0f) * 0.5f + 0.5f;
-        } else {
-            // The half-width, out to a miter's tip (H / cos(turn / 2) from its
-            // point, within kMiterLimit half-widths) or a square end's corners,
-            // and the rim.
-            float tip = 1.0f;
-            for (const StrokeEnd* e : {&s.start, &s.end})
-                if (e->kind == StrokeEnd::Kind::Join && e->miter) {
-                    const float cos_half = std::sqrt(std::max((1.0f + e->cosine) * 0.5f, 0.0f));
-                    tip = std::max(tip, std::min(1.0f / cos_half, kMiterLimit) * 1.001f);  // (over, for rounding)
-                }
-            reach = std::max(wmax, 1.0f) * 0.5f * tip + 0.5f + std::max(s.start.extension, s.end.extension);
+    for (const Stroke& stroke : strokes) {
+        pieces.clear();
+        stroke_pieces(stroke, pieces);
+        for (const StrokePiece& s : pieces) {
+            const float wmax = std::max(s.wa, s.wb);
+            if (!(wmax > 0.0f) || !std::isfinite(wmax)) continue;  // draws nothing
+            Piece p{s, 0, 0, 0, 0, s.capsule()};
+            float reach;
+            if (p.capsule) {
+                reach = std::max(s.wa, 1.0f) * 0.5f + 0.5f;
+            } else {
+                // The half-width, out to a miter's tip (H / cos(turn / 2) from its
+                // point, within kMiterLimit half-widths) or a square end's corners,
+                // and the rim.
+                float tip = 1.0f;
+                for (const StrokeEnd* e : {&s.start, &s.end})
+                    if (e->kind == StrokeEnd::Kind::Join && e->miter) {
+                        const float cos_half = std::sqrt(std::max((1.0f + e->cosine) * 0.5f, 0.0f));
+                        tip = std::max(tip, std::min(1.0f / cos_half, kMiterLimit) * 1.001f);  // (over, for rounding)
+                    }
+                reach = std::max(wmax, 1.0f) * 0.5f * tip + 0.5f + std::max(s.start.extension, s.end.extension);
+            }
+            // Pixel centres at +0.5: pixel x covers [x, x + 1).
+            p.x0 = std::max(int(std::floor(std::min(s.a.x, s.b.x) - reach)), 0);
+            p.x1 = std::min(int(std::ceil(std::max(s.a.x, s.b.x) + reach)), w);
+            p.y0 = std::max(int(std::floor(std::min(s.a.y, s.b.y) - reach)), 0);
+            p.y1 = std::min(int(std::ceil(std::max(s.a.y, s.b.y) + reach)), h);
+            if (p.x0 < p.x1 && p.y0 < p.y1) c.pieces.push_back(p);
         }
-        // Pixel centres at +0.5: pixel x covers [x, x + 1).
-        p.x0 = std::max(int(std::floor(std::min(s.a.x, s.b.x) - reach)), 0);
-        p.x1 = std::min(int(std::ceil(std::max(s.a.x, s.b.x) + reach)), w);
-        p.y0 = std::max(int(std::floor(std::min(s.a.y, s.b.y) - reach)), 0);
-        p.y1 = std::min(int(std::ceil(std::max(s.a.y, s.b.y) + reach)), h);
-        if (p.x0 < p.x1 && p.y0 < p.y1) c.pieces.push_back(p);
     }
     // Bin the pieces to the bands their rows fall in (counting sort: each
     // band's list keeps the pieces' order, which ties follow).
@@ -620,27 +630,6 @@ Plane stroke_coverage(const std::vector<Stroke>& strokes, int width, int height,
         band_coverage(c, width, height, y0, y1, scratch, out.row(y0), nullptr);
     });
     return out;
-}
-
-LineSetStrokes plain_line_set(const std::vector<Polyline>& lines, float width_px, const LineStyle& style,
-                              const std::string& name) {
-    LineSetStrokes set;
-    set.name = name;
-    set.antialias = style.antialias;
-    set.mask_width = width_px;
-    set.mask_color = style.color;
-    set.strokes.reserve(lines.size());
-    for (const Polyline& line : lines) {
-        Stroke s;
-        s.points = line.points;
-        s.width.assign(line.points.size(), width_px);
-        s.color.assign(line.points.size(), style.color);
-        s.alpha.assign(line.points.size(), 1.0f);
-        s.kind = line.kind;
-        s.detector = line.detector;
-        set.strokes.push_back(std::move(s));
-    }
-    return set;
 }
 
 ImageRGBA composite(const CompositeInput& input) {

@@ -1,4 +1,4 @@
-// A stroke's pieces (stroke_pieces.h), and the names of caps and joins.
+// A stroke's pieces (stroke_pieces.h).
 #include "composite/stroke_pieces.h"
 
 #include "toonkit/error.h"
@@ -7,24 +7,6 @@
 #include <cmath>
 
 namespace toonkit {
-
-const char* to_string(StrokeCap cap) {
-    switch (cap) {
-        case StrokeCap::Butt: return "butt";
-        case StrokeCap::Round: return "round";
-        case StrokeCap::Square: return "square";
-    }
-    return "round";
-}
-
-const char* to_string(StrokeJoin join) {
-    switch (join) {
-        case StrokeJoin::Round: return "round";
-        case StrokeJoin::Bevel: return "bevel";
-        case StrokeJoin::Miter: return "miter";
-    }
-    return "round";
-}
 
 namespace {
 
@@ -85,13 +67,13 @@ void append_run(const Stroke& s, const std::vector<size_t>& run, std::vector<Str
         out.push_back(dot);
         return;
     }
-    std::vector<Vec2> dirs(m - 1);
-    std::vector<float> lengths(m - 1);
-    for (size_t k = 0; k + 1 < m; ++k) {
-        const Vec2 d = point(k + 1) - point(k);
-        lengths[k] = glm::length(d);
-        dirs[k] = lengths[k] > 0.0f ? d / lengths[k] : Vec2(1.0f, 0.0f);
-    }
+    // Segment k's unit direction (+x at zero length, only in a stroke round
+    // throughout, where no piece reads it) and length.
+    auto length = [&](size_t k) { return glm::length(point(k + 1) - point(k)); };
+    auto direction = [&](size_t k) {
+        const float len = length(k);
+        return len > 0.0f ? (point(k + 1) - point(k)) / len : Vec2(1.0f, 0.0f);
+    };
     auto disc = [&](size_t k, const StrokePiece& paint_of) {
         StrokePiece d;
         d.a = d.b = point(k);
@@ -105,14 +87,16 @@ void append_run(const Stroke& s, const std::vector<size_t>& run, std::vector<Str
         StrokePiece p;
         p.a = point(k);
         p.b = point(k + 1);
-        p.dir = dirs[k];
-        p.length = lengths[k];
+        p.dir = direction(k);
+        p.length = length(k);
         p.wa = width(k);
         p.wb = width(k + 1);
         p.color = 0.5f * (s.color[run[k]] + s.color[run[k + 1]]);
         p.alpha = 0.5f * (s.alpha[run[k]] + s.alpha[run[k + 1]]);
-        p.start = k == 0 ? cap_end(s.cap, p.wa) : join_end(s.join, -dirs[k], -dirs[k - 1]);
-        p.end = k + 2 == m ? cap_end(s.cap, p.wb) : join_end(s.join, dirs[k], dirs[k + 1]);
+        const bool joined = s.join != StrokeJoin::Round;  // (a round join reads no direction)
+        p.start = k == 0 ? cap_end(s.cap, p.wa)
+                         : join_end(s.join, -p.dir, joined ? -direction(k - 1) : Vec2(0.0f));
+        p.end = k + 2 == m ? cap_end(s.cap, p.wb) : join_end(s.join, p.dir, joined ? direction(k + 1) : Vec2(0.0f));
         // The discs a capsule does not hold: the start cap's before the
         // first segment, a round join's after the segment arriving at it.
         if (k == 0 && s.cap == StrokeCap::Round && !p.capsule()) disc(0, p);

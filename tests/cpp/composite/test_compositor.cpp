@@ -25,6 +25,7 @@
 using namespace toonkit;
 using toonkit::test_support::line_coverage;
 using toonkit::test_support::make_stroke;
+using toonkit::test_support::plain_set;
 
 namespace {
 
@@ -219,8 +220,9 @@ TEST(Compositor, test01_width_follows_the_image_height_at_four_resolutions) {
         const float w = style.width_pixels(height);
         // A polyline off the pixel grid (y = 0.37 of the height).
         Plane fill_cov(width, height, 1.0f);
-        std::vector<Polyline> lines{{{Vec2(0.0f, 0.37f * height), Vec2(float(width), 0.37f * height)}, "crease"}};
-        const std::vector<LineSetStrokes> sets{plain_line_set(lines, w, style)};
+        std::vector<Polyline> lines(1);
+        lines[0].points = {Vec2(0.0f, 0.37f * height), Vec2(float(width), 0.37f * height)};
+        const std::vector<LineSetStrokes> sets{plain_set(lines, w, style.color, style.antialias)};
         CompositeInput in;
         in.coverage = &fill_cov;
         in.line_sets = &sets;
@@ -355,7 +357,7 @@ TEST(Compositor, test05_bands_and_threads_give_the_plain_form_to_the_bit) {
                 LineStyle style;
                 style.antialias = antialias;
                 style.color = Vec3(0.2f, 0.5f, 0.9f);
-                std::vector<LineSetStrokes> sets{plain_line_set(lines, width, style)};
+                std::vector<LineSetStrokes> sets{plain_set(lines, width, style.color, style.antialias)};
                 sets[0].masks = {&m1, nullptr, &m2};
                 CompositeInput in;
                 in.fill = inputs == 2 ? nullptr : &fill;
@@ -770,8 +772,10 @@ TEST(Compositor, test17_styled_sets_by_bands_and_threads_give_the_plain_form_to_
 
 TEST(Svg, test01_polylines_written_with_style) {
     LineStyle style;
-    const std::vector<Polyline> lines{{{Vec2(1, 2), Vec2(3, 4), Vec2(5, 6)}, "silhouette"}};
-    const std::vector<LineSetStrokes> sets{plain_line_set(lines, 2.0f, style)};
+    std::vector<Polyline> lines(1);
+    lines[0].points = {Vec2(1, 2), Vec2(3, 4), Vec2(5, 6)};
+    lines[0].kind = "silhouette";
+    const std::vector<LineSetStrokes> sets{plain_set(lines, 2.0f, style.color)};
     const std::string text = svg_text(sets, 640, 200);
     EXPECT_NE(text.find("viewBox=\"0 0 640 200\""), std::string::npos) << text;
     EXPECT_NE(text.find("<g id=\"lines\" data-line-set=\"lines\">"), std::string::npos) << text;

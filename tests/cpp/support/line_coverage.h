@@ -45,4 +45,23 @@ inline Stroke make_stroke(std::vector<Vec2> points, float width, StrokeCap cap =
     return s;
 }
 
+// Polylines as the plain line style draws them: one set, each polyline a
+// stroke of one width and colour, alpha 1, round caps and joins (kind and
+// detector kept); the masks, if any, drawn at the same width and colour.
+inline LineSetStrokes plain_set(const std::vector<Polyline>& lines, float width, Vec3 color = Vec3(0.0f),
+                                bool antialias = true) {
+    LineSetStrokes set;
+    set.name = "lines";
+    set.antialias = antialias;
+    set.mask_width = width;
+    set.mask_color = color;
+    for (const Polyline& line : lines) {
+        Stroke s = make_stroke(line.points, width, StrokeCap::Round, StrokeJoin::Round, color);
+        s.kind = line.kind;
+        s.detector = line.detector;
+        set.strokes.push_back(std::move(s));
+    }
+    return set;
+}
+
 }  // namespace toonkit::test_support
