@@ -15,6 +15,24 @@
 
 namespace toonkit {
 
+const char* to_string(StrokeCap cap) {
+    switch (cap) {
+        case StrokeCap::Butt: return "butt";
+        case StrokeCap::Round: return "round";
+        case StrokeCap::Square: return "square";
+    }
+    return "?";
+}
+
+const char* to_string(StrokeJoin join) {
+    switch (join) {
+        case StrokeJoin::Round: return "round";
+        case StrokeJoin::Bevel: return "bevel";
+        case StrokeJoin::Miter: return "miter";
+    }
+    return "?";
+}
+
 namespace {
 
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();

@@ -7,6 +7,7 @@
 #pragma once
 
 #include "toonkit/compositor.h"
+#include "toonkit/stroke_builder.h"
 
 #include <vector>
 
@@ -43,6 +44,18 @@ inline Stroke make_stroke(std::vector<Vec2> points, float width, StrokeCap cap =
     s.cap = cap;
     s.join = join;
     return s;
+}
+
+// Polylines as the plain line style draws them (the stroke builder's
+// plain_line_set): one set, each polyline a stroke of one width and colour,
+// alpha 1, round caps and joins; the masks, if any, drawn at the same width
+// and colour.
+inline LineSetStrokes plain_set(const std::vector<Polyline>& lines, float width, Vec3 color = Vec3(0.0f),
+                                bool antialias = true) {
+    LineStyle style;
+    style.color = color;
+    style.antialias = antialias;
+    return plain_line_set(lines, width, style);
 }
 
 }  // namespace toonkit::test_support
