@@ -14,6 +14,7 @@
 #include "toonkit/scene.h"
 
 #include <cstdio>
+#include <cstring>
 #include <unordered_map>
 #include <unordered_set>
 #include <numbers>
@@ -190,6 +191,23 @@ py::array mesh_view(const ScenePtr& scene, const MeshVector<Elem>& data, py::ssi
     return out;
 }
 
+// A base colour from 3 numbers (alpha 1) or 4, each in [0, 1].
+Vec4 base_color_from(const py::object& rgba, const std::string& what) {
+    const py::array a = number_array(rgba, what + ": expected (r, g, b) or (r, g, b, a)");
+    const size_t n = a.ndim() == 1 ? size_t(a.shape(0)) : 0;
+    if (n != 3 && n != 4)
+        throw py::value_error(what + ": expected (r, g, b) or (r, g, b, a), got " + describe_object(rgba));
+    const std::vector<double> values = numbers_from(a, n, what + ": ");
+    Vec4 c(1.0f);
+    for (size_t i = 0; i < n; ++i) {
+        const double v = values[i];
+        if (!(v >= 0.0 && v <= 1.0))
+            throw py::value_error(what + ": expected components in [0, 1], got " + std::to_string(v));
+        c[int(i)] = float(v);
+    }
+    return c;
+}
+
 void bind_camera(py::module_& m) {
     py::class_<CameraRef> c(m, "Camera",
                             "A camera of a Scene (a reference: changing it changes the scene).\n\n"
@@ -300,21 +318,7 @@ void bind_material(py::module_& m) {
     field(c, "name", &Material::name, "Name.");
     c.def_property(
         "base_color", [](const MaterialRef& r) { return r.get().base_color; },
-        [](const MaterialRef& r, const py::object& rgba) {
-            const py::array a = number_array(rgba, "base_color: expected (r, g, b) or (r, g, b, a)");
-            const size_t n = a.ndim() == 1 ? size_t(a.shape(0)) : 0;
-            if (n != 3 && n != 4)
-                throw py::value_error("base_color: expected (r, g, b) or (r, g, b, a), got " + describe_object(rgba));
-            const std::vector<double> values = numbers_from(a, n, "base_color: ");
-            Vec4 c(1.0f);
-            for (size_t i = 0; i < n; ++i) {
-                const double v = values[i];
-                if (!(v >= 0.0 && v <= 1.0))
-                    throw py::value_error("base_color: expected components in [0, 1], got " + std::to_string(v));
-                c[int(i)] = float(v);
-            }
-            r.edit().base_color = c;
-        },
+        [](const MaterialRef& r, const py::object& rgba) { r.edit().base_color = base_color_from(rgba, "base_color"); },
         "Linear RGBA base colour factor (multiplies the texture), a (4,) array; set it from 3\n"
         "numbers (alpha 1) or 4.");
     c.def_property(
@@ -475,6 +479,13 @@ void bind_scene(py::module_& m) {
                                   "A scene: meshes, their instances, materials, textures, cameras and lights.\n\n"
                                   "Make one with Scene.load(path) or Scene.teapot(). Its parts (cameras, lights,\n"
                                   "materials, ...) are references: edit them and render again.");
+    s.def(py::init([] {
+              auto scene = std::make_shared<Scene>();
+              scene->source = "<python>";
+              return scene;
+          }),
+          "An empty scene, to fill with add_mesh, add_material, add_instance, add_camera and\n"
+          "add_light (a render needs at least one instance with a triangle).");
     s.def_static(
         "load",
         [](const std::filesystem::path& path, const std::string& up, double scale) {
@@ -657,6 +668,130 @@ void bind_scene(py::module_& m) {
         "Adds a texture from an (H, W, 4) or (H, W, 3) array of linear colour (any\n"
         "array-like of numbers, converted to float32; row 0 is the top of the image);\n"
         "returns its index, for Material.base_color_texture.");
+    s.def(
+        "add_mesh",
+        [](Scene& scene, const py::object& positions, const py::object& indices, const py::object& normals,
+           const py::object& uvs, const py::object& triangle_materials, const std::string& name) {
+            const std::string expected = "add_mesh: positions: expected an array of numbers of shape (N, 3)";
+            const py::array raw = number_array(positions, expected);
+            if (raw.ndim() != 2 || raw.shape(1) != 3) throw py::value_error(expected + ", got " + describe_object(positions));
+            const py::array p = float_array(raw, {{-1, 3}}, "add_mesh: positions");
+            const size_t n = size_t(p.shape(0));
+            // Indices are taken as given: uint32 as they are, any other integer dtype checked
+            // and converted (Blender's foreach_get fills int32 arrays).
+            py::array idx = number_array(indices, "add_mesh: indices: expected an integer array of shape (T, 3)");
+            if (!(idx.ndim() == 2 && idx.shape(1) == 3) && !(idx.ndim() == 1 && idx.shape(0) % 3 == 0))
+                throw py::value_error("add_mesh: indices: expected an integer array of shape (T, 3) or (3T,), got " +
+                                      describe_object(indices));
+            const char kind = idx.dtype().kind();
+            if (kind != 'i' && kind != 'u')
+                throw py::value_error("add_mesh: indices: expected integers, got " + describe_object(indices));
+            const auto i64 = py::array_t<int64_t, py::array::c_style | py::array::forcecast>::ensure(idx);
+            Mesh mesh;
+            mesh.name = name;
+            const size_t count = size_t(i64.size());
+            mesh.indices.resize(count);
+            const int64_t* src = i64.data();
+            for (size_t k = 0; k < count; ++k) {
+                if (src[k] < 0 || uint64_t(src[k]) >= n)
+                    throw py::value_error("add_mesh: indices[" + std::to_string(k / 3) + "]: vertex " +
+                                          std::to_string(src[k]) + " is not in 0.." + std::to_string(n) + " - 1");
+                mesh.indices[k] = uint32_t(src[k]);
+            }
+            mesh.positions.resize(n);
+            std::memcpy(mesh.positions.data(), p.data(), n * sizeof(Vec3));
+            if (!normals.is_none()) {
+                const py::array a = float_array(normals, {{py::ssize_t(n), 3}}, "add_mesh: normals (one per position)");
+                mesh.normals.resize(n);
+                std::memcpy(mesh.normals.data(), a.data(), n * sizeof(Vec3));
+            }
+            if (!uvs.is_none()) {
+                const py::array a = float_array(uvs, {{py::ssize_t(n), 2}}, "add_mesh: uvs (one per position)");
+                mesh.uvs.resize(n);
+                std::memcpy(mesh.uvs.data(), a.data(), n * sizeof(Vec2));
+            }
+            if (!triangle_materials.is_none()) {
+                const auto m = py::array_t<int64_t, py::array::c_style | py::array::forcecast>::ensure(
+                    number_array(triangle_materials, "add_mesh: triangle_materials: expected integers"));
+                if (!m || m.ndim() != 1 || size_t(m.shape(0)) != count / 3)
+                    throw py::value_error("add_mesh: triangle_materials: expected one material index a triangle (" +
+                                          std::to_string(count / 3) + "), got " + describe_object(triangle_materials));
+                mesh.triangle_materials.resize(count / 3);
+                for (size_t t = 0; t < count / 3; ++t) {
+                    if (m.data()[t] < 0 || uint64_t(m.data()[t]) >= scene.materials.size())
+                        throw py::value_error("add_mesh: triangle_materials[" + std::to_string(t) + "]: material " +
+                                              std::to_string(m.data()[t]) + " is not in the scene (" +
+                                              std::to_string(scene.materials.size()) + " materials)");
+                    mesh.triangle_materials[t] = uint32_t(m.data()[t]);
+                }
+            }
+            check_editable(scene, "add_mesh");
+            {
+                py::gil_scoped_release release;
+                scene.cleanup += finalize_mesh(mesh);
+            }
+            scene.meshes.push_back(std::move(mesh));
+            return int(scene.meshes.size() - 1);
+        },
+        py::arg("positions"), py::arg("indices"), py::arg("normals") = py::none(), py::arg("uvs") = py::none(),
+        py::arg("triangle_materials") = py::none(), py::arg("name") = "",
+        "Adds a triangle mesh; returns its index, for add_instance. positions (N, 3) and\n"
+        "normals (N, 3) are float arrays, uvs (N, 2) with (0, 0) at the top left of the\n"
+        "texture (glTF's), indices (T, 3) or (3T,) integers below N. Each array is copied once\n"
+        "into the scene (no copy is made to convert a C-contiguous float32 one). The mesh is\n"
+        "cleaned as a loaded one (Scene.load): slivers dropped, normals computed when None,\n"
+        "others renormalized. triangle_materials (T,), indices into Scene.materials, gives each\n"
+        "triangle its own material in place of its instance's.");
+    s.def(
+        "add_material",
+        [](Scene& scene, const std::string& name, const py::object& base_color, int base_color_texture,
+           bool double_sided, const Vec3& specular_color) {
+            if (base_color_texture < -1 || base_color_texture >= int(scene.textures.size()))
+                throw py::value_error("add_material: base_color_texture: expected -1 (none) or an index below " +
+                                      std::to_string(scene.textures.size()) + ", got " +
+                                      std::to_string(base_color_texture));
+            Material mat;
+            mat.name = name;
+            mat.base_color = base_color_from(base_color, "add_material: base_color");
+            mat.base_color_texture = base_color_texture;
+            mat.double_sided = double_sided;
+            mat.specular_color = checked_color(specular_color, "add_material: specular_color");
+            check_editable(scene, "add_material");
+            scene.materials.push_back(std::move(mat));
+            return int(scene.materials.size() - 1);
+        },
+        py::arg("name") = "", py::arg("base_color") = py::make_tuple(1.0, 1.0, 1.0, 1.0), py::arg("base_color_texture") = -1,
+        py::arg("double_sided") = false, py::arg("specular_color") = Vec3(1.0f),
+        "Adds a material (linear RGBA base colour, a texture index from add_texture or -1);\n"
+        "returns its index.");
+    s.def(
+        "add_instance",
+        [](Scene& scene, uint32_t mesh, uint32_t material, const py::object& object_to_world,
+           const std::string& name, uint32_t object_id) {
+            if (mesh >= scene.meshes.size())
+                throw py::value_error("add_instance: mesh: index " + std::to_string(mesh) + " out of range (" +
+                                      std::to_string(scene.meshes.size()) + " meshes)");
+            if (material >= scene.materials.size())
+                throw py::value_error("add_instance: material: index " + std::to_string(material) + " out of range (" +
+                                      std::to_string(scene.materials.size()) + " materials)");
+            if (object_id > (1u << 24))
+                throw py::value_error("add_instance: object_id: expected an id in [1, 2^24], or 0 for the next one");
+            Instance inst;
+            inst.name = name;
+            inst.mesh = mesh;
+            inst.material = material;
+            if (!object_to_world.is_none())
+                inst.object_to_world = checked_rigid(object_to_world.cast<Mat4>(), "add_instance: object_to_world");
+            inst.object_id = object_id ? object_id : uint32_t(scene.instances.size() + 1);
+            check_editable(scene, "add_instance");
+            scene.instances.push_back(std::move(inst));
+            return int(scene.instances.size() - 1);
+        },
+        py::arg("mesh"), py::arg("material") = 0, py::arg("object_to_world") = py::none(), py::arg("name") = "",
+        py::arg("object_id") = 0,
+        "Places mesh `mesh` with material `material` (indices from add_mesh and add_material)\n"
+        "at `object_to_world` (4x4, m[row, col]; None: the identity); returns its index. object_id 0 gives the\n"
+        "instance's index + 1.");
     s.def("__repr__", [](const Scene& scene) { return scene_repr(scene); });
 }
 

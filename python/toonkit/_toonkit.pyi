@@ -125,6 +125,7 @@ class Texture:
     filter: str
 
 class Scene:
+    def __init__(self) -> None: ...
     @staticmethod
     def load(path: _Path, up: str = "y", scale: float = 1.0) -> Scene: ...
     @staticmethod
@@ -171,6 +172,26 @@ class Scene:
     def remove_light(self, index: int) -> None: ...
     def add_texture(
         self, pixels: ArrayLike, name: str = "<python texture>", wrap: str = "repeat", filter: str = "linear"
+    ) -> int: ...
+    def add_mesh(
+        self,
+        positions: ArrayLike,
+        indices: ArrayLike,
+        normals: ArrayLike | None = None,
+        uvs: ArrayLike | None = None,
+        triangle_materials: ArrayLike | None = None,
+        name: str = "",
+    ) -> int: ...
+    def add_material(
+        self,
+        name: str = "",
+        base_color: ArrayLike = ...,
+        base_color_texture: int = -1,
+        double_sided: bool = False,
+        specular_color: ArrayLike = ...,
+    ) -> int: ...
+    def add_instance(
+        self, mesh: int, material: int = 0, object_to_world: ArrayLike | None = None, name: str = "", object_id: int = 0
     ) -> int: ...
 
 class Style:
