@@ -363,4 +363,7 @@ def main():
         sys.exit(1)
 
 
-main()
+# run as a script (blender --python); imported (the Blender add-on's tests and bench) it only
+# lends its builders and its exporter settings
+if __name__ == "__main__":
+    main()
