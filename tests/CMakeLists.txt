@@ -59,8 +59,16 @@ if(TOONKIT_BLENDER)
   add_test(NAME exr_in_blender
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/test_exr_in_blender.sh $<TARGET_FILE:toonkit_cli> ${TOONKIT_BLENDER})
   set_tests_properties(exr_in_blender PROPERTIES TIMEOUT 300 ENVIRONMENT "TOONKIT_PLUGIN_PATH=")
+  # The Blender add-on (blender/addons/toonkit_blender) rendering in Blender headless, against
+  # `toonkit render` of the same scene's glTF export and Freestyle (tests/blender/, label
+  # "blender"; about 35 s here). Needs the module, the command and the plugins built.
+  if(TOONKIT_PYTHON)
+    add_test(NAME blender_addon COMMAND /usr/bin/python3 -m pytest -q -rs ${CMAKE_CURRENT_SOURCE_DIR}/blender)
+    set_tests_properties(blender_addon PROPERTIES LABELS blender TIMEOUT 600 ENVIRONMENT
+      "PYTHONPATH=${PROJECT_BINARY_DIR}/python;TOONKIT_CLI=$<TARGET_FILE:toonkit_cli>;TOONKIT_BUILD_DIR=${PROJECT_BINARY_DIR};TOONKIT_PLUGIN_PATH=")
+  endif()
 else()
-  message(WARNING "blender not found: the exr_in_blender test is not registered (scripts/setup.sh --references installs it)")
+  message(WARNING "blender not found: the exr_in_blender and blender_addon tests are not registered (scripts/setup.sh --references installs it)")
 endif()
 
 # A skipped test says why: ctest shows only "Skipped" (and counts pytest's

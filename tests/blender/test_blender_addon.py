@@ -1,0 +1,167 @@
+"""The Blender add-on (blender/addons/toonkit_blender) in Blender 3.4, headless.
+
+Run by ctest (label "blender"): /usr/bin/python3 -m pytest tests/blender with PYTHONPATH
+=<build>/python and TOONKIT_CLI. make_blends.py builds the .blend files from the reference
+scenes once per session; each test renders one with `blender -b FILE -f N` or `-a`, as a user
+would, and reads what Blender wrote.
+"""
+import os
+import pathlib
+import shutil
+import subprocess
+import tempfile
+
+import numpy as np
+import pytest
+
+import toonkit
+from toonkit._toonkit import _read_image as read_image  # the planes compare() reads, by channel name
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+ADDON_SCRIPTS = ROOT / "blender"              # holds addons/toonkit_blender: Blender's script layout
+SCENES = ROOT / "reference" / "scenes"
+BLENDER = shutil.which(os.environ.get("BLENDER", "blender"))
+CLI = os.environ.get("TOONKIT_CLI") or str(pathlib.Path(toonkit.__file__).resolve().parents[2] / "bin" / "toonkit")
+
+pytestmark = pytest.mark.skipif(BLENDER is None, reason="no blender on PATH (scripts/setup.sh --references)")
+
+
+def blender(*args, check=True):
+    env = dict(os.environ, BLENDER_USER_SCRIPTS=str(ADDON_SCRIPTS),
+               PYTHONPATH=os.pathsep.join([str(pathlib.Path(toonkit.__file__).parents[1]),
+                                           os.environ.get("PYTHONPATH", "")]))
+    cmd = [BLENDER, "-b", "--factory-startup", "-noaudio", "--addons", "toonkit_blender", *map(str, args)]
+    done = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
+    if check and done.returncode != 0:
+        raise AssertionError(f"{' '.join(cmd)} exited {done.returncode}:\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}")
+    return done
+
+
+def toonkit_cli(*args):
+    done = subprocess.run([CLI, *map(str, args)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    return done
+
+
+@pytest.fixture(scope="session")
+def blends():
+    # in the build tree under ctest (pytest's own temporary folders are shared with every
+    # other pytest run of the user, which may delete them meanwhile)
+    build = os.environ.get("TOONKIT_BUILD_DIR")
+    out = pathlib.Path(build) / "tests" / "blender" if build else pathlib.Path(tempfile.mkdtemp(prefix="toonkit_blender_"))
+    shutil.rmtree(out, ignore_errors=True)
+    out.mkdir(parents=True)
+    blender("--python", ROOT / "tests" / "blender" / "make_blends.py", "--", out)
+    return out
+
+
+# The engine hands toonkit the scene in Blender's axes, from Blender's own matrices; `toonkit
+# render` of the export reads the exporter's node quaternions in glTF's axes. The camera and
+# light matrices then differ in the last bits (1e-8 in their entries, measured on occluders),
+# which moves every anti-aliased line edge by some 1e-5 px: measured, the colour of 16793 of
+# 307200 pixels (all along lines) differs by at most 7.4e-5 and depth by at most 8.9e-5
+# relative (on the ground toward the horizon, where depth changes fastest across a pixel).
+# The bounds are ten times those, far below one 8-bit code (1/255); a pixel in another band
+# than toonkit's own render (a difference of 0.1 or more) is not allowed anywhere.
+# Normals: 1070 pixels differ by more than 1e-6, 21 by more than 1e-4, at most 1.8e-3, all on
+# the torus and the sphere, whose custom normals Blender stores per face corner (the export
+# makes one glTF vertex of the corners it finds equal, the engine keeps every corner): the
+# bound is 1e-2, the count beyond 1e-4 at most 0.01 % of the pixels.
+COLOUR_TOLERANCE = 1e-3
+DEPTH_TOLERANCE = 1e-3  # relative
+NORMAL_TOLERANCE = 1e-2
+NORMAL_CLOSE, NORMAL_FAR_SHARE = 1e-4, 1e-4
+
+
+def assert_close(ours, theirs, tolerance, what):
+    diff = np.abs(ours - theirs)
+    assert diff.max() <= tolerance, f"{what}: {(diff > tolerance).sum()} pixels beyond {tolerance}, max {diff.max()}"
+
+
+def image_size(settings_json):
+    import json
+    image = json.loads(settings_json.read_text())["image"]
+    return image["width"], image["height"]
+
+
+def layer(planes, pass_name, channels):
+    """A render result pass from Blender's multilayer EXR (ViewLayer.<pass>.<channel>)."""
+    return np.stack([planes[f"ViewLayer.{pass_name}.{c}"] for c in channels], axis=-1)
+
+
+def test01_still_is_toonkit_render_of_the_gltf_export(blends):
+    blender(blends / "still.blend", "-f", 1)
+    ours = read_image(blends / "still_0001.exr")
+    settings = SCENES / "occluders"
+    width, height = image_size(settings / "settings.json")
+    toonkit_cli("render", blends / "still.gltf", "--style", settings / "style.json", "--width", width, "--height", height,
+                "-o", blends / "gltf.exr", "--aovs", blends / "gltf_aovs.exr")
+    ref = read_image(blends / "gltf.exr")
+    rgba = layer(ours, "Combined", "RGBA")
+    expected = np.stack([ref[c] for c in "RGBA"], axis=-1)
+    assert rgba.shape == expected.shape == (height, width, 4)
+    # the background is opaque white in the style: premultiplied and straight alpha are the same
+    assert_close(rgba, expected, COLOUR_TOLERANCE, "colour")
+    aovs = read_image(blends / "gltf_aovs.exr")
+    depth = layer(ours, "Depth", "Z")[..., 0]
+    background = ~np.isfinite(aovs["Z"])
+    assert np.array_equal(depth == 1e10, background)
+    assert_close(depth[~background] / aovs["Z"][~background], 1.0, DEPTH_TOLERANCE, "depth")
+    # Normal: Blender's axes in the engine, glTF's in the export: Blender (x, y, z) = glTF (x, -z, y)
+    normal = layer(ours, "Normal", "XYZ")
+    exported = np.stack([aovs["N.X"], -aovs["N.Z"], aovs["N.Y"]], axis=-1)
+    assert_close(normal, exported, NORMAL_TOLERANCE, "normal")
+    assert (np.abs(normal - exported).max(axis=-1) > NORMAL_CLOSE).mean() <= NORMAL_FAR_SHARE
+    lines = layer(ours, "Lines", "X")[..., 0]
+    masks = [aovs[c] for c in aovs if c.startswith("edges.")]
+    assert len(masks) == 3
+    assert_close(lines, np.clip(np.maximum.reduce(masks), 0, 1), COLOUR_TOLERANCE, "lines")
+    assert lines.max() > 0.99  # lines are drawn (1 px anti-aliased lines reach nearly full coverage)
+
+
+def test02_freestyle_line_set_against_freestyle(blends):
+    blender(blends / "lines.blend", "-f", 1)
+    blender(blends / "freestyle.blend", "-f", 1)
+    ours = read_image(blends / "lines_0001.exr")
+    coverage = layer(ours, "Lines", "X")[..., 0]
+    result = toonkit.compare({"edges.0_freestyle": coverage}, str(blends / "freestyle_0001.png"), mode="lines",
+                             tolerance=1.5)
+    # tests/render/bunny_lines_object's bound, with its reason: Freestyle's silhouette, border
+    # and crease lines against toonkit's object-space lines at 1.5 px
+    print(f"Freestyle line set vs Freestyle: {result}")
+    assert result["f1"] >= 0.9, result
+
+
+def test03_animation_frames_with_dash_a(blends):
+    done = blender(blends / "anim.blend", "-a")
+    frames = sorted((blends / "anim").glob("f_*.exr"))
+    assert [f.name for f in frames] == ["f_0001.exr", "f_0002.exr", "f_0003.exr"], done.stdout[-2000:]
+    fixture = ROOT / "reference" / "animation" / "camera_orbit"
+    style = fixture / "style.json"
+    width, height = image_size(fixture / "settings.json")
+    images = []
+    for n, path in enumerate(frames, start=1):
+        ours = read_image(path)
+        toonkit_cli("render", blends / "anim.gltf", "--style", style, "--frame", n, "--width", width, "--height", height,
+                    "-o", blends / f"anim_gltf_{n}.exr")
+        ref = read_image(blends / f"anim_gltf_{n}.exr")
+        rgba = np.stack([ours[c] for c in "RGBA"], axis=-1)
+        expected = np.stack([ref[c] for c in "RGBA"], axis=-1)
+        assert rgba.shape == expected.shape
+        assert_close(rgba, expected, COLOUR_TOLERANCE, f"frame {n}")
+        images.append(rgba)
+    assert not np.array_equal(images[0], images[1]) and not np.array_equal(images[1], images[2])
+
+
+def test04_invalid_style_is_reported_and_blender_goes_on(blends):
+    done = blender(blends / "errors.blend", "-f", 1, check=False)
+    log = done.stdout + done.stderr
+    assert "toonkit: error: " in log and "edges[0].kp: 0 is out of range (0, 1]" in log, log[-3000:]
+    assert "Traceback" not in log and "Segmentation fault" not in log
+
+
+def test05_missing_texture_is_a_warning_and_the_frame_renders(blends):
+    done = blender(blends / "missing.blend", "-f", 1)
+    log = done.stdout + done.stderr
+    assert "toonkit: warning: material" in log and "could not be read; rendering without it" in log, log[-3000:]
+    assert (blends / "missing_0001.exr").is_file()
