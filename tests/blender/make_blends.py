@@ -1,6 +1,7 @@
 """Builds the Blender add-on tests' .blend files from the reference scenes (Blender side).
 
-  blender -b --factory-startup -noaudio --addons toonkit_blender --python tests/blender/make_blends.py -- OUT
+  blender -b --factory-startup -noaudio --addons toonkit_blender --python-exit-code 1 \
+      --python tests/blender/make_blends.py -- OUT
 
 Everything is made with the reference suite's own code: render_references.import_scene (the
 reference scene as the references import it), setup_freestyle, setup_cycles, fill_materials and
@@ -134,8 +135,4 @@ def main():
     print(f"make_blends.py: wrote {out}")
 
 
-try:
-    main()
-except Exception as e:
-    print(f"make_blends.py: error: {type(e).__name__}: {e}", file=sys.stderr)
-    sys.exit(1)
+main()

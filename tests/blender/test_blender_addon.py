@@ -30,7 +30,9 @@ def blender(*args, check=True):
     env = dict(os.environ, BLENDER_USER_SCRIPTS=str(ADDON_SCRIPTS),
                PYTHONPATH=os.pathsep.join([str(pathlib.Path(toonkit.__file__).parents[1]),
                                            os.environ.get("PYTHONPATH", "")]))
-    cmd = [BLENDER, "-b", "--factory-startup", "-noaudio", "--addons", "toonkit_blender", *map(str, args)]
+    # --python-exit-code: a script's exception fails the run (Blender exits 0 otherwise)
+    cmd = [BLENDER, "-b", "--factory-startup", "-noaudio", "--addons", "toonkit_blender", "--python-exit-code", "1",
+           *map(str, args)]
     done = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
     if check and done.returncode != 0:
         raise AssertionError(f"{' '.join(cmd)} exited {done.returncode}:\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}")
@@ -165,3 +167,21 @@ def test05_missing_texture_is_a_warning_and_the_frame_renders(blends):
     log = done.stdout + done.stderr
     assert "toonkit: warning: material" in log and "could not be read; rendering without it" in log, log[-3000:]
     assert (blends / "missing_0001.exr").is_file()
+
+
+def test06_coverage_matches_cycles_for_each_camera_case(blends):
+    """Sensor fit, lens shift, orthographic, portrait/landscape and resolution percentage, with
+    modifiers, n-gons, collection instances and two materials on one mesh (camera_cases.py)."""
+    import json
+    out = blends / "camera_cases.json"
+    blender("--python", ROOT / "tests" / "blender" / "camera_cases.py", "--", out)
+    cases = json.loads(out.read_text())
+    assert len(cases) == 5
+    for name, case in cases.items():
+        assert case["size"] == case["cycles_size"], name
+        assert case["counts"]["instances"] == 4 and case["counts"]["triangles_converted"] == 256, (name, case)
+        assert case["covered"] > 0.05 * case["pixels"], name
+        # measured: 0 to 2 pixels a case, centres within float rounding of a silhouette edge,
+        # where Cycles' ray test and toonkit's edge functions may disagree; a camera off by a
+        # tenth of a pixel, or another subdivision level, changes tens of pixels
+        assert case["differ"] <= 5, (name, case)

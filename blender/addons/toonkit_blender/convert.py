@@ -9,7 +9,7 @@ Speed (Blender 3.4, docs/design.md "Blender add-on"): foreach_get copies a raw a
 when the numpy dtype is the property's own (uint32 for loop vertex indices and loop
 triangles, float32 for coordinates); with any other dtype it falls back to reading item by
 item, 50 to 100 times slower. Split normals have no raw array in 3.4 (MeshLoop.normal is a
-getter), so they are read only when the mesh has custom normals or auto smooth; otherwise a
+getter), so they are read only when the mesh has auto smooth on (custom normals need it); otherwise a
 corner's normal is its vertex's normal (smooth face) or its face's (flat), both raw arrays.
 """
 import math
@@ -134,8 +134,9 @@ class _Meshes:
     @staticmethod
     def _corner_normals(me, vi, loop_total):
         n_loops = len(vi)
-        if me.has_custom_normals or me.use_auto_smooth:
-            # the only way to split normals in 3.4: MeshLoop.normal, read item by item
+        if me.use_auto_smooth:
+            # split normals (auto smooth's sharp edges, custom normals, which Blender 3.4 applies
+            # only with auto smooth on); the only way to them in 3.4: MeshLoop.normal, read item by item
             me.calc_normals_split()
             ln = np.empty(3 * n_loops, np.float32)
             me.loops.foreach_get("normal", ln)

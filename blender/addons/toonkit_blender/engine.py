@@ -163,14 +163,14 @@ class ToonkitRenderEngine(bpy.types.RenderEngine):
             self.error_set(f"toonkit: {msg}")
 
 
-# Blender's own panels (output, dimensions, passes, Freestyle, ...) are shown for the engines in
-# their COMPAT_ENGINES; toonkit joins those that Eevee uses
+# Blender's own panels (output, dimensions, passes, Freestyle line sets, camera and light data,
+# ...) are shown for the engines in their COMPAT_ENGINES; toonkit joins those every built-in
+# engine shares (they name BLENDER_RENDER), not Eevee's or Cycles' own
 def _compat_panels():
     for name in dir(bpy.types):
         cls = getattr(bpy.types, name, None)
         engines = getattr(cls, "COMPAT_ENGINES", None)
-        if isinstance(engines, set) and "BLENDER_EEVEE" in engines and name.startswith(
-                ("RENDER_PT_", "VIEWLAYER_PT_", "DATA_PT_", "MATERIAL_PT_", "WORLD_PT_", "TEXTURE_PT_")):
+        if isinstance(engines, set) and "BLENDER_RENDER" in engines:
             yield cls
 
 

@@ -73,14 +73,17 @@ class ToonkitPanel:
     def poll(cls, context):
         return context.engine in cls.COMPAT_ENGINES
 
+    def settings_layout(self, context):
+        """(scene.toonkit, the panel's layout with property labels split off)"""
+        self.layout.use_property_split = True
+        return context.scene.toonkit, self.layout
+
 
 class RENDER_PT_toonkit(ToonkitPanel, bpy.types.Panel):
     bl_label = "toonkit"
 
     def draw(self, context):
-        tk = context.scene.toonkit
-        layout = self.layout
-        layout.use_property_split = True
+        tk, layout = self.settings_layout(context)
         layout.prop(tk, "style_source", expand=True)
         if tk.style_source == "FILE":
             layout.prop(tk, "style_file")
@@ -88,18 +91,20 @@ class RENDER_PT_toonkit(ToonkitPanel, bpy.types.Panel):
         layout.prop(tk, "pass_lines")
 
 
-class RENDER_PT_toonkit_shader(ToonkitPanel, bpy.types.Panel):
-    bl_label = "Shader"
+class PanelStyle(ToonkitPanel):
+    """A sub-panel of the render panel's own style (hidden when a style file is used)."""
     bl_parent_id = "RENDER_PT_toonkit"
 
     @classmethod
     def poll(cls, context):
         return super().poll(context) and context.scene.toonkit.style_source == "PANEL"
 
+
+class RENDER_PT_toonkit_shader(PanelStyle, bpy.types.Panel):
+    bl_label = "Shader"
+
     def draw(self, context):
-        tk = context.scene.toonkit
-        layout = self.layout
-        layout.use_property_split = True
+        tk, layout = self.settings_layout(context)
         layout.prop(tk, "shader")
         if tk.shader == "toon":
             row = layout.row(align=True)
@@ -117,13 +122,8 @@ class RENDER_PT_toonkit_shader(ToonkitPanel, bpy.types.Panel):
         layout.prop(tk, "background")
 
 
-class RENDER_PT_toonkit_edges(ToonkitPanel, bpy.types.Panel):
+class RENDER_PT_toonkit_edges(PanelStyle, bpy.types.Panel):
     bl_label = "Edges"
-    bl_parent_id = "RENDER_PT_toonkit"
-
-    @classmethod
-    def poll(cls, context):
-        return super().poll(context) and context.scene.toonkit.style_source == "PANEL"
 
     def draw(self, context):
         scene = context.scene
@@ -160,22 +160,13 @@ class RENDER_PT_toonkit_edges(ToonkitPanel, bpy.types.Panel):
                 col.prop(item, "crease_angle")
 
 
-class RENDER_PT_toonkit_lines(ToonkitPanel, bpy.types.Panel):
+class RENDER_PT_toonkit_lines(PanelStyle, bpy.types.Panel):
     bl_label = "Lines"
-    bl_parent_id = "RENDER_PT_toonkit"
-
-    @classmethod
-    def poll(cls, context):
-        return super().poll(context) and context.scene.toonkit.style_source == "PANEL"
 
     def draw(self, context):
-        tk = context.scene.toonkit
-        layout = self.layout
-        layout.use_property_split = True
-        layout.prop(tk, "line_color")
-        layout.prop(tk, "line_width")
-        layout.prop(tk, "width_unit")
-        layout.prop(tk, "antialias")
+        tk, layout = self.settings_layout(context)
+        for name in ("line_color", "line_width", "width_unit", "antialias"):
+            layout.prop(tk, name)
 
 
 CLASSES = (TOONKIT_OT_ramp_new, TOONKIT_OT_edge_add, TOONKIT_OT_edge_remove, TOONKIT_UL_edges,
