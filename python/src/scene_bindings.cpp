@@ -725,11 +725,15 @@ void bind_scene(py::module_& m) {
                     mesh.triangle_materials[t] = uint32_t(m.data()[t]);
                 }
             }
-            check_editable(scene, "add_mesh");
+            MeshCleanup cleanup;
             {
+                // on the new mesh alone: the scene is not touched until the GIL is back
                 py::gil_scoped_release release;
-                scene.cleanup += finalize_mesh(mesh);
+                cleanup = finalize_mesh(mesh);
             }
+            // checked with the GIL held right before the edit, so no render starts in between
+            check_editable(scene, "add_mesh");
+            scene.cleanup += cleanup;
             scene.meshes.push_back(std::move(mesh));
             return int(scene.meshes.size() - 1);
         },

@@ -63,6 +63,9 @@ def test01_edits_are_refused_while_a_render_reads_the_scene(held_render):
                  lambda: scene.add_light(),
                  lambda: scene.remove_light(0),
                  lambda: scene.add_texture(np.ones((1, 1, 4))),
+                 lambda: scene.add_mesh(np.eye(3), [0, 1, 2]),
+                 lambda: scene.add_material(),
+                 lambda: scene.add_instance(0, 0),
                  lambda: scene.pose(0.5)):
         with pytest.raises(toonkit.Error, match="the scene is being rendered by another thread; edit it once that "
                                                 "returns, or render a scene.copy\\(\\) while editing this one"):
