@@ -185,3 +185,26 @@ def test06_coverage_matches_cycles_for_each_camera_case(blends):
         # where Cycles' ray test and toonkit's edge functions may disagree; a camera off by a
         # tenth of a pixel, or another subdivision level, changes tens of pixels
         assert case["differ"] <= 5, (name, case)
+
+
+def test07_installs_from_a_zip_and_renders_as_from_the_folder(blends, tmp_path):
+    """The add-on zipped as a user installs it (Preferences > Add-ons > Install), into an empty
+    user scripts folder, and a frame rendered with it against the repository's folder."""
+    archive = shutil.make_archive(str(tmp_path / "toonkit_blender"), "zip", ADDON_SCRIPTS / "addons",
+                                  "toonkit_blender")
+    env = dict(os.environ, BLENDER_USER_SCRIPTS=str(tmp_path / "scripts"), BLENDER_USER_CONFIG=str(tmp_path / "config"),
+               PYTHONPATH=str(pathlib.Path(toonkit.__file__).parents[1]))
+    base = [BLENDER, "-b", "--factory-startup", "-noaudio", "--python-exit-code", "1"]
+    install = ("import bpy; bpy.ops.preferences.addon_install(filepath=%r)" % archive)
+    done = subprocess.run([*base, "--python-expr", install], capture_output=True, text=True, env=env, timeout=300)
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    assert (tmp_path / "scripts" / "addons" / "toonkit_blender" / "__init__.py").is_file()
+    out = tmp_path / "zip_"
+    done = subprocess.run([*base, "--addons", "toonkit_blender", blends / "still.blend", "-E", "TOONKIT", "-o", out,
+                           "-f", "1"], capture_output=True, text=True, env=env, timeout=300)
+    assert done.returncode == 0 and "toonkit: error" not in done.stderr, done.stdout[-2000:] + done.stderr[-2000:]
+    blender(blends / "still.blend", "-o", blends / "folder_", "-f", 1)
+    ours, folder = read_image(f"{out}0001.exr"), read_image(blends / "folder_0001.exr")
+    assert sorted(ours) == sorted(folder)
+    for name in ours:
+        assert np.array_equal(ours[name], folder[name]), name
