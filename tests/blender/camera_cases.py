@@ -5,7 +5,8 @@
 
 One scene holds what the reference scenes do not: a cube with a Subdivision and an Array
 modifier (evaluated geometry, quads), a cylinder with n-gon caps, a collection instanced twice
-by empties (depsgraph instances) and a mesh with two materials. For each camera case (sensor
+by empties (depsgraph instances), a mesh with two materials, a text object (to_mesh) and four
+cones instanced by geometry nodes. For each camera case (sensor
 fit, lens shift, orthographic, portrait and landscape, a resolution percentage) it renders the
 coverage twice: Cycles' Alpha (1 sample at the pixel centre, box filter 0.01 px, transparent
 film: the reference suite's sampling, render_references.setup_cycles) and toonkit's A through
@@ -65,6 +66,25 @@ def build():
         empty.instance_type, empty.instance_collection = "COLLECTION", coll
         empty.location = (x, y, 0.5 + 0.3 * k)
         scene.collection.objects.link(empty)
+    # a text object (converted through to_mesh, as curves, surfaces and metaballs are)
+    bpy.ops.object.text_add(location=(-1.0, -2.5, 0.0), rotation=(math.radians(90), 0.0, math.radians(40)))
+    text = bpy.context.object
+    text.data.body, text.data.extrude = "tk", 0.1
+    # geometry-nodes instances: a cone on each corner of a plane
+    tree = bpy.data.node_groups.new("cones", "GeometryNodeTree")
+    tree.inputs.new("NodeSocketGeometry", "Geometry")
+    tree.outputs.new("NodeSocketGeometry", "Geometry")
+    group_in, group_out = tree.nodes.new("NodeGroupInput"), tree.nodes.new("NodeGroupOutput")
+    to_points, on_points = tree.nodes.new("GeometryNodeMeshToPoints"), tree.nodes.new("GeometryNodeInstanceOnPoints")
+    cone = tree.nodes.new("GeometryNodeMeshCone")
+    cone.inputs["Vertices"].default_value, cone.inputs["Depth"].default_value = 12, 0.6
+    cone.inputs["Radius Bottom"].default_value = 0.25
+    tree.links.new(group_in.outputs[0], to_points.inputs["Mesh"])
+    tree.links.new(to_points.outputs["Points"], on_points.inputs["Points"])
+    tree.links.new(cone.outputs["Mesh"], on_points.inputs["Instance"])
+    tree.links.new(on_points.outputs["Instances"], group_out.inputs[0])
+    bpy.ops.mesh.primitive_plane_add(size=1.6, location=(3.0, 1.0, 0.3))
+    bpy.context.object.modifiers.new("cones", "NODES").node_group = tree
     cam = bpy.data.objects.new("camera", bpy.data.cameras.new("camera"))
     scene.collection.objects.link(cam)
     cam.location = (7.0, -8.0, 5.0)

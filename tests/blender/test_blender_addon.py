@@ -171,7 +171,8 @@ def test05_missing_texture_is_a_warning_and_the_frame_renders(blends):
 
 def test06_coverage_matches_cycles_for_each_camera_case(blends):
     """Sensor fit, lens shift, orthographic, portrait/landscape and resolution percentage, with
-    modifiers, n-gons, collection instances and two materials on one mesh (camera_cases.py)."""
+    modifiers, n-gons, collection and geometry-nodes instances, text and two materials on one
+    mesh (camera_cases.py)."""
     import json
     out = blends / "camera_cases.json"
     blender("--python", ROOT / "tests" / "blender" / "camera_cases.py", "--", out)
@@ -179,7 +180,10 @@ def test06_coverage_matches_cycles_for_each_camera_case(blends):
     assert len(cases) == 5
     for name, case in cases.items():
         assert case["size"] == case["cycles_size"], name
-        assert case["counts"]["instances"] == 4 and case["counts"]["triangles_converted"] == 256, (name, case)
+        # drawn: the arrayed cube, the cylinder, two spheres, the text, four cones, each mesh
+        # converted once: 538 triangles as Blender triangulates them (toonkit's mesh cleanup
+        # then drops 4 slivers, 534 left)
+        assert case["counts"]["instances"] == 9 and case["counts"]["triangles_converted"] == 538, (name, case)
         assert case["covered"] > 0.05 * case["pixels"], name
         # measured: 0 to 2 pixels a case, centres within float rounding of a silhouette edge,
         # where Cycles' ray test and toonkit's edge functions may disagree; a camera off by a

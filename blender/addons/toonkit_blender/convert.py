@@ -307,9 +307,12 @@ def _light(tk, ob, warnings):
         d = -np.array(m.col[2][:3])  # a sun shines along its local -Z
         tk.add_light("directional", direction=d, color=colour, intensity=light.energy, name=ob.name)
         return
-    if light.type in ("SPOT", "AREA"):
-        warnings.append(f"light '{ob.name}': {light.type.lower()} light drawn as a point light "
-                        "(toonkit has no cone or area)")
+    if light.type == "SPOT":
+        # as toonkit's glTF loader says of a KHR_lights_punctual spot
+        warnings.append(f"light '{ob.name}': a spot light is lit as a point light: its cone (angle "
+                        f"{round(math.degrees(light.spot_size))} degrees) is not drawn")
+    elif light.type == "AREA":
+        warnings.append(f"light '{ob.name}': an area light is lit as a point light at its centre")
     tk.add_light("point", position=tuple(m.translation), color=colour, intensity=light.energy, name=ob.name)
 
 
@@ -328,9 +331,13 @@ def convert(depsgraph, camera=None):
     materials = _Materials(tk, warnings)
     meshes = _Meshes(tk, materials, warnings)
     instances = lights = 0
+    # Blender 3.x hands a curve, text or surface object's evaluated mesh out as an instance of
+    # the object besides the object itself: those are drawn once, from the instance
+    has_mesh_instances = {inst.parent.name for inst in depsgraph.object_instances
+                          if inst.is_instance and inst.parent is not None and inst.object.type == "MESH"}
     for inst in depsgraph.object_instances:
         ob = inst.object
-        if not inst.is_instance and not inst.show_self:
+        if not inst.is_instance and (not inst.show_self or (ob.type != "MESH" and ob.name in has_mesh_instances)):
             continue
         if ob.type == "LIGHT":
             _light(tk, ob if not inst.is_instance else _placed(ob, inst), warnings)
