@@ -9,6 +9,10 @@ compositor_output; make_scenes.export and make_fixtures.build/export. Writes to 
   still.blend, still.gltf   occluders (textured sphere, flat cube, torus, ground), toonkit engine,
                             the scene's style.json, multilayer EXR with Depth, Normal and Lines;
                             still.gltf is the same scene exported as the references are
+  panel.blend, panel_style.json   occluders with the render panel's style (a ColorRamp, sobel,
+                            contour and crease, highlight, lines in a colour and a height
+                            fraction, a background), that style written as a style file, and
+                            panel_style_read.json, the style the engine reads from the panel
   lines.blend               bunny, toonkit engine, the render panel's style with the view layer's
                             Freestyle line set (the references' own), Lines pass, multilayer EXR
   freestyle.blend           the same file rendered by Cycles + Freestyle (the references' lines
@@ -68,6 +72,62 @@ def still(out):
     scene.render.filepath = os.path.join(out, "still_")
     make_scenes.export(os.path.join(out, "still.gltf"))
     save(out, "still.blend")
+
+
+# panel.blend's settings, and the style file they stand for (the test renders both)
+PANEL_RAMP = [[0.0, 0.2], [0.3, 0.55], [0.62, 0.8], [0.9, 1.0]]
+PANEL_STYLE = {
+    "shader": {"plugin": "toon", "ramp": PANEL_RAMP, "interpolation": "constant",
+               "specular": {"power": 25.0, "threshold": 0.85}, "shadows": False},
+    "edges": [{"plugin": "sobel", "source": "Nv", "size": 5, "threshold": 0.4, "luma": False, "thin": True},
+              {"plugin": "contour", "source": "Z", "kp": 0.2, "thin": False},
+              {"plugin": "crease", "angle": 120.0}],
+    "lines": {"color": [0.1, 0.05, 0.3], "width": 0.004, "width_unit": "height", "antialias": True},
+    "background": [0.9, 0.95, 1.0, 1.0],
+}
+
+
+def panel(out):
+    """occluders with the render panel's own style: a ColorRamp, three detectors, the lines."""
+    _scene_dir, _settings, _style, scene, _ = load("occluders")
+    toonkit_output(scene, passes=False)
+    scene.render.film_transparent = False
+    tk = scene.toonkit
+    tk.style_source = "PANEL"
+    bpy.ops.toonkit.ramp_new()
+    els = tk.ramp.color_ramp.elements
+    while len(els) < len(PANEL_RAMP):
+        els.new(0.5)
+    for e, (index, shade) in zip(sorted(els, key=lambda e: e.position), PANEL_RAMP):
+        e.position, e.color = index, (shade, shade, shade, 1.0)
+    spec = PANEL_STYLE["shader"]["specular"]
+    tk.specular, tk.specular_power, tk.specular_threshold = True, spec["power"], spec["threshold"]
+    for edge in PANEL_STYLE["edges"]:
+        bpy.ops.toonkit.edge_add()
+        item = tk.edges[-1]
+        item.plugin = edge["plugin"]
+        if edge["plugin"] == "sobel":
+            item.source, item.size, item.auto_threshold, item.threshold = edge["source"], str(edge["size"]), False, \
+                edge["threshold"]
+        elif edge["plugin"] == "contour":
+            item.source, item.auto_kp, item.kp, item.thin = edge["source"], False, edge["kp"], edge["thin"]
+        else:
+            item.crease_angle = edge["angle"]
+    lines = PANEL_STYLE["lines"]
+    tk.line_color, tk.line_width, tk.width_unit, tk.antialias = lines["color"], lines["width"], lines["width_unit"], \
+        lines["antialias"]
+    tk.background = PANEL_STYLE["background"]
+    scene.render.filepath = os.path.join(out, "panel_")
+    with open(os.path.join(out, "panel_style.json"), "w") as f:
+        json.dump(PANEL_STYLE, f, indent=1)
+    # the style the engine reads from the panel, as toonkit parses it
+    import toonkit
+    from toonkit_blender import style
+    warnings = []
+    spec, source = style.scene_style(scene, scene.view_layers[0], warnings)
+    with open(os.path.join(out, "panel_style_read.json"), "w") as f:
+        json.dump({"style": toonkit.Style(spec, source).to_dict(), "warnings": warnings}, f, indent=1)
+    save(out, "panel.blend")
 
 
 def lines(out):
@@ -130,7 +190,7 @@ def errors(out):
 def main():
     out = os.path.abspath(sys.argv[sys.argv.index("--") + 1])
     os.makedirs(out, exist_ok=True)
-    for make in (still, lines, anim, errors):
+    for make in (still, panel, lines, anim, errors):
         make(out)
     print(f"make_blends.py: wrote {out}")
 

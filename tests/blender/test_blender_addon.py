@@ -121,6 +121,20 @@ def test01_still_is_toonkit_render_of_the_gltf_export(blends):
     assert lines.max() > 0.99  # lines are drawn (1 px anti-aliased lines reach nearly full coverage)
 
 
+def test08_the_render_panel_is_the_style_file_it_stands_for(blends):
+    """The panel's ColorRamp read as steps (float32 positions back to the values typed), its
+    detectors and line settings: the style the engine reads is, parsed by toonkit, the style
+    file written by hand for the same settings (make_blends.py), and the file renders."""
+    import json
+    read = json.loads((blends / "panel_style_read.json").read_text())
+    assert read["warnings"] == []
+    assert read["style"] == toonkit.Style.load(blends / "panel_style.json").to_dict()
+    blender(blends / "panel.blend", "-f", 1)
+    ours = read_image(blends / "panel_0001.exr")
+    background = [ours[f"ViewLayer.Combined.{c}"][0, 0] for c in "RGBA"]
+    assert background == pytest.approx([0.9, 0.95, 1.0, 1.0], abs=1e-6)
+
+
 def test02_freestyle_line_set_against_freestyle(blends):
     blender(blends / "lines.blend", "-f", 1)
     blender(blends / "freestyle.blend", "-f", 1)

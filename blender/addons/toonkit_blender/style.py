@@ -6,6 +6,8 @@ message naming the JSON path ("<toonkit panel>: edges[1].kp: ...").
 """
 import math
 
+import numpy as np
+
 import bpy
 
 DEFAULT_RAMP = [[0.0, 0.3], [0.35, 0.6], [0.75, 1.0]]
@@ -15,12 +17,21 @@ FREESTYLE_OTHERS = ("ridge_valley", "suggestive_contour", "material_boundary", "
                     "external_contour", "edge_mark")
 
 
+def typed(value):
+    """A float property's value as the number typed: Blender keeps float32 (0.35 is
+    0.3499999940), and the shortest decimal that gives back that float32 is what was typed."""
+    return float(str(np.float32(value)))
+
+
+def typed_list(values):
+    return [typed(v) for v in values]
+
+
 def ramp_steps(ramp, warnings, where="ramp"):
     """A ColorRamp read as toonkit's [index, shade] steps: each element's position and the mean
     of its RGB (toonkit's ramp is a shade that multiplies the surface colour), plus the
     interpolation toonkit has for it."""
-    # a ColorRamp holds float32: 0.35 typed is 0.3499999940; six decimals give back what was typed
-    steps = [[round(e.position, 6), round(sum(e.color[:3]) / 3.0, 6)] for e in ramp.elements]
+    steps = [[typed(e.position), typed(sum(e.color[:3]) / 3.0)] for e in ramp.elements]
     if any(abs(e.color[0] - e.color[1]) > 1e-4 or abs(e.color[1] - e.color[2]) > 1e-4 for e in ramp.elements):
         warnings.append(f"{where}: coloured ramp elements are read as grey (the mean of R, G, B)")
     interp = {"CONSTANT": "constant", "LINEAR": "linear"}.get(ramp.interpolation)
@@ -36,14 +47,14 @@ def _edge(item):
         e["source"] = item.source
     if item.plugin == "sobel":
         e["size"] = int(item.size)
-        e["threshold"] = "auto" if item.auto_threshold else item.threshold
+        e["threshold"] = "auto" if item.auto_threshold else typed(item.threshold)
         e["luma"] = item.luma
     if item.plugin == "contour":
-        e["kp"] = "auto" if item.auto_kp else item.kp
+        e["kp"] = "auto" if item.auto_kp else typed(item.kp)
     if item.plugin in ("sobel", "contour", "id_boundary"):
         e["thin"] = item.thin
     if item.plugin == "crease":
-        e["angle"] = item.crease_angle
+        e["angle"] = typed(item.crease_angle)
     return e
 
 
@@ -57,14 +68,15 @@ def panel_style(scene, warnings):
                                                                  f"ramp '{tk.ramp.name}'")
         else:
             shader["ramp"] = DEFAULT_RAMP
-        shader["specular"] = {"power": tk.specular_power, "threshold": tk.specular_threshold} if tk.specular else False
+        shader["specular"] = ({"power": typed(tk.specular_power), "threshold": typed(tk.specular_threshold)}
+                              if tk.specular else False)
         shader["shadows"] = tk.shadows
     return {
         "shader": shader,
         "edges": [_edge(item) for item in tk.edges],
-        "lines": {"color": list(tk.line_color), "width": tk.line_width, "width_unit": tk.width_unit,
+        "lines": {"color": typed_list(tk.line_color), "width": typed(tk.line_width), "width_unit": tk.width_unit,
                   "antialias": tk.antialias},
-        "background": list(tk.background),
+        "background": typed_list(tk.background),
     }
 
 
@@ -110,7 +122,7 @@ def freestyle_lines(scene, view_layer, warnings):
     for k in kinds:
         e = {"plugin": FREESTYLE_TYPES[k]}
         if k == "crease":
-            e["angle"] = round(angle, 6)
+            e["angle"] = typed(angle)
         edges.append(e)
     lines = None
     styles = [ls.linestyle for ls in sets if ls.linestyle is not None]
@@ -129,10 +141,10 @@ def freestyle_lines(scene, view_layer, warnings):
         # Freestyle's unit thickness: render.line_thickness px (ABSOLUTE), or the image height / 480
         r = scene.render
         if r.line_thickness_mode == "ABSOLUTE":
-            lines = {"width": st.thickness * r.line_thickness, "width_unit": "px"}
+            lines = {"width": typed(st.thickness) * typed(r.line_thickness), "width_unit": "px"}
         else:
-            lines = {"width": st.thickness / 480.0, "width_unit": "height"}
-        lines["color"] = list(st.color)
+            lines = {"width": typed(st.thickness) / 480.0, "width_unit": "height"}
+        lines["color"] = typed_list(st.color)
     return edges, lines
 
 
