@@ -226,3 +226,31 @@ def test07_installs_from_a_zip_and_renders_as_from_the_folder(blends, tmp_path):
     assert sorted(ours) == sorted(folder)
     for name in ours:
         assert np.array_equal(ours[name], folder[name]), name
+
+
+@pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="no xvfb-run (scripts/setup.sh --references)")
+def test09_the_viewport_projects_as_blender_and_draws(blends):
+    """Rendered shading in a window (Xvfb): the toonkit camera the viewport places projects
+    every vertex where Blender's own view projection puts it (free perspective views, a free
+    orthographic one, the camera view zoomed and panned), and the engine draws the region."""
+    import json
+    out = blends / "viewport.json"
+    env = dict(os.environ, BLENDER_USER_SCRIPTS=str(ADDON_SCRIPTS),
+               PYTHONPATH=os.pathsep.join([str(pathlib.Path(toonkit.__file__).parents[1]),
+                                           os.environ.get("PYTHONPATH", "")]))
+    cmd = ["xvfb-run", "-a", "-s", "-screen 0 1280x800x24", BLENDER, "--factory-startup", "-noaudio", "--addons",
+           "toonkit_blender", "--python-exit-code", "1", blends / "still.blend", "--python",
+           ROOT / "tests" / "blender" / "viewport_cases.py", "--", out]
+    done = subprocess.run(list(map(str, cmd)), capture_output=True, text=True, env=env, timeout=300)
+    assert done.returncode == 0 and out.is_file(), done.stdout[-3000:] + done.stderr[-3000:]
+    assert "toonkit: error" not in done.stderr, done.stderr[-3000:]
+    cases = json.loads(out.read_text())
+    drawn = cases.pop("drawn")
+    assert len(cases) == 4
+    for name, case in cases.items():
+        # measured: 4e-5 to 8.3e-4 px (float32 matrices); the whole-pixel rounding of a
+        # camera view's shift (up to half a pixel) is taken out, as View.place states it
+        assert case["points"] > 1000 and case["max_px"] < 1e-2, (name, case)
+    assert any(abs(r) > 0.01 for r in cases["camera_zoomed_panned"]["rounding_px"])
+    # the camera frame filled with the style's white background (Solid shading draws none)
+    assert drawn["white"] > 0.02 * drawn["pixels"], drawn

@@ -254,10 +254,46 @@ def _load(img):
         return False
 
 
-def _camera(tk, cam_ob, render, warnings):
-    """Adds the camera; returns (name, render width, height, crop). Shift is rendered as a crop
-    of a larger centred image (toonkit's projection has no lens shift): exact when the shift is
-    a whole number of pixels, else rounded to the nearest pixel with a warning."""
+class View:
+    """A view toonkit can draw: a camera-to-world matrix (looking down -Z, +Y up), the image
+    size in pixels, tan of half the vertical field of view (perspective) or the half height
+    (orthographic, `ymag`), the clipping distances, and a lens shift in pixels."""
+
+    def __init__(self, name, matrix, width, height, perspective, half_height, znear, zfar, shift=(0.0, 0.0)):
+        self.name, self.matrix = name, matrix
+        self.width, self.height = width, height
+        self.perspective, self.half_height = perspective, half_height
+        self.znear, self.zfar, self.shift = znear, zfar, shift
+
+    def place(self, tk, warnings, camera=None):
+        """Sets `camera` (a toonkit.Camera), or adds one, to this view; returns (render width,
+        height, crop). toonkit's projection has no lens shift: a shift is a crop of a larger
+        centred image with the same pixel scale, exact for whole pixels, else rounded to the
+        nearest with a warning."""
+        dx, dy = self.shift
+        rx, ry = round(dx), round(dy)
+        if abs(dx - rx) > 1e-3 or abs(dy - ry) > 1e-3:
+            warnings.append(f"camera '{self.name}': shift ({dx:.3f}, {dy:.3f}) px is drawn as ({rx}, {ry}) px "
+                            "(whole pixels only)")
+        w, h = self.width, self.height
+        big_w, big_h = w + 2 * abs(rx), h + 2 * abs(ry)
+        # a shift right moves the view right: the image is the right part of the big one
+        crop = (abs(rx) + rx, abs(ry) - ry, w, h)
+        if camera is None:
+            camera = tk.add_camera(self.name, (0, 0, 1), (0, 0, 0))
+        camera.camera_to_world = self.matrix
+        camera.znear, camera.zfar = self.znear, self.zfar
+        if self.perspective:
+            camera.type = "perspective"
+            camera.yfov = 2.0 * math.atan(self.half_height * big_h / h)
+        else:
+            camera.type = "orthographic"
+            camera.ymag = self.half_height * big_h / h
+        return big_w, big_h, crop
+
+
+def camera_view(cam_ob, render, warnings):
+    """The View of a camera object at the render's size, with Blender's sensor fit."""
     cam = cam_ob.data
     w, h = render_size(render)
     if render.pixel_aspect_x != render.pixel_aspect_y:
@@ -266,37 +302,41 @@ def _camera(tk, cam_ob, render, warnings):
     if fit == "AUTO":
         fit = "HORIZONTAL" if w >= h else "VERTICAL"
     fitted = w if fit == "HORIZONTAL" else h   # the image dimension the sensor (or ortho scale) spans
-    # Blender shifts by shift times the fitted dimension, in pixels
-    dx, dy = cam.shift_x * fitted, cam.shift_y * fitted
-    rx, ry = round(dx), round(dy)
-    if abs(dx - rx) > 1e-3 or abs(dy - ry) > 1e-3:
-        warnings.append(f"camera '{cam_ob.name}': shift ({dx:.3f}, {dy:.3f}) px is drawn as ({rx}, {ry}) px "
-                        "(whole pixels only)")
-    big_w, big_h = w + 2 * abs(rx), h + 2 * abs(ry)
-    # the crop: a shift right moves the view right, so the image is the right part of the big one
-    crop = (abs(rx) + rx, abs(ry) - ry, w, h)
-
-    loc, rot, _scale = cam_ob.matrix_world.decompose()
-    m = np.eye(4)
-    m[:3, :3] = np.array(rot.to_matrix())
-    m[:3, 3] = tuple(loc)
-    tk_cam = tk.add_camera(cam_ob.name, (0, 0, 1), (0, 0, 0))
-    tk_cam.camera_to_world = m
-    tk_cam.znear = cam.clip_start
-    tk_cam.zfar = cam.clip_end
+    to_height = h / w if fit == "HORIZONTAL" else 1.0
     if cam.type == "ORTHO":
-        tk_cam.type = "orthographic"
-        # ortho_scale spans the fitted dimension; ymag is half the view's height
-        half_fitted = cam.ortho_scale / 2
-        tk_cam.ymag = half_fitted * (h / w if fit == "HORIZONTAL" else 1.0) * big_h / h
+        half_height = cam.ortho_scale / 2 * to_height  # ortho_scale spans the fitted dimension
     else:
         if cam.type == "PANO":
             warnings.append(f"camera '{cam_ob.name}': panoramic cameras are drawn as perspective ones")
         sensor = cam.sensor_width if cam.sensor_fit in ("AUTO", "HORIZONTAL") else cam.sensor_height
-        half_tan = sensor / (2.0 * cam.lens)          # tan of half the fitted field of view
-        tan_y = half_tan * (h / w if fit == "HORIZONTAL" else 1.0)
-        tk_cam.yfov = 2.0 * math.atan(tan_y * big_h / h)
-    return cam_ob.name, big_w, big_h, crop
+        half_height = sensor / (2.0 * cam.lens) * to_height  # tan of half the vertical field of view
+    loc, rot, _scale = cam_ob.matrix_world.decompose()
+    m = np.eye(4)
+    m[:3, :3] = np.array(rot.to_matrix())
+    m[:3, 3] = tuple(loc)
+    # Blender shifts by shift times the fitted dimension, in pixels
+    return View(cam_ob.name, m, w, h, cam.type != "ORTHO", half_height, cam.clip_start, cam.clip_end,
+                (cam.shift_x * fitted, cam.shift_y * fitted))
+
+
+def viewport_view(region, rv3d):
+    """The View of a 3D viewport region from its view matrix and its projection (window_matrix,
+    OpenGL's): the clipping planes are the projection's, its off-centre terms (a camera view
+    panned or shifted) a lens shift."""
+    w, h = region.width, region.height
+    p = np.array(rv3d.window_matrix, dtype=np.float64)
+    m = np.array(rv3d.view_matrix.inverted(), dtype=np.float64)
+    if rv3d.is_perspective:
+        near, far = p[2, 3] / (p[2, 2] - 1.0), p[2, 3] / (p[2, 2] + 1.0)
+        shift = (p[0, 2] * w / 2, p[1, 2] * h / 2)
+        return View("<viewport>", m, w, h, True, 1.0 / p[1, 1], near, far, shift)
+    near, far = (p[2, 3] + 1.0) / p[2, 2], (p[2, 3] - 1.0) / p[2, 2]
+    if near < 0.0:
+        # toonkit's orthographic znear is not negative: step back along the view's +Z instead
+        m[:3, 3] += m[:3, 2] * -near
+        near, far = 0.0, far - near
+    shift = (-p[0, 3] * w / 2, -p[1, 3] * h / 2)
+    return View("<viewport>", m, w, h, False, 1.0 / p[1, 1], near, far, shift)
 
 
 def _light(tk, ob, warnings):
@@ -316,16 +356,17 @@ def _light(tk, ob, warnings):
     tk.add_light("point", position=tuple(m.translation), color=colour, intensity=light.energy, name=ob.name)
 
 
-def convert(depsgraph, camera=None):
-    """The toonkit.Scene of `depsgraph` (evaluated, render or viewport) seen from `camera`
-    (the scene's active camera when None)."""
+def convert(depsgraph, camera=None, view=None):
+    """The toonkit.Scene of `depsgraph` (evaluated, render or viewport) seen from `view` (a
+    View), else from `camera` (the scene's active camera when None)."""
     import toonkit
 
     scene = depsgraph.scene
     cam_ob = camera or scene.camera
-    if cam_ob is None:
-        raise ConvertError(f"scene '{scene.name}': no active camera")
-    cam_ob = cam_ob.evaluated_get(depsgraph)
+    if view is None:
+        if cam_ob is None:
+            raise ConvertError(f"scene '{scene.name}': no active camera")
+        cam_ob = cam_ob.evaluated_get(depsgraph)
     warnings = []
     tk = toonkit.Scene()
     materials = _Materials(tk, warnings)
@@ -354,10 +395,12 @@ def convert(depsgraph, camera=None):
         instances += 1
     if instances == 0:
         raise ConvertError(f"scene '{scene.name}': nothing to draw (no visible mesh)")
-    name, width, height, crop = _camera(tk, cam_ob, scene.render, warnings)
     counts = {"instances": instances, "meshes": len(meshes.by_key), "triangles_converted": meshes.triangles,
               "lights": lights, "materials": len(tk.materials), "textures": len(tk.textures)}
-    return Conversion(tk, name, width, height, crop, warnings, counts)
+    if view is None:
+        view = camera_view(cam_ob, scene.render, warnings)
+    width, height, crop = view.place(tk, warnings)
+    return Conversion(tk, view.name, width, height, crop, warnings, counts)
 
 
 class _placed:

@@ -152,6 +152,44 @@ class ToonkitRenderEngine(bpy.types.RenderEngine):
         self.update_stats("", f"toonkit: {c['triangles_converted']} triangles converted in "
                               f"{times['convert'] * 1e3:.0f} ms, rendered in {times['render'] * 1e3:.0f} ms")
 
+    # The 3D viewport's Rendered shading: the scene is converted when the depsgraph changes
+    # (view_update), and each redraw only moves the toonkit camera to the view and renders.
+    def view_update(self, context, depsgraph):
+        self._viewport = None
+        try:
+            view = convert.viewport_view(context.region, context.region_data)
+            self._viewport = convert.convert(depsgraph, view=view)
+        except Exception as e:  # as in render(): reported, never raised into Blender
+            self._fail(e)
+
+    def view_draw(self, context, depsgraph):
+        import gpu
+        from gpu_extras.presets import draw_texture_2d
+        if getattr(self, "_viewport", None) is None:
+            self.view_update(context, depsgraph)
+            if self._viewport is None:
+                return
+        conv = self._viewport
+        try:
+            toonkit = import_toonkit()
+            warnings = []
+            view = convert.viewport_view(context.region, context.region_data)
+            width, height, crop = view.place(conv.scene, warnings, camera=conv.scene.cameras[0])
+            spec, source = style.scene_style(depsgraph.scene, depsgraph.view_layer, warnings)
+            tk_style = toonkit.Style.load(spec) if isinstance(spec, str) else toonkit.Style(spec, source)
+            frame = toonkit.render(conv.scene, tk_style, width=width, height=height, camera=view.name)
+        except Exception as e:
+            self._fail(e)
+            return
+        pixels = combined_pixels(frame, crop)  # bottom-up rows, as a GPU texture's
+        buffer = gpu.types.Buffer("FLOAT", pixels.size, pixels.ravel())
+        texture = gpu.types.GPUTexture((view.width, view.height), format="RGBA16F", data=buffer)
+        gpu.state.blend_set("ALPHA_PREMULT")
+        self.bind_display_space_shader(depsgraph.scene)
+        draw_texture_2d(texture, (0, 0), view.width, view.height)
+        self.unbind_display_space_shader()
+        gpu.state.blend_set("NONE")
+
     def _fail(self, e):
         # toonkit.Error is a ValueError, toonkit.MissingFileError an OSError: their messages name
         # the file and the place; anything else is a bug, named by its type
