@@ -173,7 +173,23 @@ def test04_invalid_style_is_reported_and_blender_goes_on(blends):
     done = blender(blends / "errors.blend", "-f", 1, check=False)
     log = done.stdout + done.stderr
     assert "toonkit: error: " in log and "edges[0].kp: 0 is out of range (0, 1]" in log, log[-3000:]
+    # Blender's report of the engine's error_set: the frame failed (exit code 1), cleanly
+    assert "Error: toonkit: " in log and done.returncode == 1, log[-3000:]
     assert "Traceback" not in log and "Segmentation fault" not in log
+    assert not (blends / "errors_0001.exr").exists()
+
+
+def test10_without_the_module_the_render_says_how_to_get_it(blends, tmp_path):
+    env = dict(os.environ, BLENDER_USER_SCRIPTS=str(ADDON_SCRIPTS), PYTHONPATH=str(tmp_path))
+    done = subprocess.run([BLENDER, "-b", "--factory-startup", "-noaudio", "--addons", "toonkit_blender",
+                           str(blends / "still.blend"), "-o", str(tmp_path / "f_"), "-f", "1"],
+                          capture_output=True, text=True, env=env, timeout=300)
+    log = done.stdout + done.stderr
+    if "toonkit: error" not in log and (tmp_path / "f_0001.exr").is_file():
+        pytest.skip("a toonkit module is installed where Blender finds it without PYTHONPATH")
+    assert "toonkit: error: cannot import the toonkit module" in log and "PYTHONPATH" in log, log[-3000:]
+    # the frame fails as Blender's own failures do: exit code 1, no image, no traceback
+    assert done.returncode == 1 and "Traceback" not in log and not (tmp_path / "f_0001.exr").exists()
 
 
 def test05_missing_texture_is_a_warning_and_the_frame_renders(blends):

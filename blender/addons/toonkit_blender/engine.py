@@ -195,6 +195,10 @@ class ToonkitRenderEngine(bpy.types.RenderEngine):
         # the file and the place; anything else is a bug, named by its type
         expected = isinstance(e, (convert.ConvertError, RuntimeError, ValueError, OSError))
         msg = str(e) if expected else f"{type(e).__name__}: {e}"
+        # the viewport redraws often: say each error once, until another one comes
+        if msg == getattr(self, "_last_error", None):
+            return
+        self._last_error = msg
         self.report({"ERROR"}, f"toonkit: {msg}")
         print(f"toonkit: error: {msg}", file=sys.stderr)
         if hasattr(self, "error_set"):
