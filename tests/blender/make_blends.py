@@ -15,6 +15,8 @@ compositor_output; make_scenes.export and make_fixtures.build/export. Writes to 
                             panel_style_read.json, the style the engine reads from the panel
   lines.blend               bunny, toonkit engine, the render panel's style with the view layer's
                             Freestyle line set (the references' own), Lines pass, multilayer EXR
+  lines_mapping.json        the line set as the engine maps it, and with a second line set
+                            asking for what toonkit does not draw (and the warnings)
   freestyle.blend           the same file rendered by Cycles + Freestyle (the references' lines
                             pass): the compositor writes the Freestyle pass to freestyle_####.png
   anim.blend, anim.gltf     camera_orbit (animated camera), toonkit engine, frames 1-3 to
@@ -139,6 +141,26 @@ def lines(out):
     tk.background = style["background"]
     scene.render.filepath = os.path.join(out, "lines_")
     save(out, "lines.blend")
+    # the mapping as the engine reads it, then with a line set asking for what toonkit lacks
+    from toonkit_blender import style as tk_style
+    vl = scene.view_layers[0]
+    mapping = {}
+
+    def mapped(name):
+        warnings = []
+        edges, line_settings = tk_style.freestyle_lines(scene, vl, warnings)
+        mapping[name] = {"edges": edges, "lines": line_settings, "warnings": warnings}
+    mapped("reference")
+    extra = vl.freestyle_settings.linesets.new("extra")
+    extra.linestyle = bpy.data.linestyles.new("extra")  # not the reference's, which freestyle.blend uses
+    extra.select_by_visibility, extra.visibility = True, "HIDDEN"
+    extra.select_suggestive_contour = extra.select_edge_mark = True
+    extra.linestyle.thickness = 3.0
+    extra.linestyle.thickness_modifiers.new("along", "ALONG_STROKE")
+    mapped("extra")
+    vl.freestyle_settings.linesets.remove(extra)
+    with open(os.path.join(out, "lines_mapping.json"), "w") as f:
+        json.dump(mapping, f, indent=1)
     # the same file, rendered as the references render Freestyle's lines
     rr.setup_cycles(scene, settings)
     rr.fill_materials(rr.ramp_steps(style, "style.json"), None, toward_light)

@@ -57,6 +57,13 @@ def blends():
     return out
 
 
+@pytest.fixture(scope="session")
+def still_frame(blends):
+    """still.blend rendered once with the add-on from the repository's folder: its EXR."""
+    blender(blends / "still.blend", "-f", 1)
+    return blends / "still_0001.exr"
+
+
 # The engine hands toonkit the scene in Blender's axes, from Blender's own matrices; `toonkit
 # render` of the export reads the exporter's node quaternions in glTF's axes. The camera and
 # light matrices then differ in the last bits (1e-8 in their entries, measured on occluders),
@@ -91,9 +98,8 @@ def layer(planes, pass_name, channels):
     return np.stack([planes[f"ViewLayer.{pass_name}.{c}"] for c in channels], axis=-1)
 
 
-def test01_still_is_toonkit_render_of_the_gltf_export(blends):
-    blender(blends / "still.blend", "-f", 1)
-    ours = read_image(blends / "still_0001.exr")
+def test01_still_is_toonkit_render_of_the_gltf_export(blends, still_frame):
+    ours = read_image(still_frame)
     settings = SCENES / "occluders"
     width, height = image_size(settings / "settings.json")
     toonkit_cli("render", blends / "still.gltf", "--style", settings / "style.json", "--width", width, "--height", height,
@@ -133,6 +139,24 @@ def test08_the_render_panel_is_the_style_file_it_stands_for(blends):
     ours = read_image(blends / "panel_0001.exr")
     background = [ours[f"ViewLayer.Combined.{c}"][0, 0] for c in "RGBA"]
     assert background == pytest.approx([0.9, 0.95, 1.0, 1.0], abs=1e-6)
+
+
+def test11_freestyle_line_sets_map_to_toonkits_lines_and_say_what_they_leave_out(blends):
+    import json
+    mapping = json.loads((blends / "lines_mapping.json").read_text())
+    ref = mapping["reference"]
+    # settings.json's Freestyle: silhouette, border, crease at 134.43 degrees, 1 px, black
+    assert ref["edges"] == [{"plugin": "silhouette"}, {"plugin": "border"}, {"plugin": "crease", "angle": 134.43}]
+    assert ref["lines"] == {"width": 1.0, "width_unit": "px", "color": [0.0, 0.0, 0.0]}
+    assert ref["warnings"] == []
+    extra = mapping["extra"]
+    assert extra["edges"] == ref["edges"]  # the extra set's silhouette, border and crease are the same ones
+    text = "\n".join(extra["warnings"])
+    for said in ("line set 'extra': visibility HIDDEN is drawn as VISIBLE",
+                 "line set 'extra': edge types suggestive_contour, edge_mark are not drawn",
+                 "line sets with different colours or thicknesses are drawn with line style",
+                 "modifiers are not applied"):
+        assert said in text, text
 
 
 def test02_freestyle_line_set_against_freestyle(blends):
@@ -221,7 +245,7 @@ def test06_coverage_matches_cycles_for_each_camera_case(blends):
         assert case["differ"] <= 5, (name, case)
 
 
-def test07_installs_from_a_zip_and_renders_as_from_the_folder(blends, tmp_path):
+def test07_installs_from_a_zip_and_renders_as_from_the_folder(blends, still_frame, tmp_path):
     """The add-on zipped as a user installs it (Preferences > Add-ons > Install), into an empty
     user scripts folder, and a frame rendered with it against the repository's folder."""
     archive = shutil.make_archive(str(tmp_path / "toonkit_blender"), "zip", ADDON_SCRIPTS / "addons",
@@ -237,8 +261,7 @@ def test07_installs_from_a_zip_and_renders_as_from_the_folder(blends, tmp_path):
     done = subprocess.run([*base, "--addons", "toonkit_blender", blends / "still.blend", "-E", "TOONKIT", "-o", out,
                            "-f", "1"], capture_output=True, text=True, env=env, timeout=300)
     assert done.returncode == 0 and "toonkit: error" not in done.stderr, done.stdout[-2000:] + done.stderr[-2000:]
-    blender(blends / "still.blend", "-o", blends / "folder_", "-f", 1)
-    ours, folder = read_image(f"{out}0001.exr"), read_image(blends / "folder_0001.exr")
+    ours, folder = read_image(f"{out}0001.exr"), read_image(still_frame)
     assert sorted(ours) == sorted(folder)
     for name in ours:
         assert np.array_equal(ours[name], folder[name]), name

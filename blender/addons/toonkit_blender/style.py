@@ -132,8 +132,9 @@ def freestyle_lines(scene, view_layer, warnings):
             warnings.append(f"{where}: line sets with different colours or thicknesses are drawn with "
                             f"line style '{st.name}''s")
         for s in styles:
+            # Sampling (every line style has it) only spaces a stroke's vertices
             mods = len(s.color_modifiers) + len(s.alpha_modifiers) + len(s.thickness_modifiers) + \
-                len(s.geometry_modifiers)
+                sum(m.type != "SAMPLING" for m in s.geometry_modifiers)
             if mods:
                 warnings.append(f"line style '{s.name}': its {mods} modifiers are not applied")
             if s.thickness_position != "CENTER":
