@@ -293,3 +293,21 @@ def test09_the_viewport_projects_as_blender_and_draws(blends):
     assert any(abs(r) > 0.01 for r in cases["camera_zoomed_panned"]["rounding_px"])
     # the camera frame filled with the style's white background (Solid shading draws none)
     assert drawn["white"] > 0.02 * drawn["pixels"], drawn
+
+
+def test12_a_render_region_is_that_region_of_the_whole_frame(blends, still_frame):
+    # 0.7 and 0.9 are not exact in float32: the region's edges are where Blender rounds them
+    region = "r = bpy.context.scene.render; r.use_border = True; r.use_crop_to_border = False; " \
+             "r.border_min_x, r.border_max_x, r.border_min_y, r.border_max_y = 0.2, 0.7, 0.3, 0.9"
+    blender(blends / "still.blend", "--python-expr", f"import bpy; {region}", "-o", blends / "region_", "-f", 1)
+    whole, part = read_image(still_frame), read_image(blends / "region_0001.exr")
+    width, height = image_size(SCENES / "occluders" / "settings.json")
+    x0, x1 = 128, 448                                   # 0.2 and 0.7 of 640
+    top, bottom = height - 432, height - 144            # 0.9 and 0.3 of 480, rows from the top
+    for c in ("R", "G", "B", "A", "Z"):
+        name = f"ViewLayer.{'Depth' if c == 'Z' else 'Combined'}.{c}"
+        assert np.array_equal(part[name][top:bottom, x0:x1], whole[name][top:bottom, x0:x1]), name
+        outside = np.ones((height, width), bool)
+        outside[top:bottom, x0:x1] = False
+        if c != "Z":
+            assert not part[name][outside].any(), name  # nothing drawn outside the region

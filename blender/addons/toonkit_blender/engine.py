@@ -1,5 +1,6 @@
 """The toonkit render engine: F12 and Render Animation (and `blender -b file.blend -a`)
 render each frame with toonkit from the evaluated depsgraph."""
+import math
 import sys
 import time
 
@@ -71,6 +72,20 @@ def render_frame(depsgraph, camera=None, threads=0):
     return frame, conv, tk_style, warnings, times
 
 
+def render_region(render):
+    """(x, y, w, h) of the pixels Blender renders, y from the bottom: the whole image, or the
+    render region (Render Region / border) as Blender places it, each edge at the nearest pixel
+    (the region's float32 0.7 x 640 is 447.99999, and Blender's last column there is 447)."""
+    w, h = convert.render_size(render)
+    if not render.use_border:
+        return 0, 0, w, h
+    def nearest(v):  # C's roundf, halves away from 0 (Python's round takes them to even)
+        return math.floor(v + 0.5)
+    x0, x1 = nearest(render.border_min_x * w), nearest(render.border_max_x * w)
+    y0, y1 = nearest(render.border_min_y * h), nearest(render.border_max_y * h)
+    return x0, y0, max(1, x1 - x0), max(1, y1 - y0)
+
+
 def _rows(plane, crop):
     """A top-to-bottom (H, W[, C]) array cropped and flipped to Blender's bottom-to-top rows, as
     the (pixels, channels) float32 array RenderPass.rect.foreach_set takes whole."""
@@ -137,15 +152,19 @@ class ToonkitRenderEngine(bpy.types.RenderEngine):
             print(f"toonkit: warning: {w}", file=sys.stderr)
         if self.test_break():
             return
-        w, h = convert.render_size(r)
+        x, y, w, h = render_region(r)
+        # the region's pixels of toonkit's frame (rows from the top there, from the bottom here)
+        cx, cy, _cw, ch = conv.crop
+        crop = (cx + x, cy + ch - (y + h), w, h)
+        # a render region's result starts at the region (begin_result's origin is the region's)
         result = self.begin_result(0, 0, w, h)
         try:
             layer = result.layers[0]
-            layer.passes["Combined"].rect.foreach_set(combined_pixels(frame, conv.crop))
+            layer.passes["Combined"].rect.foreach_set(combined_pixels(frame, crop))
             for name in wanted_passes(scene, depsgraph.view_layer):
                 p = layer.passes.get(name)
                 if p is not None:
-                    p.rect.foreach_set(pass_pixels(frame, name, conv.crop))
+                    p.rect.foreach_set(pass_pixels(frame, name, crop))
         finally:
             self.end_result(result)
         c = conv.counts
