@@ -16,8 +16,6 @@ import math
 
 import numpy as np
 
-import bpy
-
 MESH_LIKE = {"MESH", "CURVE", "SURFACE", "FONT", "META"}
 
 

@@ -49,8 +49,14 @@ def aov_groups(passes):
     return groups
 
 
+def scene_style(toonkit, depsgraph, warnings):
+    """The toonkit.Style the scene asks for (style.scene_style), validated by toonkit."""
+    spec, source = style.scene_style(depsgraph.scene, depsgraph.view_layer, warnings)
+    return toonkit.Style.load(spec) if isinstance(spec, str) else toonkit.Style(spec, source)
+
+
 def render_frame(depsgraph, camera=None, threads=0):
-    """Converts and renders one frame; returns (frame, conversion, style source, warnings,
+    """Converts and renders one frame; returns (frame, conversion, style, warnings,
     {stage: seconds}). Raises toonkit.Error (bad style, ...), convert.ConvertError or
     RuntimeError with a message for the user."""
     toonkit = import_toonkit()
@@ -61,8 +67,7 @@ def render_frame(depsgraph, camera=None, threads=0):
     conv = convert.convert(depsgraph, camera)
     times["convert"] = time.perf_counter() - t0
     warnings = list(conv.warnings)
-    spec, source = style.scene_style(scene, view_layer, warnings)
-    tk_style = toonkit.Style.load(spec) if isinstance(spec, str) else toonkit.Style(spec, source)
+    tk_style = scene_style(toonkit, depsgraph, warnings)
     passes = wanted_passes(scene, view_layer)
     aovs = aov_groups(passes)
     t1 = time.perf_counter()
@@ -194,8 +199,7 @@ class ToonkitRenderEngine(bpy.types.RenderEngine):
             warnings = []
             view = convert.viewport_view(context.region, context.region_data)
             width, height, crop = view.place(conv.scene, warnings, camera=conv.scene.cameras[0])
-            spec, source = style.scene_style(depsgraph.scene, depsgraph.view_layer, warnings)
-            tk_style = toonkit.Style.load(spec) if isinstance(spec, str) else toonkit.Style(spec, source)
+            tk_style = scene_style(toonkit, depsgraph, warnings)
             frame = toonkit.render(conv.scene, tk_style, width=width, height=height, camera=view.name)
         except Exception as e:
             self._fail(e)
