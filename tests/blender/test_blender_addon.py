@@ -141,22 +141,33 @@ def test08_the_render_panel_is_the_style_file_it_stands_for(blends):
     assert background == pytest.approx([0.9, 0.95, 1.0, 1.0], abs=1e-6)
 
 
-def test11_freestyle_line_sets_map_to_toonkits_lines_and_say_what_they_leave_out(blends):
+def test11_freestyle_line_sets_map_to_toonkits_line_sets_and_say_what_they_leave_out(blends):
     import json
     mapping = json.loads((blends / "lines_mapping.json").read_text())
     ref = mapping["reference"]
-    # settings.json's Freestyle: silhouette, border, crease at 134.43 degrees, 1 px, black
-    assert ref["edges"] == [{"plugin": "silhouette"}, {"plugin": "border"}, {"plugin": "crease", "angle": 134.43}]
-    assert ref["lines"] == {"width": 1.0, "width_unit": "px", "color": [0.0, 0.0, 0.0]}
+    # settings.json's Freestyle: silhouette, border, crease at 134.43 degrees, visible, 1 px,
+    # black, butt caps, chained (render_references.setup_freestyle)
+    assert ref["edges"] == [{"plugin": "silhouette"}, {"plugin": "border", "materials": False},
+                            {"plugin": "crease", "angle": 134.43}]
+    assert ref["lines"] == [{"name": "reference",
+                             "select": {"edge_types": ["silhouette", "border", "crease"], "visibility": "visible"},
+                             "color": [0.0, 0.0, 0.0], "alpha": 1.0, "width": 1.0, "width_unit": "px",
+                             "caps": "butt", "chain": True}]
     assert ref["warnings"] == []
     extra = mapping["extra"]
-    assert extra["edges"] == ref["edges"]  # the extra set's silhouette, border and crease are the same ones
-    text = "\n".join(extra["warnings"])
-    for said in ("line set 'extra': visibility HIDDEN is drawn as VISIBLE",
-                 "line set 'extra': edge types suggestive_contour, edge_mark are not drawn",
-                 "line sets with different colours or thicknesses are drawn with line style",
-                 "modifiers are not applied"):
-        assert said in text, text
+    assert extra["edges"] == ref["edges"]  # the extra set's silhouette, border and crease are the same detectors
+    assert extra["lines"][0] == ref["lines"][0]
+    hidden = extra["lines"][1]
+    assert hidden["name"] == "extra" and hidden["select"]["visibility"] == "hidden"
+    assert hidden["width"] == 3.0
+    # the Along Stroke thickness modifier, Freestyle's defaults (Mix, linear, 1 to 0... as set)
+    (modifier,) = hidden["modifiers"]
+    assert modifier["type"] == "thickness" and modifier["by"] == "along" and modifier["blend"] == "replace"
+    assert extra["warnings"] == ["view layer 'ViewLayer': Freestyle: line set 'extra': edge types "
+                                 "suggestive_contour, edge_mark are not drawn (toonkit has silhouette, border, "
+                                 "crease and material boundary)"], extra["warnings"]
+    # toonkit takes the mapped style as it is
+    toonkit.Style({"edges": extra["edges"], "lines": extra["lines"]})
 
 
 def test02_freestyle_line_set_against_freestyle(blends):

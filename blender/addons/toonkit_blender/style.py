@@ -11,10 +11,11 @@ import numpy as np
 import bpy
 
 DEFAULT_RAMP = [[0.0, 0.3], [0.35, 0.6], [0.75, 1.0]]
-# Freestyle edge types toonkit draws, by the line set flag that selects them
-FREESTYLE_TYPES = {"silhouette": "silhouette", "border": "border", "crease": "crease"}
-FREESTYLE_OTHERS = ("ridge_valley", "suggestive_contour", "material_boundary", "contour",
-                    "external_contour", "edge_mark")
+# Freestyle's edge types toonkit draws, each with the line kind toonkit gives it
+FREESTYLE_TYPES = ("silhouette", "border", "crease", "material_boundary")
+FREESTYLE_OTHERS = ("ridge_valley", "suggestive_contour", "contour", "external_contour", "edge_mark")
+CAPS = {"BUTT": "butt", "ROUND": "round", "SQUARE": "square"}
+BLENDS = {"MIX": "replace", "MULTIPLY": "multiply"}
 
 
 def typed(value):
@@ -81,11 +82,13 @@ def panel_style(scene, warnings):
 
 
 def freestyle_lines(scene, view_layer, warnings):
-    """(edges, lines) from the view layer's Freestyle line sets, or None when Freestyle is off.
-
-    toonkit draws silhouettes, borders and creases, visible ones, in one colour and width;
-    whatever else a line set asks for is named in a warning and left out.
-    """
+    """(edges, line sets) from the view layer's Freestyle line sets, or None when Freestyle is
+    off: the object-space detectors the sets need, and one toonkit line set per rendered
+    Freestyle line set (docs/design.md, "Line sets"), in order, each with its selection (edge
+    types, visibility or a quantitative invisibility range, a collection's objects) and its
+    line style (colour, alpha, thickness, caps, chaining, splitting, minimum length, dashes, and
+    the thickness, alpha and colour modifiers toonkit has). Whatever else a set asks for is
+    named in a warning and left out."""
     if not (scene.render.use_freestyle and view_layer.use_freestyle):
         return None
     fs = view_layer.freestyle_settings
@@ -94,59 +97,149 @@ def freestyle_lines(scene, view_layer, warnings):
         warnings.append(f"{where}: control mode {fs.mode} (style modules) is not read; "
                         "the render panel's edges are drawn")
         return None
-    sets = [ls for ls in fs.linesets if ls.show_render]
-    kinds = []
-    for ls in sets:
-        at = f"{where}: line set '{ls.name}'"
-        if ls.select_by_visibility and ls.visibility != "VISIBLE":
-            warnings.append(f"{at}: visibility {ls.visibility} is drawn as VISIBLE")
-        for flag in ("face_marks", "collection", "image_border"):
-            if getattr(ls, "select_by_" + flag):
-                warnings.append(f"{at}: selection by {flag.replace('_', ' ')} is not applied")
-        if not ls.select_by_edge_types:
-            chosen = list(FREESTYLE_TYPES)  # every edge type: toonkit draws the three it has
-        else:
-            chosen = [k for k in FREESTYLE_TYPES if getattr(ls, "select_" + k)]
-            for k in chosen:
-                if getattr(ls, "exclude_" + k):
-                    warnings.append(f"{at}: 'exclude {k}' is not applied")
-            others = [k for k in FREESTYLE_OTHERS if getattr(ls, "select_" + k)]
-            if others:
-                warnings.append(f"{at}: edge types {', '.join(others)} are not drawn (toonkit has "
-                                "silhouette, border and crease)")
-        kinds += [k for k in chosen if k not in kinds]
+    sets, kinds = [], set()
+    for ls in fs.linesets:
+        if not ls.show_render:
+            continue
+        line_set, chosen = _line_set(scene, ls, f"{where}: line set '{ls.name}'", warnings)
+        if line_set is not None:
+            sets.append(line_set)
+            kinds |= chosen
     if not sets:
         warnings.append(f"{where}: no line set is rendered")
-    angle = math.degrees(fs.crease_angle)
     edges = []
-    for k in kinds:
-        e = {"plugin": FREESTYLE_TYPES[k]}
-        if k == "crease":
-            e["angle"] = typed(angle)
-        edges.append(e)
-    lines = None
-    styles = [ls.linestyle for ls in sets if ls.linestyle is not None]
-    if styles:
-        st = styles[0]
-        if any(tuple(s.color) != tuple(st.color) or s.thickness != st.thickness for s in styles[1:]):
-            warnings.append(f"{where}: line sets with different colours or thicknesses are drawn with "
-                            f"line style '{st.name}''s")
-        for s in styles:
-            # Sampling (every line style has it) only spaces a stroke's vertices
-            mods = len(s.color_modifiers) + len(s.alpha_modifiers) + len(s.thickness_modifiers) + \
-                sum(m.type != "SAMPLING" for m in s.geometry_modifiers)
-            if mods:
-                warnings.append(f"line style '{s.name}': its {mods} modifiers are not applied")
-            if s.thickness_position != "CENTER":
-                warnings.append(f"line style '{s.name}': thickness position {s.thickness_position} is drawn as CENTER")
-        # Freestyle's unit thickness: render.line_thickness px (ABSOLUTE), or the image height / 480
-        r = scene.render
-        if r.line_thickness_mode == "ABSOLUTE":
-            lines = {"width": typed(st.thickness) * typed(r.line_thickness), "width_unit": "px"}
+    if "silhouette" in kinds:
+        edges.append({"plugin": "silhouette"})
+    if kinds & {"border", "material_boundary"}:
+        # the border plugin makes both kinds; each set selects the ones it draws
+        edges.append({"plugin": "border", "materials": "material_boundary" in kinds})
+    if "crease" in kinds:
+        edges.append({"plugin": "crease", "angle": typed(math.degrees(fs.crease_angle))})
+    return edges, sets
+
+
+def _line_set(scene, ls, at, warnings):
+    """One Freestyle line set as a toonkit line set, and the edge types it draws."""
+    select = {}
+    if ls.select_by_edge_types:
+        chosen = {k for k in FREESTYLE_TYPES if getattr(ls, "select_" + k)}
+        for k in sorted(chosen):
+            if getattr(ls, "exclude_" + k):
+                warnings.append(f"{at}: 'exclude {k}' is not applied")
+        others = [k for k in FREESTYLE_OTHERS if getattr(ls, "select_" + k)]
+        if others:
+            warnings.append(f"{at}: edge types {', '.join(others)} are not drawn (toonkit has "
+                            "silhouette, border, crease and material boundary)")
+        if not chosen:
+            return None, set()
+        select["edge_types"] = [k for k in FREESTYLE_TYPES if k in chosen]
+    else:
+        chosen = set(FREESTYLE_TYPES)  # every edge type: toonkit draws the ones it has
+    if not ls.select_by_visibility:
+        select["visibility"] = "all"
+    elif ls.visibility == "RANGE":
+        select["visibility"] = [ls.qi_start, ls.qi_end]
+    else:
+        select["visibility"] = ls.visibility.lower()
+    if ls.select_by_collection and ls.collection is not None:
+        if ls.collection_negation == "EXCLUSIVE":
+            warnings.append(f"{at}: 'exclusive' collection selection is not applied")
         else:
-            lines = {"width": typed(st.thickness) / 480.0, "width_unit": "height"}
-        lines["color"] = typed_list(st.color)
-    return edges, lines
+            select["objects"] = sorted(o.name for o in ls.collection.all_objects)
+    for flag in ("face_marks", "image_border"):
+        if getattr(ls, "select_by_" + flag):
+            warnings.append(f"{at}: selection by {flag.replace('_', ' ')} is not applied")
+    out = {"name": ls.name, "select": select}
+    st = ls.linestyle
+    if st is not None:
+        out.update(_line_style(scene, st, warnings))
+    return out, chosen
+
+
+def _line_style(scene, st, warnings):
+    at = f"line style '{st.name}'"
+    r = scene.render
+    # Freestyle's unit thickness: render.line_thickness px (ABSOLUTE), or the image height / 480
+    if r.line_thickness_mode == "ABSOLUTE":
+        width, unit = typed(st.thickness) * typed(r.line_thickness), "px"
+    else:
+        width, unit = typed(st.thickness) / 480.0, "height"
+    out = {"color": typed_list(st.color), "alpha": typed(st.alpha), "width": width, "width_unit": unit,
+           "caps": CAPS.get(st.caps, "butt"), "chain": bool(st.use_chaining)}
+    if st.thickness_position != "CENTER":
+        warnings.append(f"{at}: thickness position {st.thickness_position} is drawn as CENTER")
+    if st.use_split_length:
+        out["split_length"] = typed(st.split_length)
+    if st.use_length_min:
+        out["min_length"] = typed(st.length_min)
+    for flag in ("use_angle_min", "use_angle_max", "use_split_pattern", "use_length_max", "use_chain_count",
+                 "use_sorting"):
+        if getattr(st, flag, False):
+            warnings.append(f"{at}: '{flag[4:].replace('_', ' ')}' is not applied")
+    if st.use_dashed_line:
+        dashes = []
+        for k in (1, 2, 3):
+            dash, gap = getattr(st, f"dash{k}"), getattr(st, f"gap{k}")
+            if dash > 0 or gap > 0:
+                dashes += [float(dash), float(gap)]
+        if dashes:
+            out["dashes"] = dashes
+    modifiers = []
+    for m in st.thickness_modifiers:
+        modifiers.append(_modifier(m, "thickness", width, at, warnings))
+    for m in st.alpha_modifiers:
+        modifiers.append(_modifier(m, "alpha", 1.0, at, warnings))
+    for m in st.color_modifiers:
+        modifiers.append(_modifier(m, "color", 1.0, at, warnings))
+    for m in st.geometry_modifiers:
+        # Sampling (every line style has it) only spaces a stroke's vertices
+        if m.type != "SAMPLING":
+            warnings.append(f"{at}: geometry modifier '{m.name}' ({m.type}) is not applied")
+    modifiers = [m for m in modifiers if m is not None]
+    if modifiers:
+        out["modifiers"] = modifiers
+    return out
+
+
+# Freestyle modifier type -> toonkit's `by`, and the Freestyle properties holding its range
+MODIFIER_INPUTS = {"ALONG_STROKE": ("along", None), "DISTANCE_FROM_CAMERA": ("distance", ("range_min", "range_max")),
+                   "CREASE_ANGLE": ("crease_angle", ("angle_min", "angle_max")),
+                   "CURVATURE_3D": ("curvature", ("curvature_min", "curvature_max"))}
+
+
+def _modifier(m, kind, width, at, warnings):
+    """A Freestyle thickness, alpha or colour modifier as toonkit's, or None (with a warning)."""
+    name = f"{at}: {kind} modifier '{m.name}' ({m.type})"
+    if not m.use or m.type not in MODIFIER_INPUTS or m.blend not in BLENDS:
+        if m.use:
+            warnings.append(f"{name}{' with blend ' + m.blend if m.type in MODIFIER_INPUTS else ''} is not applied")
+        return None
+    by, range_props = MODIFIER_INPUTS[m.type]
+    out = {"type": kind, "by": by, "blend": BLENDS[m.blend], "influence": typed(m.influence)}
+    if range_props:
+        lo, hi = (getattr(m, p) for p in range_props)
+        if by == "crease_angle":
+            lo, hi = math.degrees(lo), math.degrees(hi)
+        out["range"] = [typed(lo), typed(hi)]
+    if kind == "color":
+        out["colors"] = [[typed(e.position), typed_list(e.color[:3])] for e in m.color_ramp.elements]
+        return out
+    # a curve from 0..1 to 0..1: the mapping, straight or its curve's points, inverted if asked
+    if m.mapping == "CURVE":
+        points = [(p.location[0], p.location[1]) for p in m.curve.curves[0].points]
+        warnings.append(f"{name}: its curve is read as straight segments between its points")
+    else:
+        points = [(0.0, 0.0), (1.0, 1.0)]
+    if m.invert:
+        points = [(x, 1.0 - y) for x, y in points]
+    if kind == "thickness":
+        # Freestyle's value runs from value_min to value_max; toonkit's thickness curve is a factor
+        # of the set's width (replace) or of the thickness so far (multiply)
+        lo, hi = m.value_min, m.value_max
+        scale = width if out["blend"] == "replace" else 1.0
+        points = [(x, (lo + y * (hi - lo)) / scale) for x, y in points]
+    out["curve"] = [[typed(x), typed(y)] for x, y in points]
+    return out
 
 
 def scene_style(scene, view_layer, warnings):
@@ -161,10 +254,7 @@ def scene_style(scene, view_layer, warnings):
     if tk.use_freestyle:
         mapped = freestyle_lines(scene, view_layer, warnings)
         if mapped is not None:
-            edges, lines = mapped
-            spec["edges"] = edges
-            if lines:
-                spec["lines"].update(lines)
+            spec["edges"], spec["lines"] = mapped
     if scene.render.film_transparent:
         spec["background"] = [0.0, 0.0, 0.0, 0.0]
     return spec, "<toonkit panel>"
