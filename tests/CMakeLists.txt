@@ -61,7 +61,7 @@ if(TOONKIT_BLENDER)
   set_tests_properties(exr_in_blender PROPERTIES TIMEOUT 300 ENVIRONMENT "TOONKIT_PLUGIN_PATH=")
   # The Blender add-on (blender/addons/toonkit_blender) rendering in Blender headless, against
   # `toonkit render` of the same scene's glTF export and Freestyle (tests/blender/, label
-  # "blender"; 20 to 90 s here). Needs the module, the command and the plugins built.
+  # "blender"; 60 to 125 s alone here). Needs the module, the command and the plugins built.
   if(TOONKIT_PYTHON)
     add_test(NAME blender_addon COMMAND /usr/bin/python3 -m pytest -q -rs ${CMAKE_CURRENT_SOURCE_DIR}/blender)
     set_tests_properties(blender_addon PROPERTIES LABELS blender TIMEOUT 600 ENVIRONMENT
