@@ -166,8 +166,12 @@ def test11_freestyle_line_sets_map_to_toonkits_line_sets_and_say_what_they_leave
     assert extra["warnings"] == ["view layer 'ViewLayer': Freestyle: line set 'extra': edge types "
                                  "suggestive_contour, edge_mark are not drawn (toonkit has silhouette, border, "
                                  "crease and material boundary)"], extra["warnings"]
-    # toonkit takes the mapped style as it is
-    toonkit.Style({"edges": extra["edges"], "lines": extra["lines"]})
+    # toonkit takes the mapped style as it is, and draws it: the hidden set adds lines
+    style = {"edges": extra["edges"], "lines": extra["lines"]}
+    teapot = toonkit.Scene.teapot()
+    both = toonkit.render(teapot, style, width=160, height=120)
+    visible = toonkit.render(teapot, dict(style, lines=extra["lines"][:1]), width=160, height=120)
+    assert (both.image[..., :3] != visible.image[..., :3]).any()
 
 
 def test02_freestyle_line_set_against_freestyle(blends):

@@ -146,9 +146,10 @@ def _line_set(scene, ls, at, warnings):
             warnings.append(f"{at}: 'exclusive' collection selection is not applied")
         else:
             select["objects"] = sorted(o.name for o in ls.collection.all_objects)
-    for flag in ("face_marks", "image_border"):
-        if getattr(ls, "select_by_" + flag):
-            warnings.append(f"{at}: selection by {flag.replace('_', ' ')} is not applied")
+    # selection by image border (Freestyle's default) is what toonkit does anyway: its lines are
+    # the image's
+    if ls.select_by_face_marks:
+        warnings.append(f"{at}: selection by face marks is not applied")
     out = {"name": ls.name, "select": select}
     st = ls.linestyle
     if st is not None:
