@@ -19,6 +19,9 @@ compositor_output; make_scenes.export and make_fixtures.build/export. Writes to 
                             asking for what toonkit does not draw (and the warnings)
   freestyle.blend           the same file rendered by Cycles + Freestyle (the references' lines
                             pass): the compositor writes the Freestyle pass to freestyle_####.png
+  styled.blend, styled_mapping.json   bunny with the references' "taper" line style as Freestyle
+                            line sets (render_references.setup_styled_freestyle), and the
+                            engine's mapping of them
   anim.blend, anim.gltf     camera_orbit (animated camera), toonkit engine, frames 1-3 to
                             anim/f_####.exr (RGBA float EXR); anim.gltf its export
   errors.blend              occluders with a style file that does not validate
@@ -170,6 +173,26 @@ def lines(out):
     save(out, "freestyle.blend")
 
 
+def styled(out):
+    """bunny with reference/scenes/bunny/line_styles.json's "taper" drawn by Freestyle as the
+    references draw it (render_references.setup_styled_freestyle: toonkit's line sets translated
+    into Freestyle's), rendered by the engine from those Freestyle line sets."""
+    scene_dir, settings, style, scene, _ = load("bunny")
+    line_sets = rr.line_style_sets(os.path.join(scene_dir, "line_styles.json"))["taper"]
+    rr.setup_styled_freestyle(scene, settings, line_sets, "line_styles.json: styles.taper")
+    toonkit_output(scene)
+    scene.render.film_transparent = False
+    tk = scene.toonkit
+    tk.style_source, tk.use_freestyle, tk.background = "PANEL", True, style["background"]
+    scene.render.filepath = os.path.join(out, "styled_")
+    from toonkit_blender import style as tk_style
+    warnings = []
+    edges, mapped = tk_style.freestyle_lines(scene, scene.view_layers[0], warnings)
+    with open(os.path.join(out, "styled_mapping.json"), "w") as f:
+        json.dump({"edges": edges, "lines": mapped, "original": line_sets, "warnings": warnings}, f, indent=1)
+    save(out, "styled.blend")
+
+
 def anim(out):
     _scene, settings = make_fixtures.build("camera_orbit")
     addon_utils.enable("toonkit_blender", default_set=True)
@@ -212,7 +235,7 @@ def errors(out):
 def main():
     out = os.path.abspath(sys.argv[sys.argv.index("--") + 1])
     os.makedirs(out, exist_ok=True)
-    for make in (still, panel, lines, anim, errors):
+    for make in (still, panel, lines, styled, anim, errors):
         make(out)
     print(f"make_blends.py: wrote {out}")
 

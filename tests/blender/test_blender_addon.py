@@ -152,7 +152,7 @@ def test11_freestyle_line_sets_map_to_toonkits_line_sets_and_say_what_they_leave
     assert ref["lines"] == [{"name": "reference",
                              "select": {"edge_types": ["silhouette", "border", "crease"], "visibility": "visible"},
                              "color": [0.0, 0.0, 0.0], "alpha": 1.0, "width": 1.0, "width_unit": "px",
-                             "caps": "butt", "chain": True}]
+                             "caps": "butt", "chain": True, "sampling": 10.0}]  # Blender's default Sampling
     assert ref["warnings"] == []
     extra = mapping["extra"]
     assert extra["edges"] == ref["edges"]  # the extra set's silhouette, border and crease are the same detectors
@@ -172,6 +172,33 @@ def test11_freestyle_line_sets_map_to_toonkits_line_sets_and_say_what_they_leave
     both = toonkit.render(teapot, style, width=160, height=120)
     visible = toonkit.render(teapot, dict(style, lines=extra["lines"][:1]), width=160, height=120)
     assert (both.image[..., :3] != visible.image[..., :3]).any()
+
+
+def test13_a_styled_line_set_goes_round_through_freestyle_and_draws_as_freestyle_does(blends):
+    """The references' "taper" style (an along-stroke thickness curve, 5 px, butt caps):
+    render_references.py translates toonkit's line set into Freestyle's, the engine maps that
+    back, and draws it against Freestyle's own render of it (reference/images/bunny/
+    lines_taper.png) with the bounds of tests/render/bunny_lines_taper."""
+    import json
+    mapping = json.loads((blends / "styled_mapping.json").read_text())
+    assert mapping["warnings"] == []
+    # round trip: as toonkit reads them, the mapped line sets are the ones translated
+    def as_read(line_sets):
+        read = toonkit.Style({"edges": mapping["edges"], "lines": line_sets}).to_dict()["lines"]
+        for s in read:
+            s["select"]["edge_types"].sort()  # a selection, in no order
+        return read
+    assert as_read(mapping["lines"]) == as_read(mapping["original"])
+    blender(blends / "styled.blend", "-f", 1)
+    coverage = layer(read_image(blends / "styled_0001.exr"), "Lines", "X")[..., 0]
+    case = json.loads((ROOT / "tests" / "render" / "bunny_lines_taper" / "case.json").read_text())
+    (comparison,) = case["comparisons"]
+    result = toonkit.compare({"edges.0_freestyle": coverage}, str(ROOT / comparison["reference"]), mode="lines",
+                             tolerance=comparison["tolerance"])
+    print(f"taper line set vs Freestyle: {result}")
+    for bound in comparison["bounds"]:
+        value = result[bound["metric"]]
+        assert value >= bound["min"] if "min" in bound else value <= bound["max"], (bound, result)
 
 
 def test02_freestyle_line_set_against_freestyle(blends):

@@ -193,8 +193,11 @@ def _line_style(scene, st, warnings):
     for m in st.color_modifiers:
         modifiers.append(_modifier(m, "color", 1.0, at, warnings))
     for m in st.geometry_modifiers:
-        # Sampling (every line style has it) only spaces a stroke's vertices
-        if m.type != "SAMPLING":
+        if m.type == "SAMPLING":
+            # every line style has one: the longest segment of a resampled stroke, as toonkit's
+            # sampling (which resamples only strokes with modifiers or dashes)
+            out["sampling"] = typed(m.sampling)
+        else:
             warnings.append(f"{at}: geometry modifier '{m.name}' ({m.type}) is not applied")
     modifiers = [m for m in modifiers if m is not None]
     if modifiers:
@@ -227,8 +230,10 @@ def _modifier(m, kind, width, at, warnings):
         return out
     # a curve from 0..1 to 0..1: the mapping, straight or its curve's points, inverted if asked
     if m.mapping == "CURVE":
-        points = [(p.location[0], p.location[1]) for p in m.curve.curves[0].points]
-        warnings.append(f"{name}: its curve is read as straight segments between its points")
+        curve = m.curve.curves[0].points
+        points = [(p.location[0], p.location[1]) for p in curve]
+        if any(p.handle_type != "VECTOR" for p in curve):  # vector handles are straight already
+            warnings.append(f"{name}: its curve is read as straight segments between its points")
     else:
         points = [(0.0, 0.0), (1.0, 1.0)]
     if m.invert:
@@ -236,9 +241,10 @@ def _modifier(m, kind, width, at, warnings):
     if kind == "thickness":
         # Freestyle's value runs from value_min to value_max; toonkit's thickness curve is a factor
         # of the set's width (replace) or of the thickness so far (multiply)
-        lo, hi = m.value_min, m.value_max
+        # (value_min + f |value_max - value_min|: Freestyle's BoundedProperty)
+        lo, span = m.value_min, abs(m.value_max - m.value_min)
         scale = width if out["blend"] == "replace" else 1.0
-        points = [(x, (lo + y * (hi - lo)) / scale) for x, y in points]
+        points = [(x, (lo + y * span) / scale) for x, y in points]
     out["curve"] = [[typed(x), typed(y)] for x, y in points]
     return out
 
