@@ -231,22 +231,51 @@ void split_at_length(std::vector<Chain>& chains, float length) {
     chains = std::move(out);
 }
 
-// 3D curvature at each point with 3D neighbours on both sides: the turning
-// angle between the two segments over the mean of their lengths; an end
-// takes its neighbour's.
+// A silhouette on a mesh follows its edges and zigzags across the smooth
+// outline, so the turn at each vertex measures the zigzag, not the surface
+// (bench/figures/issue26/README.md, "Against Freestyle"). The points are
+// first smoothed once with the kernel [1, 2, 1] / 4, which takes out a
+// zigzag of period two exactly, and the turn is then taken between chords
+// to points this many median segment lengths before and after.
+constexpr float kCurvatureWindow = 3.0f;
+
+// 3D curvature at each point with 3D neighbours on both sides: on the
+// smoothed points, the turning angle between the chords to the points
+// kCurvatureWindow median segments before and after it (or the ends) over
+// the mean of their lengths; an end takes its neighbour's. A regular polygon
+// of radius R sampled every theta gives k theta / (2 R s sin(k theta / 2))
+// with k segments in a window and s = (1 + cos theta) / 2 (the smoothing's
+// shrinking), 1/R as theta shrinks.
 void curvatures(std::vector<StrokePoint>& pts) {
     const size_t n = pts.size();
+    if (n < 3) return;
+    std::vector<Vec3> q(n);
+    q[0] = pts[0].view;
+    q[n - 1] = pts[n - 1].view;
+    for (size_t i = 1; i + 1 < n; ++i) q[i] = 0.25f * pts[i - 1].view + 0.5f * pts[i].view + 0.25f * pts[i + 1].view;
+    std::vector<float> arc(n, 0.0f), lengths;
+    for (size_t i = 1; i < n; ++i) {
+        const float len = glm::length(q[i] - q[i - 1]);
+        if (!std::isfinite(len)) return;  // no 3D positions (an image-space line)
+        arc[i] = arc[i - 1] + len;
+        lengths.push_back(len);
+    }
+    std::nth_element(lengths.begin(), lengths.begin() + ptrdiff_t(lengths.size() / 2), lengths.end());
+    // (A hair less, so that points exactly the window apart count despite rounding.)
+    const float window = kCurvatureWindow * lengths[lengths.size() / 2] * (1.0f - 1e-4f);
+    size_t j = 0, k = 0;
     for (size_t i = 1; i + 1 < n; ++i) {
-        const Vec3 a = pts[i].view - pts[i - 1].view, b = pts[i + 1].view - pts[i].view;
+        while (j + 1 < i && arc[i] - arc[j + 1] >= window) ++j;
+        k = std::max(k, i + 1);
+        while (k + 1 < n && arc[k] - arc[i] < window) ++k;
+        const Vec3 a = q[i] - q[j], b = q[k] - q[i];
         const float la = glm::length(a), lb = glm::length(b);
-        if (!(la > 0.0f && lb > 0.0f)) continue;  // NaN (no 3D) or a repeated point
+        if (!(la > 0.0f && lb > 0.0f)) continue;  // repeated points
         const float c = std::clamp(glm::dot(a, b) / (la * lb), -1.0f, 1.0f);
         pts[i].curvature = std::acos(c) / (0.5f * (la + lb));
     }
-    if (n >= 3) {
-        pts[0].curvature = pts[1].curvature;
-        pts[n - 1].curvature = pts[n - 2].curvature;
-    }
+    pts[0].curvature = pts[1].curvature;
+    pts[n - 1].curvature = pts[n - 2].curvature;
 }
 
 void resample(std::vector<StrokePoint>& pts, float longest) {

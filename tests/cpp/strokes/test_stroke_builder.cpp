@@ -146,16 +146,19 @@ TEST(StrokeBuilder, CreaseAngleAndInfluence) {
 }
 
 TEST(StrokeBuilder, CurvatureOfACircle) {
-    // A regular 24-gon of radius 2 in camera space: each interior point turns
-    // by 2 pi / 24 over segments of 2 R sin(pi / 24), so the curvature is
-    // (2 pi / 24) / (2 * 2 * sin(pi / 24)), about 1 / R. Alpha by curvature
-    // over [0, 1]: the curve is the identity, so alpha is the curvature.
+    // A regular 24-gon of radius 2 in camera space, half of it, theta = 2 pi /
+    // 24 apart. Smoothed once by [1, 2, 1] / 4, its inner points lie on a
+    // circle of radius s R, s = (1 + cos theta) / 2; a point with three such
+    // segments on each side turns by 3 theta between the chords to them, each
+    // 2 s R sin(3 theta / 2) long, so its curvature is 3 theta / (2 s R
+    // sin(3 theta / 2)), within 5% of 1 / R. Alpha by curvature over [0, 1]
+    // with the identity curve is the curvature.
     const int n = 24;
-    const float R = 2.0f;
+    const float R = 2.0f, theta = 2.0f * float(M_PI) / float(n);
     Polyline l;
     l.kind = "silhouette";
     for (int i = 0; i <= n / 2; ++i) {
-        const float a = 2.0f * float(M_PI) * float(i) / float(n);
+        const float a = theta * float(i);
         l.view.push_back(Vec3(R * std::cos(a), R * std::sin(a), -10.0f));
         l.points.push_back(Vec2(100.0f + 50.0f * std::cos(a), 100.0f + 50.0f * std::sin(a)));
     }
@@ -164,9 +167,34 @@ TEST(StrokeBuilder, CurvatureOfACircle) {
     set.style.modifiers = {modifier(StrokeModifier::Channel::Alpha, StrokeModifier::Input::Curvature,
                                     {{0.0f, 0.0f}, {1.0f, 1.0f}}, 0.0f, 1.0f)};
     const Stroke s = build_line_set(set, {l}, frame_of()).strokes.at(0);
-    const float expected = (2.0f * float(M_PI) / float(n)) / (2.0f * R * std::sin(float(M_PI) / float(n)));
-    for (size_t i = 0; i < s.alpha.size(); ++i) EXPECT_NEAR(s.alpha[i], expected, 1e-4f) << i;
-    EXPECT_NEAR(expected, 1.0f / R, 0.01f);
+    const float shrink = 0.5f * (1.0f + std::cos(theta));
+    const float expected = 3.0f * theta / (2.0f * shrink * R * std::sin(1.5f * theta));
+    for (size_t i = 4; i + 4 < s.alpha.size(); ++i) EXPECT_NEAR(s.alpha[i], expected, 1e-4f) << i;
+    // Near the ends the window is cut short and the ends are not smoothed.
+    for (size_t i = 0; i < s.alpha.size(); ++i) EXPECT_NEAR(s.alpha[i], 1.0f / R, 0.05f / R) << i;
+}
+
+TEST(StrokeBuilder, CurvatureOfAZigzagFollowsTheCircleNotTheZigzag) {
+    // The circle of radius 2 again, its points pushed alternately 2% in and
+    // out along the radius, as a silhouette on a mesh zigzags about the
+    // outline: the turn at a vertex is mostly the zigzag's (5.3 / R at the
+    // median, taken vertex by vertex), but smoothed and over the window the
+    // curvature stays within 5% of 1 / R (1.009 to 1.034 / R, computed).
+    const int n = 48;
+    const float R = 2.0f, theta = 2.0f * float(M_PI) / float(n);
+    Polyline l;
+    l.kind = "silhouette";
+    for (int i = 0; i <= n / 2; ++i) {
+        const float r = R * (i % 2 ? 1.02f : 0.98f), a = theta * float(i);
+        l.view.push_back(Vec3(r * std::cos(a), r * std::sin(a), -10.0f));
+        l.points.push_back(Vec2(100.0f + 50.0f * std::cos(a), 100.0f + 50.0f * std::sin(a)));
+    }
+    LineSet set = styled(2.0f);
+    set.style.sampling = 1000.0f;
+    set.style.modifiers = {modifier(StrokeModifier::Channel::Alpha, StrokeModifier::Input::Curvature,
+                                    {{0.0f, 0.0f}, {1.0f, 1.0f}}, 0.0f, 1.0f)};
+    const Stroke s = build_line_set(set, {l}, frame_of()).strokes.at(0);
+    for (size_t i = 3; i + 3 < s.alpha.size(); ++i) EXPECT_NEAR(s.alpha[i], 1.0f / R, 0.05f / R) << i;
 }
 
 TEST(StrokeBuilder, MaterialColour) {
