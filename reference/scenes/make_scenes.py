@@ -352,4 +352,7 @@ def main():
         sys.exit(1)
 
 
-main()
+# run as a script (blender --python); imported (bench/cli_vs_blender.py) it only lends its
+# functions
+if __name__ == "__main__":
+    main()
