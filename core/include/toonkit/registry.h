@@ -3,7 +3,11 @@
 // Discovery (OpenImageIO-style, but loud): the built-in plugin folder (next to
 // libtoonkit, `<libdir>/toonkit/plugins`), then each folder of
 // TOONKIT_PLUGIN_PATH (colon-separated), each file named `toonkit_*.so`; or a
-// path given to load_path(). Before calling anything, the ABI is checked: the
+// path given to load_path(). A lookup by name opens only `toonkit_<name>.so`,
+// the first along the folders that loads and holds that plugin, so a render
+// loads the plugins its style names; a name no file is named after, and
+// every listing, scans all the files. A file named after its plugin wins over
+// one named otherwise, whichever the registry met first. Before calling anything, the ABI is checked: the
 // SDK's version, then the compiler's and the standard library's ABI and the
 // sizes of the structures that cross the boundary (PluginAbi). Refusals name
 // the file: each ABI value found and the one expected, not a toonkit plugin,
@@ -62,6 +66,9 @@ public:
     Registry& operator=(const Registry&) = delete;
 
     // Scans the built-in folder and TOONKIT_PLUGIN_PATH (once; rescan() again).
+    // find() and get() of a name a file is named after do without it;
+    // list(), scan_errors(), add() and load_path() (a new name is checked
+    // against every plugin) scan.
     void scan();
     void rescan();
     // Loads one library; throws toonkit::Error with the refusal.
@@ -75,9 +82,11 @@ public:
     enum class Replace { Never, Added };
     const PluginHandle& add(std::shared_ptr<PluginHandle> handle, Replace replace = Replace::Never,
                             bool* replaced = nullptr);
-    // By name; nullptr when unknown.
+    // By name; nullptr when unknown. Opens toonkit_<name>.so alone when a
+    // folder holds it, else scans.
     const PluginHandle* find(const std::string& name);
-    // Throws toonkit::Error "unknown plugin 'x' (did you mean 'y'?); known: ...".
+    // Throws toonkit::Error "unknown plugin 'x' (did you mean 'y'?); known: ...",
+    // and "; <path> holds plugin 'y', not 'x' ..." when toonkit_x.so holds another.
     // With `kind`, the suggestion and the list are of the plugins of that
     // kind (a style's edges[i].plugin lists edge plugins, not shaders); a
     // known plugin of another kind is still returned, for the caller to say so.
@@ -92,6 +101,10 @@ public:
 
 private:
     void scan_locked();
+    bool known_path_locked(const std::string& path) const;
+    // Opens toonkit_<name>.so, the first of the folders that holds it and
+    // loads; nullptr when none does (or the file holds another plugin).
+    const PluginHandle* open_named_locked(const std::string& name);
     const PluginHandle& insert_locked(std::shared_ptr<PluginHandle> handle);
 
     std::recursive_mutex m_mutex;
@@ -101,6 +114,8 @@ private:
     std::set<std::string> m_added;  // names of the plugins add() made
     std::vector<std::shared_ptr<PluginHandle>> m_replaced;
     std::vector<std::string> m_scan_errors;
+    std::set<std::string> m_found_by_file_name;      // plugins loaded from toonkit_<their name>.so
+    std::map<std::string, std::string> m_misnamed;  // name a file says -> "<path> holds plugin 'y', not 'x'"
 };
 
 // Names within edit distance 2 of `word`, closest first: for "did you mean".

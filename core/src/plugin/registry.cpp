@@ -136,6 +136,32 @@ bool looks_like_plugin_file(const fs::path& p) {
     return name.rfind("toonkit_", 0) == 0 && p.extension() == ".so";
 }
 
+// The file toonkit_add_plugin makes for plugin `name`; empty for a name no
+// file can be named after (a path, a NUL), which only a full scan can find.
+std::string plugin_file_name(const std::string& name) {
+    if (name.empty() || name.find('/') != std::string::npos || name.find('\0') != std::string::npos) return "";
+    return "toonkit_" + name + ".so";
+}
+
+// The plugin name a plugin file's name says: "foo" for toonkit_foo.so.
+std::string name_said_by(const fs::path& file) {
+    const std::string stem = file.stem().string();
+    return stem.substr(std::string("toonkit_").size());
+}
+
+// The built-in folder, then each folder of TOONKIT_PLUGIN_PATH: the order in
+// which "first one wins".
+std::vector<std::string> plugin_folders(const std::string& builtin) {
+    std::vector<std::string> folders{builtin};
+    if (const char* env = std::getenv("TOONKIT_PLUGIN_PATH")) {
+        std::stringstream ss(env);
+        std::string item;
+        while (std::getline(ss, item, ':'))
+            if (!item.empty()) folders.push_back(item);
+    }
+    return folders;
+}
+
 std::shared_ptr<PluginHandle> open_library(const std::string& path) {
     if (!fs::exists(path)) throw Error(path + ": no such plugin file");
     // RTLD_LOCAL keeps each plugin's symbols to itself, so two plugins'
@@ -245,15 +271,9 @@ void Registry::rescan() {
 void Registry::scan_locked() {
     m_scanned = true;
     m_scan_errors.clear();
+    m_misnamed.clear();
     if (m_discovery == Discovery::LoadedOnly) return;
-    std::vector<std::string> folders{builtin_folder()};
-    if (const char* env = std::getenv("TOONKIT_PLUGIN_PATH")) {
-        std::stringstream ss(env);
-        std::string item;
-        while (std::getline(ss, item, ':'))
-            if (!item.empty()) folders.push_back(item);
-    }
-    for (const auto& folder : folders) {
+    for (const auto& folder : plugin_folders(builtin_folder())) {
         std::error_code ec;
         if (folder.empty() || !fs::is_directory(folder, ec)) continue;
         std::vector<fs::path> files;
@@ -262,16 +282,64 @@ void Registry::scan_locked() {
         std::sort(files.begin(), files.end());  // a stable order, so "first one wins" is predictable
         for (const auto& f : files) {
             const std::string path = fs::weakly_canonical(f).string();
-            bool known = false;
-            for (const auto& [name, handle] : m_plugins) known = known || handle->path() == path;
-            if (known) continue;
+            if (known_path_locked(path)) continue;
             try {
-                insert_locked(open_library(path));
+                std::shared_ptr<PluginHandle> handle = open_library(path);
+                const std::string name = handle->info().name;
+                const bool named_after = name_said_by(f) == name;
+                if (!named_after)
+                    m_misnamed[name_said_by(f)] = path + " holds plugin '" + name + "', not '" + name_said_by(f) + "'";
+                auto it = m_plugins.find(name);
+                if (named_after && it != m_plugins.end() && !m_found_by_file_name.count(name) && !m_added.count(name)) {
+                    // A lookup by name opens only the file named after the
+                    // plugin, so that file wins over one named otherwise
+                    // whichever way the registry met them first.
+                    m_scan_errors.push_back("two plugins named '" + name + "': " + path + " and " + it->second->path());
+                    m_replaced.push_back(std::move(it->second));
+                    it->second = std::move(handle);
+                    m_found_by_file_name.insert(name);
+                    continue;
+                }
+                insert_locked(std::move(handle));
+                if (named_after) m_found_by_file_name.insert(name);
             } catch (const Error& e) {
                 m_scan_errors.push_back(e.what());
             }
         }
     }
+}
+
+bool Registry::known_path_locked(const std::string& path) const {
+    for (const auto& [name, handle] : m_plugins)
+        if (handle->path() == path) return true;
+    return false;
+}
+
+const PluginHandle* Registry::open_named_locked(const std::string& name) {
+    const std::string file_name = plugin_file_name(name);
+    if (m_discovery == Discovery::LoadedOnly || file_name.empty()) return nullptr;
+    for (const auto& folder : plugin_folders(builtin_folder())) {
+        std::error_code ec;
+        const fs::path file = fs::path(folder) / file_name;
+        if (folder.empty() || !fs::is_regular_file(file, ec)) continue;
+        const std::string path = fs::weakly_canonical(file).string();
+        if (known_path_locked(path)) continue;  // loaded under another name: what the scan says of it stands
+        std::shared_ptr<PluginHandle> handle;
+        try {
+            handle = open_library(path);
+        } catch (const Error&) {
+            continue;  // refused: the full scan records why, and a later folder's file may still serve
+        }
+        if (handle->info().name != name) {
+            // Not inserted here: under its own name it is one of the scan's
+            // plugins, and only the scan knows which of a name comes first.
+            m_misnamed[name] = path + " holds plugin '" + handle->info().name + "', not '" + name + "'";
+            continue;
+        }
+        m_found_by_file_name.insert(name);
+        return &insert_locked(std::move(handle));
+    }
+    return nullptr;
 }
 
 const PluginHandle& Registry::insert_locked(std::shared_ptr<PluginHandle> handle) {
@@ -309,7 +377,13 @@ const PluginHandle& Registry::add(std::shared_ptr<PluginHandle> handle, Replace 
 
 const PluginHandle* Registry::find(const std::string& name) {
     std::lock_guard<std::recursive_mutex> lock(m_mutex);
-    scan();
+    if (auto it = m_plugins.find(name); it != m_plugins.end()) return it->second.get();
+    if (m_scanned) return nullptr;
+    // Only the file named after the plugin is opened (a render loads the
+    // plugins its style names, not every one installed); the full scan
+    // finds what no file is named after.
+    if (const PluginHandle* handle = open_named_locked(name)) return handle;
+    scan_locked();
     auto it = m_plugins.find(name);
     return it == m_plugins.end() ? nullptr : it->second.get();
 }
@@ -319,11 +393,13 @@ const PluginHandle& Registry::get(const std::string& name, const std::string& pl
     if (const PluginHandle* h = find(name)) return *h;
     std::vector<std::string> names;
     size_t refused = 0;
+    std::string misnamed;
     {
         std::lock_guard<std::recursive_mutex> lock(m_mutex);
         for (const auto& [n, h] : m_plugins)
             if (!kind || h->info().kind == *kind) names.push_back(n);
         refused = m_scan_errors.size();
+        if (auto it = m_misnamed.find(name); it != m_misnamed.end()) misnamed = it->second;
     }
     std::string msg = (place.empty() ? "" : place + ": ") + "unknown plugin '" + name + "'";
     auto close = close_matches(name, names);
@@ -338,6 +414,7 @@ const PluginHandle& Registry::get(const std::string& name, const std::string& pl
                " refused: `toonkit plugins` says why)";
     else if (names.empty())
         msg += " (no plugin in " + builtin_folder() + " nor on TOONKIT_PLUGIN_PATH)";
+    if (!misnamed.empty()) msg += "; " + misnamed + " (a plugin file is named toonkit_<plugin name>.so)";
     throw Error(msg);
 }
 

@@ -4,6 +4,7 @@
 #include "toonkit/error.h"
 #include "toonkit/plugin_host.h"
 #include "toonkit/registry.h"
+#include "toonkit/style.h"
 
 #include "tests/cpp/support/test_util.h"
 
@@ -13,6 +14,9 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <set>
+
+#include <unistd.h>
 
 namespace fs = std::filesystem;
 using namespace toonkit;
@@ -244,4 +248,96 @@ TEST(Registry, test15_an_added_plugin_replaces_an_added_one_but_never_a_library)
     EXPECT_EQ(error_of([&] { r.add(std::make_shared<AddedHandle>("test_duplicate", "x"), Registry::Replace::Added); }),
               "two plugins named 'test_duplicate': " + a + " and <added>");
     EXPECT_EQ(r.find("test_duplicate")->path(), a);
+}
+
+namespace {
+
+// The files of `folder` this process has mapped (/proc/self/maps): which
+// plugin libraries were opened, whatever the registry says of itself.
+std::set<std::string> mapped_files_in(const fs::path& folder) {
+    std::set<std::string> out;
+    std::ifstream maps("/proc/self/maps");
+    for (std::string line; std::getline(maps, line);) {
+        const size_t slash = line.find('/');
+        if (slash == std::string::npos) continue;
+        const fs::path file = line.substr(slash);
+        if (file.parent_path() == folder) out.insert(file.filename().string());
+    }
+    return out;
+}
+
+size_t plugin_files_in(const fs::path& folder) {
+    size_t n = 0;
+    for (const auto& e : fs::directory_iterator(folder))
+        n += e.path().filename().string().rfind("toonkit_", 0) == 0 && e.path().extension() == ".so";
+    return n;
+}
+
+// A copy of a test plugin under another file name, in a folder of its own.
+struct CopiedPlugin {
+    CopiedPlugin(const std::string& from, const std::string& file_name)
+        : dir(fs::temp_directory_path() / ("toonkit_test_registry_" + std::to_string(getpid()))),
+          path((fs::create_directories(dir), fs::weakly_canonical(dir / file_name).string())) {
+        fs::copy_file(from, path, fs::copy_options::overwrite_existing);
+    }
+    ~CopiedPlugin() { fs::remove_all(dir); }
+    fs::path dir;
+    std::string path;
+};
+
+}  // namespace
+
+TEST(Registry, test16_a_style_loads_the_plugins_it_names_and_a_listing_all) {
+    const fs::path builtin = fs::weakly_canonical(Registry::builtin_folder());
+    // ctest runs each test in a process of its own (gtest_discover_tests),
+    // which has opened no plugin yet.
+    ASSERT_TRUE(mapped_files_in(builtin).empty()) << "run this test alone: --gtest_filter=Registry.test16*";
+    Registry r;
+    Style::parse(R"({"shader": {"plugin": "flat"}, "edges": []})", "flat.json", r);
+    EXPECT_EQ(mapped_files_in(builtin), std::set<std::string>{"toonkit_flat.so"});
+    Style::parse(R"({"shader": {"plugin": "toon"},
+                     "edges": [{"plugin": "silhouette"}, {"plugin": "crease"}, {"plugin": "border"}]})",
+                 "object_lines.json", r);
+    EXPECT_EQ(mapped_files_in(builtin),
+              (std::set<std::string>{"toonkit_border.so", "toonkit_crease.so", "toonkit_flat.so", "toonkit_silhouette.so",
+                                     "toonkit_toon.so"}));
+    EXPECT_EQ(r.find("crease")->path(), (builtin / "toonkit_crease.so").string());
+    // A listing is of every plugin there is, and opens them all.
+    EXPECT_EQ(r.list().size(), plugin_files_in(builtin));
+    EXPECT_EQ(mapped_files_in(builtin).size(), plugin_files_in(builtin));
+    EXPECT_TRUE(r.scan_errors().empty());
+}
+
+TEST(Registry, test17_a_file_named_after_another_plugin_than_it_holds_is_named_in_the_error) {
+    const CopiedPlugin copy(plugin_file("duplicate_a"), "toonkit_renamed.so");
+    EnvGuard env(copy.dir.string());
+    Registry r;
+    const std::string msg = error_of([&] { r.get("renamed", "style.json: edges[0].plugin"); });
+    EXPECT_EQ(msg.rfind("style.json: edges[0].plugin: unknown plugin 'renamed'", 0), 0u) << msg;
+    EXPECT_NE(msg.find("; " + copy.path +
+                       " holds plugin 'test_duplicate', not 'renamed' (a plugin file is named toonkit_<plugin name>.so)"),
+              std::string::npos)
+        << msg;
+    // Under its own name it is a plugin like any other (the full scan found it).
+    ASSERT_NE(r.find("test_duplicate"), nullptr);
+    EXPECT_EQ(r.find("test_duplicate")->path(), copy.path);
+    EXPECT_TRUE(r.scan_errors().empty());
+}
+
+TEST(Registry, test18_the_file_named_after_a_plugin_wins_whichever_was_met_first) {
+    // The same plugin twice: as toonkit_duplicate_a.so in the first folder
+    // of the path, as toonkit_test_duplicate.so in the second.
+    const CopiedPlugin named(plugin_file("duplicate_a"), "toonkit_test_duplicate.so");
+    EnvGuard env(fs::path(plugin_file("duplicate_a")).parent_path().string() + ":" + named.dir.string());
+    const std::vector<std::string> duplicate{"two plugins named 'test_duplicate': " + named.path + " and " +
+                                             plugin_file("duplicate_a")};
+    Registry by_name;  // opens the named file alone, then scans for the listing
+    ASSERT_NE(by_name.find("test_duplicate"), nullptr);
+    EXPECT_EQ(by_name.find("test_duplicate")->path(), named.path);
+    EXPECT_EQ(by_name.scan_errors(), duplicate);
+    EXPECT_EQ(by_name.find("test_duplicate")->path(), named.path);
+    Registry scanned;  // scans first, meeting the other file first
+    scanned.scan();
+    EXPECT_EQ(scanned.find("test_duplicate")->path(), named.path);
+    EXPECT_EQ(scanned.scan_errors(), duplicate);
 }
