@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """Issue 26: a still frame from the command line, toonkit against Blender, both whole processes.
 
-  bench/cli_vs_blender.py [--build DIR] [--out DIR] [--runs N] [--blender-runs N] [--no-blender]
+  bench/cli_vs_blender.py [--build DIR] [--baseline DIR] [--out DIR] [--runs N] [--blender-runs N]
+                          [--no-blender]
 
 Scene: the reference scene dragon_48k (reference/scenes/dragon_48k: its camera, sun, 640x480,
 ramp, and silhouette + crease + border lines) with the 201k dragon in place of the 48k one, built
@@ -20,7 +21,8 @@ with settings.json and style.json beside it; needs reference/fetch_meshes.sh's m
   import and render+write that the script times inside, and the render time Blender prints.
 
 The two sides alternate: each round is --runs toonkit runs and one Blender run, --blender-runs
-rounds. Medians, the ratio Blender / toonkit, the 1-minute load average at the start and end:
+rounds; --baseline times another build's toonkit (the one before a change) the same way in
+the same rounds. Medians, the ratio Blender / toonkit, the 1-minute load average at the start and end:
 OUT/cli_vs_blender.json, and a Markdown section printed (bench/figures/issue26/README.md,
 "Still frame from the command line"). OUT is bench/results/cli_vs_blender unless --out says.
 Not a test: nothing here runs in CI.
@@ -158,21 +160,18 @@ def toonkit_round(toonkit, gltf, style, png, runs, res):
         _, wall, cpu, _ = timed([toonkit, "--version"])
         res["start_wall_s"].append(wall)
         res["start_cpu_s"].append(cpu)
-    text, _, _, _ = timed(cmd + ["--stats-json"])
+    text, wall, _, _ = timed(cmd + ["--stats-json"])
     stats = json.loads(text[text.index("{"):])
     res["stages"].append(stats)
+    # what the stages leave out of the process: start, linking, plugins, style, exit
+    res["outside_stages_s"].append(wall - sum(stats["stage_ms"].values()) / 1e3)
     res["command"] = " ".join(cmd)
 
 
 def stage_medians(stats_runs):
     """Median milliseconds of each stage over the --stats-json runs."""
-    def stages(s):
-        for key in ("stage_ms", "stages_ms", "stages"):
-            if key in s:
-                return s[key]
-        raise BenchError("--stats-json: no stage times in " + ", ".join(s))
-    names = list(stages(stats_runs[0]))
-    return {n: median([stages(s)[n] for s in stats_runs]) for n in names}
+    names = list(stats_runs[0]["stage_ms"])
+    return {n: median([s["stage_ms"][n] for s in stats_runs]) for n in names}
 
 
 def blender_round(scene_dir, png, res):
@@ -202,7 +201,8 @@ def markdown(r):
     L = ["## Still frame from the command line", "",
          f"The 201k dragon glTF (the `{SOURCE_SCENE}` reference scene with `{MESH}`), 640x480, toon + "
          "silhouette, crease and border, to PNG; both programs as whole processes, alternating "
-         f"({r['runs']} toonkit runs and one Blender run a round, {r['blender_runs']} rounds; medians). "
+         f"({r['runs']} toonkit runs and one Blender run a round, {r['blender_runs']} rounds; medians; CPU "
+         "time from wait4). "
          f"{r['machine']}, 1-minute load average {r['load_start']:.1f} at the start, {r['load_end']:.1f} at the end; "
          f"toonkit {r['commit']}, {r['date']}.", "",
          "```", tk["command"], " ".join(r["blender_command"]) if bl else "(no Blender run)",
@@ -210,11 +210,24 @@ def markdown(r):
          "| | wall | CPU (user + system) |", "| --- | --- | --- |",
          f"| toonkit render, whole process | {ms(tk['wall_s']['median'])} | {ms(tk['cpu_s']['median'])} |",
          f"| toonkit --version (process start) | {ms(tk['start_wall_s']['median'])} | "
-         f"{ms(tk['start_cpu_s']['median'])} |"]
+         f"{ms(tk['start_cpu_s']['median'])} |",
+         f"| toonkit render outside its stages (a --stats-json run's wall - its stages) | "
+         f"{ms(tk['outside_stages_s']['median'])} | |"]
     if bl:
         L.append(f"| Blender {bl['version']}, whole process | {bl['wall_s']['median']:.2f} s | "
                  f"{bl['cpu_s']['median']:.2f} s |")
+    if "baseline" in r:
+        b = r["baseline"]
+        L.insert(L.index("```") + 2, b["command"] + "   # before")
+        L += [f"| toonkit before ({b['build']}), whole process | {ms(b['wall_s']['median'])} | "
+              f"{ms(b['cpu_s']['median'])} |",
+              f"| toonkit before, --version | {ms(b['start_wall_s']['median'])} | {ms(b['start_cpu_s']['median'])} |",
+              f"| toonkit before, outside its stages | {ms(b['outside_stages_s']['median'])} | |"]
     L.append("")
+    if "baseline" in r:
+        L.append("Before, stages (median ms): " +
+                 ", ".join(f"{k} {v:.1f}" for k, v in r["baseline"]["stages_ms"].items()) + ".")
+        L.append("")
     L.append("toonkit's stages (`--stats-json`, median ms): " +
              ", ".join(f"{k} {v:.1f}" for k, v in st.items()) + ".")
     if bl:
@@ -224,31 +237,38 @@ def markdown(r):
               + (f"; its own report: Time {rep:.2f} s" if rep is not None else "") + ".", "",
               f"**Ratio, Blender's whole process / toonkit's: {r['ratio_wall']:.1f}x** (goal >= 100x); "
               f"Blender's render alone / toonkit's whole process: {r['ratio_render']:.1f}x; CPU time: "
-              f"{r['ratio_cpu']:.1f}x."]
+              f"{r['ratio_cpu']:.1f}x." + (f" Before: {r['ratio_wall_baseline']:.1f}x." if "ratio_wall_baseline" in r
+                                            else "")]
     return "\n".join(L)
 
 
 def main():
     p = argparse.ArgumentParser(prog="cli_vs_blender.py", description=__doc__.split("\n")[0])
     p.add_argument("--build", default=os.environ.get("TOONKIT_BUILD", os.path.join(ROOT, "build")))
+    p.add_argument("--baseline", help="another build folder whose toonkit is timed alongside (before a change)")
     p.add_argument("--out", default=os.path.join(ROOT, "bench", "results", "cli_vs_blender"))
     p.add_argument("--meshes", default=os.environ.get("TOONKIT_MESH_DIR", os.path.join(REFERENCE, "meshes")))
     p.add_argument("--runs", type=int, default=7, help="toonkit runs a round (default 7)")
     p.add_argument("--blender-runs", type=int, default=3, help="rounds, one Blender run each (default 3)")
     p.add_argument("--no-blender", action="store_true")
     a = p.parse_args()
-    toonkit = os.path.join(os.path.abspath(a.build), "bin", "toonkit")
-    if not os.access(toonkit, os.X_OK):
-        raise BenchError(f"{toonkit}: not built (cmake --build {a.build} --target toonkit_cli and the plugins)")
+    builds = [a.build] + ([a.baseline] if a.baseline else [])
+    toonkits = [os.path.join(os.path.abspath(b), "bin", "toonkit") for b in builds]
+    for toonkit, build in zip(toonkits, builds):
+        if not os.access(toonkit, os.X_OK):
+            raise BenchError(f"{toonkit}: not built (cmake --build {build} --target toonkit_cli and the plugins)")
     os.makedirs(a.out, exist_ok=True)
     scene_dir, _ = make_scene(os.path.abspath(a.out), os.path.abspath(a.meshes))
     gltf, style = os.path.join(scene_dir, "scene.gltf"), os.path.join(scene_dir, "style.json")
     load_start = os.getloadavg()[0]
-    tk = {"wall_s": [], "cpu_s": [], "start_wall_s": [], "start_cpu_s": [], "stages": []}
+    tks = [{"wall_s": [], "cpu_s": [], "start_wall_s": [], "start_cpu_s": [], "outside_stages_s": [], "stages": []}
+           for _ in toonkits]
+    tk = tks[0]
     bl = {"wall_s": [], "cpu_s": [], "reported_render_s": [], "reported_saving_s": []}
     rounds = 1 if a.no_blender else a.blender_runs
     for k in range(rounds):
-        toonkit_round(toonkit, gltf, style, os.path.join(a.out, "toonkit.png"), a.runs, tk)
+        for toonkit, res in zip(toonkits, tks):
+            toonkit_round(toonkit, gltf, style, os.path.join(a.out, "toonkit.png"), a.runs, res)
         if not a.no_blender:
             blender_round(scene_dir, os.path.join(a.out, "blender.png"), bl)
         print(f"cli_vs_blender.py: round {k + 1}/{rounds}: toonkit {median(tk['wall_s']) * 1e3:.0f} ms"
@@ -260,6 +280,10 @@ def main():
          "machine": f"{os.cpu_count()} cores",
          "toonkit": {k: summary(v) if isinstance(v, list) and k != "stages" else v for k, v in tk.items()},
          "toonkit_stages_ms": stage_medians(tk["stages"])}
+    if a.baseline:
+        b = tks[1]
+        r["baseline"] = {k: summary(v) if isinstance(v, list) and k != "stages" else v for k, v in b.items()}
+        r["baseline"].update(build=os.path.abspath(a.baseline), stages_ms=stage_medians(b["stages"]))
     if not a.no_blender:
         r["blender"] = {k: summary([x for x in v if x is not None]) if isinstance(v, list) else v
                         for k, v in bl.items()}
@@ -269,6 +293,8 @@ def main():
         r.update(ratio_wall=b["wall_s"]["median"] / t["wall_s"]["median"],
                  ratio_render=render / t["wall_s"]["median"],
                  ratio_cpu=b["cpu_s"]["median"] / t["cpu_s"]["median"])
+        if a.baseline:
+            r["ratio_wall_baseline"] = b["wall_s"]["median"] / r["baseline"]["wall_s"]["median"]
     with open(os.path.join(a.out, "cli_vs_blender.json"), "w") as f:
         json.dump(r, f, indent=2)
     print(markdown(r))

@@ -8,11 +8,11 @@ target_include_directories(toonkit PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_include_directories(toonkit PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-find_package(OpenEXR CONFIG REQUIRED)
+find_package(OpenEXR CONFIG REQUIRED)  # for toonkit_exr.so, below
 find_package(PNG REQUIRED)
 target_link_libraries(toonkit
   PUBLIC glm::glm
-  PRIVATE OpenEXR::OpenEXR PNG::PNG TBB::tbb TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json
+  PRIVATE PNG::PNG TBB::tbb TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json
           Threads::Threads ${CMAKE_DL_LIBS})
 target_compile_definitions(toonkit PUBLIC GLM_FORCE_XYZW_ONLY)
 # The same expression gives the same bits wherever it is inlined, also when
@@ -26,25 +26,30 @@ install(TARGETS toonkit EXPORT toonkitTargets
   INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(DIRECTORY include/toonkit DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 
-# OpenImageIO, in a module that libtoonkit loads when an image needs it
-# (src/io/oiio_module.h says why), at <libdir>/toonkit/ in the build and install
-# trees alike.
-add_library(toonkit_oiio MODULE oiio/oiio_module.cpp)
-target_include_directories(toonkit_oiio PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(toonkit_oiio PRIVATE OpenImageIO::OpenImageIO)
-set_target_properties(toonkit_oiio PROPERTIES PREFIX "" CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
-  LIBRARY_OUTPUT_DIRECTORY ${CMAKE_LIBRARY_OUTPUT_DIRECTORY}/toonkit)
-add_dependencies(toonkit toonkit_oiio)
-install(TARGETS toonkit_oiio LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/toonkit)
+# toonkit_add_module(NAME SOURCE): a module that libtoonkit loads on first
+# use (src/support/modules.h), at <libdir>/toonkit/NAME.so in the build and
+# install trees alike, beside the plugin folder.
+function(toonkit_add_module name source)
+  add_library(${name} MODULE ${source})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  set_target_properties(${name} PROPERTIES PREFIX "" CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
+    LIBRARY_OUTPUT_DIRECTORY ${CMAKE_LIBRARY_OUTPUT_DIRECTORY}/toonkit)
+  install(TARGETS ${name} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/toonkit)
+endfunction()
 
-# Embree, in a module that libtoonkit loads the first time a ray-query
-# structure is built (toonkit/raytrace.h says why), beside toonkit_oiio.so.
+# OpenImageIO, loaded when an image needs it (src/io/oiio_module.h says why).
+toonkit_add_module(toonkit_oiio oiio/oiio_module.cpp)
+target_link_libraries(toonkit_oiio PRIVATE OpenImageIO::OpenImageIO)
+add_dependencies(toonkit toonkit_oiio)
+
+# OpenEXR, loaded the first time an EXR is written (src/io/exr_module.h says why).
+toonkit_add_module(toonkit_exr exr/exr_module.cpp)
+target_link_libraries(toonkit_exr PRIVATE OpenEXR::OpenEXR)
+add_dependencies(toonkit toonkit_exr)
+
+# Embree, loaded the first time a ray-query structure is built
+# (toonkit/raytrace.h says why).
 find_package(embree 3 REQUIRED)
-add_library(toonkit_raytrace MODULE raytrace/raytrace_module.cpp)
-target_include_directories(toonkit_raytrace PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+toonkit_add_module(toonkit_raytrace raytrace/raytrace_module.cpp)
 target_link_libraries(toonkit_raytrace PRIVATE toonkit embree TBB::tbb)
 target_compile_options(toonkit_raytrace PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-ffp-contract=off>)
-set_target_properties(toonkit_raytrace PROPERTIES PREFIX "" CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
-  LIBRARY_OUTPUT_DIRECTORY ${CMAKE_LIBRARY_OUTPUT_DIRECTORY}/toonkit)
-
-install(TARGETS toonkit_raytrace LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/toonkit)

@@ -1,9 +1,11 @@
 // image_io.cpp: images in and out, always via a temporary sibling file and an
-// atomic rename (toonkit/image_io.h). EXR is written with OpenEXR and PNG
-// with libpng; TIFF, JPEG and every read go through OpenImageIO in the
-// toonkit_oiio.so module, loaded on first use (oiio_module.h says why).
+// atomic rename (toonkit/image_io.h). PNG is written with libpng; EXR with
+// OpenEXR in the toonkit_exr.so module, TIFF, JPEG and every read through
+// OpenImageIO in toonkit_oiio.so, each loaded on first use (exr_module.h and
+// oiio_module.h say why).
 #include "toonkit/image_io.h"
 
+#include "io/exr_module.h"
 #include "io/oiio_module.h"
 #include "io/png_writer.h"
 #include "io/srgb8.h"
@@ -12,11 +14,6 @@
 #include "toonkit/error.h"
 #include "toonkit/math.h"
 
-#include <OpenEXR/ImfChannelList.h>
-#include <OpenEXR/ImfFrameBuffer.h>
-#include <OpenEXR/ImfHeader.h>
-#include <OpenEXR/ImfOutputFile.h>
-#include <OpenEXR/ImfThreading.h>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -29,9 +26,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
-#include <mutex>
 #include <set>
-#include <thread>
 
 #include <dlfcn.h>
 #include <unistd.h>
@@ -105,37 +100,13 @@ const oiio_module::Functions& oiio() {
                                                oiio_module::kVersion);
 }
 
-// Float planes to an EXR through OpenEXR, each channel read in place through
-// its own strides: nothing is interleaved or copied first, and OpenEXR
-// compresses 16 scanlines at a time.
-struct ExrChannel {
-    std::string name;
-    const float* base;
-    size_t x_stride, y_stride;  // in bytes
-};
-
+// Float planes to an EXR through the OpenEXR module (exr_module.h).
 void write_openexr(const std::string& path, const std::string& tmp, int width, int height,
-                   const std::vector<ExrChannel>& channels) {
-    // OpenEXR compresses line blocks on its global thread pool, which has no
-    // threads until it is given some (OpenImageIO, the previous writer, sets
-    // it the same way); without them ZIP runs on this thread alone.
-    static std::once_flag threads_set;
-    std::call_once(threads_set, [] { Imf::setGlobalThreadCount(int(std::max(1u, std::thread::hardware_concurrency()))); });
-    try {
-        Imf::Header header(width, height);
-        header.compression() = Imf::ZIP_COMPRESSION;
-        Imf::FrameBuffer frame_buffer;
-        for (const ExrChannel& c : channels) {
-            header.channels().insert(c.name, Imf::Channel(Imf::FLOAT));
-            frame_buffer.insert(c.name, Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(const_cast<float*>(c.base)),
-                                                   c.x_stride, c.y_stride));
-        }
-        Imf::OutputFile file(tmp.c_str(), header);
-        file.setFrameBuffer(frame_buffer);
-        file.writePixels(height);
-    } catch (const std::exception& e) {
-        throw Error(located(path, "", std::string("cannot write: ") + e.what()));
-    }
+                   const std::vector<exr_module::Channel>& channels) {
+    const auto& exr = load_module<exr_module::Functions>("toonkit_exr.so", "toonkit_exr_module", "OpenEXR", RTLD_LAZY,
+                                                         exr_module::kVersion);
+    std::string error;
+    if (!exr.write(tmp, width, height, channels, error)) throw Error(located(path, "", "cannot write: " + error));
 }
 
 float clamp01(float v) { return v > 0.0f ? std::min(v, 1.0f) : 0.0f; }
@@ -260,7 +231,7 @@ void write_image(const std::string& path, const ImageRGBA& image, const WriteOpt
         throw Error(located(path, "", problem));
     if (exr) {
         const size_t x_stride = 4 * sizeof(float), y_stride = x_stride * size_t(image.width());
-        std::vector<ExrChannel> channels;
+        std::vector<exr_module::Channel> channels;
         for (int c = 0; c < 4; ++c) channels.push_back({std::string(1, "RGBA"[c]), image.data() + c, x_stride, y_stride});
         write_atomically(path, [&](const std::string& tmp) {
             write_openexr(path, tmp, image.width(), image.height(), channels);
@@ -332,7 +303,7 @@ void write_exr(const std::string& path, const std::vector<std::pair<std::string,
                                     ", the others " + std::to_string(w) + "x" + std::to_string(h)));
         if (!seen.insert(name).second) throw Error(located(path, "channel '" + name + "'", "appears twice"));
     }
-    std::vector<ExrChannel> slices;
+    std::vector<exr_module::Channel> slices;
     for (const auto& [name, plane] : channels)
         slices.push_back({exr_channel_name(name), plane->data(), sizeof(float), sizeof(float) * size_t(w)});
     write_atomically(path, [&](const std::string& tmp) { write_openexr(path, tmp, w, h, slices); });

@@ -7,7 +7,8 @@
 // does (docs/performance.md, "I/O"). libtoonkit
 // therefore does not link it: image_io.cpp dlopens this module the first
 // time a TIFF or JPEG is written or any image is read. EXR files are written
-// by OpenEXR directly and PNG files by libpng (png_writer.h), which are light.
+// through OpenEXR's own module (exr_module.h) and PNG files by libpng
+// (png_writer.h), which is light.
 //
 // Both sides are built together by this project (same compiler, same
 // libstdc++), so the table passes C++ types; kOiioModuleVersion guards a stale

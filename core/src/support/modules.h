@@ -1,6 +1,6 @@
 // modules.h: the modules libtoonkit loads on first use (toonkit_oiio.so for
-// OpenImageIO, toonkit_raytrace.so for Embree): libraries too heavy to load
-// in every process, kept in <libdir>/toonkit/ beside the plugin folder in the
+// OpenImageIO, toonkit_exr.so for OpenEXR, toonkit_raytrace.so for Embree):
+// libraries too heavy to load in every process, kept in <libdir>/toonkit/ beside the plugin folder in the
 // build and install trees alike.
 #pragma once
 
