@@ -363,7 +363,7 @@ def main():
         sys.exit(1)
 
 
-# run as a script (blender --python); imported (the Blender add-on's tests and bench) it only
-# lends its builders and its exporter settings
+# run as a script (blender --python); imported (the Blender add-on's tests and bench,
+# bench/cli_vs_blender.py) it only lends its builders and its exporter settings
 if __name__ == "__main__":
     main()
