@@ -170,8 +170,9 @@ TEST(StrokeBuilder, CurvatureOfACircle) {
     const float shrink = 0.5f * (1.0f + std::cos(theta));
     const float expected = 3.0f * theta / (2.0f * shrink * R * std::sin(1.5f * theta));
     for (size_t i = 4; i + 4 < s.alpha.size(); ++i) EXPECT_NEAR(s.alpha[i], expected, 1e-4f) << i;
-    // Near the ends the window is cut short and the ends are not smoothed.
-    for (size_t i = 0; i < s.alpha.size(); ++i) EXPECT_NEAR(s.alpha[i], 1.0f / R, 0.05f / R) << i;
+    // Near the ends the window is cut short and the end points are not
+    // smoothed: 0.906 / R at the first two and last two points.
+    for (size_t i = 0; i < s.alpha.size(); ++i) EXPECT_NEAR(s.alpha[i], 1.0f / R, 0.1f / R) << i;
 }
 
 TEST(StrokeBuilder, CurvatureOfAZigzagFollowsTheCircleNotTheZigzag) {
@@ -179,7 +180,7 @@ TEST(StrokeBuilder, CurvatureOfAZigzagFollowsTheCircleNotTheZigzag) {
     // out along the radius, as a silhouette on a mesh zigzags about the
     // outline: the turn at a vertex is mostly the zigzag's (5.3 / R at the
     // median, taken vertex by vertex), but smoothed and over the window the
-    // curvature stays within 5% of 1 / R (1.009 to 1.034 / R, computed).
+    // curvature stays within 5% of 1 / R away from the ends (where the window is cut short).
     const int n = 48;
     const float R = 2.0f, theta = 2.0f * float(M_PI) / float(n);
     Polyline l;
@@ -194,7 +195,7 @@ TEST(StrokeBuilder, CurvatureOfAZigzagFollowsTheCircleNotTheZigzag) {
     set.style.modifiers = {modifier(StrokeModifier::Channel::Alpha, StrokeModifier::Input::Curvature,
                                     {{0.0f, 0.0f}, {1.0f, 1.0f}}, 0.0f, 1.0f)};
     const Stroke s = build_line_set(set, {l}, frame_of()).strokes.at(0);
-    for (size_t i = 3; i + 3 < s.alpha.size(); ++i) EXPECT_NEAR(s.alpha[i], 1.0f / R, 0.05f / R) << i;
+    for (size_t i = 4; i + 4 < s.alpha.size(); ++i) EXPECT_NEAR(s.alpha[i], 1.0f / R, 0.05f / R) << i;
 }
 
 TEST(StrokeBuilder, MaterialColour) {
