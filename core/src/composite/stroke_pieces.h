@@ -17,7 +17,11 @@
 //          half belongs to the segment on its side (it takes that segment's
 //          paint): beyond its end a segment covers only its half of the
 //          corner, bounded by the corner's outer edge (the bevel's, or the
-//          neighbour's outer side for a miter).
+//          neighbour's outer side for a miter). That edge bounds the whole
+//          segment, which it leaves alone unless the segment narrows
+//          towards the join faster than the corner turns (at a right angle,
+//          a taper steeper than 45 degrees a side is cut near the join; the
+//          builder's resampled tapers are far gentler).
 // Pieces come in drawing order (start cap, segment 0, the join at point 1,
 // segment 1, ..., end cap); where two pieces of a set cover a pixel alike the
 // later one's paint is the pixel's, as a later shape painted over an earlier
