@@ -145,48 +145,16 @@ TEST(StrokeBuilder, CreaseAngleAndInfluence) {
     for (float w : b.width) EXPECT_FLOAT_EQ(w, 4.0f);
 }
 
-TEST(StrokeBuilder, CurvatureOfACircle) {
-    // A regular 24-gon of radius 2 in camera space, half of it, theta = 2 pi /
-    // 24 apart. Smoothed once by [1, 2, 1] / 4, its inner points lie on a
-    // circle of radius s R, s = (1 + cos theta) / 2; a point with three such
-    // segments on each side turns by 3 theta between the chords to them, each
-    // 2 s R sin(3 theta / 2) long, so its curvature is 3 theta / (2 s R
-    // sin(3 theta / 2)), within 5% of 1 / R. Alpha by curvature over [0, 1]
-    // with the identity curve is the curvature.
-    const int n = 24;
-    const float R = 2.0f, theta = 2.0f * float(M_PI) / float(n);
+// Half of a regular n-gon of radius R in camera space (drawn at radius 50 px),
+// its points' radii scaled alternately by 1 - wobble and 1 + wobble; and the
+// curvature each point of its stroke gets (alpha by curvature over [0, 1]
+// with the identity curve is the curvature).
+std::vector<float> half_polygon_curvatures(int n, float R, float wobble) {
+    const float theta = 2.0f * float(M_PI) / float(n);
     Polyline l;
     l.kind = "silhouette";
     for (int i = 0; i <= n / 2; ++i) {
-        const float a = theta * float(i);
-        l.view.push_back(Vec3(R * std::cos(a), R * std::sin(a), -10.0f));
-        l.points.push_back(Vec2(100.0f + 50.0f * std::cos(a), 100.0f + 50.0f * std::sin(a)));
-    }
-    LineSet set = styled(2.0f);
-    set.style.sampling = 1000.0f;
-    set.style.modifiers = {modifier(StrokeModifier::Channel::Alpha, StrokeModifier::Input::Curvature,
-                                    {{0.0f, 0.0f}, {1.0f, 1.0f}}, 0.0f, 1.0f)};
-    const Stroke s = build_line_set(set, {l}, frame_of()).strokes.at(0);
-    const float shrink = 0.5f * (1.0f + std::cos(theta));
-    const float expected = 3.0f * theta / (2.0f * shrink * R * std::sin(1.5f * theta));
-    for (size_t i = 4; i + 4 < s.alpha.size(); ++i) EXPECT_NEAR(s.alpha[i], expected, 1e-4f) << i;
-    // Near the ends the window is cut short and the end points are not
-    // smoothed: 0.906 / R at the first two and last two points.
-    for (size_t i = 0; i < s.alpha.size(); ++i) EXPECT_NEAR(s.alpha[i], 1.0f / R, 0.1f / R) << i;
-}
-
-TEST(StrokeBuilder, CurvatureOfAZigzagFollowsTheCircleNotTheZigzag) {
-    // The circle of radius 2 again, its points pushed alternately 2% in and
-    // out along the radius, as a silhouette on a mesh zigzags about the
-    // outline: the turn at a vertex is mostly the zigzag's (5.3 / R at the
-    // median, taken vertex by vertex), but smoothed and over the window the
-    // curvature stays within 5% of 1 / R away from the ends (where the window is cut short).
-    const int n = 48;
-    const float R = 2.0f, theta = 2.0f * float(M_PI) / float(n);
-    Polyline l;
-    l.kind = "silhouette";
-    for (int i = 0; i <= n / 2; ++i) {
-        const float r = R * (i % 2 ? 1.02f : 0.98f), a = theta * float(i);
+        const float r = R * (i % 2 ? 1.0f + wobble : 1.0f - wobble), a = theta * float(i);
         l.view.push_back(Vec3(r * std::cos(a), r * std::sin(a), -10.0f));
         l.points.push_back(Vec2(100.0f + 50.0f * std::cos(a), 100.0f + 50.0f * std::sin(a)));
     }
@@ -194,8 +162,37 @@ TEST(StrokeBuilder, CurvatureOfAZigzagFollowsTheCircleNotTheZigzag) {
     set.style.sampling = 1000.0f;
     set.style.modifiers = {modifier(StrokeModifier::Channel::Alpha, StrokeModifier::Input::Curvature,
                                     {{0.0f, 0.0f}, {1.0f, 1.0f}}, 0.0f, 1.0f)};
-    const Stroke s = build_line_set(set, {l}, frame_of()).strokes.at(0);
-    for (size_t i = 4; i + 4 < s.alpha.size(); ++i) EXPECT_NEAR(s.alpha[i], 1.0f / R, 0.05f / R) << i;
+    return build_line_set(set, {l}, frame_of()).strokes.at(0).alpha;
+}
+
+TEST(StrokeBuilder, CurvatureOfACircle) {
+    // A regular 24-gon of radius 2, half of it, theta = 2 pi / 24 apart.
+    // Smoothed once by [1, 2, 1] / 4, its inner points lie on a circle of
+    // radius s R, s = (1 + cos theta) / 2; a point with three such segments on
+    // each side turns by 3 theta between the chords to them, each 2 s R
+    // sin(3 theta / 2) long, so its curvature is 3 theta / (2 s R sin(3 theta /
+    // 2)), within 5% of 1 / R.
+    const int n = 24;
+    const float R = 2.0f, theta = 2.0f * float(M_PI) / float(n);
+    const std::vector<float> k = half_polygon_curvatures(n, R, 0.0f);
+    const float shrink = 0.5f * (1.0f + std::cos(theta));
+    const float expected = 3.0f * theta / (2.0f * shrink * R * std::sin(1.5f * theta));
+    for (size_t i = 4; i + 4 < k.size(); ++i) EXPECT_NEAR(k[i], expected, 1e-4f) << i;
+    // Near the ends the window is cut short and the end points are not
+    // smoothed: 0.906 / R at the first two and last two points.
+    for (size_t i = 0; i < k.size(); ++i) EXPECT_NEAR(k[i], 1.0f / R, 0.1f / R) << i;
+}
+
+TEST(StrokeBuilder, CurvatureOfAZigzagFollowsTheCircleNotTheZigzag) {
+    // The circle of radius 2 again (48-gon), its points pushed alternately 2%
+    // in and out along the radius, as a silhouette on a mesh zigzags about the
+    // outline: the turn at a vertex is mostly the zigzag's (5.3 / R at the
+    // median, taken vertex by vertex), but smoothed and over the window the
+    // curvature stays within 5% of 1 / R away from the ends (where the window
+    // is cut short).
+    const float R = 2.0f;
+    const std::vector<float> k = half_polygon_curvatures(48, R, 0.02f);
+    for (size_t i = 4; i + 4 < k.size(); ++i) EXPECT_NEAR(k[i], 1.0f / R, 0.05f / R) << i;
 }
 
 TEST(StrokeBuilder, MaterialColour) {
