@@ -246,9 +246,12 @@ StrokeModifier parse_modifier(const json& v, const std::string& path, std::vecto
     }
     if (v.contains("range")) {
         const json& r = v["range"];
-        if (!r.is_array() || r.size() != 2 || !r[0].is_number() || !r[1].is_number() ||
-            !std::isfinite(r[0].get<double>()) || !std::isfinite(r[1].get<double>()) ||
-            !(r[1].get<double>() > r[0].get<double>()))
+        // (Within a float's range: a larger double does not convert.)
+        const auto in_float = [](const json& x) {
+            return x.is_number() && std::abs(x.get<double>()) <= double(std::numeric_limits<float>::max());
+        };
+        if (!r.is_array() || r.size() != 2 || !in_float(r[0]) || !in_float(r[1]) ||
+            !(r[1].get<float>() > r[0].get<float>()))
             problems.push_back(path + ".range: expected [min, max] with min < max");
         else {
             m.range_min = r[0].get<float>();

@@ -341,6 +341,10 @@ TEST(Style, test21_line_set_errors_name_their_place) {
     EXPECT_EQ(error_of(R"({"lines": [{"simplify": 0.5}, {"simplify": 1}]})"),
               "style.json: lines[1].simplify: 1 differs from an earlier set's 0.5 (centre lines are "
               "traced once a frame, for every set)");
+    // A number beyond a float's range is refused, not converted.
+    EXPECT_EQ(error_of(R"({"lines": {"modifiers": [{"type": "alpha", "by": "distance", "range": [-1e300, 1],
+                                                    "curve": [[0, 1]]}]}})"),
+              "style.json: lines.modifiers[0].range: expected [min, max] with min < max");
     EXPECT_EQ(error_of(R"({"lines": 3})"),
               "style.json: lines: expected a line set (an object) or an array of line sets");
     EXPECT_EQ(error_of(R"({"lines": {"width": 0.5, "width_unit": "height"}})"),
