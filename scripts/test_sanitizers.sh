@@ -55,6 +55,11 @@ run_asan() {
 tsan_targets=(test_raster test_camera test_resolve test_pipeline test_stress_invariants test_compositor test_object_lines
               test_object_lines_reference test_large_buffers test_motion test_shot_reuse test_centre_lines)
 tsan_tests='^(Raster|Projection|Resolve|GBufferChannels|Pipeline|StressInvariants|Compositor|ObjectLines|ObjectLinesReference|LargeBuffers|Motion|ShotReuse|CentreLines)\.'
+# Left out, as the toon shader's shadows are (tests/stress/tsan.supp): the
+# object lines' hidden-line tests, whose rays go through Embree (built
+# against Debian's uninstrumented TBB, its task_group_context handed between
+# threads where TSan cannot see it).
+tsan_excluded='^ObjectLines\.test1[4-9]_'
 
 run_tsan() {
   local b start=$SECONDS start_cpu tbb t
@@ -81,7 +86,7 @@ run_tsan() {
   local tests=$SECONDS tests_cpu=$cpu
   # tsan.supp says why each entry is there (none for TBB: it is instrumented).
   TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$here/tests/stress/tsan.supp" \
-    ctest --test-dir "$b" --output-on-failure -j "$jobs" --timeout 1800 -R "$tsan_tests"
+    ctest --test-dir "$b" --output-on-failure -j "$jobs" --timeout 1800 -R "$tsan_tests" -E "$tsan_excluded"
   took "TSan tests" $tests $tests_cpu
 }
 
