@@ -40,7 +40,14 @@ run_asan() {
   cmake --build "$b" -j "$jobs"
   took "ASan+UBSan build" $start $start_cpu
   local tests=$SECONDS tests_cpu=$cpu
-  ctest --test-dir "$b" --output-on-failure -j "$jobs" --timeout 1800
+  # Embree preloaded: loaded by dlopen (toonkit_raytrace.so, on first use) its
+  # thread-local storage is dynamic, and LeakSanitizer (clang 14) reads that
+  # block of a thread as garbage and its tracer crashes at exit ("Tracer caught
+  # signal 11", after "DTLS ... at 0x0005...") in every process that ran
+  # Embree; loaded at start-up its storage is static. Nothing else changes.
+  local embree
+  embree=$("$(command -v ldconfig || echo /sbin/ldconfig)" -p | awk '/libembree3\.so\.3 /{print $NF; exit}')
+  LD_PRELOAD=$embree ctest --test-dir "$b" --output-on-failure -j "$jobs" --timeout 1800
   took "ASan+UBSan tests" $tests $tests_cpu
 }
 
