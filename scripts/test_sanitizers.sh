@@ -46,7 +46,9 @@ run_asan() {
   # signal 11", after "DTLS ... at 0x0005...") in every process that ran
   # Embree; loaded at start-up its storage is static. Nothing else changes.
   local embree
-  embree=$("$(command -v ldconfig || echo /sbin/ldconfig)" -p | awk '/libembree3\.so\.3 /{print $NF; exit}')
+  # (awk reads to the end: an early exit would kill ldconfig with SIGPIPE,
+  # which pipefail makes this script's failure.)
+  embree=$("$(command -v ldconfig || echo /sbin/ldconfig)" -p | awk '/libembree3\.so\.3 / && !p {p = $NF} END {print p}')
   LD_PRELOAD=$embree ctest --test-dir "$b" --output-on-failure -j "$jobs" --timeout 1800
   took "ASan+UBSan tests" $tests $tests_cpu
 }
