@@ -22,9 +22,13 @@ SCENES = ["teapot", "dragon_48k", "occluders"]
 SIZES = [(320, 240), (640, 480), (1920, 1080)]
 
 
-def render(toonkit, scene, w, h, folder):
-    out = os.path.join(folder, f"{scene}_{w}x{h}.png")
+def render(toonkit, scene, w, h, folder, style=None):
+    """`toonkit render` of a reference scene (with its camera), as an (h, w, 3) uint8 array;
+    `style` a style file, or None for the default style."""
+    name = os.path.splitext(os.path.basename(style))[0] if style else "default"
+    out = os.path.join(folder, f"{scene}_{name}_{w}x{h}.png")
     subprocess.run([toonkit, "render", os.path.join(ROOT, "reference", "scenes", scene, "scene.gltf"),
+                    *(["--style", style] if style else []),
                     "--width", str(w), "--height", str(h), "-o", out], check=True, capture_output=True)
     return np.asarray(Image.open(out).convert("RGB"))
 

@@ -10,24 +10,18 @@ with the scene's camera.
 
 import argparse
 import os
-import subprocess
+import sys
 import tempfile
 
 import numpy as np
 from PIL import Image
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from default_look import ROOT, render  # noqa: E402  (one way to render a reference scene)
+
 PRESETS = ["technical_drawing", "ink_taper", "distance_faded"]
 SCENES = ["occluders", "teapot"]
 W, H = 480, 360
-
-
-def render(toonkit, scene, preset, folder):
-    out = os.path.join(folder, f"{scene}_{preset}.png")
-    subprocess.run([toonkit, "render", os.path.join(ROOT, "reference", "scenes", scene, "scene.gltf"),
-                    "--style", os.path.join(ROOT, "examples", "styles", f"{preset}.json"),
-                    "--width", str(W), "--height", str(H), "-o", out], check=True, capture_output=True)
-    return np.asarray(Image.open(out).convert("RGB"))
 
 
 def main():
@@ -41,7 +35,8 @@ def main():
         for row, scene in enumerate(SCENES):
             for col, preset in enumerate(PRESETS):
                 y, x = row * (H + gap), col * (W + gap)
-                sheet[y:y + H, x:x + W] = render(o.toonkit, scene, preset, folder)
+                style = os.path.join(ROOT, "examples", "styles", f"{preset}.json")
+                sheet[y:y + H, x:x + W] = render(o.toonkit, scene, W, H, folder, style)
     Image.fromarray(sheet).save(o.out, optimize=True)
     print(f"wrote {o.out}")
 
